@@ -1,0 +1,151 @@
+"""The ``cdem`` command line: parse options, call :mod:`cdem.api`, report errors.
+
+Exit status: 0 success, 2 bad input (one ``path.to.key: message (got value)``
+line per problem on stderr, no traceback), 1 a run that failed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import typer
+
+from cdem import __version__, api
+from cdem.spec import ExperimentSpec, SpecError, load_spec, read_yaml_mapping
+
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+app = typer.Typer(
+    name="cdem",
+    help="Cohesive granular materials by non-smooth contact dynamics (2D).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_show_locals=False,
+)
+
+OutOption = Annotated[
+    Path | None, typer.Option("-o", "--out", help="Output directory [default: runs/<name>].")
+]
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", metavar="KEY=VALUE", help="Override a spec value, e.g. solver.dt=0.05."),
+]
+QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
+
+
+def _bad_input(error: SpecError) -> NoReturn:
+    for line in error.lines:
+        typer.echo(line, err=True)
+    raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def _load(config: Path, overrides: list[str] | None) -> ExperimentSpec:
+    try:
+        return load_spec(config, overrides or ())
+    except SpecError as error:
+        _bad_input(error)
+
+
+def _not_implemented(command: str) -> NoReturn:
+    typer.echo(f"cdem {command}: not implemented yet (see issue tracker)", err=True)
+    raise typer.Exit(EXIT_FAILED)
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"cdem {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_show_version, is_eager=True, help="Show the version."),
+    ] = False,
+) -> None:
+    """Cohesive granular materials by non-smooth contact dynamics (2D)."""
+
+
+@app.command()
+def pack(
+    config: Annotated[Path, typer.Argument(help="Experiment spec (YAML).")],
+    out: OutOption = None,
+    overrides: SetOption = None,
+    quiet: QuietOption = False,
+) -> None:
+    """Build a sample (sections packing and cohesion) into OUT/sample.h5."""
+    spec = _load(config, overrides)
+    try:
+        api.pack(spec, out=out, quiet=quiet)
+    except NotImplementedError:
+        _not_implemented("pack")
+
+
+@app.command()
+def compress(
+    config: Annotated[Path, typer.Argument(help="Experiment spec (YAML).")],
+    sample: Annotated[
+        Path | None, typer.Option("--sample", help="Packed sample.h5 [default: pack first].")
+    ] = None,
+    out: OutOption = None,
+    overrides: SetOption = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue from the last checkpoint.")
+    ] = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Uniaxial compression; packs first when no --sample is given."""
+    spec = _load(config, overrides)
+    try:
+        api.compress(spec, out=out, sample=sample, resume=resume, quiet=quiet)
+    except NotImplementedError:
+        _not_implemented("compress")
+
+
+@app.command()
+def sweep(
+    sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", help="Sweep spec (YAML).")],
+    out: OutOption = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            metavar="ADDRESS",
+            envvar="DASK_SCHEDULER_ADDRESS",
+            help="Dask scheduler address [default: run locally].",
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", min=1, help="Local worker processes.")
+    ] = None,
+    quiet: QuietOption = False,
+) -> None:
+    """Run a parameter grid, resumable; locally or on a Dask cluster."""
+    try:
+        read_yaml_mapping(sweep_file)  # the sweep model itself lands with the sweep issue
+    except SpecError as error:
+        _bad_input(error)
+    try:
+        api.sweep(sweep_file, out=out, scheduler=scheduler, workers=workers, quiet=quiet)
+    except NotImplementedError:
+        _not_implemented("sweep")
+
+
+@app.command()
+def plot(
+    input_path: Annotated[
+        Path, typer.Argument(metavar="INPUT", help="Run directory, run file or sweep directory.")
+    ],
+    kind: Annotated[str | None, typer.Option("--kind", help="Figure kind.")] = None,
+    out: Annotated[Path | None, typer.Option("-o", "--out", help="Figure file.")] = None,
+) -> None:
+    """Figures from a run directory, a run file or a sweep directory."""
+    if not input_path.exists():
+        _bad_input(SpecError([f"{input_path}: not found"]))
+    try:
+        api.plot(input_path, kind=kind, out=out)
+    except NotImplementedError:
+        _not_implemented("plot")

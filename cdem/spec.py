@@ -1,0 +1,345 @@
+"""Experiment specs: the YAML a run is configured by, validated with pydantic.
+
+``load_spec(path, overrides)`` is the one entry point: it reads the YAML, applies
+dotted ``--set key=value`` overrides, validates, and raises :class:`SpecError`
+with one line per problem, formatted ``path.to.key: message (got value)``.
+
+All quantities are dimensionless (SPEC.md section 1): lengths in mean
+equivalent diameters ``d``, masses in mean particle masses ``m``, stresses in
+units of the paste's Young's modulus ``E_mu``, times in ``t0 = sqrt(m / (E_mu d))``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import re
+from collections.abc import Hashable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+__all__ = [
+    "ContactSpec",
+    "ExperimentSpec",
+    "SolverSpec",
+    "SpecError",
+    "config_hash",
+    "load_spec",
+    "read_yaml_mapping",
+    "resolved_yaml",
+]
+
+
+class SpecError(ValueError):
+    """Invalid experiment spec: ``lines`` has one ``path.to.key: message (got value)`` each."""
+
+    def __init__(self, lines: Iterable[str]):
+        self.lines: list[str] = list(lines)
+        super().__init__("\n".join(self.lines))
+
+
+# strict: no silent str -> number or bool -> number coercion; int is still accepted as float.
+_MODEL_CONFIG = ConfigDict(extra="forbid", strict=True)
+
+
+class SolverSpec(BaseModel):
+    """Time stepping and contact solver (SPEC.md sections 3 and 4)."""
+
+    model_config = _MODEL_CONFIG
+
+    dt: float = Field(0.1, gt=0, allow_inf_nan=False, description="time step [t0]")
+    theta: float = Field(0.5, ge=0.5, le=1, description="Moreau-Jean theta [-]")
+    tol: float = Field(
+        1.666e-4,
+        gt=0,
+        allow_inf_nan=False,
+        description="Gauss-Seidel relative impulse-change tolerance (Quad norm) [-]",
+    )
+    max_iter: int = Field(200, ge=1, description="Gauss-Seidel iterations per step, at most")
+    alert_distance: float = Field(
+        0.05,
+        ge=0,
+        allow_inf_nan=False,
+        description="gap below which a pair is a contact candidate [d]",
+    )
+    recovery_speed: float = Field(
+        0.0,
+        ge=0,
+        allow_inf_nan=False,
+        description=(
+            "cap on the speed at which overlaps are pushed apart [d/t0]; "
+            "0 = pure Moreau-Jean: overlaps never grow but are not corrected"
+        ),
+    )
+    recovery_rate: float = Field(
+        0.2,
+        ge=0,
+        le=1,
+        description="fraction of an overlap removed per step, bounded by recovery_speed [-]",
+    )
+    steps_per_chunk: int = Field(
+        1000, ge=1, description="steps run in compiled code between Python callbacks"
+    )
+    seed: int = Field(0, ge=0, description="seed of the Gauss-Seidel contact order")
+
+
+class ContactSpec(BaseModel):
+    """Unilateral contact with Coulomb friction (SPEC.md section 4)."""
+
+    model_config = _MODEL_CONFIG
+
+    mu_pp: float = Field(0.3, ge=0, allow_inf_nan=False, description="particle/particle friction")
+    mu_pw: float = Field(0.5, ge=0, allow_inf_nan=False, description="particle/wall friction")
+    e_pp: float = Field(0.0, ge=0, le=1, description="particle/particle normal restitution")
+    e_pw: float = Field(0.0, ge=0, le=1, description="particle/wall normal restitution")
+
+
+_NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+class ExperimentSpec(BaseModel):
+    """A whole experiment: the top level of a config file.
+
+    ``packing``, ``cohesion`` and ``compression`` are accepted as free mappings,
+    not validated yet: each gets its own model when its part of the code lands.
+    """
+
+    model_config = _MODEL_CONFIG
+
+    name: str = Field("run", description="run name; the default output is runs/<name>")
+    seed: int = Field(1, ge=0, description="seed of the sample preparation")
+    solver: SolverSpec = Field(default_factory=SolverSpec)
+    contact: ContactSpec = Field(default_factory=ContactSpec)
+    packing: dict[str, Any] | None = None
+    cohesion: dict[str, Any] | None = None
+    compression: dict[str, Any] | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _directory_safe(cls, name: str) -> str:
+        if not _NAME_PATTERN.fullmatch(name):
+            raise ValueError("must be a directory name: letters, digits, '.', '_', '-'")
+        return name
+
+    @field_validator("solver", "contact", mode="before")
+    @classmethod
+    def _empty_section_means_defaults(cls, section: Any) -> Any:
+        # A YAML section whose keys are all commented out loads as null.
+        return {} if section is None else section
+
+
+# --- YAML -----------------------------------------------------------------------------------
+
+
+class _SpecLoader(yaml.SafeLoader):
+    """Safe loader that refuses duplicate keys and reads ``1e-3`` as a float (YAML 1.2)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if not isinstance(key, Hashable):
+                continue  # the base constructor reports unhashable keys
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_FLOAT_EXPONENT = re.compile(r"[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+_SpecLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_EXPONENT, list("-+0123456789"))
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """One-line description of a YAML error."""
+    if isinstance(error, yaml.MarkedYAMLError) and error.problem:
+        where = ""
+        if error.problem_mark is not None:
+            where = f" (line {error.problem_mark.line + 1}, column {error.problem_mark.column + 1})"
+        return f"{error.problem}{where}"
+    return " ".join(str(error).split())
+
+
+def _parse_yaml(text: str) -> Any:
+    return yaml.load(text, Loader=_SpecLoader)  # noqa: S506 - _SpecLoader is a SafeLoader
+
+
+def _show(value: Any, limit: int = 60) -> str:
+    """A value as the user wrote it in YAML, shortened."""
+    if value is None:
+        text = "null"
+    elif isinstance(value, bool):
+        text = "true" if value else "false"
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _bound(value: Any) -> str:
+    # 0 not 0.0: pydantic reports float bounds for float fields.
+    if isinstance(value, float) and value.is_integer():
+        return str(int(value))
+    return str(value)
+
+
+_MESSAGES = {
+    "extra_forbidden": "unknown key",
+    "missing": "required key missing",
+    "int_type": "must be an integer",
+    "int_parsing": "must be an integer",
+    "int_from_float": "must be an integer",
+    "float_type": "must be a number",
+    "float_parsing": "must be a number",
+    "finite_number": "must be a finite number",
+    "bool_type": "must be true or false",
+    "bool_parsing": "must be true or false",
+    "string_type": "must be a string",
+    "dict_type": "must be a mapping",
+    "model_type": "must be a mapping",
+    "model_attributes_type": "must be a mapping",
+    "list_type": "must be a list",
+}
+
+_BOUNDS = {
+    "greater_than": ("gt", ">"),
+    "greater_than_equal": ("ge", ">="),
+    "less_than": ("lt", "<"),
+    "less_than_equal": ("le", "<="),
+}
+
+
+def _error_line(error: Mapping[str, Any]) -> str:
+    """``path.to.key: message (got value)`` for one pydantic error."""
+    # pydantic appends "[key]" to the loc of a dict key error; keep the key path only.
+    loc = [str(part) for part in error["loc"] if part != "[key]"]
+    where = ".".join(loc) or "spec"
+    kind = error["type"]
+    if kind in _BOUNDS:
+        name, symbol = _BOUNDS[kind]
+        message = f"must be {symbol} {_bound(error['ctx'][name])}"
+    elif kind in _MESSAGES:
+        message = _MESSAGES[kind]
+    elif kind == "value_error":
+        message = str(error["ctx"]["error"]) if "ctx" in error else error["msg"]
+    else:
+        message = error["msg"][:1].lower() + error["msg"][1:]
+    if kind == "missing":
+        return f"{where}: {message}"
+    return f"{where}: {message} (got {_show(error['input'])})"
+
+
+# --- loading --------------------------------------------------------------------------------
+
+
+def _apply_override(spec: dict[str, Any], override: str) -> str | None:
+    """Apply ``a.b.c=value`` to the nested mapping ``spec`` in place; the problem, if any."""
+    key, sep, text = override.partition("=")
+    key = key.strip()
+    parts = key.split(".")
+    if not sep or not key or any(not part for part in parts):
+        return f"--set {key or override}: expected key=value (got {override!r})"
+    try:
+        value = _parse_yaml(text)
+    except yaml.YAMLError:
+        value = text  # a plain string such as "a: b" is what the user meant
+    node = spec
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        elif not isinstance(child, dict):
+            prefix = ".".join(parts[: depth + 1])
+            return f"--set {key}: {prefix} is not a mapping (got {_show(child)})"
+        node = child
+    node[parts[-1]] = value
+    return None
+
+
+def _as_mapping(raw: Any, source: str) -> dict[str, Any]:
+    if raw is None:  # an empty file: all defaults
+        return {}
+    if not isinstance(raw, Mapping):
+        raise SpecError([f"{source}: top level must be a mapping (got {_show(raw)})"])
+    return dict(raw)
+
+
+def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
+    """The top-level mapping of a YAML file (empty file: ``{}``), not validated.
+
+    Raises
+    ------
+    SpecError : the file is missing or unreadable, not YAML, or not a mapping.
+    """
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError([f"{source}: file not found"]) from None
+    except IsADirectoryError:
+        raise SpecError([f"{source}: is a directory, not a file"]) from None
+    except UnicodeDecodeError:
+        raise SpecError([f"{source}: not valid YAML: not UTF-8 text"]) from None
+    except OSError as error:
+        raise SpecError([f"{source}: cannot read ({error.strerror})"]) from None
+    try:
+        raw = _parse_yaml(text)
+    except yaml.YAMLError as error:
+        raise SpecError([f"{source}: not valid YAML: {_yaml_problem(error)}"]) from None
+    return _as_mapping(raw, source)
+
+
+def load_spec(
+    path: str | Path | None = None,
+    overrides: Iterable[str] = (),
+    data: Mapping[str, Any] | None = None,
+) -> ExperimentSpec:
+    """Read, override and validate an experiment spec.
+
+    Parameters
+    ----------
+    path : YAML file to read; mutually exclusive with ``data``. With neither,
+        start from the defaults.
+    overrides : dotted ``key=value`` strings (``"solver.dt=0.05"``); the value is
+        parsed as YAML, missing intermediate mappings are created.
+    data : an already-parsed spec mapping (not modified).
+
+    Raises
+    ------
+    SpecError : every problem found, one line each.
+    """
+    if path is not None and data is not None:
+        raise TypeError("load_spec takes a path or data, not both")
+    if path is not None:
+        raw = read_yaml_mapping(path)
+    else:
+        raw = _as_mapping(copy.deepcopy(data) if data is not None else {}, "spec")
+
+    if isinstance(overrides, str):  # one override, not an iterable of characters
+        overrides = [overrides]
+    problems = [p for p in (_apply_override(raw, o) for o in overrides) if p is not None]
+    try:
+        spec = ExperimentSpec.model_validate(raw)
+    except ValidationError as error:
+        problems.extend(_error_line(e) for e in error.errors())
+    if problems:
+        raise SpecError(problems)
+    return spec
+
+
+def resolved_yaml(spec: ExperimentSpec) -> str:
+    """The fully resolved spec (defaults filled in) as YAML, in field order."""
+    return yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False)
+
+
+def config_hash(spec: ExperimentSpec) -> str:
+    """First 16 hex digits of the sha256 of the resolved spec's canonical JSON."""
+    canonical = json.dumps(
+        spec.model_dump(mode="json"), sort_keys=True, separators=(",", ":"), ensure_ascii=True
+    )
+    return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:16]
