@@ -1,0 +1,205 @@
+"""Contact law and its non-linear Gauss-Seidel solve (2D, Moreau-Jean).
+
+A contact point joins body ``i`` and body ``j`` with unit normal ``n`` (from
+``i`` to ``j``) and tangent ``t = (-n_y, n_x)``. Its local relative velocity is
+``u = H^T v`` with
+
+    u_n = n . (v_j - v_i) + w_j (r_j x n) - w_i (r_i x n)
+    u_t = t . (v_j - v_i) + w_j (r_j x t) - w_i (r_i x t)
+
+(``r`` the lever arms from the centres to the point, ``a x b = a_x b_y - a_y b_x``).
+The impulse ``r_n n + r_t t`` acts on ``j`` and its opposite on ``i``; the
+Delassus block ``W = H^T M^-1 H`` couples the two.
+
+The law, at velocity level (SPEC section 4): ``u_n >= target`` with ``r_n >= 0``
+and complementarity (``target`` carries the restitution, the anticipated gap or
+the overlap recovery), and Coulomb's law ``|r_t| <= mu r_n``, sliding opposite
+to ``u_t``. The local 2x2 problem is solved exactly by enumerating its cases
+(separation, sticking, sliding either way), as in Jean (1999).
+
+Contact rows are stored one per row of the float array ``cf`` (columns below)
+and the body indices in ``cb``; body velocities ``vel[n, 3] = (vx, vy, w)`` and
+per-degree-of-freedom inverse masses ``invm[n, 3]`` (0 for prescribed ones).
+"""
+
+import numpy as np
+from numba import njit
+
+NX, NY, RIN, RIT, RJN, RJT, WNN, WNT, WTT, MU, TARGET, RN, RT, GAP, PX, PY = range(16)
+N_CONTACT_FIELDS = 16
+
+
+@njit(cache=True, inline="always")
+def local_coulomb_solve(qn, qt, wnn, wnt, wtt, mu):
+    """Exact solution of ``u = W r + q``, ``u_n >= 0 _|_ r_n >= 0``, Coulomb.
+
+    ``q`` is the local velocity without this contact's impulse, shifted by the
+    target (``q_n = u_free_n - target``). Returns ``(r_n, r_t)``.
+    """
+    if qn >= 0.0:
+        return 0.0, 0.0
+    if mu == 0.0:
+        return -qn / wnn, 0.0
+    det = wnn * wtt - wnt * wnt
+    rn = (-qn * wtt + qt * wnt) / det
+    rt = (-qt * wnn + qn * wnt) / det
+    if rn > 0.0 and abs(rt) <= mu * rn:
+        return rn, rt
+    # Sliding: r_t = s mu r_n, the slip u_t must not have the sign of s.
+    s = 1.0 if rt > 0.0 else -1.0
+    for _ in range(2):
+        denom = wnn + s * mu * wnt
+        if denom > 0.0:
+            rn = -qn / denom
+            ut = (wnt + s * mu * wtt) * rn + qt
+            if rn >= 0.0 and s * ut <= 0.0:
+                return rn, s * mu * rn
+        s = -s
+    # Unreachable for a positive definite W; keep a feasible impulse.
+    rn = -qn / wnn
+    return rn, 0.0
+
+
+@njit(cache=True)
+def delassus(cf, cb, nc, invm):
+    """Fill the ``W`` columns from the normals, lever arms and inverse masses."""
+    for k in range(nc):
+        i = cb[k, 0]
+        j = cb[k, 1]
+        nx = cf[k, NX]
+        ny = cf[k, NY]
+        tx = -ny
+        ty = nx
+        mxi = invm[i, 0]
+        myi = invm[i, 1]
+        mri = invm[i, 2]
+        mxj = invm[j, 0]
+        myj = invm[j, 1]
+        mrj = invm[j, 2]
+        mx = mxi + mxj
+        my = myi + myj
+        cf[k, WNN] = mx * nx * nx + my * ny * ny + mri * cf[k, RIN] ** 2 + mrj * cf[k, RJN] ** 2
+        cf[k, WNT] = (mx * nx * tx + my * ny * ty + mri * cf[k, RIN] * cf[k, RIT]
+                      + mrj * cf[k, RJN] * cf[k, RJT])
+        cf[k, WTT] = mx * tx * tx + my * ty * ty + mri * cf[k, RIT] ** 2 + mrj * cf[k, RJT] ** 2
+
+
+@njit(cache=True, inline="always")
+def _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt):
+    px = drn * nx - drt * ny
+    py = drn * ny + drt * nx
+    vel[j, 0] += invm[j, 0] * px
+    vel[j, 1] += invm[j, 1] * py
+    vel[j, 2] += invm[j, 2] * (drn * rjn + drt * rjt)
+    vel[i, 0] -= invm[i, 0] * px
+    vel[i, 1] -= invm[i, 1] * py
+    vel[i, 2] -= invm[i, 2] * (drn * rin + drt * rit)
+
+
+@njit(cache=True, inline="always")
+def _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt):
+    dvx = vel[j, 0] - vel[i, 0]
+    dvy = vel[j, 1] - vel[i, 1]
+    un = nx * dvx + ny * dvy + vel[j, 2] * rjn - vel[i, 2] * rin
+    ut = -ny * dvx + nx * dvy + vel[j, 2] * rjt - vel[i, 2] * rit
+    return un, ut
+
+
+@njit(cache=True)
+def warm_start(cf, cb, nc, vel, invm):
+    """Add the impulses already stored in the contact rows to the velocities."""
+    for k in range(nc):
+        if cf[k, RN] != 0.0 or cf[k, RT] != 0.0:
+            _apply_impulse(vel, invm, cb[k, 0], cb[k, 1], cf[k, NX], cf[k, NY], cf[k, RIN],
+                           cf[k, RIT], cf[k, RJN], cf[k, RJT], cf[k, RN], cf[k, RT])
+
+
+@njit(cache=True)
+def gauss_seidel(cf, cb, nc, vel, invm, tol, max_iter):
+    """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
+
+    Convergence (LMGC90's quadratic norm): ``sqrt(sum |dr|^2 / sum |r|^2)``
+    over one sweep. ``vel`` must hold the free velocity plus the effect of
+    the impulses in ``cf``; it is updated in place. Returns (sweeps, change).
+    """
+    change = 0.0
+    it = 0
+    while it < max_iter:
+        it += 1
+        sum_dr2 = 0.0
+        sum_r2 = 0.0
+        for k in range(nc):
+            i = cb[k, 0]
+            j = cb[k, 1]
+            nx = cf[k, NX]
+            ny = cf[k, NY]
+            rin = cf[k, RIN]
+            rit = cf[k, RIT]
+            rjn = cf[k, RJN]
+            rjt = cf[k, RJT]
+            wnn = cf[k, WNN]
+            wnt = cf[k, WNT]
+            wtt = cf[k, WTT]
+            rn0 = cf[k, RN]
+            rt0 = cf[k, RT]
+            un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
+            qn = un - wnn * rn0 - wnt * rt0 - cf[k, TARGET]
+            qt = ut - wnt * rn0 - wtt * rt0
+            rn, rt = local_coulomb_solve(qn, qt, wnn, wnt, wtt, cf[k, MU])
+            drn = rn - rn0
+            drt = rt - rt0
+            if drn != 0.0 or drt != 0.0:
+                _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
+                cf[k, RN] = rn
+                cf[k, RT] = rt
+            sum_dr2 += drn * drn + drt * drt
+            sum_r2 += rn * rn + rt * rt
+        if sum_r2 > 0.0:
+            change = np.sqrt(sum_dr2 / sum_r2)
+        else:
+            change = 0.0
+        if change < tol:
+            break
+    return it, change
+
+
+@njit(cache=True)
+def coulomb_residual(cf, cb, nc, vel):
+    """Solver-independent residual of the contact law at the final velocities.
+
+    Per contact, the natural map of the Coulomb complementarity with De
+    Saxce's modified velocity ``u~ = (u_n - target + mu |u_t|, u_t)``:
+    ``res = |r - P_K(r - rho u~)|`` with ``rho = 1 / W_nn`` and ``K`` the
+    friction cone. Returns ``sqrt(sum res^2) / sqrt(sum |r|^2)`` (0 when no
+    impulse), so solvers compare on the same footing.
+    """
+    sum_res2 = 0.0
+    sum_r2 = 0.0
+    for k in range(nc):
+        i = cb[k, 0]
+        j = cb[k, 1]
+        un, ut = _local_velocity(vel, i, j, cf[k, NX], cf[k, NY], cf[k, RIN], cf[k, RIT],
+                                 cf[k, RJN], cf[k, RJT])
+        mu = cf[k, MU]
+        rn = cf[k, RN]
+        rt = cf[k, RT]
+        rho = 1.0 / cf[k, WNN]
+        zn = rn - rho * (un - cf[k, TARGET] + mu * abs(ut))
+        zt = rt - rho * ut
+        # Projection on the 2D cone |z_t| <= mu z_n.
+        if abs(zt) <= mu * zn:
+            pn = zn
+            pt = zt
+        elif mu * abs(zt) <= -zn or (mu == 0.0 and zn <= 0.0):
+            pn = 0.0
+            pt = 0.0
+        else:
+            s = 1.0 if zt > 0.0 else -1.0
+            proj = (zn + mu * s * zt) / (1.0 + mu * mu)
+            pn = proj
+            pt = mu * s * proj
+        sum_res2 += (rn - pn) ** 2 + (rt - pt) ** 2
+        sum_r2 += rn * rn + rt * rt
+    if sum_r2 == 0.0:
+        return 0.0
+    return np.sqrt(sum_res2 / sum_r2)

@@ -1,0 +1,288 @@
+"""Narrow phase: contact points between two convex bodies (2D).
+
+Every function writes at most two contact points into caller-owned scratch
+arrays and returns how many it wrote:
+
+- ``pts[k, 0:2]``: contact point (world frame), midway between the surfaces;
+- ``gap[k]``: signed distance along the normal (negative = overlap);
+- ``feat[k]``: integer feature id, stable while the same features touch, used to
+  match points from step to step for the warm start;
+- ``normal[0:2]``: unit normal from body ``i`` towards body ``j`` (one per pair).
+
+Polygons use the separating-axis test with a reference face and a clipped
+incident edge (the edge-to-edge manifold of Box2D-style engines); the reference
+face is kept from the previous step unless another face separates clearly
+better, so normals do not flip between nearly equal faces. Vertices are
+counter-clockwise; edge ``k`` joins vertex ``k`` to ``k + 1`` and its outward
+normal is stored as ``normals[k]``.
+"""
+
+import numpy as np
+from numba import njit
+
+# Feature ids pack (reference side, reference edge, incident edge, end) into one int.
+FEATURE_BASE = 1 << 16
+NO_REFERENCE = -1
+# A face replaces the previous step's reference face only if it separates better
+# by more than this fraction of the smaller body's bounding radius.
+REFERENCE_HYSTERESIS = 1e-3
+
+
+@njit(cache=True)
+def _max_separation(verts, normals, a0, na_count, b0, nb_count):
+    best = -np.inf
+    best_k = 0
+    for k in range(na_count):
+        ax = verts[a0 + k, 0]
+        ay = verts[a0 + k, 1]
+        nx = normals[a0 + k, 0]
+        ny = normals[a0 + k, 1]
+        sep = np.inf
+        for m in range(nb_count):
+            d = nx * (verts[b0 + m, 0] - ax) + ny * (verts[b0 + m, 1] - ay)
+            if d < sep:
+                sep = d
+        if sep > best:
+            best = sep
+            best_k = k
+    return best, best_k
+
+
+@njit(cache=True)
+def _edge_separation(verts, normals, a0, k, b0, nb_count):
+    ax = verts[a0 + k, 0]
+    ay = verts[a0 + k, 1]
+    nx = normals[a0 + k, 0]
+    ny = normals[a0 + k, 1]
+    sep = np.inf
+    for m in range(nb_count):
+        d = nx * (verts[b0 + m, 0] - ax) + ny * (verts[b0 + m, 1] - ay)
+        if d < sep:
+            sep = d
+    return sep
+
+
+@njit(cache=True)
+def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, prev_ref,
+                    pts, gap, feat, normal):
+    """Contact manifold of polygons A (body i) and B (body j).
+
+    ``verts``/``normals`` hold world-frame vertices and outward edge normals;
+    A occupies rows ``a0 .. a0 + na_count`` and B rows ``b0 .. b0 + nb_count``.
+    ``prev_ref`` is the previous step's reference face code (side * FEATURE_BASE
+    + edge, or NO_REFERENCE). Returns (count, reference face code).
+    """
+    sep_a, edge_a = _max_separation(verts, normals, a0, na_count, b0, nb_count)
+    if sep_a > alert:
+        return 0, NO_REFERENCE
+    sep_b, edge_b = _max_separation(verts, normals, b0, nb_count, a0, na_count)
+    if sep_b > alert:
+        return 0, NO_REFERENCE
+    hyst = REFERENCE_HYSTERESIS * scale
+    # Prefer A as reference unless B separates clearly better (tie-break bias).
+    if sep_b > sep_a + hyst:
+        side = 1
+        ref_edge = edge_b
+        best = sep_b
+    else:
+        side = 0
+        ref_edge = edge_a
+        best = sep_a
+    if prev_ref != NO_REFERENCE:
+        p_side = prev_ref // FEATURE_BASE
+        p_edge = prev_ref % FEATURE_BASE
+        if p_side == 0 and p_edge < na_count:
+            p_sep = _edge_separation(verts, normals, a0, p_edge, b0, nb_count)
+        elif p_side == 1 and p_edge < nb_count:
+            p_sep = _edge_separation(verts, normals, b0, p_edge, a0, na_count)
+        else:
+            p_sep = -np.inf
+        if p_sep >= best - hyst:
+            side = p_side
+            ref_edge = p_edge
+    if side == 0:
+        r0 = a0
+        r_count = na_count
+        i0 = b0
+        i_count = nb_count
+    else:
+        r0 = b0
+        r_count = nb_count
+        i0 = a0
+        i_count = na_count
+    ref_code = side * FEATURE_BASE + ref_edge
+    k2 = ref_edge + 1
+    if k2 == r_count:
+        k2 = 0
+    rx1 = verts[r0 + ref_edge, 0]
+    ry1 = verts[r0 + ref_edge, 1]
+    rx2 = verts[r0 + k2, 0]
+    ry2 = verts[r0 + k2, 1]
+    nx = normals[r0 + ref_edge, 0]
+    ny = normals[r0 + ref_edge, 1]
+    tx = -ny  # counter-clockwise edge direction: normal rotated by +90 degrees
+    ty = nx
+    # Incident edge: the most anti-parallel edge of the other polygon.
+    inc = 0
+    dmin = np.inf
+    for m in range(i_count):
+        d = nx * normals[i0 + m, 0] + ny * normals[i0 + m, 1]
+        if d < dmin:
+            dmin = d
+            inc = m
+    m2 = inc + 1
+    if m2 == i_count:
+        m2 = 0
+    px1 = verts[i0 + inc, 0]
+    py1 = verts[i0 + inc, 1]
+    px2 = verts[i0 + m2, 0]
+    py2 = verts[i0 + m2, 1]
+    # Clip the incident segment to the slab of the reference edge.
+    s_lo = tx * rx1 + ty * ry1
+    s_hi = tx * rx2 + ty * ry2
+    s1 = tx * px1 + ty * py1
+    s2 = tx * px2 + ty * py2
+    ds = s2 - s1
+    count = 0
+    sign = 1.0 if side == 0 else -1.0
+    normal[0] = sign * nx
+    normal[1] = sign * ny
+    base_feat = ((ref_code * FEATURE_BASE) + inc) * 2
+    for end in range(2):
+        if end == 0:
+            qx = px1
+            qy = py1
+            sq = s1
+        else:
+            qx = px2
+            qy = py2
+            sq = s2
+        if sq < s_lo:
+            if (end == 0 and s2 < s_lo) or (end == 1 and s1 < s_lo):
+                continue
+            u = (s_lo - s1) / ds
+            qx = px1 + u * (px2 - px1)
+            qy = py1 + u * (py2 - py1)
+        elif sq > s_hi:
+            if (end == 0 and s2 > s_hi) or (end == 1 and s1 > s_hi):
+                continue
+            u = (s_hi - s1) / ds
+            qx = px1 + u * (px2 - px1)
+            qy = py1 + u * (py2 - py1)
+        g = nx * (qx - rx1) + ny * (qy - ry1)
+        if g > alert:
+            continue
+        pts[count, 0] = qx - 0.5 * g * nx
+        pts[count, 1] = qy - 0.5 * g * ny
+        gap[count] = g
+        feat[count] = base_feat + end
+        count += 1
+    if count == 0:
+        # Incident edge entirely beside the reference edge (corner against corner):
+        # fall back to the deepest vertex of the incident polygon along the normal.
+        best_m = 0
+        dbest = np.inf
+        for m in range(i_count):
+            d = nx * (verts[i0 + m, 0] - rx1) + ny * (verts[i0 + m, 1] - ry1)
+            if d < dbest:
+                dbest = d
+                best_m = m
+        if dbest <= alert:
+            qx = verts[i0 + best_m, 0]
+            qy = verts[i0 + best_m, 1]
+            pts[0, 0] = qx - 0.5 * dbest * nx
+            pts[0, 1] = qy - 0.5 * dbest * ny
+            gap[0] = dbest
+            feat[0] = -(((ref_code * FEATURE_BASE) + best_m) + 1)
+            count = 1
+    return count, ref_code
+
+
+@njit(cache=True)
+def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, feat, normal):
+    """One contact point between polygon A and a disc (centre, radius).
+
+    The normal points from the polygon towards the disc; it is the direction
+    from the closest boundary point to the centre (continuous across the
+    face/vertex regions), or the face normal of least penetration when the
+    centre is inside the polygon.
+    """
+    best_sep = -np.inf
+    best_k = 0
+    for k in range(na_count):
+        s = normals[a0 + k, 0] * (cx - verts[a0 + k, 0]) + normals[a0 + k, 1] * (cy - verts[a0 + k, 1])
+        if s > best_sep:
+            best_sep = s
+            best_k = k
+    if best_sep - radius > alert:
+        return 0
+    if best_sep <= 0.0:
+        nx = normals[a0 + best_k, 0]
+        ny = normals[a0 + best_k, 1]
+        g = best_sep - radius
+    else:
+        # Closest point on the boundary.
+        dbest = np.inf
+        qx = 0.0
+        qy = 0.0
+        for k in range(na_count):
+            k2 = k + 1
+            if k2 == na_count:
+                k2 = 0
+            x1 = verts[a0 + k, 0]
+            y1 = verts[a0 + k, 1]
+            ex = verts[a0 + k2, 0] - x1
+            ey = verts[a0 + k2, 1] - y1
+            u = ((cx - x1) * ex + (cy - y1) * ey) / (ex * ex + ey * ey)
+            if u < 0.0:
+                u = 0.0
+            elif u > 1.0:
+                u = 1.0
+            px = x1 + u * ex
+            py = y1 + u * ey
+            d2 = (cx - px) ** 2 + (cy - py) ** 2
+            if d2 < dbest:
+                dbest = d2
+                qx = px
+                qy = py
+        dist = np.sqrt(dbest)
+        if dist - radius > alert:
+            return 0
+        if dist > 0.0:
+            nx = (cx - qx) / dist
+            ny = (cy - qy) / dist
+        else:
+            nx = normals[a0 + best_k, 0]
+            ny = normals[a0 + best_k, 1]
+        g = dist - radius
+    normal[0] = nx
+    normal[1] = ny
+    pts[0, 0] = cx - (radius + 0.5 * g) * nx
+    pts[0, 1] = cy - (radius + 0.5 * g) * ny
+    gap[0] = g
+    feat[0] = 0
+    return 1
+
+
+@njit(cache=True)
+def disc_disc(xi, yi, ri, xj, yj, rj, alert, pts, gap, feat, normal):
+    """One contact point between two discs; normal from i to j."""
+    dx = xj - xi
+    dy = yj - yi
+    dist = np.sqrt(dx * dx + dy * dy)
+    g = dist - ri - rj
+    if g > alert:
+        return 0
+    if dist > 0.0:
+        nx = dx / dist
+        ny = dy / dist
+    else:
+        nx = 1.0
+        ny = 0.0
+    normal[0] = nx
+    normal[1] = ny
+    pts[0, 0] = xi + (ri + 0.5 * g) * nx
+    pts[0, 1] = yi + (ri + 0.5 * g) * ny
+    gap[0] = g
+    feat[0] = 0
+    return 1

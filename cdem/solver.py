@@ -1,0 +1,353 @@
+"""The time loop: Moreau-Jean steps run in compiled chunks.
+
+One step (SPEC section 3), as implemented by :func:`run_chunk`::
+
+    q_m    = q_n + (1 - theta) h v_n                  predict            (predict)
+    world vertices and normals at q_m                                     (detect)
+    if a body moved more than skin / 2 since the last list: rebuild the
+        Verlet list of candidate pairs (cell list), carry the warm start over
+    narrow phase at q_m on every candidate pair -> contact rows with
+        gap, normal, lever arms, feature id, warm-start impulse, target
+    shuffle the rows (seeded) -> Gauss-Seidel order
+    v_free = v_n + h M^-1 F_ext                                           (solve)
+    v      = v_free + M^-1 H r_warm                   warm start
+    Gauss-Seidel sweeps until the relative impulse change < tol
+    Coulomb projection residual at the final velocities
+    q_{n+1} = q_m + theta h v_{n+1}                                       (update)
+    store impulses per pair feature, reactions per body
+
+Python sees the state only between chunks. The arrays are grouped in the
+named tuples built by :mod:`cdem.state`; this module does not know about
+polygons or discs beyond dispatching to :mod:`cdem.kernels.narrowphase`.
+"""
+
+import numpy as np
+from numba import njit
+
+from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
+from cdem.kernels.contact import (GAP, MU, NX, NY, PX, PY, RIN, RIT, RJN, RJT, RN, RT, TARGET,
+                                  coulomb_residual, delassus, gauss_seidel, warm_start)
+from cdem.kernels.narrowphase import (NO_REFERENCE, disc_disc, polygon_disc,
+                                      polygon_polygon)
+
+# Indices into the float parameter array.
+P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED = range(7)
+N_FLOAT_PARAMS = 7
+# Indices into the integer state array.
+S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED = range(6)
+N_INT_STATE = 6
+# Per-step statistics columns.
+(ST_ITER, ST_CHANGE, ST_RESIDUAL, ST_ROWS, ST_ACTIVE, ST_PAIRS, ST_REBUILT) = range(7)
+N_STATS = 7
+# run_chunk status codes.
+STATUS_OK = 0
+STATUS_PAIR_OVERFLOW = 1
+
+
+@njit(cache=True)
+def _rng_next(state):
+    """Next 31 random bits of a 64-bit LCG kept in ``state[S_RNG]`` (seeded order)."""
+    x = state[S_RNG] * 6364136223846793005 + 1442695040888963407  # wraps modulo 2^64
+    state[S_RNG] = x
+    return (x >> 33) & 0x7FFFFFFF
+
+
+@njit(cache=True)
+def predict(pos, ang, vel, h, theta, pos_m, ang_m):
+    c = (1.0 - theta) * h
+    for b in range(pos.shape[0]):
+        pos_m[b, 0] = pos[b, 0] + c * vel[b, 0]
+        pos_m[b, 1] = pos[b, 1] + c * vel[b, 1]
+        ang_m[b] = ang[b] + c * vel[b, 2]
+
+
+@njit(cache=True)
+def world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals):
+    for b in range(pos_m.shape[0]):
+        if kind[b] != KIND_POLYGON:
+            continue
+        c = np.cos(ang_m[b])
+        s = np.sin(ang_m[b])
+        for k in range(vstart[b], vstart[b] + vcount[b]):
+            x = verts[k, 0]
+            y = verts[k, 1]
+            wverts[k, 0] = pos_m[b, 0] + c * x - s * y
+            wverts[k, 1] = pos_m[b, 1] + s * x + c * y
+            nx = normals[k, 0]
+            ny = normals[k, 1]
+            wnormals[k, 0] = c * nx - s * ny
+            wnormals[k, 1] = s * nx + c * ny
+
+
+@njit(cache=True)
+def _carry_pairs(old_pairs, n_old, old_ref, old_npts, old_feat, old_r,
+                 pairs, n_new, n_bodies, pair_ref, pair_npts, pair_feat, pair_r):
+    """Copy the warm-start data of pairs that survive a rebuild (both lists sorted)."""
+    q = 0
+    for p in range(n_new):
+        key = pairs[p, 0] * n_bodies + pairs[p, 1]
+        while q < n_old and old_pairs[q, 0] * n_bodies + old_pairs[q, 1] < key:
+            q += 1
+        if q < n_old and old_pairs[q, 0] * n_bodies + old_pairs[q, 1] == key:
+            pair_ref[p] = old_ref[q]
+            pair_npts[p] = old_npts[q]
+            for s in range(2):
+                pair_feat[p, s] = old_feat[q, s]
+                pair_r[p, s, 0] = old_r[q, s, 0]
+                pair_r[p, s, 1] = old_r[q, s, 1]
+        else:
+            pair_ref[p] = NO_REFERENCE
+            pair_npts[p] = 0
+
+
+@njit(cache=True)
+def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
+           pos_m, ang_m):
+    """Broad and narrow phase at the predicted configuration; fills contact rows.
+
+    Returns STATUS_OK, or STATUS_PAIR_OVERFLOW (with ``istate[S_NEEDED]``)
+    before anything is changed when the pair arrays are too small.
+    """
+    (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
+     reaction) = bodies
+    verts, normals, wverts, wnormals = shapes
+    pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
+    cf, cb, c_pair, c_slot, c_feat = contacts
+    h = fparams[P_DT]
+    theta = fparams[P_THETA]
+    alert = fparams[P_ALERT]
+    skin = fparams[P_SKIN]
+    rec_rate = fparams[P_REC_RATE]
+    rec_speed = fparams[P_REC_SPEED]
+    n = pos.shape[0]
+    world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals)
+    n_pairs = istate[S_NPAIRS]
+    if n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, ref_pos, ref_ang, radius) > skin:
+        old_pairs = pairs[: max(n_pairs, 0)].copy()
+        old_ref = pair_ref[: max(n_pairs, 0)].copy()
+        old_npts = pair_npts[: max(n_pairs, 0)].copy()
+        old_feat = pair_feat[: max(n_pairs, 0)].copy()
+        old_r = pair_r[: max(n_pairs, 0)].copy()
+        got = build_pairs(pos_m, radius, is_large, is_fixed, kind, vstart, vcount, wverts,
+                          wnormals, alert + skin, pairs)
+        if got < 0:
+            istate[S_NEEDED] = -got
+            return STATUS_PAIR_OVERFLOW
+        _carry_pairs(old_pairs, old_pairs.shape[0], old_ref, old_npts, old_feat, old_r,
+                     pairs, got, n, pair_ref, pair_npts, pair_feat, pair_r)
+        n_pairs = got
+        istate[S_NPAIRS] = got
+        istate[S_REBUILDS] += 1
+        ref_pos[:, :] = pos_m
+        ref_ang[:] = ang_m
+    pts = np.empty((2, 2))
+    gap = np.empty(2)
+    feat = np.empty(2, np.int64)
+    normal = np.empty(2)
+    nc = 0
+    for p in range(n_pairs):
+        bi = pairs[p, 0]
+        bj = pairs[p, 1]
+        dx = pos_m[bj, 0] - pos_m[bi, 0]
+        dy = pos_m[bj, 1] - pos_m[bi, 1]
+        reach = radius[bi] + radius[bj] + alert
+        count = 0
+        if dx * dx + dy * dy > reach * reach:
+            pair_ref[p] = NO_REFERENCE
+        else:
+            ki = kind[bi]
+            kj = kind[bj]
+            if ki == KIND_POLYGON and kj == KIND_POLYGON:
+                scale = min(radius[bi], radius[bj])
+                count, ref = polygon_polygon(wverts, wnormals, vstart[bi], vcount[bi],
+                                             vstart[bj], vcount[bj], scale, alert,
+                                             pair_ref[p], pts, gap, feat, normal)
+                pair_ref[p] = ref
+            elif ki == KIND_POLYGON:
+                count = polygon_disc(wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0],
+                                     pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
+            elif kj == KIND_POLYGON:
+                count = polygon_disc(wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0],
+                                     pos_m[bi, 1], radius[bi], alert, pts, gap, feat, normal)
+                normal[0] = -normal[0]
+                normal[1] = -normal[1]
+            else:
+                count = disc_disc(pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0],
+                                  pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
+        mu = mu_table[material[bi], material[bj]]
+        e = e_table[material[bi], material[bj]]
+        nx = normal[0]
+        ny = normal[1]
+        kept = 0
+        for s in range(count):
+            g = gap[s]
+            if g > 0.0 and e > 0.0:
+                continue  # an elastic impact is resolved once the surfaces meet
+            rix = pts[s, 0] - pos_m[bi, 0]
+            riy = pts[s, 1] - pos_m[bi, 1]
+            rjx = pts[s, 0] - pos_m[bj, 0]
+            rjy = pts[s, 1] - pos_m[bj, 1]
+            row = nc
+            cf[row, NX] = nx
+            cf[row, NY] = ny
+            cf[row, RIN] = rix * ny - riy * nx
+            cf[row, RIT] = rix * nx + riy * ny  # r x t with t = (-n_y, n_x)
+            cf[row, RJN] = rjx * ny - rjy * nx
+            cf[row, RJT] = rjx * nx + rjy * ny
+            cf[row, MU] = mu
+            cf[row, GAP] = g
+            cf[row, PX] = pts[s, 0]
+            cf[row, PY] = pts[s, 1]
+            if g > 0.0:
+                target = -g / (theta * h)  # active only if it would close in the step
+            else:
+                target = 0.0
+                if e > 0.0:
+                    dvx = vel[bj, 0] - vel[bi, 0]
+                    dvy = vel[bj, 1] - vel[bi, 1]
+                    un_minus = (nx * dvx + ny * dvy + vel[bj, 2] * cf[row, RJN]
+                                - vel[bi, 2] * cf[row, RIN])
+                    if un_minus < 0.0:
+                        target = -e * un_minus
+                if rec_speed > 0.0:
+                    rec = min(rec_rate * (-g) / (theta * h), rec_speed)
+                    target = max(target, rec)
+            cf[row, TARGET] = target
+            # Warm start from the same feature in the previous step.
+            rn0 = 0.0
+            rt0 = 0.0
+            for q in range(pair_npts[p]):
+                if pair_feat[p, q] == feat[s]:
+                    rn0 = pair_r[p, q, 0]
+                    rt0 = pair_r[p, q, 1]
+            cf[row, RN] = rn0
+            cf[row, RT] = rt0 if mu > 0.0 else 0.0
+            cb[row, 0] = bi
+            cb[row, 1] = bj
+            c_pair[row] = p
+            c_slot[row] = kept
+            c_feat[row] = feat[s]
+            kept += 1
+            nc += 1
+        pair_npts[p] = 0  # refilled with this step's impulses after the solve
+    # Seeded Gauss-Seidel order: Fisher-Yates shuffle of the rows.
+    ncol = cf.shape[1]
+    for k in range(nc - 1, 0, -1):
+        m = _rng_next(istate) % (k + 1)
+        if m != k:
+            for c in range(ncol):
+                tmp = cf[k, c]
+                cf[k, c] = cf[m, c]
+                cf[m, c] = tmp
+            for c in range(2):
+                ti = cb[k, c]
+                cb[k, c] = cb[m, c]
+                cb[m, c] = ti
+            ti = c_pair[k]
+            c_pair[k] = c_pair[m]
+            c_pair[m] = ti
+            ti = c_slot[k]
+            c_slot[k] = c_slot[m]
+            c_slot[m] = ti
+            ti = c_feat[k]
+            c_feat[k] = c_feat[m]
+            c_feat[m] = ti
+    istate[S_NCONTACTS] = nc
+    return STATUS_OK
+
+
+@njit(cache=True)
+def solve(bodies, contacts, fparams, max_iter, istate, stats_row):
+    """Free velocity, warm start, Gauss-Seidel and the residual of one step."""
+    (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
+     reaction) = bodies
+    cf, cb, c_pair, c_slot, c_feat = contacts
+    h = fparams[P_DT]
+    nc = istate[S_NCONTACTS]
+    for b in range(vel.shape[0]):
+        for d in range(3):
+            vel[b, d] += h * acc[b, d]
+    delassus(cf, cb, nc, invm)
+    warm_start(cf, cb, nc, vel, invm)
+    iters, change = gauss_seidel(cf, cb, nc, vel, invm, fparams[P_TOL], max_iter)
+    stats_row[0] = iters
+    stats_row[1] = change
+    stats_row[2] = coulomb_residual(cf, cb, nc, vel)
+
+
+@njit(cache=True)
+def update(bodies, pairs_state, contacts, fparams, istate, pos_m, ang_m):
+    """New configuration, per-pair impulse memory and reactions."""
+    (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
+     reaction) = bodies
+    pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
+    cf, cb, c_pair, c_slot, c_feat = contacts
+    h = fparams[P_DT]
+    c = fparams[P_THETA] * h
+    for b in range(pos.shape[0]):
+        pos[b, 0] = pos_m[b, 0] + c * vel[b, 0]
+        pos[b, 1] = pos_m[b, 1] + c * vel[b, 1]
+        ang[b] = ang_m[b] + c * vel[b, 2]
+    reaction[:, :] = 0.0
+    active = 0
+    nc = istate[S_NCONTACTS]
+    for k in range(nc):
+        p = c_pair[k]
+        s = c_slot[k]
+        rn = cf[k, RN]
+        rt = cf[k, RT]
+        pair_feat[p, s] = c_feat[k]
+        pair_r[p, s, 0] = rn
+        pair_r[p, s, 1] = rt
+        if s + 1 > pair_npts[p]:
+            pair_npts[p] = s + 1
+        if rn > 0.0:
+            active += 1
+            nx = cf[k, NX]
+            ny = cf[k, NY]
+            fx = (rn * nx - rt * ny) / h
+            fy = (rn * ny + rt * nx) / h
+            i = cb[k, 0]
+            j = cb[k, 1]
+            reaction[j, 0] += fx
+            reaction[j, 1] += fy
+            reaction[j, 2] += (rn * cf[k, RJN] + rt * cf[k, RJT]) / h
+            reaction[i, 0] -= fx
+            reaction[i, 1] -= fy
+            reaction[i, 2] -= (rn * cf[k, RIN] + rt * cf[k, RIT]) / h
+    return active
+
+
+@njit(cache=True)
+def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams,
+              max_iter, istate, pos_m, ang_m, stats):
+    """Run up to ``n_steps`` steps; returns (steps done, status).
+
+    ``stats[s]`` receives the step's iterations, relative impulse change,
+    Coulomb residual, contact rows, active contacts, candidate pairs and
+    whether the pair list was rebuilt.
+    """
+    pos = bodies[0]
+    ang = bodies[1]
+    vel = bodies[2]
+    h = fparams[P_DT]
+    theta = fparams[P_THETA]
+    row = np.empty(3)
+    for s in range(n_steps):
+        predict(pos, ang, vel, h, theta, pos_m, ang_m)
+        rebuilds = istate[S_REBUILDS]
+        status = detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams,
+                        istate, pos_m, ang_m)
+        if status != STATUS_OK:
+            return s, status
+        solve(bodies, contacts, fparams, max_iter, istate, row)
+        active = update(bodies, pairs_state, contacts, fparams, istate, pos_m, ang_m)
+        istate[S_STEP] += 1
+        stats[s, ST_ITER] = row[0]
+        stats[s, ST_CHANGE] = row[1]
+        stats[s, ST_RESIDUAL] = row[2]
+        stats[s, ST_ROWS] = istate[S_NCONTACTS]
+        stats[s, ST_ACTIVE] = active
+        stats[s, ST_PAIRS] = istate[S_NPAIRS]
+        stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+    return n_steps, STATUS_OK
