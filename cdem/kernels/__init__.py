@@ -1,0 +1,1 @@
+"""@njit kernels only: geometry, detection, contact solve (and later bonds)."""
