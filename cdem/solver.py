@@ -8,7 +8,7 @@ One step (SPEC section 3), as implemented by :func:`run_chunk`::
         Verlet list of candidate pairs (cell list), carry the warm start over
     narrow phase at q_m on every candidate pair -> contact rows with
         gap, normal, lever arms, feature id, warm-start impulse, target
-    shuffle the rows (seeded) -> Gauss-Seidel order
+    shuffle the row blocks (seeded) -> Gauss-Seidel order
     v_free = v_n + h M^-1 F_ext                                           (solve)
     v      = v_free + M^-1 H r_warm                   warm start
     Gauss-Seidel sweeps until the relative impulse change < tol
@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
-from cdem.kernels.contact import (GAP, MU, NX, NY, PX, PY, RIN, RIT, RJN, RJT, RN, RT, TARGET,
+from cdem.kernels.contact import (GAP, GS_BLOCK, MU, NX, NY, PX, PY, RIN, RIT, RJN, RJT, RN, RT, TARGET,
                                   coulomb_residual, delassus, gauss_seidel, warm_start)
 from cdem.kernels.narrowphase import (NO_REFERENCE, disc_disc, polygon_disc,
                                       polygon_polygon)
@@ -112,7 +112,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
      reaction) = bodies
     verts, normals, wverts, wnormals = shapes
     pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
-    cf, cb, c_pair, c_slot, c_feat = contacts
+    cf, cb, c_pair, c_slot, c_feat, c_order = contacts
     h = fparams[P_DT]
     theta = fparams[P_THETA]
     alert = fparams[P_ALERT]
@@ -131,6 +131,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
         got = build_pairs(pos_m, radius, is_large, is_fixed, kind, vstart, vcount, wverts,
                           wnormals, alert + skin, pairs)
         if got < 0:
+            pairs[: old_pairs.shape[0]] = old_pairs  # the failed build wrote over them
             istate[S_NEEDED] = -got
             return STATUS_PAIR_OVERFLOW
         _carry_pairs(old_pairs, old_pairs.shape[0], old_ref, old_npts, old_feat, old_r,
@@ -230,30 +231,25 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
             kept += 1
             nc += 1
         pair_npts[p] = 0  # refilled with this step's impulses after the solve
-    # Seeded Gauss-Seidel order: Fisher-Yates shuffle of the rows.
-    ncol = cf.shape[1]
-    for k in range(nc - 1, 0, -1):
-        m = _rng_next(istate) % (k + 1)
-        if m != k:
-            for c in range(ncol):
-                tmp = cf[k, c]
-                cf[k, c] = cf[m, c]
-                cf[m, c] = tmp
-            for c in range(2):
-                ti = cb[k, c]
-                cb[k, c] = cb[m, c]
-                cb[m, c] = ti
-            ti = c_pair[k]
-            c_pair[k] = c_pair[m]
-            c_pair[m] = ti
-            ti = c_slot[k]
-            c_slot[k] = c_slot[m]
-            c_slot[m] = ti
-            ti = c_feat[k]
-            c_feat[k] = c_feat[m]
-            c_feat[m] = ti
+    # Seeded Gauss-Seidel order: Fisher-Yates shuffle of the row blocks.
+    n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
+    for b in range(n_blocks):
+        c_order[b] = b
+    for b in range(n_blocks - 1, 0, -1):
+        m = _rng_next(istate) % (b + 1)
+        tmp = c_order[b]
+        c_order[b] = c_order[m]
+        c_order[m] = tmp
     istate[S_NCONTACTS] = nc
     return STATUS_OK
+
+
+@njit(cache=True)
+def free_velocity(vel, acc, h):
+    """v_free = v_n + h M^-1 F_ext (``acc`` is zero on prescribed degrees of freedom)."""
+    for b in range(vel.shape[0]):
+        for d in range(3):
+            vel[b, d] += h * acc[b, d]
 
 
 @njit(cache=True)
@@ -261,15 +257,12 @@ def solve(bodies, contacts, fparams, max_iter, istate, stats_row):
     """Free velocity, warm start, Gauss-Seidel and the residual of one step."""
     (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
      reaction) = bodies
-    cf, cb, c_pair, c_slot, c_feat = contacts
-    h = fparams[P_DT]
+    cf, cb, c_pair, c_slot, c_feat, c_order = contacts
     nc = istate[S_NCONTACTS]
-    for b in range(vel.shape[0]):
-        for d in range(3):
-            vel[b, d] += h * acc[b, d]
+    free_velocity(vel, acc, fparams[P_DT])
     delassus(cf, cb, nc, invm)
     warm_start(cf, cb, nc, vel, invm)
-    iters, change = gauss_seidel(cf, cb, nc, vel, invm, fparams[P_TOL], max_iter)
+    iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams[P_TOL], max_iter)
     stats_row[0] = iters
     stats_row[1] = change
     stats_row[2] = coulomb_residual(cf, cb, nc, vel)
@@ -281,7 +274,7 @@ def update(bodies, pairs_state, contacts, fparams, istate, pos_m, ang_m):
     (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
      reaction) = bodies
     pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
-    cf, cb, c_pair, c_slot, c_feat = contacts
+    cf, cb, c_pair, c_slot, c_feat, c_order = contacts
     h = fparams[P_DT]
     c = fparams[P_THETA] * h
     for b in range(pos.shape[0]):

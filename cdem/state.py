@@ -25,13 +25,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdem.kernels.contact import N_CONTACT_FIELDS
+from cdem.kernels.contact import GS_BLOCK, N_CONTACT_FIELDS
 
 BODY_FIELDS = ("pos", "ang", "vel", "invm", "acc", "radius", "kind", "vstart", "vcount",
                "material", "is_large", "is_fixed", "reaction")
 SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals")
 PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang")
-CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat")
+CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat", "c_order")
 
 # Relative tolerance on the convexity and area checks of a polygon.
 GEOMETRY_RTOL = 1e-12
@@ -105,4 +105,4 @@ def empty_contacts(capacity: int) -> tuple:
     """Contact-row arrays for ``capacity`` contact points."""
     return (np.zeros((capacity, N_CONTACT_FIELDS)), np.zeros((capacity, 2), np.int64),
             np.zeros(capacity, np.int64), np.zeros(capacity, np.int64),
-            np.zeros(capacity, np.int64))
+            np.zeros(capacity, np.int64), np.zeros(capacity // GS_BLOCK + 1, np.int64))

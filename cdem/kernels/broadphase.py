@@ -41,16 +41,31 @@ def _circle_polygon_separation(verts, normals, v0, count, cx, cy, r):
     return best - r
 
 
+@njit(cache=True, inline="always")
+def _pair_separation(b, c, pos, radius, is_large, kind, vstart, vcount, wverts, wnormals):
+    """Bounding-circle separation of two bodies (exact for a large polygon)."""
+    if is_large[b] and kind[b] == KIND_POLYGON and not is_large[c]:
+        return _circle_polygon_separation(wverts, wnormals, vstart[b], vcount[b], pos[c, 0],
+                                          pos[c, 1], radius[c])
+    if is_large[c] and kind[c] == KIND_POLYGON and not is_large[b]:
+        return _circle_polygon_separation(wverts, wnormals, vstart[c], vcount[c], pos[b, 0],
+                                          pos[b, 1], radius[b])
+    dx = pos[c, 0] - pos[b, 0]
+    dy = pos[c, 1] - pos[b, 1]
+    return np.sqrt(dx * dx + dy * dy) - radius[b] - radius[c]
+
+
 @njit(cache=True)
 def build_pairs(pos, radius, is_large, is_fixed, kind, vstart, vcount, wverts, wnormals,
                 cutoff, pairs):
     """Fill ``pairs[:, 0:2]`` (i < j) with the bodies closer than ``cutoff``.
 
     Bounding circles (``radius`` = circumradius) are tested for grain pairs;
-    large polygons use the separation of each grain's bounding circle from the
-    polygon. Pairs of two fixed bodies are skipped. Returns the number of
-    pairs, or minus the number needed when ``pairs`` is too small (nothing
-    else is changed then). Pairs are sorted by ``i * n + j``.
+    a large polygon uses the separation of each grain's bounding circle from
+    the polygon itself. Pairs of two fixed bodies are skipped. Pairs come out
+    sorted by ``(i, j)`` because bodies are visited in index order. Returns
+    the number of pairs, or minus the number needed when ``pairs`` is too
+    small (the pairs written are then meaningless).
     """
     n = pos.shape[0]
     cap = pairs.shape[0]
@@ -70,17 +85,17 @@ def build_pairs(pos, radius, is_large, is_fixed, kind, vstart, vcount, wverts, w
         else:
             small[n_small] = b
             n_small += 1
-            if radius[b] > rmax:
-                rmax = radius[b]
+            rmax = max(rmax, radius[b])
             xmin = min(xmin, pos[b, 0])
             xmax = max(xmax, pos[b, 0])
             ymin = min(ymin, pos[b, 1])
             ymax = max(ymax, pos[b, 1])
-    count = 0
-    keys = np.empty(0, np.int64)
-    found_i = np.empty(max(cap, 16), np.int64)
-    found_j = np.empty(max(cap, 16), np.int64)
-    needed = 0
+    nx = 1
+    ny = 1
+    cs = 1.0
+    cell_of = np.zeros(n, np.int64)
+    start = np.zeros(2, np.int64)
+    members = np.empty(max(n_small, 1), np.int64)
     if n_small > 0:
         cs = 2.0 * rmax + cutoff
         nx = int((xmax - xmin) / cs) + 1
@@ -90,90 +105,68 @@ def build_pairs(pos, radius, is_large, is_fixed, kind, vstart, vcount, wverts, w
             nx = int((xmax - xmin) / cs) + 1
             ny = int((ymax - ymin) / cs) + 1
         n_cells = nx * ny
-        cell_of = np.empty(n_small, np.int64)
         start = np.zeros(n_cells + 1, np.int64)
         for s in range(n_small):
             b = small[s]
-            cx = int((pos[b, 0] - xmin) / cs)
-            cy = int((pos[b, 1] - ymin) / cs)
-            c = cy * nx + cx
-            cell_of[s] = c
+            c = int((pos[b, 1] - ymin) / cs) * nx + int((pos[b, 0] - xmin) / cs)
+            cell_of[b] = c
             start[c + 1] += 1
         for c in range(n_cells):
             start[c + 1] += start[c]
         fill = start[:-1].copy()
-        members = np.empty(n_small, np.int64)
-        for s in range(n_small):
-            c = cell_of[s]
+        for s in range(n_small):  # members of a cell in increasing body index
+            c = cell_of[small[s]]
             members[fill[c]] = small[s]
             fill[c] += 1
-        for s in range(n_small):
-            bi = small[s]
-            c = cell_of[s]
+    buf = np.empty(max(n, 16), np.int64)
+    count = 0
+    for bi in range(n):
+        nb = 0
+        if is_large[bi]:
+            for s in range(n_small):
+                bj = small[s]
+                if bj > bi and not (is_fixed[bi] and is_fixed[bj]):
+                    if _pair_separation(bi, bj, pos, radius, is_large, kind, vstart, vcount,
+                                        wverts, wnormals) < cutoff:
+                        buf[nb] = bj
+                        nb += 1
+        else:
+            c = cell_of[bi]
             cx = c % nx
             cy = c // nx
-            for oy in range(-1, 2):
-                yy = cy + oy
-                if yy < 0 or yy >= ny:
-                    continue
-                for ox in range(-1, 2):
-                    xx = cx + ox
-                    if xx < 0 or xx >= nx:
-                        continue
+            for yy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                for xx in range(max(cx - 1, 0), min(cx + 2, nx)):
                     cc = yy * nx + xx
                     for m in range(start[cc], start[cc + 1]):
                         bj = members[m]
-                        if bj <= bi:
-                            continue
-                        if is_fixed[bi] and is_fixed[bj]:
+                        if bj <= bi or (is_fixed[bi] and is_fixed[bj]):
                             continue
                         dx = pos[bj, 0] - pos[bi, 0]
                         dy = pos[bj, 1] - pos[bi, 1]
                         reach = radius[bi] + radius[bj] + cutoff
                         if dx * dx + dy * dy < reach * reach:
-                            if needed < found_i.shape[0]:
-                                found_i[needed] = bi
-                                found_j[needed] = bj
-                            needed += 1
-    for a in range(n_large):
-        bl = large[a]
-        for s in range(n_small):
-            bs = small[s]
-            if is_fixed[bl] and is_fixed[bs]:
-                continue
-            if kind[bl] == KIND_POLYGON:
-                sep = _circle_polygon_separation(wverts, wnormals, vstart[bl], vcount[bl],
-                                                 pos[bs, 0], pos[bs, 1], radius[bs])
-            else:
-                dx = pos[bs, 0] - pos[bl, 0]
-                dy = pos[bs, 1] - pos[bl, 1]
-                sep = np.sqrt(dx * dx + dy * dy) - radius[bl] - radius[bs]
-            if sep < cutoff:
-                if needed < found_i.shape[0]:
-                    found_i[needed] = min(bl, bs)
-                    found_j[needed] = max(bl, bs)
-                needed += 1
-        for a2 in range(a + 1, n_large):
-            bm = large[a2]
-            if is_fixed[bl] and is_fixed[bm]:
-                continue
-            dx = pos[bm, 0] - pos[bl, 0]
-            dy = pos[bm, 1] - pos[bl, 1]
-            reach = radius[bl] + radius[bm] + cutoff
-            if dx * dx + dy * dy < reach * reach:
-                if needed < found_i.shape[0]:
-                    found_i[needed] = min(bl, bm)
-                    found_j[needed] = max(bl, bm)
-                needed += 1
-    if needed > cap:
-        return -needed
-    count = needed
-    keys = np.empty(count, np.int64)
-    for p in range(count):
-        keys[p] = found_i[p] * n + found_j[p]
-    order = np.argsort(keys)
-    for p in range(count):
-        q = order[p]
-        pairs[p, 0] = found_i[q]
-        pairs[p, 1] = found_j[q]
+                            buf[nb] = bj
+                            nb += 1
+        for a in range(n_large):
+            bj = large[a]
+            if bj > bi and not (is_fixed[bi] and is_fixed[bj]):
+                if _pair_separation(bi, bj, pos, radius, is_large, kind, vstart, vcount,
+                                    wverts, wnormals) < cutoff:
+                    buf[nb] = bj
+                    nb += 1
+        # Insertion sort of this body's few partners keeps the list sorted by (i, j).
+        for u in range(1, nb):
+            v = buf[u]
+            w = u - 1
+            while w >= 0 and buf[w] > v:
+                buf[w + 1] = buf[w]
+                w -= 1
+            buf[w + 1] = v
+        for u in range(nb):
+            if count < cap:
+                pairs[count, 0] = bi
+                pairs[count, 1] = buf[u]
+            count += 1
+    if count > cap:
+        return -count
     return count

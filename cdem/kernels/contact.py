@@ -25,39 +25,48 @@ per-degree-of-freedom inverse masses ``invm[n, 3]`` (0 for prescribed ones).
 import numpy as np
 from numba import njit
 
-NX, NY, RIN, RIT, RJN, RJT, WNN, WNT, WTT, MU, TARGET, RN, RT, GAP, PX, PY = range(16)
-N_CONTACT_FIELDS = 16
+# Hot columns first (read every sweep), then the inverses of the local solve, then
+# the geometry kept for output.
+(NX, NY, RIN, RIT, RJN, RJT, WNN, WNT, WTT, MU, TARGET, RN, RT,
+ IWNN, I11, I12, I22, ISP, ISM, GAP, PX, PY) = range(22)
+N_CONTACT_FIELDS = 22
+# W is treated as singular below this relative determinant (e.g. a body free to
+# rotate only, touched through its centre).
+SINGULAR_DET = 1e-12
+# Gauss-Seidel visits the rows in blocks of this many consecutive rows, the blocks
+# in a seeded random order: random enough to avoid a sweep-direction bias, local
+# enough that the bodies of a block stay in cache.
+GS_BLOCK = 16
 
 
 @njit(cache=True, inline="always")
-def local_coulomb_solve(qn, qt, wnn, wnt, wtt, mu):
+def local_coulomb_solve(qn, qt, wnt, wtt, mu, iwnn, i11, i12, i22, isp, ism):
     """Exact solution of ``u = W r + q``, ``u_n >= 0 _|_ r_n >= 0``, Coulomb.
 
     ``q`` is the local velocity without this contact's impulse, shifted by the
-    target (``q_n = u_free_n - target``). Returns ``(r_n, r_t)``.
+    target (``q_n = u_free_n - target``). ``iwnn = 1 / W_nn``, ``i11, i12, i22``
+    the entries of ``W^-1``, ``isp, ism = 1 / (W_nn +- mu W_nt)`` (all 0 where
+    undefined). Returns ``(r_n, r_t)``.
     """
     if qn >= 0.0:
         return 0.0, 0.0
     if mu == 0.0:
-        return -qn / wnn, 0.0
-    det = wnn * wtt - wnt * wnt
-    rn = (-qn * wtt + qt * wnt) / det
-    rt = (-qt * wnn + qn * wnt) / det
+        return -qn * iwnn, 0.0
+    # Sticking: W r = -q.
+    rn = -(i11 * qn + i12 * qt)
+    rt = -(i12 * qn + i22 * qt)
     if rn > 0.0 and abs(rt) <= mu * rn:
         return rn, rt
     # Sliding: r_t = s mu r_n, the slip u_t must not have the sign of s.
     s = 1.0 if rt > 0.0 else -1.0
     for _ in range(2):
-        denom = wnn + s * mu * wnt
-        if denom > 0.0:
-            rn = -qn / denom
-            ut = (wnt + s * mu * wtt) * rn + qt
-            if rn >= 0.0 and s * ut <= 0.0:
-                return rn, s * mu * rn
+        rn = -qn * (isp if s > 0.0 else ism)
+        ut = (wnt + s * mu * wtt) * rn + qt
+        if rn > 0.0 and s * ut <= 0.0:
+            return rn, s * mu * rn
         s = -s
-    # Unreachable for a positive definite W; keep a feasible impulse.
-    rn = -qn / wnn
-    return rn, 0.0
+    # Only reached for a singular W: the frictionless impulse is feasible.
+    return -qn * iwnn, 0.0
 
 
 @njit(cache=True)
@@ -82,6 +91,24 @@ def delassus(cf, cb, nc, invm):
         cf[k, WNT] = (mx * nx * tx + my * ny * ty + mri * cf[k, RIN] * cf[k, RIT]
                       + mrj * cf[k, RJN] * cf[k, RJT])
         cf[k, WTT] = mx * tx * tx + my * ty * ty + mri * cf[k, RIT] ** 2 + mrj * cf[k, RJT] ** 2
+        wnn = cf[k, WNN]
+        wnt = cf[k, WNT]
+        wtt = cf[k, WTT]
+        mu = cf[k, MU]
+        cf[k, IWNN] = 1.0 / wnn if wnn > 0.0 else 0.0
+        det = wnn * wtt - wnt * wnt
+        if det > SINGULAR_DET * wnn * wtt:
+            cf[k, I11] = wtt / det
+            cf[k, I12] = -wnt / det
+            cf[k, I22] = wnn / det
+        else:
+            cf[k, I11] = 0.0
+            cf[k, I12] = 0.0
+            cf[k, I22] = 0.0
+        sp = wnn + mu * wnt
+        sm = wnn - mu * wnt
+        cf[k, ISP] = 1.0 / sp if sp > 0.0 else 0.0
+        cf[k, ISM] = 1.0 / sm if sm > 0.0 else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -115,45 +142,51 @@ def warm_start(cf, cb, nc, vel, invm):
 
 
 @njit(cache=True)
-def gauss_seidel(cf, cb, nc, vel, invm, tol, max_iter):
+def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter):
     """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
 
-    Convergence (LMGC90's quadratic norm): ``sqrt(sum |dr|^2 / sum |r|^2)``
-    over one sweep. ``vel`` must hold the free velocity plus the effect of
-    the impulses in ``cf``; it is updated in place. Returns (sweeps, change).
+    Rows are visited in blocks of ``GS_BLOCK``, block ``block_order[b]`` at
+    position ``b``. Convergence (LMGC90's quadratic norm):
+    ``sqrt(sum |dr|^2 / sum |r|^2)`` over one sweep. ``vel`` must hold the free
+    velocity plus the effect of the impulses in ``cf``; it is updated in place.
+    Returns (sweeps, change).
     """
     change = 0.0
     it = 0
+    n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
     while it < max_iter:
         it += 1
         sum_dr2 = 0.0
         sum_r2 = 0.0
-        for k in range(nc):
-            i = cb[k, 0]
-            j = cb[k, 1]
-            nx = cf[k, NX]
-            ny = cf[k, NY]
-            rin = cf[k, RIN]
-            rit = cf[k, RIT]
-            rjn = cf[k, RJN]
-            rjt = cf[k, RJT]
-            wnn = cf[k, WNN]
-            wnt = cf[k, WNT]
-            wtt = cf[k, WTT]
-            rn0 = cf[k, RN]
-            rt0 = cf[k, RT]
-            un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
-            qn = un - wnn * rn0 - wnt * rt0 - cf[k, TARGET]
-            qt = ut - wnt * rn0 - wtt * rt0
-            rn, rt = local_coulomb_solve(qn, qt, wnn, wnt, wtt, cf[k, MU])
-            drn = rn - rn0
-            drt = rt - rt0
-            if drn != 0.0 or drt != 0.0:
+        for b in range(n_blocks):
+            first = block_order[b] * GS_BLOCK
+            for k in range(first, min(first + GS_BLOCK, nc)):
+                i = cb[k, 0]
+                j = cb[k, 1]
+                nx = cf[k, NX]
+                ny = cf[k, NY]
+                rin = cf[k, RIN]
+                rit = cf[k, RIT]
+                rjn = cf[k, RJN]
+                rjt = cf[k, RJT]
+                wnn = cf[k, WNN]
+                wnt = cf[k, WNT]
+                wtt = cf[k, WTT]
+                rn0 = cf[k, RN]
+                rt0 = cf[k, RT]
+                un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
+                qn = un - wnn * rn0 - wnt * rt0 - cf[k, TARGET]
+                qt = ut - wnt * rn0 - wtt * rt0
+                rn, rt = local_coulomb_solve(qn, qt, wnt, wtt, cf[k, MU], cf[k, IWNN],
+                                             cf[k, I11], cf[k, I12], cf[k, I22], cf[k, ISP],
+                                             cf[k, ISM])
+                drn = rn - rn0
+                drt = rt - rt0
                 _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
                 cf[k, RN] = rn
                 cf[k, RT] = rt
-            sum_dr2 += drn * drn + drt * drt
-            sum_r2 += rn * rn + rt * rt
+                sum_dr2 += drn * drn + drt * drt
+                sum_r2 += rn * rn + rt * rt
         if sum_r2 > 0.0:
             change = np.sqrt(sum_dr2 / sum_r2)
         else:
@@ -170,7 +203,7 @@ def coulomb_residual(cf, cb, nc, vel):
     Per contact, the natural map of the Coulomb complementarity with De
     Saxce's modified velocity ``u~ = (u_n - target + mu |u_t|, u_t)``:
     ``res = |r - P_K(r - rho u~)|`` with ``rho = 1 / W_nn`` and ``K`` the
-    friction cone. Returns ``sqrt(sum res^2) / sqrt(sum |r|^2)`` (0 when no
+    friction cone (``rho = 0`` for a contact no body can move along). Returns ``sqrt(sum res^2) / sqrt(sum |r|^2)`` (0 when no
     impulse), so solvers compare on the same footing.
     """
     sum_res2 = 0.0
@@ -183,7 +216,7 @@ def coulomb_residual(cf, cb, nc, vel):
         mu = cf[k, MU]
         rn = cf[k, RN]
         rt = cf[k, RT]
-        rho = 1.0 / cf[k, WNN]
+        rho = cf[k, IWNN]
         zn = rn - rho * (un - cf[k, TARGET] + mu * abs(ut))
         zt = rt - rho * ut
         # Projection on the 2D cone |z_t| <= mu z_n.

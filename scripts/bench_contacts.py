@@ -1,0 +1,186 @@
+"""Contact-engine benchmark on the scene of the LMGC90 reference figures.
+
+Scene: N regular pentagons (area-equivalent diameters uniform in [0.5, 1.5],
+random orientations, density 2600, gravity 9.81) settled in a four-wall box of
+width sqrt(sum(pi R_c^2) / 0.8) (R_c the circumradius); left and bottom walls
+fixed, right and top walls moving inward at 0.05; friction 0.3 between grains,
+0.5 at the walls; alert distance 0.1 of the smallest circumradius; theta 0.5;
+dt 5e-4; Gauss-Seidel relative tolerance 1e-4 and 1e-3.
+
+Each step is run kernel by kernel so detection (prediction, Verlet list,
+narrow phase, row build) and solver (free velocity, warm start, Gauss-Seidel,
+residual) are timed apart. Printed per step, median and mean over the measured
+steps: wall time, detection, solver, contact rows, iterations, ns per contact
+update (solver time / (rows x sweeps)) and the Coulomb projection residual
+reached (solver-independent, SPEC section 4).
+
+LMGC90 on this scene (one core): N = 1000, tol 1e-4: 95 ms median per step,
+2650 contacts, 390 iterations; N = 5000, tol 1e-4: 484 ms, 13 500 contacts,
+450 iterations; N = 5000, tol 1e-3: 205 ms, 79 iterations; about 105 ns per
+contact per iteration and 40 ms of detection per step at N = 5000.
+
+Usage: python scripts/bench_contacts.py [--n 1000 5000 20000] [--steps 300]
+Settled samples are cached in scripts/.cache (delete to re-settle).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from cdem import Scene, solver  # noqa: E402
+from cdem.kernels.contact import coulomb_residual, delassus, gauss_seidel, warm_start  # noqa: E402
+from cdem.state import box, regular_polygon  # noqa: E402
+
+DENSITY = 2600.0
+GRAVITY = 9.81
+WALL_SPEED = 0.05
+DT = 5e-4
+PENTAGON_AREA_PER_RC2 = 2.5 * math.sin(2 * math.pi / 5)  # area = this * R_c^2
+LMGC90 = {  # (N, tol): (median ms per step, contacts, iterations)
+    (1000, 1e-4): (95.0, 2650, 390),
+    (5000, 1e-4): (484.0, 13500, 450),
+    (5000, 1e-3): (205.0, 13500, 79),
+}
+CACHE = Path(__file__).resolve().parent / ".cache"
+
+
+def grain_shapes(n, rng):
+    diam = rng.uniform(0.5, 1.5, n)
+    rc = np.sqrt(math.pi * diam**2 / 4.0 / PENTAGON_AREA_PER_RC2)
+    return rc, rng.uniform(0.0, 2 * math.pi, n)
+
+
+def build_scene(n, tol, positions=None, angles=None, seed=0, dt=DT, settle=False):
+    rng = np.random.default_rng(seed)
+    rc, orient = grain_shapes(n, rng)
+    width = math.sqrt(np.sum(math.pi * rc**2) / 0.8)
+    thick = 2.0
+    scene = Scene(dt=dt, gravity=(0.0, -GRAVITY), theta=0.5, tol=tol, max_iter=10_000,
+                  alert_distance=0.1 * rc.min(), seed=seed)
+    scene.set_friction("grain", "grain", 0.3)
+    scene.set_friction("grain", "wall", 0.5)
+    if positions is None:
+        cell = 2.0 * rc.max() * 1.05
+        per_row = int(width // cell)
+        xs = (np.arange(n) % per_row + 0.5) * cell + rng.uniform(-0.02, 0.02, n) * cell
+        ys = (np.arange(n) // per_row + 0.5) * cell
+        positions = np.column_stack((xs, ys))
+        angles = orient
+    top = positions[:, 1].max() + rc.max() + 0.05 if not settle else 3.0 * positions[:, 1].max()
+    walls = {
+        "bottom": scene.add_polygon(box(width + 2 * thick, thick), position=(width / 2, -thick / 2),
+                                    material="wall", driven=True),
+        "left": scene.add_polygon(box(thick, 3 * top + 2 * thick), position=(-thick / 2, top),
+                                  material="wall", driven=True),
+        "right": scene.add_polygon(box(thick, 3 * top + 2 * thick),
+                                   position=(width + thick / 2, top), material="wall",
+                                   driven=True),
+        "top": scene.add_polygon(box(width + 2 * thick, thick), position=(width / 2, top + thick / 2),
+                                 material="wall", driven=True),
+    }
+    for k in range(n):
+        scene.add_polygon(regular_polygon(5, rc[k]), position=positions[k], angle=angles[k],
+                          density=DENSITY, material="grain")
+    return scene, walls, width
+
+
+def settled_sample(n, seed=0):
+    """Positions and angles after deposition under gravity (cached on disk)."""
+    CACHE.mkdir(exist_ok=True)
+    path = CACHE / f"settled_pentagons_n{n}_seed{seed}.npz"
+    if path.exists():
+        data = np.load(path)
+        return data["positions"], data["angles"]
+    scene, walls, width = build_scene(n, tol=1e-2, seed=seed, dt=2e-3, settle=True)
+    t0 = time.perf_counter()
+    for chunk in range(200):
+        scene.step(100)
+        ke = scene.kinetic_energy() / n
+        if chunk % 10 == 0:
+            print(f"  settling N={n}: {scene.n_steps} steps, KE/grain {ke:.3e}, "
+                  f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        if scene.n_steps >= 2000 and ke < 1e-4:
+            break
+    grains = np.arange(4, 4 + n)
+    np.savez(path, positions=scene.positions[grains], angles=scene.angles[grains])
+    return scene.positions[grains], scene.angles[grains]
+
+
+def timed_steps(scene, n_steps):
+    """Run ``n_steps`` kernel by kernel; returns per-step timings and counters."""
+    scene.step(0)
+    a = scene._arrays
+    bodies, shapes, pairs, contacts = a["bodies"], a["shapes"], a["pairs"], a["contacts"]
+    fp, ist = a["fparams"], a["istate"]
+    h, theta = fp[solver.P_DT], fp[solver.P_THETA]
+    rec = np.zeros((n_steps, 8))
+    for s in range(n_steps):
+        t0 = time.perf_counter()
+        solver.predict(bodies[0], bodies[1], bodies[2], h, theta, a["pos_m"], a["ang_m"])
+        status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
+                               a["pos_m"], a["ang_m"])
+        if status != solver.STATUS_OK:
+            scene._grow(int(ist[solver.S_NEEDED]))
+            pairs, contacts = a["pairs"], a["contacts"]
+            status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
+                                   a["pos_m"], a["ang_m"])
+        t1 = time.perf_counter()
+        nc = ist[solver.S_NCONTACTS]
+        solver.free_velocity(bodies[2], bodies[4], h)
+        delassus(contacts[0], contacts[1], nc, bodies[3])
+        warm_start(contacts[0], contacts[1], nc, bodies[2], bodies[3])
+        tg = time.perf_counter()
+        iters, _ = gauss_seidel(contacts[0], contacts[1], nc, contacts[5], bodies[2], bodies[3],
+                                fp[solver.P_TOL], scene.max_iter)
+        tg2 = time.perf_counter()
+        residual = coulomb_residual(contacts[0], contacts[1], nc, bodies[2])
+        t2 = time.perf_counter()
+        solver.update(bodies, pairs, contacts, fp, ist, a["pos_m"], a["ang_m"])
+        t3 = time.perf_counter()
+        rec[s] = (t3 - t0, t1 - t0, t2 - t1, nc, iters, residual, ist[solver.S_NPAIRS],
+                  tg2 - tg)
+    return rec
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[1000, 5000, 20000])
+    ap.add_argument("--tol", type=float, nargs="+", default=[1e-4, 1e-3])
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--warmup", type=int, default=50)
+    args = ap.parse_args(argv)
+    print("| N | tol | step median ms | step mean ms | detect median ms | solve median ms "
+          "| rows | pairs | iterations (mean) | ns / contact update (sweep) "
+          "| ns / contact update (whole solve) | residual (median) | LMGC90 ms | speed-up |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for n in args.n:
+        positions, angles = settled_sample(n)
+        for tol in args.tol:
+            scene, walls, _ = build_scene(n, tol, positions, angles)
+            scene.set_velocity(walls["right"], (-WALL_SPEED, 0.0))
+            scene.set_velocity(walls["top"], (0.0, -WALL_SPEED))
+            scene.step(args.warmup)
+            rec = timed_steps(scene, args.steps)
+            wall, det, sol, rows, iters, res, npairs, sweep = rec.T
+            ns = np.median(sweep / np.maximum(rows * iters, 1)) * 1e9
+            ns_all = np.median(sol / np.maximum(rows * iters, 1)) * 1e9
+            ref = LMGC90.get((n, tol))
+            speed = f"{ref[0] / (np.median(wall) * 1e3):.1f}x" if ref else "-"
+            print(f"| {n} | {tol:g} | {np.median(wall) * 1e3:.2f} | {wall.mean() * 1e3:.2f} | "
+                  f"{np.median(det) * 1e3:.2f} | {np.median(sol) * 1e3:.2f} | "
+                  f"{np.median(rows):.0f} | {np.median(npairs):.0f} | {iters.mean():.0f} | "
+                  f"{ns:.1f} | {ns_all:.1f} | {np.median(res):.2e} | {ref[0] if ref else '-'} | {speed} |",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
