@@ -17,7 +17,7 @@ Example::
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -160,6 +160,18 @@ class Scene:
         self._restitution[(min(a, b), max(a, b))] = e
         self._refresh_tables()
 
+    def friction(self, material_a: str, material_b: str) -> float:
+        """Coulomb coefficient between two known materials."""
+        a = self._material_id(material_a, create=False)
+        b = self._material_id(material_b, create=False)
+        return self._friction.get((min(a, b), max(a, b)), 0.0)
+
+    def restitution(self, material_a: str, material_b: str) -> float:
+        """Normal restitution between two known materials."""
+        a = self._material_id(material_a, create=False)
+        b = self._material_id(material_b, create=False)
+        return self._restitution.get((min(a, b), max(a, b)), 0.0)
+
     def _add_body(self, kind, shape, area, polar, position, angle, velocity, omega, density,
                   material, driven):
         density = _positive("density", density)
@@ -249,7 +261,7 @@ class Scene:
         if self._arrays is None:
             return
         pos, ang, vel = self._arrays["bodies"][:3]
-        for b in range(len(self._kind)):
+        for b in range(pos.shape[0]):
             self._pos[b] = pos[b].copy()
             self._ang[b] = float(ang[b])
             self._vel[b] = vel[b].copy()
@@ -303,12 +315,10 @@ class Scene:
         is_fixed = ~np.any(invm > 0, axis=1)
         is_large = radius > LARGE_BODY_FACTOR * np.median(radius)
         free = ~is_fixed
-        area_radius = np.sqrt(mass / np.pi)  # only the mean diameter scale matters here
-        if np.any(free):
-            eq_diam = 2.0 * np.mean([math.sqrt(self._area(b) / math.pi) for b in np.flatnonzero(free)])
-        else:
-            eq_diam = 2.0 * float(np.mean(area_radius))
-        self.alert_distance = self._alert if self._alert is not None else DEFAULT_ALERT_FACTOR * eq_diam
+        counted = np.flatnonzero(free) if np.any(free) else np.arange(n)
+        eq_diam = 2.0 * float(np.mean([math.sqrt(self._area(b) / math.pi) for b in counted]))
+        self.alert_distance = (self._alert if self._alert is not None
+                               else DEFAULT_ALERT_FACTOR * eq_diam)
         skin = self._skin if self._skin is not None else DEFAULT_SKIN_FACTOR * eq_diam
         self.skin = skin
         bodies = (np.array(self._pos).reshape(n, 2), np.array(self._ang, dtype=float),
@@ -350,7 +360,7 @@ class Scene:
         old = a["pairs"]
         new = empty_pairs(cap, n)
         n_old = max(int(a["istate"][solver.S_NPAIRS]), 0)
-        for field, (src, dst) in enumerate(zip(old, new)):
+        for field, (src, dst) in enumerate(zip(old, new, strict=True)):
             if field < 5:
                 dst[:n_old] = src[:n_old]
             else:
@@ -360,7 +370,7 @@ class Scene:
 
     # ---------------------------------------------------------------- running
 
-    def step(self, n_steps: int = 1, callback: Callable[["Scene"], None] | None = None) -> None:
+    def step(self, n_steps: int = 1, callback: Callable[[Scene], None] | None = None) -> None:
         """Advance ``n_steps`` time steps, in compiled chunks of ``steps_per_chunk``.
 
         ``callback(scene)`` runs after every chunk. Per-step solver statistics

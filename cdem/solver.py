@@ -25,10 +25,27 @@ import numpy as np
 from numba import njit
 
 from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
-from cdem.kernels.contact import (GAP, GS_BLOCK, MU, NX, NY, PX, PY, RIN, RIT, RJN, RJT, RN, RT, TARGET,
-                                  coulomb_residual, delassus, gauss_seidel, warm_start)
-from cdem.kernels.narrowphase import (NO_REFERENCE, disc_disc, polygon_disc,
-                                      polygon_polygon)
+from cdem.kernels.contact import (
+    GAP,
+    GS_BLOCK,
+    MU,
+    NX,
+    NY,
+    PX,
+    PY,
+    RIN,
+    RIT,
+    RJN,
+    RJT,
+    RN,
+    RT,
+    TARGET,
+    coulomb_residual,
+    delassus,
+    gauss_seidel,
+    warm_start,
+)
+from cdem.kernels.narrowphase import NO_REFERENCE, disc_disc, polygon_disc, polygon_polygon
 
 # Indices into the float parameter array.
 P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED = range(7)

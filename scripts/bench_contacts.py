@@ -84,8 +84,9 @@ def build_scene(n, tol, positions=None, angles=None, seed=0, dt=DT, settle=False
         "right": scene.add_polygon(box(thick, 3 * top + 2 * thick),
                                    position=(width + thick / 2, top), material="wall",
                                    driven=True),
-        "top": scene.add_polygon(box(width + 2 * thick, thick), position=(width / 2, top + thick / 2),
-                                 material="wall", driven=True),
+        "top": scene.add_polygon(box(width + 2 * thick, thick),
+                                 position=(width / 2, top + thick / 2), material="wall",
+                                 driven=True),
     }
     for k in range(n):
         scene.add_polygon(regular_polygon(5, rc[k]), position=positions[k], angle=angles[k],
@@ -178,7 +179,8 @@ def main(argv=None):
             print(f"| {n} | {tol:g} | {np.median(wall) * 1e3:.2f} | {wall.mean() * 1e3:.2f} | "
                   f"{np.median(det) * 1e3:.2f} | {np.median(sol) * 1e3:.2f} | "
                   f"{np.median(rows):.0f} | {np.median(npairs):.0f} | {iters.mean():.0f} | "
-                  f"{ns:.1f} | {ns_all:.1f} | {np.median(res):.2e} | {ref[0] if ref else '-'} | {speed} |",
+                  f"{ns:.1f} | {ns_all:.1f} | {np.median(res):.2e} | "
+                  f"{ref[0] if ref else '-'} | {speed} |",
                   flush=True)
 
 

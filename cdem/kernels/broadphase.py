@@ -35,7 +35,8 @@ def max_displacement(pos, ang, ref_pos, ref_ang, radius):
 def _circle_polygon_separation(verts, normals, v0, count, cx, cy, r):
     best = -np.inf
     for k in range(count):
-        s = normals[v0 + k, 0] * (cx - verts[v0 + k, 0]) + normals[v0 + k, 1] * (cy - verts[v0 + k, 1])
+        s = (normals[v0 + k, 0] * (cx - verts[v0 + k, 0])
+             + normals[v0 + k, 1] * (cy - verts[v0 + k, 1]))
         if s > best:
             best = s
     return best - r

@@ -203,8 +203,9 @@ def coulomb_residual(cf, cb, nc, vel):
     Per contact, the natural map of the Coulomb complementarity with De
     Saxce's modified velocity ``u~ = (u_n - target + mu |u_t|, u_t)``:
     ``res = |r - P_K(r - rho u~)|`` with ``rho = 1 / W_nn`` and ``K`` the
-    friction cone (``rho = 0`` for a contact no body can move along). Returns ``sqrt(sum res^2) / sqrt(sum |r|^2)`` (0 when no
-    impulse), so solvers compare on the same footing.
+    friction cone (``rho = 0`` for a contact no body can move along).
+    Returns ``sqrt(sum res^2) / sqrt(sum |r|^2)`` (0 when no impulse), so
+    solvers compare on the same footing.
     """
     sum_res2 = 0.0
     sum_r2 = 0.0

@@ -63,6 +63,27 @@ def _edge_separation(verts, normals, a0, k, b0, nb_count):
 
 
 @njit(cache=True)
+def _vertex_edge_distance(verts, a0, na_count, b0, nb_count):
+    """Smallest distance from a vertex of B to an edge of A (slow, exact path)."""
+    best = np.inf
+    for k in range(na_count):
+        k2 = k + 1 if k + 1 < na_count else 0
+        x1 = verts[a0 + k, 0]
+        y1 = verts[a0 + k, 1]
+        ex = verts[a0 + k2, 0] - x1
+        ey = verts[a0 + k2, 1] - y1
+        inv = 1.0 / (ex * ex + ey * ey)
+        for m in range(nb_count):
+            px = verts[b0 + m, 0] - x1
+            py = verts[b0 + m, 1] - y1
+            u = min(max((px * ex + py * ey) * inv, 0.0), 1.0)
+            d2 = (px - u * ex) ** 2 + (py - u * ey) ** 2
+            if d2 < best:
+                best = d2
+    return np.sqrt(best)
+
+
+@njit(cache=True)
 def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, prev_ref,
                     pts, gap, feat, normal):
     """Contact manifold of polygons A (body i) and B (body j).
@@ -177,6 +198,16 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
         gap[count] = g
         feat[count] = base_feat + end
         count += 1
+    if count > 0 and best > 0.0:
+        # Separated: where the clipped points lie beyond a corner, their gap along the
+        # face normal exceeds the true distance; report the true distance instead.
+        true = min(_vertex_edge_distance(verts, a0, na_count, b0, nb_count),
+                   _vertex_edge_distance(verts, b0, nb_count, a0, na_count))
+        low = 0
+        if count == 2 and gap[1] < gap[0]:
+            low = 1
+        if gap[low] > true:
+            gap[low] = true
     if count == 0:
         # Incident edge entirely beside the reference edge (corner against corner):
         # fall back to the deepest vertex of the incident polygon along the normal.
@@ -210,7 +241,8 @@ def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, 
     best_sep = -np.inf
     best_k = 0
     for k in range(na_count):
-        s = normals[a0 + k, 0] * (cx - verts[a0 + k, 0]) + normals[a0 + k, 1] * (cy - verts[a0 + k, 1])
+        s = (normals[a0 + k, 0] * (cx - verts[a0 + k, 0])
+             + normals[a0 + k, 1] * (cy - verts[a0 + k, 1]))
         if s > best_sep:
             best_sep = s
             best_k = k
