@@ -199,15 +199,16 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
         feat[count] = base_feat + end
         count += 1
     if count > 0 and best > 0.0:
-        # Separated: where the clipped points lie beyond a corner, their gap along the
-        # face normal exceeds the true distance; report the true distance instead.
-        true = min(_vertex_edge_distance(verts, a0, na_count, b0, nb_count),
-                   _vertex_edge_distance(verts, b0, nb_count, a0, na_count))
         low = 0
         if count == 2 and gap[1] < gap[0]:
             low = 1
-        if gap[low] > true:
-            gap[low] = true
+        if gap[low] > best + REFERENCE_HYSTERESIS * hyst:
+            # Separated corners: the deepest vertex was clipped away, so the clipped
+            # gap exceeds the true distance; report the true distance instead.
+            true = min(_vertex_edge_distance(verts, a0, na_count, b0, nb_count),
+                       _vertex_edge_distance(verts, b0, nb_count, a0, na_count))
+            if gap[low] > true:
+                gap[low] = true
     if count == 0:
         # Incident edge entirely beside the reference edge (corner against corner):
         # fall back to the deepest vertex of the incident polygon along the normal.
