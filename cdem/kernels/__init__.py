@@ -1,1 +1,49 @@
-"""@njit kernels only: geometry, detection, contact solve (and later bonds)."""
+"""@njit kernels only: geometry, detection, contact solve (and later bonds).
+
+Numba's on-disk cache (``cache=True``) checks only the source file of each
+cached function, not the modules whose constants and callees were compiled
+into it: after a change to ``contact.py`` alone, a cached ``solver.detect``
+would keep the old column layout. So the first import of this package hashes
+every kernel source file and, when the hash differs from the one stored beside
+the cache, drops the cached kernels of the package before anything compiles.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_PACKAGE = Path(__file__).resolve().parent.parent  # the cdem/ folder
+_KERNEL_SOURCES = ("kernels/*.py", "solver.py")
+_STAMP = _PACKAGE / "__pycache__" / "numba-kernels.sha256"
+
+
+def _sources_hash() -> str:
+    digest = hashlib.sha256()
+    for pattern in _KERNEL_SOURCES:
+        for path in sorted(_PACKAGE.glob(pattern)):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _drop_stale_cache() -> None:
+    try:
+        current = _sources_hash()
+        if _STAMP.exists() and _STAMP.read_text() == current:
+            return
+        for cached in list(_PACKAGE.rglob("*.nbi")) + list(_PACKAGE.rglob("*.nbc")):
+            try:
+                cached.unlink()
+            except FileNotFoundError:
+                pass  # another process dropped it first
+        _STAMP.parent.mkdir(exist_ok=True)
+        tmp = _STAMP.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(current)
+        tmp.replace(_STAMP)
+    except OSError:
+        pass  # read-only install: Numba then falls back to compiling in memory
+
+
+_drop_stale_cache()
