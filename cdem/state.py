@@ -101,8 +101,16 @@ def empty_pairs(capacity: int, n_bodies: int) -> tuple:
             np.zeros((capacity, 2, 2)), np.zeros((n_bodies, 2)), np.zeros(n_bodies))
 
 
+def aligned_zeros(shape, alignment=64) -> np.ndarray:
+    """Zeroed float64 array whose data starts on an ``alignment``-byte boundary."""
+    count = int(np.prod(shape))
+    raw = np.zeros(count + alignment // 8)
+    offset = (-raw.ctypes.data % alignment) // 8
+    return raw[offset:offset + count].reshape(shape)
+
+
 def empty_contacts(capacity: int) -> tuple:
-    """Contact-row arrays for ``capacity`` contact points."""
-    return (np.zeros((capacity, N_CONTACT_FIELDS)), np.zeros((capacity, 2), np.int64),
+    """Contact-row arrays for ``capacity`` contact points (rows cache-line aligned)."""
+    return (aligned_zeros((capacity, N_CONTACT_FIELDS)), np.zeros((capacity, 2), np.int64),
             np.zeros(capacity, np.int64), np.zeros(capacity, np.int64),
             np.zeros(capacity, np.int64), np.zeros(capacity // GS_BLOCK + 1, np.int64))

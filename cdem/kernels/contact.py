@@ -25,11 +25,11 @@ per-degree-of-freedom inverse masses ``invm[n, 3]`` (0 for prescribed ones).
 import numpy as np
 from numba import njit
 
-# Hot columns first (read every sweep), then the inverses of the local solve, then
-# the geometry kept for output.
-(NX, NY, RIN, RIT, RJN, RJT, WNN, WNT, WTT, MU, TARGET, RN, RT,
- IWNN, I11, I12, I22, ISP, ISM, GAP, PX, PY) = range(22)
-N_CONTACT_FIELDS = 22
+# The 16 columns every sweep reads come first (two cache lines of a 64-byte aligned
+# row); the sliding branch's extra data and the output geometry follow.
+(NX, NY, RIN, RIT, RJN, RJT, WNN, WNT, MU, TARGET, RN, RT, IWNN, I11, I12, I22,
+ WTT, ISP, ISM, GAP, PX, PY) = range(22)
+N_CONTACT_FIELDS = 24  # padded to three cache lines
 # W is treated as singular below this relative determinant (e.g. a body free to
 # rotate only, touched through its centre).
 SINGULAR_DET = 1e-12
@@ -40,33 +40,44 @@ GS_BLOCK = 16
 
 
 @njit(cache=True, inline="always")
-def local_coulomb_solve(qn, qt, wnt, wtt, mu, iwnn, i11, i12, i22, isp, ism):
-    """Exact solution of ``u = W r + q``, ``u_n >= 0 _|_ r_n >= 0``, Coulomb.
+def local_coulomb_solve(cf, k, an, at):
+    """Exact local solve of row ``k``: ``u_n >= 0 _|_ r_n >= 0`` and Coulomb.
 
-    ``q`` is the local velocity without this contact's impulse, shifted by the
-    target (``q_n = u_free_n - target``). ``iwnn = 1 / W_nn``, ``i11, i12, i22``
-    the entries of ``W^-1``, ``isp, ism = 1 / (W_nn +- mu W_nt)`` (all 0 where
-    undefined). Returns ``(r_n, r_t)``.
+    ``an = u_n - target`` and ``at = u_t`` are the row's current local velocity
+    (with its current impulse ``r0 = (cf[k, RN], cf[k, RT])`` included); the new
+    impulse ``r`` makes ``u + W (r - r0)`` satisfy the law. With
+    ``q = a - W r0`` the velocity without this row: separation if ``q_n >= 0``;
+    sticking ``r = r0 - W^-1 a`` if inside the cone; else sliding
+    ``r_t = s mu r_n``, ``r_n = -q_n / (W_nn + s mu W_nt)`` for the sign ``s``
+    whose slip ``u_t`` does not have the sign of ``s``. Uses the precomputed
+    ``IWNN = 1 / W_nn``, ``W^-1`` (``I11, I12, I22``) and ``ISP, ISM =
+    1 / (W_nn +- mu W_nt)`` (0 where undefined). Returns ``(r_n, r_t)``.
     """
+    rn0 = cf[k, RN]
+    rt0 = cf[k, RT]
+    wnt = cf[k, WNT]
+    qn = an - cf[k, WNN] * rn0 - wnt * rt0
     if qn >= 0.0:
         return 0.0, 0.0
+    mu = cf[k, MU]
     if mu == 0.0:
-        return -qn * iwnn, 0.0
-    # Sticking: W r = -q.
-    rn = -(i11 * qn + i12 * qt)
-    rt = -(i12 * qn + i22 * qt)
+        return -qn * cf[k, IWNN], 0.0
+    i12 = cf[k, I12]
+    rn = rn0 - (cf[k, I11] * an + i12 * at)
+    rt = rt0 - (i12 * an + cf[k, I22] * at)
     if rn > 0.0 and abs(rt) <= mu * rn:
         return rn, rt
-    # Sliding: r_t = s mu r_n, the slip u_t must not have the sign of s.
+    wtt = cf[k, WTT]
+    qt = at - wnt * rn0 - wtt * rt0
     s = 1.0 if rt > 0.0 else -1.0
     for _ in range(2):
-        rn = -qn * (isp if s > 0.0 else ism)
+        rn = -qn * (cf[k, ISP] if s > 0.0 else cf[k, ISM])
         ut = (wnt + s * mu * wtt) * rn + qt
         if rn > 0.0 and s * ut <= 0.0:
             return rn, s * mu * rn
         s = -s
     # Only reached for a singular W: the frictionless impulse is feasible.
-    return -qn * iwnn, 0.0
+    return -qn * cf[k, IWNN], 0.0
 
 
 @njit(cache=True)
@@ -91,6 +102,13 @@ def delassus(cf, cb, nc, invm):
         cf[k, WNT] = (mx * nx * tx + my * ny * ty + mri * cf[k, RIN] * cf[k, RIT]
                       + mrj * cf[k, RJN] * cf[k, RJT])
         cf[k, WTT] = mx * tx * tx + my * ty * ty + mri * cf[k, RIT] ** 2 + mrj * cf[k, RJT] ** 2
+    delassus_inverses(cf, nc)
+
+
+@njit(cache=True)
+def delassus_inverses(cf, nc):
+    """``1 / W_nn``, ``W^-1`` and ``1 / (W_nn +- mu W_nt)`` of every row (0 if undefined)."""
+    for k in range(nc):
         wnn = cf[k, WNN]
         wnt = cf[k, WNT]
         wtt = cf[k, WTT]
@@ -169,17 +187,10 @@ def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter):
                 rit = cf[k, RIT]
                 rjn = cf[k, RJN]
                 rjt = cf[k, RJT]
-                wnn = cf[k, WNN]
-                wnt = cf[k, WNT]
-                wtt = cf[k, WTT]
                 rn0 = cf[k, RN]
                 rt0 = cf[k, RT]
                 un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
-                qn = un - wnn * rn0 - wnt * rt0 - cf[k, TARGET]
-                qt = ut - wnt * rn0 - wtt * rt0
-                rn, rt = local_coulomb_solve(qn, qt, wnt, wtt, cf[k, MU], cf[k, IWNN],
-                                             cf[k, I11], cf[k, I12], cf[k, I22], cf[k, ISP],
-                                             cf[k, ISM])
+                rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
                 drn = rn - rn0
                 drt = rt - rt0
                 _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)

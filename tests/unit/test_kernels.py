@@ -7,7 +7,8 @@ import pytest
 
 from cdem import Scene
 from cdem.kernels.broadphase import build_pairs
-from cdem.kernels.contact import local_coulomb_solve
+from cdem.kernels.contact import (MU, N_CONTACT_FIELDS, RN, RT, WNN, WNT, WTT,
+                                  delassus_inverses, local_coulomb_solve)
 from cdem.kernels.narrowphase import NO_REFERENCE, polygon_polygon
 from cdem.state import box, edge_normals, regular_polygon
 
@@ -122,11 +123,14 @@ def test_local_solve_satisfies_signorini_and_coulomb(seed):
         w = a @ a.T + 0.05 * np.eye(2)
         qn, qt = rng.normal(size=2)
         mu = rng.choice([0.0, 0.1, 0.5, 1.5])
-        det = w[0, 0] * w[1, 1] - w[0, 1] ** 2
-        sp, sm = w[0, 0] + mu * w[0, 1], w[0, 0] - mu * w[0, 1]
-        rn, rt = local_coulomb_solve(qn, qt, w[0, 1], w[1, 1], mu, 1.0 / w[0, 0],
-                                     w[1, 1] / det, -w[0, 1] / det, w[0, 0] / det,
-                                     1.0 / sp if sp > 0 else 0.0, 1.0 / sm if sm > 0 else 0.0)
+        row = np.zeros((1, N_CONTACT_FIELDS))
+        row[0, [WNN, WNT, WTT, MU]] = w[0, 0], w[0, 1], w[1, 1], mu
+        delassus_inverses(row, 1)
+        # Start from a random current impulse r0: the local velocity a = q + W r0.
+        r0 = np.abs(rng.normal(size=2))
+        row[0, RN], row[0, RT] = r0
+        a = np.array([qn, qt]) + w @ r0
+        rn, rt = local_coulomb_solve(row, 0, a[0], a[1])
         if mu == 0.0:
             assert rt == 0.0
             assert rn == pytest.approx(max(0.0, -qn / w[0, 0]), rel=1e-12, abs=1e-15)
