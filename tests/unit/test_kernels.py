@@ -7,8 +7,17 @@ import pytest
 
 from cdem import Scene
 from cdem.kernels.broadphase import build_pairs
-from cdem.kernels.contact import (MU, N_CONTACT_FIELDS, RN, RT, WNN, WNT, WTT,
-                                  delassus_inverses, local_coulomb_solve)
+from cdem.kernels.contact import (
+    MU,
+    N_CONTACT_FIELDS,
+    RN,
+    RT,
+    WNN,
+    WNT,
+    WTT,
+    delassus_inverses,
+    local_coulomb_solve,
+)
 from cdem.kernels.narrowphase import NO_REFERENCE, polygon_polygon
 from cdem.state import box, edge_normals, regular_polygon
 
