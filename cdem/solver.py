@@ -225,8 +225,9 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
                     dvy = vel[bj, 1] - vel[bi, 1]
                     un_minus = (nx * dvx + ny * dvy + vel[bj, 2] * cf[row, RJN]
                                 - vel[bi, 2] * cf[row, RIN])
-                    if un_minus < 0.0:
-                        target = -e * un_minus
+                    # Newton's law u_n+ + e u_n- >= 0 whatever the sign of u_n- (a
+                    # separating contact closed by a neighbour must not gain energy).
+                    target = -e * un_minus
                 if rec_speed > 0.0:
                     rec = min(rec_rate * (-g) / (theta * h), rec_speed)
                     target = max(target, rec)

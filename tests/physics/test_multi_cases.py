@@ -155,10 +155,6 @@ def test_elastic_gas_momentum():
     _assert_rows([r for r in rows if "KE" not in r.quantity])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "engine bug: Newton target 0 (not -e u-) for touching contacts separating before the "
-    "step; a neighbour's impact then closes them with r u- / 2 > 0 of new energy "
-    "(see the case 9 docstring)"))
 @pytest.mark.parametrize("walls", [True, False])
 def test_elastic_gas_dense_energy(walls):
     """Dense gas (pitch 1.25, many multi-body impacts, the packing's mixing phase):
@@ -167,8 +163,6 @@ def test_elastic_gas_dense_energy(walls):
     _assert_rows([r for r in rows if "KE" in r.quantity])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "engine bug: Newton target 0 (not -e u-) at the separating contact B-C, KE +10.8 %"))
 def test_newton_law_three_discs():
     """Three discs in a line, e = 1: A overlaps and approaches B, B overlaps C but moves
     away from it. Newton's law ``u+ >= -e u-`` at both active contacts (SPEC section 4)
