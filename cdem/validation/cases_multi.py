@@ -674,8 +674,9 @@ def elastic_gas(n_side=15, spacing=2.0, radius=0.5, speed=1.0, h=1e-2, tol=1e-6,
     ``|KE_end - KE_0|`` with ``sum_n B_n`` (both over ``KE_0``), computed from
     the contacts of every step. The note gives the drift per impact (active
     contact rows summed over steps) and the number of contacts that took an
-    impulse although they were separating before the step (``u- > 0``), each
-    adding ``r u- / 2 > 0`` under the engine's law (target 0 there).
+    impulse although they were separating before the step (``u- > 0``): under
+    Newton's law their target is ``-e u-``, so they add no energy either (a
+    target of 0 there would add ``r u- / 2 > 0`` each: the bug this row caught).
 
     Reference, momentum (``walls=False``): every impulse acts with opposite
     signs on the two bodies, so linear momentum is conserved to round-off; the
