@@ -22,9 +22,12 @@ from collections.abc import Callable
 import numpy as np
 
 from cdem import solver
+from cdem.kernels import cohesion as coh
 from cdem.kernels.broadphase import KIND_DISC, KIND_POLYGON
+from cdem.kernels.cohesion import MODE_OBJECTIVE, MODE_PAPER, N_BOND_FIELDS
 from cdem.kernels.contact import GAP, NX, NY, PX, PY, RN, RT
-from cdem.state import edge_normals, empty_contacts, empty_pairs, polygon_properties
+from cdem.state import (bond_arrays, edge_normals, empty_contacts, empty_pairs,
+                        polygon_properties)
 
 # Default alert distance and Verlet skin, in mean equivalent diameters of the free bodies.
 DEFAULT_ALERT_FACTOR = 0.05
@@ -33,7 +36,10 @@ DEFAULT_SKIN_FACTOR = 0.1
 LARGE_BODY_FACTOR = 4.0
 # Initial pair capacity per body; grown on overflow.
 PAIRS_PER_BODY = 4
-STAT_NAMES = ("iterations", "change", "residual", "rows", "active", "pairs", "rebuilt")
+STAT_NAMES = ("iterations", "change", "residual", "rows", "active", "pairs", "rebuilt",
+              "broken")
+BOND_MODES = ("objective", "paper")
+DAMPING_TREATMENTS = ("auto", "explicit", "implicit")
 
 
 def _finite_vector(name, value, size):
@@ -53,6 +59,66 @@ def _finite_scalar(name, value):
     if not math.isfinite(x):
         raise ValueError(f"{name}: must be finite (got {value!r})")
     return x
+
+
+def bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts) -> dict:
+    """Check the cohesion parameters; ``ValueError`` naming the first bad one."""
+    out = {"R_over_r": _finite_scalar("R_over_r", R_over_r), "E": _positive("E", E),
+           "nu": _finite_scalar("nu", nu), "sigma_r": _positive("sigma_r", sigma_r),
+           "damping_ratio": _finite_scalar("damping_ratio", damping_ratio)}
+    if out["R_over_r"] < 0.0:
+        raise ValueError(f"R_over_r: must be >= 0 (got {R_over_r!r})")
+    if not -1.0 < out["nu"] < 0.5:
+        raise ValueError(f"nu: must be in (-1, 0.5) (got {nu!r})")
+    if out["damping_ratio"] < 0.0:
+        raise ValueError(f"damping_ratio: must be >= 0 (got {damping_ratio!r})")
+    out["sigma_r_t"] = (out["sigma_r"] / (2.0 * (1.0 + out["nu"])) if sigma_r_t is None
+                        else _positive("sigma_r_t", sigma_r_t))
+    if int(n_pts) != n_pts or not 1 <= n_pts <= 2:
+        raise ValueError(f"n_pts: must be 1 or 2 in 2D (got {n_pts!r})")
+    out["n_pts"] = int(n_pts)
+    return out
+
+
+def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r,
+              damping_ratio, sigma_r_t, n_pts):
+    """Interaction rows (``n_pts`` per pair, pair-major) for pairs at (xi, thi), (xj, thj).
+
+    ``xi, xj (p, 2)`` centres, ``ri, rj (p,)`` equivalent radii, ``m_eff (p,)``
+    the pairs' reduced masses, ``section (p,)`` per interaction or ``None`` for
+    ``2 R / n_pts``. SPEC section 5 gives every formula used.
+    """
+    d = xj - xi
+    l0 = np.linalg.norm(d, axis=1)
+    if np.any(l0 <= 0.0):
+        raise ValueError("body_j: bonded bodies must have distinct centres")
+    n0 = d / l0[:, None]
+    t0 = np.column_stack((-n0[:, 1], n0[:, 0]))
+    big_r = R_over_r * np.minimum(ri, rj)
+    offsets = np.array([0.0]) if n_pts == 1 else np.array([1.0, -1.0])
+    s_int = 2.0 * big_r / n_pts if section is None else section
+    kn = E * s_int / l0
+    kt = kn / (2.0 * (1.0 + nu))
+    p = len(l0)
+    rows = np.zeros((p * n_pts, N_BOND_FIELDS))
+    for m, s in enumerate(offsets):
+        world = s * big_r[:, None] * t0  # the same offset on both bodies
+        r = rows[m::n_pts]
+        ci, si, cj, sj = np.cos(thi), np.sin(thi), np.cos(thj), np.sin(thj)
+        r[:, coh.AIX] = ci * world[:, 0] + si * world[:, 1]   # R(-theta_i) world
+        r[:, coh.AIY] = -si * world[:, 0] + ci * world[:, 1]
+        r[:, coh.AJX] = cj * world[:, 0] + sj * world[:, 1]
+        r[:, coh.AJY] = -sj * world[:, 0] + cj * world[:, 1]
+        r[:, coh.N0X], r[:, coh.N0Y] = n0[:, 0], n0[:, 1]
+        r[:, coh.NXC], r[:, coh.NYC] = n0[:, 0], n0[:, 1]
+        r[:, coh.TH0I], r[:, coh.TH0J] = thi, thj
+        r[:, coh.L0] = l0
+        r[:, coh.KN], r[:, coh.KT] = kn, kt
+        r[:, coh.CN] = damping_ratio * 2.0 * np.sqrt(kn * m_eff)
+        r[:, coh.CT] = damping_ratio * 2.0 * np.sqrt(kt * m_eff)
+        r[:, coh.DN_MAX] = l0 * sigma_r / E
+        r[:, coh.DT_MAX] = 2.0 * (1.0 + nu) * l0 * sigma_r_t / E
+    return rows
 
 
 def _positive(name, value):
@@ -78,7 +144,8 @@ class Scene:
 
     def __init__(self, dt=1e-3, gravity=(0.0, 0.0), theta=0.5, tol=1e-6, max_iter=10_000, *,
                  alert_distance=None, skin=None, recovery_speed=0.0, recovery_rate=0.2,
-                 seed=0, steps_per_chunk=1000):
+                 seed=0, steps_per_chunk=1000, bond_displacement="objective",
+                 bond_damping="auto"):
         self.dt = _positive("dt", dt)
         self.gravity = _finite_vector("gravity", gravity, 2)
         theta = _finite_scalar("theta", theta)
@@ -103,6 +170,15 @@ class Scene:
         if int(steps_per_chunk) != steps_per_chunk or steps_per_chunk < 1:
             raise ValueError(f"steps_per_chunk: must be an integer >= 1 (got {steps_per_chunk!r})")
         self.steps_per_chunk = int(steps_per_chunk)
+        if bond_displacement not in BOND_MODES:
+            raise ValueError(f"bond_displacement: must be one of {', '.join(BOND_MODES)} "
+                             f"(got {bond_displacement!r})")
+        self.bond_displacement = bond_displacement
+        if bond_damping not in DAMPING_TREATMENTS:
+            raise ValueError(f"bond_damping: must be one of {', '.join(DAMPING_TREATMENTS)} "
+                             f"(got {bond_damping!r})")
+        self.bond_damping = bond_damping
+        self.bond_damping_used = None  # "explicit" or "implicit" once compiled with bonds
         self.time = 0.0
         self.n_steps = 0
         self._materials: dict[str, int] = {}
@@ -119,6 +195,10 @@ class Scene:
         self._pos: list[np.ndarray] = []
         self._ang: list[float] = []
         self._vel: list[np.ndarray] = []
+        self._bond_ij = np.zeros((0, 2), np.int64)   # cohesive interactions, until compiled
+        self._bond_rows = np.zeros((0, N_BOND_FIELDS))
+        self._bond_state = np.zeros(0, np.int64)
+        self._bond_events = np.zeros((0, 3))
         self._arrays = None  # compiled state (tuples of the kernels), None when stale
         self.step_stats = np.zeros((0, len(STAT_NAMES)))
 
@@ -248,7 +328,7 @@ class Scene:
         t = _finite_scalar("torque", torque)
         self._force[b] = np.array([f[0], f[1], t])
         if self._arrays is not None:
-            self._refresh_acceleration()
+            self._refresh_external_force()
 
     # -------------------------------------------------------------- compiling
 
@@ -265,6 +345,14 @@ class Scene:
             self._pos[b] = pos[b].copy()
             self._ang[b] = float(ang[b])
             self._vel[b] = vel[b].copy()
+        self._sync_bonds()
+
+    def _sync_bonds(self):
+        if self._arrays is None or "bonds" not in self._arrays:
+            return
+        bb, bf, b_state, b_event = self._arrays["bonds"][:4]
+        self._bond_ij, self._bond_rows = bb.copy(), bf.copy()
+        self._bond_state, self._bond_events = b_state.copy(), b_event.copy()
 
     def _tables(self):
         nm = max(len(self._materials), 1)
@@ -280,12 +368,12 @@ class Scene:
         if self._arrays is not None:
             self._arrays["mu"], self._arrays["e"] = self._tables()
 
-    def _refresh_acceleration(self):
+    def _refresh_external_force(self):
         bodies = self._arrays["bodies"]
-        invm, acc = bodies[3], bodies[4]
-        force = np.array(self._force).reshape(-1, 3)
-        acc[:, :] = invm * force
-        acc[:, 0:2] += self.gravity * (invm[:, 0:2] > 0)
+        invm, fext = bodies[3], bodies[4]
+        fext[:, :] = np.array(self._force).reshape(-1, 3)
+        fext[:, 0:2] += np.outer(self._mass, self.gravity)
+        fext[invm == 0.0] = 0.0
 
     def _compile(self):
         n = len(self._kind)
@@ -327,6 +415,10 @@ class Scene:
                   is_fixed, np.zeros((n, 3)))
         shapes = (verts, normals, np.zeros_like(verts), np.zeros_like(normals))
         cap = PAIRS_PER_BODY * n + 16
+        iparams = np.zeros(solver.N_INT_PARAMS, np.int64)
+        iparams[solver.I_MAX_ITER] = self.max_iter
+        iparams[solver.I_BOND_MODE] = (MODE_OBJECTIVE if self.bond_displacement == "objective"
+                                       else MODE_PAPER)
         istate = np.zeros(solver.N_INT_STATE, np.int64)
         istate[solver.S_NPAIRS] = -1  # forces a first build
         istate[solver.S_RNG] = self.seed * 2654435761 + 12345
@@ -342,9 +434,36 @@ class Scene:
         self._arrays = {
             "bodies": bodies, "shapes": shapes, "pairs": empty_pairs(cap, n),
             "contacts": empty_contacts(2 * cap), "mu": mu, "e": e, "fparams": fparams,
-            "istate": istate, "pos_m": np.zeros((n, 2)), "ang_m": np.zeros(n),
+            "istate": istate, "iparams": iparams, "pos_m": np.zeros((n, 2)),
+            "ang_m": np.zeros(n),
         }
-        self._refresh_acceleration()
+        self._refresh_external_force()
+        self._compile_bonds()
+
+    def _compile_bonds(self):
+        """(Re)build the cohesion tuple; choose the damping treatment for ``auto``."""
+        a = self._arrays
+        invm = a["bodies"][3]
+        implicit = False
+        if len(self._bond_ij):
+            if self.bond_damping == "auto":
+                implicit = self.dt > self._critical_dt_arrays("explicit")
+            else:
+                implicit = self.bond_damping == "implicit"
+            self.bond_damping_used = "implicit" if implicit else "explicit"
+        a["bonds"] = bond_arrays(self._bond_ij, self._bond_rows, len(self._kind), invm,
+                                 implicit, self._bond_state, self._bond_events)
+        a["iparams"][solver.I_IMPLICIT_DAMPING] = int(implicit)
+        a["istate"][solver.S_DAMP_DIRTY] = int(implicit)
+
+    def _critical_dt_arrays(self, damping):
+        from cdem.stability import critical_dt
+
+        bodies = self._arrays["bodies"]
+        free = bodies[3] > 0
+        return critical_dt(bodies[0], bodies[1], np.array(self._mass), np.array(self._inertia),
+                           free, self._bond_ij, self._bond_rows,
+                           self._bond_state == coh.ALIVE, self.bond_displacement, damping)
 
     def _area(self, b):
         if self._kind[b] == KIND_DISC:
@@ -387,9 +506,9 @@ class Scene:
         while done < n_steps:
             chunk = min(self.steps_per_chunk, n_steps - done)
             got, status = solver.run_chunk(chunk, a["bodies"], a["shapes"], a["pairs"],
-                                           a["contacts"], a["mu"], a["e"], a["fparams"],
-                                           self.max_iter, a["istate"], a["pos_m"], a["ang_m"],
-                                           stats[done:done + chunk])
+                                           a["contacts"], a["bonds"], a["mu"], a["e"],
+                                           a["fparams"], a["iparams"], a["istate"], a["pos_m"],
+                                           a["ang_m"], stats[done:done + chunk])
             done += got
             self.n_steps += got
             self.time = self.n_steps * self.dt
@@ -458,9 +577,121 @@ class Scene:
         m = np.column_stack((self._mass, self._mass, self._inertia))
         return float(0.5 * np.sum(np.where(invm > 0, m * vel * vel, 0.0)))
 
-    def critical_dt(self) -> float:
-        """Largest stable step of the explicit forces; contacts alone impose none."""
-        return math.inf
+    def critical_dt(self, damping: str | None = None) -> float:
+        """Predicted largest stable step of the cohesive forces (``math.inf`` without bonds).
+
+        ``damping``: ``"explicit"``, ``"implicit"`` or ``"none"``; default the
+        treatment this scene uses (see :mod:`cdem.stability` for the model).
+        Contacts (non-smooth, implicit) impose no limit.
+        """
+        self._state()
+        if damping is None:
+            damping = self.bond_damping_used or "explicit"
+        if damping not in ("explicit", "implicit", "none"):
+            raise ValueError(f"damping: must be explicit, implicit or none (got {damping!r})")
+        self._sync_bonds()
+        return self._critical_dt_arrays(damping)
+
+    # ------------------------------------------------------------------ bonds
+
+    def equivalent_radius(self, body) -> float:
+        """Radius of the disc of the same area, ``sqrt(A / pi)``."""
+        b = self._check_body(body)
+        return math.sqrt(self._area(b) / math.pi)
+
+    def bond(self, body_i, body_j, section=None, R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3,
+             damping_ratio=1.0, sigma_r_t=None, n_pts=2) -> np.ndarray:
+        """Bond two bodies with ``n_pts`` cohesive interactions (SPEC section 5).
+
+        Cohesion points at ``+-R t0`` from both centres, ``R = R_over_r min(r_i,
+        r_j)`` (``r`` the equivalent radius), ``t0`` the centre line turned by
+        +90 degrees; ``section`` is ``S`` per interaction (``None``: ``2 R /
+        n_pts``); ``kn = E S / l0``, ``kt = kn / (2 (1 + nu))``; dashpots
+        ``damping_ratio * 2 sqrt(k m_eff)``; breakage at ``Delta_n > l0 sigma_r / E``
+        (tension) or ``|Delta_t| > 2 (1 + nu) l0 sigma_r_t / E`` (shear), with
+        ``sigma_r_t`` defaulting to ``sigma_r / (2 (1 + nu))``. The bond is taken
+        in the current configuration. Returns the new interactions' indices.
+        """
+        i, j = self._check_body(body_i), self._check_body(body_j)
+        if i == j:
+            raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
+        params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
+        if section is not None:
+            section = _finite_scalar("section", section)
+            if section <= 0.0:
+                raise ValueError(f"section: must be > 0 (got {section!r})")
+        self._state()
+        self._sync_bonds()
+        pos, ang = self._arrays["bodies"][0], self._arrays["bodies"][1]
+        rows = bond_rows(pos[[i]], pos[[j]], ang[[i]], ang[[j]],
+                         np.array([self.equivalent_radius(i)]),
+                         np.array([self.equivalent_radius(j)]),
+                         self._effective_mass(np.array([i]), np.array([j])),
+                         None if section is None else np.array([section]), **params)
+        return self._append_bonds(np.repeat([[i, j]], params["n_pts"], axis=0), rows)
+
+    def _effective_mass(self, i, j):
+        mass = np.array(self._mass)
+        fixed = np.array([not np.any(~d) for d in self._driven])
+        mi = np.where(fixed[i], np.inf, mass[i])
+        mj = np.where(fixed[j], np.inf, mass[j])
+        with np.errstate(invalid="ignore"):
+            return np.where(np.isinf(mi), mj, np.where(np.isinf(mj), mi, mi * mj / (mi + mj)))
+
+    def _append_bonds(self, ij, rows):
+        first = len(self._bond_ij)
+        self._bond_ij = np.vstack((self._bond_ij, ij)).astype(np.int64)
+        self._bond_rows = np.vstack((self._bond_rows, rows))
+        self._bond_state = np.concatenate((self._bond_state, np.zeros(len(ij), np.int64)))
+        self._bond_events = np.vstack((self._bond_events, np.full((len(ij), 3), np.nan)))
+        if self._arrays is not None:
+            self._compile_bonds()
+        return np.arange(first, len(self._bond_ij))
+
+    @property
+    def n_interactions(self) -> int:
+        return len(self._bond_ij)
+
+    def bonds(self):
+        """DataFrame, one row per cohesive interaction (state at the last step).
+
+        ``fn`` is positive in tension; ``nx, ny`` the interaction's normal from
+        ``body_i`` to ``body_j``; ``fx, fy`` the force on ``body_j``; a broken
+        interaction has ``alive = False`` and zero force.
+        """
+        import pandas as pd
+
+        self._sync_bonds()
+        rows, ij = self._bond_rows, self._bond_ij
+        n_pts = np.zeros(len(ij), np.int64)
+        if len(ij):
+            same = np.concatenate(([False], np.all(ij[1:] == ij[:-1], axis=1)))
+            for k in range(1, len(ij)):
+                n_pts[k] = n_pts[k - 1] + 1 if same[k] else 0
+        return pd.DataFrame({
+            "body_i": ij[:, 0], "body_j": ij[:, 1], "point": n_pts,
+            "alive": self._bond_state == coh.ALIVE,
+            "delta_n": rows[:, coh.DELTA_N], "delta_t": rows[:, coh.DELTA_T],
+            "fn": -rows[:, coh.FN], "ft": rows[:, coh.FT],
+            "nx": rows[:, coh.NXC], "ny": rows[:, coh.NYC],
+            "fx": rows[:, coh.FX], "fy": rows[:, coh.FY],
+        })
+
+    def breakages(self):
+        """DataFrame of every breakage so far: step, time, pair, interaction, x, y, mode."""
+        import pandas as pd
+
+        self._sync_bonds()
+        broken = np.flatnonzero(self._bond_state != coh.ALIVE)
+        ev = self._bond_events[broken]
+        order = np.lexsort((broken, ev[:, 0]))
+        broken, ev = broken[order], ev[order]
+        return pd.DataFrame({
+            "step": ev[:, 0].astype(np.int64), "time": ev[:, 0] * self.dt,
+            "body_i": self._bond_ij[broken, 0], "body_j": self._bond_ij[broken, 1],
+            "interaction": broken, "x": ev[:, 1], "y": ev[:, 2],
+            "mode": np.where(self._bond_state[broken] == coh.BROKEN_TENSION, "tension", "shear"),
+        })
 
     def contacts(self):
         """DataFrame of the active contact points (r_n > 0) of the last step.

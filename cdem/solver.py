@@ -3,13 +3,14 @@
 One step (SPEC section 3), as implemented by :func:`run_chunk`::
 
     q_m    = q_n + (1 - theta) h v_n                  predict            (predict)
+    F_coh  = cohesive forces at q_m with v_n; breakage                  (cohesion)
     world vertices and normals at q_m                                     (detect)
     if a body moved more than skin / 2 since the last list: rebuild the
         Verlet list of candidate pairs (cell list), carry the warm start over
     narrow phase at q_m on every candidate pair -> contact rows with
         gap, normal, lever arms, feature id, warm-start impulse, target
     shuffle the row blocks (seeded) -> Gauss-Seidel order
-    v_free = v_n + h M^-1 F_ext                                           (solve)
+    v_free = v_n + h M^-1 (F_ext + F_coh)                                 (solve)
     v      = v_free + M^-1 H r_warm                   warm start
     Gauss-Seidel sweeps until the relative impulse change < tol
     Coulomb projection residual at the final velocities
@@ -45,17 +46,22 @@ from cdem.kernels.contact import (
     gauss_seidel,
     warm_start,
 )
+from cdem.kernels.cohesion import cohesive_forces, gather_body_forces, own_damping
 from cdem.kernels.narrowphase import NO_REFERENCE, disc_disc, polygon_disc, polygon_polygon
 
 # Indices into the float parameter array.
 P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED = range(7)
 N_FLOAT_PARAMS = 7
+# Indices into the integer parameter array.
+I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING = range(3)
+N_INT_PARAMS = 3
 # Indices into the integer state array.
-S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED = range(6)
-N_INT_STATE = 6
+S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED, S_BROKEN, S_DAMP_DIRTY = range(8)
+N_INT_STATE = 8
 # Per-step statistics columns.
-(ST_ITER, ST_CHANGE, ST_RESIDUAL, ST_ROWS, ST_ACTIVE, ST_PAIRS, ST_REBUILT) = range(7)
-N_STATS = 7
+(ST_ITER, ST_CHANGE, ST_RESIDUAL, ST_ROWS, ST_ACTIVE, ST_PAIRS, ST_REBUILT,
+ ST_BROKEN) = range(8)
+N_STATS = 8
 # run_chunk status codes.
 STATUS_OK = 0
 STATUS_PAIR_OVERFLOW = 1
@@ -125,7 +131,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     Returns STATUS_OK, or STATUS_PAIR_OVERFLOW (with ``istate[S_NEEDED]``)
     before anything is changed when the pair arrays are too small.
     """
-    (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
+    (pos, ang, vel, invm, fext, radius, kind, vstart, vcount, material, is_large, is_fixed,
      reaction) = bodies
     verts, normals, wverts, wnormals = shapes
     pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
@@ -263,33 +269,66 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
 
 
 @njit(cache=True)
-def free_velocity(vel, acc, h):
-    """v_free = v_n + h M^-1 F_ext (``acc`` is zero on prescribed degrees of freedom)."""
-    for b in range(vel.shape[0]):
-        for d in range(3):
-            vel[b, d] += h * acc[b, d]
+def cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
+    """Cohesive forces at q_m with the velocities v_n, gathered per body.
+
+    With implicit damping, each body's own dashpot coefficient ``c`` enters
+    the step's effective mass ``m + h c`` (``invm_eff``), recomputed when an
+    interaction breaks. A scene without bonds returns at once. Returns the
+    number of interactions broken in this step.
+    """
+    bb, bf, b_state, b_event, adj_start, adj, fcoh, damp, invm_eff = bonds
+    if bb.shape[0] == 0:
+        return 0
+    broke = cohesive_forces(pos_m, ang_m, vel, bb, bf, b_state, iparams[I_BOND_MODE], 1.0,
+                            istate[S_STEP], b_event)
+    gather_body_forces(adj_start, adj, bf, b_state, fcoh)
+    if iparams[I_IMPLICIT_DAMPING] == 1 and (broke > 0 or istate[S_DAMP_DIRTY] == 1):
+        own_damping(adj_start, adj, bf, b_state, damp)
+        h = fparams[P_DT]
+        for b in range(invm.shape[0]):
+            for d in range(3):
+                invm_eff[b, d] = invm[b, d] / (1.0 + h * damp[b, d] * invm[b, d])
+        istate[S_DAMP_DIRTY] = 0
+    istate[S_BROKEN] += broke
+    return broke
 
 
 @njit(cache=True)
-def solve(bodies, contacts, fparams, max_iter, istate, stats_row):
-    """Free velocity, warm start, Gauss-Seidel and the residual of one step."""
-    (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
-     reaction) = bodies
+def free_velocity(vel, invm, fext, fcoh, h):
+    """v_free = v_n + h M^-1 (F_ext + F_coh) (``invm`` is 0 on prescribed motions)."""
+    for b in range(vel.shape[0]):
+        for d in range(3):
+            vel[b, d] += h * invm[b, d] * (fext[b, d] + fcoh[b, d])
+
+
+@njit(cache=True)
+def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
+    """Free velocity, warm start, Gauss-Seidel and the residual of one step.
+
+    The mass matrix is the step's effective one (``invm_eff``: the body masses,
+    plus each body's own dashpot under implicit damping).
+    """
+    vel = bodies[2]
+    fext = bodies[4]
+    fcoh = bonds[6]
+    invm = bonds[8]
     cf, cb, c_pair, c_slot, c_feat, c_order = contacts
     nc = istate[S_NCONTACTS]
-    free_velocity(vel, acc, fparams[P_DT])
+    free_velocity(vel, invm, fext, fcoh, fparams[P_DT])
     delassus(cf, cb, nc, invm)
     warm_start(cf, cb, nc, vel, invm)
-    iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams[P_TOL], max_iter)
+    iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams[P_TOL],
+                                 iparams[I_MAX_ITER])
     stats_row[0] = iters
     stats_row[1] = change
     stats_row[2] = coulomb_residual(cf, cb, nc, vel)
 
 
 @njit(cache=True)
-def update(bodies, pairs_state, contacts, fparams, istate, pos_m, ang_m):
-    """New configuration, per-pair impulse memory and reactions."""
-    (pos, ang, vel, invm, acc, radius, kind, vstart, vcount, material, is_large, is_fixed,
+def update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m):
+    """New configuration, per-pair impulse memory and reactions (contacts + bonds)."""
+    (pos, ang, vel, invm, fext, radius, kind, vstart, vcount, material, is_large, is_fixed,
      reaction) = bodies
     pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
     cf, cb, c_pair, c_slot, c_feat, c_order = contacts
@@ -299,7 +338,7 @@ def update(bodies, pairs_state, contacts, fparams, istate, pos_m, ang_m):
         pos[b, 0] = pos_m[b, 0] + c * vel[b, 0]
         pos[b, 1] = pos_m[b, 1] + c * vel[b, 1]
         ang[b] = ang_m[b] + c * vel[b, 2]
-    reaction[:, :] = 0.0
+    reaction[:, :] = bonds[6]
     active = 0
     nc = istate[S_NCONTACTS]
     for k in range(nc):
@@ -330,29 +369,31 @@ def update(bodies, pairs_state, contacts, fparams, istate, pos_m, ang_m):
 
 
 @njit(cache=True)
-def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams,
-              max_iter, istate, pos_m, ang_m, stats):
+def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table,
+              fparams, iparams, istate, pos_m, ang_m, stats):
     """Run up to ``n_steps`` steps; returns (steps done, status).
 
     ``stats[s]`` receives the step's iterations, relative impulse change,
-    Coulomb residual, contact rows, active contacts, candidate pairs and
-    whether the pair list was rebuilt.
+    Coulomb residual, contact rows, active contacts, candidate pairs, whether
+    the pair list was rebuilt and the interactions broken.
     """
     pos = bodies[0]
     ang = bodies[1]
     vel = bodies[2]
+    invm = bodies[3]
     h = fparams[P_DT]
     theta = fparams[P_THETA]
     row = np.empty(3)
     for s in range(n_steps):
         predict(pos, ang, vel, h, theta, pos_m, ang_m)
         rebuilds = istate[S_REBUILDS]
+        broke = cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
         status = detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams,
                         istate, pos_m, ang_m)
         if status != STATUS_OK:
             return s, status
-        solve(bodies, contacts, fparams, max_iter, istate, row)
-        active = update(bodies, pairs_state, contacts, fparams, istate, pos_m, ang_m)
+        solve(bodies, contacts, bonds, fparams, iparams, istate, row)
+        active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
         istate[S_STEP] += 1
         stats[s, ST_ITER] = row[0]
         stats[s, ST_CHANGE] = row[1]
@@ -361,4 +402,5 @@ def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, mu_table, e_table,
         stats[s, ST_ACTIVE] = active
         stats[s, ST_PAIRS] = istate[S_NPAIRS]
         stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+        stats[s, ST_BROKEN] = broke
     return n_steps, STATUS_OK

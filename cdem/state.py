@@ -5,8 +5,8 @@ Bodies (``n`` of them), body order = insertion order:
 - ``pos[n, 2]`` centroid (length), ``ang[n]`` rotation (rad), ``vel[n, 3]``
   (vx, vy, omega);
 - ``invm[n, 3]`` inverse mass and inverse polar inertia per degree of freedom,
-  0 where the motion is prescribed; ``acc[n, 3]`` external acceleration of the
-  free degrees of freedom (gravity + applied load / mass);
+  0 where the motion is prescribed; ``fext[n, 3]`` external force and torque
+  (gravity times mass + applied load) on the free degrees of freedom;
 - ``radius[n]`` disc radius, or a polygon's circumradius (bounding circle);
   ``kind[n]`` 0 disc / 1 polygon; ``vstart[n]``, ``vcount[n]`` rows of the
   polygon in the vertex arrays; ``material[n]``; ``is_large[n]`` kept out of
@@ -17,21 +17,32 @@ Polygon vertices ``verts[m, 2]`` and outward edge normals ``normals[m, 2]`` are 
 the body frame (centroid at the origin, counter-clockwise); ``wverts`` and
 ``wnormals`` hold them in the world frame at the predicted configuration.
 
+Cohesive interactions (``nb``): ``bb[nb, 2]`` bodies, ``bf[nb, :]`` rows of
+:mod:`cdem.kernels.cohesion`, ``b_state[nb]`` alive / broken mode,
+``b_event[nb, 3]`` breakage step and position, ``adj_start[n + 1]`` and
+``adj[2 nb]`` each body's interactions (``2 k + side``), ``fcoh[n, 3]`` the
+gathered cohesive force and torque, ``damp[n, 3]`` each body's own dashpot
+coefficient and ``invm_eff[n, 3]`` the step's effective inverse mass (the same
+array as ``invm`` unless damping is implicit).
+
 The tuples built here are what the kernels unpack; their order is fixed by
-:data:`BODY_FIELDS`, :data:`SHAPE_FIELDS`, :data:`PAIR_FIELDS`, :data:`CONTACT_FIELDS`.
+:data:`BODY_FIELDS`, :data:`SHAPE_FIELDS`, :data:`PAIR_FIELDS`, :data:`CONTACT_FIELDS`,
+:data:`BOND_FIELDS`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from cdem.kernels.cohesion import N_BOND_FIELDS
 from cdem.kernels.contact import GS_BLOCK, N_CONTACT_FIELDS
 
-BODY_FIELDS = ("pos", "ang", "vel", "invm", "acc", "radius", "kind", "vstart", "vcount",
+BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
                "material", "is_large", "is_fixed", "reaction")
 SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals")
 PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang")
 CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat", "c_order")
+BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "damp", "invm_eff")
 
 # Relative tolerance on the convexity and area checks of a polygon.
 GEOMETRY_RTOL = 1e-12
@@ -114,3 +125,24 @@ def empty_contacts(capacity: int) -> tuple:
     return (aligned_zeros((capacity, N_CONTACT_FIELDS)), np.zeros((capacity, 2), np.int64),
             np.zeros(capacity, np.int64), np.zeros(capacity, np.int64),
             np.zeros(capacity, np.int64), np.zeros(capacity // GS_BLOCK + 1, np.int64))
+
+
+def bond_arrays(bodies_ij: np.ndarray, rows: np.ndarray, n_bodies: int, invm: np.ndarray,
+                implicit_damping: bool, state=None, events=None) -> tuple:
+    """The cohesion tuple for interactions ``bodies_ij[nb, 2]`` with rows ``rows``."""
+    nb = len(bodies_ij)
+    bb = np.ascontiguousarray(bodies_ij, dtype=np.int64).reshape(nb, 2)
+    bf = np.ascontiguousarray(rows, dtype=float).reshape(nb, N_BOND_FIELDS)
+    b_state = np.zeros(nb, np.int64) if state is None else np.asarray(state, np.int64).copy()
+    b_event = np.full((nb, 3), np.nan) if events is None else np.asarray(events, float).copy()
+    # Each body's interactions as 2 k + side (side 1: the body is j).
+    codes = np.concatenate((2 * np.arange(nb), 2 * np.arange(nb) + 1)).astype(np.int64)
+    owners = np.concatenate((bb[:, 0], bb[:, 1]))
+    order = np.argsort(owners, kind="stable")
+    adj = codes[order]
+    adj_start = np.zeros(n_bodies + 1, np.int64)
+    np.add.at(adj_start, owners + 1, 1)
+    adj_start = np.cumsum(adj_start)
+    invm_eff = invm.copy() if implicit_damping else invm
+    return (bb, bf, b_state, b_event, adj_start, adj, np.zeros((n_bodies, 3)),
+            np.zeros((n_bodies, 3)), invm_eff)

@@ -136,7 +136,7 @@ def timed_steps(scene, n_steps):
                                    a["pos_m"], a["ang_m"])
         t1 = time.perf_counter()
         nc = ist[solver.S_NCONTACTS]
-        solver.free_velocity(bodies[2], bodies[4], h)
+        solver.free_velocity(bodies[2], bodies[3], bodies[4], a["bonds"][6], h)
         delassus(contacts[0], contacts[1], nc, bodies[3])
         warm_start(contacts[0], contacts[1], nc, bodies[2], bodies[3])
         tg = time.perf_counter()
@@ -145,7 +145,7 @@ def timed_steps(scene, n_steps):
         tg2 = time.perf_counter()
         residual = coulomb_residual(contacts[0], contacts[1], nc, bodies[2])
         t2 = time.perf_counter()
-        solver.update(bodies, pairs, contacts, fp, ist, a["pos_m"], a["ang_m"])
+        solver.update(bodies, pairs, contacts, a["bonds"], fp, ist, a["pos_m"], a["ang_m"])
         t3 = time.perf_counter()
         rec[s] = (t3 - t0, t1 - t0, t2 - t1, nc, iters, residual, ist[solver.S_NPAIRS],
                   tg2 - tg)

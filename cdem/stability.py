@@ -1,0 +1,140 @@
+"""Critical time step of the explicit cohesive forces (SPEC section 5, Stability).
+
+The springs and dashpots are linearised about the current configuration:
+interaction ``k`` sees the relative displacement of its two points
+
+    dDelta = dx_j - dx_i + dtheta_j z x e_j - dtheta_i z x e_i
+
+with the lever ``e`` from each centre to the midpoint of the two points in the
+objective form (the point itself in the paper's form), and contributes
+``J^T (kn n n^T + kt t t^T) J`` to the stiffness ``K`` (the same with ``cn, ct``
+to the damping ``C``). On the free degrees of freedom, the largest eigenvalue of
+``M^-1/2 K M^-1/2`` is ``w_max^2`` (Lanczos, ``scipy.sparse.linalg.eigsh``).
+
+The step of SPEC section 3 at ``theta = 0.5`` is Stoermer-Verlet for the springs:
+stable for ``h w < 2``. An explicit dashpot (velocity ``v_n``) lowers the limit:
+for one mode ``x_m = x + h v / 2``, ``v' = v - h (w^2 x_m + c v)``,
+``x' = x_m + h v' / 2`` is stable while the spectral radius of its 2x2
+amplification matrix is <= 1, which is solved for ``h`` by bisection with the
+top stiffness mode's ``w`` and its modal damping ``c = u^T C~ u``, and capped by
+``2 / lambda_max(M^-1 C)`` (the dashpots alone). With implicit own-body
+damping the dashpots do not limit the step in this model: the spring limit
+is returned.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import eigsh
+
+from cdem.kernels import cohesion as coh
+
+# Bisection resolution on the critical step, relative.
+BISECTION_RTOL = 1e-6
+
+
+def _levers(pos, ang, bb, bf, mode):
+    ci, si = np.cos(ang[bb[:, 0]]), np.sin(ang[bb[:, 0]])
+    cj, sj = np.cos(ang[bb[:, 1]]), np.sin(ang[bb[:, 1]])
+    ai = np.column_stack((ci * bf[:, coh.AIX] - si * bf[:, coh.AIY],
+                          si * bf[:, coh.AIX] + ci * bf[:, coh.AIY]))
+    aj = np.column_stack((cj * bf[:, coh.AJX] - sj * bf[:, coh.AJY],
+                          sj * bf[:, coh.AJX] + cj * bf[:, coh.AJY]))
+    d = pos[bb[:, 1]] + aj - pos[bb[:, 0]] - ai
+    if mode == "objective":
+        return ai + 0.5 * d, aj - 0.5 * d, d
+    return ai, aj, d
+
+
+def assemble(pos, ang, bb, bf, mode, stiff=(coh.KN, coh.KT)):
+    """Sparse ``3n x 3n`` matrix ``sum J^T (a n n^T + b t t^T) J`` of the interactions."""
+    n = len(pos)
+    if len(bb) == 0:
+        return sp.csr_matrix((3 * n, 3 * n))
+    ei, ej, d = _levers(pos, ang, bb, bf, mode)
+    dist = np.linalg.norm(d, axis=1)
+    nrm = np.where(dist[:, None] > 0, d / np.where(dist > 0, dist, 1.0)[:, None],
+                   bf[:, [coh.N0X, coh.N0Y]])
+    tan = np.column_stack((-nrm[:, 1], nrm[:, 0]))
+    nb = len(bb)
+    jac = np.zeros((nb, 2, 6))
+    jac[:, :, 0:2] = -np.eye(2)
+    jac[:, :, 3:5] = np.eye(2)
+    jac[:, 0, 2], jac[:, 1, 2] = ei[:, 1], -ei[:, 0]      # -(z x e_i)
+    jac[:, 0, 5], jac[:, 1, 5] = -ej[:, 1], ej[:, 0]      # +(z x e_j)
+    loc = (bf[:, stiff[0], None, None] * nrm[:, :, None] * nrm[:, None, :]
+           + bf[:, stiff[1], None, None] * tan[:, :, None] * tan[:, None, :])
+    elem = np.einsum("kai,kab,kbj->kij", jac, loc, jac)
+    dofs = np.column_stack((3 * bb[:, 0], 3 * bb[:, 0] + 1, 3 * bb[:, 0] + 2,
+                            3 * bb[:, 1], 3 * bb[:, 1] + 1, 3 * bb[:, 1] + 2))
+    rows = np.repeat(dofs, 6, axis=1).ravel()
+    cols = np.tile(dofs, (1, 6)).ravel()
+    return sp.coo_matrix((elem.ravel(), (rows, cols)), shape=(3 * n, 3 * n)).tocsr()
+
+
+def _largest(mat):
+    if mat.shape[0] == 0 or mat.nnz == 0:
+        return 0.0, None
+    if mat.shape[0] <= 3:
+        w, v = np.linalg.eigh(mat.toarray())
+        return float(w[-1]), v[:, -1]
+    w, v = eigsh(mat, k=1, which="LA", tol=1e-8)
+    return float(w[0]), v[:, 0]
+
+
+def _damped_limit(omega, c):
+    """Largest h with a stable explicit damped Stoermer-Verlet step for one mode."""
+    def radius(h):
+        # x_m = x + h v / 2; v' = v - h (w^2 x_m + c v); x' = x_m + h v' / 2
+        a = np.array([[1.0, 0.5 * h], [0.0, 1.0]])
+        kick = np.array([[1.0, 0.0], [-h * omega**2, 1.0 - h * c]])
+        amp = a @ kick @ a
+        return max(abs(np.linalg.eigvals(amp)))
+    lo, hi = 0.0, 2.0 / omega
+    if radius(hi * (1 - 1e-12)) <= 1.0 + 1e-12:
+        return hi
+    while hi - lo > BISECTION_RTOL * hi:
+        mid = 0.5 * (lo + hi)
+        if radius(mid) <= 1.0 + 1e-12:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
+                damping="explicit"):
+    """Predicted largest stable step; ``math.inf`` without alive interactions.
+
+    ``free[n, 3]`` marks the free degrees of freedom; ``damping`` is
+    ``"explicit"``, ``"implicit"`` (own-body dashpots in the effective mass) or
+    ``"none"``.
+    """
+    keep = np.asarray(alive, bool)
+    bb, bf = bb[keep], bf[keep]
+    if len(bb) == 0:
+        return math.inf
+    m = np.column_stack((mass, mass, inertia)).ravel()
+    idx = np.flatnonzero(np.asarray(free, bool).ravel())
+    if idx.size == 0:
+        return math.inf
+    scale = sp.diags(1.0 / np.sqrt(m[idx]))
+    k = assemble(pos, ang, bb, bf, mode)[idx][:, idx]
+    k_tilde = (scale @ k @ scale).tocsr()
+    lam_k, mode_k = _largest(k_tilde)
+    if lam_k <= 0.0:
+        return math.inf
+    omega = math.sqrt(lam_k)
+    if damping in ("none", "implicit"):
+        return 2.0 / omega
+    c = assemble(pos, ang, bb, bf, mode, stiff=(coh.CN, coh.CT))[idx][:, idx]
+    c_tilde = (scale @ c @ scale).tocsr()
+    modal_c = float(mode_k @ (c_tilde @ mode_k))
+    lam_c, _ = _largest(c_tilde)
+    limit = _damped_limit(omega, modal_c)
+    if lam_c > 0.0:
+        limit = min(limit, 2.0 / lam_c)
+    return limit
