@@ -26,8 +26,7 @@ from cdem.kernels import cohesion as coh
 from cdem.kernels.broadphase import KIND_DISC, KIND_POLYGON
 from cdem.kernels.cohesion import MODE_OBJECTIVE, MODE_PAPER, N_BOND_FIELDS
 from cdem.kernels.contact import GAP, NX, NY, PX, PY, RN, RT
-from cdem.state import (bond_arrays, edge_normals, empty_contacts, empty_pairs,
-                        polygon_properties)
+from cdem.state import bond_arrays, edge_normals, empty_contacts, empty_pairs, polygon_properties
 
 # Default alert distance and Verlet skin, in mean equivalent diameters of the free bodies.
 DEFAULT_ALERT_FACTOR = 0.05

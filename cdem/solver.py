@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
+from cdem.kernels.cohesion import cohesive_forces, gather_body_forces, own_damping
 from cdem.kernels.contact import (
     GAP,
     GS_BLOCK,
@@ -46,7 +47,6 @@ from cdem.kernels.contact import (
     gauss_seidel,
     warm_start,
 )
-from cdem.kernels.cohesion import cohesive_forces, gather_body_forces, own_damping
 from cdem.kernels.narrowphase import NO_REFERENCE, disc_disc, polygon_disc, polygon_polygon
 
 # Indices into the float parameter array.

@@ -17,12 +17,13 @@ import json
 import re
 from collections.abc import Hashable, Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 __all__ = [
+    "CohesionSpec",
     "ContactSpec",
     "ExperimentSpec",
     "SolverSpec",
@@ -98,14 +99,83 @@ class ContactSpec(BaseModel):
     e_pw: float = Field(0.0, ge=0, le=1, description="particle/wall normal restitution")
 
 
+class CohesionSpec(BaseModel):
+    """Cohesive paste and the cohesive network (SPEC.md sections 5 and 6).
+
+    ``sigma_r_t`` left out (``None``) means the paper's choice
+    ``sigma_r / (2 (1 + nu))``, which makes the tension and shear thresholds equal;
+    :attr:`shear_strength` is the value either way. ``z`` left out means the full
+    (filtered) Delaunay network.
+    """
+
+    model_config = _MODEL_CONFIG
+
+    E: float = Field(1.0, gt=0, allow_inf_nan=False, description="paste Young's modulus [E_mu]")
+    nu: float = Field(0.25, gt=-1, lt=0.5, description="paste Poisson ratio [-]")
+    sigma_r: float = Field(
+        5e-3,
+        gt=0,
+        allow_inf_nan=False,
+        description="tensile strength sigma_r_n of the paste [E_mu]",
+    )
+    sigma_r_t: float | None = Field(
+        None,
+        gt=0,
+        allow_inf_nan=False,
+        description="shear strength of the paste [E_mu]; null: sigma_r / (2 (1 + nu))",
+    )
+    R_over_r: float = Field(
+        1.0,
+        ge=0,
+        allow_inf_nan=False,
+        description="cohesion-point radius R over the smaller particle radius [-]",
+    )
+    z: float | None = Field(
+        None,
+        ge=0,
+        allow_inf_nan=False,
+        description="target mean coordination 2 n_pairs / N [-]; null: the full network",
+    )
+    section: Literal["voronoi", "radius"] = Field(
+        "voronoi",
+        description="paste section per interaction: clipped Voronoi edge / n_pts, or 2 R / n_pts",
+    )
+    damping_ratio: float = Field(
+        1.0, ge=0, allow_inf_nan=False, description="fraction of critical damping [-]"
+    )
+    displacement: Literal["objective", "paper"] = Field(
+        "objective",
+        description="relative displacement: co-rotational (objective) or the paper's",
+    )
+    n_pts: int = Field(2, ge=1, description="cohesive interactions per pair")
+    max_bond_length_factor: float = Field(
+        2.5,
+        gt=0,
+        allow_inf_nan=False,
+        description="sliver_rule length: longest pair in units of r_i + r_j [-]",
+    )
+    sliver_rule: Literal["mirror", "length", "none"] = Field(
+        "mirror",
+        description="hull-sliver filter of the Delaunay network (cdem.build.network)",
+    )
+
+    @property
+    def shear_strength(self) -> float:
+        """``sigma_r_t`` [E_mu], the paper's ``sigma_r / (2 (1 + nu))`` when not given."""
+        if self.sigma_r_t is not None:
+            return self.sigma_r_t
+        return self.sigma_r / (2.0 * (1.0 + self.nu))
+
+
 _NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 class ExperimentSpec(BaseModel):
     """A whole experiment: the top level of a config file.
 
-    ``packing``, ``cohesion`` and ``compression`` are accepted as free mappings,
-    not validated yet: each gets its own model when its part of the code lands.
+    ``cohesion`` left out (``None``) means a cohesionless sample. ``packing`` and
+    ``compression`` are accepted as free mappings, not validated yet: each gets
+    its own model when its part of the code lands.
     """
 
     model_config = _MODEL_CONFIG
@@ -115,7 +185,7 @@ class ExperimentSpec(BaseModel):
     solver: SolverSpec = Field(default_factory=SolverSpec)
     contact: ContactSpec = Field(default_factory=ContactSpec)
     packing: dict[str, Any] | None = None
-    cohesion: dict[str, Any] | None = None
+    cohesion: CohesionSpec | None = None
     compression: dict[str, Any] | None = None
 
     @field_validator("name")
@@ -225,6 +295,9 @@ def _error_line(error: Mapping[str, Any]) -> str:
         message = f"must be {symbol} {_bound(error['ctx'][name])}"
     elif kind in _MESSAGES:
         message = _MESSAGES[kind]
+    elif kind == "literal_error":
+        choices = re.findall(r"'([^']*)'", error["ctx"]["expected"])
+        message = f"must be one of {', '.join(choices)}"
     elif kind == "value_error":
         message = str(error["ctx"]["error"]) if "ctx" in error else error["msg"]
     else:

@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from cdem.spec import (
+    CohesionSpec,
     ContactSpec,
     ExperimentSpec,
     SolverSpec,
@@ -82,7 +83,8 @@ def test_interface_example_loads(tmp_path):
     assert spec.contact.mu_pw == 0.5
     assert spec.packing["n_particles"] == 500
     assert spec.packing["size_range"] == [0.5, 1.5]
-    assert spec.cohesion["sigma_r"] == pytest.approx(5.0e-3)
+    assert spec.cohesion.sigma_r == pytest.approx(5.0e-3)
+    assert spec.cohesion.z == 6.0 and spec.cohesion.section == "voronoi"
     assert spec.compression["max_steps"] == 1_000_000
 
 
@@ -222,7 +224,7 @@ def test_overrides_of_numbers_bools_lists_and_nested_keys(tmp_path):
 
 def test_override_creates_missing_sections():
     spec = load_spec(overrides=["cohesion.E=2.0", "solver.theta=0.75"])
-    assert spec.cohesion == {"E": 2.0}
+    assert spec.cohesion == CohesionSpec(E=2.0)
     assert spec.solver.theta == 0.75
 
 
@@ -292,3 +294,93 @@ def test_config_hash_is_stable_and_sensitive():
     assert config_hash(load_spec(overrides=["packing.phi=0.8"])) != config_hash(
         load_spec(overrides=["packing.phi=0.7"])
     )
+
+
+# --- cohesion (SPEC.md sections 5 and 6) ---------------------------------------------------
+
+
+def test_cohesion_defaults():
+    cohesion = load_spec(data={"cohesion": {}}).cohesion
+    assert cohesion == CohesionSpec()
+    assert (cohesion.E, cohesion.nu, cohesion.sigma_r) == (1.0, 0.25, 5e-3)
+    assert cohesion.sigma_r_t is None and cohesion.z is None
+    assert (cohesion.R_over_r, cohesion.damping_ratio, cohesion.n_pts) == (1.0, 1.0, 2)
+    assert cohesion.section == "voronoi" and cohesion.displacement == "objective"
+    assert cohesion.sliver_rule == "mirror" and cohesion.max_bond_length_factor == 2.5
+
+
+def test_cohesion_shear_strength_defaults_to_the_papers_choice():
+    # SPEC.md 5: sigma_r_t = sigma_r / (2 (1 + nu)), so both thresholds equal l0 sigma_r / E.
+    assert CohesionSpec(sigma_r=5e-3, nu=0.25).shear_strength == pytest.approx(2e-3)
+    assert CohesionSpec(sigma_r=5e-3, sigma_r_t=1e-3).shear_strength == 1e-3
+
+
+@pytest.mark.parametrize(
+    "key, value, line",
+    [
+        ("R_over_r", -0.5, "cohesion.R_over_r: must be >= 0 (got -0.5)"),
+        ("E", 0, "cohesion.E: must be > 0 (got 0)"),
+        ("E", -1.0, "cohesion.E: must be > 0 (got -1.0)"),
+        ("nu", 0.6, "cohesion.nu: must be < 0.5 (got 0.6)"),
+        ("nu", 0.5, "cohesion.nu: must be < 0.5 (got 0.5)"),
+        ("nu", -1, "cohesion.nu: must be > -1 (got -1)"),
+        ("sigma_r", 0, "cohesion.sigma_r: must be > 0 (got 0)"),
+        ("sigma_r", -5e-3, "cohesion.sigma_r: must be > 0 (got -0.005)"),
+        ("sigma_r_t", 0.0, "cohesion.sigma_r_t: must be > 0 (got 0.0)"),
+        ("z", -1, "cohesion.z: must be >= 0 (got -1)"),
+        ("section", "area", "cohesion.section: must be one of voronoi, radius (got 'area')"),
+        ("damping_ratio", -0.1, "cohesion.damping_ratio: must be >= 0 (got -0.1)"),
+        (
+            "displacement",
+            "lagrangian",
+            "cohesion.displacement: must be one of objective, paper (got 'lagrangian')",
+        ),
+        ("n_pts", 0, "cohesion.n_pts: must be >= 1 (got 0)"),
+        ("max_bond_length_factor", 0, "cohesion.max_bond_length_factor: must be > 0 (got 0)"),
+        (
+            "sliver_rule",
+            "hull",
+            "cohesion.sliver_rule: must be one of mirror, length, none (got 'hull')",
+        ),
+        ("Rr", 1.0, "cohesion.Rr: unknown key (got 1.0)"),
+    ],
+)
+def test_each_cohesion_bound_is_refused_with_one_line(tmp_path, key, value, line):
+    path = write(tmp_path, yaml.safe_dump({"cohesion": {key: value}}))
+    assert problems(path=path) == [line]
+    assert LINE_FORMAT.match(line)
+
+
+def test_cohesion_bounds_themselves_are_accepted():
+    cohesion = load_spec(
+        data={"cohesion": {"R_over_r": 0, "z": 0, "nu": -0.99, "damping_ratio": 0, "n_pts": 1}}
+    ).cohesion
+    assert cohesion.R_over_r == 0.0 and cohesion.z == 0.0 and cohesion.n_pts == 1
+
+
+def test_cohesion_options_by_override():
+    spec = load_spec(
+        overrides=[
+            "cohesion.section=radius",
+            "cohesion.displacement=paper",
+            "cohesion.sliver_rule=length",
+            "cohesion.z=4.5",
+            "cohesion.sigma_r_t=2e-3",
+        ]
+    )
+    cohesion = spec.cohesion
+    assert (cohesion.section, cohesion.displacement, cohesion.sliver_rule) == (
+        "radius",
+        "paper",
+        "length",
+    )
+    assert cohesion.z == 4.5 and cohesion.sigma_r_t == 2e-3
+
+
+def test_cohesion_resolves_into_the_yaml_and_the_hash():
+    spec = load_spec(data={"cohesion": {"E": 1}})
+    assert load_spec(data=yaml.safe_load(resolved_yaml(spec))) == spec
+    assert "sliver_rule: mirror" in resolved_yaml(spec)
+    assert config_hash(spec) == config_hash(load_spec(data={"cohesion": {}}))
+    assert config_hash(spec) != config_hash(load_spec())  # no cohesion at all
+    assert config_hash(spec) != config_hash(load_spec(overrides=["cohesion.R_over_r=2"]))
