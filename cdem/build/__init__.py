@@ -1,0 +1,1 @@
+"""Sample preparation: the cohesive network (and, later, deposition, polygons, compaction)."""
