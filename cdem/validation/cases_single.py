@@ -225,9 +225,9 @@ def case_1_free_flight(h: float = 1e-3, n_steps: int = 2000, g: float = G,
         tol_q = n * EPS * (big_q + h * big_v + duration * (big_v + h * g)) + 4 * EPS * big_q
         tol_phi = n * EPS * (big_phi + h * abs(om)) + 4 * EPS * big_phi
         params = {"h": h, "tol": tol, "theta": theta, "body": name}
-        for quantity, err, bound in (("max |position error|", q_err, tol_q),
-                                     ("max |velocity error|", v_err, tol_v),
-                                     ("max |angle error|", phi_err, tol_phi)):
+        for quantity, err, bound in (("max abs position error", q_err, tol_q),
+                                     ("max abs velocity error", v_err, tol_v),
+                                     ("max abs angle error", phi_err, tol_phi)):
             rows.append(CaseResult(CASE1, f"{name}: {quantity}", 0.0, err, bound, n_steps,
                                    rec.wall_time, absolute=True, params=params,
                                    note="exact for constant force; bound = N eps x magnitudes"))
@@ -435,7 +435,7 @@ def _resting_rows(case, label, vertices, half_base, depth, angle, mu, h, tol, n_
     excess = float(np.maximum(np.abs(c.rt) - mu * c.rn, 0.0).max()) if len(c) else float("nan")
     rows.append(CaseResult(case, f"{label}: friction beyond the Coulomb cone", 0.0, excess,
                            force_tol, n_steps, wall, absolute=True, params=params,
-                           note="|r_t| <= mu r_n at each corner"))
+                           note="abs(r_t) <= mu r_n at each corner"))
     return rows
 
 
@@ -506,7 +506,7 @@ def _sliding_rows(case, label, vertices, half_base, depth, angle, mu, h, tol, n_
         return rows
     slip = float((np.abs(c.rt) / (mu * c.rn) - 1.0).abs().max()) if len(c) else float("nan")
     # r_t = +-mu r_n in the local solve, then / h twice and the ratio: 5 roundings.
-    rows.append(CaseResult(case, f"{label}: |r_t| / (mu r_n) - 1 while sliding", 0.0, slip,
+    rows.append(CaseResult(case, f"{label}: abs(r_t) / (mu r_n) - 1 while sliding", 0.0, slip,
                            4 * EPS, n_steps, wall, absolute=True, params=params,
                            note="on the Coulomb boundary"))
     return rows
@@ -613,7 +613,7 @@ def block_tips(angle: float = math.radians(25.0), mu: float = 1.0, b: float = 1.
     return [
         CaseResult(CASE3, f"tipping block: tilt after {duration:g} s", psi_ref, psi,
                    2.5 * delta / abs(psi_ref), steps, wall, params=params,
-                   note="rigid pivot ODE; tolerance 2.5 |psi_h - psi_(h/2)| (first order)"),
+                   note="rigid pivot ODE; tolerance 2.5 abs(psi_h - psi_(h/2)) (first order)"),
         CaseResult(CASE3, "tipping block: observed order between h and h/2", 1.0, order, 0.25,
                    steps, wall, absolute=True, params=params,
                    note="first order: validates the step-doubling tolerance"),
@@ -672,7 +672,7 @@ def disc_rolls(angle: float = math.radians(30.0), mu: float = 0.3, r: float = 0.
                    wall, params=params, note="(2/3) g sin a, exact in time"),
         CaseResult(CASE4, "disc rolling: angular acceleration", -acc_ref / r, omega / duration,
                    rel, n_steps, wall, params=params, note="alpha = -acc / r"),
-        CaseResult(CASE4, "disc rolling: slip speed |v + omega r|", 0.0, abs(v[0] + omega * r),
+        CaseResult(CASE4, "disc rolling: slip speed v + omega r", 0.0, abs(v[0] + omega * r),
                    rel * abs(v[0]), n_steps, wall, absolute=True, params=params,
                    note="rolls without slip"),
     ]
