@@ -30,6 +30,7 @@ from cdem.kernels.cohesion import cohesive_forces, gather_body_forces, own_dampi
 from cdem.kernels.contact import (
     GAP,
     GS_BLOCK,
+    GS_SUPERBLOCK,
     MU,
     NX,
     NY,
@@ -73,6 +74,37 @@ def _rng_next(state):
     x = state[S_RNG] * 6364136223846793005 + 1442695040888963407  # wraps modulo 2^64
     state[S_RNG] = x
     return (x >> 33) & 0x7FFFFFFF
+
+
+@njit(cache=True)
+def _shuffle(order, first, count, state):
+    for b in range(count - 1, 0, -1):
+        m = _rng_next(state) % (b + 1)
+        tmp = order[first + b]
+        order[first + b] = order[first + m]
+        order[first + m] = tmp
+
+
+@njit(cache=True)
+def block_order(order, n_blocks, state):
+    """Seeded Gauss-Seidel order of the row blocks, shuffled on two levels.
+
+    Blocks are grouped in consecutive super-blocks of ``GS_SUPERBLOCK``; the
+    blocks are shuffled within each super-block and the super-blocks among
+    themselves, so the random jumps of a sweep stay within a cache-sized
+    stretch of rows most of the time.
+    """
+    n_super = (n_blocks + GS_SUPERBLOCK - 1) // GS_SUPERBLOCK
+    supers = np.arange(n_super)
+    _shuffle(supers, 0, n_super, state)
+    pos = 0
+    for a in range(n_super):
+        first = supers[a] * GS_SUPERBLOCK
+        count = min(GS_SUPERBLOCK, n_blocks - first)
+        for b in range(count):
+            order[pos + b] = first + b
+        _shuffle(order, pos, count, state)
+        pos += count
 
 
 @njit(cache=True)
@@ -222,6 +254,13 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
             cf[row, GAP] = g
             cf[row, PX] = pts[s, 0]
             cf[row, PY] = pts[s, 1]
+            # Warm start from the same feature in the previous step.
+            rn0 = 0.0
+            rt0 = 0.0
+            for q in range(pair_npts[p]):
+                if pair_feat[p, q] == feat[s]:
+                    rn0 = pair_r[p, q, 0]
+                    rt0 = pair_r[p, q, 1]
             if g > 0.0:
                 target = -g / (theta * h)  # active only if it would close in the step
             else:
@@ -231,20 +270,19 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
                     dvy = vel[bj, 1] - vel[bi, 1]
                     un_minus = (nx * dvx + ny * dvy + vel[bj, 2] * cf[row, RJN]
                                 - vel[bi, 2] * cf[row, RIN])
-                    # Newton's law u_n+ + e u_n- >= 0 whatever the sign of u_n- (a
-                    # separating contact closed by a neighbour must not gain energy).
-                    target = -e * un_minus
+                    # Newton's law u_n+ >= -e u_n-. A contact that carried an impulse
+                    # in the previous step is a lasting one: only an approach rebounds
+                    # (else a body at rest on an overlap chatters). A newly active
+                    # contact takes u_n- whatever its sign, so that a separating
+                    # contact closed by a neighbour's impact gains no energy.
+                    if rn0 > 0.0:
+                        target = -e * min(un_minus, 0.0)
+                    else:
+                        target = -e * un_minus
                 if rec_speed > 0.0:
                     rec = min(rec_rate * (-g) / (theta * h), rec_speed)
                     target = max(target, rec)
             cf[row, TARGET] = target
-            # Warm start from the same feature in the previous step.
-            rn0 = 0.0
-            rt0 = 0.0
-            for q in range(pair_npts[p]):
-                if pair_feat[p, q] == feat[s]:
-                    rn0 = pair_r[p, q, 0]
-                    rt0 = pair_r[p, q, 1]
             cf[row, RN] = rn0
             cf[row, RT] = rt0 if mu > 0.0 else 0.0
             cb[row, 0] = bi
@@ -255,15 +293,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
             kept += 1
             nc += 1
         pair_npts[p] = 0  # refilled with this step's impulses after the solve
-    # Seeded Gauss-Seidel order: Fisher-Yates shuffle of the row blocks.
-    n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
-    for b in range(n_blocks):
-        c_order[b] = b
-    for b in range(n_blocks - 1, 0, -1):
-        m = _rng_next(istate) % (b + 1)
-        tmp = c_order[b]
-        c_order[b] = c_order[m]
-        c_order[m] = tmp
+    block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
     istate[S_NCONTACTS] = nc
     return STATUS_OK
 

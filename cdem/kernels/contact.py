@@ -37,6 +37,8 @@ SINGULAR_DET = 1e-12
 # in a seeded random order: random enough to avoid a sweep-direction bias, local
 # enough that the bodies of a block stay in cache.
 GS_BLOCK = 16
+# Blocks are shuffled within super-blocks of this many blocks (about 200 kB of rows).
+GS_SUPERBLOCK = 64
 
 
 @njit(cache=True, inline="always")

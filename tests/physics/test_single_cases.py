@@ -45,14 +45,6 @@ def test_free_flight_bound_detects_a_first_order_scheme():
 # ------------------------------------------------------------------- case 2
 
 
-# Since a0ff90e the engine applies Newton's law u+ >= -e u- also when u- > 0 at an
-# active contact: a settling body then chatters, v_(n+1) = -e v_n step after step,
-# for ~log(g h / eps) / log(1 / e) steps instead of stopping (reported to the engine
-# owner with a reproduction). The rest-phase references are unchanged; these
-# tests are expected to fail until the law is settled, and strict xfail flags the fix.
-CHATTER = pytest.mark.xfail(
-    strict=True, reason="engine: Newton's law applied for u- > 0 makes a settling body "
-    "chatter (v_(n+1) = -e v_n) instead of coming to rest")
 BOUNCES = [(0.5, 4, 0.5 ** 0.5), (0.8, 4, 0.5 ** 0.5), (0.5, 5, 0.6)]
 IMPACT_ROWS = ("rebound", "apex")
 
@@ -67,7 +59,7 @@ def test_bouncing_polygon_impacts(e, n_sides, circumradius):
 
 
 @pytest.mark.parametrize("e, n_sides, circumradius",
-                         [pytest.param(*b, marks=CHATTER) for b in BOUNCES])
+                         BOUNCES)
 def test_bouncing_polygon_comes_to_rest(e, n_sides, circumradius):
     """Time to rest sqrt(2 h0 / g)(1 + e)/(1 - e) within h (N_b / e + (2 + e)/(e (1 - e))),
     then speed within the solver error of cancelling g h, and no drift."""
@@ -87,7 +79,7 @@ def test_bounce_apex_bound_detects_a_wrong_restitution(monkeypatch):
     assert not all(r.passed for r in rows if r.quantity.startswith("apex"))
 
 
-@pytest.mark.parametrize("e", [0.5, pytest.param(0.8, marks=CHATTER)])
+@pytest.mark.parametrize("e", [0.5, 0.8])
 def test_bounce_comes_to_rest_without_jitter(e):
     """From the latest time the rest-time bound allows, the square keeps its two
     contacts every step, and its speed is the solver's error of cancelling g h
