@@ -24,7 +24,7 @@ import numpy as np
 from cdem import solver
 from cdem.kernels import cohesion as coh
 from cdem.kernels.broadphase import KIND_DISC, KIND_POLYGON
-from cdem.kernels.cohesion import MODE_OBJECTIVE, MODE_PAPER, N_BOND_FIELDS
+from cdem.kernels.cohesion import MODE_OBJECTIVE, MODE_PAPER, N_BOND_FIELDS, N_BOND_OUT
 from cdem.kernels.contact import GAP, NX, NY, PX, PY, RN, RT
 from cdem.state import bond_arrays, edge_normals, empty_contacts, empty_pairs, polygon_properties
 
@@ -109,8 +109,9 @@ def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r
         r[:, coh.AJX] = cj * world[:, 0] + sj * world[:, 1]
         r[:, coh.AJY] = -sj * world[:, 0] + cj * world[:, 1]
         r[:, coh.N0X], r[:, coh.N0Y] = n0[:, 0], n0[:, 1]
-        r[:, coh.NXC], r[:, coh.NYC] = n0[:, 0], n0[:, 1]
         r[:, coh.TH0I], r[:, coh.TH0J] = thi, thj
+        r[:, coh.CB0] = np.cos(0.5 * (thi + thj))
+        r[:, coh.SB0] = np.sin(0.5 * (thi + thj))
         r[:, coh.L0] = l0
         r[:, coh.KN], r[:, coh.KT] = kn, kt
         r[:, coh.CN] = damping_ratio * 2.0 * np.sqrt(kn * m_eff)
@@ -196,6 +197,7 @@ class Scene:
         self._vel: list[np.ndarray] = []
         self._bond_ij = np.zeros((0, 2), np.int64)   # cohesive interactions, until compiled
         self._bond_rows = np.zeros((0, N_BOND_FIELDS))
+        self._bond_out = np.zeros((0, N_BOND_OUT))  # last state: Delta, F, normal
         self._bond_state = np.zeros(0, np.int64)
         self._bond_events = np.zeros((0, 3))
         self._arrays = None  # compiled state (tuples of the kernels), None when stale
@@ -349,9 +351,11 @@ class Scene:
     def _sync_bonds(self):
         if self._arrays is None or "bonds" not in self._arrays:
             return
-        bb, bf, b_state, b_event = self._arrays["bonds"][:4]
+        bonds = self._arrays["bonds"]
+        bb, bf, b_state, b_event = bonds[:4]
         self._bond_ij, self._bond_rows = bb.copy(), bf.copy()
         self._bond_state, self._bond_events = b_state.copy(), b_event.copy()
+        self._bond_out = bonds[10].copy()
 
     def _tables(self):
         nm = max(len(self._materials), 1)
@@ -451,7 +455,7 @@ class Scene:
                 implicit = self.bond_damping == "implicit"
             self.bond_damping_used = "implicit" if implicit else "explicit"
         a["bonds"] = bond_arrays(self._bond_ij, self._bond_rows, len(self._kind), invm,
-                                 implicit, self._bond_state, self._bond_events)
+                                 implicit, self._bond_state, self._bond_events, self._bond_out)
         a["iparams"][solver.I_IMPLICIT_DAMPING] = int(implicit)
         a["istate"][solver.S_DAMP_DIRTY] = int(implicit)
 
@@ -629,6 +633,39 @@ class Scene:
                          None if section is None else np.array([section]), **params)
         return self._append_bonds(np.repeat([[i, j]], params["n_pts"], axis=0), rows)
 
+    def bond_delaunay(self, bodies=None, section="voronoi", z=None, seed=0, R_over_r=1.0,
+                      E=1.0, nu=0.25, sigma_r=5e-3, damping_ratio=1.0, sigma_r_t=None,
+                      n_pts=2, box=None, rule="mirror", max_bond_length_factor=2.5):
+        """Bond the Delaunay neighbours among ``bodies`` (default: every free body).
+
+        The network (SPEC section 6, :func:`cdem.build.network.build_network`):
+        Delaunay pairs of the centres, hull slivers dropped (``rule``), sections
+        from the clipped Voronoi edges (``section="voronoi"``, per interaction
+        the edge length / ``n_pts``) or ``2 R / n_pts`` (``"radius"``), randomly
+        reduced to mean coordination ``z`` (seeded; ``None`` = full network).
+        Returns the network's statistics (counts, ``z``, ``z_bulk``, rules).
+        """
+        from cdem.build.network import build_network
+
+        params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
+        if bodies is None:
+            self._state()
+            bodies = np.flatnonzero(self._arrays["bodies"][3].any(axis=1))
+        bodies = np.asarray([self._check_body(b) for b in bodies], dtype=np.int64)
+        self._state()
+        self._sync_bonds()
+        pos, ang = self._arrays["bodies"][0], self._arrays["bodies"][1]
+        radii = np.array([self.equivalent_radius(b) for b in bodies])
+        net = build_network(pos[bodies], radii, box=box, section=section, z=z,
+                            R_over_r=params["R_over_r"], n_pts=params["n_pts"], seed=seed,
+                            rule=rule, max_bond_length_factor=max_bond_length_factor)
+        i, j = bodies[net.pairs[:, 0]], bodies[net.pairs[:, 1]]
+        rows = bond_rows(pos[i], pos[j], ang[i], ang[j], radii[net.pairs[:, 0]],
+                         radii[net.pairs[:, 1]], self._effective_mass(i, j),
+                         net.section if section == "voronoi" else None, **params)
+        self._append_bonds(np.repeat(np.column_stack((i, j)), params["n_pts"], axis=0), rows)
+        return net.stats
+
     def _effective_mass(self, i, j):
         mass = np.array(self._mass)
         fixed = np.array([not np.any(~d) for d in self._driven])
@@ -641,6 +678,9 @@ class Scene:
         first = len(self._bond_ij)
         self._bond_ij = np.vstack((self._bond_ij, ij)).astype(np.int64)
         self._bond_rows = np.vstack((self._bond_rows, rows))
+        out = np.zeros((len(ij), N_BOND_OUT))
+        out[:, coh.NXC], out[:, coh.NYC] = rows[:, coh.N0X], rows[:, coh.N0Y]
+        self._bond_out = np.vstack((self._bond_out, out))
         self._bond_state = np.concatenate((self._bond_state, np.zeros(len(ij), np.int64)))
         self._bond_events = np.vstack((self._bond_events, np.full((len(ij), 3), np.nan)))
         if self._arrays is not None:
@@ -661,7 +701,7 @@ class Scene:
         import pandas as pd
 
         self._sync_bonds()
-        rows, ij = self._bond_rows, self._bond_ij
+        out, ij = self._bond_out, self._bond_ij
         n_pts = np.zeros(len(ij), np.int64)
         if len(ij):
             same = np.concatenate(([False], np.all(ij[1:] == ij[:-1], axis=1)))
@@ -670,10 +710,11 @@ class Scene:
         return pd.DataFrame({
             "body_i": ij[:, 0], "body_j": ij[:, 1], "point": n_pts,
             "alive": self._bond_state == coh.ALIVE,
-            "delta_n": rows[:, coh.DELTA_N], "delta_t": rows[:, coh.DELTA_T],
-            "fn": -rows[:, coh.FN], "ft": rows[:, coh.FT],
-            "nx": rows[:, coh.NXC], "ny": rows[:, coh.NYC],
-            "fx": rows[:, coh.FX], "fy": rows[:, coh.FY],
+            "delta_n": out[:, coh.DELTA_N], "delta_t": out[:, coh.DELTA_T],
+            "fn": -out[:, coh.FN], "ft": out[:, coh.FT],
+            "nx": out[:, coh.NXC], "ny": out[:, coh.NYC],
+            "fx": out[:, coh.FN] * out[:, coh.NXC] - out[:, coh.FT] * out[:, coh.NYC],
+            "fy": out[:, coh.FN] * out[:, coh.NYC] + out[:, coh.FT] * out[:, coh.NXC],
         })
 
     def breakages(self):

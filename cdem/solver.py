@@ -26,7 +26,13 @@ import numpy as np
 from numba import njit
 
 from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
-from cdem.kernels.cohesion import cohesive_forces, gather_body_forces, own_damping
+from cdem.kernels.cohesion import (
+    cohesive_forces,
+    drop_broken_damping,
+    gather_body_forces,
+    own_damping,
+    pack_bodies,
+)
 from cdem.kernels.contact import (
     GAP,
     GS_BLOCK,
@@ -304,22 +310,28 @@ def cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
 
     With implicit damping, each body's own dashpot coefficient ``c`` enters
     the step's effective mass ``m + h c`` (``invm_eff``), recomputed when an
-    interaction breaks. A scene without bonds returns at once. Returns the
+    interaction breaks (only its two bodies are updated). A scene without
+    bonds returns at once. Returns the
     number of interactions broken in this step.
     """
-    bb, bf, b_state, b_event, adj_start, adj, fcoh, damp, invm_eff = bonds
+    bb, bf, b_state, b_event, adj_start, adj, fcoh, damp, invm_eff, bpk, bout, fout = bonds
     if bb.shape[0] == 0:
         return 0
-    broke = cohesive_forces(pos_m, ang_m, vel, bb, bf, b_state, iparams[I_BOND_MODE], 1.0,
+    pack_bodies(pos_m, ang_m, vel, bpk)
+    broke = cohesive_forces(bpk, bb, bf, b_state, bout, fout, iparams[I_BOND_MODE], 1.0,
                             istate[S_STEP], b_event)
-    gather_body_forces(adj_start, adj, bf, b_state, fcoh)
-    if iparams[I_IMPLICIT_DAMPING] == 1 and (broke > 0 or istate[S_DAMP_DIRTY] == 1):
-        own_damping(adj_start, adj, bf, b_state, damp)
+    gather_body_forces(adj_start, adj, fout, fcoh)
+    if iparams[I_IMPLICIT_DAMPING] == 1:
         h = fparams[P_DT]
-        for b in range(invm.shape[0]):
-            for d in range(3):
-                invm_eff[b, d] = invm[b, d] / (1.0 + h * damp[b, d] * invm[b, d])
-        istate[S_DAMP_DIRTY] = 0
+        if istate[S_DAMP_DIRTY] == 1:
+            own_damping(adj_start, adj, bf, b_state, damp)
+            for b in range(invm.shape[0]):
+                for d in range(3):
+                    invm_eff[b, d] = invm[b, d] / (1.0 + h * damp[b, d] * invm[b, d])
+            istate[S_DAMP_DIRTY] = 0
+        elif broke > 0:
+            drop_broken_damping(bb, bf, b_state, b_event, istate[S_STEP], damp, invm,
+                                invm_eff, h)
     istate[S_BROKEN] += broke
     return broke
 

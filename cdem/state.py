@@ -22,8 +22,10 @@ Cohesive interactions (``nb``): ``bb[nb, 2]`` bodies, ``bf[nb, :]`` rows of
 ``b_event[nb, 3]`` breakage step and position, ``adj_start[n + 1]`` and
 ``adj[2 nb]`` each body's interactions (``2 k + side``), ``fcoh[n, 3]`` the
 gathered cohesive force and torque, ``damp[n, 3]`` each body's own dashpot
-coefficient and ``invm_eff[n, 3]`` the step's effective inverse mass (the same
-array as ``invm`` unless damping is implicit).
+coefficient, ``invm_eff[n, 3]`` the step's effective inverse mass (the same
+array as ``invm`` unless damping is implicit), ``bpk[n, 8]`` the bodies packed
+for the cohesion pass, ``bout[nb, :]`` and ``fout[nb, 4]`` the interactions'
+last state and forces (:mod:`cdem.kernels.cohesion`).
 
 The tuples built here are what the kernels unpack; their order is fixed by
 :data:`BODY_FIELDS`, :data:`SHAPE_FIELDS`, :data:`PAIR_FIELDS`, :data:`CONTACT_FIELDS`,
@@ -34,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdem.kernels.cohesion import N_BOND_FIELDS
+from cdem.kernels.cohesion import N_BOND_FIELDS, N_BOND_OUT
 from cdem.kernels.contact import GS_BLOCK, N_CONTACT_FIELDS
 
 BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
@@ -42,7 +44,8 @@ BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", 
 SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals")
 PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang")
 CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat", "c_order")
-BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "damp", "invm_eff")
+BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "damp", "invm_eff",
+               "bpk", "bout", "fout")
 
 # Relative tolerance on the convexity and area checks of a polygon.
 GEOMETRY_RTOL = 1e-12
@@ -128,7 +131,7 @@ def empty_contacts(capacity: int) -> tuple:
 
 
 def bond_arrays(bodies_ij: np.ndarray, rows: np.ndarray, n_bodies: int, invm: np.ndarray,
-                implicit_damping: bool, state=None, events=None) -> tuple:
+                implicit_damping: bool, state=None, events=None, bout=None) -> tuple:
     """The cohesion tuple for interactions ``bodies_ij[nb, 2]`` with rows ``rows``."""
     nb = len(bodies_ij)
     bb = np.ascontiguousarray(bodies_ij, dtype=np.int64).reshape(nb, 2)
@@ -145,4 +148,6 @@ def bond_arrays(bodies_ij: np.ndarray, rows: np.ndarray, n_bodies: int, invm: np
     adj_start = np.cumsum(adj_start)
     invm_eff = invm.copy() if implicit_damping else invm
     return (bb, bf, b_state, b_event, adj_start, adj, np.zeros((n_bodies, 3)),
-            np.zeros((n_bodies, 3)), invm_eff)
+            np.zeros((n_bodies, 3)), invm_eff, aligned_zeros((n_bodies, 8)),
+            np.zeros((nb, N_BOND_OUT)) if bout is None else np.asarray(bout, float).copy(),
+            np.zeros((nb, 4)))

@@ -32,13 +32,12 @@ import sys
 import time
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+import numba
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from cdem import Scene, solver  # noqa: E402
-from cdem.kernels.contact import coulomb_residual, delassus, gauss_seidel, warm_start  # noqa: E402
-from cdem.state import box, regular_polygon  # noqa: E402
+from cdem import Scene, solver
+from cdem.kernels.contact import coulomb_residual, delassus, gauss_seidel, warm_start
+from cdem.state import box, regular_polygon
 
 DENSITY = 2600.0
 GRAVITY = 9.81
@@ -160,6 +159,7 @@ def main(argv=None):
     ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("-o", "--out", default=None, help="also write the table (markdown) here")
     args = ap.parse_args(argv)
+    numba.set_num_threads(1)  # the contact engine is serial; one core, as LMGC90's figures
     lines = []
 
     def emit(line):

@@ -23,17 +23,25 @@ of :func:`cohesive_forces`). Breakage (irreversible, per interaction): tension
 when ``Delta_n > dn_max``, shear when ``|Delta_t| > dt_max``; a broken
 interaction exerts no force from that step on.
 
-Interaction data are rows of ``bf[nb, N_BOND_FIELDS]`` (columns below), the
-body indices ``bb[nb, 2]``; ``b_state[nb]`` is 0 alive, 1 broken in tension,
-2 broken in shear; ``b_event[nb, 0:3]`` holds the breakage step and position.
+Arrays: ``bb[nb, 2]`` body indices; ``bf[nb, N_BOND_FIELDS]`` the constant
+rows (columns below, read-only during a run); ``b_state[nb]`` 0 alive, 1 broken
+in tension, 2 broken in shear; ``b_event[nb, 0:3]`` breakage step and position;
+``bout[nb, N_BOND_OUT]`` the state of the last step (Delta_n, Delta_t, F_n, F_t,
+current normal); ``fout[nb, 4]`` the force on ``j`` and the torques on ``i``
+and ``j``, gathered per body afterwards. Bodies are read from ``bpk[n, 8]``
+(x, y, cos and sin of half the angle, vx, vy, w), one cache line per body,
+packed once per step.
 """
 
 import numpy as np
 from numba import njit, prange
 
 (AIX, AIY, AJX, AJY, N0X, N0Y, TH0I, TH0J, L0, KN, KT, CN, CT, DN_MAX, DT_MAX,
- DELTA_N, DELTA_T, FN, FT, FX, FY, TQI, TQJ, NXC, NYC) = range(25)
-N_BOND_FIELDS = 25
+ CB0, SB0) = range(17)
+N_BOND_FIELDS = 17  # CB0, SB0: cos and sin of the mean bonding angle (TH0I + TH0J) / 2
+(DELTA_N, DELTA_T, FN, FT, NXC, NYC) = range(6)
+N_BOND_OUT = 8
+FX, FY, TQI, TQJ = range(4)
 ALIVE = 0
 BROKEN_TENSION = 1
 BROKEN_SHEAR = 2
@@ -47,13 +55,29 @@ def _rot(c, s, x, y):
 
 
 @njit(cache=True, parallel=True)
-def cohesive_forces(pos, ang, vel, bb, bf, b_state, mode, damping_scale, step, b_event):
-    """Per-interaction forces and torques at configuration (pos, ang), velocity vel.
+def pack_bodies(pos, ang, vel, bpk):
+    """``bpk[b] = (x, y, cos(theta / 2), sin(theta / 2), vx, vy, w)``: one sincos a body."""
+    for b in prange(pos.shape[0]):
+        bpk[b, 0] = pos[b, 0]
+        bpk[b, 1] = pos[b, 1]
+        bpk[b, 2] = np.cos(0.5 * ang[b])
+        bpk[b, 3] = np.sin(0.5 * ang[b])
+        bpk[b, 4] = vel[b, 0]
+        bpk[b, 5] = vel[b, 1]
+        bpk[b, 6] = vel[b, 2]
 
-    Writes ``bf[k, DELTA_N..TQJ]`` and the current normal (``NXC, NYC``) for
-    every alive interaction, breaks those past a threshold (``b_state``,
-    ``b_event[k] = (step, x, y)`` at the midpoint). ``damping_scale`` (0 or 1)
-    switches the dashpots off or on. Returns the number broken this call.
+
+@njit(cache=True, parallel=True)
+def cohesive_forces(bpk, bb, bf, b_state, bout, fout, mode, damping_scale, step, b_event):
+    """Per-interaction forces and torques at the packed configuration ``bpk``.
+
+    The rotations ``R(theta)`` and ``R(phi)`` follow from the half-angle cosines
+    and sines by products (no trigonometry per interaction). Writes ``bout`` and
+    ``fout`` of every alive interaction, breaks those past a threshold
+    (``b_state``; ``b_event[k] = (step, x, y)`` at the midpoint; their ``fout``
+    row is zeroed once, so a broken interaction never acts again).
+    ``damping_scale`` (0 or 1) switches the dashpots off or on. Returns the
+    number broken in this call.
 
     Objective torques: the energy ``E = (1/2) Delta . K Delta`` with
     ``Delta = R(-phi) d - l0 n0`` depends on ``theta_j`` through ``d`` (lever
@@ -69,57 +93,64 @@ def cohesive_forces(pos, ang, vel, bb, bf, b_state, mode, damping_scale, step, b
             continue
         i = bb[k, 0]
         j = bb[k, 1]
-        ci = np.cos(ang[i])
-        si = np.sin(ang[i])
-        cj = np.cos(ang[j])
-        sj = np.sin(ang[j])
+        chi = bpk[i, 2]
+        shi = bpk[i, 3]
+        chj = bpk[j, 2]
+        shj = bpk[j, 3]
+        ci = chi * chi - shi * shi
+        si = 2.0 * shi * chi
+        cj = chj * chj - shj * shj
+        sj = 2.0 * shj * chj
         aix, aiy = _rot(ci, si, bf[k, AIX], bf[k, AIY])
         ajx, ajy = _rot(cj, sj, bf[k, AJX], bf[k, AJY])
-        dx = pos[j, 0] + ajx - pos[i, 0] - aix
-        dy = pos[j, 1] + ajy - pos[i, 1] - aiy
+        dx = bpk[j, 0] + ajx - bpk[i, 0] - aix
+        dy = bpk[j, 1] + ajy - bpk[i, 1] - aiy
         # Relative velocity of the points: v + w x a, with w x a = w (-a_y, a_x).
-        ux = vel[j, 0] - vel[j, 2] * ajy - vel[i, 0] + vel[i, 2] * aiy
-        uy = vel[j, 1] + vel[j, 2] * ajx - vel[i, 1] - vel[i, 2] * aix
+        wi = bpk[i, 6]
+        wj = bpk[j, 6]
+        ux = bpk[j, 4] - wj * ajy - bpk[i, 4] + wi * aiy
+        uy = bpk[j, 5] + wj * ajx - bpk[i, 5] - wi * aix
         n0x = bf[k, N0X]
         n0y = bf[k, N0Y]
         l0 = bf[k, L0]
         if mode == MODE_OBJECTIVE:
-            phi = 0.5 * ((ang[i] - bf[k, TH0I]) + (ang[j] - bf[k, TH0J]))
-            cp = np.cos(phi)
-            sp = np.sin(phi)
+            # phi = theta_i / 2 + theta_j / 2 - beta, beta the mean bonding angle.
+            cs = chi * chj - shi * shj
+            ss = shi * chj + chi * shj
+            cb0 = bf[k, CB0]
+            sb0 = bf[k, SB0]
+            cp = cs * cb0 + ss * sb0
+            sp = ss * cb0 - cs * sb0
             nx, ny = _rot(cp, sp, n0x, n0y)
-            spin = 0.5 * (vel[i, 2] + vel[j, 2])
+            spin = 0.5 * (wi + wj)
             ux += spin * dy  # minus the pair's mean spin: w x d = w (-d_y, d_x)
             uy -= spin * dx
+            # R(phi) (R(-phi) d - l0 n0) = d - l0 n: Delta in the frame (n, t).
+            ex = dx - l0 * nx
+            ey = dy - l0 * ny
         else:
             dist = np.sqrt(dx * dx + dy * dy)
             nx = dx / dist
             ny = dy / dist
-        tx = -ny
-        ty = nx
-        # Delta in the current frame (n, t): rotating R(-phi) d - l0 n0 by phi gives
-        # d - l0 n for the objective form; the paper's form is d - l0 n0.
-        if mode == MODE_OBJECTIVE:
-            ex = dx - l0 * nx
-            ey = dy - l0 * ny
-        else:
             ex = dx - l0 * n0x
             ey = dy - l0 * n0y
+        tx = -ny
+        ty = nx
         delta_n = ex * nx + ey * ny
         delta_t = ex * tx + ey * ty
+        bout[k, DELTA_N] = delta_n
+        bout[k, DELTA_T] = delta_t
+        bout[k, NXC] = nx
+        bout[k, NYC] = ny
         if delta_n > bf[k, DN_MAX] or abs(delta_t) > bf[k, DT_MAX]:
             b_state[k] = BROKEN_TENSION if delta_n > bf[k, DN_MAX] else BROKEN_SHEAR
             b_event[k, 0] = step
-            b_event[k, 1] = pos[i, 0] + aix + 0.5 * dx
-            b_event[k, 2] = pos[i, 1] + aiy + 0.5 * dy
-            bf[k, DELTA_N] = delta_n
-            bf[k, DELTA_T] = delta_t
-            bf[k, FN] = 0.0
-            bf[k, FT] = 0.0
-            bf[k, FX] = 0.0
-            bf[k, FY] = 0.0
-            bf[k, TQI] = 0.0
-            bf[k, TQJ] = 0.0
+            b_event[k, 1] = bpk[i, 0] + aix + 0.5 * dx
+            b_event[k, 2] = bpk[i, 1] + aiy + 0.5 * dy
+            bout[k, FN] = 0.0
+            bout[k, FT] = 0.0
+            for c in range(4):
+                fout[k, c] = 0.0
             broke += 1
             continue
         un = ux * nx + uy * ny
@@ -134,25 +165,22 @@ def cohesive_forces(pos, ang, vel, bb, bf, b_state, mode, damping_scale, step, b
             extra = -0.5 * (dx * fy - dy * fx)
             tqj += extra
             tqi += extra
-        bf[k, DELTA_N] = delta_n
-        bf[k, DELTA_T] = delta_t
-        bf[k, FN] = fn
-        bf[k, FT] = ft
-        bf[k, FX] = fx
-        bf[k, FY] = fy
-        bf[k, TQI] = tqi
-        bf[k, TQJ] = tqj
-        bf[k, NXC] = nx
-        bf[k, NYC] = ny
+        bout[k, FN] = fn
+        bout[k, FT] = ft
+        fout[k, FX] = fx
+        fout[k, FY] = fy
+        fout[k, TQI] = tqi
+        fout[k, TQJ] = tqj
     return broke
 
 
 @njit(cache=True, parallel=True)
-def gather_body_forces(adj_start, adj, bf, b_state, force):
-    """``force[b] = sum`` of the forces and torques of body b's alive interactions.
+def gather_body_forces(adj_start, adj, fout, force):
+    """``force[b] = sum`` of the forces and torques of body b's interactions.
 
     ``adj[adj_start[b]:adj_start[b + 1]]`` lists ``2 k + side`` for each
-    interaction ``k`` of body ``b`` (side 0: b is ``i``, 1: b is ``j``).
+    interaction ``k`` of body ``b`` (side 0: b is ``i``, 1: b is ``j``);
+    broken interactions have zero ``fout`` rows.
     """
     for b in prange(force.shape[0]):
         fx = 0.0
@@ -161,19 +189,27 @@ def gather_body_forces(adj_start, adj, bf, b_state, force):
         for m in range(adj_start[b], adj_start[b + 1]):
             code = adj[m]
             k = code >> 1
-            if b_state[k] != ALIVE:
-                continue
             if code & 1:
-                fx += bf[k, FX]
-                fy += bf[k, FY]
-                tq += bf[k, TQJ]
+                fx += fout[k, FX]
+                fy += fout[k, FY]
+                tq += fout[k, TQJ]
             else:
-                fx -= bf[k, FX]
-                fy -= bf[k, FY]
-                tq += bf[k, TQI]
+                fx -= fout[k, FX]
+                fy -= fout[k, FY]
+                tq += fout[k, TQI]
         force[b, 0] = fx
         force[b, 1] = fy
         force[b, 2] = tq
+
+
+@njit(cache=True, inline="always")
+def _own_terms(bf, k, side):
+    c = max(bf[k, CN], bf[k, CT])
+    if side:
+        arm2 = bf[k, AJX] ** 2 + bf[k, AJY] ** 2
+    else:
+        arm2 = bf[k, AIX] ** 2 + bf[k, AIY] ** 2
+    return c, c * (arm2 + 0.25 * bf[k, L0] ** 2)
 
 
 @njit(cache=True)
@@ -192,13 +228,25 @@ def own_damping(adj_start, adj, bf, b_state, damp):
             k = code >> 1
             if b_state[k] != ALIVE:
                 continue
-            c = max(bf[k, CN], bf[k, CT])
-            if code & 1:
-                arm2 = bf[k, AJX] ** 2 + bf[k, AJY] ** 2
-            else:
-                arm2 = bf[k, AIX] ** 2 + bf[k, AIY] ** 2
+            c, cr = _own_terms(bf, k, code & 1)
             ctr += c
-            crot += c * (arm2 + 0.25 * bf[k, L0] ** 2)
+            crot += cr
         damp[b, 0] = ctr
         damp[b, 1] = ctr
         damp[b, 2] = crot
+
+
+@njit(cache=True)
+def drop_broken_damping(bb, bf, b_state, b_event, step, damp, invm, invm_eff, h):
+    """Remove the interactions broken at ``step`` from their bodies' own damping."""
+    for k in range(bb.shape[0]):
+        if b_state[k] == ALIVE or b_event[k, 0] != step:
+            continue
+        for side in range(2):
+            b = bb[k, side]
+            c, cr = _own_terms(bf, k, side)
+            damp[b, 0] = max(damp[b, 0] - c, 0.0)
+            damp[b, 1] = max(damp[b, 1] - c, 0.0)
+            damp[b, 2] = max(damp[b, 2] - cr, 0.0)
+            for d in range(3):
+                invm_eff[b, d] = invm[b, d] / (1.0 + h * damp[b, d] * invm[b, d])
