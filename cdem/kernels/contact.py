@@ -161,7 +161,7 @@ def warm_start(cf, cb, nc, vel, invm):
                            cf[k, RIT], cf[k, RJN], cf[k, RJT], cf[k, RN], cf[k, RT])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter):
     """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
 
