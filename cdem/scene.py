@@ -114,8 +114,11 @@ def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r
         r[:, coh.SB0] = np.sin(0.5 * (thi + thj))
         r[:, coh.L0] = l0
         r[:, coh.KN], r[:, coh.KT] = kn, kt
-        r[:, coh.CN] = damping_ratio * 2.0 * np.sqrt(kn * m_eff)
-        r[:, coh.CT] = damping_ratio * 2.0 * np.sqrt(kt * m_eff)
+        # Two prescribed bodies (infinite reduced mass) get no dashpot: nothing can move.
+        finite = np.isfinite(m_eff)
+        m_fin = np.where(finite, m_eff, 0.0)
+        r[:, coh.CN] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kn * m_fin), 0.0)
+        r[:, coh.CT] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kt * m_fin), 0.0)
         r[:, coh.DN_MAX] = l0 * sigma_r / E
         r[:, coh.DT_MAX] = 2.0 * (1.0 + nu) * l0 * sigma_r_t / E
     return rows

@@ -1,0 +1,70 @@
+"""Bad input to Scene.bond / bond_delaunay: ValueError naming the argument."""
+
+import pytest
+
+from cdem import Scene
+
+
+def _pair():
+    scene = Scene(dt=0.01)
+    a = scene.add_disc(0.5, position=(0.0, 0.0))
+    b = scene.add_disc(0.5, position=(1.2, 0.0))
+    return scene, a, b
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"R_over_r": -0.1}, r"^R_over_r: must be >= 0 \(got -0.1\)"),
+    ({"E": 0.0}, r"^E: must be > 0 \(got 0.0\)"),
+    ({"E": -1.0}, r"^E: must be > 0"),
+    ({"nu": 0.5}, r"^nu: must be in \(-1, 0.5\) \(got 0.5\)"),
+    ({"nu": -1.0}, r"^nu: must be in \(-1, 0.5\)"),
+    ({"sigma_r": 0.0}, r"^sigma_r: must be > 0"),
+    ({"sigma_r_t": -1e-3}, r"^sigma_r_t: must be > 0"),
+    ({"damping_ratio": -1.0}, r"^damping_ratio: must be >= 0"),
+    ({"section": 0.0}, r"^section: must be > 0"),
+    ({"n_pts": 3}, r"^n_pts: must be 1 or 2 in 2D"),
+])
+def test_bad_bond_parameters(kwargs, message):
+    scene, a, b = _pair()
+    with pytest.raises(ValueError, match=message):
+        scene.bond(a, b, **kwargs)
+    assert scene.n_interactions == 0  # nothing half-added
+
+
+def test_bond_to_itself_and_unknown_body():
+    scene, a, b = _pair()
+    with pytest.raises(ValueError, match=r"^body_j: a body cannot be bonded to itself"):
+        scene.bond(a, a)
+    with pytest.raises(ValueError, match=r"^body: no body with index 9"):
+        scene.bond(a, 9)
+
+
+def test_delaunay_coordination_out_of_range():
+    """z above the network's own coordination, or below 0, is refused."""
+    scene = Scene(dt=0.01)
+    for k in range(30):
+        scene.add_disc(0.4, position=(k % 6, k // 6))
+    with pytest.raises(ValueError, match=r"^z: must be between 0 and"):
+        scene.bond_delaunay(z=7.0)
+    with pytest.raises(ValueError, match=r"^z: must be between 0 and"):
+        scene.bond_delaunay(z=-1.0)
+    assert scene.n_interactions == 0
+    stats = scene.bond_delaunay(z=3.0, seed=1)
+    assert abs(stats["z"] - 3.0) <= 2.0 / 30
+    assert scene.n_interactions == 2 * stats["n_after_reduction"]
+
+
+def test_bonds_and_breakage_log_columns():
+    """A pulled pair breaks in tension at Delta_n = l0 sigma_r / E; the log says so."""
+    scene = Scene(dt=0.01)
+    a = scene.add_disc(0.5, position=(0.0, 0.0), driven=True)
+    b = scene.add_disc(0.5, position=(1.2, 0.0), driven=True, velocity=(0.01, 0.0))
+    scene.bond(a, b, sigma_r=5e-3, damping_ratio=0.0)
+    assert list(scene.bonds().columns) == ["body_i", "body_j", "point", "alive", "delta_n",
+                                           "delta_t", "fn", "ft", "nx", "ny", "fx", "fy"]
+    # Delta_n at q_m of step s: 0.01 * dt * (s + 1/2); threshold 1.2 * 5e-3 = 6e-3.
+    scene.step(100)
+    log = scene.breakages()
+    assert len(log) == 2 and set(log["mode"]) == {"tension"}
+    assert (log["step"] == 60).all()  # first s with 1e-4 (s + 1/2) > 6e-3
+    assert not scene.bonds()["alive"].any()
