@@ -18,8 +18,9 @@ for one mode ``x_m = x + h v / 2``, ``v' = v - h (w^2 x_m + c v)``,
 amplification matrix is <= 1, which is solved for ``h`` by bisection with the
 top stiffness mode's ``w`` and its modal damping ``c = u^T C~ u``, and capped by
 ``2 / lambda_max(M^-1 C)`` (the dashpots alone). With implicit own-body
-damping the dashpots do not limit the step in this model: the spring limit
-is returned.
+damping the step's mass is ``M + h D`` (``D`` each body's own dashpot): the
+same one-mode test with ``K`` and ``C`` scaled by ``(M + h D)^-1/2``, solved
+for ``h`` by bisection.
 """
 
 from __future__ import annotations
@@ -105,6 +106,60 @@ def _damped_limit(omega, c):
     return lo
 
 
+def own_damping_diagonal(bb, bf, n_bodies):
+    """Each body's own dashpot coefficient per degree of freedom, (n, 3), as the
+    kernel puts it in the effective mass (:func:`cdem.kernels.cohesion.own_damping`)."""
+    from cdem.state import bond_arrays
+
+    bonds = bond_arrays(bb, bf, n_bodies, np.zeros((n_bodies, 3)), False)
+    damp = np.zeros((n_bodies, 3))
+    coh.own_damping(bonds[4], bonds[5], bonds[1], bonds[2], damp)
+    return damp
+
+
+def _implicit_limit(k, c, m_free, idx, bb, bf, n_bodies, omega):
+    """Largest stable ``h`` with each body's own dashpot in the mass ``A = M + h D``.
+
+    The step is then ``v' = v + h A^-1 (-K x_m - C v)``: per mode the explicit
+    damped scheme with ``w(h)^2 = lambda_max(A^-1/2 K A^-1/2)`` and the modal
+    damping ``c(h)`` of ``A^-1/2 C A^-1/2`` on that mode, and
+    ``h lambda_max(A^-1 C) <= 2``. Both are checked at each ``h`` of a
+    bisection in ``log h`` from the undamped limit ``2 / w``.
+    """
+    d = own_damping_diagonal(bb, bf, n_bodies).ravel()[idx]
+
+    def stable(h):
+        scale = sp.diags(1.0 / np.sqrt(m_free + h * d))
+        lam, mode = _largest((scale @ k @ scale).tocsr())
+        c_tilde = (scale @ c @ scale).tocsr()
+        lam_c, _ = _largest(c_tilde)
+        if h * lam_c > 2.0:
+            return False
+        if lam <= 0.0:
+            return True
+        return h <= _damped_limit(math.sqrt(lam), float(mode @ (c_tilde @ mode)))
+
+    lo = 0.0
+    hi = 2.0 / omega
+    while stable(hi):
+        lo = hi
+        hi *= 2.0
+        if hi > 1e6 / omega:
+            return math.inf
+    if lo == 0.0:
+        lo = hi / 2.0
+        while not stable(lo):
+            hi = lo
+            lo /= 2.0
+    while hi / lo > 1.0 + 1e-3:
+        mid = math.sqrt(lo * hi)
+        if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
                 damping="explicit"):
     """Predicted largest stable step; ``math.inf`` without alive interactions.
@@ -128,9 +183,11 @@ def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
     if lam_k <= 0.0:
         return math.inf
     omega = math.sqrt(lam_k)
-    if damping in ("none", "implicit"):
+    if damping == "none":
         return 2.0 / omega
     c = assemble(pos, ang, bb, bf, mode, stiff=(coh.CN, coh.CT))[idx][:, idx]
+    if damping == "implicit":
+        return _implicit_limit(k, c, m[idx], idx, bb, bf, len(pos), omega)
     c_tilde = (scale @ c @ scale).tocsr()
     modal_c = float(mode_k @ (c_tilde @ mode_k))
     lam_c, _ = _largest(c_tilde)

@@ -1016,3 +1016,45 @@ def robust_geometry(name, h=1e-2, g=1.0, tol=1e-8, steps=400, overlap=1e-6, seed
             rows.append(CaseResult(case, label, float(ref), value, bound, steps, wall,
                                    params=params, note=f"s_dec measured {s_dec:.1f}"))
     return rows
+
+
+# ------------------------------------------------- report entry points (validate.py)
+
+
+def case_5_tall_stack() -> list[CaseResult]:
+    """Case 5: tall stacks of 10 and 50 boxes, interface impulses and solver rates."""
+    rows = []
+    for n, mu in ((10, 0.0), (10, 0.5), (50, 0.0)):
+        rows += tall_stack(n, mu)
+    for n, disc in ((10, False), (10, True), (50, False), (50, True)):
+        rows += stack_convergence(n, disc)
+    return rows
+
+
+def case_6_heavy_on_light() -> list[CaseResult]:
+    """Case 6: mass ratio 1000, static forces, iterations and sinking at a budget."""
+    rows = heavy_on_light(mu=0.0) + heavy_on_light(mu=0.5) + heavy_light_convergence()
+    for budget in (100, 300, 1000):
+        rows += heavy_light_budget(budget=budget)
+    return rows
+
+
+def case_7_pyramid() -> list[CaseResult]:
+    """Case 7: pyramid of 210 boxes settling and resting for 10^4 steps."""
+    return pyramid()
+
+
+def case_9_elastic_gas() -> list[CaseResult]:
+    """Case 9: elastic frictionless pentagon gas, energy and momentum."""
+    rows = elastic_gas()
+    for walls in (True, False):
+        rows += elastic_gas(spacing=1.25, walls=walls)
+    return rows
+
+
+def case_10_robust_geometry() -> list[CaseResult]:
+    """Case 10: vertex-on-vertex, parallel edges, tiny overlaps, sharp corners."""
+    rows = []
+    for name in GEOMETRIES:
+        rows += robust_geometry(name)
+    return rows
