@@ -521,18 +521,19 @@ class Scene:
             if status == solver.STATUS_PAIR_OVERFLOW:
                 self._grow(int(a["istate"][solver.S_NEEDED]))
                 continue
-            self._check_finite()
+            self._check_finite()  # raises on STATUS_NONFINITE
             if callback is not None:
                 callback(self)
         self.step_stats = stats
 
     def _check_finite(self):
         pos, ang, vel = self._arrays["bodies"][:3]
-        bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(ang) & np.isfinite(vel).all(axis=1))
+        state = np.column_stack((pos, ang, vel))
+        bad = ~(np.abs(state) < solver.RUNAWAY).all(axis=1)
         if bad.any():
             b = int(np.flatnonzero(bad)[0])
             raise RuntimeError(f"instability at step {self.n_steps} (time {self.time:g}): "
-                               f"body {b} has a non-finite position or velocity")
+                               f"body {b} has a non-finite or runaway position or velocity")
 
     # ----------------------------------------------------------------- output
 

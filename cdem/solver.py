@@ -72,6 +72,10 @@ N_STATS = 8
 # run_chunk status codes.
 STATUS_OK = 0
 STATUS_PAIR_OVERFLOW = 1
+STATUS_NONFINITE = 2
+# A state value beyond this magnitude counts as a blow-up (stops the run before the
+# broad phase meets overflowing coordinates).
+RUNAWAY = 1e100
 
 
 @njit(cache=True)
@@ -411,9 +415,23 @@ def update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m):
 
 
 @njit(cache=True)
+def _finite(pos, ang, vel):
+    """False once any state value is non-finite or beyond ``RUNAWAY`` (a blow-up)."""
+    for b in range(pos.shape[0]):
+        for x in (pos[b, 0], pos[b, 1], ang[b], vel[b, 0], vel[b, 1], vel[b, 2]):
+            if not abs(x) < RUNAWAY:
+                return False
+    return True
+
+
+@njit(cache=True)
 def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table,
               fparams, iparams, istate, pos_m, ang_m, stats):
     """Run up to ``n_steps`` steps; returns (steps done, status).
+
+    Stops early with STATUS_PAIR_OVERFLOW (the step is not done; grow the pair
+    arrays and call again) or STATUS_NONFINITE (after the step whose state
+    became non-finite).
 
     ``stats[s]`` receives the step's iterations, relative impulse change,
     Coulomb residual, contact rows, active contacts, candidate pairs, whether
@@ -445,4 +463,6 @@ def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, bonds, mu_table, e
         stats[s, ST_PAIRS] = istate[S_NPAIRS]
         stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
         stats[s, ST_BROKEN] = broke
+        if not _finite(pos, ang, vel):
+            return s + 1, STATUS_NONFINITE
     return n_steps, STATUS_OK

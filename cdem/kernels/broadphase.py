@@ -99,12 +99,12 @@ def build_pairs(pos, radius, is_large, is_fixed, kind, vstart, vcount, wverts, w
     members = np.empty(max(n_small, 1), np.int64)
     if n_small > 0:
         cs = 2.0 * rmax + cutoff
+        # Coarsen in floating point, so a far-away body cannot overflow the counts.
+        while ((xmax - xmin) / cs + 1.0) * ((ymax - ymin) / cs + 1.0) > (
+                MAX_CELLS_PER_BODY * n_small + 16):
+            cs *= 2.0
         nx = int((xmax - xmin) / cs) + 1
         ny = int((ymax - ymin) / cs) + 1
-        while nx * ny > MAX_CELLS_PER_BODY * n_small + 16:
-            cs *= 2.0
-            nx = int((xmax - xmin) / cs) + 1
-            ny = int((ymax - ymin) / cs) + 1
         n_cells = nx * ny
         start = np.zeros(n_cells + 1, np.int64)
         for s in range(n_small):

@@ -10,7 +10,11 @@ to a point fixed on body ``j`` (offset ``a_j``). At the predicted configuration
   ``Delta = R(-phi) d - l0 n0``, normal and tangent ``n = R(phi) n0``,
   ``t = R(phi) t0``; the relative velocity is taken against the pair's mean
   spin ``w = (w_i + w_j) / 2``: ``U = (v_q - v_p) - w x d``;
-- paper (LMGC90's): ``Delta = d - l0 n0``, ``n = d / |d|``, ``U = v_q - v_p``.
+- paper (LMGC90's): ``Delta = d - l0 n0``, ``n = d / |d|``, ``U = v_q - v_p``;
+  since ``n`` turns with ``d``, the force that derives from the energy
+  ``(kn Delta_n^2 + kt Delta_t^2) / 2`` has the extra tangential term
+  ``-(kn - kt) Delta_n Delta_t / |d|`` (SPEC calls this form consistent: it is,
+  with that term; validation's energy test checks it).
 
 Force on ``j`` at ``q`` (the opposite on ``i`` at ``p``)::
 
@@ -134,6 +138,7 @@ def cohesive_forces(bpk, bb, bf, b_state, bout, fout, mode, damping_scale, step,
             ny = dy / dist
             ex = dx - l0 * n0x
             ey = dy - l0 * n0y
+            inv_dist = 1.0 / dist
         tx = -ny
         ty = nx
         delta_n = ex * nx + ey * ny
@@ -157,6 +162,10 @@ def cohesive_forces(bpk, bb, bf, b_state, bout, fout, mode, damping_scale, step,
         ut = ux * tx + uy * ty
         fn = -(bf[k, KN] * delta_n + damping_scale * bf[k, CN] * un)
         ft = -(bf[k, KT] * delta_t + damping_scale * bf[k, CT] * ut)
+        if mode == MODE_PAPER:
+            # n turns with d: the gradient of (kn Dn^2 + kt Dt^2) / 2 has this extra
+            # tangential term, without which the form is not conservative for kn != kt.
+            ft -= (bf[k, KN] - bf[k, KT]) * delta_n * delta_t * inv_dist
         fx = fn * nx + ft * tx
         fy = fn * ny + ft * ty
         tqj = ajx * fy - ajy * fx

@@ -483,7 +483,9 @@ def case_12_objectivity(h=0.1, spin_h=0.2, R_over_r=1.0):
     Paper form (documented: not objective, as SPEC section 5 says): ``Delta = d -
     l0 n0`` with ``d = l0 R(a) n0``, ``n = R(a) n0``: ``Delta_n = l0 (1 - cos a)``,
     ``Delta_t = l0 sin a``, and the point velocities differ by ``W z x d``: ``U_t =
-    W l0``, so ``ft = -(kt l0 sin a + ct W l0)``. The rows check these values
+    W l0``, so ``ft = -(kt l0 sin a + ct W l0) - (kn - kt) Delta_n Delta_t / |d|``
+    (the last term: ``n`` turns with ``d`` in the gradient of the form's energy,
+    ``|d| = l0``). The rows check these values
     (same round-off tolerance): a large rotation of a paper-form pair strains
     it by up to ``2 l0``, and its spin is damped.
     """
@@ -517,8 +519,10 @@ def case_12_objectivity(h=0.1, spin_h=0.2, R_over_r=1.0):
                     CaseResult(CASE12, f"paper, {label}: Delta_t / l0 vs sin a", math.sin(angle),
                                float(df.delta_t.max()) / L0, tol, steps, wall, absolute=True,
                                params=params, note=note),
-                    CaseResult(CASE12, f"paper, {label}: ft / (kn l0) vs -(kt sin a + ct W) / kn",
-                               -(kt * math.sin(angle) + ct * spin) / kn,
+                    CaseResult(CASE12, f"paper, {label}: ft / (kn l0) vs -(kt sin a + ct W "
+                               "+ (kn - kt)(1 - cos a) sin a) / kn",
+                               -(kt * math.sin(angle) + ct * spin
+                                 + (kn - kt) * (1.0 - math.cos(angle)) * math.sin(angle)) / kn,
                                float(df.ft.max()) / (kn * L0), tol * (1.0 + cn * spin / kn), steps,
                                wall, absolute=True, params=params, note=note),
                 ]

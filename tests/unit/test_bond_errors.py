@@ -68,3 +68,17 @@ def test_bonds_and_breakage_log_columns():
     assert len(log) == 2 and set(log["mode"]) == {"tension"}
     assert (log["step"] == 60).all()  # first s with 1e-4 (s + 1/2) > 6e-3
     assert not scene.bonds()["alive"].any()
+
+
+def test_blow_up_raises_runtime_error_with_step_and_body():
+    """dt far beyond critical_dt: the run stops with a RuntimeError naming the step and
+    a body, and the steps done are counted (no ValueError from the broad phase)."""
+    scene = Scene(dt=0.4, bond_damping="explicit")
+    bodies = [scene.add_disc(0.5, position=(1.05 * k, 0.0), velocity=(0.0, 0.01 * k))
+              for k in range(3)]
+    scene.bond(bodies[0], bodies[1], sigma_r=1e300)  # unbreakable: breakage must not hide it
+    scene.bond(bodies[1], bodies[2], sigma_r=1e300)
+    assert scene.dt > 1.3 * scene.critical_dt("explicit")
+    with pytest.raises(RuntimeError, match=r"^instability at step \d+ .*body \d+ has a non-finite"):
+        scene.step(100_000)
+    assert 0 < scene.n_steps < 100_000
