@@ -1333,6 +1333,21 @@ def case_energy_bonded_cluster(ratios=(0.0, 1.0, 2.0), n_samples=300, every=100)
             rows += cluster_energy(mode, ratio, n_samples=n_samples, every=every)
     for ratio in ratios:
         rows += cluster_energy("paper", ratio, n_samples=n_samples, every=every, nu=-0.5)
+    # The paper form is not rotation invariant: the cluster's rotations strain it past
+    # the linear regime of the band bound above. A conservative force under
+    # Stoermer-Verlet still has an O(h^2) energy error with no secular part: halving
+    # h divides the band and the drift by ~4 (the test accepts [3, 5.5]); shown for
+    # the rows outside the linear bound.
+    for ratio in ratios:
+        coarse = cluster_energy("paper", ratio, frac=0.5, every=100)[:2]
+        fine = cluster_energy("paper", ratio, frac=0.25, every=200)[:2]
+        for a, b in zip(coarse, fine, strict=True):
+            if a.passed:
+                continue  # within the linear bound already
+            rows.append(CaseResult(a.case, a.quantity + ": value at h / value at h/2", 4.0,
+                                   a.measured / b.measured, 0.375, a.steps + b.steps,
+                                   a.wall_time + b.wall_time, params=a.params,
+                                   note="order 2, no secular drift"))
     return rows
 
 
