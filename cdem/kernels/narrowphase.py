@@ -28,28 +28,9 @@ NO_REFERENCE = -1
 REFERENCE_HYSTERESIS = 1e-3
 
 
-@njit(cache=True)
-def _max_separation(verts, normals, a0, na_count, b0, nb_count):
-    best = -np.inf
-    best_k = 0
-    for k in range(na_count):
-        ax = verts[a0 + k, 0]
-        ay = verts[a0 + k, 1]
-        nx = normals[a0 + k, 0]
-        ny = normals[a0 + k, 1]
-        sep = np.inf
-        for m in range(nb_count):
-            d = nx * (verts[b0 + m, 0] - ax) + ny * (verts[b0 + m, 1] - ay)
-            if d < sep:
-                sep = d
-        if sep > best:
-            best = sep
-            best_k = k
-    return best, best_k
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _edge_separation(verts, normals, a0, k, b0, nb_count):
+    """Smallest distance of a vertex of B from the line of face ``k`` of A."""
     ax = verts[a0 + k, 0]
     ay = verts[a0 + k, 1]
     nx = normals[a0 + k, 0]
@@ -60,6 +41,19 @@ def _edge_separation(verts, normals, a0, k, b0, nb_count):
         if d < sep:
             sep = d
     return sep
+
+
+@njit(cache=True)
+def _max_separation(verts, normals, a0, na_count, b0, nb_count):
+    """Largest separation of B from a face of A, and that face."""
+    best = -np.inf
+    best_k = 0
+    for k in range(na_count):
+        sep = _edge_separation(verts, normals, a0, k, b0, nb_count)
+        if sep > best:
+            best = sep
+            best_k = k
+    return best, best_k
 
 
 @njit(cache=True)
