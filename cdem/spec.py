@@ -24,6 +24,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 __all__ = [
     "CohesionSpec",
+    "CompressionSpec",
+    "PackingSpec",
     "ContactSpec",
     "ExperimentSpec",
     "SolverSpec",
@@ -167,15 +169,70 @@ class CohesionSpec(BaseModel):
         return self.sigma_r / (2.0 * (1.0 + self.nu))
 
 
+SHAPES = {"disc": 0, "triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
+
+
+class PackingSpec(BaseModel):
+    """Sample preparation (SPEC.md section 7); the protocol lands with ``cdem pack``.
+
+    ``shape`` is a name of :data:`SHAPES` or ``polygon`` with ``n_vertices``;
+    diameters (of the discs the polygons are inscribed in) are uniform in
+    ``size_range`` [d].
+    """
+
+    model_config = _MODEL_CONFIG
+
+    n_particles: int = Field(500, ge=2, description="number of grains")
+    shape: Literal["disc", "triangle", "square", "pentagon", "hexagon", "polygon"] = Field(
+        "pentagon", description="grain shape; polygon: regular with n_vertices")
+    n_vertices: int | None = Field(None, ge=3, description="vertices when shape is polygon")
+    size_range: list[float] = Field(
+        [0.5, 1.5], description="disc diameters, uniform in [min, max] [d]")
+    orientation: Literal["same", "random"] = Field("same", description="polygon orientations")
+    phi: float = Field(0.84, gt=0, lt=1, description="target solid fraction [-]")
+    aspect_ratio: float = Field(1.2, gt=0, allow_inf_nan=False, description="H / W [-]")
+    wall_speed: float = Field(5e-3, gt=0, allow_inf_nan=False, description="V [d / t0]")
+    mix_every: int = Field(2000, ge=1, description="compression steps between mixings")
+    mix_steps: int = Field(200, ge=0, description="steps of each elastic mixing phase")
+    smooth_depth: float = Field(0.2, ge=0, allow_inf_nan=False, description="[d]")
+
+    @field_validator("size_range")
+    @classmethod
+    def _increasing(cls, value: list[float]) -> list[float]:
+        if len(value) != 2 or not (0 < value[0] < value[1] and value[1] < float("inf")):
+            raise ValueError("must be two increasing finite sizes > 0")
+        return value
+
+    @field_validator("n_vertices")
+    @classmethod
+    def _vertices_for_polygon(cls, value: int | None, info) -> int | None:
+        if value is not None and info.data.get("shape") not in (None, "polygon"):
+            raise ValueError("only with shape: polygon")
+        return value
+
+
+class CompressionSpec(BaseModel):
+    """Uniaxial compression (SPEC.md section 8); the run lands with ``cdem compress``."""
+
+    model_config = _MODEL_CONFIG
+
+    velocity: float = Field(2e-5, gt=0, allow_inf_nan=False, description="top platen V_c")
+    eps_max: float = Field(0.01, gt=0, lt=1, description="axial strain to stop at [-]")
+    stop_fraction: float = Field(0.3, ge=0, lt=1, description="stop below this x peak")
+    record_every: int = Field(100, ge=1, description="steps between recorded rows")
+    snapshot_every: int = Field(5000, ge=1, description="steps between snapshots")
+    checkpoint_every: int = Field(20000, ge=1, description="steps between checkpoints")
+    max_steps: int = Field(1_000_000, ge=1, description="hard step limit")
+
+
 _NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 class ExperimentSpec(BaseModel):
     """A whole experiment: the top level of a config file.
 
-    ``cohesion`` left out (``None``) means a cohesionless sample. ``packing`` and
-    ``compression`` are accepted as free mappings, not validated yet: each gets
-    its own model when its part of the code lands.
+    ``cohesion`` left out (``None``) means a cohesionless sample; ``packing`` and
+    ``compression`` left out mean that part is not configured.
     """
 
     model_config = _MODEL_CONFIG
@@ -184,9 +241,9 @@ class ExperimentSpec(BaseModel):
     seed: int = Field(1, ge=0, description="seed of the sample preparation")
     solver: SolverSpec = Field(default_factory=SolverSpec)
     contact: ContactSpec = Field(default_factory=ContactSpec)
-    packing: dict[str, Any] | None = None
+    packing: PackingSpec | None = None
     cohesion: CohesionSpec | None = None
-    compression: dict[str, Any] | None = None
+    compression: CompressionSpec | None = None
 
     @field_validator("name")
     @classmethod

@@ -81,11 +81,11 @@ def test_interface_example_loads(tmp_path):
     assert spec.name == "demo"
     assert spec.solver.tol == pytest.approx(1.666e-4)
     assert spec.contact.mu_pw == 0.5
-    assert spec.packing["n_particles"] == 500
-    assert spec.packing["size_range"] == [0.5, 1.5]
+    assert spec.packing.n_particles == 500
+    assert spec.packing.size_range == [0.5, 1.5]
     assert spec.cohesion.sigma_r == pytest.approx(5.0e-3)
     assert spec.cohesion.z == 6.0 and spec.cohesion.section == "voronoi"
-    assert spec.compression["max_steps"] == 1_000_000
+    assert spec.compression.max_steps == 1_000_000
 
 
 def test_data_mapping_is_validated_and_not_modified():
@@ -206,8 +206,7 @@ def test_overrides_of_numbers_bools_lists_and_nested_keys(tmp_path):
             "solver.tol=1e-6",  # no dot: YAML 1.1 would read a string
             "contact.mu_pp=0",
             "packing.size_range=[0.8, 1.2]",
-            "packing.periodic=true",
-            "compression.loading.rate=2",  # creates the intermediate mapping
+            "compression.snapshot_every=100",
             "name=dense-1",
         ],
     )
@@ -215,11 +214,12 @@ def test_overrides_of_numbers_bools_lists_and_nested_keys(tmp_path):
     assert spec.solver.max_iter == 500
     assert spec.solver.tol == 1e-6
     assert spec.contact.mu_pp == 0.0
-    assert spec.packing["size_range"] == [0.8, 1.2]
-    assert spec.packing["periodic"] is True
-    assert spec.compression["loading"] == {"rate": 2}
-    assert spec.compression["velocity"] == pytest.approx(2.0e-5)  # siblings kept
+    assert spec.packing.size_range == [0.8, 1.2]
+    assert spec.compression.snapshot_every == 100
+    assert spec.compression.velocity == pytest.approx(2.0e-5)  # siblings kept
     assert spec.name == "dense-1"
+    # An override into an absent section creates the intermediate mapping.
+    assert load_spec(data={}, overrides=["cohesion.E=2"]).cohesion.E == 2.0
 
 
 def test_override_creates_missing_sections():
@@ -384,3 +384,23 @@ def test_cohesion_resolves_into_the_yaml_and_the_hash():
     assert config_hash(spec) == config_hash(load_spec(data={"cohesion": {}}))
     assert config_hash(spec) != config_hash(load_spec())  # no cohesion at all
     assert config_hash(spec) != config_hash(load_spec(overrides=["cohesion.R_over_r=2"]))
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("packing.phi", "0.0", "packing.phi: must be > 0 (got 0.0)"),
+    ("packing.phi", "1.0", "packing.phi: must be < 1 (got 1.0)"),
+    ("packing.n_particles", "1", "packing.n_particles: must be >= 2 (got 1)"),
+    ("packing.aspect_ratio", "0", "packing.aspect_ratio: must be > 0 (got 0)"),
+    ("packing.size_range", "[1.5, 0.5]",
+     "packing.size_range: must be two increasing finite sizes > 0 (got [1.5, 0.5])"),
+    ("packing.shape", "circle",
+     "packing.shape: must be one of disc, triangle, square, pentagon, hexagon, polygon "
+     "(got 'circle')"),
+    ("compression.eps_max", "0", "compression.eps_max: must be > 0 (got 0)"),
+    ("compression.record_every", "0", "compression.record_every: must be >= 1 (got 0)"),
+])
+def test_packing_and_compression_bounds(key, value, message):
+    """The issue-4 and issue-5 inputs are refused per INTERFACE.md, one line each."""
+    with pytest.raises(SpecError) as err:
+        load_spec(data={"packing": {}, "compression": {}}, overrides=[f"{key}={value}"])
+    assert err.value.lines == [message]
