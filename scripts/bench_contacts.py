@@ -157,6 +157,8 @@ def main(argv=None):
     ap.add_argument("--tol", type=float, nargs="+", default=[1e-4, 1e-3])
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--warmup", type=int, default=50)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="independent runs per setting; the table gives the median run")
     ap.add_argument("-o", "--out", default=None, help="also write the table (markdown) here")
     args = ap.parse_args(argv)
     numba.set_num_threads(1)  # the contact engine is serial; one core, as LMGC90's figures
@@ -168,16 +170,24 @@ def main(argv=None):
 
     emit("| N | tol | step median ms | step mean ms | detect median ms | solve median ms "
           "| rows | pairs | iterations (mean) | ns / contact update (sweep) "
-          "| ns / contact update (whole solve) | residual (median) | LMGC90 ms | speed-up |")
-    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| ns / contact update (whole solve) | residual (median) | LMGC90 ms | speed-up "
+         "| step median over runs, ms |")
+    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in args.n:
         positions, angles = settled_sample(n)
         for tol in args.tol:
-            scene, walls, _ = build_scene(n, tol, positions, angles)
-            scene.set_velocity(walls["right"], (-WALL_SPEED, 0.0))
-            scene.set_velocity(walls["top"], (0.0, -WALL_SPEED))
-            scene.step(args.warmup)
-            rec = timed_steps(scene, args.steps)
+            runs = []
+            for _ in range(args.repeat):
+                scene, walls, _ = build_scene(n, tol, positions, angles)
+                scene.set_velocity(walls["right"], (-WALL_SPEED, 0.0))
+                scene.set_velocity(walls["top"], (0.0, -WALL_SPEED))
+                scene.step(args.warmup)
+                runs.append(timed_steps(scene, args.steps))
+            # The run whose median step time is the median of the runs (the machine is
+            # shared: single runs vary by up to 2x).
+            order = np.argsort([np.median(r[:, 0]) for r in runs])
+            rec = runs[order[len(runs) // 2]]
+            spread = [np.median(r[:, 0]) * 1e3 for r in runs]
             wall, det, sol, rows, iters, res, npairs, sweep = rec.T
             ns = np.median(sweep / np.maximum(rows * iters, 1)) * 1e9
             ns_all = np.median(sol / np.maximum(rows * iters, 1)) * 1e9
@@ -187,7 +197,8 @@ def main(argv=None):
                  f"{np.median(det) * 1e3:.2f} | {np.median(sol) * 1e3:.2f} | "
                  f"{np.median(rows):.0f} | {np.median(npairs):.0f} | {iters.mean():.0f} | "
                  f"{ns:.1f} | {ns_all:.1f} | {np.median(res):.2e} | "
-                 f"{ref[0] if ref else '-'} | {speed} |")
+                 f"{ref[0] if ref else '-'} | {speed} | "
+                 f"{min(spread):.1f}-{max(spread):.1f} |")
     if args.out:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -195,8 +206,9 @@ def main(argv=None):
                   f"{' '.join(argv if argv is not None else sys.argv[1:])}` on "
                   f"{time.strftime('%Y-%m-%d')} ({os.cpu_count()} cores, one thread used). "
                   f"Per step: median and mean over {args.steps} steps after {args.warmup} "
-                  "warm-up steps. The scene and the LMGC90 figures are described in the "
-                  "script's docstring.\n\n")
+                  f"warm-up steps, in the median of {args.repeat} independent runs (the "
+                  "last column gives the range of the runs' medians). The scene and the "
+                  "LMGC90 figures are described in the script's docstring.\n\n")
         tmp = out.with_suffix(".tmp")
         tmp.write_text(header + "\n".join(lines) + "\n")
         tmp.replace(out)
