@@ -477,8 +477,12 @@ class Scene:
         return polygon_properties(self._shape[b])[1]
 
     def _grow(self, needed):
-        """Reallocate the pair and contact arrays for ``needed`` pairs (keeps nothing:
-        the overflowing rebuild is redone, and warm starts of the old list are carried)."""
+        """Reallocate the pair and contact arrays for ``needed`` pairs.
+
+        The current pair list and its warm-start memory are copied over; the step
+        whose rebuild overflowed is then redone by the caller. The contact rows are
+        rebuilt every step, so they start empty.
+        """
         a = self._arrays
         n = len(self._kind)
         cap = int(needed * 1.5) + 16
