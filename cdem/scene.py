@@ -17,6 +17,7 @@ Example::
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -201,6 +202,7 @@ class Scene:
         self._bond_ij = np.zeros((0, 2), np.int64)   # cohesive interactions, until compiled
         self._bond_rows = np.zeros((0, N_BOND_FIELDS))
         self._bond_out = np.zeros((0, N_BOND_OUT))  # last state: Delta, F, normal
+        self._bonds_dirty = False
         self._bond_state = np.zeros(0, np.int64)
         self._bond_events = np.zeros((0, 3))
         self._arrays = None  # compiled state (tuples of the kernels), None when stale
@@ -352,8 +354,8 @@ class Scene:
         self._sync_bonds()
 
     def _sync_bonds(self):
-        if self._arrays is None or "bonds" not in self._arrays:
-            return
+        if self._arrays is None or "bonds" not in self._arrays or self._bonds_dirty:
+            return  # the lists hold the truth (not compiled, or bonds added since)
         bonds = self._arrays["bonds"]
         bb, bf, b_state, b_event = bonds[:4]
         self._bond_ij, self._bond_rows = bb.copy(), bf.copy()
@@ -447,16 +449,28 @@ class Scene:
         self._compile_bonds()
 
     def _compile_bonds(self):
-        """(Re)build the cohesion tuple; choose the damping treatment for ``auto``."""
+        """(Re)build the cohesion tuple; choose the damping treatment for ``auto``
+        (explicit when ``dt`` is within its predicted limit); warn when ``dt``
+        exceeds the predicted limit of the treatment used."""
         a = self._arrays
         invm = a["bodies"][3]
         implicit = False
+        self._bonds_dirty = False
         if len(self._bond_ij):
+            limit = None
             if self.bond_damping == "auto":
-                implicit = self.dt > self._critical_dt_arrays("explicit")
+                limit = self._critical_dt_arrays("explicit")
+                implicit = self.dt > limit
             else:
                 implicit = self.bond_damping == "implicit"
             self.bond_damping_used = "implicit" if implicit else "explicit"
+            if implicit or limit is None:
+                limit = self._critical_dt_arrays(self.bond_damping_used)
+            if self.dt > limit:
+                warnings.warn(f"dt = {self.dt:g} exceeds the predicted critical step "
+                              f"{limit:.3g} of the cohesive forces with {self.bond_damping_used}"
+                              " damping: the run is expected to blow up", RuntimeWarning,
+                              stacklevel=3)
         a["bonds"] = bond_arrays(self._bond_ij, self._bond_rows, len(self._kind), invm,
                                  implicit, self._bond_state, self._bond_events, self._bond_out)
         a["iparams"][solver.I_IMPLICIT_DAMPING] = int(implicit)
@@ -510,6 +524,8 @@ class Scene:
             raise ValueError(f"n_steps: must be an integer >= 0 (got {n_steps!r})")
         if self._arrays is None:
             self._compile()
+        elif self._bonds_dirty:
+            self._compile_bonds()
         a = self._arrays
         stats = np.zeros((int(n_steps), len(STAT_NAMES)))
         done = 0
@@ -691,8 +707,7 @@ class Scene:
         self._bond_out = np.vstack((self._bond_out, out))
         self._bond_state = np.concatenate((self._bond_state, np.zeros(len(ij), np.int64)))
         self._bond_events = np.vstack((self._bond_events, np.full((len(ij), 3), np.nan)))
-        if self._arrays is not None:
-            self._compile_bonds()
+        self._bonds_dirty = True  # compiled (and checked against critical_dt) at the next step
         return np.arange(first, len(self._bond_ij))
 
     @property

@@ -43,6 +43,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
+import warnings
 
 import numba
 import numpy as np
@@ -1059,19 +1060,22 @@ BLOWUP_GROWTH = 1e3
 
 def blows_up(scene, n_steps=2000, chunk=100):
     """True when the kinetic energy grows by ``BLOWUP_GROWTH`` or the state turns
-    non-finite within ``n_steps`` (checked every ``chunk`` steps). A blow-up can
-    surface as a ``ValueError`` from the compiled broad phase (non-finite
-    positions) instead of the documented ``RuntimeError``: both count."""
+    non-finite within ``n_steps`` (checked every ``chunk`` steps: the engine then
+    raises ``RuntimeError``). The search runs above the predicted limit on purpose,
+    so the engine's warning about it is silenced here."""
     k0 = scene.kinetic_energy()
     done = 0
     try:
         while done < n_steps:
-            scene.step(chunk)
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", "dt = .* exceeds the predicted critical",
+                                        RuntimeWarning)
+                scene.step(chunk)
             done += chunk
             k = scene.kinetic_energy()
             if not math.isfinite(k) or k > BLOWUP_GROWTH * k0:
                 return True
-    except (RuntimeError, ValueError):
+    except RuntimeError:
         return True
     return False
 

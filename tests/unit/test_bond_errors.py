@@ -79,6 +79,23 @@ def test_blow_up_raises_runtime_error_with_step_and_body():
     scene.bond(bodies[0], bodies[1], sigma_r=1e300)  # unbreakable: breakage must not hide it
     scene.bond(bodies[1], bodies[2], sigma_r=1e300)
     assert scene.dt > 1.3 * scene.critical_dt("explicit")
-    with pytest.raises(RuntimeError, match=r"^instability at step \d+ .*body \d+ has a non-finite"):
-        scene.step(100_000)
+    with pytest.warns(RuntimeWarning, match=r"^dt = 0.4 exceeds the predicted critical step"):
+        with pytest.raises(RuntimeError, match=r"^instability at step \d+ .*body \d+ has a non-"):
+            scene.step(100_000)
     assert 0 < scene.n_steps < 100_000
+
+
+def test_auto_damping_picks_explicit_within_its_limit_and_implicit_beyond():
+    """``auto``: explicit when dt is within the predicted explicit limit, else implicit
+    (recorded in ``bond_damping_used``); no warning when the treatment is stable."""
+    import warnings
+
+    for dt, expected in ((0.01, "explicit"), (0.5, "implicit")):
+        scene = Scene(dt=dt)
+        a = scene.add_disc(0.5, position=(0.0, 0.0))
+        b = scene.add_disc(0.5, position=(1.05, 0.0))
+        scene.bond(a, b)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            scene.step(10)
+        assert scene.bond_damping_used == expected
