@@ -48,6 +48,11 @@ def _load(config: Path, overrides: list[str] | None) -> ExperimentSpec:
         _bad_input(error)
 
 
+def _failed(error: Exception) -> NoReturn:
+    typer.echo(f"error: {error}", err=True)
+    raise typer.Exit(EXIT_FAILED)
+
+
 def _not_implemented(command: str) -> NoReturn:
     typer.echo(f"cdem {command}: not implemented yet (see issue tracker)", err=True)
     raise typer.Exit(EXIT_FAILED)
@@ -80,8 +85,10 @@ def pack(
     spec = _load(config, overrides)
     try:
         api.pack(spec, out=out, quiet=quiet)
-    except NotImplementedError:
-        _not_implemented("pack")
+    except SpecError as error:
+        _bad_input(error)
+    except api.RunError as error:
+        _failed(error)
 
 
 @app.command()

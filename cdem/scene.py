@@ -327,6 +327,41 @@ class Scene:
             self._arrays["bodies"][2][b] = (v[0], v[1], om)
         self._vel[b] = np.array([v[0], v[1], om])
 
+    def set_velocities(self, velocities, omegas=None) -> None:
+        """Set every body's velocity at once: ``velocities (n, 2)``, ``omegas (n,)``
+        (default 0). Driven bodies take it as their prescribed motion."""
+        n = len(self._kind)
+        v = np.asarray(velocities, dtype=float)
+        om = np.zeros(n) if omegas is None else np.asarray(omegas, dtype=float)
+        if v.shape != (n, 2) or om.shape != (n,):
+            raise ValueError(f"velocities: expected shapes ({n}, 2) and ({n},) "
+                             f"(got {v.shape} and {om.shape})")
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(om))):
+            raise ValueError("velocities: must be finite (got NaN or infinity)")
+        full = np.column_stack((v, om))
+        if self._arrays is not None:
+            self._arrays["bodies"][2][:] = full
+        self._vel = [row.copy() for row in full]
+
+    def set_recovery(self, speed: float, rate: float | None = None) -> None:
+        """Change the overlap recovery (``recovery_speed``, ``recovery_rate``) from the
+        next step on; ``speed = 0`` is pure Moreau-Jean."""
+        self.recovery_speed = self._nonnegative("recovery_speed", speed)
+        if rate is not None:
+            rate = _finite_scalar("recovery_rate", rate)
+            if not 0.0 <= rate <= 1.0:
+                raise ValueError(f"recovery_rate: must be in [0, 1] (got {rate!r})")
+            self.recovery_rate = rate
+        if self._arrays is not None:
+            self._arrays["fparams"][solver.P_REC_SPEED] = self.recovery_speed
+            self._arrays["fparams"][solver.P_REC_RATE] = self.recovery_rate
+
+    def set_gravity(self, gravity) -> None:
+        """Change the gravity vector (acceleration) from the next step on."""
+        self.gravity = _finite_vector("gravity", gravity, 2)
+        if self._arrays is not None:
+            self._refresh_external_force()
+
     def apply_force(self, body, force, torque=0.0) -> None:
         """Constant external force and torque on a body until changed."""
         b = self._check_body(body)
@@ -657,6 +692,36 @@ class Scene:
                          None if section is None else np.array([section]), **params)
         return self._append_bonds(np.repeat([[i, j]], params["n_pts"], axis=0), rows)
 
+    def bond_pairs(self, pairs, section=None, R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3,
+                   damping_ratio=1.0, sigma_r_t=None, n_pts=2) -> np.ndarray:
+        """Bond many pairs at once: :meth:`bond` for each row of ``pairs (p, 2)``.
+
+        ``section`` is ``None`` (``2 R / n_pts``) or ``(p,)`` values of ``S`` per
+        interaction. Returns the new interactions' indices (``n_pts`` per pair,
+        pair-major).
+        """
+        params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        n = len(self._kind)
+        if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):
+            raise ValueError(f"pairs: body indices must be in [0, {n}) "
+                             f"(got {pairs.min()} to {pairs.max()})")
+        if np.any(pairs[:, 0] == pairs[:, 1]):
+            raise ValueError("pairs: a body cannot be bonded to itself")
+        if section is not None:
+            section = np.asarray(section, dtype=float).reshape(-1)
+            if section.shape != (len(pairs),) or not np.all(section > 0):
+                raise ValueError(f"section: expected {len(pairs)} values > 0 "
+                                 f"(got shape {section.shape})")
+        self._state()
+        self._sync_bonds()
+        pos, ang = self._arrays["bodies"][0], self._arrays["bodies"][1]
+        radii = np.array([self.equivalent_radius(b) for b in range(n)])
+        i, j = pairs[:, 0], pairs[:, 1]
+        rows = bond_rows(pos[i], pos[j], ang[i], ang[j], radii[i], radii[j],
+                         self._effective_mass(i, j), section, **params)
+        return self._append_bonds(np.repeat(pairs, params["n_pts"], axis=0), rows)
+
     def bond_delaunay(self, bodies=None, section="voronoi", z=None, seed=0, R_over_r=1.0,
                       E=1.0, nu=0.25, sigma_r=5e-3, damping_ratio=1.0, sigma_r_t=None,
                       n_pts=2, box=None, rule="mirror", max_bond_length_factor=2.5):
@@ -677,17 +742,14 @@ class Scene:
             bodies = np.flatnonzero(self._arrays["bodies"][3].any(axis=1))
         bodies = np.asarray([self._check_body(b) for b in bodies], dtype=np.int64)
         self._state()
-        self._sync_bonds()
-        pos, ang = self._arrays["bodies"][0], self._arrays["bodies"][1]
+        pos = self._arrays["bodies"][0]
         radii = np.array([self.equivalent_radius(b) for b in bodies])
         net = build_network(pos[bodies], radii, box=box, section=section, z=z,
                             R_over_r=params["R_over_r"], n_pts=params["n_pts"], seed=seed,
                             rule=rule, max_bond_length_factor=max_bond_length_factor)
-        i, j = bodies[net.pairs[:, 0]], bodies[net.pairs[:, 1]]
-        rows = bond_rows(pos[i], pos[j], ang[i], ang[j], radii[net.pairs[:, 0]],
-                         radii[net.pairs[:, 1]], self._effective_mass(i, j),
-                         net.section if section == "voronoi" else None, **params)
-        self._append_bonds(np.repeat(np.column_stack((i, j)), params["n_pts"], axis=0), rows)
+        self.bond_pairs(bodies[net.pairs], net.section if section == "voronoi" else None,
+                        **{k: v for k, v in params.items() if k != "sigma_r_t"},
+                        sigma_r_t=sigma_r_t)
         return net.stats
 
     def _effective_mass(self, i, j):

@@ -187,7 +187,9 @@ class PackingSpec(BaseModel):
         "pentagon", description="grain shape; polygon: regular with n_vertices")
     n_vertices: int | None = Field(None, ge=3, description="vertices when shape is polygon")
     size_range: list[float] = Field(
-        [0.5, 1.5], description="disc diameters, uniform in [min, max] [d]")
+        [0.5, 1.5],
+        description="disc diameters, uniform in [min, max] x D; D makes the grains' mean "
+        "equivalent diameter 1 [-]")
     orientation: Literal["same", "random"] = Field("same", description="polygon orientations")
     phi: float = Field(0.84, gt=0, lt=1, description="target solid fraction [-]")
     aspect_ratio: float = Field(1.2, gt=0, allow_inf_nan=False, description="H / W [-]")
@@ -195,6 +197,11 @@ class PackingSpec(BaseModel):
     mix_every: int = Field(2000, ge=1, description="compression steps between mixings")
     mix_steps: int = Field(200, ge=0, description="steps of each elastic mixing phase")
     smooth_depth: float = Field(0.2, ge=0, allow_inf_nan=False, description="[d]")
+    friction: float = Field(
+        0.0, ge=0, allow_inf_nan=False,
+        description="Coulomb coefficient in the compression phase (deposition uses contact)")
+    tol: float = Field(1e-3, gt=0, allow_inf_nan=False,
+                       description="Gauss-Seidel tolerance while packing [-]")
 
     @field_validator("size_range")
     @classmethod

@@ -1,0 +1,532 @@
+"""Sample preparation of SPEC.md section 7: deposit, replace, compress, smooth.
+
+The protocol, in the order :func:`pack_sample` runs it:
+
+1. ``deposit``: discs, diameters uniform in ``size_range`` (relative to a scale
+   ``D`` chosen so that the final grains' mean equivalent diameter is exactly 1),
+   fall under gravity in a box of four rigid walls (frictional NSCD, ``mu_pp`` and
+   ``mu_pw`` of the ``contact`` section) until the kinetic energy is below
+   :data:`REST_KE`.
+2. ``replace``: each disc becomes the regular polygon inscribed in it.
+3. ``compress``: no gravity; the four walls move inward on a straight schedule from
+   the deposit's box to the box of the target ``phi`` and ``aspect_ratio``, the
+   faster pair of walls at ``wall_speed``; every ``mix_every`` steps the walls stop
+   and ``mix_steps`` steps of frictionless, fully elastic mixing follow (random
+   velocities), then velocities are zeroed. The final box is corrected for the
+   smoothing of step 4, so the *smoothed* sample has the target ``phi`` and
+   aspect ratio.
+4. ``smooth``: grains crossing the lines ``smooth_depth`` below the top wall and
+   above the bottom wall are clipped by them (mass properties recomputed); the
+   platens move onto the cut lines.
+
+The cohesive network and the file are the caller's (:mod:`cdem.api`). Choices the
+SPEC leaves open are in ``docs/packing.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdem.state import box as box_vertices
+from cdem.state import polygon_properties, regular_polygon
+
+# Largest travel of a falling disc per step, in mean diameters: sets gravity so the
+# deposit never outruns the contact detection (the alert distance is larger).
+DEPOSIT_TRAVEL_PER_STEP = 0.25
+DEPOSIT_ALERT = 0.3
+# The deposit is at rest when its kinetic energy is below this fraction of N m v_max^2 / 2.
+REST_KE = 1e-6
+# Deposit steps allowed, in multiples of the free-fall time of the initial column.
+DEPOSIT_MAX_FALL_TIMES = 20.0
+# Expected solid fraction of a frictional disc deposit (only sizes the first box).
+DISC_DEPOSIT_PHI = 0.8
+# Random speed of the mixing phases: grains travel this many diameters in a phase.
+MIX_TRAVEL = 0.5
+# A mixing phase stops early if its kinetic energy grows by this factor (it should stay).
+MIX_KE_GROWTH = 2.0
+# An overlap deeper than this [d] means the walls push through a jammed packing.
+STALL_OVERLAP = 0.02
+# Steps with the walls still after a deep overlap, before the overlap is looked at again.
+RELAX_STEPS = 100
+# Shake-and-relax attempts before a deep overlap counts as a stall.
+STALL_ATTEMPTS = 3
+# Overlap recovery while packing: overlaps are pushed out at up to this multiple of the
+# wall speed (the packing is geometry only: no force law is affected).
+RECOVERY_OVER_WALL_SPEED = 4.0
+# Steps between checks of the compression (overlap, phi); phi changes ~3e-5 per step.
+CHECK_EVERY = 50
+# Wall thickness [d].
+WALL_THICKNESS = 4.0
+# Distance before the target phi at which the smoothing correction is measured.
+CORRECTION_AT = (0.01, 0.002)
+# Vertices of the polygon that stands for a clipped disc.
+DISC_POLYGON_VERTICES = 64
+# Clipping tolerance [d]: a grain poking out of a cut line by less is left alone.
+CLIP_TOL = 1e-9
+
+SHAPE_VERTICES = {"triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
+
+
+class PackingError(RuntimeError):
+    """The target cannot be reached; ``phi`` is the solid fraction reached."""
+
+    def __init__(self, message: str, phi: float):
+        super().__init__(message)
+        self.phi = phi
+
+
+@dataclass
+class Packed:
+    """A packed, smoothed sample (grains only; platens described by ``box``).
+
+    ``shapes`` body-frame vertices (k, 2) per grain, or a float radius for a disc;
+    ``positions (n, 2)`` centroids, ``angles (n,)``; ``box`` = ``(x_min, y_min,
+    x_max, y_max)``: lateral walls and the platens' faces after smoothing;
+    ``contacts`` (k, 4) = ``body_i, body_j, nx, ny`` of the force-bearing grain
+    contacts at the end of compression; ``phases`` wall time [s] and steps per
+    phase; ``info`` what the protocol did (deposit phi, clipped grains...).
+    """
+
+    shapes: list
+    positions: np.ndarray
+    angles: np.ndarray
+    density: float
+    box: tuple
+    contacts: np.ndarray
+    phases: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def areas(self) -> np.ndarray:
+        return np.array([shape_area(s) for s in self.shapes])
+
+    @property
+    def phi(self) -> float:
+        x0, y0, x1, y1 = self.box
+        return float(self.areas.sum() / ((x1 - x0) * (y1 - y0)))
+
+    @property
+    def aspect_ratio(self) -> float:
+        x0, y0, x1, y1 = self.box
+        return float((y1 - y0) / (x1 - x0))
+
+
+def shape_area(shape) -> float:
+    if isinstance(shape, float):
+        return math.pi * shape * shape
+    return polygon_properties(shape)[1]
+
+
+def vertex_count(packing) -> int:
+    """Vertices of the spec's grains (0 for discs)."""
+    if packing.shape == "disc":
+        return 0
+    if packing.shape == "polygon":
+        if packing.n_vertices is None:
+            raise ValueError("packing.n_vertices: required when shape is polygon (got None)")
+        return int(packing.n_vertices)
+    return SHAPE_VERTICES[packing.shape]
+
+
+def inscribed_area_ratio(n_vertices: int) -> float:
+    """Area of the regular n-gon inscribed in a circle over the circle's area."""
+    if n_vertices == 0:
+        return 1.0
+    return n_vertices * math.sin(2.0 * math.pi / n_vertices) / (2.0 * math.pi)
+
+
+def disc_diameters(n: int, size_range, n_vertices: int, rng) -> np.ndarray:
+    """Disc diameters uniform in ``size_range`` x D, with D such that the grains
+    inscribed in them have a mean equivalent diameter of exactly 1."""
+    lo, hi = size_range
+    d = rng.uniform(lo, hi, n)
+    return d / (d.mean() * math.sqrt(inscribed_area_ratio(n_vertices)))
+
+
+class _Walls:
+    """The four driven walls of the box and their inner faces."""
+
+    def __init__(self, scene, x0, y0, x1, y1):
+        t = WALL_THICKNESS
+        w, h = x1 - x0, y1 - y0
+        span = max(w, h) + 4.0 * t
+        self.scene = scene
+        self.ids = {
+            "bottom": scene.add_polygon(box_vertices(span, t), (0.5 * (x0 + x1), y0 - 0.5 * t),
+                                        material="wall", driven=True),
+            "top": scene.add_polygon(box_vertices(span, t), (0.5 * (x0 + x1), y1 + 0.5 * t),
+                                     material="wall", driven=True),
+            "left": scene.add_polygon(box_vertices(t, span), (x0 - 0.5 * t, 0.5 * (y0 + y1)),
+                                      material="wall", driven=True),
+            "right": scene.add_polygon(box_vertices(t, span), (x1 + 0.5 * t, 0.5 * (y0 + y1)),
+                                       material="wall", driven=True),
+        }
+
+    def faces(self, positions=None) -> np.ndarray:
+        """Inner faces ``(x_min, y_min, x_max, y_max)``."""
+        p = self.scene.positions if positions is None else positions
+        h = 0.5 * WALL_THICKNESS
+        return np.array([p[self.ids["left"], 0] + h, p[self.ids["bottom"], 1] + h,
+                         p[self.ids["right"], 0] - h, p[self.ids["top"], 1] - h])
+
+    def move_to(self, target, n_steps, dt):
+        """Velocities that bring the faces to ``target`` in ``n_steps`` steps."""
+        now = self.faces()
+        v = (np.asarray(target) - now) / (n_steps * dt)
+        self.scene.set_velocity(self.ids["left"], (v[0], 0.0))
+        self.scene.set_velocity(self.ids["bottom"], (0.0, v[1]))
+        self.scene.set_velocity(self.ids["right"], (v[2], 0.0))
+        self.scene.set_velocity(self.ids["top"], (0.0, v[3]))
+
+    def stop(self):
+        for b in self.ids.values():
+            self.scene.set_velocity(b, (0.0, 0.0))
+
+
+def _scene(spec, gravity, alert):
+    from cdem.scene import Scene
+
+    s, p = spec.solver, spec.packing
+    return Scene(dt=s.dt, gravity=gravity, theta=s.theta, tol=p.tol, max_iter=s.max_iter,
+                 alert_distance=alert, skin=max(alert, 0.1),
+                 recovery_speed=max(s.recovery_speed, RECOVERY_OVER_WALL_SPEED * p.wall_speed),
+                 recovery_rate=s.recovery_rate, seed=s.seed, steps_per_chunk=CHECK_EVERY)
+
+
+def _grain_velocities(scene, n_grains, v_grains, om_grains):
+    v = np.zeros((scene.n_bodies, 2))
+    om = np.zeros(scene.n_bodies)
+    v[:n_grains], om[:n_grains] = v_grains, om_grains
+    keep = scene.velocities[n_grains:], scene.omegas[n_grains:]
+    v[n_grains:], om[n_grains:] = keep
+    scene.set_velocities(v, om)
+
+
+def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, int]:
+    """Discs fall under gravity into a box ``width`` wide; returns their centres,
+    the height of the deposit's top and the steps taken."""
+    solver, contact = spec.solver, spec.contact
+    n = len(diameters)
+    cell = 1.02 * diameters.max()
+    cols = max(int(width // cell), 1)
+    rows = math.ceil(n / cols)
+    height = rows * cell
+    slot = rng.permutation(rows * cols)[:n]
+    jitter = 0.5 * (cell - diameters)[:, None] * rng.uniform(-1.0, 1.0, (n, 2))
+    centres = np.column_stack(((slot % cols + 0.5) * (width / cols),
+                               (slot // cols + 0.5) * cell)) + jitter
+    v_max = DEPOSIT_TRAVEL_PER_STEP / solver.dt
+    g = v_max * v_max / (2.0 * height)
+    scene = _scene(spec, (0.0, -g), DEPOSIT_ALERT)
+    scene.set_friction("grain", "grain", contact.mu_pp)
+    scene.set_friction("grain", "wall", contact.mu_pw)
+    for k in range(n):
+        scene.add_disc(0.5 * diameters[k], centres[k], material="grain")
+    walls = _Walls(scene, 0.0, 0.0, width, height + cell)
+    fall_steps = math.sqrt(2.0 * height / g) / solver.dt
+    max_steps = int(DEPOSIT_MAX_FALL_TIMES * fall_steps) + CHECK_EVERY
+    ke_rest = REST_KE * 0.5 * n * v_max * v_max  # masses: unit density here, rescaled later
+    mass_scale = np.mean(scene.masses[:n])
+    steps = 0
+    progress.start("deposit", max_steps)
+    while steps < max_steps:
+        scene.step(CHECK_EVERY)
+        steps += CHECK_EVERY
+        ke = scene.kinetic_energy() / mass_scale
+        progress.update(steps, f"KE {ke:.2e}")
+        if steps > fall_steps and ke < ke_rest:
+            break
+    progress.done()
+    pos = scene.positions[:n]
+    top = float((pos[:, 1] + 0.5 * diameters).max())
+    del walls
+    return pos, top, steps
+
+
+def _target_box(area, phi, aspect, cut_area_per_width, smooth, x_mid, y_bottom):
+    """Pre-smoothing box whose smoothed version has ``phi`` and ``aspect``.
+
+    With ``W`` the width, the smoothed height is ``aspect W`` and the grains keep
+    ``area - c W`` (``c`` the area cut per unit width): ``aspect W^2 + (c / phi) W
+    - area / phi = 0``.
+    """
+    c = cut_area_per_width
+    w = (-(c / phi) + math.sqrt((c / phi) ** 2 + 4.0 * aspect * area / phi)) / (2.0 * aspect)
+    h = aspect * w + 2.0 * smooth
+    return np.array([x_mid - 0.5 * w, y_bottom, x_mid + 0.5 * w, y_bottom + h])
+
+
+def clip_below(world, line_y):
+    """The part of the convex polygon ``world (k, 2)`` with ``y <= line_y``."""
+    out = []
+    k = len(world)
+    for a in range(k):
+        p, q = world[a], world[(a + 1) % k]
+        p_in, q_in = p[1] <= line_y, q[1] <= line_y
+        if p_in:
+            out.append(p)
+        if p_in != q_in:
+            s = (line_y - p[1]) / (q[1] - p[1])
+            out.append(np.array([p[0] + s * (q[0] - p[0]), line_y]))
+    return _clean(np.array(out))
+
+
+def _clean(poly, tol=1e-7):
+    """Drop repeated and collinear vertices (a cut passing near a vertex)."""
+    changed = True
+    while changed and len(poly) > 3:
+        changed = False
+        k = len(poly)
+        for a in range(k):
+            p, q, r = poly[a - 1], poly[a], poly[(a + 1) % k]
+            turn = (q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0])
+            if np.hypot(*(q - p)) < tol or turn <= tol * tol:
+                poly = np.delete(poly, a, axis=0)
+                changed = True
+                break
+    return poly
+
+
+def _world(shape, pos, ang):
+    if isinstance(shape, float):
+        shape = regular_polygon(DISC_POLYGON_VERTICES, shape * math.sqrt(
+            2.0 * math.pi / (DISC_POLYGON_VERTICES * math.sin(2.0 * math.pi / DISC_POLYGON_VERTICES))))
+    c, s = math.cos(ang), math.sin(ang)
+    return shape @ np.array([[c, s], [-s, c]]) + pos
+
+
+def smooth(shapes, positions, angles, faces, depth):
+    """Clip the grains by the lines ``depth`` inside the bottom and top faces.
+
+    Returns new shapes (body frame about the new centroids), centroids, the cut
+    lines ``(y_bottom, y_top)``, the indices of clipped grains and the area cut.
+    """
+    y_lo, y_hi = faces[1] + depth, faces[3] - depth
+    shapes = list(shapes)
+    positions = positions.copy()
+    clipped, cut = [], 0.0
+    for k, shape in enumerate(shapes):
+        r = shape if isinstance(shape, float) else float(np.hypot(*shape.T).max())
+        if positions[k, 1] + r <= y_hi - CLIP_TOL and positions[k, 1] - r >= y_lo + CLIP_TOL:
+            continue
+        world = _world(shape, positions[k], angles[k])
+        if world[:, 1].max() <= y_hi + CLIP_TOL and world[:, 1].min() >= y_lo - CLIP_TOL:
+            continue
+        before = polygon_properties(world)[1]
+        poly = clip_below(world, y_hi)
+        poly = -clip_below(-poly, -y_lo)  # the bottom line, by symmetry
+        local, area, centroid, _ = polygon_properties(poly)
+        c, s = math.cos(angles[k]), math.sin(angles[k])
+        shapes[k] = local @ np.array([[c, -s], [s, c]])  # world offsets -> body frame
+        positions[k] = centroid
+        clipped.append(k)
+        cut += before - area
+    return shapes, positions, (y_lo, y_hi), np.array(clipped, np.int64), cut
+
+
+class _Quiet:
+    def start(self, phase, total):
+        pass
+
+    def update(self, done, text=""):
+        pass
+
+    def done(self):
+        pass
+
+
+def pack_sample(spec, progress=None, clock=None) -> Packed:
+    """Run the protocol for ``spec`` (an :class:`cdem.spec.ExperimentSpec`)."""
+    import time
+
+    clock = clock or time.perf_counter
+    progress = progress or _Quiet()
+    p, solver = spec.packing, spec.solver
+    rng = np.random.default_rng(spec.seed)
+    n = p.n_particles
+    nv = vertex_count(p)
+    diam = disc_diameters(n, p.size_range, nv, rng)
+    ratio = inscribed_area_ratio(nv)
+    area = float(ratio * np.pi / 4.0 * np.sum(diam * diam))
+    smooth_depth = p.smooth_depth
+    phases, info = {}, {}
+
+    # 1. deposit, in a box sized so the compression is about as wide as it is tall.
+    w_final = math.sqrt(area / (p.phi * p.aspect_ratio))
+    width = w_final * math.sqrt(max(p.phi / (DISC_DEPOSIT_PHI * ratio), 1.0))
+    t0 = clock()
+    centres, top, steps = deposit(diam, width, spec, rng, progress)
+    phases["deposit"] = {"wall_time_s": clock() - t0, "steps": steps}
+    info["deposit_phi"] = float(np.pi / 4.0 * np.sum(diam * diam) / (width * top))
+
+    # 2. replace the discs by inscribed polygons.
+    t0 = clock()
+    if nv == 0:
+        shapes = [float(0.5 * d) for d in diam]
+        angles = np.zeros(n)
+    else:
+        base = regular_polygon(nv, 1.0)
+        shapes = [base * (0.5 * d) for d in diam]
+        angles = (np.full(n, 0.5 * math.pi) if p.orientation == "same"
+                  else rng.uniform(0.0, 2.0 * math.pi / nv, n))
+    density = n / area  # mean grain mass 1
+    scene = _scene(spec, (0.0, 0.0), solver.alert_distance)
+    scene.set_friction("grain", "grain", p.friction)
+    scene.set_friction("grain", "wall", p.friction)
+    for k in range(n):
+        if nv == 0:
+            scene.add_disc(shapes[k], centres[k], material="grain", density=density)
+        else:
+            scene.add_polygon(shapes[k], centres[k], angle=angles[k], material="grain",
+                              density=density)
+    start = np.array([0.0, 0.0, width, top])
+    phi_start = area / (width * top)
+    info["replaced_phi"] = float(phi_start)
+    if phi_start > p.phi - CORRECTION_AT[0]:
+        # Denser than the target already: open the box (a gas fills it while mixing).
+        grow = math.sqrt(phi_start / (p.phi - 2.0 * CORRECTION_AT[0]))
+        start = np.array([0.5 * width * (1 - grow), 0.0, 0.5 * width * (1 + grow), top * grow])
+    walls = _Walls(scene, *start)
+    phases["replace"] = {"wall_time_s": clock() - t0, "steps": 0}
+
+    # 3. compress with mixing phases.
+    t0 = clock()
+    stats = _compress(scene, walls, n, area, spec, rng, progress, start)
+    phases["compress"] = {"wall_time_s": clock() - t0, "steps": stats.pop("steps"),
+                          "mix_steps": stats.pop("mix_steps")}
+    info.update(stats)
+
+    # 4. smooth.
+    t0 = clock()
+    faces = walls.faces()
+    pos, ang = scene.positions[:n], scene.angles[:n]
+    contacts = scene.contacts()
+    grain = (contacts.body_i < n) & (contacts.body_j < n)
+    contacts = contacts[grain][["body_i", "body_j", "nx", "ny"]].to_numpy()
+    shapes_now = [shapes[k] for k in range(n)]
+    new_shapes, new_pos, (y_lo, y_hi), clipped, cut = smooth(shapes_now, pos, ang, faces,
+                                                             smooth_depth)
+    info["n_clipped"] = int(len(clipped))
+    info["area_cut"] = float(cut)
+    phases["smooth"] = {"wall_time_s": clock() - t0, "steps": 0}
+    box = (float(faces[0]), float(y_lo), float(faces[2]), float(y_hi))
+    return Packed(shapes=new_shapes, positions=new_pos, angles=ang, density=density,
+                  box=box, contacts=contacts, phases=phases, info=info)
+
+
+def _phi_after_smoothing(scene, n, shapes_area, walls, depth):
+    """Area cut per unit width if the sample were smoothed now."""
+    faces = walls.faces()
+    shapes = scene._shape[:n]
+    _, _, _, _, cut = smooth(shapes, scene.positions[:n], scene.angles[:n], faces, depth)
+    return cut / (faces[2] - faces[0])
+
+
+def _compress(scene, walls, n, area, spec, rng, progress, start):
+    """Drive the walls to the target box; returns statistics. Raises
+    :class:`PackingError` on a stall."""
+    p, solver = spec.packing, spec.solver
+    dt = solver.dt
+    x_mid = 0.5 * (start[0] + start[2])
+    cut_per_width = 0.0
+    target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth, x_mid,
+                         start[1])
+    corrections = list(CORRECTION_AT)
+    steps = mix_steps = since_mix = 0
+    mix_speed = min(MIX_TRAVEL / (p.mix_steps * dt), 0.5 * solver.alert_distance / dt) \
+        if p.mix_steps else 0.0
+    max_overlap = 0.0
+
+    def remaining_steps(now):
+        travel = np.abs(target - now).max()
+        return max(int(math.ceil(travel / (p.wall_speed * dt))), 1)
+
+    def phi_now():
+        f = walls.faces()
+        return area / ((f[2] - f[0]) * (f[3] - f[1]))
+
+    def phi_smoothed(c):
+        """phi after smoothing, with ``c`` the area cut per unit width."""
+        f = walls.faces()
+        w = f[2] - f[0]
+        return (area - c * w) / (w * (f[3] - f[1] - 2.0 * p.smooth_depth))
+
+    total = steps + remaining_steps(walls.faces())
+    progress.start("compress", total)
+    while True:
+        left = remaining_steps(walls.faces())
+        if np.abs(target - walls.faces()).max() < 1e-9:
+            break
+        m = min(CHECK_EVERY, left, max(p.mix_every - since_mix, 1))
+        walls.move_to(walls.faces() + (target - walls.faces()) * (m / left), m, dt)
+        scene.step(m)
+        steps += m
+        since_mix += m
+        c = scene.contacts()
+        overlap = float(-c.gap.min()) if len(c) else 0.0
+        max_overlap = max(max_overlap, overlap)
+        phi = phi_now()
+        attempts = 0
+        while overlap > STALL_OVERLAP and attempts < STALL_ATTEMPTS:
+            # Jammed, or a transient arch: let the overlap recovery act with the walls
+            # still; stalled if the overlap stays.
+            walls.stop()
+            scene.step(RELAX_STEPS)
+            steps += RELAX_STEPS
+            c = scene.contacts()
+            overlap = float(-c.gap.min()) if len(c) else 0.0
+            attempts += 1
+        if overlap > STALL_OVERLAP:
+            raise PackingError(
+                f"packing.phi: compression stalled at phi = {phi:.4f} (target {p.phi}): the "
+                f"walls push into a jammed packing (overlap {overlap:.3f} d > "
+                f"{STALL_OVERLAP} d); lower the target or enable more mixing", phi)
+        progress.update(steps, f"phi {phi_smoothed(cut_per_width):.4f}")
+        if corrections and phi_smoothed(cut_per_width) >= p.phi - corrections[0]:
+            corrections.pop(0)
+            cut_per_width = _phi_after_smoothing(scene, n, area, walls, p.smooth_depth)
+            target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth,
+                                 x_mid, start[1])
+        if since_mix >= p.mix_every and p.mix_steps and left > m:
+            walls.stop()
+            _mix(scene, n, mix_speed, p.mix_steps, rng, spec)
+            mix_steps += p.mix_steps
+            since_mix = 0
+    walls.stop()
+    _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
+    scene.step(1)  # one still step: the contact forces of the final state
+    _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
+    progress.done()
+    return {"steps": steps + 1, "mix_steps": mix_steps, "max_overlap": max_overlap,
+            "cut_per_width": cut_per_width}
+
+
+def _mix(scene, n, speed, n_steps, rng, spec):
+    """Frictionless, fully elastic shaking with random velocities, then rest."""
+    p = spec.packing
+    for a, b in (("grain", "grain"), ("grain", "wall")):
+        scene.set_friction(a, b, 0.0)
+        scene.set_restitution(a, b, 1.0)
+    # No overlap recovery while elastic: the push-out velocity would be kept as energy.
+    recovery = scene.recovery_speed
+    scene.set_recovery(0.0)
+    angle = rng.uniform(0.0, 2.0 * math.pi, n)
+    v = speed * np.column_stack((np.cos(angle), np.sin(angle)))
+    _grain_velocities(scene, n, v, np.zeros(n))
+    ke0 = scene.kinetic_energy()
+    done = 0
+    while done < n_steps:
+        m = min(CHECK_EVERY, n_steps - done)
+        scene.step(m)
+        done += m
+        if scene.kinetic_energy() > MIX_KE_GROWTH * ke0:
+            break  # Newton's law at many simultaneous impacts gains energy: stop shaking
+    _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
+    scene.set_recovery(recovery)
+    for a, b in (("grain", "grain"), ("grain", "wall")):
+        scene.set_friction(a, b, p.friction)
+        scene.set_restitution(a, b, 0.0)

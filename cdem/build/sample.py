@@ -1,0 +1,192 @@
+"""From a packed sample to ``sample.h5`` and back to a Scene.
+
+:func:`sample_contents` adds the cohesive network (SPEC section 6) and the
+statistics to a :class:`cdem.build.packing.Packed`; :func:`scene_from_sample`
+rebuilds the bonded sample between its platens for an experiment.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cdem.build.network import (
+    build_network,
+    fabric_anisotropy,
+    orientation_histogram,
+    pair_normals,
+)
+from cdem.io.sample import ORIENTATION_BINS
+from cdem.kernels.broadphase import KIND_DISC, KIND_POLYGON
+from cdem.state import box as box_vertices
+from cdem.state import polygon_properties
+
+# Platen thickness [d] of the experiments' top and bottom walls.
+PLATEN_THICKNESS = 4.0
+
+# Column names of the interaction constants, in the order of cdem.kernels.cohesion.
+BOND_COLUMNS = ("aix", "aiy", "ajx", "ajy", "n0x", "n0y", "th0i", "th0j", "l0", "kn", "kt",
+                "cn", "ct", "dn_max", "dt_max", "cb0", "sb0")
+
+
+def grain_arrays(shapes, positions, angles, density) -> dict:
+    """The ``/grains`` datasets of a sample."""
+    n = len(shapes)
+    kind = np.zeros(n, np.int64)
+    radius, area, inertia = np.zeros(n), np.zeros(n), np.zeros(n)
+    vcount = np.zeros(n, np.int64)
+    verts = []
+    for k, s in enumerate(shapes):
+        if isinstance(s, float):
+            kind[k], radius[k] = KIND_DISC, s
+            area[k] = math.pi * s * s
+            inertia[k] = density * 0.5 * area[k] * s * s
+        else:
+            kind[k] = KIND_POLYGON
+            local, a, _, polar = polygon_properties(s)
+            area[k], inertia[k] = a, density * polar
+            vcount[k] = len(local)
+            verts.append(local)
+    vstart = np.concatenate(([0], np.cumsum(vcount)[:-1])).astype(np.int64)
+    return {"kind": kind, "position": np.asarray(positions, float),
+            "angle": np.asarray(angles, float), "radius": radius, "vstart": vstart,
+            "vcount": vcount,
+            "vertices": np.concatenate(verts) if verts else np.zeros((0, 2)),
+            "area": area, "mass": density * area, "inertia": inertia,
+            "equivalent_radius": np.sqrt(area / math.pi), "density": float(density)}
+
+
+def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
+    """The cohesive network of the spec's ``cohesion`` section and its constants.
+
+    A target ``z`` at or above the full network's coordination gives the full
+    network (``z: 6`` is the paper's name for it; a real Delaunay network of a
+    bounded sample has ``z`` a little below 6): the stats say so.
+    """
+    from cdem.scene import bond_parameters, bond_rows
+
+    full = build_network(positions, eq_radius, box=box, section=cohesion.section, z=None,
+                         R_over_r=cohesion.R_over_r, n_pts=cohesion.n_pts, seed=seed,
+                         rule=cohesion.sliver_rule,
+                         max_bond_length_factor=cohesion.max_bond_length_factor)
+    z_target = cohesion.z
+    net = full
+    if z_target is not None and z_target < full.stats["z_full"]:
+        net = build_network(positions, eq_radius, box=box, section=cohesion.section,
+                            z=z_target, R_over_r=cohesion.R_over_r, n_pts=cohesion.n_pts,
+                            seed=seed, rule=cohesion.sliver_rule,
+                            max_bond_length_factor=cohesion.max_bond_length_factor)
+    stats = dict(net.stats)
+    stats["z_requested"] = z_target
+    stats["full_network"] = net is full
+    i, j = net.pairs[:, 0], net.pairs[:, 1]
+    params = bond_parameters(cohesion.R_over_r, cohesion.E, cohesion.nu, cohesion.sigma_r,
+                             cohesion.damping_ratio, cohesion.sigma_r_t, cohesion.n_pts)
+    m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
+    section = net.section if cohesion.section == "voronoi" else None
+    return {"pairs": net.pairs, "section": net.section, "R": net.R, "stats": stats,
+            "params": params, "m_eff": m_eff, "section_used": section}
+
+
+def sample_contents(packed, spec) -> dict:
+    """Everything :func:`cdem.io.sample.write_sample` takes, for a packed sample."""
+    from cdem.scene import bond_rows
+
+    grains = grain_arrays(packed.shapes, packed.positions, packed.angles, packed.density)
+    n = len(packed.shapes)
+    eq_r = grains["equivalent_radius"]
+    x0, y0, x1, y1 = packed.box
+    stats_attrs = {"phi": packed.phi, "aspect_ratio": packed.aspect_ratio,
+                   "n_particles": n, "width": x1 - x0, "height": y1 - y0}
+    network = None
+    z = z_bulk = 0.0
+    n_pairs = n_inter = 0
+    bond_normals = None
+    if spec.cohesion is not None:
+        c = spec.cohesion
+        net = network_for(packed.positions, eq_r, grains["mass"], packed.box, c, spec.seed)
+        pairs = net["pairs"]
+        i, j = pairs[:, 0], pairs[:, 1]
+        pos, ang = grains["position"], grains["angle"]
+        rows = bond_rows(pos[i], pos[j], ang[i], ang[j], eq_r[i], eq_r[j], net["m_eff"],
+                         net["section_used"], **net["params"])
+        inter = np.repeat(pairs, net["params"]["n_pts"], axis=0)
+        network = {"pairs": pairs, "section": net["section"], "R": net["R"],
+                   "interactions": inter, "constants": rows, "columns": list(BOND_COLUMNS),
+                   "stats": net["stats"]}
+        z, z_bulk = net["stats"]["z"], net["stats"]["z_bulk"]
+        n_pairs, n_inter = len(pairs), len(inter)
+        if len(pairs):
+            bond_normals = pair_normals(pos, pairs)
+    contacts = packed.contacts
+    statistics = {}
+    edges = None
+    fabric_c = fabric_b = math.nan
+    if len(contacts):
+        counts, edges = orientation_histogram(contacts[:, 2:4], ORIENTATION_BINS)
+        statistics["contact_histogram"] = counts
+        fabric_c = fabric_anisotropy(contacts[:, 2:4])
+    if bond_normals is not None:
+        counts, edges = orientation_histogram(bond_normals, ORIENTATION_BINS)
+        statistics["bond_histogram"] = counts
+        fabric_b = fabric_anisotropy(bond_normals)
+    if edges is not None:
+        statistics["orientation_edges"] = edges
+    for phase, rec in packed.phases.items():
+        for key, value in rec.items():
+            statistics[f"{phase}_{key}"] = value
+    for key, value in packed.info.items():
+        statistics[key] = value
+    contact_pairs = len({(int(a), int(b)) for a, b in contacts[:, :2]}) if len(contacts) else 0
+    stats_attrs.update({"z": z, "z_bulk": z_bulk, "n_pairs": n_pairs,
+                        "n_interactions": n_inter, "n_contacts": len(contacts),
+                        "n_contact_pairs": contact_pairs, "fabric_contacts": fabric_c,
+                        "fabric_bonds": fabric_b})
+    return {"attrs": stats_attrs, "grains": grains, "box": np.array(packed.box),
+            "network": network, "contacts": contacts, "statistics": statistics}
+
+
+def scene_from_sample(sample, spec, **scene_options):
+    """A Scene with the sample's grains (bodies ``0..n-1``), the bottom and top
+    platens (bodies ``n``, ``n + 1``, driven) and the cohesive network of the
+    spec's ``cohesion`` section on the sample's pairs and sections.
+
+    Returns ``(scene, bottom, top)``.
+    """
+    from cdem.scene import Scene
+
+    s, c = spec.solver, spec.contact
+    scene = Scene(dt=s.dt, theta=s.theta, tol=s.tol, max_iter=s.max_iter,
+                  alert_distance=s.alert_distance, recovery_speed=s.recovery_speed,
+                  recovery_rate=s.recovery_rate, seed=s.seed, steps_per_chunk=s.steps_per_chunk,
+                  bond_displacement=(spec.cohesion.displacement if spec.cohesion else "objective"),
+                  **scene_options)
+    scene.set_friction("grain", "grain", c.mu_pp)
+    scene.set_friction("grain", "wall", c.mu_pw)
+    scene.set_restitution("grain", "grain", c.e_pp)
+    scene.set_restitution("grain", "wall", c.e_pw)
+    d = sample.density
+    for k in range(sample.n_particles):
+        shape = sample.shape(k)
+        if isinstance(shape, float):
+            scene.add_disc(shape, sample.position[k], angle=sample.angle[k], density=d,
+                           material="grain")
+        else:
+            # The stored vertices are body-frame about the centroid: position = centroid.
+            scene.add_polygon(shape, sample.position[k], angle=sample.angle[k], density=d,
+                              material="grain")
+    x0, y0, x1, y1 = sample.box
+    t = PLATEN_THICKNESS
+    span = (x1 - x0) + 2.0 * t
+    bottom = scene.add_polygon(box_vertices(span, t), (0.5 * (x0 + x1), y0 - 0.5 * t),
+                               material="wall", driven=True)
+    top = scene.add_polygon(box_vertices(span, t), (0.5 * (x0 + x1), y1 + 0.5 * t),
+                            material="wall", driven=True)
+    if spec.cohesion is not None and len(sample.pairs):
+        coh = spec.cohesion
+        section = sample.section if coh.section == "voronoi" else None
+        scene.bond_pairs(sample.pairs, section=section, R_over_r=coh.R_over_r, E=coh.E,
+                         nu=coh.nu, sigma_r=coh.sigma_r, damping_ratio=coh.damping_ratio,
+                         sigma_r_t=coh.sigma_r_t, n_pts=coh.n_pts)
+    return scene, bottom, top

@@ -1,0 +1,195 @@
+"""``sample.h5``: a packed sample, its cohesive network and its statistics.
+
+Layout (format ``cdem-sample``, :data:`SCHEMA_VERSION`; lengths in d, masses in m):
+
+- root attributes: ``format``, ``schema_version``, ``phi``, ``aspect_ratio``, ``z``,
+  ``z_bulk``, ``n_particles``, ``n_pairs``, ``n_interactions``, ``n_contacts``,
+  ``fabric_contacts``, ``fabric_bonds`` (second-order anisotropy), ``seed``,
+  ``cdem_version``, ``config_hash``;
+- ``/parameters/spec_yaml``: the resolved spec (string);
+- ``/grains``: ``kind (n,)`` (0 disc, 1 polygon), ``position (n, 2)``, ``angle (n,)``,
+  ``radius (n,)`` (disc radius, 0 for a polygon), ``vstart (n,)``, ``vcount (n,)``,
+  ``vertices (m, 2)`` body frame about the centroid, ``area (n,)``, ``mass (n,)``,
+  ``inertia (n,)``, ``equivalent_radius (n,)``; attribute ``density``;
+- ``/box``: ``faces`` = ``[x_min, y_min, x_max, y_max]``: the removed lateral walls
+  and the platens' faces; attribute ``platen_thickness``;
+- ``/network``: ``pairs (p, 2)``, ``section (p,)`` (paste section S per interaction,
+  ``nan`` for the ``radius`` rule), ``R (p,)``; ``interactions (nb, 2)`` and
+  ``constants (nb, k)`` (the rows of :mod:`cdem.kernels.cohesion`, column names in
+  the attribute ``columns``) as built from the spec's ``cohesion`` section; the
+  network's statistics as attributes;
+- ``/contacts``: ``body_i, body_j, nx, ny`` of the force-bearing grain contacts at
+  the end of compression;
+- ``/statistics``: ``contact_histogram``, ``bond_histogram`` (counts over
+  :data:`ORIENTATION_BINS` bins of [0, pi)), ``orientation_edges``; the phases'
+  wall times and steps as attributes ``<phase>_wall_time_s``, ``<phase>_steps``.
+
+Written to a temporary file beside the target and renamed, so a sample either exists
+whole or not at all.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = "cdem-sample"
+SCHEMA_VERSION = 1
+ORIENTATION_BINS = 36
+
+
+class SampleFileError(ValueError):
+    """The file is missing, not HDF5, or not a cdem sample."""
+
+
+@dataclass
+class Sample:
+    """A sample read back: everything :func:`read_sample` finds in the file."""
+
+    attrs: dict
+    spec_yaml: str
+    kind: np.ndarray
+    position: np.ndarray
+    angle: np.ndarray
+    radius: np.ndarray
+    vstart: np.ndarray
+    vcount: np.ndarray
+    vertices: np.ndarray
+    area: np.ndarray
+    mass: np.ndarray
+    inertia: np.ndarray
+    density: float
+    box: np.ndarray
+    pairs: np.ndarray
+    section: np.ndarray
+    interactions: np.ndarray
+    constants: np.ndarray
+    network_stats: dict
+    contacts: np.ndarray
+    statistics: dict
+
+    @property
+    def n_particles(self) -> int:
+        return len(self.kind)
+
+    def shape(self, k):
+        """Body-frame vertices (v, 2) of grain ``k``, or its radius for a disc."""
+        if self.vcount[k] == 0:
+            return float(self.radius[k])
+        return self.vertices[self.vstart[k]:self.vstart[k] + self.vcount[k]]
+
+    def world_vertices(self, k) -> np.ndarray:
+        """Grain ``k``'s vertices in the world frame (a disc as a 32-gon)."""
+        s = self.shape(k)
+        if isinstance(s, float):
+            t = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
+            return self.position[k] + s * np.column_stack((np.cos(t), np.sin(t)))
+        c, si = np.cos(self.angle[k]), np.sin(self.angle[k])
+        return s @ np.array([[c, si], [-si, c]]) + self.position[k]
+
+
+def _attr(value):
+    if value is None:
+        return "none"
+    if isinstance(value, (dict, list, tuple)):
+        return json.dumps(value, default=float)
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, network: dict | None,
+                 contacts: np.ndarray, statistics: dict) -> Path:
+    """Write ``sample.h5`` atomically (see the module docstring for the layout)."""
+    import h5py
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["schema_version"] = SCHEMA_VERSION
+            for key, value in attrs.items():
+                f.attrs[key] = _attr(value)
+            f.create_group("parameters").create_dataset("spec_yaml", data=spec_yaml,
+                                                        dtype=h5py.string_dtype())
+            g = f.create_group("grains")
+            density = grains.pop("density")
+            g.attrs["density"] = density
+            for key, value in grains.items():
+                g.create_dataset(key, data=value)
+            b = f.create_group("box")
+            b.create_dataset("faces", data=np.asarray(box, dtype=float))
+            net = f.create_group("network")
+            if network is not None:
+                for key in ("pairs", "section", "R", "interactions", "constants"):
+                    net.create_dataset(key, data=network[key])
+                net["constants"].attrs["columns"] = json.dumps(network["columns"])
+                for key, value in network["stats"].items():
+                    net.attrs[key] = _attr(value)
+            c = f.create_group("contacts")
+            for k, key in enumerate(("body_i", "body_j", "nx", "ny")):
+                col = contacts[:, k]
+                c.create_dataset(key, data=col.astype(np.int64) if k < 2 else col)
+            s = f.create_group("statistics")
+            for key, value in statistics.items():
+                if isinstance(value, np.ndarray):
+                    s.create_dataset(key, data=value)
+                else:
+                    s.attrs[key] = _attr(value)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def read_sample(path) -> Sample:
+    """Read a sample file; :class:`SampleFileError` if it is not one."""
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        raise SampleFileError(f"sample: no such file (got {str(path)!r})")
+    try:
+        f = h5py.File(path, "r")
+    except OSError:
+        raise SampleFileError(f"sample: not an HDF5 file (got {str(path)!r})") from None
+    with f:
+        if f.attrs.get("format") != FORMAT:
+            raise SampleFileError(f"sample: not a cdem sample file, no format={FORMAT!r} "
+                                  f"attribute (got {str(path)!r})")
+        version = int(f.attrs.get("schema_version", -1))
+        if version != SCHEMA_VERSION:
+            raise SampleFileError(f"sample: schema version {version} is not supported "
+                                  f"(this cdem reads {SCHEMA_VERSION}) (got {str(path)!r})")
+        try:
+            g, net = f["grains"], f["network"]
+            has_net = "pairs" in net
+            empty2 = np.zeros((0, 2), np.int64)
+            sample = Sample(
+                attrs=dict(f.attrs),
+                spec_yaml=f["parameters/spec_yaml"][()].decode(),
+                kind=g["kind"][()], position=g["position"][()], angle=g["angle"][()],
+                radius=g["radius"][()], vstart=g["vstart"][()], vcount=g["vcount"][()],
+                vertices=g["vertices"][()], area=g["area"][()], mass=g["mass"][()],
+                inertia=g["inertia"][()], density=float(g.attrs["density"]),
+                box=f["box/faces"][()],
+                pairs=net["pairs"][()] if has_net else empty2,
+                section=net["section"][()] if has_net else np.zeros(0),
+                interactions=net["interactions"][()] if has_net else empty2,
+                constants=net["constants"][()] if has_net else np.zeros((0, 0)),
+                network_stats=dict(net.attrs),
+                contacts=np.column_stack([f["contacts"][k][()] for k in
+                                          ("body_i", "body_j", "nx", "ny")]),
+                statistics={**{k: v[()] for k, v in f["statistics"].items()},
+                            **dict(f["statistics"].attrs)},
+            )
+        except KeyError as err:
+            raise SampleFileError(f"sample: damaged cdem sample, missing {err} "
+                                  f"(got {str(path)!r})") from None
+    return sample
