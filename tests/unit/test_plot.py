@@ -1,0 +1,254 @@
+"""cdem.plot: every figure kind from small synthetic inputs, defaults, input errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cdem import plot
+from cdem.build.network import fabric_anisotropy, orientation_histogram
+from cdem.build.sample import grain_arrays
+from cdem.io.run_file import RunWriter
+from cdem.io.sample import write_sample
+from cdem.plot import PlotInputError, make_figure
+from cdem.state import regular_polygon
+
+PNG = b"\x89PNG\r\n\x1a\n"
+PAIRS = np.array([[0, 1], [1, 2], [3, 4], [4, 5], [0, 3], [1, 4], [2, 5]])
+INTERACTIONS = np.repeat(PAIRS, 2, axis=0)  # two interactions per pair
+BOX = [-0.6, -0.6, 2.6, 1.6]
+# Breakages: (step, interaction, mode)
+EVENTS = [(50, 0, 0), (110, 4, 1), (150, 8, 0), (150, 9, 0), (190, 12, 1)]
+
+
+def positions():
+    return np.array([[x, y] for y in (0.0, 1.0) for x in (0.0, 1.0, 2.0)], dtype=float)
+
+
+def write_small_sample(path):
+    """6 grains (squares and pentagons) on a 3 x 2 grid, 7 cohesive pairs."""
+    shapes = [regular_polygon(4 if k % 2 else 5, 0.5, np.pi / 4) for k in range(6)]
+    pos = positions()
+    grains = grain_arrays(shapes, pos, np.zeros(6), 1.0)
+    normals = pos[PAIRS[:, 1]] - pos[PAIRS[:, 0]]
+    contacts = np.array([[0, 1, 1.0, 0.0], [1, 4, 0.0, 1.0], [2, 5, 0.0, 1.0]])
+    bond_counts, edges = orientation_histogram(normals, 36)
+    contact_counts, _ = orientation_histogram(contacts[:, 2:], 36)
+    network = {"pairs": PAIRS, "section": np.full(7, 0.5), "R": np.full(7, 0.25),
+               "interactions": INTERACTIONS, "constants": np.zeros((14, 3)),
+               "columns": ["a", "b", "c"], "stats": {"z": 2 * 7 / 6}}
+    attrs = {"phi": 0.7, "z": 2 * 7 / 6, "n_particles": 6, "n_pairs": 7,
+             "fabric_contacts": fabric_anisotropy(contacts[:, 2:]),
+             "fabric_bonds": fabric_anisotropy(normals)}
+    stats = {"contact_histogram": contact_counts, "bond_histogram": bond_counts,
+             "orientation_edges": edges}
+    return write_sample(path, attrs=attrs, spec_yaml="name: t\n", grains=grains, box=BOX,
+                        network=network, contacts=contacts, statistics=stats), grains
+
+
+def curve(steps):
+    """Stress rising linearly to a peak at step 100, then falling."""
+    strain = steps * 1e-4
+    stress = np.where(steps <= 100, 100.0 * strain, 1.0 - 150.0 * (strain - 0.01))
+    return strain, np.maximum(stress, 0.05)
+
+
+def write_run(run_dir, csv=True, summary=True):
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _, grains = write_small_sample(run_dir / "sample.h5")
+    steps = np.arange(0, 201, 10)
+    strain, stress = curve(steps)
+    n = len(steps)
+    broken = np.array([sum(e[0] <= s for e in EVENTS) for s in steps]) / 14
+    if csv:
+        pd.DataFrame({"step": steps, "time": steps * 1e-3, "strain": strain,
+                      "stress_top": stress, "stress_bottom": 0.97 * stress,
+                      "broken_fraction": broken, "broken_tension": 0.6 * broken,
+                      "broken_shear": 0.4 * broken, "n_contacts": np.full(n, 3),
+                      "kinetic_energy": np.zeros(n), "solver_iterations": np.full(n, 5),
+                      "solver_residual": np.full(n, 1e-9)}).to_csv(
+            run_dir / "stress_strain.csv", index=False)
+    if summary:
+        (run_dir / "summary.json").write_text(json.dumps(
+            {"E_M": 100.0, "E_M_r2": 0.999, "E_M_intercept": 0.0, "nu_M": None,
+             "peak_stress": 1.0, "peak_strain": 0.01, "fit_strain_range": [0.001, 0.006]}))
+    with RunWriter(run_dir / "run.h5", spec_yaml="name: t\n", seed=1, version="0.1.0",
+                   config_hash="x", vertices=grains["vertices"], vstart=grains["vstart"],
+                   vcount=grains["vcount"], radius=grains["radius"], bond_ij=INTERACTIONS,
+                   box=np.reshape(BOX, (2, 2)), observables=[]) as w:
+        for step in (0, 100, 200):
+            pos = positions() * [1.0, 1.0 - step * 1e-4]
+            gone = {e[1] for e in EVENTS if e[0] <= step}
+            w.write_snapshot(step, step * 1e-3, pos, np.full(6, step * 1e-3), np.zeros((6, 2)),
+                             np.zeros(6), [i not in gone for i in range(14)],
+                             [[-0.6, -0.6], [2.6, 1.6 - step * 2e-4]], np.zeros((0, 6)))
+            rows = [e for e in EVENTS if e[0] <= step]
+            i, j = INTERACTIONS[[e[1] for e in rows]].T.reshape(2, -1)
+            w.write_breakages({"step": [e[0] for e in rows], "time": [e[0] * 1e-3 for e in rows],
+                               "interaction": [e[1] for e in rows], "body_i": i, "body_j": j,
+                               "x": np.zeros(len(rows)), "y": np.zeros(len(rows)),
+                               "mode": [e[2] for e in rows]})
+    return run_dir
+
+
+@pytest.fixture(autouse=True)
+def low_dpi(monkeypatch):
+    monkeypatch.setattr(plot, "DPI", 50)
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    return write_run(tmp_path_factory.mktemp("plot") / "run")
+
+
+@pytest.mark.parametrize("kind", ["sample", "orientations", "stress-strain", "broken-map"])
+def test_each_kind_writes_a_png_in_the_run_dir(run_dir, kind):
+    out = make_figure(run_dir, kind)
+    assert out == run_dir / f"{kind}.png"
+    data = out.read_bytes()
+    assert data.startswith(PNG) and len(data) > 2000
+    assert not [p for p in run_dir.iterdir() if p.name.startswith(".")]
+
+
+def test_movie_writes_a_gif_with_one_frame_per_snapshot(run_dir):
+    from PIL import Image
+
+    out = make_figure(run_dir / "run.h5", "movie")
+    assert out == run_dir / "movie.gif"
+    assert out.read_bytes()[:6] == b"GIF89a"
+    with Image.open(out) as im:
+        assert im.n_frames == 3
+
+
+def test_defaults_pick_kind_and_out(tmp_path, run_dir):
+    assert make_figure(run_dir) == run_dir / "stress-strain.png"
+    assert make_figure(run_dir / "run.h5") == run_dir / "stress-strain.png"
+    sample, _ = write_small_sample(tmp_path / "s.h5")
+    assert make_figure(sample) == tmp_path / "s-sample.png"
+    assert make_figure(sample, "orientations") == tmp_path / "s-orientations.png"
+    only = tmp_path / "packed"
+    only.mkdir()
+    write_small_sample(only / "sample.h5")
+    assert make_figure(only) == only / "sample.png"
+    assert (only / "sample.png").read_bytes().startswith(PNG)
+    elsewhere = tmp_path / "figs"
+    elsewhere.mkdir()
+    assert make_figure(run_dir, "sample", out=elsewhere) == elsewhere / "sample.png"
+    assert make_figure(run_dir, "sample", out=tmp_path / "x.svg") == tmp_path / "x.svg"
+
+
+def test_stress_strain_without_summary(tmp_path):
+    run = write_run(tmp_path / "run", summary=False)
+    assert make_figure(run).read_bytes().startswith(PNG)
+
+
+def test_panel_strains_around_the_peak():
+    steps = np.arange(0, 201, 10)
+    strain, stress = curve(steps)
+    df = pd.DataFrame({"strain": strain, "stress_top": stress, "stress_bottom": stress})
+    rows = plot._panel_rows(df, {})
+    # 80 % at step 80, peak at 100, 70 % at 120 (1 - 0.3), 40 % at 140 (1 - 0.6).
+    assert [steps[r] for r, _ in rows] == [80, 100, 120, 140]
+    df["stress_top"] = df["stress_bottom"] = np.maximum(stress, 0.5)  # never down to 40 %
+    rows = plot._panel_rows(df, {"peak_strain": 0.01})
+    assert [steps[r] for r, _ in rows] == [80, 100, 120, 200]
+    assert rows[3][1].startswith("last recorded")
+
+
+def listing(path):
+    return sorted(p.name for p in path.iterdir())
+
+
+def test_unknown_kind_names_the_key(run_dir):
+    before = listing(run_dir)
+    with pytest.raises(PlotInputError) as err:
+        make_figure(run_dir, "foo")
+    assert str(err.value) == ("kind: unknown figure kind (got 'foo'); one of sample, "
+                              "orientations, stress-strain, broken-map, movie")
+    assert listing(run_dir) == before
+
+
+@pytest.mark.parametrize("kind", ["stress-strain", "broken-map"])
+def test_missing_csv_names_the_file_and_writes_nothing(tmp_path, kind):
+    run = write_run(tmp_path / "run", csv=False)
+    before = listing(run)
+    with pytest.raises(PlotInputError, match=r"^stress_strain\.csv: no such file"):
+        make_figure(run, kind)
+    assert listing(run) == before
+
+
+@pytest.mark.parametrize(("setup", "kind", "match"), [
+    (lambda d: (d / "stress_strain.csv").write_text("a,b\n1,2\n"), "stress-strain",
+     r"^stress_strain\.csv: missing columns step, strain"),
+    (lambda d: (d / "summary.json").write_text("[1, 2"), "stress-strain",
+     r"^summary\.json: not a JSON object"),
+    (lambda d: (d / "run.h5").write_text("not hdf5"), "movie", r"^run\.h5: not an HDF5 file"),
+    (lambda d: (d / "run.h5").unlink(), "broken-map", r"^run\.h5: no such file"),
+    (lambda d: (d / "sample.h5").write_text("junk"), "sample", r"^sample: not an HDF5 file"),
+])
+def test_wrong_files_raise_one_line(tmp_path, setup, kind, match):
+    run = write_run(tmp_path / "run")
+    setup(run)
+    before = listing(run)
+    with pytest.raises(PlotInputError, match=match) as err:
+        make_figure(run, kind)
+    assert "\n" not in str(err.value)
+    assert listing(run) == before
+
+
+def test_bad_paths_and_outs(tmp_path, run_dir):
+    with pytest.raises(PlotInputError, match=r"^path: no such file or directory"):
+        make_figure(tmp_path / "nope")
+    with pytest.raises(PlotInputError, match=r"^path: not a run directory"):
+        make_figure(tmp_path)
+    (tmp_path / "x.h5").write_text("text")
+    with pytest.raises(PlotInputError, match=r"^path: not an HDF5 file"):
+        make_figure(tmp_path / "x.h5")
+    sample, _ = write_small_sample(tmp_path / "s.h5")
+    with pytest.raises(PlotInputError, match=r"^kind: movie needs a run directory"):
+        make_figure(sample, "movie")
+    with pytest.raises(PlotInputError, match=r"^out: directory does not exist"):
+        make_figure(run_dir, out=tmp_path / "no" / "x.png")
+    with pytest.raises(PlotInputError, match=r"^out: unsupported image format"):
+        make_figure(run_dir, out=tmp_path / "x.foo")
+    with pytest.raises(PlotInputError, match=r"^out: a movie is written as"):
+        make_figure(run_dir, "movie", out=tmp_path / "x.png")
+    assert listing(tmp_path) == ["s.h5", "x.h5"]
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is not None, reason="ffmpeg is installed")
+def test_mp4_without_ffmpeg(tmp_path, run_dir):
+    with pytest.raises(PlotInputError, match=r"^out: writing an MP4 needs ffmpeg"):
+        make_figure(run_dir, "movie", out=tmp_path / "m.mp4")
+    assert listing(tmp_path) == []
+
+
+def test_failure_while_writing_leaves_nothing(tmp_path, monkeypatch):
+    run = write_run(tmp_path / "run")
+    before = listing(run)
+
+    def boom(*args):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(plot.os, "replace", boom)
+    for kind in ("sample", "movie"):
+        with pytest.raises(OSError, match="disk full"):
+            make_figure(run, kind)
+        assert listing(run) == before
+
+
+def test_sample_written_by_pack(tmp_path):
+    from cdem.api import pack
+    from cdem.spec import load_spec
+
+    spec = load_spec(None, data={"name": "t", "seed": 1, "cohesion": {},
+                                 "packing": {"n_particles": 40, "phi": 0.7}})
+    pack(spec, out=tmp_path / "run", quiet=True)
+    out = make_figure(tmp_path / "run")
+    assert out == tmp_path / "run" / "sample.png"
+    assert out.read_bytes().startswith(PNG)
+    assert make_figure(tmp_path / "run", "orientations").read_bytes().startswith(PNG)
