@@ -82,8 +82,111 @@ def compress(
     resume: bool = False,
     quiet: bool = False,
 ) -> Path:
-    """Uniaxial compression into ``out``; packs first when no ``sample`` is given."""
-    raise NotImplementedError("compress")
+    """Uniaxial compression into ``out``; packs first when no ``sample`` is given.
+
+    Writes ``sample.h5`` (a copy of ``sample``, or the packed one), ``run.h5``,
+    ``run.xdmf``, ``stress_strain.csv``, ``summary.json`` and the stress-strain
+    figure; ``resume`` continues from ``out/checkpoint.pkl``. Returns ``out``.
+    Raises :class:`SpecError` for bad input (nothing written) and :class:`RunError`
+    for a run that failed (what was recorded is kept).
+    """
+    import shutil
+    import time
+
+    from cdem.experiments.uniaxial import CHECKPOINT, Compression, InstabilityError
+    from cdem.io.sample import SampleFileError, read_sample
+    from cdem.progress import Progress
+
+    if spec.compression is None:
+        raise SpecError(["compression: the section is required to compress (got none)"])
+    out = check_writable(default_out(spec) if out is None else out)
+    if resume and sample is not None:
+        raise SpecError([f"--resume, --sample: a resumed run uses the sample in its own "
+                         f"directory; give one of them (got both, sample {str(sample)!r})"])
+    if resume and not (out / CHECKPOINT).exists():
+        raise SpecError([f"--resume: no checkpoint to resume from in {str(out)!r}"])
+    if not resume and (out / "run.h5").exists():
+        raise SpecError([f"out: {str(out)!r} holds a run already; continue it with --resume "
+                         "or choose another -o"])
+    source = None
+    if sample is not None:
+        try:
+            source = read_sample(sample)
+        except SampleFileError as err:
+            raise SpecError([str(err)]) from None
+    if resume:
+        try:
+            source = read_sample(out / "sample.h5")
+        except SampleFileError as err:
+            raise SpecError([str(err)]) from None
+    if source is None and spec.packing is None:
+        raise SpecError(["packing: needed to pack a sample first, or give --sample (got none)"])
+    progress = Progress(quiet)
+    t_start = time.perf_counter()
+    if source is None:
+        source = read_sample(pack(spec, out=out, quiet=quiet))
+    elif not resume:
+        out.mkdir(parents=True, exist_ok=True)
+        if Path(sample).resolve() != (out / "sample.h5").resolve():
+            shutil.copyfile(sample, out / "sample.h5")
+    run = Compression(spec, source, out, progress)
+    h = config_hash(spec)
+    try:
+        result = run.run(resume, h, resolved_yaml(spec), __version__)
+    except InstabilityError as err:
+        raise RunError(f"{err}; rows and snapshots so far are in {str(out)!r}") from None
+    finally:
+        _finish_files(out)
+    summary = _summary(out, spec, source, run, result, time.perf_counter() - t_start, h)
+    progress.message(f"run: {out}: {summary['steps']} steps ({summary['stop_reason']}), "
+                     f"E_M {summary['E_M']:.4g} (R^2 {summary['E_M_r2']:.4f}), nu_M "
+                     f"{summary['nu_M']:.3f}, peak {summary['peak_stress']:.4g} at strain "
+                     f"{summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s")
+    try:
+        from cdem.plot import make_figure
+
+        make_figure(out, kind="stress-strain")
+    except ImportError:
+        pass
+    return out
+
+
+def _finish_files(out: Path) -> None:
+    """The XDMF sidecar of whatever ``run.h5`` holds."""
+    from cdem.io.xdmf import write_xdmf
+
+    if (out / "run.h5").exists():
+        write_xdmf(out / "run.h5", out / "run.xdmf")
+
+
+def _summary(out, spec, sample, run, result, wall_time, h) -> dict:
+    import json
+    import math
+
+    import pandas as pd
+
+    from cdem.analysis.stress_strain import macroscopic
+
+    table = pd.read_csv(out / "stress_strain.csv")
+    summary = macroscopic(table)
+    a = sample.attrs
+    summary.update({
+        "phi": float(a["phi"]), "z": float(a["z"]), "z_bulk": float(a["z_bulk"]),
+        "n_particles": int(a["n_particles"]), "n_pairs": int(a["n_pairs"]),
+        "n_interactions": int(run.n_inter), "steps": result["steps"],
+        "stop_reason": result["stop_reason"], "wall_time_s": wall_time,
+        "run_wall_time_s": run.wall_time, "timing_s": run.timing,
+        "steps_per_second": (result["steps"] / run.timing["steps"]
+                             if run.timing["steps"] > 0 else math.nan),
+        "max_stress_mismatch_pre_peak": float(
+            (table.stress_top - table.stress_bottom).abs()[table.step <= summary["peak_step"]]
+            .max() / summary["peak_stress"]) if summary["peak_stress"] > 0 else math.nan,
+        "seed": spec.seed, "cdem_version": __version__, "config_hash": h,
+    })
+    tmp = out / ".summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    os.replace(tmp, out / "summary.json")
+    return summary
 
 
 def sweep(
@@ -98,5 +201,10 @@ def sweep(
 
 
 def plot(path: Path, kind: str | None = None, out: Path | None = None) -> Path:
-    """Figures from a run directory, a run file or a sweep directory."""
-    raise NotImplementedError("plot")
+    """Figures from a run directory, a run file or a sweep directory; returns the figure."""
+    from cdem.plot import PlotInputError, make_figure
+
+    try:
+        return make_figure(path, kind=kind, out=out)
+    except PlotInputError as err:
+        raise SpecError([str(err)]) from None

@@ -108,8 +108,10 @@ def compress(
     spec = _load(config, overrides)
     try:
         api.compress(spec, out=out, sample=sample, resume=resume, quiet=quiet)
-    except NotImplementedError:
-        _not_implemented("compress")
+    except SpecError as error:
+        _bad_input(error)
+    except api.RunError as error:
+        _failed(error)
 
 
 @app.command()
@@ -153,6 +155,11 @@ def plot(
     if not input_path.exists():
         _bad_input(SpecError([f"{input_path}: not found"]))
     try:
-        api.plot(input_path, kind=kind, out=out)
-    except NotImplementedError:
-        _not_implemented("plot")
+        figure = api.plot(input_path, kind=kind, out=out)
+    except SpecError as error:
+        _bad_input(error)
+    typer.echo(str(figure))
+
+
+if __name__ == "__main__":
+    app()

@@ -202,6 +202,7 @@ class PackingSpec(BaseModel):
         description="Coulomb coefficient in the compression phase (deposition uses contact)")
     tol: float = Field(1e-3, gt=0, allow_inf_nan=False,
                        description="Gauss-Seidel tolerance while packing [-]")
+    max_iter: int = Field(50, ge=1, description="Gauss-Seidel iterations per step while packing")
 
     @field_validator("size_range")
     @classmethod

@@ -26,7 +26,6 @@ SPEC leaves open are in ``docs/packing.md``.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,10 +37,11 @@ from cdem.state import polygon_properties, regular_polygon
 # deposit never outruns the contact detection (the alert distance is larger).
 DEPOSIT_TRAVEL_PER_STEP = 0.25
 DEPOSIT_ALERT = 0.3
-# The deposit is at rest when its kinetic energy is below this fraction of N m v_max^2 / 2.
-REST_KE = 1e-6
+# The deposit is at rest when its rms speed is below this fraction of the largest fall
+# speed (the Gauss-Seidel's unconverged residue keeps a creep of about g dt).
+REST_SPEED = 0.01
 # Deposit steps allowed, in multiples of the free-fall time of the initial column.
-DEPOSIT_MAX_FALL_TIMES = 20.0
+DEPOSIT_MAX_FALL_TIMES = 3.0
 # Expected solid fraction of a frictional disc deposit (only sizes the first box).
 DISC_DEPOSIT_PHI = 0.8
 # Random speed of the mixing phases: grains travel this many diameters in a phase.
@@ -50,10 +50,13 @@ MIX_TRAVEL = 0.5
 MIX_KE_GROWTH = 2.0
 # An overlap deeper than this [d] means the walls push through a jammed packing.
 STALL_OVERLAP = 0.02
-# Steps with the walls still after a deep overlap, before the overlap is looked at again.
+# A jam (overlap beyond STALL_OVERLAP): the walls back off to a phi lower by BACKOFF in
+# RELAX_STEPS steps, a mixing phase follows; STALL_ATTEMPTS jams in a row that do not
+# beat the densest jam so far by JAM_PROGRESS make a stall.
 RELAX_STEPS = 100
-# Shake-and-relax attempts before a deep overlap counts as a stall.
+BACKOFF = 0.01
 STALL_ATTEMPTS = 3
+JAM_PROGRESS = 0.001
 # Overlap recovery while packing: overlaps are pushed out at up to this multiple of the
 # wall speed (the packing is geometry only: no force law is affected).
 RECOVERY_OVER_WALL_SPEED = 4.0
@@ -191,7 +194,7 @@ def _scene(spec, gravity, alert):
     from cdem.scene import Scene
 
     s, p = spec.solver, spec.packing
-    return Scene(dt=s.dt, gravity=gravity, theta=s.theta, tol=p.tol, max_iter=s.max_iter,
+    return Scene(dt=s.dt, gravity=gravity, theta=s.theta, tol=p.tol, max_iter=p.max_iter,
                  alert_distance=alert, skin=max(alert, 0.1),
                  recovery_speed=max(s.recovery_speed, RECOVERY_OVER_WALL_SPEED * p.wall_speed),
                  recovery_rate=s.recovery_rate, seed=s.seed, steps_per_chunk=CHECK_EVERY)
@@ -206,19 +209,37 @@ def _grain_velocities(scene, n_grains, v_grains, om_grains):
     scene.set_velocities(v, om)
 
 
+def _rows(diameters, width, rng):
+    """Discs side by side in rows across ``width`` (random gaps), rows stacked at
+    the height of their largest disc: centres and the column's height."""
+    n = len(diameters)
+    centres = np.zeros((n, 2))
+    k, y = 0, 0.0
+    while k < n:
+        row = []
+        x = 0.0
+        while k + len(row) < n and x + diameters[k + len(row)] <= width:
+            row.append(k + len(row))
+            x += diameters[row[-1]]
+        if not row:
+            raise ValueError(f"packing: the box ({width:.3g} d) is narrower than a grain")
+        d = diameters[row]
+        spare = (width - d.sum()) / len(row)  # spread the slack between the discs
+        left = np.concatenate(([0.0], np.cumsum(d + spare)[:-1])) + 0.5 * spare
+        centres[row, 0] = left + 0.5 * d
+        h = d.max()
+        centres[row, 1] = y + 0.5 * h + rng.uniform(-0.5, 0.5, len(row)) * (h - d)
+        y += 1.01 * h
+        k += len(row)
+    return centres, y
+
+
 def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, int]:
     """Discs fall under gravity into a box ``width`` wide; returns their centres,
     the height of the deposit's top and the steps taken."""
     solver, contact = spec.solver, spec.contact
     n = len(diameters)
-    cell = 1.02 * diameters.max()
-    cols = max(int(width // cell), 1)
-    rows = math.ceil(n / cols)
-    height = rows * cell
-    slot = rng.permutation(rows * cols)[:n]
-    jitter = 0.5 * (cell - diameters)[:, None] * rng.uniform(-1.0, 1.0, (n, 2))
-    centres = np.column_stack(((slot % cols + 0.5) * (width / cols),
-                               (slot // cols + 0.5) * cell)) + jitter
+    centres, height = _rows(diameters, width, rng)
     v_max = DEPOSIT_TRAVEL_PER_STEP / solver.dt
     g = v_max * v_max / (2.0 * height)
     scene = _scene(spec, (0.0, -g), DEPOSIT_ALERT)
@@ -226,19 +247,18 @@ def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, i
     scene.set_friction("grain", "wall", contact.mu_pw)
     for k in range(n):
         scene.add_disc(0.5 * diameters[k], centres[k], material="grain")
-    walls = _Walls(scene, 0.0, 0.0, width, height + cell)
+    walls = _Walls(scene, 0.0, 0.0, width, height + diameters.max())
     fall_steps = math.sqrt(2.0 * height / g) / solver.dt
     max_steps = int(DEPOSIT_MAX_FALL_TIMES * fall_steps) + CHECK_EVERY
-    ke_rest = REST_KE * 0.5 * n * v_max * v_max  # masses: unit density here, rescaled later
-    mass_scale = np.mean(scene.masses[:n])
     steps = 0
+    mass = float(np.sum(scene.masses[:n]))
     progress.start("deposit", max_steps)
     while steps < max_steps:
         scene.step(CHECK_EVERY)
         steps += CHECK_EVERY
-        ke = scene.kinetic_energy() / mass_scale
-        progress.update(steps, f"KE {ke:.2e}")
-        if steps > fall_steps and ke < ke_rest:
+        v_rms = math.sqrt(2.0 * scene.kinetic_energy() / mass)
+        progress.update(steps, f"v_rms/v_max {v_rms / v_max:.1e}")
+        if steps > fall_steps and v_rms < REST_SPEED * v_max:
             break
     progress.done()
     pos = scene.positions[:n]
@@ -247,7 +267,7 @@ def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, i
     return pos, top, steps
 
 
-def _target_box(area, phi, aspect, cut_area_per_width, smooth, x_mid, y_bottom):
+def _target_box(area, phi, aspect, cut_area_per_width, smooth, x_mid, y_mid):
     """Pre-smoothing box whose smoothed version has ``phi`` and ``aspect``.
 
     With ``W`` the width, the smoothed height is ``aspect W`` and the grains keep
@@ -257,7 +277,7 @@ def _target_box(area, phi, aspect, cut_area_per_width, smooth, x_mid, y_bottom):
     c = cut_area_per_width
     w = (-(c / phi) + math.sqrt((c / phi) ** 2 + 4.0 * aspect * area / phi)) / (2.0 * aspect)
     h = aspect * w + 2.0 * smooth
-    return np.array([x_mid - 0.5 * w, y_bottom, x_mid + 0.5 * w, y_bottom + h])
+    return np.array([x_mid - 0.5 * w, y_mid - 0.5 * h, x_mid + 0.5 * w, y_mid + 0.5 * h])
 
 
 def clip_below(world, line_y):
@@ -292,9 +312,9 @@ def _clean(poly, tol=1e-7):
 
 
 def _world(shape, pos, ang):
-    if isinstance(shape, float):
-        shape = regular_polygon(DISC_POLYGON_VERTICES, shape * math.sqrt(
-            2.0 * math.pi / (DISC_POLYGON_VERTICES * math.sin(2.0 * math.pi / DISC_POLYGON_VERTICES))))
+    if isinstance(shape, float):  # a disc: the regular polygon of the same area
+        shape = regular_polygon(DISC_POLYGON_VERTICES, shape / math.sqrt(
+            inscribed_area_ratio(DISC_POLYGON_VERTICES)))
     c, s = math.cos(ang), math.sin(ang)
     return shape @ np.array([[c, s], [-s, c]]) + pos
 
@@ -431,15 +451,17 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
     :class:`PackingError` on a stall."""
     p, solver = spec.packing, spec.solver
     dt = solver.dt
-    x_mid = 0.5 * (start[0] + start[2])
+    # The box shrinks about its centre: each wall travels half its side's change.
+    x_mid, y_mid = 0.5 * (start[0] + start[2]), 0.5 * (start[1] + start[3])
     cut_per_width = 0.0
     target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth, x_mid,
-                         start[1])
+                         y_mid)
     corrections = list(CORRECTION_AT)
     steps = mix_steps = since_mix = 0
     mix_speed = min(MIX_TRAVEL / (p.mix_steps * dt), 0.5 * solver.alert_distance / dt) \
         if p.mix_steps else 0.0
     max_overlap = 0.0
+    best_jam, attempts, n_jams = 0.0, 0, 0
 
     def remaining_steps(now):
         travel = np.abs(target - now).max()
@@ -470,27 +492,37 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
         overlap = float(-c.gap.min()) if len(c) else 0.0
         max_overlap = max(max_overlap, overlap)
         phi = phi_now()
-        attempts = 0
-        while overlap > STALL_OVERLAP and attempts < STALL_ATTEMPTS:
-            # Jammed, or a transient arch: let the overlap recovery act with the walls
-            # still; stalled if the overlap stays.
-            walls.stop()
-            scene.step(RELAX_STEPS)
-            steps += RELAX_STEPS
-            c = scene.contacts()
-            overlap = float(-c.gap.min()) if len(c) else 0.0
-            attempts += 1
         if overlap > STALL_OVERLAP:
-            raise PackingError(
-                f"packing.phi: compression stalled at phi = {phi:.4f} (target {p.phi}): the "
-                f"walls push into a jammed packing (overlap {overlap:.3f} d > "
-                f"{STALL_OVERLAP} d); lower the target or enable more mixing", phi)
+            # Jammed: back the walls off, shake, and compress again. A stall is a jam that
+            # comes back STALL_ATTEMPTS times without a denser packing in between.
+            if phi > best_jam + JAM_PROGRESS:
+                best_jam, attempts = phi, 0
+            attempts += 1
+            if attempts > STALL_ATTEMPTS or not p.mix_steps:
+                raise PackingError(
+                    f"packing.phi: compression stalled at phi = {best_jam:.4f} (target "
+                    f"{p.phi}): the packing jams there ({attempts} tries, overlap "
+                    f"{overlap:.3f} d > {STALL_OVERLAP} d); lower the target or mix more "
+                    "(packing.mix_every, packing.mix_steps)", best_jam)
+            f = walls.faces()
+            grow = math.sqrt(phi / (phi - BACKOFF))
+            back = np.array([x_mid - grow * (x_mid - f[0]), y_mid - grow * (y_mid - f[1]),
+                             x_mid + grow * (f[2] - x_mid), y_mid + grow * (f[3] - y_mid)])
+            walls.move_to(back, RELAX_STEPS, dt)
+            scene.step(RELAX_STEPS)
+            walls.stop()
+            _mix(scene, n, mix_speed, p.mix_steps, rng, spec)
+            steps += RELAX_STEPS + p.mix_steps
+            mix_steps += p.mix_steps
+            since_mix = 0
+            n_jams += 1
+            continue
         progress.update(steps, f"phi {phi_smoothed(cut_per_width):.4f}")
         if corrections and phi_smoothed(cut_per_width) >= p.phi - corrections[0]:
             corrections.pop(0)
             cut_per_width = _phi_after_smoothing(scene, n, area, walls, p.smooth_depth)
             target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth,
-                                 x_mid, start[1])
+                                 x_mid, y_mid)
         if since_mix >= p.mix_every and p.mix_steps and left > m:
             walls.stop()
             _mix(scene, n, mix_speed, p.mix_steps, rng, spec)
@@ -500,8 +532,11 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
     scene.step(1)  # one still step: the contact forces of the final state
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
+    c = scene.contacts()
+    final_overlap = float(-c.gap.min()) if len(c) else 0.0
     progress.done()
     return {"steps": steps + 1, "mix_steps": mix_steps, "max_overlap": max_overlap,
+            "n_jams": n_jams, "final_overlap": max(final_overlap, 0.0),
             "cut_per_width": cut_per_width}
 
 

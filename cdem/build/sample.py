@@ -64,7 +64,7 @@ def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
     network (``z: 6`` is the paper's name for it; a real Delaunay network of a
     bounded sample has ``z`` a little below 6): the stats say so.
     """
-    from cdem.scene import bond_parameters, bond_rows
+    from cdem.scene import bond_parameters
 
     full = build_network(positions, eq_radius, box=box, section=cohesion.section, z=None,
                          R_over_r=cohesion.R_over_r, n_pts=cohesion.n_pts, seed=seed,

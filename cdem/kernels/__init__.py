@@ -47,3 +47,23 @@ def _drop_stale_cache() -> None:
 
 
 _drop_stale_cache()
+
+# Threads of the parallel (prange) kernels: 1 unless CDEM_THREADS says otherwise. On a
+# machine whose cores are busy with other processes (a sweep's workers, a benchmark),
+# Numba's parallel regions wait for descheduled threads: measured 14.5 ms instead of
+# 1.8 ms per step on a 200-grain compression with one of 2 cores taken.
+THREADS_ENV = "CDEM_THREADS"
+
+
+def _set_threads() -> None:
+    import numba
+
+    wanted = os.environ.get(THREADS_ENV, "1")
+    try:
+        n = int(wanted)
+    except ValueError:
+        n = 1
+    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
+
+
+_set_threads()

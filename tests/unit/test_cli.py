@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pytest
 from typer.testing import CliRunner
 
 from cdem import __version__
@@ -56,13 +55,22 @@ def test_malformed_set_exits_2(tmp_path):
     assert result.stderr.strip() == "--set solver.dt: expected key=value (got 'solver.dt')"
 
 
-@pytest.mark.parametrize("command", ["pack", "compress"])
-def test_valid_config_reaches_the_unimplemented_command(tmp_path, command):
+def test_pack_without_a_packing_section_exits_2(tmp_path):
     config = tmp_path / "ok.yaml"
     config.write_text("name: ok\n", encoding="utf-8")
-    result = runner.invoke(app, [command, str(config), "--set", "solver.dt=0.05", "--quiet"])
-    assert result.exit_code == 1
-    assert result.stderr.strip() == f"cdem {command}: not implemented yet (see issue tracker)"
+    result = runner.invoke(app, ["pack", str(config), "-o", str(tmp_path / "out"), "--quiet"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == (
+        "packing: the section is required to pack a sample (got none)")
+    assert list(tmp_path.iterdir()) == [config]
+
+
+def test_compress_without_a_compression_section_exits_2(tmp_path):
+    config = tmp_path / "ok.yaml"
+    config.write_text("name: ok\n", encoding="utf-8")
+    result = runner.invoke(app, ["compress", str(config), "-o", str(tmp_path / "o"), "--quiet"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == "compression: the section is required to compress (got none)"
     assert list(tmp_path.iterdir()) == [config]
 
 

@@ -1,0 +1,1 @@
+"""Post-processing: stress-strain fits, the lateral band, breakage and orientation statistics."""

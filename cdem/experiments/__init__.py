@@ -1,0 +1,1 @@
+"""Loading programmes run on a packed sample (uniaxial compression)."""

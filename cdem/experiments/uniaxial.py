@@ -1,0 +1,266 @@
+"""Uniaxial compression of a bonded sample between two platens (SPEC.md section 8).
+
+The loading programme, between compiled chunks of ``record_every`` steps:
+
+1. bottom platen fixed, top platen driven down at ``velocity`` (``V_c``); no
+   gravity, no lateral walls, platen friction ``mu_pw``;
+2. every chunk: one row of ``stress_strain.csv`` (strain ``(H0 - H) / H0``, the
+   platens' stresses ``F / W0``, broken interactions by mode, contacts, kinetic
+   energy, solver iterations and residual, the central band's lateral strain) and
+   the same values as H5MD observables in ``run.h5``;
+3. every ``snapshot_every`` steps a snapshot (positions, rotations, velocities,
+   bond states, contact forces) and the breakage events so far;
+4. every ``checkpoint_every`` steps the whole state goes to ``checkpoint.pkl``
+   (atomically), from which ``--resume`` continues bit for bit;
+5. stop at ``eps_max``, ``max_steps``, or when the top stress has fallen below
+   ``stop_fraction`` of its peak after the peak.
+
+An instability (non-finite state, a grain faster than :data:`RUNAWAY_SPEED`, a grain
+lost out of the sample) stops the run with :class:`InstabilityError`; every row and
+snapshot written so far stays in the files.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import pickle
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cdem.analysis.band import LateralBand
+from cdem.kernels import cohesion as coh
+
+COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mismatch",
+           "broken_fraction", "broken_tension", "broken_shear", "n_broken", "n_contacts",
+           "kinetic_energy", "solver_iterations", "solver_residual", "lateral_strain")
+# A grain faster than this [d / t0] means the run has blown up (V_c is ~1e-5).
+RUNAWAY_SPEED = 1.0
+# A grain farther than this [d] outside the initial sample box is lost.
+LOST_DISTANCE = 5.0
+CHECKPOINT = "checkpoint.pkl"
+
+
+class InstabilityError(RuntimeError):
+    """The run blew up; the message says when and where."""
+
+
+def _atomic_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Compression:
+    """One uniaxial compression run into directory ``out`` (see the module docstring)."""
+
+    def __init__(self, spec, sample, out: Path, progress, clock=time.perf_counter):
+        from cdem.build.sample import scene_from_sample
+
+        self.spec, self.sample, self.out = spec, sample, Path(out)
+        self.progress, self.clock = progress, clock
+        c = spec.compression
+        self.scene, self.bottom, self.top = scene_from_sample(sample, spec)
+        self.scene.set_velocity(self.top, (0.0, -c.velocity))
+        self.n = sample.n_particles
+        x0, y0, x1, y1 = sample.box
+        self.box0 = np.array(sample.box, float)
+        self.H0, self.W0 = y1 - y0, x1 - x0
+        self.band = LateralBand(sample.position, y0, y1)
+        self.peak = (-math.inf, 0.0, 0)  # stress, strain, step
+        self.timing = {"steps": 0.0, "record": 0.0, "snapshot": 0.0, "checkpoint": 0.0}
+        self.n_inter = self.scene.n_interactions
+
+    # ------------------------------------------------------------- state
+    def faces(self):
+        half = 0.5 * 4.0  # PLATEN_THICKNESS / 2
+        pos = self.scene.positions
+        return pos[self.bottom, 1] + half, pos[self.top, 1] - half
+
+    def row(self) -> dict:
+        s = self.scene
+        y_lo, y_hi = self.faces()
+        strain = (self.H0 - (y_hi - y_lo)) / self.H0
+        top = s.reaction(self.top)[1] / self.W0        # grains push the top platen up
+        bottom = -s.reaction(self.bottom)[1] / self.W0  # and the bottom one down
+        state = self.bond_states()
+        n_t = int(np.count_nonzero(state == coh.BROKEN_TENSION))
+        n_s = int(np.count_nonzero(state == coh.BROKEN_SHEAR))
+        stats = s.step_stats[-1] if len(s.step_stats) else np.zeros(8)
+        frac = 1.0 / self.n_inter if self.n_inter else 0.0
+        pos = s.positions[:self.n]
+        return {"step": s.n_steps, "time": s.time, "strain": strain, "stress_top": top,
+                "stress_bottom": bottom, "stress_mismatch": top - bottom,
+                "broken_fraction": (n_t + n_s) * frac, "broken_tension": n_t * frac,
+                "broken_shear": n_s * frac, "n_broken": n_t + n_s,
+                "n_contacts": int(stats[4]), "kinetic_energy": s.kinetic_energy(),
+                "solver_iterations": int(stats[0]), "solver_residual": float(stats[2]),
+                "lateral_strain": self.band.strain(pos)}
+
+    def bond_states(self) -> np.ndarray:
+        """(nb,) alive / broken mode of every interaction (compiled at the first step)."""
+        s = self.scene
+        return s._bond_state if (s._bonds_dirty or s._arrays is None) else s._arrays["bonds"][2]
+
+    def check_stable(self):
+        s = self.scene
+        v = s.velocities[:self.n]
+        speed = np.hypot(v[:, 0], v[:, 1])
+        k = int(np.argmax(speed))
+        where = f"at step {s.n_steps} (time {s.time:g}, strain {self.last['strain']:.5f})"
+        if speed[k] > RUNAWAY_SPEED:
+            x, y = s.positions[k]
+            raise InstabilityError(f"instability {where}: grain {k} at ({x:.2f}, {y:.2f}) moves "
+                                   f"at {speed[k]:.3g} d/t0 > {RUNAWAY_SPEED} (kinetic energy "
+                                   f"{s.kinetic_energy():.3g})")
+        pos = s.positions[:self.n]
+        x0, y0, x1, y1 = self.box0
+        out = ((pos[:, 0] < x0 - LOST_DISTANCE) | (pos[:, 0] > x1 + LOST_DISTANCE)
+               | (pos[:, 1] < y0 - LOST_DISTANCE) | (pos[:, 1] > y1 + LOST_DISTANCE))
+        if out.any():
+            k = int(np.flatnonzero(out)[0])
+            raise InstabilityError(f"instability {where}: grain {k} lost at "
+                                   f"({pos[k, 0]:.2f}, {pos[k, 1]:.2f}), outside the sample")
+
+    # -------------------------------------------------------- checkpoints
+    def save_checkpoint(self):
+        blob = pickle.dumps({"scene": self.scene, "peak": self.peak, "timing": self.timing,
+                             "band": self.band, "config_hash": self.config_hash},
+                            protocol=pickle.HIGHEST_PROTOCOL)
+        _atomic_bytes(self.out / CHECKPOINT, blob)
+
+    def load_checkpoint(self):
+        with open(self.out / CHECKPOINT, "rb") as f:
+            state = pickle.load(f)
+        if state["config_hash"] != self.config_hash:
+            raise ValueError("resume: the checkpoint belongs to another spec "
+                             f"(got config hash {state['config_hash']}, spec {self.config_hash})")
+        self.scene, self.peak = state["scene"], state["peak"]
+        self.timing, self.band = state["timing"], state["band"]
+        return self.scene.n_steps
+
+    # ---------------------------------------------------------------- run
+    def run(self, resume: bool, config_hash: str, spec_yaml: str, version: str) -> dict:
+        from cdem.io.run_file import RunWriter
+
+        self.config_hash = config_hash
+        c = self.spec.compression
+        out = self.out
+        start_step = 0
+        if resume:
+            start_step = self.load_checkpoint()
+        csv_path = out / "stress_strain.csv"
+        rows = _read_rows(csv_path, start_step) if resume else []
+        s = self.sample
+        writer = RunWriter(out / "run.h5", spec_yaml=spec_yaml, seed=self.spec.seed,
+                           version=version, config_hash=config_hash, vertices=s.vertices,
+                           vstart=s.vstart, vcount=s.vcount, radius=s.radius,
+                           bond_ij=self.scene._bond_ij[:, :2] if self.n_inter else
+                           np.zeros((0, 2), np.int64),
+                           box=self.box0.reshape(2, 2), observables=list(COLUMNS[2:]),
+                           resume_step=start_step if resume else None)
+        t_start = self.clock()
+        reason = "max_steps"
+        if resume:  # the table up to the checkpoint, atomically, then appended to
+            _write_rows(csv_path, rows)
+        try:
+            with open(csv_path, "a" if resume else "w", newline="") as fh:
+                table = csv.DictWriter(fh, fieldnames=COLUMNS)
+                if not resume:
+                    table.writeheader()
+                    self.last = self.row()
+                    self._record(table, fh, writer, self.last)
+                    self._snapshot(writer)
+                else:
+                    self.last = rows[-1] if rows else self.row()
+                self.progress.start("compress", c.max_steps)
+                while self.scene.n_steps < c.max_steps:
+                    step = self.scene.n_steps
+                    m = min(every - step % every for every in
+                            (c.record_every, c.snapshot_every, c.checkpoint_every))
+                    m = min(m, c.max_steps - step)
+                    t0 = self.clock()
+                    try:
+                        self.scene.step(m)
+                    except RuntimeError as err:  # non-finite state
+                        raise InstabilityError(str(err)) from None
+                    self.timing["steps"] += self.clock() - t0
+                    step = self.scene.n_steps
+                    recorded = step % c.record_every == 0 or step == c.max_steps
+                    if recorded:
+                        self.last = self.row()
+                        self._record(table, fh, writer, self.last)
+                        self.check_stable()
+                    if step % c.snapshot_every == 0:
+                        self._snapshot(writer)
+                    if step % c.checkpoint_every == 0:
+                        t0 = self.clock()
+                        self.save_checkpoint()
+                        self.timing["checkpoint"] += self.clock() - t0
+                    if not recorded:
+                        continue
+                    r = self.last
+                    if r["stress_top"] > self.peak[0]:
+                        self.peak = (r["stress_top"], r["strain"], step)
+                    self.progress.update(step, f"strain {r['strain']:.2e} stress "
+                                         f"{r['stress_top']:.2e} broken {r['n_broken']}")
+                    if r["strain"] >= c.eps_max:
+                        reason = "eps_max"
+                        break
+                    if (self.peak[0] > 0 and step > self.peak[2]
+                            and r["stress_top"] < c.stop_fraction * self.peak[0]):
+                        reason = "post_peak"
+                        break
+                self.progress.done()
+        finally:
+            if self.scene.n_steps % c.snapshot_every:
+                self._snapshot(writer)
+            writer.close()
+        self.wall_time = self.clock() - t_start
+        return {"stop_reason": reason, "steps": int(self.scene.n_steps)}
+
+    def _record(self, table, fh, writer, r):
+        t0 = self.clock()
+        table.writerow(r)
+        fh.flush()
+        writer.write_observables(r["step"], r["time"], {k: float(r[k]) for k in COLUMNS[2:]})
+        self.timing["record"] += self.clock() - t0
+
+    def _snapshot(self, writer):
+        t0 = self.clock()
+        s = self.scene
+        c = s.contacts()
+        contacts = np.column_stack((c.body_i, c.body_j, c.x, c.y, c.rn, c.rt)) if len(c) \
+            else np.zeros((0, 6))
+        alive = self.bond_states() == coh.ALIVE
+        y_lo, y_hi = self.faces()
+        box = np.array([[self.box0[0], y_lo], [self.box0[2], y_hi]])
+        writer.write_snapshot(s.n_steps, s.time, s.positions[:self.n], s.angles[:self.n],
+                              s.velocities[:self.n], s.omegas[:self.n], alive, box, contacts)
+        if self.n_inter:
+            writer.write_breakages(s.breakages())
+        self.timing["snapshot"] += self.clock() - t0
+
+
+def _write_rows(path: Path, rows: list[dict]) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", newline="") as f:
+        table = csv.DictWriter(f, fieldnames=COLUMNS)
+        table.writeheader()
+        table.writerows(rows)
+    os.replace(tmp, path)
+
+
+def _read_rows(path: Path, upto: int) -> list[dict]:
+    """Rows of an existing table with ``step <= upto`` (a resumed run rewrites the rest)."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
+    return rows

@@ -1,0 +1,87 @@
+"""Sample preparation (SPEC.md section 7) against its targets, on small samples.
+
+The protocol moves the walls on a straight schedule that ends exactly on the box of
+the target (corrected for the area the smoothing cuts), so the achieved ``phi`` and
+aspect ratio are geometric: the tolerances are those of the packing issue's
+acceptance (``phi`` within 0.002, ``H / W`` within 1 %). The smoothing correction is
+measured 0.002 before the end; what the last steps change is the tolerance's
+budget.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cdem import api
+from cdem.build.packing import clip_below
+from cdem.io.sample import read_sample
+from cdem.spec import load_spec
+from cdem.state import polygon_properties
+
+
+def _pack(tmp_path, name, **packing):
+    cohesion = packing.pop("cohesion", {"z": 6.0})
+    seed = packing.pop("seed", 1)
+    spec = load_spec(None, data={"name": name, "seed": seed, "packing": packing,
+                                 "cohesion": cohesion})
+    return read_sample(api.pack(spec, out=tmp_path / name, quiet=True))
+
+
+@pytest.mark.parametrize("phi", [0.70, 0.84])
+def test_target_phi_and_aspect_ratio_are_reached(tmp_path, phi):
+    s = _pack(tmp_path, f"p{phi}", n_particles=300, phi=phi)
+    x0, y0, x1, y1 = s.box
+    assert s.area.sum() / ((x1 - x0) * (y1 - y0)) == pytest.approx(s.attrs["phi"], abs=1e-12)
+    assert abs(s.attrs["phi"] - phi) <= 0.002
+    assert abs(s.attrs["aspect_ratio"] / 1.2 - 1.0) <= 0.01
+    # Grains are inside the box (platen faces are the cut lines, overlap < 0.02 d).
+    for k in range(s.n_particles):
+        w = s.world_vertices(k)
+        assert w[:, 1].min() >= y0 - 1e-9 and w[:, 1].max() <= y1 + 1e-9
+        assert w[:, 0].min() >= x0 - 0.02 and w[:, 0].max() <= x1 + 0.02
+
+
+def test_smoothing_leaves_flat_faces_on_both_platens(tmp_path):
+    s = _pack(tmp_path, "smooth", n_particles=200, phi=0.8)
+    x0, y0, x1, y1 = s.box
+    touching_top = touching_bottom = 0
+    for k in range(s.n_particles):
+        w = s.world_vertices(k)
+        polygon_properties(w)  # still a strictly convex CCW polygon
+        top = np.abs(w[:, 1] - y1) < 1e-9
+        bottom = np.abs(w[:, 1] - y0) < 1e-9
+        if top.sum() >= 2:
+            touching_top += 1
+        if bottom.sum() >= 2:
+            touching_bottom += 1
+    clipped = int(s.statistics["n_clipped"])
+    assert touching_top + touching_bottom == clipped > 0
+    # Mean grain mass is 1 before smoothing (SPEC section 1 units): slightly below after.
+    assert 0.97 < s.mass.mean() <= 1.0
+
+
+def test_clip_of_a_square_by_a_line():
+    square = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    cut = clip_below(square, 0.5)
+    assert polygon_properties(cut)[1] == pytest.approx(1.0, rel=1e-12)
+    rotated = np.array([[1.0, 0.0], [2.0, 1.0], [1.0, 2.0], [0.0, 1.0]])  # diamond, area 2
+    cut = clip_below(rotated, 1.0)
+    assert polygon_properties(cut)[1] == pytest.approx(1.0, rel=1e-12)
+    assert len(clip_below(rotated, 2.0 - 1e-12)) == 4  # a cut grazing a vertex adds none
+
+
+def test_reduced_network_reaches_the_target_coordination(tmp_path):
+    s = _pack(tmp_path, "z4", n_particles=300, phi=0.8, cohesion={"z": 4.0})
+    # Pairs are removed one at a time: z = 2 n_pairs / N is within 2 / N of the target.
+    assert abs(s.attrs["z"] - 4.0) <= 0.02
+    assert 2 * len(s.pairs) / s.n_particles == pytest.approx(s.attrs["z"])
+
+
+def test_same_seed_is_bit_identical_and_another_seed_differs(tmp_path):
+    a = _pack(tmp_path, "a", n_particles=80, phi=0.75, seed=5)
+    b = _pack(tmp_path, "b", n_particles=80, phi=0.75, seed=5)
+    c = _pack(tmp_path, "c", n_particles=80, phi=0.75, seed=6)
+    for field in ("position", "angle", "vertices", "area", "pairs", "section", "constants"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert not np.array_equal(a.position, c.position)

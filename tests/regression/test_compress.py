@@ -1,0 +1,176 @@
+"""`cdem compress` end to end on a small sample: files, contract columns, resume, errors.
+
+The sample (60 pentagons) is packed once per session; runs use a fast platen
+(2.5e-4 instead of the paper's 2e-5) so a couple of thousand steps reach the peak.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from cdem.cli import app
+from cdem.io.run_file import check_h5md
+from cdem.io.xdmf import read_xdmf_paths
+
+runner = CliRunner()
+
+CONFIG = """name: small
+seed: 2
+packing: {n_particles: 60, phi: 0.8}
+cohesion: {z: 6.0}
+contact: {mu_pp: 0.3, mu_pw: 0.5}
+solver: {dt: 0.1, tol: 1.0e-4, max_iter: 200}
+compression: {velocity: 2.5e-4, eps_max: 0.05, stop_fraction: 0.3, record_every: 40,
+              snapshot_every: 800, checkpoint_every: 400, max_steps: 2400}
+"""
+CSV_COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "broken_fraction",
+               "broken_tension", "broken_shear", "n_contacts", "kinetic_energy",
+               "solver_iterations", "solver_residual")
+SUMMARY_KEYS = ("E_M", "E_M_r2", "nu_M", "peak_stress", "peak_strain", "phi", "z",
+                "n_particles", "n_pairs", "steps", "wall_time_s", "cdem_version", "config_hash")
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("compress")
+    config = root / "small.yaml"
+    config.write_text(CONFIG, encoding="utf-8")
+    result = runner.invoke(app, ["pack", str(config), "-o", str(root / "packed"), "--quiet"])
+    assert result.exit_code == 0, result.output
+    return root
+
+
+def _compress(workdir, out, *extra):
+    return runner.invoke(app, ["compress", str(workdir / "small.yaml"), "--sample",
+                               str(workdir / "packed" / "sample.h5"), "-o", str(out),
+                               "--quiet", *extra])
+
+
+@pytest.fixture(scope="module")
+def full_run(workdir):
+    out = workdir / "full"
+    result = _compress(workdir, out)
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_a_run_writes_every_contract_file(full_run):
+    for name in ("sample.h5", "run.h5", "run.xdmf", "stress_strain.csv", "summary.json",
+                 "stress-strain.png"):
+        assert (full_run / name).is_file(), name
+    table = pd.read_csv(full_run / "stress_strain.csv")
+    assert set(CSV_COLUMNS) <= set(table.columns)
+    assert table.step.is_monotonic_increasing and table.step.iloc[0] == 0
+    summary = json.loads((full_run / "summary.json").read_text())
+    assert set(SUMMARY_KEYS) <= set(summary)
+    assert summary["steps"] == int(table.step.iloc[-1])
+
+
+def test_run_file_is_h5md_and_the_xdmf_names_only_existing_data(full_run):
+    assert check_h5md(full_run / "run.h5") == []
+    paths = read_xdmf_paths(full_run / "run.xdmf")
+    assert paths
+    with h5py.File(full_run / "run.h5", "r") as f:
+        for path, dims in paths:
+            assert path in f, path
+            assert tuple(f[path].shape) == tuple(dims), path
+        assert f["parameters/spec_yaml"][()].decode().startswith("name: small")
+
+
+def test_platens_carry_the_same_stress_before_the_peak(full_run):
+    # Quasi-static check (SPEC section 8): at this 12x faster platen the mismatch is the
+    # sample's inertia; 5 % of the peak bounds it from 10 % of the peak on (below, the
+    # platen's start-up wave), where 2 % is the benchmark's acceptance at 2e-5.
+    table = pd.read_csv(full_run / "stress_strain.csv")
+    k = int(table.stress_top.idxmax())
+    peak = table.stress_top.iloc[k]
+    pre = table.iloc[: k + 1]
+    pre = pre[pre.stress_top >= 0.1 * peak]
+    assert peak > 0
+    assert (pre.stress_top - pre.stress_bottom).abs().max() <= 0.05 * peak
+
+
+def test_resume_after_kill_gives_the_same_table(workdir, full_run):
+    out = workdir / "killed"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [sys.executable, "-m", "cdem.cli", "compress", str(workdir / "small.yaml"),
+           "--sample", str(workdir / "packed" / "sample.h5"), "-o", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, env=env)
+    deadline = time.time() + 120
+    table = out / "stress_strain.csv"
+    try:
+        while time.time() < deadline:
+            if (out / "checkpoint.pkl").exists() and table.exists():
+                rows = len(table.read_text().splitlines()) - 1
+                if rows * 40 > 1000:  # past the checkpoint at step 800 or later
+                    break
+            if proc.poll() is not None:
+                pytest.fail("the run ended before it could be killed")
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    assert not (out / "summary.json").exists()
+    result = runner.invoke(app, ["compress", str(workdir / "small.yaml"), "-o", str(out),
+                                 "--resume", "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert (out / "stress_strain.csv").read_bytes() == (full_run / "stress_strain.csv").read_bytes()
+    assert check_h5md(out / "run.h5") == []
+
+
+def test_bad_sample_files_exit_2_and_write_nothing(workdir, tmp_path):
+    text = tmp_path / "text.h5"
+    text.write_text("nope")
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = 1
+    for sample, message in ((tmp_path / "absent.h5", "no such file"),
+                            (text, "not an HDF5 file"), (other, "not a cdem sample")):
+        out = tmp_path / "out"
+        result = runner.invoke(app, ["compress", str(workdir / "small.yaml"), "--sample",
+                                     str(sample), "-o", str(out), "--quiet"])
+        assert result.exit_code == 2
+        assert message in result.stderr
+        assert not out.exists()
+
+
+def test_contradictory_or_impossible_options_exit_2(workdir, full_run, tmp_path):
+    sample = str(workdir / "packed" / "sample.h5")
+    config = str(workdir / "small.yaml")
+    cases = [
+        (["--sample", sample, "--resume", "-o", str(tmp_path / "a")], "--resume, --sample"),
+        (["--resume", "-o", str(tmp_path / "b")], "no checkpoint"),
+        (["--sample", sample, "-o", str(full_run)], "holds a run already"),
+    ]
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    cases.append((["--sample", sample, "-o", str(blocker / "sub")], "cannot be written"))
+    for extra, message in cases:
+        result = runner.invoke(app, ["compress", config, "--quiet", *extra])
+        assert result.exit_code == 2, (extra, result.output)
+        assert message in result.stderr, (extra, result.stderr)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_an_instability_stops_with_exit_1_and_keeps_the_rows(workdir, tmp_path):
+    # Unbreakable bonds 1e6 times stiffer than the paste, undamped: dt = 0.1 is 400x
+    # their predicted critical step (the engine warns), the state blows up within steps.
+    out = tmp_path / "blowup"
+    result = _compress(workdir, out, "--set", "cohesion.E=1e6", "--set", "cohesion.sigma_r=1e6",
+                       "--set", "cohesion.damping_ratio=0", "--set", "compression.max_steps=400")
+    assert result.exit_code == 1, result.output
+    assert "instability" in result.stderr and "step" in result.stderr
+    table = pd.read_csv(out / "stress_strain.csv")
+    assert len(table) >= 1
+    shutil.rmtree(out)
