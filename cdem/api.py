@@ -119,13 +119,20 @@ def compress(
             source = read_sample(out / "sample.h5")
         except SampleFileError as err:
             raise SpecError([str(err)]) from None
+    if source is None and (out / "sample.h5").exists():
+        try:  # a sample packed into this directory from the same packing spec is reused
+            existing = read_sample(out / "sample.h5")
+            if packing_key(load_spec(None, data=_yaml(existing.spec_yaml))) == packing_key(spec):
+                source = existing
+        except (SampleFileError, SpecError):
+            pass
     if source is None and spec.packing is None:
         raise SpecError(["packing: needed to pack a sample first, or give --sample (got none)"])
     progress = Progress(quiet)
     t_start = time.perf_counter()
     if source is None:
         source = read_sample(pack(spec, out=out, quiet=quiet))
-    elif not resume:
+    elif sample is not None and not resume:
         out.mkdir(parents=True, exist_ok=True)
         if Path(sample).resolve() != (out / "sample.h5").resolve():
             shutil.copyfile(sample, out / "sample.h5")
@@ -141,7 +148,8 @@ def compress(
     progress.message(f"run: {out}: {summary['steps']} steps ({summary['stop_reason']}), "
                      f"E_M {summary['E_M']:.4g} (R^2 {summary['E_M_r2']:.4f}), nu_M "
                      f"{summary['nu_M']:.3f}, peak {summary['peak_stress']:.4g} at strain "
-                     f"{summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s")
+                     f"{summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s "
+                     "(nan: too few rows or grains to fit)")
     try:
         from cdem.plot import make_figure
 
@@ -149,6 +157,50 @@ def compress(
     except ImportError:
         pass
     return out
+
+
+def _finite_or_null(value):
+    """JSON-safe copy: NaN and infinities become null (strict JSON has neither)."""
+    import math
+
+    if isinstance(value, dict):
+        return {k: _finite_or_null(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_null(v) for v in value]
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _yaml(text: str) -> dict:
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+# Solver keys the packing reads (its tolerance and iterations are packing.tol, max_iter).
+PACKING_SOLVER_KEYS = ("dt", "theta", "alert_distance", "recovery_speed", "recovery_rate",
+                       "seed")
+# Cohesion keys that change the network itself (the rest are constants of the bonds).
+NETWORK_KEYS = ("z", "section", "n_pts", "R_over_r", "max_bond_length_factor", "sliver_rule")
+
+
+def packing_key(spec: ExperimentSpec) -> dict:
+    """Everything a packed sample depends on: two specs with equal keys share a sample.
+
+    The ``packing`` section, the seed, the solver and contact settings the packing
+    uses, and the cohesion keys that shape the network (not the bond constants, which
+    ``cdem compress`` rebuilds from its own spec).
+    """
+    d = spec.model_dump(mode="json")
+    cohesion = d.get("cohesion")
+    solver = {k: d["solver"][k] for k in PACKING_SOLVER_KEYS}
+    contact = {k: d["contact"][k] for k in ("mu_pp", "mu_pw")}  # the deposit's friction
+    return {"packing": d.get("packing"), "seed": d["seed"], "solver": solver,
+            "contact": contact,
+            "network": None if cohesion is None else {k: cohesion.get(k) for k in NETWORK_KEYS}}
 
 
 def _finish_files(out: Path) -> None:
@@ -184,7 +236,7 @@ def _summary(out, spec, sample, run, result, wall_time, h) -> dict:
         "seed": spec.seed, "cdem_version": __version__, "config_hash": h,
     })
     tmp = out / ".summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    tmp.write_text(json.dumps(_finite_or_null(summary), indent=2) + "\n")
     os.replace(tmp, out / "summary.json")
     return summary
 

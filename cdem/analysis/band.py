@@ -4,7 +4,8 @@ A horizontal band of ``BAND_FRACTION`` of the sample's height, centred, split in
 ``N_SUB_BANDS`` sub-bands of equal thickness; grains belong to a sub-band by their
 initial centroid height. A sub-band's horizontal strain is the least-squares slope
 of the grains' horizontal displacement against their initial horizontal position;
-the band's strain is the mean over the sub-bands (expansion positive).
+the band's strain is the mean over the sub-bands (expansion positive). Sub-bands with
+fewer than ``MIN_GRAINS`` grains are left out.
 """
 
 from __future__ import annotations
@@ -32,12 +33,12 @@ class LateralBand:
             if len(idx) >= MIN_GRAINS:
                 xs = x0[idx, 0]
                 self.members.append((idx, xs, xs - xs.mean(), float(((xs - xs.mean()) ** 2).sum())))
-        if not self.members:
-            raise ValueError("sample: too few grains for the central band of the Poisson "
-                             f"measurement (need {MIN_GRAINS} per sub-band)")
 
     def strain(self, positions) -> float:
-        """Mean over the sub-bands of d(u_x)/d(x0) [-]."""
+        """Mean over the sub-bands of d(u_x)/d(x0) [-]; ``nan`` when no sub-band has
+        ``MIN_GRAINS`` grains (a sample a few grains tall)."""
+        if not self.members:
+            return float("nan")
         total = 0.0
         for idx, xs, centred, var in self.members:
             u = positions[idx, 0] - xs

@@ -48,7 +48,7 @@ def macroscopic(table, stress="stress_top", fit_range=FIT_RANGE) -> dict:
         a, b, r2 = _fit(eps[sel], sig[sel])
         out.update(E_M=a, E_M_r2=r2, E_M_intercept=b,
                    fit_strain_range=[float(eps[sel].min()), float(eps[sel].max())])
-        if "lateral_strain" in table:
+        if "lateral_strain" in table and np.isfinite(table["lateral_strain"]).all():
             nu, _, nu_r2 = _fit(eps[sel], table["lateral_strain"].to_numpy(float)[sel])
             out.update(nu_M=nu, nu_M_r2=nu_r2)
     last = table.iloc[-1]

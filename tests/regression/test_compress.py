@@ -174,3 +174,14 @@ def test_an_instability_stops_with_exit_1_and_keeps_the_rows(workdir, tmp_path):
     table = pd.read_csv(out / "stress_strain.csv")
     assert len(table) >= 1
     shutil.rmtree(out)
+
+
+def test_a_sample_packed_into_the_run_directory_is_reused(workdir, tmp_path):
+    out = tmp_path / "reuse"
+    config = str(workdir / "small.yaml")
+    assert runner.invoke(app, ["pack", config, "-o", str(out), "--quiet"]).exit_code == 0
+    before = (out / "sample.h5").stat().st_mtime_ns
+    result = runner.invoke(app, ["compress", config, "-o", str(out), "--quiet", "--set",
+                                 "compression.max_steps=80", "--set", "cohesion.sigma_r=1e-2"])
+    assert result.exit_code == 0, result.output
+    assert (out / "sample.h5").stat().st_mtime_ns == before  # bond constants do not repack

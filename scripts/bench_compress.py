@@ -1,0 +1,177 @@
+"""The paper's benchmark compression: wall time, steps per second, phase breakdown.
+
+Runs ``cdem.api.compress`` on ``configs/paper/benchmark.yaml`` (5000 pentagons,
+phi = 0.84) to post-peak and reports the total wall time, steps, steps per second,
+the time spent in output (rows, snapshots, checkpoints), and the split of a step
+into its phases (predict, cohesion, detection, contact solve, update) measured by
+calling the step's kernels one by one for ``--profile-steps`` steps on the same
+sample. Then the paper's behaviour (issue 5): R^2 of the E_M fit, breakages before
+the peak, the drop after it, secondary peaks, the platens' stress mismatch up to
+the peak (% of the peak), nu_M.
+
+    python scripts/bench_compress.py --sample runs/benchmark/sample.h5 -o docs/bench_compress.md
+    python scripts/bench_compress.py --set compression.velocity=1e-4 ...   # a faster platen
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cdem import __version__, api, solver
+from cdem.build.sample import scene_from_sample
+from cdem.io.sample import read_sample
+from cdem.spec import load_spec
+
+CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper" / "benchmark.yaml"
+
+
+def phase_split(spec, sample, n_steps):
+    """Mean wall time [ms] per phase of a step, kernels called one by one."""
+    scene, bottom, top = scene_from_sample(sample, spec)
+    scene.set_velocity(top, (0.0, -spec.compression.velocity))
+    scene.step(1)  # compile, build the lists
+    a = scene._arrays
+    bodies, shapes, pairs, contacts, bonds = (a["bodies"], a["shapes"], a["pairs"],
+                                              a["contacts"], a["bonds"])
+    pos, ang, vel, invm = bodies[0], bodies[1], bodies[2], bodies[3]
+    fp, ip, ist = a["fparams"], a["iparams"], a["istate"]
+    h, theta = fp[solver.P_DT], fp[solver.P_THETA]
+    row = np.empty(3)
+    t = {"predict": 0.0, "cohesion": 0.0, "detection": 0.0, "contact solve": 0.0, "update": 0.0}
+    clock = time.perf_counter
+    for _ in range(n_steps):
+        t0 = clock()
+        solver.predict(pos, ang, vel, h, theta, a["pos_m"], a["ang_m"])
+        t1 = clock()
+        solver.cohesion(bonds, invm, fp, ip, ist, a["pos_m"], a["ang_m"], vel)
+        t2 = clock()
+        status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
+                               a["pos_m"], a["ang_m"])
+        t3 = clock()
+        if status != solver.STATUS_OK:
+            raise RuntimeError("pair overflow while profiling: rerun")
+        solver.solve(bodies, contacts, bonds, fp, ip, ist, row)
+        t4 = clock()
+        solver.update(bodies, pairs, contacts, bonds, fp, ist, a["pos_m"], a["ang_m"])
+        ist[solver.S_STEP] += 1
+        t5 = clock()
+        for key, dt in zip(t, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
+            t[key] += dt
+    return {k: 1e3 * v / n_steps for k, v in t.items()}
+
+
+def behaviour(table, summary):
+    k = int(table.stress_top.idxmax())
+    peak = float(table.stress_top.iloc[k])
+    pre = table.iloc[: k + 1]
+    post = table.iloc[k:]
+    first_break = table.step[table.n_broken > 0]
+    mism = float((pre.stress_top - pre.stress_bottom).abs()[pre.stress_top >= 0.1 * peak].max()
+                 / peak)
+    # Secondary peaks: local maxima after the peak that rise > 5 % of the peak above the
+    # preceding minimum (a 5-row running mean first, against the single-step noise).
+    s = post.stress_top.rolling(5, center=True, min_periods=1).mean().to_numpy()
+    secondary, low = 0, s[0]
+    for v in s[1:]:
+        low = min(low, v)
+        if v - low > 0.05 * peak:
+            secondary += 1
+            low = v
+    drop = float((peak - post.stress_top.min()) / peak)
+    return {"E_M_r2": summary["E_M_r2"], "nu_M": summary["nu_M"],
+            "breakage_before_peak": bool(len(first_break) and first_break.iloc[0] < table.step[k]),
+            "first_breakage_step": int(first_break.iloc[0]) if len(first_break) else None,
+            "peak_step": int(table.step[k]), "drop_after_peak": drop,
+            "secondary_peaks": secondary, "platen_mismatch_pre_peak": mism}
+
+
+def main():
+    import sys
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=CONFIG)
+    ap.add_argument("--sample", type=Path, help="packed sample [default: pack first]")
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
+    ap.add_argument("--profile-steps", type=int, default=200)
+    ap.add_argument("--keep", type=Path, help="keep the run directory here")
+    ap.add_argument("-o", "--out", type=Path)
+    args = ap.parse_args()
+    spec = load_spec(args.config, args.overrides)
+    with tempfile.TemporaryDirectory() as work:
+        run_dir = args.keep or Path(work) / "run"
+        t0 = time.perf_counter()
+        api.compress(spec, out=run_dir, sample=args.sample, quiet=False)
+        wall = time.perf_counter() - t0
+        summary = json.loads((run_dir / "summary.json").read_text())
+        table = pd.read_csv(run_dir / "stress_strain.csv")
+        sample = read_sample(run_dir / "sample.h5")
+        split = phase_split(spec, sample, args.profile_steps)
+    b = behaviour(table, summary)
+    timing = summary["timing_s"]
+    step_ms = 1e3 * timing["steps"] / summary["steps"]
+    total_split = sum(split.values())
+    lines = [
+        "# Benchmark compression (`cdem compress`)",
+        "",
+        f"Generated by `python scripts/bench_compress.py {' '.join(sys.argv[1:])}` on "
+        f"{platform.machine()} ({platform.python_version()}), cdem {__version__}, "
+        f"{time.strftime('%Y-%m-%d %H:%M')}; single thread, one run.",
+        "",
+        f"Spec: `{args.config.name}` with {args.overrides or 'no overrides'}; "
+        f"{summary['n_particles']} grains, phi {summary['phi']:.4f}, "
+        f"{summary['n_interactions']} cohesive interactions.",
+        "",
+        "## Time",
+        "",
+        "| quantity | value |",
+        "|---|---|",
+        f"| steps | {summary['steps']} (stop: {summary['stop_reason']}) |",
+        f"| wall time, whole command [s] | {wall:.1f} |",
+        f"| wall time in steps [s] | {timing['steps']:.1f} |",
+        f"| mean step [ms] | {step_ms:.2f} |",
+        f"| steps per second | {summary['steps'] / timing['steps']:.1f} |",
+        f"| output: rows / snapshots / checkpoints [s] | {timing['record']:.1f} / "
+        f"{timing['snapshot']:.1f} / {timing['checkpoint']:.1f} |",
+        "",
+        f"Phase split of a step ({args.profile_steps} steps from the start of the loading, "
+        "kernels called one by one):",
+        "",
+        "| phase | ms per step | share |",
+        "|---|---|---|",
+    ]
+    for k, v in split.items():
+        lines.append(f"| {k} | {v:.3f} | {100 * v / total_split:.1f} % |")
+    lines += [
+        "",
+        "## Behaviour (issue 5 acceptance)",
+        "",
+        "| check | value | target |",
+        "|---|---|---|",
+        f"| R^2 of the E_M fit | {b['E_M_r2']:.5f} | > 0.99 |",
+        f"| E_M | {summary['E_M']:.4g} | - |",
+        f"| peak stress, strain | {summary['peak_stress']:.4g}, {summary['peak_strain']:.4g} | - |",
+        f"| breakages before the peak | {b['breakage_before_peak']} (first at step "
+        f"{b['first_breakage_step']}, peak at {b['peak_step']}) | yes |",
+        f"| stress drop after the peak | {100 * b['drop_after_peak']:.0f} % of the peak | sharp |",
+        f"| secondary peaks (> 5 % rises) | {b['secondary_peaks']} | some, with mu_pp = 0.3 |",
+        f"| platen mismatch up to the peak | {100 * b['platen_mismatch_pre_peak']:.2f} % | "
+        "<= 2 % |",
+        f"| nu_M | {b['nu_M']:.3f} | 0.1-0.3 |",
+        "",
+    ]
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()

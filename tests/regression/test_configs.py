@@ -1,0 +1,31 @@
+"""Every config in configs/ runs: loaded as shipped, then packed and compressed for a
+few steps at a small size (the physics of the full sizes is in the benchmark reports)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cdem import api
+from cdem.spec import load_spec
+
+CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").rglob("*.yaml"))
+
+
+def test_there_are_configs():
+    assert len(CONFIGS) >= 2
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
+def test_config_runs_a_few_steps(path, tmp_path):
+    spec = load_spec(path)  # as shipped: every key valid
+    # 60 grains jam below the paper's 0.84 (walls order the grains): phi 0.8 here.
+    small = load_spec(path, ["packing.n_particles=60", "packing.phi=0.8",
+                             "compression.max_steps=60",
+                             "compression.record_every=20", "compression.snapshot_every=40",
+                             "compression.checkpoint_every=40"])
+    assert small.name == spec.name
+    out = api.compress(small, out=tmp_path / "run", quiet=True)
+    for name in ("sample.h5", "run.h5", "run.xdmf", "stress_strain.csv", "summary.json"):
+        assert (out / name).is_file(), name
