@@ -203,6 +203,9 @@ class PackingSpec(BaseModel):
     tol: float = Field(1e-3, gt=0, allow_inf_nan=False,
                        description="Gauss-Seidel tolerance while packing [-]")
     max_iter: int = Field(50, ge=1, description="Gauss-Seidel iterations per step while packing")
+    final_mix: bool = Field(
+        False, description="a last mixing phase at the target box: grains left apart, not "
+        "pressed together by the walls (see docs/packing.md)")
 
     @field_validator("size_range")
     @classmethod

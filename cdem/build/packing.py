@@ -529,6 +529,13 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
             mix_steps += p.mix_steps
             since_mix = 0
     walls.stop()
+    if p.final_mix and p.mix_steps:
+        # The walls leave the grains pressed into force chains; a last shake at the
+        # target box loosens them (measured on the demo: contacts at the first loading
+        # row 15 % of the interactions instead of 27 %; the paper reports about 2 %).
+        _mix(scene, n, mix_speed, p.mix_steps, rng, spec)
+        mix_steps += p.mix_steps
+        steps += p.mix_steps
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
     scene.step(1)  # one still step: the contact forces of the final state
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
