@@ -33,11 +33,12 @@ from cdem.spec import load_spec
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper" / "benchmark.yaml"
 
 
-def phase_split(spec, sample, n_steps):
-    """Mean wall time [ms] per phase of a step, kernels called one by one."""
+def phase_split(spec, sample, n_steps, warmup):
+    """Mean wall time [ms] per phase of a step, kernels called one by one, after
+    ``warmup`` steps of loading (the warm start of a running compression)."""
     scene, bottom, top = scene_from_sample(sample, spec)
     scene.set_velocity(top, (0.0, -spec.compression.velocity))
-    scene.step(1)  # compile, build the lists
+    scene.step(max(warmup, 1))  # compile, build the lists, warm the impulses
     a = scene._arrays
     bodies, shapes, pairs, contacts, bonds = (a["bodies"], a["shapes"], a["pairs"],
                                               a["contacts"], a["bonds"])
@@ -101,19 +102,21 @@ def main():
     ap.add_argument("--sample", type=Path, help="packed sample [default: pack first]")
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--profile-steps", type=int, default=200)
+    ap.add_argument("--warmup", type=int, default=1000, help="loading steps before profiling")
+    ap.add_argument("--reuse", type=Path, help="report on this finished run directory")
     ap.add_argument("--keep", type=Path, help="keep the run directory here")
     ap.add_argument("-o", "--out", type=Path)
     args = ap.parse_args()
     spec = load_spec(args.config, args.overrides)
     with tempfile.TemporaryDirectory() as work:
-        run_dir = args.keep or Path(work) / "run"
-        t0 = time.perf_counter()
-        api.compress(spec, out=run_dir, sample=args.sample, quiet=False)
-        wall = time.perf_counter() - t0
+        run_dir = args.reuse or args.keep or Path(work) / "run"
+        if args.reuse is None:
+            api.compress(spec, out=run_dir, sample=args.sample, quiet=False)
         summary = json.loads((run_dir / "summary.json").read_text())
+        wall = summary["wall_time_s"]
         table = pd.read_csv(run_dir / "stress_strain.csv")
         sample = read_sample(run_dir / "sample.h5")
-        split = phase_split(spec, sample, args.profile_steps)
+        split = phase_split(spec, sample, args.profile_steps, args.warmup)
     b = behaviour(table, summary)
     timing = summary["timing_s"]
     step_ms = 1e3 * timing["steps"] / summary["steps"]
@@ -141,8 +144,9 @@ def main():
         f"| output: rows / snapshots / checkpoints [s] | {timing['record']:.1f} / "
         f"{timing['snapshot']:.1f} / {timing['checkpoint']:.1f} |",
         "",
-        f"Phase split of a step ({args.profile_steps} steps from the start of the loading, "
-        "kernels called one by one):",
+        f"Phase split of a step ({args.profile_steps} steps after {args.warmup} steps of "
+        "loading, kernels called one by one; the split of the whole run is the same up to "
+        "the solver's iteration count, which is in `stress_strain.csv`):",
         "",
         "| phase | ms per step | share |",
         "|---|---|---|",
