@@ -236,8 +236,8 @@ class Compression:
         t0 = self.clock()
         s = self.scene
         c = s.contacts()
-        contacts = np.column_stack((c.body_i, c.body_j, c.x, c.y, c.rn, c.rt)) if len(c) \
-            else np.zeros((0, 6))
+        contacts = (np.column_stack((c.body_i, c.body_j, c.x, c.y, c.nx, c.ny, c.rn, c.rt))
+                    if len(c) else np.zeros((0, 8)))
         alive = self.bond_states() == coh.ALIVE
         y_lo, y_hi = self.faces()
         box = np.array([[self.box0[0], y_lo], [self.box0[2], y_hi]])

@@ -20,8 +20,8 @@ breakages. Lengths in d, time in t0, angles in rad.
     /observables/<name>/{step (R,), time (R,), value (R,)}
     /connectivity/bonds (nb, 2)           attr particles_group (object reference)
     /connectivity/bond_alive/{step, time, value (T, nb) uint8}
-    /contacts/{step (T,), time (T,), offset (T + 1,), rows (K, 6)}
-        rows offset[t]:offset[t + 1] are snapshot t: body_i, body_j, x, y, fn, ft
+    /contacts/{step (T,), time (T,), offset (T + 1,), rows (K, 8)}
+        rows offset[t]:offset[t + 1] are snapshot t: body_i, body_j, x, y, nx, ny, fn, ft
     /breakages/{step, time, interaction, body_i, body_j, x, y, mode} (B,)
     /parameters/spec_yaml (scalar string), initial_box (2, 2)
         attrs seed, cdem_version, config_hash, schema_version
@@ -47,7 +47,8 @@ LIBVER = ("v110", "latest")
 GRAINS = "/particles/grains"
 SNAPSHOT_ELEMENTS = ("box/edges", "box/offset", "position", "orientation", "velocity", "omega",
                      "vertices_world")
-CONTACT_COLUMNS = ("body_i", "body_j", "x", "y", "fn", "ft")
+CONTACT_COLUMNS = ("body_i", "body_j", "x", "y", "nx", "ny", "fn", "ft")
+N_CONTACT_COLUMNS = len(CONTACT_COLUMNS)
 BREAKAGE_COLUMNS = {"step": np.int64, "time": np.float64, "interaction": np.int64,
                     "body_i": np.int64, "body_j": np.int64, "x": np.float64, "y": np.float64,
                     "mode": np.int8}
@@ -341,7 +342,7 @@ class RunWriter:
         c["step"], c["time"] = step, time
         offset = _series(c, "offset", (), np.int64)
         offset.resize((1,))
-        rows = _series(c, "rows", (6,), np.float64)
+        rows = _series(c, "rows", (N_CONTACT_COLUMNS,), np.float64)
         rows.attrs["columns"] = np.array([s.encode() for s in CONTACT_COLUMNS])
         c.attrs["description"] = "rows offset[t]:offset[t+1] are the contacts of snapshot t"
 
@@ -458,8 +459,9 @@ class RunWriter:
             Whether each cohesive interaction is still intact.
         box : (2, 2) float
             Current box ``[[x_min, y_min], [x_max, y_max]]`` (d).
-        contacts : (k, 6) float
-            Contact rows ``body_i, body_j, x, y, fn, ft`` (d, force units), any k.
+        contacts : (k, 8) float
+            Contact rows ``body_i, body_j, x, y, nx, ny, fn, ft`` (d, unit normal from
+            i to j, force units), any k.
         """
         step = self._next_step(step, self._last_snap, "snapshot")
         n = self.n
@@ -468,9 +470,10 @@ class RunWriter:
         box = self._array(box, (2, 2), "box")
         contacts = np.asarray(contacts, dtype=np.float64)
         if contacts.size == 0:
-            contacts = contacts.reshape(0, 6)
-        if contacts.ndim != 2 or contacts.shape[1] != 6:
-            raise ValueError(f"contacts has shape {contacts.shape}, expected (k, 6)")
+            contacts = contacts.reshape(0, N_CONTACT_COLUMNS)
+        if contacts.ndim != 2 or contacts.shape[1] != N_CONTACT_COLUMNS:
+            raise ValueError(f"contacts has shape {contacts.shape}, "
+                             f"expected (k, {N_CONTACT_COLUMNS})")
         values = {"box/edges": box[1] - box[0], "box/offset": box[0], "position": pos,
                   "orientation": ang, "velocity": self._array(velocities, (n, 2), "velocities"),
                   "omega": self._array(omegas, (n,), "omegas"),
@@ -576,8 +579,9 @@ def _check_cdem(f, problems):
         off = c["offset"][:]
         if len(off) != len(c["step"]) + 1 or off[0] != 0 or np.any(np.diff(off) < 0):
             problems.append("/contacts/offset: not an increasing (T + 1,) array from 0")
-        elif c["rows"].shape != (off[-1], 6):
-            problems.append(f"/contacts/rows: shape {c['rows'].shape}, expected ({off[-1]}, 6)")
+        elif c["rows"].shape != (off[-1], N_CONTACT_COLUMNS):
+            problems.append(f"/contacts/rows: shape {c['rows'].shape}, "
+                            f"expected ({off[-1]}, {N_CONTACT_COLUMNS})")
     b = f.get("breakages")
     if not isinstance(b, h5py.Group) or any(k not in b for k in BREAKAGE_COLUMNS):
         problems.append(f"/breakages: a column of {list(BREAKAGE_COLUMNS)} missing")

@@ -185,3 +185,17 @@ def test_a_sample_packed_into_the_run_directory_is_reused(workdir, tmp_path):
                                  "compression.max_steps=80", "--set", "cohesion.sigma_r=1e-2"])
     assert result.exit_code == 0, result.output
     assert (out / "sample.h5").stat().st_mtime_ns == before  # bond constants do not repack
+
+
+def test_orientation_distributions_at_any_snapshot(full_run):
+    from cdem.analysis.orientations import snapshot_orientations
+
+    first = snapshot_orientations(full_run / "run.h5", 0)
+    last = snapshot_orientations(full_run / "run.h5", -1)
+    assert first["step"] == 0 and last["step"] > 0
+    # Every interaction is intact at step 0; some broke by the end (post-peak stop).
+    assert first["broken_histogram"].sum() == 0
+    assert last["broken_histogram"].sum() > 0
+    assert first["bond_histogram"].sum() == last["bond_histogram"].sum() + last[
+        "broken_histogram"].sum()
+    assert 0.0 <= last["fabric_bonds"] < 2.0

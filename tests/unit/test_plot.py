@@ -85,7 +85,7 @@ def write_run(run_dir, csv=True, summary=True):
             gone = {e[1] for e in EVENTS if e[0] <= step}
             w.write_snapshot(step, step * 1e-3, pos, np.full(6, step * 1e-3), np.zeros((6, 2)),
                              np.zeros(6), [i not in gone for i in range(14)],
-                             [[-0.6, -0.6], [2.6, 1.6 - step * 2e-4]], np.zeros((0, 6)))
+                             [[-0.6, -0.6], [2.6, 1.6 - step * 2e-4]], np.zeros((0, 8)))
             rows = [e for e in EVENTS if e[0] <= step]
             i, j = INTERACTIONS[[e[1] for e in rows]].T.reshape(2, -1)
             w.write_breakages({"step": [e[0] for e in rows], "time": [e[0] * 1e-3 for e in rows],

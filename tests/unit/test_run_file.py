@@ -66,7 +66,7 @@ def write_steps(w, obs_steps, snap_steps, after=-1):
             w.write_snapshot(step, step * DT, rng.uniform(0, 6, (N, 2)), rng.uniform(-3, 3, N),
                              rng.normal(size=(N, 2)), rng.normal(size=N),
                              [i not in {e[1] for e in EVENTS if e[0] <= step} for i in range(NB)],
-                             [[0.0, 0.0], [6.0, 2.0 - step * 1e-4]], rng.normal(size=(k, 6)))
+                             [[0.0, 0.0], [6.0, 2.0 - step * 1e-4]], rng.normal(size=(k, 8)))
         w.write_breakages(breakages_until(step))
 
 
@@ -124,7 +124,7 @@ def test_layout_is_valid_h5md(run):
         assert f["connectivity/bond_alive/value"][:].tolist() == [
             [1, 1, 1, 1], [1, 0, 1, 1], [0, 0, 1, 0]]
         assert list(f["contacts/offset"]) == [0, 2, 5, 9]
-        assert f["contacts/rows"].shape == (9, 6)
+        assert f["contacts/rows"].shape == (9, 8)
         # The whole log was passed at every step: each interaction is recorded once.
         b = f["breakages"]
         assert list(b["interaction"]) == [1, 3, 0]
@@ -264,7 +264,7 @@ def test_vertices_world_of_a_rotated_square_and_a_disc(tmp_path):
                    bond_ij=np.zeros((0, 2), int), box=[[0, 0], [5, 5]], observables=[]) as w:
         w.write_snapshot(10, 0.01, [[2.0, 3.0], [1.0, 1.0]], [math.pi / 6, math.pi / 2],
                          np.zeros((2, 2)), np.zeros(2), np.zeros(0, bool), [[0, 0], [5, 5]],
-                         np.zeros((0, 6)))
+                         np.zeros((0, 8)))
     # Square rotated by 30 degrees about (2, 3): half-diagonal components a, b.
     a, b = (math.sqrt(3) - 1) / 4, (math.sqrt(3) + 1) / 4
     expected = [[2 - a, 3 - b], [2 + b, 3 - a], [2 + a, 3 + b], [2 - b, 3 + a]]
@@ -290,7 +290,7 @@ def test_bad_input_is_refused_without_a_partial_row(tmp_path):
         write_steps(w, [0], [0])
         with pytest.raises(ValueError, match="omegas"):
             w.write_snapshot(100, 0.1, np.zeros((N, 2)), np.zeros(N), np.zeros((N, 2)),
-                             np.zeros(N + 1), np.ones(NB, bool), np.eye(2), np.zeros((3, 6)))
+                             np.zeros(N + 1), np.ones(NB, bool), np.eye(2), np.zeros((3, 8)))
         with pytest.raises(ValueError, match="observables"):
             w.write_observables(100, 0.1, {"stress_yy": 1.0})
         with pytest.raises(ValueError, match="mode"):
@@ -298,4 +298,4 @@ def test_bad_input_is_refused_without_a_partial_row(tmp_path):
         assert check_h5md(path) == []  # read in SWMR mode while open
     assert check_h5md(path) == []
     with h5py.File(path, "r") as f:
-        assert list(f["contacts/offset"]) == [0, 2] and f["contacts/rows"].shape == (2, 6)
+        assert list(f["contacts/offset"]) == [0, 2] and f["contacts/rows"].shape == (2, 8)
