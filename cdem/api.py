@@ -248,8 +248,26 @@ def sweep(
     workers: int | None = None,
     quiet: bool = False,
 ) -> Path:
-    """Run the parameter grid of the sweep file ``path`` into ``out``, resumably."""
-    raise NotImplementedError("sweep")
+    """Run the parameter grid of the sweep file ``path`` into ``out``, resumably.
+
+    ``out`` defaults to ``runs/<sweep name>``. Runs go to a Dask cluster: the scheduler
+    at ``scheduler`` (an address or a scheduler file; default ``DASK_SCHEDULER_ADDRESS``)
+    or a LocalCluster of ``workers`` single-threaded processes (default 2, at most the
+    CPU count). Runs already ``ok`` in ``out/results.csv`` are skipped, failed ones run
+    again. Returns ``out``. Raises :class:`SpecError` for a bad sweep file (nothing
+    written) and, once every run has finished and been recorded, :class:`RunError`
+    when some failed.
+    """
+    from cdem.sweep import RESULTS, load_sweep, run_sweep
+
+    plan = load_sweep(path)
+    out = check_writable(RUNS_DIR / plan.name if out is None else Path(out))
+    scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    counts = run_sweep(plan, out, scheduler=scheduler, workers=workers, quiet=quiet)
+    if counts["failed"]:
+        raise RunError(f"{counts['failed']} of {len(plan.runs)} runs failed, their errors "
+                       f"are in {str(out / RESULTS)!r}; run the sweep again to retry them")
+    return out
 
 
 def plot(path: Path, kind: str | None = None, out: Path | None = None) -> Path:

@@ -132,15 +132,17 @@ def sweep(
     ] = None,
     quiet: QuietOption = False,
 ) -> None:
-    """Run a parameter grid, resumable; locally or on a Dask cluster."""
+    """Run a parameter grid, resumable; locally or on a Dask cluster.
+
+    Runs already ok in OUT/results.csv are skipped; failed ones run again.
+    """
     try:
-        read_yaml_mapping(sweep_file)  # the sweep model itself lands with the sweep issue
+        read_yaml_mapping(sweep_file)  # redundant with api.sweep; keeps the import in use
+        api.sweep(sweep_file, out=out, scheduler=scheduler, workers=workers, quiet=quiet)
     except SpecError as error:
         _bad_input(error)
-    try:
-        api.sweep(sweep_file, out=out, scheduler=scheduler, workers=workers, quiet=quiet)
-    except NotImplementedError:
-        _not_implemented("sweep")
+    except api.RunError as error:
+        _failed(error)
 
 
 @app.command()

@@ -126,8 +126,12 @@ def _out_path(src: _Source, kind: str, out) -> Path:
     return out
 
 
-def make_figure(path, kind: str | None = None, out=None) -> Path:
+def make_figure(path, kind: str | None = None, out=None, *, x: str | None = None,
+                y: str | None = None, hue: str | None = None, normalise: bool = False) -> Path:
     """Draw figure ``kind`` of ``path`` (sample file, run directory or run file).
+
+    A directory holding ``results.csv`` is a sweep directory: :func:`sweep_figure`
+    draws it (kinds ``sweep``, the default, and ``curves``; ``x, y, hue, normalise``).
 
     ``kind`` defaults to ``sample`` for a sample file or a directory holding only a
     sample, ``stress-strain`` otherwise. ``out`` defaults to ``<run dir>/<kind>.png``
@@ -135,6 +139,12 @@ def make_figure(path, kind: str | None = None, out=None) -> Path:
     an existing directory as ``out`` gets that default name. Returns the path written.
     Raises :class:`PlotInputError` on an unknown kind or missing or wrong inputs.
     """
+    if Path(path).is_dir() and (Path(path) / "results.csv").is_file():
+        return sweep_figure(path, "sweep" if kind is None else kind, x=x, y=y, hue=hue,
+                            normalise=normalise, out=out)
+    if kind in SWEEP_KINDS:
+        raise PlotInputError(f"kind: {kind} needs a sweep directory holding results.csv "
+                             f"(got {str(path)!r})")
     src = _resolve(path)
     kind = src.default_kind if kind is None else kind
     if kind not in KINDS:
@@ -494,3 +504,173 @@ def _movie(src: _Source, tmp: Path) -> None:
             ax.set_title(f"step {int(step[k])}, strain {_fmt(strain[k])}, "
                          f"broken pairs {int(broken.sum())}/{len(pairs)}")
             writer.grab_frame()
+
+
+# -- sweep directories -----------------------------------------------------------------
+
+SWEEP_KINDS = ("sweep", "curves")
+
+
+def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None = None,
+                 hue: str | None = None, normalise: bool = False, out=None) -> Path:
+    """Draw a figure of the sweep directory ``path`` (``results.csv``, ``runs/<id>/``).
+
+    - ``sweep``: metric ``y`` (a column of ``results.csv``) against ``x`` (a grid key or
+      any column), mean over the ok runs at each ``x`` with the standard deviation
+      (over replicates) as error bars; one line per value of ``hue``. Default file
+      ``sweep-<y>-vs-<x>[-by-<hue>].png``.
+    - ``curves``: the stress-strain curves (mean platen stress) of every run with a
+      ``runs/<id>/stress_strain.csv``, coloured by ``hue`` when given; ``normalise``
+      divides stress and strain by their values at each curve's peak. Default file
+      ``curves.png`` (``curves-normalised.png``).
+
+    Returns the path written; :class:`PlotInputError` names the option at fault.
+    """
+    path = Path(path)
+    table_path = path / "results.csv"
+    if not table_path.is_file():
+        raise PlotInputError(f"path: not a sweep directory, no results.csv in it "
+                             f"(got {str(path)!r})")
+    if kind not in SWEEP_KINDS:
+        raise PlotInputError(f"kind: unknown sweep figure kind (got {kind!r}); one of "
+                             f"{', '.join(SWEEP_KINDS)}")
+    df = _read_results(table_path)
+    keys = _grid_keys(df)
+    hint = f"grid keys: {', '.join(keys) or 'none'}"
+    if kind == "sweep":
+        for option, value in (("--x", x), ("--y", y)):
+            if value is None:
+                raise PlotInputError(f"{option}: the sweep figure needs --x KEY and --y "
+                                     f"METRIC (got none); {hint}")
+    for option, value in (("--x", x), ("--y", y), ("--hue", hue)):
+        if value is not None and value not in df.columns:
+            raise PlotInputError(f"{option}: no such column in results.csv (got {value!r}); "
+                                 f"{hint}")
+    if kind == "sweep":
+        name = f"sweep-{y}-vs-{x}" + (f"-by-{hue}" if hue else "") + ".png"
+        fig = _sweep_metric_figure(df, x, y, hue)
+    else:
+        name = "curves-normalised.png" if normalise else "curves.png"
+        fig = _sweep_curves_figure(path, df, keys, hue, normalise)
+    out = path / name if out is None else Path(out)
+    if out.is_dir():
+        out = out / name
+    elif out != path / name:
+        out = _out_path(_Source(None, path, None, kind), kind, out)  # checks dir and format
+    tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{out.suffix}")
+    try:
+        fig.savefig(tmp, dpi=DPI)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
+
+
+def _read_results(path: Path):
+    import pandas as pd
+
+    try:
+        df = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError):
+        raise PlotInputError(f"results.csv: not a CSV table (got {str(path)!r})") from None
+    missing = [c for c in ("run_id", "status", "seed") if c not in df.columns]
+    if missing:
+        raise PlotInputError(f"results.csv: missing columns {', '.join(missing)} "
+                             f"(got {str(path)!r})")
+    if len(df) == 0:
+        raise PlotInputError(f"results.csv: no rows yet (got {str(path)!r})")
+    return df
+
+
+def _grid_keys(df) -> list[str]:
+    """The grid keys: the columns between ``status`` and ``seed``."""
+    cols = list(df.columns)
+    return cols[cols.index("status") + 1:cols.index("seed")]
+
+
+def _hue_groups(df, hue):
+    if hue is None:
+        return [(None, df)]
+    return list(df.groupby(hue, sort=True, dropna=False))
+
+
+def _sweep_metric_figure(df, x, y, hue) -> Figure:
+    import pandas as pd
+
+    ok = df[df["status"] == "ok"].copy()
+    if ok.empty:
+        raise PlotInputError("results.csv: no run with status ok to plot (got "
+                             f"{len(df)} failed)")
+    ok[y] = pd.to_numeric(ok[y], errors="coerce")
+    if ok[y].isna().all():
+        raise PlotInputError(f"--y: no numeric values in that column (got {y!r})")
+    xs = pd.to_numeric(ok[x], errors="coerce")
+    categorical = xs.isna().any()
+    if categorical:  # strings (e.g. section: voronoi / radius): evenly spaced, in order
+        levels = list(dict.fromkeys(ok[x].astype(str)))
+        ok["_x"] = ok[x].astype(str).map({v: k for k, v in enumerate(levels)})
+    else:
+        ok["_x"] = xs
+    fig = Figure(figsize=(7, 5), layout="constrained")
+    ax = fig.add_subplot()
+    counts = []
+    for value, group in _hue_groups(ok, hue):
+        stats = group.groupby("_x")[y].agg(["mean", "std", "count"]).sort_index()
+        counts += list(stats["count"])
+        ax.errorbar(stats.index, stats["mean"], yerr=stats["std"].fillna(0.0), marker="o",
+                    capsize=3, lw=1.2, label=None if hue is None else f"{hue} = {value}")
+    if categorical:
+        ax.set_xticks(range(len(levels)), levels)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    lo, hi = min(counts), max(counts)
+    ax.set_title(f"{y}: mean and std over {lo if lo == hi else f'{lo}-{hi}'} run"
+                 f"{'s' * (hi > 1)} per point", fontsize="medium")
+    if hue is not None:
+        ax.legend(fontsize="small")
+    return fig
+
+
+def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
+    import pandas as pd
+
+    fig = Figure(figsize=(8, 5), layout="constrained")
+    ax = fig.add_subplot()
+    hue_values = [] if hue is None else sorted(df[hue].dropna().unique().tolist(), key=str)
+    colours = matplotlib.colormaps["tab10"]
+    labelled, drawn = set(), 0
+    for k, row in enumerate(df.to_dict("records")):
+        csv = path / "runs" / str(row["run_id"]) / "stress_strain.csv"
+        if not csv.is_file():
+            continue
+        try:
+            table = pd.read_csv(csv)
+            stress, ipk = _curve(table, {})
+            eps = table["strain"].to_numpy(dtype=float)
+        except (KeyError, ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+            continue
+        if len(eps) == 0:
+            continue
+        if normalise and stress[ipk] > 0 and eps[ipk] > 0:
+            stress, eps = stress / stress[ipk], eps / eps[ipk]
+        if hue is None:
+            colour = colours(k % 10)
+            label = ", ".join(f"{key}={row[key]}" for key in keys) or str(row["run_id"])
+            label = f"{label}, seed={row['seed']}"
+        else:
+            value = row[hue]
+            colour = colours(hue_values.index(value) % 10 if value in hue_values else 0)
+            label = None if value in labelled else f"{hue} = {value}"
+            labelled.add(value)
+        ax.plot(eps, stress, color=colour, lw=1.0, label=label,
+                ls="-" if row["status"] == "ok" else ":")
+        drawn += 1
+    if drawn == 0:
+        raise PlotInputError(f"runs: no stress_strain.csv under runs/<run_id>/ "
+                             f"(got {str(path)!r})")
+    ax.set_xlabel("axial strain / strain at the peak" if normalise else "axial strain")
+    ax.set_ylabel("stress / peak stress" if normalise else "mean platen stress")
+    ax.set_title(f"{drawn} run{'s' * (drawn > 1)} (dotted: failed)", fontsize="medium")
+    if drawn <= 12 or hue is not None:
+        ax.legend(fontsize="x-small")
+    return fig

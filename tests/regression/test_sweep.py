@@ -1,0 +1,241 @@
+"""`cdem sweep` end to end on a tiny experiment (40 grains, 200 steps, ~0.5 s a run).
+
+A real Dask scheduler and two workers are started on loopback for the module; the
+same 2 x 2 grid is run through ``--scheduler`` and on the default local cluster and
+must give the same numbers. Failing runs, interrupt-and-rerun, bad sweep files and
+the sweep figures are checked on those outputs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from cdem.cli import app
+from cdem.plot import PlotInputError, make_figure
+from cdem.sweep import Results, load_sweep
+
+runner = CliRunner()
+
+BASE = {"name": "t", "seed": 1, "packing": {"n_particles": 40, "phi": 0.75}, "cohesion": {},
+        "compression": {"velocity": 2.5e-4, "max_steps": 200, "record_every": 20,
+                        "snapshot_every": 100, "checkpoint_every": 100}}
+GRID = {"cohesion.sigma_r": [5.0e-3, 1.0e-2], "contact.mu_pp": [0.1, 0.3]}
+TIMING = ("wall_time_s", "run_wall_time_s", "steps_per_second", "timing_s.")
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def write_sweep(root: Path, name: str, grid=None, **extra) -> Path:
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "base.yaml").write_text(yaml.safe_dump(BASE), encoding="utf-8")
+    spec = {"name": name, "base": "base.yaml", "grid": GRID if grid is None else grid,
+            **extra}
+    path = root / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(spec, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def cdem_sweep(*args, scheduler_env: str | None = None) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "DASK_SCHEDULER_ADDRESS"}
+    if scheduler_env:
+        env["DASK_SCHEDULER_ADDRESS"] = scheduler_env
+    return subprocess.run([sys.executable, "-m", "cdem.cli", "sweep", *map(str, args)],
+                          capture_output=True, text=True, timeout=180, env=env)
+
+
+def read_results(out: Path) -> pd.DataFrame:
+    return pd.read_csv(out / "results.csv").sort_values("run_id").reset_index(drop=True)
+
+
+def metric_columns(df: pd.DataFrame) -> list[str]:
+    return [c for c in df.columns if not c.startswith(TIMING)]
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)  # its own session: only what it started
+            proc.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    """Address of a `dask scheduler` with two single-threaded `dask worker`s on loopback."""
+    from distributed import Client
+
+    root = tmp_path_factory.mktemp("cluster")
+    file = root / "scheduler.json"
+    env = {k: v for k, v in os.environ.items() if k != "DASK_SCHEDULER_ADDRESS"}
+    procs = [subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+         "--port", "0", "--scheduler-file", str(file), "--no-dashboard"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        env=env, cwd=root)]
+    try:
+        deadline = time.monotonic() + 60
+        while not file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(file.read_text())["address"]
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address,
+                 "--host", "127.0.0.1", "--nthreads", "1", "--nworkers", "1", "--no-dashboard"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                env=env, cwd=root))
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for proc in reversed(procs):
+            _stop(proc)
+
+
+@pytest.fixture(scope="module")
+def external(scheduler, tmp_path_factory):
+    root = tmp_path_factory.mktemp("external")
+    sweep = write_sweep(root, "grid")
+    out = root / "out"
+    result = cdem_sweep(sweep, "-o", out, "--scheduler", scheduler)
+    assert result.returncode == 0, result.stderr
+    return sweep, out, result
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory):
+    root = tmp_path_factory.mktemp("local")
+    sweep = write_sweep(root, "grid")
+    out = root / "out"
+    result = cdem_sweep(sweep, "-o", out, "--workers", 2)
+    assert result.returncode == 0, result.stderr
+    return sweep, out, result
+
+
+def test_a_sweep_on_a_dask_scheduler_writes_every_run(external):
+    sweep, out, result = external
+    plan = load_sweep(sweep)
+    df = read_results(out)
+    assert sorted(df.run_id) == sorted(r.run_id for r in plan.runs) and len(df) == 4
+    assert list(df.columns[:5]) == ["run_id", "status", "cohesion.sigma_r", "contact.mu_pp",
+                                    "seed"]
+    assert (df.status == "ok").all() and (df.seed == 1).all()
+    assert set(zip(df["cohesion.sigma_r"], df["contact.mu_pp"], strict=True)) == {
+        (s, m) for s in GRID["cohesion.sigma_r"] for m in GRID["contact.mu_pp"]}
+    assert {"E_M", "nu_M", "peak_stress", "peak_strain", "steps", "phi", "n_pairs",
+            "config_hash", "timing_s.steps", "error"} <= set(df.columns)
+    assert (df.config_hash == df.run_id).all() and (df.steps == 200).all()
+    for run_id in df.run_id:
+        assert (out / "runs" / run_id / "summary.json").is_file()
+    # mu_pp is a deposit setting (packing_key), sigma_r is not: two samples for four runs
+    samples = sorted(p.parent.name for p in (out / "samples").glob("*/sample.h5"))
+    assert samples == sorted({r.packing_id for r in plan.runs}) and len(samples) == 2
+    lines = [line for line in result.stderr.splitlines() if line.startswith("[")]
+    assert len(lines) == 4 and "running" in lines[0] and "s left" in lines[-1]
+
+
+def test_local_cluster_gives_the_same_numbers_as_the_scheduler(external, local):
+    a, b = read_results(external[1]), read_results(local[1])
+    assert metric_columns(a) == metric_columns(b)
+    pd.testing.assert_frame_equal(a[metric_columns(a)], b[metric_columns(b)], check_exact=True)
+    assert "local cluster of 2 workers" in local[2].stderr
+
+
+def test_a_failing_run_is_recorded_and_the_others_kept(scheduler, tmp_path):
+    sweep = write_sweep(tmp_path, "phi", grid={"packing.phi": [0.75, 0.97]})
+    out = tmp_path / "out"
+    result = cdem_sweep(sweep, "-o", out, "-q", scheduler_env=scheduler)  # from the env
+    assert result.returncode == 1
+    assert "1 of 2 runs failed" in result.stderr
+    df = pd.read_csv(out / "results.csv").set_index("packing.phi")
+    assert df.loc[0.75, "status"] == "ok" and df.loc[0.75, "E_M"] > 0
+    assert df.loc[0.97, "status"] == "failed"
+    assert df.loc[0.97, "error"].startswith("packing: packing.phi: compression stalled")
+    first = (out / "runs" / df.loc[0.75, "run_id"] / "summary.json").stat().st_mtime_ns
+    again = cdem_sweep(sweep, "-o", out, scheduler_env=scheduler)  # retries the failed one
+    assert again.returncode == 1 and "1 done already, 1 to run" in again.stderr
+    rows = pd.read_csv(out / "results.csv")
+    assert sorted(rows.run_id) == sorted(df.run_id)  # each run once
+    assert (out / "runs" / df.loc[0.75, "run_id"] / "summary.json").stat().st_mtime_ns == first
+
+
+def test_an_interrupted_sweep_finishes_only_the_missing_runs(scheduler, local, tmp_path):
+    sweep_file, done, _ = local
+    out = tmp_path / "out"
+    shutil.copytree(done, out)
+    shutil.copy(sweep_file, tmp_path)
+    shutil.copy(sweep_file.parent / "base.yaml", tmp_path)
+    full = read_results(out)
+    gone, kept = list(full.run_id[:2]), list(full.run_id[2:])
+    shutil.rmtree(out / "runs" / gone[0])  # never started
+    (out / "runs" / gone[1] / "summary.json").unlink()  # killed after its last checkpoint
+    full[~full.run_id.isin(gone)].to_csv(out / "results.csv", index=False)
+    with (out / "results.csv").open("a") as f:
+        f.write(f"{gone[0]},ok,0.01")  # a row torn by the kill: not a result
+    mtimes = {r: (out / "runs" / r / "summary.json").stat().st_mtime_ns for r in kept}
+    result = cdem_sweep(tmp_path / sweep_file.name, "-o", out, "--scheduler", scheduler)
+    assert result.returncode == 0, result.stderr
+    assert "2 done already, 2 to run" in result.stderr
+    assert sum(line.startswith("[") for line in result.stderr.splitlines()) == 2
+    assert {r: (out / "runs" / r / "summary.json").stat().st_mtime_ns for r in kept} == mtimes
+    again = read_results(out)
+    assert sorted(again.run_id) == sorted(full.run_id) and (again.status == "ok").all()
+    cols = metric_columns(full)
+    pd.testing.assert_frame_equal(again[cols], full[cols], check_exact=True)
+    nothing = cdem_sweep(tmp_path / sweep_file.name, "-o", out, "-q")
+    assert nothing.returncode == 0 and len(read_results(out)) == 4
+
+
+def test_torn_last_row_is_dropped(tmp_path):
+    path = tmp_path / "results.csv"
+    path.write_text("run_id,status,seed,error\na,ok,1,\nb,fail")
+    table = Results(path)
+    assert [r["run_id"] for r in table.rows] == ["a"] and table.ok_ids() == {"a"}
+    table.append({"run_id": "b", "status": "failed", "seed": 1, "error": "x"})
+    assert list(pd.read_csv(path).run_id) == ["a", "b"]
+
+
+@pytest.mark.parametrize("grid, extra, line", [
+    ({"packing.foo": [1, 2]}, {}, "grid.packing.foo: unknown key (got [1, 2])"),
+    ({"contact.mu_pp": []}, {}, "grid.contact.mu_pp: empty list (got [])"),
+    ({"cohesion.sigma_r": [5.0e-3, -1.0]}, {}, "grid.cohesion.sigma_r: must be > 0 (got -1.0)"),
+    ({"packing": [1]}, {}, "grid.packing: a section, not a key; give its keys (got [1])"),
+    (GRID, {"replicates": 0}, "replicates: must be >= 1 (got 0)"),
+    (GRID, {"base": "missing.yaml"}, "base: file not found (got 'missing.yaml')"),
+    (GRID, {"extra": 1}, "extra: unknown key (got 1)"),
+], ids=["unknown-key", "empty-list", "refused-value", "section", "replicates", "no-base",
+        "extra-key"])
+def test_bad_sweep_files_exit_2_naming_key_and_value(tmp_path, grid, extra, line):
+    sweep = write_sweep(tmp_path, "bad", grid=grid, **extra)
+    result = runner.invoke(app, ["sweep", str(sweep), "-o", str(tmp_path / "out")])
+    assert result.exit_code == 2, result.output
+    assert result.stderr.strip().splitlines() == [line]
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_figures(external, tmp_path):
+    _, out, _ = external
+    figure = make_figure(out, kind="sweep", x="cohesion.sigma_r", y="peak_stress",
+                         hue="contact.mu_pp")
+    assert figure == out / "sweep-peak_stress-vs-cohesion.sigma_r-by-contact.mu_pp.png"
+    assert figure.read_bytes().startswith(PNG)
+    curves = make_figure(out, kind="curves", hue="contact.mu_pp", normalise=True,
+                         out=tmp_path / "c.png")
+    assert curves == tmp_path / "c.png" and curves.read_bytes().startswith(PNG)
+    assert make_figure(out, kind="curves").name == "curves.png"
+    with pytest.raises(PlotInputError, match="^--x: "):
+        make_figure(out)
+    with pytest.raises(PlotInputError, match="^--y: no such column.*'E'"):
+        make_figure(out, x="contact.mu_pp", y="E")
