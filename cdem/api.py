@@ -190,16 +190,15 @@ NETWORK_KEYS = ("z", "section", "n_pts", "R_over_r", "max_bond_length_factor", "
 def packing_key(spec: ExperimentSpec) -> dict:
     """Everything a packed sample depends on: two specs with equal keys share a sample.
 
-    The ``packing`` section, the seed, the solver and contact settings the packing
-    uses, and the cohesion keys that shape the network (not the bond constants, which
+    The ``packing`` section, the seed, the solver settings the packing uses, and the
+    cohesion keys that shape the network (not the bond constants, which
     ``cdem compress`` rebuilds from its own spec).
     """
     d = spec.model_dump(mode="json")
     cohesion = d.get("cohesion")
     solver = {k: d["solver"][k] for k in PACKING_SOLVER_KEYS}
-    contact = {k: d["contact"][k] for k in ("mu_pp", "mu_pw")}  # the deposit's friction
+    # The deposit's friction is packing.deposit_mu_pp/pw: contact is the experiment's own.
     return {"packing": d.get("packing"), "seed": d["seed"], "solver": solver,
-            "contact": contact,
             "network": None if cohesion is None else {k: cohesion.get(k) for k in NETWORK_KEYS}}
 
 
@@ -270,11 +269,15 @@ def sweep(
     return out
 
 
-def plot(path: Path, kind: str | None = None, out: Path | None = None) -> Path:
-    """Figures from a run directory, a run file or a sweep directory; returns the figure."""
+def plot(path: Path, kind: str | None = None, out: Path | None = None, x: str | None = None,
+         y: str | None = None, hue: str | None = None, normalise: bool = False) -> Path:
+    """Figures from a run directory, a run file or a sweep directory; returns the figure.
+
+    ``x``, ``y``, ``hue``: axes of ``kind="sweep"``; ``normalise``: ``kind="curves"``
+    over each curve's peak."""
     from cdem.plot import PlotInputError, make_figure
 
     try:
-        return make_figure(path, kind=kind, out=out)
+        return make_figure(path, kind=kind, out=out, x=x, y=y, hue=hue, normalise=normalise)
     except PlotInputError as err:
         raise SpecError([str(err)]) from None

@@ -12,7 +12,7 @@ from typing import Annotated, NoReturn
 import typer
 
 from cdem import __version__, api
-from cdem.spec import ExperimentSpec, SpecError, load_spec, read_yaml_mapping
+from cdem.spec import ExperimentSpec, SpecError, load_spec
 
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -137,7 +137,6 @@ def sweep(
     Runs already ok in OUT/results.csv are skipped; failed ones run again.
     """
     try:
-        read_yaml_mapping(sweep_file)  # redundant with api.sweep; keeps the import in use
         api.sweep(sweep_file, out=out, scheduler=scheduler, workers=workers, quiet=quiet)
     except SpecError as error:
         _bad_input(error)
@@ -152,12 +151,21 @@ def plot(
     ],
     kind: Annotated[str | None, typer.Option("--kind", help="Figure kind.")] = None,
     out: Annotated[Path | None, typer.Option("-o", "--out", help="Figure file.")] = None,
+    x: Annotated[str | None, typer.Option(
+        "--x", metavar="KEY", help="--kind sweep: x axis, a grid key or a column.")] = None,
+    y: Annotated[str | None, typer.Option(
+        "--y", metavar="METRIC", help="--kind sweep: a results.csv column, e.g. E_M.")] = None,
+    hue: Annotated[str | None, typer.Option(
+        "--hue", metavar="KEY", help="--kind sweep: one line per value of this grid key.")] = None,
+    normalise: Annotated[bool, typer.Option(
+        "--normalise", help="--kind curves: stress and strain over their peak values.")] = False,
 ) -> None:
     """Figures from a run directory, a run file or a sweep directory."""
     if not input_path.exists():
         _bad_input(SpecError([f"{input_path}: not found"]))
     try:
-        figure = api.plot(input_path, kind=kind, out=out)
+        figure = api.plot(input_path, kind=kind, out=out, x=x, y=y, hue=hue,
+                          normalise=normalise)
     except SpecError as error:
         _bad_input(error)
     typer.echo(str(figure))

@@ -199,7 +199,11 @@ class PackingSpec(BaseModel):
     smooth_depth: float = Field(0.2, ge=0, allow_inf_nan=False, description="[d]")
     friction: float = Field(
         0.0, ge=0, allow_inf_nan=False,
-        description="Coulomb coefficient in the compression phase (deposition uses contact)")
+        description="Coulomb coefficient in the compression phase [-]")
+    deposit_mu_pp: float = Field(0.3, ge=0, allow_inf_nan=False,
+                                 description="grain/grain friction of the deposition [-]")
+    deposit_mu_pw: float = Field(0.5, ge=0, allow_inf_nan=False,
+                                 description="grain/wall friction of the deposition [-]")
     tol: float = Field(1e-3, gt=0, allow_inf_nan=False,
                        description="Gauss-Seidel tolerance while packing [-]")
     max_iter: int = Field(50, ge=1, description="Gauss-Seidel iterations per step while packing")

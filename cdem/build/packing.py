@@ -4,9 +4,9 @@ The protocol, in the order :func:`pack_sample` runs it:
 
 1. ``deposit``: discs, diameters uniform in ``size_range`` (relative to a scale
    ``D`` chosen so that the final grains' mean equivalent diameter is exactly 1),
-   fall under gravity in a box of four rigid walls (frictional NSCD, ``mu_pp`` and
-   ``mu_pw`` of the ``contact`` section) until the kinetic energy is below
-   :data:`REST_KE`.
+   fall under gravity in a box of four rigid walls (frictional NSCD,
+   ``packing.deposit_mu_pp`` and ``deposit_mu_pw``: the sample does not depend on the
+   experiment's ``contact`` section) until at rest (:data:`REST_SPEED`).
 2. ``replace``: each disc becomes the regular polygon inscribed in it.
 3. ``compress``: no gravity; the four walls move inward on a straight schedule from
    the deposit's box to the box of the target ``phi`` and ``aspect_ratio``, the
@@ -237,14 +237,14 @@ def _rows(diameters, width, rng):
 def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, int]:
     """Discs fall under gravity into a box ``width`` wide; returns their centres,
     the height of the deposit's top and the steps taken."""
-    solver, contact = spec.solver, spec.contact
+    solver = spec.solver
     n = len(diameters)
     centres, height = _rows(diameters, width, rng)
     v_max = DEPOSIT_TRAVEL_PER_STEP / solver.dt
     g = v_max * v_max / (2.0 * height)
     scene = _scene(spec, (0.0, -g), DEPOSIT_ALERT)
-    scene.set_friction("grain", "grain", contact.mu_pp)
-    scene.set_friction("grain", "wall", contact.mu_pw)
+    scene.set_friction("grain", "grain", spec.packing.deposit_mu_pp)
+    scene.set_friction("grain", "wall", spec.packing.deposit_mu_pw)
     for k in range(n):
         scene.add_disc(0.5 * diameters[k], centres[k], material="grain")
     walls = _Walls(scene, 0.0, 0.0, width, height + diameters.max())

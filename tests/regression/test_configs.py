@@ -29,3 +29,15 @@ def test_config_runs_a_few_steps(path, tmp_path):
     out = api.compress(small, out=tmp_path / "run", quiet=True)
     for name in ("sample.h5", "run.h5", "run.xdmf", "stress_strain.csv", "summary.json"):
         assert (out / name).is_file(), name
+
+
+SWEEPS = sorted((Path(__file__).resolve().parents[2] / "configs").rglob("*.yml"))
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=lambda p: p.name)
+def test_sweep_file_is_valid_and_plans_its_runs(path):
+    from cdem.sweep import load_sweep
+
+    plan = load_sweep(path)  # every grid point checked by the spec models
+    assert len(plan.runs) >= 2
+    assert len({r.run_id for r in plan.runs}) == len(plan.runs)

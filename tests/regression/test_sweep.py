@@ -139,9 +139,9 @@ def test_a_sweep_on_a_dask_scheduler_writes_every_run(external):
     assert (df.config_hash == df.run_id).all() and (df.steps == 200).all()
     for run_id in df.run_id:
         assert (out / "runs" / run_id / "summary.json").is_file()
-    # mu_pp is a deposit setting (packing_key), sigma_r is not: two samples for four runs
+    # Neither mu_pp nor sigma_r shapes the sample (packing_key): one sample for four runs
     samples = sorted(p.parent.name for p in (out / "samples").glob("*/sample.h5"))
-    assert samples == sorted({r.packing_id for r in plan.runs}) and len(samples) == 2
+    assert samples == sorted({r.packing_id for r in plan.runs}) and len(samples) == 1
     lines = [line for line in result.stderr.splitlines() if line.startswith("[")]
     assert len(lines) == 4 and "running" in lines[0] and "s left" in lines[-1]
 
