@@ -184,7 +184,7 @@ def _yaml(text: str) -> dict:
 PACKING_SOLVER_KEYS = ("dt", "theta", "alert_distance", "recovery_speed", "recovery_rate",
                        "seed")
 # Cohesion keys that change the network itself (the rest are constants of the bonds).
-NETWORK_KEYS = ("z", "section", "n_pts", "R_over_r", "max_bond_length_factor", "sliver_rule")
+NETWORK_KEYS = ("z", "section", "n_pts", "max_bond_length_factor", "sliver_rule")
 
 
 def packing_key(spec: ExperimentSpec) -> dict:
