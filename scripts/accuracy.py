@@ -44,7 +44,7 @@ EPS_END = 0.004
 def run(work, sample, base, dt, tol, velocity):
     name = f"dt{dt:g}-tol{tol:g}"
     out = work / name
-    if not (out / "summary.json").exists():
+    if not (out / "summary.json").exists() and not (out / "stress_strain.csv").exists():
         # Same physical loading at every dt: steps between records scale as 1 / dt.
         every = max(1, round(10.0 / dt))
         spec = load_spec(CONFIG, base + [f"solver.dt={dt}", f"solver.tol={tol}",

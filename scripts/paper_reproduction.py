@@ -28,13 +28,14 @@ ROOT = Path(__file__).resolve().parent.parent
 
 STUDIES = {
     "phi": {"x": "packing.phi", "y": "E_M", "hue": None,
-            "claim": "E_M grows with phi (by up to 40 % from 0.60 to 0.84)"},
+            "claim": "E_M grows with phi (by up to 40 % from 0.60 to 0.84)", "size": 0.40},
     "coordination": {"x": "cohesion.z", "y": "E_M", "hue": None,
                      "claim": "E_M falls linearly as z goes from 6 to 3; post-peak less brittle"},
     "friction": {"x": "contact.mu_pp", "y": "E_M", "hue": "packing.phi",
                  "claim": "small effect of mu_pp on E_M (< 4 %); nu_M about 0.15-0.2"},
     "rotation": {"x": "cohesion.R_over_r", "y": "E_M", "hue": None,
-                 "claim": "E_M grows with R/r (by about 20 % up to 2), levelling off above 1"},
+                 "claim": "E_M grows with R/r (by about 20 % up to 2), levelling off above 1",
+                 "size": 0.20},
     "strength": {"x": "cohesion.sigma_r", "y": "peak_stress", "hue": None,
                  "claim": "peak stress and strain scale with sigma_r; E_M unchanged"},
 }
@@ -76,8 +77,11 @@ def verdict(study, df):
         return (("reproduced" if ok else "differs") + f": peak stress x{ratio:.1f} for sigma_r "
                 f"x{xr:.0f}; E_M spread {100 * e_spread:.0f} %")
     g, change, slope = trend(df, s["x"], s["y"])
-    want = {"phi": change > 0, "coordination": change < 0, "rotation": change > 0}[study]
-    word = "reproduced (direction)" if want else "differs"
+    # Every one grows with its x: coordination "falls as z goes from 6 to 3".
+    want = change > 0
+    word = "direction reproduced" if want else "differs"
+    if want and "size" in s and not 0.5 * s["size"] <= change <= 2.0 * s["size"]:
+        word += f", size differs (paper: {100 * s['size']:+.0f} %)"
     return (f"{word}: {s['y']} {100 * change:+.0f} % from {s['x']} = {g.index[0]:g} to "
             f"{g.index[-1]:g}")
 
