@@ -508,7 +508,7 @@ def _movie(src: _Source, tmp: Path) -> None:
 
 # -- sweep directories -----------------------------------------------------------------
 
-SWEEP_KINDS = ("sweep", "curves")
+SWEEP_KINDS = ("sweep", "curves", "work-precision")
 
 
 def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None = None,
@@ -549,6 +549,9 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
     if kind == "sweep":
         name = f"sweep-{y}-vs-{x}" + (f"-by-{hue}" if hue else "") + ".png"
         fig = _sweep_metric_figure(df, x, y, hue)
+    elif kind == "work-precision":
+        name = f"work-precision-{y or 'E_M'}.png"
+        fig = _work_precision_figure(df, keys, y or "E_M", x or "wall_time_s")
     else:
         name = "curves-normalised.png" if normalise else "curves.png"
         fig = _sweep_curves_figure(path, df, keys, hue, normalise)
@@ -673,4 +676,44 @@ def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
     ax.set_title(f"{drawn} run{'s' * (drawn > 1)} (dotted: failed)", fontsize="medium")
     if drawn <= 12 or hue is not None:
         ax.legend(fontsize="x-small")
+    return fig
+
+
+# Settings whose smallest values make the reference of a work-precision figure.
+REFERENCE_KEYS = ("solver.dt", "solver.tol")
+
+
+def _work_precision_figure(df, keys, metric, cost) -> Figure:
+    """Relative error of ``metric`` against the reference run (the ok run with the
+    smallest ``solver.dt`` then ``solver.tol`` among the grid keys) against ``cost``
+    (a column, default the wall time), log-log; one line per grid key, the other keys
+    at their reference values."""
+    ok = df[df.status == "ok"]
+    for column in (metric, cost):
+        if column not in ok.columns:
+            raise PlotInputError(f"--y: no such column in results.csv (got {column!r})")
+    order = [k for k in REFERENCE_KEYS if k in keys] or keys
+    if not order:
+        raise PlotInputError("results.csv: no grid key to compare against a reference "
+                             "(got a sweep without a grid)")
+    ref = ok.sort_values(order).iloc[0]
+    fig = Figure(figsize=(6.5, 4.8))
+    ax = fig.subplots()
+    for key in keys:
+        others = [k for k in keys if k != key]
+        line = ok
+        for k in others:  # the one-at-a-time sweep of this key
+            line = line[line[k] == ref[k]]
+        line = line[line.run_id != ref.run_id].sort_values(cost)
+        err = (line[metric] - ref[metric]).abs() / abs(ref[metric])
+        if len(line):
+            ax.loglog(line[cost], err.clip(lower=1e-16), "o-", label=key)
+            for c, e, v in zip(line[cost], err.clip(lower=1e-16), line[key], strict=True):
+                ax.annotate(f"{v:g}", (c, e), fontsize=7)
+    ax.set_xlabel(cost)
+    ax.set_ylabel(f"relative error of {metric}")
+    ax.set_title("reference: " + ", ".join(f"{k} = {ref[k]:g}" for k in order), fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
     return fig

@@ -252,3 +252,20 @@ def test_sample_written_by_pack(tmp_path):
     assert out == tmp_path / "run" / "sample.png"
     assert out.read_bytes().startswith(PNG)
     assert make_figure(tmp_path / "run", "orientations").read_bytes().startswith(PNG)
+
+
+def test_work_precision_figure_picks_the_smallest_dt_as_reference(tmp_path):
+    import pandas as pd
+
+    from cdem.plot import sweep_figure
+
+    dts = [0.4, 0.2, 0.1, 0.05]
+    pd.DataFrame({"run_id": [f"r{k}" for k in range(4)], "status": "ok", "solver.dt": dts,
+                  "seed": 1, "E_M": [1.3, 1.1, 1.02, 1.0],
+                  "wall_time_s": [1.0, 2.0, 4.0, 8.0]}).to_csv(tmp_path / "results.csv",
+                                                              index=False)
+    out = sweep_figure(tmp_path, "work-precision", y="E_M")
+    assert out == tmp_path / "work-precision-E_M.png"
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(PlotInputError, match="no such column"):
+        sweep_figure(tmp_path, "work-precision", y="nope")
