@@ -210,6 +210,8 @@ class PackingSpec(BaseModel):
     final_mix: bool = Field(
         False, description="a last mixing phase at the target box: grains left apart, not "
         "pressed together by the walls (see docs/packing.md)")
+    final_mix_steps: int | None = Field(
+        None, ge=1, description="steps of the final mixing phase; null: mix_steps")
 
     @field_validator("size_range")
     @classmethod

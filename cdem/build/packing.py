@@ -529,13 +529,15 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
             mix_steps += p.mix_steps
             since_mix = 0
     walls.stop()
-    if p.final_mix and p.mix_steps:
+    final = p.final_mix_steps or p.mix_steps
+    if p.final_mix and final:
         # The walls leave the grains pressed into force chains; a last shake at the
-        # target box loosens them (measured on the demo: contacts at the first loading
-        # row 15 % of the interactions instead of 27 %; the paper reports about 2 %).
-        _mix(scene, n, mix_speed, p.mix_steps, rng, spec)
-        mix_steps += p.mix_steps
-        steps += p.mix_steps
+        # target box loosens them. Touching pairs on the demo: 27 % of the interactions
+        # without, 15 % after 200 steps, 2.3 % after 3000 (the paper reports about 2 %).
+        speed = min(MIX_TRAVEL / (final * dt), 0.5 * solver.alert_distance / dt)
+        _mix(scene, n, speed, final, rng, spec)
+        mix_steps += final
+        steps += final
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
     scene.step(1)  # one still step: the contact forces of the final state
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))

@@ -85,3 +85,16 @@ def test_same_seed_is_bit_identical_and_another_seed_differs(tmp_path):
     for field in ("position", "angle", "vertices", "area", "pairs", "section", "constants"):
         assert np.array_equal(getattr(a, field), getattr(b, field)), field
     assert not np.array_equal(a.position, c.position)
+
+
+def test_final_mixing_phase_runs_its_own_steps_and_keeps_phi(tmp_path):
+    plain = _pack(tmp_path, "plain", n_particles=80, phi=0.75, seed=4)
+    mixed = _pack(tmp_path, "mixed", n_particles=80, phi=0.75, seed=4, final_mix=True,
+                  final_mix_steps=300)
+    extra = int(mixed.statistics["compress_mix_steps"]) - int(
+        plain.statistics["compress_mix_steps"])
+    assert extra == 300
+    # The box does not move while mixing, but the grains the smoothing cuts change after
+    # the cut was estimated: phi drifts (0.0023 here, 80 grains; an open limitation of
+    # this experimental option, docs/packing.md). 0.005 bounds that drift at this size.
+    assert abs(mixed.attrs["phi"] - 0.75) <= 0.005
