@@ -462,6 +462,13 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
         if p.mix_steps else 0.0
     max_overlap = 0.0
     best_jam, attempts, n_jams = 0.0, 0, 0
+    # The final mixing (packing.final_mix): walls pressing grains into force chains leave
+    # them touching; a long last shake opens the contacts. Touching pairs on the demo:
+    # 27 % of the interactions without, 15 % after 200 steps, 3 % after 3000 (the paper
+    # reports about 2 %). It runs 0.002 in phi before the target (see below).
+    final = (p.final_mix_steps or p.mix_steps) if p.final_mix else 0
+    final_speed = min(MIX_TRAVEL / (final * dt), 0.5 * solver.alert_distance / dt) \
+        if final else 0.0
 
     def remaining_steps(now):
         travel = np.abs(target - now).max()
@@ -520,6 +527,14 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
         progress.update(steps, f"phi {phi_smoothed(cut_per_width):.4f}")
         if corrections and phi_smoothed(cut_per_width) >= p.phi - corrections[0]:
             corrections.pop(0)
+            if not corrections and p.final_mix and final:
+                # The last shake, 0.002 before the target: the grains' final places
+                # (and so the smoothing's cut, measured next) come from it.
+                walls.stop()
+                _mix(scene, n, final_speed, final, rng, spec)
+                mix_steps += final
+                steps += final
+                since_mix = 0
             cut_per_width = _phi_after_smoothing(scene, n, area, walls, p.smooth_depth)
             target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth,
                                  x_mid, y_mid)
@@ -529,15 +544,6 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
             mix_steps += p.mix_steps
             since_mix = 0
     walls.stop()
-    final = p.final_mix_steps or p.mix_steps
-    if p.final_mix and final:
-        # The walls leave the grains pressed into force chains; a last shake at the
-        # target box loosens them. Touching pairs on the demo: 27 % of the interactions
-        # without, 15 % after 200 steps, 2.3 % after 3000 (the paper reports about 2 %).
-        speed = min(MIX_TRAVEL / (final * dt), 0.5 * solver.alert_distance / dt)
-        _mix(scene, n, speed, final, rng, spec)
-        mix_steps += final
-        steps += final
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
     scene.step(1)  # one still step: the contact forces of the final state
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))

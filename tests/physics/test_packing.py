@@ -94,7 +94,5 @@ def test_final_mixing_phase_runs_its_own_steps_and_keeps_phi(tmp_path):
     extra = int(mixed.statistics["compress_mix_steps"]) - int(
         plain.statistics["compress_mix_steps"])
     assert extra == 300
-    # The box does not move while mixing, but the grains the smoothing cuts change after
-    # the cut was estimated: phi drifts (0.0023 here, 80 grains; an open limitation of
-    # this experimental option, docs/packing.md). 0.005 bounds that drift at this size.
-    assert abs(mixed.attrs["phi"] - 0.75) <= 0.005
+    # The final shake comes before the last smoothing estimate: phi on target as without.
+    assert abs(mixed.attrs["phi"] - 0.75) <= 0.002
