@@ -154,15 +154,19 @@ def make_figure(path, kind: str | None = None, out=None, *, x: str | None = None
         raise PlotInputError(f"kind: {kind} needs a run directory or run.h5, not a sample "
                              f"file (got {str(path)!r})")
     out = _out_path(src, kind, out)
+    if kind == "movie":
+        return _write_atomic(out, lambda tmp: _movie(src, tmp))
+    fig = {"sample": _sample_figure, "orientations": _orientations_figure,
+           "stress-strain": _stress_strain_figure, "broken-map": _broken_map_figure}[kind](src)
+    return _write_atomic(out, lambda tmp: fig.savefig(tmp, dpi=DPI))
+
+
+def _write_atomic(out: Path, write) -> Path:
+    """``write(tmp)`` to a temporary file beside ``out``, then rename it to ``out``;
+    nothing is left behind if ``write`` fails."""
     tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{out.suffix}")
     try:
-        if kind == "movie":
-            _movie(src, tmp)
-        else:
-            fig = {"sample": _sample_figure, "orientations": _orientations_figure,
-                   "stress-strain": _stress_strain_figure,
-                   "broken-map": _broken_map_figure}[kind](src)
-            fig.savefig(tmp, dpi=DPI)
+        write(tmp)
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)
@@ -560,13 +564,7 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
         out = out / name
     elif out != path / name:
         out = _out_path(_Source(None, path, None, kind), kind, out)  # checks dir and format
-    tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{out.suffix}")
-    try:
-        fig.savefig(tmp, dpi=DPI)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return out
+    return _write_atomic(out, lambda tmp: fig.savefig(tmp, dpi=DPI))
 
 
 def _read_results(path: Path):

@@ -247,7 +247,7 @@ def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, i
     scene.set_friction("grain", "wall", spec.packing.deposit_mu_pw)
     for k in range(n):
         scene.add_disc(0.5 * diameters[k], centres[k], material="grain")
-    walls = _Walls(scene, 0.0, 0.0, width, height + diameters.max())
+    _Walls(scene, 0.0, 0.0, width, height + diameters.max())
     fall_steps = math.sqrt(2.0 * height / g) / solver.dt
     max_steps = int(DEPOSIT_MAX_FALL_TIMES * fall_steps) + CHECK_EVERY
     steps = 0
@@ -263,7 +263,6 @@ def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, i
     progress.done()
     pos = scene.positions[:n]
     top = float((pos[:, 1] + 0.5 * diameters).max())
-    del walls
     return pos, top, steps
 
 
@@ -348,23 +347,14 @@ def smooth(shapes, positions, angles, faces, depth):
     return shapes, positions, (y_lo, y_hi), np.array(clipped, np.int64), cut
 
 
-class _Quiet:
-    def start(self, phase, total):
-        pass
-
-    def update(self, done, text=""):
-        pass
-
-    def done(self):
-        pass
-
-
 def pack_sample(spec, progress=None, clock=None) -> Packed:
     """Run the protocol for ``spec`` (an :class:`cdem.spec.ExperimentSpec`)."""
     import time
 
+    from cdem.progress import Progress
+
     clock = clock or time.perf_counter
-    progress = progress or _Quiet()
+    progress = progress or Progress(quiet=True)
     p, solver = spec.packing, spec.solver
     rng = np.random.default_rng(spec.seed)
     n = p.n_particles
@@ -427,8 +417,7 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     contacts = scene.contacts()
     grain = (contacts.body_i < n) & (contacts.body_j < n)
     contacts = contacts[grain][["body_i", "body_j", "nx", "ny"]].to_numpy()
-    shapes_now = [shapes[k] for k in range(n)]
-    new_shapes, new_pos, (y_lo, y_hi), clipped, cut = smooth(shapes_now, pos, ang, faces,
+    new_shapes, new_pos, (y_lo, y_hi), clipped, cut = smooth(shapes, pos, ang, faces,
                                                              smooth_depth)
     info["n_clipped"] = int(len(clipped))
     info["area_cut"] = float(cut)
@@ -438,8 +427,8 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
                   box=box, contacts=contacts, phases=phases, info=info)
 
 
-def _phi_after_smoothing(scene, n, shapes_area, walls, depth):
-    """Area cut per unit width if the sample were smoothed now."""
+def _cut_per_width(scene, n, walls, depth):
+    """Area the smoothing would cut, per unit width, if the sample were smoothed now."""
     faces = walls.faces()
     shapes = scene._shape[:n]
     _, _, _, _, cut = smooth(shapes, scene.positions[:n], scene.angles[:n], faces, depth)
@@ -535,7 +524,7 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
                 mix_steps += final
                 steps += final
                 since_mix = 0
-            cut_per_width = _phi_after_smoothing(scene, n, area, walls, p.smooth_depth)
+            cut_per_width = _cut_per_width(scene, n, walls, p.smooth_depth)
             target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth,
                                  x_mid, y_mid)
         if since_mix >= p.mix_every and p.mix_steps and left > m:

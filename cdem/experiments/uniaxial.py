@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from cdem.analysis.band import LateralBand
+from cdem.build.sample import PLATEN_THICKNESS
 from cdem.kernels import cohesion as coh
 
 COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mismatch",
@@ -79,7 +80,7 @@ class Compression:
 
     # ------------------------------------------------------------- state
     def faces(self):
-        half = 0.5 * 4.0  # PLATEN_THICKNESS / 2
+        half = 0.5 * PLATEN_THICKNESS
         pos = self.scene.positions
         return pos[self.bottom, 1] + half, pos[self.top, 1] - half
 
