@@ -27,7 +27,14 @@ from cdem.kernels import cohesion as coh
 from cdem.kernels.broadphase import KIND_DISC, KIND_POLYGON
 from cdem.kernels.cohesion import MODE_OBJECTIVE, MODE_PAPER, N_BOND_FIELDS, N_BOND_OUT
 from cdem.kernels.contact import GAP, NX, NY, PX, PY, RN, RT
-from cdem.state import bond_arrays, edge_normals, empty_contacts, empty_pairs, polygon_properties
+from cdem.state import (
+    PER_PAIR_FIELDS,
+    bond_arrays,
+    edge_normals,
+    empty_contacts,
+    empty_pairs,
+    polygon_properties,
+)
 
 # Default alert distance and Verlet skin, in mean equivalent diameters of the free bodies.
 DEFAULT_ALERT_FACTOR = 0.05
@@ -143,13 +150,19 @@ class Scene:
     the separation speed ``min(rate * overlap / (theta dt), recovery_speed)``;
     0 = pure Moreau-Jean, overlaps never grow but stay); ``seed`` of the
     Gauss-Seidel order; ``steps_per_chunk`` steps run in compiled code between
-    Python callbacks.
+    Python callbacks. ``narrow_skip`` (default on) lets the narrow phase skip
+    a pair until the bodies have moved far enough to close the separation it
+    last found (bit-identical results; off only to check that).
+    ``watch_distance`` (default None: off) below the alert distance: contact
+    points farther apart than it get no rows unless the solved velocities show
+    they could close within the step (checked every step, then solved with
+    them): the same contact problem, with far fewer rows in a slow scene.
     """
 
     def __init__(self, dt=1e-3, gravity=(0.0, 0.0), theta=0.5, tol=1e-6, max_iter=10_000, *,
                  alert_distance=None, skin=None, recovery_speed=0.0, recovery_rate=0.2,
                  seed=0, steps_per_chunk=1000, bond_displacement="objective",
-                 bond_damping="auto"):
+                 bond_damping="auto", narrow_skip=True, watch_distance=None):
         self.dt = _positive("dt", dt)
         self.gravity = _finite_vector("gravity", gravity, 2)
         theta = _finite_scalar("theta", theta)
@@ -182,6 +195,9 @@ class Scene:
             raise ValueError(f"bond_damping: must be one of {', '.join(DAMPING_TREATMENTS)} "
                              f"(got {bond_damping!r})")
         self.bond_damping = bond_damping
+        self.narrow_skip = bool(narrow_skip)
+        self.watch_distance = (None if watch_distance is None
+                               else self._nonnegative("watch_distance", watch_distance))
         self.bond_damping_used = None  # "explicit" or "implicit" once compiled with bonds
         self.time = 0.0
         self.n_steps = 0
@@ -356,6 +372,13 @@ class Scene:
             self._arrays["fparams"][solver.P_REC_SPEED] = self.recovery_speed
             self._arrays["fparams"][solver.P_REC_RATE] = self.recovery_rate
 
+    def set_watch_distance(self, distance: float | None) -> None:
+        """Change the watch distance (see the class) from the next step on; None: off."""
+        self.watch_distance = (None if distance is None
+                               else self._nonnegative("watch_distance", distance))
+        if self._arrays is not None:
+            self._arrays["fparams"][solver.P_WATCH] = self.watch_distance or 0.0
+
     def set_gravity(self, gravity) -> None:
         """Change the gravity vector (acceleration) from the next step on."""
         self.gravity = _finite_vector("gravity", gravity, 2)
@@ -460,6 +483,7 @@ class Scene:
         cap = PAIRS_PER_BODY * n + 16
         iparams = np.zeros(solver.N_INT_PARAMS, np.int64)
         iparams[solver.I_MAX_ITER] = self.max_iter
+        iparams[solver.I_NARROW_SKIP] = int(self.narrow_skip)
         iparams[solver.I_BOND_MODE] = (MODE_OBJECTIVE if self.bond_displacement == "objective"
                                        else MODE_PAPER)
         istate = np.zeros(solver.N_INT_STATE, np.int64)
@@ -473,6 +497,7 @@ class Scene:
         fparams[solver.P_SKIN] = skin
         fparams[solver.P_REC_RATE] = self.recovery_rate
         fparams[solver.P_REC_SPEED] = self.recovery_speed
+        fparams[solver.P_WATCH] = self.watch_distance or 0.0
         mu, e = self._tables()
         self._arrays = {
             "bodies": bodies, "shapes": shapes, "pairs": empty_pairs(cap, n),
@@ -539,10 +564,10 @@ class Scene:
         new = empty_pairs(cap, n)
         n_old = max(int(a["istate"][solver.S_NPAIRS]), 0)
         for field, (src, dst) in enumerate(zip(old, new, strict=True)):
-            if field < 5:
+            if field in PER_PAIR_FIELDS:
                 dst[:n_old] = src[:n_old]
             else:
-                dst[...] = src  # ref_pos, ref_ang are per body
+                dst[...] = src  # ref_pos, ref_ang, odometer, prev_m are per body
         a["pairs"] = new
         a["contacts"] = empty_contacts(2 * cap)
 

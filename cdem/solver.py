@@ -54,17 +54,24 @@ from cdem.kernels.contact import (
     gauss_seidel,
     warm_start,
 )
-from cdem.kernels.narrowphase import NO_REFERENCE, disc_disc, polygon_disc, polygon_polygon
+from cdem.kernels.narrowphase import (
+    NO_REFERENCE,
+    REFERENCE_HYSTERESIS,
+    disc_disc,
+    polygon_disc,
+    polygon_polygon,
+)
 
 # Indices into the float parameter array.
-P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED = range(7)
-N_FLOAT_PARAMS = 7
+P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED, P_WATCH = range(8)
+N_FLOAT_PARAMS = 8
 # Indices into the integer parameter array.
-I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING = range(3)
-N_INT_PARAMS = 3
+I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP = range(4)
+N_INT_PARAMS = 4
 # Indices into the integer state array.
-S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED, S_BROKEN, S_DAMP_DIRTY = range(8)
-N_INT_STATE = 8
+(S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED, S_BROKEN, S_DAMP_DIRTY,
+ S_NARROW_TESTS, S_NWATCH, S_WATCH_ROWS) = range(11)
+N_INT_STATE = 11
 # Per-step statistics columns.
 (ST_ITER, ST_CHANGE, ST_RESIDUAL, ST_ROWS, ST_ACTIVE, ST_PAIRS, ST_REBUILT,
  ST_BROKEN) = range(8)
@@ -166,9 +173,144 @@ def _carry_pairs(old_pairs, n_old, old_ref, old_npts, old_feat, old_r,
 
 
 @njit(cache=True)
+def advance_odometers(pos_m, ang_m, odometer, prev_m):
+    """Add each body's travel and rotation since the last predicted configuration."""
+    for b in range(pos_m.shape[0]):
+        dx = pos_m[b, 0] - prev_m[b, 0]
+        dy = pos_m[b, 1] - prev_m[b, 1]
+        odometer[b, 0] += np.sqrt(dx * dx + dy * dy)
+        odometer[b, 1] += abs(ang_m[b] - prev_m[b, 2])
+        prev_m[b, 0] = pos_m[b, 0]
+        prev_m[b, 1] = pos_m[b, 1]
+        prev_m[b, 2] = ang_m[b]
+
+
+@njit(cache=True)
+def _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts, wnormals, pair_ref, alert,
+            pts, gap, feat, normal):
+    """Narrow phase of pair ``p`` at q_m: (points within ``alert``, lower bound).
+
+    The lower bound is at most the gap of any point the pair can give, now or
+    after the bodies move, less that motion (see :func:`detect`).
+    """
+    dx = pos_m[bj, 0] - pos_m[bi, 0]
+    dy = pos_m[bj, 1] - pos_m[bi, 1]
+    reach = radius[bi] + radius[bj] + alert
+    if dx * dx + dy * dy > reach * reach:
+        pair_ref[p] = NO_REFERENCE
+        return 0, np.sqrt(dx * dx + dy * dy) - radius[bi] - radius[bj]
+    ki = kind[bi]
+    kj = kind[bj]
+    if ki == KIND_POLYGON and kj == KIND_POLYGON:
+        scale = min(radius[bi], radius[bj])
+        count, ref, sep = polygon_polygon(wverts, wnormals, vstart[bi], vcount[bi],
+                                          vstart[bj], vcount[bj], scale, alert,
+                                          pair_ref[p], pts, gap, feat, normal)
+        pair_ref[p] = ref
+        # Points lie on a reference face within the hysteresis of the best one.
+        return count, sep - REFERENCE_HYSTERESIS * scale
+    if ki == KIND_POLYGON:
+        count = polygon_disc(wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0],
+                             pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
+    elif kj == KIND_POLYGON:
+        count = polygon_disc(wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0],
+                             pos_m[bi, 1], radius[bi], alert, pts, gap, feat, normal)
+        normal[0] = -normal[0]
+        normal[1] = -normal[1]
+    else:
+        count = disc_disc(pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0],
+                          pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
+    return count, gap[0]  # the signed distance (one point, or none beyond alert)
+
+
+@njit(cache=True)
+def _append_rows(p, bi, bj, count, pts, gap, feat, normal, mu, e, vel, pos_m, pair_npts,
+                 pair_feat, pair_r, cf, cb, c_pair, c_slot, c_feat, theta, h, rec_rate,
+                 rec_speed, nc):
+    """Contact rows of pair ``p``'s points from row ``nc``; returns the new row count."""
+    nx = normal[0]
+    ny = normal[1]
+    kept = 0
+    for s in range(count):
+        g = gap[s]
+        if g > 0.0 and e > 0.0:
+            continue  # an elastic impact is resolved once the surfaces meet
+        rix = pts[s, 0] - pos_m[bi, 0]
+        riy = pts[s, 1] - pos_m[bi, 1]
+        rjx = pts[s, 0] - pos_m[bj, 0]
+        rjy = pts[s, 1] - pos_m[bj, 1]
+        row = nc
+        cf[row, NX] = nx
+        cf[row, NY] = ny
+        cf[row, RIN] = rix * ny - riy * nx
+        cf[row, RIT] = rix * nx + riy * ny  # r x t with t = (-n_y, n_x)
+        cf[row, RJN] = rjx * ny - rjy * nx
+        cf[row, RJT] = rjx * nx + rjy * ny
+        cf[row, MU] = mu
+        cf[row, GAP] = g
+        cf[row, PX] = pts[s, 0]
+        cf[row, PY] = pts[s, 1]
+        # Warm start from the same feature in the previous step.
+        rn0 = 0.0
+        rt0 = 0.0
+        for q in range(pair_npts[p]):
+            if pair_feat[p, q] == feat[s]:
+                rn0 = pair_r[p, q, 0]
+                rt0 = pair_r[p, q, 1]
+        if g > 0.0:
+            target = -g / (theta * h)  # active only if it would close in the step
+        else:
+            target = 0.0
+            if e > 0.0:
+                dvx = vel[bj, 0] - vel[bi, 0]
+                dvy = vel[bj, 1] - vel[bi, 1]
+                un_minus = (nx * dvx + ny * dvy + vel[bj, 2] * cf[row, RJN]
+                            - vel[bi, 2] * cf[row, RIN])
+                # Newton's law u_n+ >= -e u_n-. A contact that carried an impulse
+                # in the previous step is a lasting one: only an approach rebounds
+                # (else a body at rest on an overlap chatters). A newly active
+                # contact takes u_n- whatever its sign, so that a separating
+                # contact closed by a neighbour's impact gains no energy.
+                if rn0 > 0.0:
+                    target = -e * min(un_minus, 0.0)
+                else:
+                    target = -e * un_minus
+            if rec_speed > 0.0:
+                rec = min(rec_rate * (-g) / (theta * h), rec_speed)
+                target = max(target, rec)
+        cf[row, TARGET] = target
+        cf[row, RN] = rn0
+        cf[row, RT] = rt0 if mu > 0.0 else 0.0
+        cb[row, 0] = bi
+        cb[row, 1] = bj
+        c_pair[row] = p
+        c_slot[row] = kept
+        c_feat[row] = feat[s]
+        kept += 1
+        nc += 1
+    pair_npts[p] = 0  # refilled with this step's impulses after the solve
+    return nc
+
+
+@njit(cache=True)
 def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
-           pos_m, ang_m):
+           pos_m, ang_m, narrow_skip=1):
     """Broad and narrow phase at the predicted configuration; fills contact rows.
+
+    Skip (``narrow_skip``): the narrow phase of a pair gives a lower bound ``s``
+    on the gap of any point it can give (a separating-axis distance less the
+    reference-face hysteresis, or a signed distance). The pair is not tested
+    again while ``s`` minus the most that gap can have shrunk since (the two
+    bodies' travel, plus their rotation times the lever ``2 (R_i + R_j) +
+    alert + 2 skin``, a bound on any vertex's distance from the other body's
+    centroid while the Verlet list holds) stays beyond the step's row limit.
+    With the limit at the alert distance, a skipped test would have found no
+    point: the rows are the same as without skipping, bit for bit.
+
+    Watch (``fparams[P_WATCH]`` below the alert distance, inelastic pairs): a
+    pair whose nearest point is farther than the watch distance gives no rows;
+    it goes to the watch list with its gap (or the bound, if skipped) and
+    :func:`settle_watch` checks it against the solved velocities.
 
     Returns STATUS_OK, or STATUS_PAIR_OVERFLOW (with ``istate[S_NEEDED]``)
     before anything is changed when the pair arrays are too small.
@@ -176,7 +318,8 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     (pos, ang, vel, invm, fext, radius, kind, vstart, vcount, material, is_large, is_fixed,
      reaction) = bodies
     verts, normals, wverts, wnormals = shapes
-    pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
+    (pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang, pair_skip, odometer,
+     prev_m, watch, watch_gap) = pairs_state
     cf, cb, c_pair, c_slot, c_feat, c_order = contacts
     h = fparams[P_DT]
     theta = fparams[P_THETA]
@@ -184,6 +327,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     skin = fparams[P_SKIN]
     rec_rate = fparams[P_REC_RATE]
     rec_speed = fparams[P_REC_SPEED]
+    watch_limit = min(fparams[P_WATCH], alert) if fparams[P_WATCH] > 0.0 else alert
     n = pos.shape[0]
     world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals)
     n_pairs = istate[S_NPAIRS]
@@ -206,106 +350,122 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
         istate[S_REBUILDS] += 1
         ref_pos[:, :] = pos_m
         ref_ang[:] = ang_m
+        pair_skip[:got, 0] = -np.inf
+    advance_odometers(pos_m, ang_m, odometer, prev_m)
     pts = np.empty((2, 2))
     gap = np.empty(2)
     feat = np.empty(2, np.int64)
     normal = np.empty(2)
     nc = 0
+    nw = 0
+    tests = 0
     for p in range(n_pairs):
         bi = pairs[p, 0]
         bj = pairs[p, 1]
-        dx = pos_m[bj, 0] - pos_m[bi, 0]
-        dy = pos_m[bj, 1] - pos_m[bi, 1]
-        reach = radius[bi] + radius[bj] + alert
-        count = 0
-        if dx * dx + dy * dy > reach * reach:
-            pair_ref[p] = NO_REFERENCE
-        else:
-            ki = kind[bi]
-            kj = kind[bj]
-            if ki == KIND_POLYGON and kj == KIND_POLYGON:
-                scale = min(radius[bi], radius[bj])
-                count, ref = polygon_polygon(wverts, wnormals, vstart[bi], vcount[bi],
-                                             vstart[bj], vcount[bj], scale, alert,
-                                             pair_ref[p], pts, gap, feat, normal)
-                pair_ref[p] = ref
-            elif ki == KIND_POLYGON:
-                count = polygon_disc(wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0],
-                                     pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
-            elif kj == KIND_POLYGON:
-                count = polygon_disc(wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0],
-                                     pos_m[bi, 1], radius[bi], alert, pts, gap, feat, normal)
-                normal[0] = -normal[0]
-                normal[1] = -normal[1]
-            else:
-                count = disc_disc(pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0],
-                                  pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
-        mu = mu_table[material[bi], material[bj]]
         e = e_table[material[bi], material[bj]]
-        nx = normal[0]
-        ny = normal[1]
-        kept = 0
-        for s in range(count):
-            g = gap[s]
-            if g > 0.0 and e > 0.0:
-                continue  # an elastic impact is resolved once the surfaces meet
-            rix = pts[s, 0] - pos_m[bi, 0]
-            riy = pts[s, 1] - pos_m[bi, 1]
-            rjx = pts[s, 0] - pos_m[bj, 0]
-            rjy = pts[s, 1] - pos_m[bj, 1]
-            row = nc
-            cf[row, NX] = nx
-            cf[row, NY] = ny
-            cf[row, RIN] = rix * ny - riy * nx
-            cf[row, RIT] = rix * nx + riy * ny  # r x t with t = (-n_y, n_x)
-            cf[row, RJN] = rjx * ny - rjy * nx
-            cf[row, RJT] = rjx * nx + rjy * ny
-            cf[row, MU] = mu
-            cf[row, GAP] = g
-            cf[row, PX] = pts[s, 0]
-            cf[row, PY] = pts[s, 1]
-            # Warm start from the same feature in the previous step.
-            rn0 = 0.0
-            rt0 = 0.0
-            for q in range(pair_npts[p]):
-                if pair_feat[p, q] == feat[s]:
-                    rn0 = pair_r[p, q, 0]
-                    rt0 = pair_r[p, q, 1]
-            if g > 0.0:
-                target = -g / (theta * h)  # active only if it would close in the step
-            else:
-                target = 0.0
-                if e > 0.0:
-                    dvx = vel[bj, 0] - vel[bi, 0]
-                    dvy = vel[bj, 1] - vel[bi, 1]
-                    un_minus = (nx * dvx + ny * dvy + vel[bj, 2] * cf[row, RJN]
-                                - vel[bi, 2] * cf[row, RIN])
-                    # Newton's law u_n+ >= -e u_n-. A contact that carried an impulse
-                    # in the previous step is a lasting one: only an approach rebounds
-                    # (else a body at rest on an overlap chatters). A newly active
-                    # contact takes u_n- whatever its sign, so that a separating
-                    # contact closed by a neighbour's impact gains no energy.
-                    if rn0 > 0.0:
-                        target = -e * min(un_minus, 0.0)
-                    else:
-                        target = -e * un_minus
-                if rec_speed > 0.0:
-                    rec = min(rec_rate * (-g) / (theta * h), rec_speed)
-                    target = max(target, rec)
-            cf[row, TARGET] = target
-            cf[row, RN] = rn0
-            cf[row, RT] = rt0 if mu > 0.0 else 0.0
-            cb[row, 0] = bi
-            cb[row, 1] = bj
-            c_pair[row] = p
-            c_slot[row] = kept
-            c_feat[row] = feat[s]
-            kept += 1
-            nc += 1
-        pair_npts[p] = 0  # refilled with this step's impulses after the solve
+        limit = alert if e > 0.0 else watch_limit  # rows only for points within it
+        if narrow_skip:
+            lever = 2.0 * (radius[bi] + radius[bj]) + alert + 2.0 * skin
+            bound = (pair_skip[p, 0] - (odometer[bi, 0] + odometer[bj, 0] - pair_skip[p, 1])
+                     - lever * (odometer[bi, 1] + odometer[bj, 1] - pair_skip[p, 2]))
+            if bound > limit:
+                if bound <= alert:  # could have rows within the alert distance: watched
+                    watch[nw] = p
+                    watch_gap[nw] = bound
+                    nw += 1
+                    pair_npts[p] = 0
+                continue  # apart: no point within the limit, pair_npts 0 from its test
+        tests += 1
+        count, low = _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts,
+                             wnormals, pair_ref, alert, pts, gap, feat, normal)
+        if narrow_skip:
+            pair_skip[p, 0] = low
+            pair_skip[p, 1] = odometer[bi, 0] + odometer[bj, 0]
+            pair_skip[p, 2] = odometer[bi, 1] + odometer[bj, 1]
+        if count > 0 and limit < alert:
+            nearest = gap[0] if count == 1 else min(gap[0], gap[1])
+            if nearest > limit:
+                watch[nw] = p
+                watch_gap[nw] = nearest
+                nw += 1
+                pair_npts[p] = 0
+                continue
+        nc = _append_rows(p, bi, bj, count, pts, gap, feat, normal,
+                          mu_table[material[bi], material[bj]], e, vel, pos_m, pair_npts,
+                          pair_feat, pair_r, cf, cb, c_pair, c_slot, c_feat, theta, h,
+                          rec_rate, rec_speed, nc)
     block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
     istate[S_NCONTACTS] = nc
+    istate[S_NWATCH] = nw
+    istate[S_NARROW_TESTS] += tests
     return STATUS_OK
+
+
+@njit(cache=True)
+def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table, fparams,
+                 iparams, istate, pos_m, stats_row):
+    """Check the watched pairs against the solved velocities; give rows to any
+    that could have closed in the step, and solve again until none can.
+
+    A watched pair's rows would have a target ``-g / (theta h)`` with ``g`` at
+    least its watch gap. Its normal velocity is at most ``|v_i| + |v_j| +
+    |omega_i| (R_i + alert) + |omega_j| (R_j + alert)``; while ``theta h`` times
+    that is below the gap, the rows would carry no impulse, and the solution
+    without them solves the problem with them. Returns the rows added.
+    """
+    (pos, ang, vel, invm, fext, radius, kind, vstart, vcount, material, is_large, is_fixed,
+     reaction) = bodies
+    verts, normals, wverts, wnormals = shapes
+    (pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang, pair_skip, odometer,
+     prev_m, watch, watch_gap) = pairs_state
+    cf, cb, c_pair, c_slot, c_feat, c_order = contacts
+    nw = istate[S_NWATCH]
+    if nw == 0:
+        return 0
+    h = fparams[P_DT]
+    theta = fparams[P_THETA]
+    alert = fparams[P_ALERT]
+    invm_eff = bonds[8]  # the step's effective inverse masses, as in solve
+    pts = np.empty((2, 2))
+    gap = np.empty(2)
+    feat = np.empty(2, np.int64)
+    normal = np.empty(2)
+    added = 0
+    while True:
+        nc0 = istate[S_NCONTACTS]
+        nc = nc0
+        for w in range(nw):
+            if watch_gap[w] == np.inf:
+                continue  # already given its rows
+            p = watch[w]
+            bi = pairs[p, 0]
+            bj = pairs[p, 1]
+            speed = (np.sqrt(vel[bi, 0] ** 2 + vel[bi, 1] ** 2)
+                     + np.sqrt(vel[bj, 0] ** 2 + vel[bj, 1] ** 2)
+                     + abs(vel[bi, 2]) * (radius[bi] + alert)
+                     + abs(vel[bj, 2]) * (radius[bj] + alert))
+            if theta * h * speed * (1.0 + 1e-9) < watch_gap[w]:
+                continue
+            watch_gap[w] = np.inf
+            count, low = _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts,
+                                 wnormals, pair_ref, alert, pts, gap, feat, normal)
+            pair_skip[p, 0] = -np.inf  # tested in the next step
+            nc = _append_rows(p, bi, bj, count, pts, gap, feat, normal,
+                              mu_table[material[bi], material[bj]],
+                              e_table[material[bi], material[bj]], vel, pos_m, pair_npts,
+                              pair_feat, pair_r, cf, cb, c_pair, c_slot, c_feat, theta, h,
+                              fparams[P_REC_RATE], fparams[P_REC_SPEED], nc)
+        if nc == nc0:
+            return added
+        added += nc - nc0
+        istate[S_NCONTACTS] = nc
+        delassus(cf, cb, nc, invm_eff, nc0)  # the new rows start with no impulse
+        block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
+        iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm_eff, fparams[P_TOL],
+                                     iparams[I_MAX_ITER])
+        stats_row[0] += iters
+        stats_row[1] = change
+        stats_row[2] = coulomb_residual(cf, cb, nc, vel)
 
 
 @njit(cache=True)
@@ -376,7 +536,7 @@ def update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m):
     """New configuration, per-pair impulse memory and reactions (contacts + bonds)."""
     (pos, ang, vel, invm, fext, radius, kind, vstart, vcount, material, is_large, is_fixed,
      reaction) = bodies
-    pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang = pairs_state
+    pair_npts, pair_feat, pair_r = pairs_state[2], pairs_state[3], pairs_state[4]
     cf, cb, c_pair, c_slot, c_feat, c_order = contacts
     h = fparams[P_DT]
     c = fparams[P_THETA] * h
@@ -449,10 +609,13 @@ def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, bonds, mu_table, e
         rebuilds = istate[S_REBUILDS]
         broke = cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
         status = detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams,
-                        istate, pos_m, ang_m)
+                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP])
         if status != STATUS_OK:
             return s, status
         solve(bodies, contacts, bonds, fparams, iparams, istate, row)
+        istate[S_WATCH_ROWS] += settle_watch(bodies, shapes, pairs_state, contacts, bonds,
+                                             mu_table, e_table, fparams, iparams, istate,
+                                             pos_m, row)
         active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
         istate[S_STEP] += 1
         stats[s, ST_ITER] = row[0]

@@ -88,6 +88,16 @@ class SolverSpec(BaseModel):
         1000, ge=1, description="steps run in compiled code between Python callbacks"
     )
     seed: int = Field(0, ge=0, description="seed of the Gauss-Seidel contact order")
+    watch_distance: float | None = Field(
+        1e-4,
+        ge=0,
+        allow_inf_nan=False,
+        description=(
+            "contact points farther apart than this (and within alert_distance) enter the "
+            "contact solve only if the solved velocities could close them in the step, "
+            "checked every step [d]; null = every point within alert_distance is solved"
+        ),
+    )
 
 
 class ContactSpec(BaseModel):

@@ -42,7 +42,11 @@ from cdem.kernels.contact import GS_BLOCK, N_CONTACT_FIELDS
 BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
                "material", "is_large", "is_fixed", "reaction")
 SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals")
-PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang")
+PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang",
+               "pair_skip", "odometer", "prev_m", "watch", "watch_gap")
+# Fields of PAIR_FIELDS indexed per pair (the others are per body; the watch list
+# is rebuilt every step).
+PER_PAIR_FIELDS = (0, 1, 2, 3, 4, 7, 10, 11)
 CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat", "c_order")
 BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "damp", "invm_eff",
                "bpk", "bout", "fout")
@@ -109,10 +113,22 @@ def box(width: float, height: float) -> np.ndarray:
 
 
 def empty_pairs(capacity: int, n_bodies: int) -> tuple:
-    """Verlet-list arrays for ``capacity`` candidate pairs (warm-start memory)."""
+    """Verlet-list arrays for ``capacity`` candidate pairs (warm-start memory).
+
+    ``pair_skip[p]`` = (separation, summed odometers of the two bodies: travel,
+    rotation) when the narrow phase last found the pair apart (separation
+    -inf: evaluate it); ``odometer[b]`` = total travel and rotation of body
+    ``b`` at the predicted configurations; ``prev_m[b]`` = its last predicted
+    position and angle; ``watch[k]``, ``watch_gap[k]`` the step's watched pairs
+    and the least gap their rows could have.
+    """
+    skip = np.zeros((capacity, 3))
+    skip[:, 0] = -np.inf
     return (np.zeros((capacity, 2), np.int64), np.full(capacity, -1, np.int64),
             np.zeros(capacity, np.int64), np.zeros((capacity, 2), np.int64),
-            np.zeros((capacity, 2, 2)), np.zeros((n_bodies, 2)), np.zeros(n_bodies))
+            np.zeros((capacity, 2, 2)), np.zeros((n_bodies, 2)), np.zeros(n_bodies),
+            skip, np.zeros((n_bodies, 2)), np.zeros((n_bodies, 3)),
+            np.zeros(capacity, np.int64), np.zeros(capacity))
 
 
 def aligned_zeros(shape, alignment=64) -> np.ndarray:

@@ -55,11 +55,13 @@ def phase_split(spec, sample, n_steps, warmup):
         solver.cohesion(bonds, invm, fp, ip, ist, a["pos_m"], a["ang_m"], vel)
         t2 = clock()
         status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
-                               a["pos_m"], a["ang_m"])
+                               a["pos_m"], a["ang_m"], ip[solver.I_NARROW_SKIP])
         t3 = clock()
         if status != solver.STATUS_OK:
             raise RuntimeError("pair overflow while profiling: rerun")
         solver.solve(bodies, contacts, bonds, fp, ip, ist, row)
+        solver.settle_watch(bodies, shapes, pairs, contacts, bonds, a["mu"], a["e"], fp, ip,
+                            ist, a["pos_m"], row)
         t4 = clock()
         solver.update(bodies, pairs, contacts, bonds, fp, ist, a["pos_m"], a["ang_m"])
         ist[solver.S_STEP] += 1

@@ -83,9 +83,10 @@ def local_coulomb_solve(cf, k, an, at):
 
 
 @njit(cache=True)
-def delassus(cf, cb, nc, invm):
-    """Fill the ``W`` columns from the normals, lever arms and inverse masses."""
-    for k in range(nc):
+def delassus(cf, cb, nc, invm, first=0):
+    """Fill the ``W`` columns of rows ``first .. nc`` from the normals, lever arms
+    and inverse masses."""
+    for k in range(first, nc):
         i = cb[k, 0]
         j = cb[k, 1]
         nx = cf[k, NX]
@@ -104,13 +105,14 @@ def delassus(cf, cb, nc, invm):
         cf[k, WNT] = (mx * nx * tx + my * ny * ty + mri * cf[k, RIN] * cf[k, RIT]
                       + mrj * cf[k, RJN] * cf[k, RJT])
         cf[k, WTT] = mx * tx * tx + my * ty * ty + mri * cf[k, RIT] ** 2 + mrj * cf[k, RJT] ** 2
-    delassus_inverses(cf, nc)
+    delassus_inverses(cf, nc, first)
 
 
 @njit(cache=True)
-def delassus_inverses(cf, nc):
-    """``1 / W_nn``, ``W^-1`` and ``1 / (W_nn +- mu W_nt)`` of every row (0 if undefined)."""
-    for k in range(nc):
+def delassus_inverses(cf, nc, first=0):
+    """``1 / W_nn``, ``W^-1`` and ``1 / (W_nn +- mu W_nt)`` of rows ``first .. nc`` (0 if
+    undefined)."""
+    for k in range(first, nc):
         wnn = cf[k, WNN]
         wnt = cf[k, WNT]
         wtt = cf[k, WTT]

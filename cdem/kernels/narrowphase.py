@@ -9,6 +9,12 @@ arrays and returns how many it wrote:
   match points from step to step for the warm start;
 - ``normal[0:2]``: unit normal from body ``i`` towards body ``j`` (one per pair).
 
+For the caller's skip test: the disc functions leave in ``gap[0]`` the signed
+distance of the two bodies (or a lower bound of it) even when it exceeds the
+alert distance and no point is returned; ``polygon_polygon`` returns its
+largest separating-axis distance, which no contact point's gap undercuts by
+more than the reference-face hysteresis.
+
 Polygons use the separating-axis test with a reference face and a clipped
 incident edge (the edge-to-edge manifold of Box2D-style engines); the reference
 face is kept from the previous step unless another face separates clearly
@@ -85,14 +91,16 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
     ``verts``/``normals`` hold world-frame vertices and outward edge normals;
     A occupies rows ``a0 .. a0 + na_count`` and B rows ``b0 .. b0 + nb_count``.
     ``prev_ref`` is the previous step's reference face code (side * FEATURE_BASE
-    + edge, or NO_REFERENCE). Returns (count, reference face code).
+    + edge, or NO_REFERENCE). Returns (count, reference face code, largest
+    separating-axis distance found: every point's gap is at least that less the
+    hysteresis ``REFERENCE_HYSTERESIS * scale``).
     """
     sep_a, edge_a = _max_separation(verts, normals, a0, na_count, b0, nb_count)
     if sep_a > alert:
-        return 0, NO_REFERENCE
+        return 0, NO_REFERENCE, sep_a
     sep_b, edge_b = _max_separation(verts, normals, b0, nb_count, a0, na_count)
     if sep_b > alert:
-        return 0, NO_REFERENCE
+        return 0, NO_REFERENCE, sep_b
     hyst = REFERENCE_HYSTERESIS * scale
     # Prefer A as reference unless B separates clearly better (tie-break bias).
     if sep_b > sep_a + hyst:
@@ -221,7 +229,7 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
             gap[0] = dbest
             feat[0] = -(((ref_code * FEATURE_BASE) + best_m) + 1)
             count = 1
-    return count, ref_code
+    return count, ref_code, max(sep_a, sep_b)
 
 
 @njit(cache=True)
@@ -242,6 +250,7 @@ def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, 
             best_sep = s
             best_k = k
     if best_sep - radius > alert:
+        gap[0] = best_sep - radius
         return 0
     if best_sep <= 0.0:
         nx = normals[a0 + best_k, 0]
@@ -274,6 +283,7 @@ def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, 
                 qy = py
         dist = np.sqrt(dbest)
         if dist - radius > alert:
+            gap[0] = dist - radius
             return 0
         if dist > 0.0:
             nx = (cx - qx) / dist
@@ -299,6 +309,7 @@ def disc_disc(xi, yi, ri, xj, yj, rj, alert, pts, gap, feat, normal):
     dist = np.sqrt(dx * dx + dy * dy)
     g = dist - ri - rj
     if g > alert:
+        gap[0] = g
         return 0
     if dist > 0.0:
         nx = dx / dist

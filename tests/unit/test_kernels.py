@@ -172,8 +172,8 @@ def test_polygon_gap_matches_brute_force_distance(seed):
         verts = np.vstack((va, vb))
         normals = np.vstack((na, nb))
         pts, gap, feat, normal = np.zeros((2, 2)), np.zeros(2), np.zeros(2, np.int64), np.zeros(2)
-        count, ref = polygon_polygon(verts, normals, 0, len(va), len(va), len(vb), 1.0, 1.0,
-                                     NO_REFERENCE, pts, gap, feat, normal)
+        count, ref, _ = polygon_polygon(verts, normals, 0, len(va), len(va), len(vb), 1.0,
+                                        1.0, NO_REFERENCE, pts, gap, feat, normal)
         assert count in (1, 2)
         # SAT gives a lower bound of the distance; equal when a vertex faces an edge.
         assert gap[:count].min() <= true + 1e-12

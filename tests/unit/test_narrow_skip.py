@@ -1,0 +1,121 @@
+"""The narrow-phase skip changes no result, and it skips.
+
+A pair found apart by a separation ``s`` beyond the alert distance is not
+tested again while ``s`` minus the bound on how far the separation can have
+closed (solver.detect) stays beyond it. If the bound were wrong, a skipped
+pair would miss a contact row and the trajectories would part; the reference
+is the same scene with the skip off, and the comparison is exact (the rows,
+their order and so every float operation are the same when the bound holds).
+"""
+
+import numpy as np
+import pytest
+
+from cdem import Scene, solver
+from cdem.state import box, regular_polygon
+
+
+def _scene(narrow_skip, spin, alert=None):
+    rng = np.random.default_rng(5)
+    scene = Scene(dt=2e-3, gravity=(0.0, -9.81), tol=1e-6, max_iter=500, seed=3,
+                  narrow_skip=narrow_skip, alert_distance=alert)
+    scene.set_friction("grain", "grain", 0.3)
+    scene.set_friction("grain", "wall", 0.5)
+    w = 12.0
+    scene.add_polygon(box(w + 2.0, 1.0), position=(0.0, -0.5), material="wall", driven=True)
+    scene.add_polygon(box(1.0, 30.0), position=(-0.5 * w - 0.5, 14.0), material="wall",
+                      driven=True)
+    scene.add_polygon(box(1.0, 30.0), position=(0.5 * w + 0.5, 14.0), material="wall",
+                      driven=True)
+    k = 0
+    for row in range(8):
+        for col in range(10):
+            x = -0.5 * w + 0.6 + 1.18 * col + rng.uniform(-0.05, 0.05)
+            y = 0.7 + 1.25 * row
+            r = rng.uniform(0.35, 0.55)
+            vel = (rng.normal(0, 0.3), rng.normal(0, 0.3))
+            omega = rng.normal(0, spin)
+            if k % 4 == 3:
+                scene.add_disc(r, position=(x, y), velocity=vel, omega=omega, material="grain")
+            else:
+                n = 3 + k % 5
+                scene.add_polygon(regular_polygon(n, r, rng.uniform(0, 2 * np.pi)),
+                                  position=(x, y), velocity=vel, omega=omega,
+                                  material="grain")
+            k += 1
+    return scene
+
+
+@pytest.mark.parametrize("spin", [0.0, 3.0])
+def test_skip_is_bit_identical_and_skips(spin):
+    """80 polygons (3-7 sides) and discs settling in a frictional box, 1500 steps.
+
+    With spin 3 rad/s the rotation term of the bound is exercised: a grain turning
+    sweeps its corners over its neighbours' faces.
+    """
+    runs = {}
+    for skip in (False, True):
+        scene = _scene(skip, spin)
+        scene.step(1500)
+        runs[skip] = (scene.positions.copy(), scene.angles.copy(), scene.velocities.copy(),
+                      int(scene._arrays["istate"][solver.S_NARROW_TESTS]),
+                      scene.step_stats[:, 4].max())
+    off, on = runs[False], runs[True]
+    assert off[4] >= 100  # a settled pile: many active contacts
+    for a, b in zip(off[:3], on[:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert on[3] < 0.9 * off[3], (on[3], off[3])  # measured 0.85 (spin 0)
+
+
+def _settled(watch, seed=3):
+    scene = _scene(True, 0.0, alert=0.3)  # many pairs within alert, few touching
+    scene.seed = seed
+    scene.step(1500)  # settle, watch off
+    scene._arrays["istate"][solver.S_RNG] = seed * 2654435761 + 12345
+    scene.set_watch_distance(watch)
+    return scene
+
+
+def test_watch_solves_the_same_problem():
+    """The settled pile, 600 more steps with the watch at 1e-3 (alert 0.3).
+
+    Reference: the same steps without the watch. Both solve the same contact
+    problem to the solver's tolerance, but frictional contact problems have many
+    solutions, so the two trajectories part by the spread that any change of the
+    Gauss-Seidel path gives: the yardstick is the same run with another
+    Gauss-Seidel order (seed). The watch must stay within 3x that spread; a
+    watched pair missing a row would let grains interpenetrate, far beyond it.
+    """
+    ref = _settled(None)
+    ref.step(600)
+    other = _settled(None, seed=8)
+    other.step(600)
+    watched = _settled(1e-3)
+    watched.step(600)
+    spread = np.abs(other.positions - ref.positions).max()
+    diff = np.abs(watched.positions - ref.positions).max()
+    ist = watched._arrays["istate"]
+    assert ist[solver.S_NWATCH] > 50  # pairs were watched instead of solved
+    assert watched.step_stats[:, 3].mean() < 0.8 * ref.step_stats[:, 3].mean()  # 304 -> 204
+    assert diff <= 3.0 * spread + 1e-12, (diff, spread)
+
+
+def test_watch_gives_rows_to_a_fast_grain():
+    """A disc shot down at 40 d/s into the pile: it crosses the watch distance
+    in a step, so the check after the solve must give its pairs rows and solve
+    again. Reference: no grain ends deeper in another than without the watch
+    (the deepest overlap of the two runs within 1e-3 d, the size of one step's
+    recovery-free penetration error at this speed being 40 * 2e-3 = 0.08 d).
+    """
+    runs = {}
+    for watch in (None, 1e-3):
+        scene = _settled(watch)
+        scene.add_disc(0.4, position=(0.3, 14.0), velocity=(0.0, -40.0), material="grain")
+        scene.step(400)
+        gaps = scene.contacts()["gap"].to_numpy()
+        runs[watch] = (scene, gaps)
+    watched = runs[1e-3][0]
+    assert watched._arrays["istate"][solver.S_WATCH_ROWS] > 0  # the check added rows
+    ref_gap = runs[None][1].min()
+    watch_gap = runs[1e-3][1].min()
+    assert watch_gap >= ref_gap - 1e-3, (watch_gap, ref_gap)
