@@ -202,6 +202,10 @@ class PackingSpec(BaseModel):
         "equivalent diameter 1 [-]")
     orientation: Literal["same", "random"] = Field("same", description="polygon orientations")
     phi: float = Field(0.84, gt=0, lt=1, description="target solid fraction [-]")
+    phi_basis: Literal["grain", "disc"] = Field(
+        "grain", description="area phi counts: grain (SPEC section 7: the grains' area over "
+        "the box's) or disc (the deposited discs' area, the polygons' circumscribed "
+        "discs: grain phi = phi x the inscribed polygon's area ratio; see docs/packing.md)")
     aspect_ratio: float = Field(1.2, gt=0, allow_inf_nan=False, description="H / W [-]")
     wall_speed: float = Field(5e-3, gt=0, allow_inf_nan=False, description="V [d / t0]")
     mix_every: int = Field(2000, ge=1, description="compression steps between mixings")

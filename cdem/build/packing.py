@@ -68,6 +68,9 @@ WALL_THICKNESS = 4.0
 CORRECTION_AT = (0.01, 0.002)
 # Vertices of the polygon that stands for a clipped disc.
 DISC_POLYGON_VERTICES = 64
+# A sample whose grains stay this far [d] (top and bottom gaps summed) from the walls
+# is loose (a gas at rest): it is fitted to its own extent (_fit_loose).
+LOOSE_GAP = 0.05
 # Clipping tolerance [d]: a grain poking out of a cut line by less is left alone.
 CLIP_TOL = 1e-9
 
@@ -318,13 +321,67 @@ def _world(shape, pos, ang):
     return shape @ np.array([[c, s], [-s, c]]) + pos
 
 
+def grain_extent(shapes, positions, angles, faces):
+    """The bottom and top of the sample: the walls' faces, or the grains' lowest and
+    highest points where they do not reach the walls (a loose, gas-like sample)."""
+    lo, hi = np.inf, -np.inf
+    for k, shape in enumerate(shapes):
+        if isinstance(shape, float):
+            lo = min(lo, positions[k, 1] - shape)
+            hi = max(hi, positions[k, 1] + shape)
+        else:
+            y = _world(shape, positions[k], angles[k])[:, 1]
+            lo = min(lo, y.min())
+            hi = max(hi, y.max())
+    return max(faces[1], lo), min(faces[3], hi)
+
+
+def _fit_loose(shapes, positions, angles, faces, area, phi, depth):
+    """A loose sample (grains at rest, apart from the walls: a gas below the deposit's
+    phi) in the box of its own extent, dilated about the box centre so that the
+    smoothed sample has ``phi``. A uniform dilation (factor >= 1) of the centroids
+    keeps convex grains apart. Returns the positions, the box and the factor."""
+    offsets = []
+    for k, shape in enumerate(shapes):
+        if isinstance(shape, float):
+            offsets.append((-shape, -shape, shape, shape))
+        else:
+            w = _world(shape, np.zeros(2), angles[k])
+            offsets.append((w[:, 0].min(), w[:, 1].min(), w[:, 0].max(), w[:, 1].max()))
+    offsets = np.array(offsets)
+    centre = 0.5 * np.array([faces[0] + faces[2], faces[1] + faces[3]])
+
+    def at(factor):
+        pos = centre + factor * (positions - centre)
+        box = np.array([(pos[:, 0] + offsets[:, 0]).min(), (pos[:, 1] + offsets[:, 1]).min(),
+                        (pos[:, 0] + offsets[:, 2]).max(), (pos[:, 1] + offsets[:, 3]).max()])
+        cut = smooth(shapes, pos, angles, box, depth)[4]
+        phi_s = (area - cut) / ((box[2] - box[0]) * (box[3] - box[1] - 2.0 * depth))
+        return pos, box, phi_s
+
+    low, high = 1.0, 1.0
+    if at(1.0)[2] > phi:
+        while at(high)[2] > phi:
+            high *= 1.1
+        for _ in range(50):  # bisection on the decreasing phi(factor)
+            mid = 0.5 * (low + high)
+            if at(mid)[2] > phi:
+                low = mid
+            else:
+                high = mid
+    pos, box, _ = at(high)
+    return pos, box, float(high)
+
+
 def smooth(shapes, positions, angles, faces, depth):
-    """Clip the grains by the lines ``depth`` inside the bottom and top faces.
+    """Clip the grains by the lines ``depth`` inside the bottom and top of the sample
+    (the walls' faces, or the grains' extent if they do not reach them).
 
     Returns new shapes (body frame about the new centroids), centroids, the cut
     lines ``(y_bottom, y_top)``, the indices of clipped grains and the area cut.
     """
-    y_lo, y_hi = faces[1] + depth, faces[3] - depth
+    y_lo, y_hi = grain_extent(shapes, positions, angles, faces)
+    y_lo, y_hi = y_lo + depth, y_hi - depth
     shapes = list(shapes)
     positions = positions.copy()
     clipped, cut = [], 0.0
@@ -347,6 +404,14 @@ def smooth(shapes, positions, angles, faces, depth):
     return shapes, positions, (y_lo, y_hi), np.array(clipped, np.int64), cut
 
 
+def grain_phi(p) -> float:
+    """The grains' solid fraction the packing ``p`` targets (``phi_basis``: disc
+    counts the deposited discs, of which each polygon keeps the inscribed share)."""
+    if p.phi_basis == "disc":
+        return p.phi * inscribed_area_ratio(vertex_count(p))
+    return p.phi
+
+
 def pack_sample(spec, progress=None, clock=None) -> Packed:
     """Run the protocol for ``spec`` (an :class:`cdem.spec.ExperimentSpec`)."""
     import time
@@ -366,8 +431,9 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     phases, info = {}, {}
 
     # 1. deposit, in a box sized so the compression is about as wide as it is tall.
-    w_final = math.sqrt(area / (p.phi * p.aspect_ratio))
-    width = w_final * math.sqrt(max(p.phi / (DISC_DEPOSIT_PHI * ratio), 1.0))
+    phi = grain_phi(p)
+    w_final = math.sqrt(area / (phi * p.aspect_ratio))
+    width = w_final * math.sqrt(max(phi / (DISC_DEPOSIT_PHI * ratio), 1.0))
     t0 = clock()
     centres, top, steps = deposit(diam, width, spec, rng, progress)
     phases["deposit"] = {"wall_time_s": clock() - t0, "steps": steps}
@@ -384,6 +450,17 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
         angles = (np.full(n, 0.5 * math.pi) if p.orientation == "same"
                   else rng.uniform(0.0, 2.0 * math.pi / nv, n))
     density = n / area  # mean grain mass 1
+    start = np.array([0.0, 0.0, width, top])
+    phi_start = area / (width * top)
+    info["replaced_phi"] = float(phi_start)
+    if phi_start > phi - CORRECTION_AT[0]:
+        # Denser than the target already: open the box, and spread the grains with it
+        # (a uniform dilation about the bottom centre keeps convex grains apart); the
+        # mixing phases of the compression then randomise the spread deposit.
+        grow = math.sqrt(phi_start / (phi - 2.0 * CORRECTION_AT[0]))
+        start = np.array([0.5 * width * (1 - grow), 0.0, 0.5 * width * (1 + grow), top * grow])
+        centres = np.column_stack((0.5 * width + grow * (centres[:, 0] - 0.5 * width),
+                                   grow * centres[:, 1]))
     scene = _scene(spec, (0.0, 0.0), solver.alert_distance)
     scene.set_friction("grain", "grain", p.friction)
     scene.set_friction("grain", "wall", p.friction)
@@ -393,13 +470,6 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
         else:
             scene.add_polygon(shapes[k], centres[k], angle=angles[k], material="grain",
                               density=density)
-    start = np.array([0.0, 0.0, width, top])
-    phi_start = area / (width * top)
-    info["replaced_phi"] = float(phi_start)
-    if phi_start > p.phi - CORRECTION_AT[0]:
-        # Denser than the target already: open the box (a gas fills it while mixing).
-        grow = math.sqrt(phi_start / (p.phi - 2.0 * CORRECTION_AT[0]))
-        start = np.array([0.5 * width * (1 - grow), 0.0, 0.5 * width * (1 + grow), top * grow])
     walls = _Walls(scene, *start)
     phases["replace"] = {"wall_time_s": clock() - t0, "steps": 0}
 
@@ -414,6 +484,10 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     t0 = clock()
     faces = walls.faces()
     pos, ang = scene.positions[:n], scene.angles[:n]
+    lo, hi = grain_extent(shapes, pos, ang, faces)
+    if (faces[3] - hi) + (lo - faces[1]) > LOOSE_GAP:
+        pos, faces, info["loose_dilation"] = _fit_loose(shapes, pos, ang, faces, area,
+                                                        grain_phi(p), smooth_depth)
     contacts = scene.contacts()
     grain = (contacts.body_i < n) & (contacts.body_j < n)
     contacts = contacts[grain][["body_i", "body_j", "nx", "ny"]].to_numpy()
@@ -431,7 +505,8 @@ def _cut_per_width(scene, n, walls, depth):
     """Area the smoothing would cut, per unit width, if the sample were smoothed now."""
     faces = walls.faces()
     shapes = scene._shape[:n]
-    _, _, _, _, cut = smooth(shapes, scene.positions[:n], scene.angles[:n], faces, depth)
+    pos, ang = scene.positions[:n], scene.angles[:n]
+    _, _, _, _, cut = smooth(shapes, pos, ang, faces, depth)
     return cut / (faces[2] - faces[0])
 
 
@@ -439,12 +514,13 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
     """Drive the walls to the target box; returns statistics. Raises
     :class:`PackingError` on a stall."""
     p, solver = spec.packing, spec.solver
+    phi_target = grain_phi(p)
     dt = solver.dt
     # The box shrinks about its centre: each wall travels half its side's change.
     x_mid, y_mid = 0.5 * (start[0] + start[2]), 0.5 * (start[1] + start[3])
     cut_per_width = 0.0
-    target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth, x_mid,
-                         y_mid)
+    target = _target_box(area, phi_target, p.aspect_ratio, cut_per_width, p.smooth_depth,
+                         x_mid, y_mid)
     corrections = list(CORRECTION_AT)
     steps = mix_steps = since_mix = 0
     mix_speed = min(MIX_TRAVEL / (p.mix_steps * dt), 0.5 * solver.alert_distance / dt) \
@@ -514,7 +590,7 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
             n_jams += 1
             continue
         progress.update(steps, f"phi {phi_smoothed(cut_per_width):.4f}")
-        if corrections and phi_smoothed(cut_per_width) >= p.phi - corrections[0]:
+        if corrections and phi_smoothed(cut_per_width) >= phi_target - corrections[0]:
             corrections.pop(0)
             if not corrections and p.final_mix and final:
                 # The last shake, 0.002 before the target: the grains' final places
@@ -525,8 +601,8 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
                 steps += final
                 since_mix = 0
             cut_per_width = _cut_per_width(scene, n, walls, p.smooth_depth)
-            target = _target_box(area, p.phi, p.aspect_ratio, cut_per_width, p.smooth_depth,
-                                 x_mid, y_mid)
+            target = _target_box(area, phi_target, p.aspect_ratio, cut_per_width,
+                                 p.smooth_depth, x_mid, y_mid)
         if since_mix >= p.mix_every and p.mix_steps and left > m:
             walls.stop()
             _mix(scene, n, mix_speed, p.mix_steps, rng, spec)

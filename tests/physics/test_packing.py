@@ -96,3 +96,23 @@ def test_final_mixing_phase_runs_its_own_steps_and_keeps_phi(tmp_path):
     assert extra == 300
     # The final shake comes before the last smoothing estimate: phi on target as without.
     assert abs(mixed.attrs["phi"] - 0.75) <= 0.002
+
+
+def test_a_loose_sample_reaches_its_phi_and_touches_both_platens(tmp_path):
+    """phi 0.60 on the disc basis: grains at 0.60 x 0.757 = 0.454, a gas at rest
+    below the deposit's phi (0.6), which the walls do not press. The sample is fitted
+    to its own extent by a uniform dilation (no overlap can appear: the Minkowski
+    difference of two convex grains is convex and holds the origin), so phi is
+    reached to the bisection's precision, and every platen has a clipped grain on it.
+    H/W is the gas's own (the dilation is uniform): within 10 % of the target.
+    """
+    s = _pack(tmp_path, "loose", n_particles=200, phi=0.6, phi_basis="disc")
+    ratio = 5 * np.sin(2 * np.pi / 5) / (2 * np.pi)
+    assert abs(s.attrs["phi"] - 0.6 * ratio) <= 0.002
+    assert abs(s.attrs["aspect_ratio"] / 1.2 - 1.0) <= 0.1
+    assert s.statistics["loose_dilation"] >= 1.0
+    x0, y0, x1, y1 = s.box
+    tops = [s.world_vertices(k)[:, 1].max() for k in range(s.n_particles)]
+    bottoms = [s.world_vertices(k)[:, 1].min() for k in range(s.n_particles)]
+    assert max(tops) == pytest.approx(y1, abs=1e-9)
+    assert min(bottoms) == pytest.approx(y0, abs=1e-9)
