@@ -207,8 +207,9 @@ def _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts, wnormals, pa
                                           vstart[bj], vcount[bj], scale, alert,
                                           pair_ref[p], pts, gap, feat, normal)
         pair_ref[p] = ref
-        # Points lie on a reference face within the hysteresis of the best one.
-        return count, sep - REFERENCE_HYSTERESIS * scale
+        if count == 0:  # the next call, with no reference face, may lose the hysteresis
+            return 0, sep - REFERENCE_HYSTERESIS * scale
+        return count, sep  # the reference face's separation, kept or beaten next time
     if ki == KIND_POLYGON:
         count = polygon_disc(wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0],
                              pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)

@@ -222,10 +222,10 @@ class PackingSpec(BaseModel):
                        description="Gauss-Seidel tolerance while packing [-]")
     max_iter: int = Field(50, ge=1, description="Gauss-Seidel iterations per step while packing")
     final_mix: bool = Field(
-        False, description="a last mixing phase at the target box: grains left apart, not "
-        "pressed together by the walls (see docs/packing.md)")
+        True, description="a last mixing phase just before the target box: grains left "
+        "apart, not pressed together by the walls (see docs/packing.md)")
     final_mix_steps: int | None = Field(
-        None, ge=1, description="steps of the final mixing phase; null: mix_steps")
+        3000, ge=1, description="steps of the final mixing phase; null: mix_steps")
 
     @field_validator("size_range")
     @classmethod

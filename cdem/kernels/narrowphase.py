@@ -11,9 +11,8 @@ arrays and returns how many it wrote:
 
 For the caller's skip test: the disc functions leave in ``gap[0]`` the signed
 distance of the two bodies (or a lower bound of it) even when it exceeds the
-alert distance and no point is returned; ``polygon_polygon`` returns its
-largest separating-axis distance, which no contact point's gap undercuts by
-more than the reference-face hysteresis.
+alert distance and no point is returned; ``polygon_polygon`` returns a
+separation that bounds its points' gaps (see there).
 
 Polygons use the separating-axis test with a reference face and a clipped
 incident edge (the edge-to-edge manifold of Box2D-style engines); the reference
@@ -91,9 +90,13 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
     ``verts``/``normals`` hold world-frame vertices and outward edge normals;
     A occupies rows ``a0 .. a0 + na_count`` and B rows ``b0 .. b0 + nb_count``.
     ``prev_ref`` is the previous step's reference face code (side * FEATURE_BASE
-    + edge, or NO_REFERENCE). Returns (count, reference face code, largest
-    separating-axis distance found: every point's gap is at least that less the
-    hysteresis ``REFERENCE_HYSTERESIS * scale``).
+    + edge, or NO_REFERENCE). Returns (count, reference face code, separation):
+    with no point, the separating-axis distance that exceeded ``alert`` (a later
+    call with no reference face may pick a face that separates less by up to the
+    hysteresis ``REFERENCE_HYSTERESIS * scale``); with points, the separation of
+    the reference face, which no point's gap undercuts, and which a later call
+    given this reference face cannot undercut by more than the bodies' motion
+    (it keeps the face, or takes one that separates better by the hysteresis).
     """
     sep_a, edge_a = _max_separation(verts, normals, a0, na_count, b0, nb_count)
     if sep_a > alert:
@@ -111,6 +114,7 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
         side = 0
         ref_edge = edge_a
         best = sep_a
+    ref_sep = best
     if prev_ref != NO_REFERENCE:
         p_side = prev_ref // FEATURE_BASE
         p_edge = prev_ref % FEATURE_BASE
@@ -123,6 +127,7 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
         if p_sep >= best - hyst:
             side = p_side
             ref_edge = p_edge
+            ref_sep = p_sep
     if side == 0:
         r0 = a0
         r_count = na_count
@@ -229,7 +234,7 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
             gap[0] = dbest
             feat[0] = -(((ref_code * FEATURE_BASE) + best_m) + 1)
             count = 1
-    return count, ref_code, max(sep_a, sep_b)
+    return count, ref_code, ref_sep
 
 
 @njit(cache=True)

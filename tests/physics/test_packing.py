@@ -88,7 +88,7 @@ def test_same_seed_is_bit_identical_and_another_seed_differs(tmp_path):
 
 
 def test_final_mixing_phase_runs_its_own_steps_and_keeps_phi(tmp_path):
-    plain = _pack(tmp_path, "plain", n_particles=80, phi=0.75, seed=4)
+    plain = _pack(tmp_path, "plain", n_particles=80, phi=0.75, seed=4, final_mix=False)
     mixed = _pack(tmp_path, "mixed", n_particles=80, phi=0.75, seed=4, final_mix=True,
                   final_mix_steps=300)
     extra = int(mixed.statistics["compress_mix_steps"]) - int(
