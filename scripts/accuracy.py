@@ -39,10 +39,12 @@ REF_DT, REF_TOL = 0.0125, 1e-7
 # Every run stops at this strain (past the peak, about 0.0008 here): the comparison
 # covers the elastic part, the peak and the first softening.
 EPS_END = 0.004
+VARIANTS = (("watch off", ["solver.watch_distance=null"], "-nowatch"),
+            ("watch 1e-3", ["solver.watch_distance=1e-3"], "-watch1e-3"))
 
 
-def run(work, sample, base, dt, tol, velocity):
-    name = f"dt{dt:g}-tol{tol:g}"
+def run(work, sample, base, dt, tol, velocity, extra=(), tag=""):
+    name = f"dt{dt:g}-tol{tol:g}{tag}"
     out = work / name
     if not (out / "summary.json").exists() and not (out / "stress_strain.csv").exists():
         # Same physical loading at every dt: steps between records scale as 1 / dt.
@@ -54,7 +56,7 @@ def run(work, sample, base, dt, tol, velocity):
                                          f"compression.checkpoint_every={every * 1000}",
                                          f"compression.max_steps={int(8000 / dt)}",
                                          f"compression.eps_max={EPS_END}",
-                                         f"name={name}"])
+                                         f"name={name}", *extra])
         t0 = time.process_time()
         try:
             api.compress(spec, out=out, sample=sample, quiet=True)
@@ -102,6 +104,9 @@ def figure(rows, path):
                       label=f"{sweep} sweep")
             for r in sub:
                 ax.annotate(f"{r[sweep]:g}", (r["cpu_s"], max(r[metric], 1e-16)), fontsize=7)
+        for r in rows:
+            if r["sweep"] not in ("dt", "tol"):  # a solver variant at dt 0.1, tol 1e-4
+                ax.loglog([r["cpu_s"]], [max(r[metric], 1e-16)], "x", label=r["sweep"])
         ax.set_xlabel("CPU time of the run [s]")
         ax.set_ylabel(f"relative error of {metric}")
         ax.grid(True, which="both", alpha=0.3)
@@ -138,6 +143,17 @@ def main():
                          "steps": s["steps"], **errors(s, t, ref_s, ref_t),
                          "E": s["E_M"], "peak": s["peak_stress"]})
             print(rows[-1], flush=True)
+    # Solver variants at the benchmark's dt and tol: the watch list (solver.watch_distance,
+    # default 1e-4) off and wider; the default is the dt = 0.1 row above.
+    for label, extra, tag in VARIANTS:
+        s, t = run(work, sample, base, 0.1, 1e-4, args.velocity, extra, tag)
+        if t is None:
+            print(f"{label}: failed: {s['error']}", flush=True)
+            continue
+        rows.append({"sweep": label, "dt": 0.1, "tol": 1e-4, "cpu_s": s["cpu_s"],
+                     "steps": s["steps"], **errors(s, t, ref_s, ref_t), "E": s["E_M"],
+                     "peak": s["peak_stress"]})
+        print(rows[-1], flush=True)
     lines = [
         "# Speed against error (reduced benchmark)",
         "",
@@ -146,8 +162,7 @@ def main():
         f"{time.strftime('%Y-%m-%d %H:%M')}. {args.n} pentagons at phi = 0.84 (the "
         f"benchmark spec otherwise), platen at {args.velocity:g} (the paper: 2e-5). "
         f"Reference: dt = {REF_DT}, tol = {REF_TOL:g} ({ref_s['steps']} steps to strain "
-        f"{EPS_END}, about 2000 s of wall time; it ran past {EPS_END} and was stopped by "
-        f"hand, its table cut at {EPS_END}): E_M {ref_s['E_M']:.4g}, peak "
+        f"{EPS_END}, {ref_s['cpu_s']:.0f} CPU s): E_M {ref_s['E_M']:.4g}, peak "
         f"{ref_s['peak_stress']:.4g} at strain {ref_s['peak_strain']:.4g}. Every run stops "
         f"at strain {EPS_END}.",
         "",
