@@ -198,14 +198,13 @@ def gather_body_forces(adj_start, adj, fout, force):
         for m in range(adj_start[b], adj_start[b + 1]):
             code = adj[m]
             k = code >> 1
-            if code & 1:
-                fx += fout[k, FX]
-                fy += fout[k, FY]
-                tq += fout[k, TQJ]
-            else:
-                fx -= fout[k, FX]
-                fy -= fout[k, FY]
-                tq += fout[k, TQI]
+            side = code & 1
+            # -1 on i, +1 on j: exact (fx + (-f) is fx - f), and no branch to mispredict
+            # (the side is random along adj).
+            sign = 2.0 * side - 1.0
+            fx += sign * fout[k, FX]
+            fy += sign * fout[k, FY]
+            tq += fout[k, TQI + side]
         force[b, 0] = fx
         force[b, 1] = fy
         force[b, 2] = tq
