@@ -40,8 +40,10 @@ COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mism
            "kinetic_energy", "solver_iterations", "solver_residual", "lateral_strain")
 # A grain faster than this [d / t0] means the run has blown up (V_c is ~1e-5).
 RUNAWAY_SPEED = 1.0
-# A grain farther than this [d] outside the initial sample box is lost.
-LOST_DISTANCE = 5.0
+# A grain farther outside the initial sample box than this many times the box's larger
+# side is lost (a blow-up's debris; a fragment that spalls off after the peak drifts at
+# ~1e-3 d/t0 and stays near: 5 d, the first limit, stopped the benchmark at the peak).
+LOST_FACTOR = 1.0
 CHECKPOINT = "checkpoint.pkl"
 
 
@@ -122,8 +124,9 @@ class Compression:
                                    f"{s.kinetic_energy():.3g})")
         pos = s.positions[:self.n]
         x0, y0, x1, y1 = self.box0
-        out = ((pos[:, 0] < x0 - LOST_DISTANCE) | (pos[:, 0] > x1 + LOST_DISTANCE)
-               | (pos[:, 1] < y0 - LOST_DISTANCE) | (pos[:, 1] > y1 + LOST_DISTANCE))
+        far = LOST_FACTOR * max(x1 - x0, y1 - y0)
+        out = ((pos[:, 0] < x0 - far) | (pos[:, 0] > x1 + far)
+               | (pos[:, 1] < y0 - far) | (pos[:, 1] > y1 + far))
         if out.any():
             k = int(np.flatnonzero(out)[0])
             raise InstabilityError(f"instability {where}: grain {k} lost at "
