@@ -127,6 +127,37 @@ def start_contacts(d: Path) -> str:
     return f"{100 * float(np.median(shares)):.1f} %" if shares else "-"
 
 
+def reading(runs: Path) -> list[str]:
+    """The pattern behind the verdicts: the dense end against the rest (500 grains)."""
+    phi_dir, fric_dir = runs / "reduced" / "phi", runs / "reduced" / "friction"
+    if not (phi_dir / "results.csv").exists() or not (fric_dir / "results.csv").exists():
+        return []
+    phi = ok_rows(phi_dir).groupby("packing.phi")[["E_M", "nu_M"]].mean()
+    fric = ok_rows(fric_dir)
+    loose = phi[phi.index < 0.835]
+    dense = phi[phi.index >= 0.835]
+    f_loose = fric[fric["packing.phi"] < 0.835]
+    e_by_mu = f_loose.groupby(["packing.phi", "contact.mu_pp"]).E_M.mean().unstack()
+    mu_effect = float((e_by_mu.max(axis=1) / e_by_mu.min(axis=1) - 1.0).max())
+    return [
+        "",
+        "## Reading",
+        "",
+        f"- Up to phi = {loose.index.max():g} (500 grains) the samples behave as the paper's:"
+        f" E_M {loose.E_M.min():.2f}-{loose.E_M.max():.2f} (+"
+        f"{100 * (loose.E_M.iloc[-1] / loose.E_M.iloc[0] - 1):.0f} % from "
+        f"{loose.index.min():g}), nu_M {loose.nu_M.min():.2f}-{loose.nu_M.max():.2f} (the"
+        f" paper: 0.145-0.2), friction changes E_M by at most {100 * mu_effect:.1f} % (the "
+        "paper: < 4 %).",
+        f"- At phi = 0.84 E_M jumps to {dense.E_M.mean():.2f} and nu_M to "
+        f"{dense.nu_M.mean():.2f}: frictionless pentagons jam at about 0.85-0.86 under this "
+        "protocol, and near-touching pairs close during the loading; the stress-strain "
+        "curve then stiffens, so E_M (fitted between 10 % and 50 % of the peak) grows with "
+        "the bond strength and with friction. The paper's 0.84 sample behaves as ours do "
+        "below 0.84; the disc reading of phi (below) is one way to get there.",
+    ]
+
+
 def main():
     import sys
 
@@ -170,6 +201,7 @@ def main():
                             study if sub == "reduced" else f"{study}-{sub}")
                  for sub, _ in SETS.values()]
         lines.append(f"| {study} | {s['claim']} | " + " | ".join(cells) + " |")
+    lines += reading(args.runs)
     lines += [
         "",
         "## The disc reading of phi",
