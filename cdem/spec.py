@@ -159,6 +159,11 @@ class CohesionSpec(BaseModel):
         "objective",
         description="relative displacement: co-rotational (objective) or the paper's",
     )
+    damping_treatment: Literal["auto", "explicit", "implicit"] = Field(
+        "auto",
+        description="dashpots: explicit, implicit in each body's own coefficient, or auto "
+        "(explicit within its predicted stable step, else implicit; docs/engine.md)",
+    )
     n_pts: int = Field(2, ge=1, description="cohesive interactions per pair")
     max_bond_length_factor: float = Field(
         2.5,

@@ -40,7 +40,8 @@ REF_DT, REF_TOL = 0.0125, 1e-7
 # covers the elastic part, the peak and the first softening.
 EPS_END = 0.004
 VARIANTS = (("watch off", ["solver.watch_distance=null"], "-nowatch"),
-            ("watch 1e-3", ["solver.watch_distance=1e-3"], "-watch1e-3"))
+            ("watch 1e-3", ["solver.watch_distance=1e-3"], "-watch1e-3"),
+            ("explicit damping", ["cohesion.damping_treatment=explicit"], "-explicit"))
 
 
 def run(work, sample, base, dt, tol, velocity, extra=(), tag=""):
@@ -143,12 +144,14 @@ def main():
                          "steps": s["steps"], **errors(s, t, ref_s, ref_t),
                          "E": s["E_M"], "peak": s["peak_stress"]})
             print(rows[-1], flush=True)
+    failures = []
     # Solver variants at the benchmark's dt and tol: the watch list (solver.watch_distance,
     # default 1e-4) off and wider; the default is the dt = 0.1 row above.
     for label, extra, tag in VARIANTS:
         s, t = run(work, sample, base, 0.1, 1e-4, args.velocity, extra, tag)
         if t is None:
             print(f"{label}: failed: {s['error']}", flush=True)
+            failures.append(f"- {label} (dt 0.1, tol 1e-4): {s['error'].split(';')[0]}")
             continue
         rows.append({"sweep": label, "dt": 0.1, "tol": 1e-4, "cpu_s": s["cpu_s"],
                      "steps": s["steps"], **errors(s, t, ref_s, ref_t), "E": s["E_M"],
@@ -176,6 +179,8 @@ def main():
         lines.append(f"| {r['sweep']} | {r['dt']:g} | {r['tol']:g} | {r['steps']} | "
                      f"{r['cpu_s']:.0f} | {r['E']:.4g} | {r['E_M']:.2e} | {r['peak_stress']:.2e} | "
                      f"{r['peak_strain']:.2e} | {r['curve_L2']:.2e} |")
+    if failures:
+        lines += ["", "Variants that did not run to the end:", "", *failures]
     dt_rows = [r for r in rows if r["sweep"] == "dt"]
     lines += ["", "Observed orders in dt (consecutive pairs, large to small dt):", ""]
     for metric in ("E_M", "peak_stress", "curve_L2"):

@@ -162,6 +162,7 @@ def scene_from_sample(sample, spec, **scene_options):
                   recovery_rate=s.recovery_rate, seed=s.seed, steps_per_chunk=s.steps_per_chunk,
                   watch_distance=s.watch_distance,
                   bond_displacement=(spec.cohesion.displacement if spec.cohesion else "objective"),
+                  bond_damping=(spec.cohesion.damping_treatment if spec.cohesion else "auto"),
                   **scene_options)
     scene.set_friction("grain", "grain", c.mu_pp)
     scene.set_friction("grain", "wall", c.mu_pw)
