@@ -153,6 +153,13 @@ def main():
             print(f"{label}: failed: {s['error']}", flush=True)
             failures.append(f"- {label} (dt 0.1, tol 1e-4): {s['error'].split(';')[0]}")
             continue
+        if s["E_M"] is None:  # ran, but nothing to fit: the bonds broke at once (blow-up)
+            failures.append(
+                f"- {label} (dt 0.1, tol 1e-4): no elastic part; "
+                f"{100 * s['final_broken_fraction']:.0f} % of the interactions broke by step "
+                f"{s['steps']} (peak at step {s['peak_step']}): the step is beyond this "
+                "treatment's stable limit (the run's warning names it)")
+            continue
         rows.append({"sweep": label, "dt": 0.1, "tol": 1e-4, "cpu_s": s["cpu_s"],
                      "steps": s["steps"], **errors(s, t, ref_s, ref_t), "E": s["E_M"],
                      "peak": s["peak_stress"]})
