@@ -185,7 +185,7 @@ def advance_odometers(pos_m, ang_m, odometer, prev_m):
         prev_m[b, 2] = ang_m[b]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts, wnormals, pair_ref, alert,
             pts, gap, feat, normal):
     """Narrow phase of pair ``p`` at q_m: (points within ``alert``, lower bound).
@@ -224,7 +224,7 @@ def _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts, wnormals, pa
     return count, gap[0]  # the signed distance (one point, or none beyond alert)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _append_rows(p, bi, bj, count, pts, gap, feat, normal, mu, e, vel, pos_m, pair_npts,
                  pair_feat, pair_r, cf, cb, c_pair, c_slot, c_feat, theta, h, rec_rate,
                  rec_speed, nc):
@@ -377,8 +377,41 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
                     pair_npts[p] = 0
                 continue  # apart: no point within the limit, pair_npts 0 from its test
         tests += 1
-        count, low = _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts,
-                             wnormals, pair_ref, alert, pts, gap, feat, normal)
+        # The narrow phase and the rows are written out here, as in _narrow and
+        # _append_rows (which settle_watch calls): called in this loop, even inlined,
+        # they made detection 2x slower (9.1 against 5.1 ms at N = 5000, settled box).
+        dx = pos_m[bj, 0] - pos_m[bi, 0]
+        dy = pos_m[bj, 1] - pos_m[bi, 1]
+        reach = radius[bi] + radius[bj] + alert
+        count = 0
+        if dx * dx + dy * dy > reach * reach:
+            pair_ref[p] = NO_REFERENCE
+            low = np.sqrt(dx * dx + dy * dy) - radius[bi] - radius[bj]
+        else:
+            ki = kind[bi]
+            kj = kind[bj]
+            if ki == KIND_POLYGON and kj == KIND_POLYGON:
+                scale = min(radius[bi], radius[bj])
+                count, ref, low = polygon_polygon(wverts, wnormals, vstart[bi], vcount[bi],
+                                                  vstart[bj], vcount[bj], scale, alert,
+                                                  pair_ref[p], pts, gap, feat, normal)
+                pair_ref[p] = ref
+                if count == 0:  # a call with no reference face may lose the hysteresis
+                    low -= REFERENCE_HYSTERESIS * scale
+            elif ki == KIND_POLYGON:
+                count = polygon_disc(wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0],
+                                     pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
+                low = gap[0]
+            elif kj == KIND_POLYGON:
+                count = polygon_disc(wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0],
+                                     pos_m[bi, 1], radius[bi], alert, pts, gap, feat, normal)
+                normal[0] = -normal[0]
+                normal[1] = -normal[1]
+                low = gap[0]
+            else:
+                count = disc_disc(pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0],
+                                  pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
+                low = gap[0]
         if narrow_skip:
             pair_skip[p, 0] = low
             pair_skip[p, 1] = odometer[bi, 0] + odometer[bj, 0]
@@ -391,10 +424,68 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
                 nw += 1
                 pair_npts[p] = 0
                 continue
-        nc = _append_rows(p, bi, bj, count, pts, gap, feat, normal,
-                          mu_table[material[bi], material[bj]], e, vel, pos_m, pair_npts,
-                          pair_feat, pair_r, cf, cb, c_pair, c_slot, c_feat, theta, h,
-                          rec_rate, rec_speed, nc)
+        mu = mu_table[material[bi], material[bj]]
+        nx = normal[0]
+        ny = normal[1]
+        kept = 0
+        for s in range(count):
+            g = gap[s]
+            if g > 0.0 and e > 0.0:
+                continue  # an elastic impact is resolved once the surfaces meet
+            rix = pts[s, 0] - pos_m[bi, 0]
+            riy = pts[s, 1] - pos_m[bi, 1]
+            rjx = pts[s, 0] - pos_m[bj, 0]
+            rjy = pts[s, 1] - pos_m[bj, 1]
+            row = nc
+            cf[row, NX] = nx
+            cf[row, NY] = ny
+            cf[row, RIN] = rix * ny - riy * nx
+            cf[row, RIT] = rix * nx + riy * ny  # r x t with t = (-n_y, n_x)
+            cf[row, RJN] = rjx * ny - rjy * nx
+            cf[row, RJT] = rjx * nx + rjy * ny
+            cf[row, MU] = mu
+            cf[row, GAP] = g
+            cf[row, PX] = pts[s, 0]
+            cf[row, PY] = pts[s, 1]
+            # Warm start from the same feature in the previous step.
+            rn0 = 0.0
+            rt0 = 0.0
+            for q in range(pair_npts[p]):
+                if pair_feat[p, q] == feat[s]:
+                    rn0 = pair_r[p, q, 0]
+                    rt0 = pair_r[p, q, 1]
+            if g > 0.0:
+                target = -g / (theta * h)  # active only if it would close in the step
+            else:
+                target = 0.0
+                if e > 0.0:
+                    dvx = vel[bj, 0] - vel[bi, 0]
+                    dvy = vel[bj, 1] - vel[bi, 1]
+                    un_minus = (nx * dvx + ny * dvy + vel[bj, 2] * cf[row, RJN]
+                                - vel[bi, 2] * cf[row, RIN])
+                    # Newton's law u_n+ >= -e u_n-. A contact that carried an impulse
+                    # in the previous step is a lasting one: only an approach rebounds
+                    # (else a body at rest on an overlap chatters). A newly active
+                    # contact takes u_n- whatever its sign, so that a separating
+                    # contact closed by a neighbour's impact gains no energy.
+                    if rn0 > 0.0:
+                        target = -e * min(un_minus, 0.0)
+                    else:
+                        target = -e * un_minus
+                if rec_speed > 0.0:
+                    rec = min(rec_rate * (-g) / (theta * h), rec_speed)
+                    target = max(target, rec)
+            cf[row, TARGET] = target
+            cf[row, RN] = rn0
+            cf[row, RT] = rt0 if mu > 0.0 else 0.0
+            cb[row, 0] = bi
+            cb[row, 1] = bj
+            c_pair[row] = p
+            c_slot[row] = kept
+            c_feat[row] = feat[s]
+            kept += 1
+            nc += 1
+        pair_npts[p] = 0  # refilled with this step's impulses after the solve
     block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
     istate[S_NCONTACTS] = nc
     istate[S_NWATCH] = nw

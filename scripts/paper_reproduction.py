@@ -30,6 +30,7 @@ from cdem import __version__
 from cdem.plot import sweep_figure
 
 ROOT = Path(__file__).resolve().parent.parent
+SECTIONS = ("packing", "cohesion", "contact", "solver", "compression")
 
 STUDIES = {
     "phi": {"x": "packing.phi", "y": "E_M", "hue": None,
@@ -47,8 +48,12 @@ STUDIES = {
 
 
 def ok_rows(sweep_dir: Path) -> pd.DataFrame:
+    """The finished runs; a grid point run again (a retry, or a newer cdem whose
+    resolved spec hashes differently) counts once, with its latest row."""
     df = pd.read_csv(sweep_dir / "results.csv")
-    return df[df.status == "ok"]
+    df = df[df.status == "ok"]
+    keys = [c for c in df.columns if "." in c and c.split(".")[0] in SECTIONS] + ["seed"]
+    return df.drop_duplicates(subset=keys, keep="last")
 
 
 def trend(df, x, y):
