@@ -70,8 +70,9 @@ def verdict(study, df):
     if study == "friction":
         parts = []
         for phi, sub in df.groupby("packing.phi"):
-            _, change, _ = trend(sub, "contact.mu_pp", "E_M")
-            parts.append(f"phi {phi:g}: E_M {100 * change:+.0f} % from mu 0 to 0.7")
+            g, change, _ = trend(sub, "contact.mu_pp", "E_M")
+            parts.append(f"phi {phi:g}: E_M {100 * change:+.0f} % from mu {g.index[0]:g} to "
+                         f"{g.index[-1]:g}")
         nu = df.nu_M.astype(float)
         small = all(abs(float(p.split()[3])) < 10 for p in parts)
         ok = small and nu.between(0.1, 0.3).all()
