@@ -185,7 +185,7 @@ def advance_odometers(pos_m, ang_m, odometer, prev_m):
         prev_m[b, 2] = ang_m[b]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts, wnormals, pair_ref, alert,
             pts, gap, feat, normal):
     """Narrow phase of pair ``p`` at q_m: (points within ``alert``, lower bound).
@@ -224,7 +224,7 @@ def _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts, wnormals, pa
     return count, gap[0]  # the signed distance (one point, or none beyond alert)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _append_rows(p, bi, bj, count, pts, gap, feat, normal, mu, e, vel, pos_m, pair_npts,
                  pair_feat, pair_r, cf, cb, c_pair, c_slot, c_feat, theta, h, rec_rate,
                  rec_speed, nc):
