@@ -157,12 +157,16 @@ class Scene:
     points farther apart than it get no rows unless the solved velocities show
     they could close within the step (checked every step, then solved with
     them): the same contact problem, with far fewer rows in a slow scene.
+    ``relaxation`` in (0, 2) scales each Gauss-Seidel local update (1: plain
+    Gauss-Seidel; below 1 under-, above 1 over-relaxation, projected back on
+    the friction cone): the same solution, reached in a different number of
+    sweeps.
     """
 
     def __init__(self, dt=1e-3, gravity=(0.0, 0.0), theta=0.5, tol=1e-6, max_iter=10_000, *,
                  alert_distance=None, skin=None, recovery_speed=0.0, recovery_rate=0.2,
                  seed=0, steps_per_chunk=1000, bond_displacement="objective",
-                 bond_damping="auto", narrow_skip=True, watch_distance=None):
+                 bond_damping="auto", narrow_skip=True, watch_distance=None, relaxation=1.0):
         self.dt = _positive("dt", dt)
         self.gravity = _finite_vector("gravity", gravity, 2)
         theta = _finite_scalar("theta", theta)
@@ -198,6 +202,10 @@ class Scene:
         self.narrow_skip = bool(narrow_skip)
         self.watch_distance = (None if watch_distance is None
                                else self._nonnegative("watch_distance", watch_distance))
+        relaxation = _finite_scalar("relaxation", relaxation)
+        if not 0.0 < relaxation < 2.0:
+            raise ValueError(f"relaxation: must be in (0, 2) (got {relaxation!r})")
+        self.relaxation = relaxation
         self.bond_damping_used = None  # "explicit" or "implicit" once compiled with bonds
         self.time = 0.0
         self.n_steps = 0
@@ -498,6 +506,7 @@ class Scene:
         fparams[solver.P_REC_RATE] = self.recovery_rate
         fparams[solver.P_REC_SPEED] = self.recovery_speed
         fparams[solver.P_WATCH] = self.watch_distance or 0.0
+        fparams[solver.P_RELAX] = self.relaxation
         mu, e = self._tables()
         self._arrays = {
             "bodies": bodies, "shapes": shapes, "pairs": empty_pairs(cap, n),

@@ -63,8 +63,9 @@ from cdem.kernels.narrowphase import (
 )
 
 # Indices into the float parameter array.
-P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED, P_WATCH = range(8)
-N_FLOAT_PARAMS = 8
+(P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED, P_WATCH,
+ P_RELAX) = range(9)
+N_FLOAT_PARAMS = 9
 # Indices into the integer parameter array.
 I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP = range(4)
 N_INT_PARAMS = 4
@@ -554,7 +555,7 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
         delassus(cf, cb, nc, invm_eff, nc0)  # the new rows start with no impulse
         block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
         iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm_eff, fparams[P_TOL],
-                                     iparams[I_MAX_ITER])
+                                     iparams[I_MAX_ITER], fparams[P_RELAX])
         stats_row[0] += iters
         stats_row[1] = change
         stats_row[2] = coulomb_residual(cf, cb, nc, vel)
@@ -617,7 +618,7 @@ def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
     delassus(cf, cb, nc, invm)
     warm_start(cf, cb, nc, vel, invm)
     iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams[P_TOL],
-                                 iparams[I_MAX_ITER])
+                                 iparams[I_MAX_ITER], fparams[P_RELAX])
     stats_row[0] = iters
     stats_row[1] = change
     stats_row[2] = coulomb_residual(cf, cb, nc, vel)

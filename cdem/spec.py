@@ -98,6 +98,16 @@ class SolverSpec(BaseModel):
             "checked every step [d]; null = every point within alert_distance is solved"
         ),
     )
+    relaxation: float = Field(
+        1.0,
+        gt=0,
+        lt=2,
+        allow_inf_nan=False,
+        description=(
+            "relaxation of each Gauss-Seidel local update: 1 = plain Gauss-Seidel, "
+            "< 1 under-, > 1 over-relaxation (projected on the friction cone) [-]"
+        ),
+    )
 
 
 class ContactSpec(BaseModel):

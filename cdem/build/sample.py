@@ -160,7 +160,7 @@ def scene_from_sample(sample, spec, **scene_options):
     scene = Scene(dt=s.dt, theta=s.theta, tol=s.tol, max_iter=s.max_iter,
                   alert_distance=s.alert_distance, recovery_speed=s.recovery_speed,
                   recovery_rate=s.recovery_rate, seed=s.seed, steps_per_chunk=s.steps_per_chunk,
-                  watch_distance=s.watch_distance,
+                  watch_distance=s.watch_distance, relaxation=s.relaxation,
                   bond_displacement=(spec.cohesion.displacement if spec.cohesion else "objective"),
                   bond_damping=(spec.cohesion.damping_treatment if spec.cohesion else "auto"),
                   **scene_options)

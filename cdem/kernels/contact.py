@@ -163,9 +163,32 @@ def warm_start(cf, cb, nc, vel, invm):
                            cf[k, RIT], cf[k, RJN], cf[k, RJT], cf[k, RN], cf[k, RT])
 
 
+@njit(cache=True, inline="always")
+def _relax(rn0, rt0, rn, rt, omega, mu):
+    """``r0 + omega (r - r0)`` projected on the cone ``|r_t| <= mu r_n``, ``r_n >= 0``
+    (the tangential part clipped at fixed ``r_n``: the local law's own sliding
+    projection)."""
+    rn = rn0 + omega * (rn - rn0)
+    rt = rt0 + omega * (rt - rt0)
+    if rn <= 0.0:
+        return 0.0, 0.0
+    lim = mu * rn
+    if rt > lim:
+        rt = lim
+    elif rt < -lim:
+        rt = -lim
+    return rn, rt
+
+
 @njit(cache=True, fastmath={"contract"})
-def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter):
+def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter, omega=1.0):
     """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
+
+    ``omega`` relaxes each local solve (1: plain Gauss-Seidel): the new impulse
+    is ``r0 + omega (r_local - r0)`` projected back on the friction cone (a
+    convex combination of two admissible impulses needs no projection when
+    ``omega <= 1``; over-relaxation can leave the cone). The converged point is
+    the same: at a fixed point ``r_local = r0`` whatever ``omega``.
 
     Rows are visited in blocks of ``GS_BLOCK``, block ``block_order[b]`` at
     position ``b``. Convergence (LMGC90's quadratic norm):
@@ -195,6 +218,8 @@ def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter):
                 rt0 = cf[k, RT]
                 un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
                 rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
+                if omega != 1.0:
+                    rn, rt = _relax(rn0, rt0, rn, rt, omega, cf[k, MU])
                 drn = rn - rn0
                 drt = rt - rt0
                 _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
