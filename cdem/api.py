@@ -130,6 +130,7 @@ def compress(
         raise SpecError(["packing: needed to pack a sample first, or give --sample (got none)"])
     progress = Progress(quiet)
     t_start = time.perf_counter()
+    cpu_start = time.process_time()
     if source is None:
         source = read_sample(pack(spec, out=out, quiet=quiet))
     elif sample is not None and not resume:
@@ -144,7 +145,8 @@ def compress(
         raise RunError(f"{err}; rows and snapshots so far are in {str(out)!r}") from None
     finally:
         _finish_files(out)
-    summary = _summary(out, spec, source, run, result, time.perf_counter() - t_start, h)
+    summary = _summary(out, spec, source, run, result, time.perf_counter() - t_start, h,
+                       time.process_time() - cpu_start)
     progress.message(f"run: {out}: {summary['steps']} steps ({summary['stop_reason']}), "
                      f"E_M {summary['E_M']:.4g} (R^2 {summary['E_M_r2']:.4f}), nu_M "
                      f"{summary['nu_M']:.3f}, peak {summary['peak_stress']:.4g} at strain "
@@ -197,8 +199,13 @@ def packing_key(spec: ExperimentSpec) -> dict:
     d = spec.model_dump(mode="json")
     cohesion = d.get("cohesion")
     solver = {k: d["solver"][k] for k in PACKING_SOLVER_KEYS}
+    packing = d.get("packing")
+    if packing is not None:  # the step the packing runs with, wherever it is given
+        packing = dict(packing)
+        dt = packing.pop("dt", None)
+        solver["dt"] = solver["dt"] if dt is None else dt
     # The deposit's friction is packing.deposit_mu_pp/pw: contact is the experiment's own.
-    return {"packing": d.get("packing"), "seed": d["seed"], "solver": solver,
+    return {"packing": packing, "seed": d["seed"], "solver": solver,
             "network": None if cohesion is None else {k: cohesion.get(k) for k in NETWORK_KEYS}}
 
 
@@ -210,7 +217,7 @@ def _finish_files(out: Path) -> None:
         write_xdmf(out / "run.h5", out / "run.xdmf")
 
 
-def _summary(out, spec, sample, run, result, wall_time, h) -> dict:
+def _summary(out, spec, sample, run, result, wall_time, h, cpu_time) -> dict:
     import json
     import math
 
@@ -226,6 +233,10 @@ def _summary(out, spec, sample, run, result, wall_time, h) -> dict:
         "n_particles": int(a["n_particles"]), "n_pairs": int(a["n_pairs"]),
         "n_interactions": int(run.n_inter), "steps": result["steps"],
         "stop_reason": result["stop_reason"], "wall_time_s": wall_time,
+        # CPU seconds of this process (the run's threads): on a shared machine the
+        # cost measure that other processes do not inflate. A resumed run counts
+        # only its last session in both.
+        "cpu_time_s": cpu_time,
         "run_wall_time_s": run.wall_time, "timing_s": run.timing,
         "steps_per_second": (result["steps"] / run.timing["steps"]
                              if run.timing["steps"] > 0 else math.nan),

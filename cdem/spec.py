@@ -236,6 +236,15 @@ class PackingSpec(BaseModel):
     tol: float = Field(1e-3, gt=0, allow_inf_nan=False,
                        description="Gauss-Seidel tolerance while packing [-]")
     max_iter: int = Field(50, ge=1, description="Gauss-Seidel iterations per step while packing")
+    dt: float | None = Field(
+        None,
+        gt=0,
+        allow_inf_nan=False,
+        description=(
+            "time step while packing [t0]; null = solver.dt (set it so that a sweep over "
+            "solver.dt compresses one sample)"
+        ),
+    )
     final_mix: bool = Field(
         True, description="a last mixing phase just before the target box: grains left "
         "apart, not pressed together by the walls (see docs/packing.md)")

@@ -420,6 +420,9 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
 
     clock = clock or time.perf_counter
     progress = progress or Progress(quiet=True)
+    if spec.packing.dt is not None:  # the packing's own step (spec.solver.dt otherwise)
+        spec = spec.model_copy(
+            update={"solver": spec.solver.model_copy(update={"dt": spec.packing.dt})})
     p, solver = spec.packing, spec.solver
     rng = np.random.default_rng(spec.seed)
     n = p.n_particles

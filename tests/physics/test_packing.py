@@ -87,6 +87,24 @@ def test_same_seed_is_bit_identical_and_another_seed_differs(tmp_path):
     assert not np.array_equal(a.position, c.position)
 
 
+def test_packing_dt_decouples_the_sample_from_solver_dt(tmp_path):
+    """``packing.dt`` set: the sample no longer depends on ``solver.dt`` (one sample for
+    a dt sweep), and equals the one packed with ``solver.dt`` at that value; its packing
+    key says so (api.packing_key)."""
+    def spec(solver_dt, packing_dt):
+        packing = {"n_particles": 80, "phi": 0.75, "dt": packing_dt}
+        return load_spec(None, data={"name": "dt", "seed": 5, "packing": packing,
+                                     "cohesion": {"z": 6.0}, "solver": {"dt": solver_dt}})
+
+    a = read_sample(api.pack(spec(0.05, 0.1), out=tmp_path / "a", quiet=True))
+    b = read_sample(api.pack(spec(0.1, None), out=tmp_path / "b", quiet=True))
+    for field in ("position", "angle", "vertices", "pairs"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    assert api.packing_key(spec(0.05, 0.1)) == api.packing_key(spec(0.1, None))
+    assert api.packing_key(spec(0.05, 0.1)) == api.packing_key(spec(0.4, 0.1))
+    assert api.packing_key(spec(0.05, None)) != api.packing_key(spec(0.1, None))
+
+
 def test_final_mixing_phase_runs_its_own_steps_and_keeps_phi(tmp_path):
     plain = _pack(tmp_path, "plain", n_particles=80, phi=0.75, seed=4, final_mix=False)
     mixed = _pack(tmp_path, "mixed", n_particles=80, phi=0.75, seed=4, final_mix=True,

@@ -38,6 +38,13 @@ SWEEPS = sorted((Path(__file__).resolve().parents[2] / "configs").rglob("*.yml")
 def test_sweep_file_is_valid_and_plans_its_runs(path):
     from cdem.sweep import load_sweep
 
+    import math
+
+    import yaml
+
     plan = load_sweep(path)  # every grid point checked by the spec models
-    assert len(plan.runs) >= 2
+    raw = yaml.safe_load(path.read_text())
+    # The cartesian grid times the replicates (a reference sweep has a single point).
+    expected = math.prod(len(v) for v in raw["grid"].values()) * raw.get("replicates", 1)
+    assert len(plan.runs) == expected >= 1
     assert len({r.run_id for r in plan.runs}) == len(plan.runs)
