@@ -424,6 +424,11 @@ class Scene:
             return  # the lists hold the truth (not compiled, or bonds added since)
         bonds = self._arrays["bonds"]
         bb, bf, b_state, b_event = bonds[:4]
+        if getattr(self, "_bonds_evaluated", False):
+            # The kernel keeps the last evaluation's input (bpk), not the interactions'
+            # state: recompute it, the same numbers as in that step.
+            coh.interaction_state(bonds[9], bb, bf, b_state, bonds[10],
+                                  int(self._arrays["iparams"][solver.I_BOND_MODE]), 1.0)
         self._bond_ij, self._bond_rows = bb.copy(), bf.copy()
         self._bond_state, self._bond_events = b_state.copy(), b_event.copy()
         self._bond_out = bonds[10].copy()
@@ -544,6 +549,7 @@ class Scene:
                                  implicit, self._bond_state, self._bond_events, self._bond_out)
         a["iparams"][solver.I_IMPLICIT_DAMPING] = int(implicit)
         a["istate"][solver.S_DAMP_DIRTY] = int(implicit)
+        self._bonds_evaluated = False  # bpk holds no evaluation yet
 
     def _critical_dt_arrays(self, damping):
         from cdem.stability import critical_dt
@@ -606,6 +612,8 @@ class Scene:
                                            a["ang_m"], stats[done:done + chunk])
             done += got
             self.n_steps += got
+            if got:
+                self._bonds_evaluated = True
             self.time = self.n_steps * self.dt
             if status == solver.STATUS_PAIR_OVERFLOW:
                 self._grow(int(a["istate"][solver.S_NEEDED]))

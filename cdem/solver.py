@@ -29,9 +29,9 @@ from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
 from cdem.kernels.cohesion import (
     cohesive_forces,
     drop_broken_damping,
-    gather_body_forces,
     own_damping,
     pack_bodies,
+    sum_parts,
 )
 from cdem.kernels.contact import (
     GAP,
@@ -52,6 +52,7 @@ from cdem.kernels.contact import (
     coulomb_residual,
     delassus,
     gauss_seidel,
+    gauss_seidel_relaxed,
     warm_start,
 )
 from cdem.kernels.narrowphase import (
@@ -554,8 +555,7 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
         istate[S_NCONTACTS] = nc
         delassus(cf, cb, nc, invm_eff, nc0)  # the new rows start with no impulse
         block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
-        iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm_eff, fparams[P_TOL],
-                                     iparams[I_MAX_ITER], fparams[P_RELAX])
+        iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm_eff, fparams, iparams)
         stats_row[0] += iters
         stats_row[1] = change
         stats_row[2] = coulomb_residual(cf, cb, nc, vel)
@@ -571,13 +571,13 @@ def cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
     bonds returns at once. Returns the
     number of interactions broken in this step.
     """
-    bb, bf, b_state, b_event, adj_start, adj, fcoh, damp, invm_eff, bpk, bout, fout = bonds
+    bb, bf, b_state, b_event, adj_start, adj, fcoh, damp, invm_eff, bpk, bout, acc = bonds
     if bb.shape[0] == 0:
         return 0
     pack_bodies(pos_m, ang_m, vel, bpk)
-    broke = cohesive_forces(bpk, bb, bf, b_state, bout, fout, iparams[I_BOND_MODE], 1.0,
+    broke = cohesive_forces(bpk, bb, bf, b_state, bout, acc, iparams[I_BOND_MODE], 1.0,
                             istate[S_STEP], b_event)
-    gather_body_forces(adj_start, adj, fout, fcoh)
+    sum_parts(acc, fcoh)
     if iparams[I_IMPLICIT_DAMPING] == 1:
         h = fparams[P_DT]
         if istate[S_DAMP_DIRTY] == 1:
@@ -591,6 +591,17 @@ def cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
                                 invm_eff, h)
     istate[S_BROKEN] += broke
     return broke
+
+
+@njit(cache=True)
+def _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams):
+    """Plain Gauss-Seidel, or the relaxed kernel when ``solver.relaxation`` is not 1."""
+    omega = fparams[P_RELAX]
+    if omega == 1.0:
+        return gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams[P_TOL],
+                            iparams[I_MAX_ITER], 1.0)
+    return gauss_seidel_relaxed(cf, cb, nc, c_order, vel, invm, fparams[P_TOL],
+                                iparams[I_MAX_ITER], omega)
 
 
 @njit(cache=True)
@@ -617,8 +628,7 @@ def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
     free_velocity(vel, invm, fext, fcoh, fparams[P_DT])
     delassus(cf, cb, nc, invm)
     warm_start(cf, cb, nc, vel, invm)
-    iters, change = gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams[P_TOL],
-                                 iparams[I_MAX_ITER], fparams[P_RELAX])
+    iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams)
     stats_row[0] = iters
     stats_row[1] = change
     stats_row[2] = coulomb_residual(cf, cb, nc, vel)

@@ -24,8 +24,9 @@ Cohesive interactions (``nb``): ``bb[nb, 2]`` bodies, ``bf[nb, :]`` rows of
 gathered cohesive force and torque, ``damp[n, 3]`` each body's own dashpot
 coefficient, ``invm_eff[n, 3]`` the step's effective inverse mass (the same
 array as ``invm`` unless damping is implicit), ``bpk[n, 8]`` the bodies packed
-for the cohesion pass, ``bout[nb, :]`` and ``fout[nb, 4]`` the interactions'
-last state and forces (:mod:`cdem.kernels.cohesion`).
+for the cohesion pass (kept: the last evaluation's input), ``bout[nb, :]`` the
+interactions' last state (filled on demand) and ``acc[COHESION_PARTS, n, 3]`` the
+per-part force accumulators (:mod:`cdem.kernels.cohesion`).
 
 The tuples built here are what the kernels unpack; their order is fixed by
 :data:`BODY_FIELDS`, :data:`SHAPE_FIELDS`, :data:`PAIR_FIELDS`, :data:`CONTACT_FIELDS`,
@@ -36,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdem.kernels.cohesion import N_BOND_FIELDS, N_BOND_OUT
+from cdem.kernels.cohesion import COHESION_PARTS, N_BOND_FIELDS, N_BOND_OUT
 from cdem.kernels.contact import GS_BLOCK, N_CONTACT_FIELDS
 
 BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
@@ -49,7 +50,7 @@ PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos
 PER_PAIR_FIELDS = (0, 1, 2, 3, 4, 7, 10, 11)
 CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat", "c_order")
 BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "damp", "invm_eff",
-               "bpk", "bout", "fout")
+               "bpk", "bout", "acc")
 
 # Relative tolerance on the convexity and area checks of a polygon.
 GEOMETRY_RTOL = 1e-12
@@ -166,4 +167,4 @@ def bond_arrays(bodies_ij: np.ndarray, rows: np.ndarray, n_bodies: int, invm: np
     return (bb, bf, b_state, b_event, adj_start, adj, np.zeros((n_bodies, 3)),
             np.zeros((n_bodies, 3)), invm_eff, aligned_zeros((n_bodies, 8)),
             np.zeros((nb, N_BOND_OUT)) if bout is None else np.asarray(bout, float).copy(),
-            np.zeros((nb, 4)))
+            np.zeros((COHESION_PARTS, n_bodies, 3)))

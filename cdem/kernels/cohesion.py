@@ -31,8 +31,8 @@ Arrays: ``bb[nb, 2]`` body indices; ``bf[nb, N_BOND_FIELDS]`` the constant
 rows (columns below, read-only during a run); ``b_state[nb]`` 0 alive, 1 broken
 in tension, 2 broken in shear; ``b_event[nb, 0:3]`` breakage step and position;
 ``bout[nb, N_BOND_OUT]`` the state of the last step (Delta_n, Delta_t, F_n, F_t,
-current normal); ``fout[nb, 4]`` the force on ``j`` and the torques on ``i``
-and ``j``, gathered per body afterwards. Bodies are read from ``bpk[n, 8]``
+current normal), filled on demand (:func:`interaction_state`) and at breakage;
+``acc[COHESION_PARTS, n, 3]`` per-part body force accumulators. Bodies are read from ``bpk[n, 8]``
 (x, y, cos and sin of half the angle, vx, vy, w), one cache line per body,
 packed once per step.
 """
@@ -45,7 +45,9 @@ from numba import njit, prange
 N_BOND_FIELDS = 17  # CB0, SB0: cos and sin of the mean bonding angle (TH0I + TH0J) / 2
 (DELTA_N, DELTA_T, FN, FT, NXC, NYC) = range(6)
 N_BOND_OUT = 8
-FX, FY, TQI, TQJ = range(4)
+# The interactions are summed in this many fixed parts (one per thread at most), so
+# that the forces are the same, bit for bit, whatever the number of threads.
+COHESION_PARTS = 2
 ALIVE = 0
 BROKEN_TENSION = 1
 BROKEN_SHEAR = 2
@@ -71,17 +73,97 @@ def pack_bodies(pos, ang, vel, bpk):
         bpk[b, 6] = vel[b, 2]
 
 
-@njit(cache=True, parallel=True)
-def cohesive_forces(bpk, bb, bf, b_state, bout, fout, mode, damping_scale, step, b_event):
-    """Per-interaction forces and torques at the packed configuration ``bpk``.
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _interaction(bpk, bf, k, i, j, mode, damping_scale):
+    """Interaction ``k`` between bodies ``i`` and ``j`` at the packed configuration.
 
-    The rotations ``R(theta)`` and ``R(phi)`` follow from the half-angle cosines
-    and sines by products (no trigonometry per interaction). Writes ``bout`` and
-    ``fout`` of every alive interaction, breaks those past a threshold
-    (``b_state``; ``b_event[k] = (step, x, y)`` at the midpoint; their ``fout``
-    row is zeroed once, so a broken interaction never acts again).
-    ``damping_scale`` (0 or 1) switches the dashpots off or on. Returns the
-    number broken in this call.
+    Returns ``(Delta_n, Delta_t, n_x, n_y, F_n, F_t, F_x, F_y, torque_i, torque_j,
+    m_x, m_y)``: the force ``F`` is on ``j`` (its opposite on ``i``), ``m`` the
+    midpoint of the two cohesion points relative to the centre of ``i``.
+    """
+    chi = bpk[i, 2]
+    shi = bpk[i, 3]
+    chj = bpk[j, 2]
+    shj = bpk[j, 3]
+    ci = chi * chi - shi * shi
+    si = 2.0 * shi * chi
+    cj = chj * chj - shj * shj
+    sj = 2.0 * shj * chj
+    aix, aiy = _rot(ci, si, bf[k, AIX], bf[k, AIY])
+    ajx, ajy = _rot(cj, sj, bf[k, AJX], bf[k, AJY])
+    dx = bpk[j, 0] + ajx - bpk[i, 0] - aix
+    dy = bpk[j, 1] + ajy - bpk[i, 1] - aiy
+    # Relative velocity of the points: v + w x a, with w x a = w (-a_y, a_x).
+    wi = bpk[i, 6]
+    wj = bpk[j, 6]
+    ux = bpk[j, 4] - wj * ajy - bpk[i, 4] + wi * aiy
+    uy = bpk[j, 5] + wj * ajx - bpk[i, 5] - wi * aix
+    n0x = bf[k, N0X]
+    n0y = bf[k, N0Y]
+    l0 = bf[k, L0]
+    inv_dist = 0.0
+    if mode == MODE_OBJECTIVE:
+        # phi = theta_i / 2 + theta_j / 2 - beta, beta the mean bonding angle.
+        cs = chi * chj - shi * shj
+        ss = shi * chj + chi * shj
+        cb0 = bf[k, CB0]
+        sb0 = bf[k, SB0]
+        cp = cs * cb0 + ss * sb0
+        sp = ss * cb0 - cs * sb0
+        nx, ny = _rot(cp, sp, n0x, n0y)
+        spin = 0.5 * (wi + wj)
+        ux += spin * dy  # minus the pair's mean spin: w x d = w (-d_y, d_x)
+        uy -= spin * dx
+        # R(phi) (R(-phi) d - l0 n0) = d - l0 n: Delta in the frame (n, t).
+        ex = dx - l0 * nx
+        ey = dy - l0 * ny
+    else:
+        dist = np.sqrt(dx * dx + dy * dy)
+        nx = dx / dist
+        ny = dy / dist
+        ex = dx - l0 * n0x
+        ey = dy - l0 * n0y
+        inv_dist = 1.0 / dist
+    tx = -ny
+    ty = nx
+    delta_n = ex * nx + ey * ny
+    delta_t = ex * tx + ey * ty
+    un = ux * nx + uy * ny
+    ut = ux * tx + uy * ty
+    fn = -(bf[k, KN] * delta_n + damping_scale * bf[k, CN] * un)
+    ft = -(bf[k, KT] * delta_t + damping_scale * bf[k, CT] * ut)
+    if mode == MODE_PAPER:
+        # n turns with d: the gradient of (kn Dn^2 + kt Dt^2) / 2 has this extra
+        # tangential term, without which the form is not conservative for kn != kt.
+        ft -= (bf[k, KN] - bf[k, KT]) * delta_n * delta_t * inv_dist
+    fx = fn * nx + ft * tx
+    fy = fn * ny + ft * ty
+    tqj = ajx * fy - ajy * fx
+    tqi = -(aix * fy - aiy * fx)
+    if mode == MODE_OBJECTIVE:
+        extra = -0.5 * (dx * fy - dy * fx)
+        tqj += extra
+        tqi += extra
+    return (delta_n, delta_t, nx, ny, fn, ft, fx, fy, tqi, tqj, aix + 0.5 * dx,
+            aiy + 0.5 * dy)
+
+
+@njit(cache=True, parallel=True, fastmath={"contract"})
+def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, b_event):
+    """Forces and torques of every alive interaction at the packed configuration
+    ``bpk``, added straight into per-part body accumulators ``acc[part, body, 3]``.
+
+    The interactions are split into ``acc.shape[0]`` fixed parts (consecutive
+    ranges), run in parallel, each summing into its own accumulator; :func:`sum_parts`
+    then adds the parts in a fixed order, so the result does not depend on the
+    number of threads. The rotations ``R(theta)`` and ``R(phi)`` follow from the
+    half-angle cosines and sines by products (no trigonometry per interaction).
+    Interactions past a threshold break (``b_state``; ``b_event[k] = (step, x, y)``
+    at the midpoint; ``bout[k]`` keeps their state at breakage, with zero force) and
+    exert no force from this step on. The state of the alive ones is not stored
+    each step: :func:`interaction_state` recomputes it from ``bpk`` on demand.
+    ``damping_scale`` (0 or 1) switches the dashpots off or on. Returns the number
+    broken in this call.
 
     Objective torques: the energy ``E = (1/2) Delta . K Delta`` with
     ``Delta = R(-phi) d - l0 n0`` depends on ``theta_j`` through ``d`` (lever
@@ -91,123 +173,67 @@ def cohesive_forces(bpk, bb, bf, b_state, bout, fout, mode, damping_scale, step,
     about any point: momentum and angular momentum are conserved.
     """
     nb = bb.shape[0]
+    n_parts = acc.shape[0]
     broke = 0
-    for k in prange(nb):
-        if b_state[k] != ALIVE:
-            continue
-        i = bb[k, 0]
-        j = bb[k, 1]
-        chi = bpk[i, 2]
-        shi = bpk[i, 3]
-        chj = bpk[j, 2]
-        shj = bpk[j, 3]
-        ci = chi * chi - shi * shi
-        si = 2.0 * shi * chi
-        cj = chj * chj - shj * shj
-        sj = 2.0 * shj * chj
-        aix, aiy = _rot(ci, si, bf[k, AIX], bf[k, AIY])
-        ajx, ajy = _rot(cj, sj, bf[k, AJX], bf[k, AJY])
-        dx = bpk[j, 0] + ajx - bpk[i, 0] - aix
-        dy = bpk[j, 1] + ajy - bpk[i, 1] - aiy
-        # Relative velocity of the points: v + w x a, with w x a = w (-a_y, a_x).
-        wi = bpk[i, 6]
-        wj = bpk[j, 6]
-        ux = bpk[j, 4] - wj * ajy - bpk[i, 4] + wi * aiy
-        uy = bpk[j, 5] + wj * ajx - bpk[i, 5] - wi * aix
-        n0x = bf[k, N0X]
-        n0y = bf[k, N0Y]
-        l0 = bf[k, L0]
-        if mode == MODE_OBJECTIVE:
-            # phi = theta_i / 2 + theta_j / 2 - beta, beta the mean bonding angle.
-            cs = chi * chj - shi * shj
-            ss = shi * chj + chi * shj
-            cb0 = bf[k, CB0]
-            sb0 = bf[k, SB0]
-            cp = cs * cb0 + ss * sb0
-            sp = ss * cb0 - cs * sb0
-            nx, ny = _rot(cp, sp, n0x, n0y)
-            spin = 0.5 * (wi + wj)
-            ux += spin * dy  # minus the pair's mean spin: w x d = w (-d_y, d_x)
-            uy -= spin * dx
-            # R(phi) (R(-phi) d - l0 n0) = d - l0 n: Delta in the frame (n, t).
-            ex = dx - l0 * nx
-            ey = dy - l0 * ny
-        else:
-            dist = np.sqrt(dx * dx + dy * dy)
-            nx = dx / dist
-            ny = dy / dist
-            ex = dx - l0 * n0x
-            ey = dy - l0 * n0y
-            inv_dist = 1.0 / dist
-        tx = -ny
-        ty = nx
-        delta_n = ex * nx + ey * ny
-        delta_t = ex * tx + ey * ty
-        bout[k, DELTA_N] = delta_n
-        bout[k, DELTA_T] = delta_t
-        bout[k, NXC] = nx
-        bout[k, NYC] = ny
-        if delta_n > bf[k, DN_MAX] or abs(delta_t) > bf[k, DT_MAX]:
-            b_state[k] = BROKEN_TENSION if delta_n > bf[k, DN_MAX] else BROKEN_SHEAR
-            b_event[k, 0] = step
-            b_event[k, 1] = bpk[i, 0] + aix + 0.5 * dx
-            b_event[k, 2] = bpk[i, 1] + aiy + 0.5 * dy
-            bout[k, FN] = 0.0
-            bout[k, FT] = 0.0
-            for c in range(4):
-                fout[k, c] = 0.0
-            broke += 1
-            continue
-        un = ux * nx + uy * ny
-        ut = ux * tx + uy * ty
-        fn = -(bf[k, KN] * delta_n + damping_scale * bf[k, CN] * un)
-        ft = -(bf[k, KT] * delta_t + damping_scale * bf[k, CT] * ut)
-        if mode == MODE_PAPER:
-            # n turns with d: the gradient of (kn Dn^2 + kt Dt^2) / 2 has this extra
-            # tangential term, without which the form is not conservative for kn != kt.
-            ft -= (bf[k, KN] - bf[k, KT]) * delta_n * delta_t * inv_dist
-        fx = fn * nx + ft * tx
-        fy = fn * ny + ft * ty
-        tqj = ajx * fy - ajy * fx
-        tqi = -(aix * fy - aiy * fx)
-        if mode == MODE_OBJECTIVE:
-            extra = -0.5 * (dx * fy - dy * fx)
-            tqj += extra
-            tqi += extra
-        bout[k, FN] = fn
-        bout[k, FT] = ft
-        fout[k, FX] = fx
-        fout[k, FY] = fy
-        fout[k, TQI] = tqi
-        fout[k, TQJ] = tqj
+    for part in prange(n_parts):
+        a = acc[part]
+        a[:, :] = 0.0
+        for k in range(part * nb // n_parts, (part + 1) * nb // n_parts):
+            if b_state[k] != ALIVE:
+                continue
+            i = bb[k, 0]
+            j = bb[k, 1]
+            dn, dt, nx, ny, fn, ft, fx, fy, tqi, tqj, mx, my = _interaction(
+                bpk, bf, k, i, j, mode, damping_scale)
+            if dn > bf[k, DN_MAX] or abs(dt) > bf[k, DT_MAX]:
+                b_state[k] = BROKEN_TENSION if dn > bf[k, DN_MAX] else BROKEN_SHEAR
+                b_event[k, 0] = step
+                b_event[k, 1] = bpk[i, 0] + mx
+                b_event[k, 2] = bpk[i, 1] + my
+                bout[k, DELTA_N] = dn
+                bout[k, DELTA_T] = dt
+                bout[k, FN] = 0.0
+                bout[k, FT] = 0.0
+                bout[k, NXC] = nx
+                bout[k, NYC] = ny
+                broke += 1
+                continue
+            a[i, 0] -= fx
+            a[i, 1] -= fy
+            a[i, 2] += tqi
+            a[j, 0] += fx
+            a[j, 1] += fy
+            a[j, 2] += tqj
     return broke
 
 
-@njit(cache=True, parallel=True)
-def gather_body_forces(adj_start, adj, fout, force):
-    """``force[b] = sum`` of the forces and torques of body b's interactions.
+@njit(cache=True)
+def sum_parts(acc, force):
+    """``force[b] = sum over parts of acc[part, b]``, parts in order."""
+    for b in range(force.shape[0]):
+        for d in range(3):
+            s = 0.0
+            for part in range(acc.shape[0]):
+                s += acc[part, b, d]
+            force[b, d] = s
 
-    ``adj[adj_start[b]:adj_start[b + 1]]`` lists ``2 k + side`` for each
-    interaction ``k`` of body ``b`` (side 0: b is ``i``, 1: b is ``j``);
-    broken interactions have zero ``fout`` rows.
-    """
-    for b in prange(force.shape[0]):
-        fx = 0.0
-        fy = 0.0
-        tq = 0.0
-        for m in range(adj_start[b], adj_start[b + 1]):
-            code = adj[m]
-            k = code >> 1
-            side = code & 1
-            # -1 on i, +1 on j: exact (fx + (-f) is fx - f), and no branch to mispredict
-            # (the side is random along adj).
-            sign = 2.0 * side - 1.0
-            fx += sign * fout[k, FX]
-            fy += sign * fout[k, FY]
-            tq += fout[k, TQI + side]
-        force[b, 0] = fx
-        force[b, 1] = fy
-        force[b, 2] = tq
+
+@njit(cache=True, parallel=True, fastmath={"contract"})
+def interaction_state(bpk, bb, bf, b_state, bout, mode, damping_scale):
+    """``bout`` of every alive interaction at ``bpk`` (the last evaluation's input):
+    the same numbers :func:`cohesive_forces` computed there (the same inlined
+    arithmetic under the same fastmath flags, which inlining takes from the caller)."""
+    for k in prange(bb.shape[0]):
+        if b_state[k] != ALIVE:
+            continue
+        dn, dt, nx, ny, fn, ft, _, _, _, _, _, _ = _interaction(
+            bpk, bf, k, bb[k, 0], bb[k, 1], mode, damping_scale)
+        bout[k, DELTA_N] = dn
+        bout[k, DELTA_T] = dt
+        bout[k, FN] = fn
+        bout[k, FT] = ft
+        bout[k, NXC] = nx
+        bout[k, NYC] = ny
 
 
 @njit(cache=True, inline="always")

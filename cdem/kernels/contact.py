@@ -180,60 +180,70 @@ def _relax(rn0, rt0, rn, rt, omega, mu):
     return rn, rt
 
 
-@njit(cache=True, fastmath={"contract"})
-def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter, omega=1.0):
-    """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
+def _make_gauss_seidel(relaxed):
+    """The Gauss-Seidel kernel, with (``relaxed``) or without the relaxation step."""
 
-    ``omega`` relaxes each local solve (1: plain Gauss-Seidel): the new impulse
-    is ``r0 + omega (r_local - r0)`` projected back on the friction cone (a
-    convex combination of two admissible impulses needs no projection when
-    ``omega <= 1``; over-relaxation can leave the cone). The converged point is
-    the same: at a fixed point ``r_local = r0`` whatever ``omega``.
+    @njit(cache=True, fastmath={"contract"})
+    def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter, omega):
+        """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
 
-    Rows are visited in blocks of ``GS_BLOCK``, block ``block_order[b]`` at
-    position ``b``. Convergence (LMGC90's quadratic norm):
-    ``sqrt(sum |dr|^2 / sum |r|^2)`` over one sweep. ``vel`` must hold the free
-    velocity plus the effect of the impulses in ``cf``; it is updated in place.
-    Returns (sweeps, change).
-    """
-    change = 0.0
-    it = 0
-    n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
-    while it < max_iter:
-        it += 1
-        sum_dr2 = 0.0
-        sum_r2 = 0.0
-        for b in range(n_blocks):
-            first = block_order[b] * GS_BLOCK
-            for k in range(first, min(first + GS_BLOCK, nc)):
-                i = cb[k, 0]
-                j = cb[k, 1]
-                nx = cf[k, NX]
-                ny = cf[k, NY]
-                rin = cf[k, RIN]
-                rit = cf[k, RIT]
-                rjn = cf[k, RJN]
-                rjt = cf[k, RJT]
-                rn0 = cf[k, RN]
-                rt0 = cf[k, RT]
-                un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
-                rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
-                if omega != 1.0:
-                    rn, rt = _relax(rn0, rt0, rn, rt, omega, cf[k, MU])
-                drn = rn - rn0
-                drt = rt - rt0
-                _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
-                cf[k, RN] = rn
-                cf[k, RT] = rt
-                sum_dr2 += drn * drn + drt * drt
-                sum_r2 += rn * rn + rt * rt
-        if sum_r2 > 0.0:
-            change = np.sqrt(sum_dr2 / sum_r2)
-        else:
-            change = 0.0
-        if change < tol:
-            break
-    return it, change
+        ``omega`` relaxes each local solve (1: plain Gauss-Seidel): the new impulse
+        is ``r0 + omega (r_local - r0)`` projected back on the friction cone (a
+        convex combination of two admissible impulses needs no projection when
+        ``omega <= 1``; over-relaxation can leave the cone). The converged point is
+        the same: at a fixed point ``r_local = r0`` whatever ``omega``.
+
+        Rows are visited in blocks of ``GS_BLOCK``, block ``block_order[b]`` at
+        position ``b``. Convergence (LMGC90's quadratic norm):
+        ``sqrt(sum |dr|^2 / sum |r|^2)`` over one sweep. ``vel`` must hold the free
+        velocity plus the effect of the impulses in ``cf``; it is updated in place.
+        Returns (sweeps, change).
+        """
+        change = 0.0
+        it = 0
+        n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
+        while it < max_iter:
+            it += 1
+            sum_dr2 = 0.0
+            sum_r2 = 0.0
+            for b in range(n_blocks):
+                first = block_order[b] * GS_BLOCK
+                for k in range(first, min(first + GS_BLOCK, nc)):
+                    i = cb[k, 0]
+                    j = cb[k, 1]
+                    nx = cf[k, NX]
+                    ny = cf[k, NY]
+                    rin = cf[k, RIN]
+                    rit = cf[k, RIT]
+                    rjn = cf[k, RJN]
+                    rjt = cf[k, RJT]
+                    rn0 = cf[k, RN]
+                    rt0 = cf[k, RT]
+                    un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
+                    rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
+                    if relaxed:  # a compile-time constant: plain sweeps carry no branch
+                        rn, rt = _relax(rn0, rt0, rn, rt, omega, cf[k, MU])
+                    drn = rn - rn0
+                    drt = rt - rt0
+                    _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
+                    cf[k, RN] = rn
+                    cf[k, RT] = rt
+                    sum_dr2 += drn * drn + drt * drt
+                    sum_r2 += rn * rn + rt * rt
+            if sum_r2 > 0.0:
+                change = np.sqrt(sum_dr2 / sum_r2)
+            else:
+                change = 0.0
+            if change < tol:
+                break
+        return it, change
+    return gauss_seidel
+
+
+# Plain Gauss-Seidel (``omega`` ignored) and its relaxed variant, compiled apart so that
+# a plain solve carries no cost, nor any change of its arithmetic, for the option.
+gauss_seidel = _make_gauss_seidel(False)
+gauss_seidel_relaxed = _make_gauss_seidel(True)
 
 
 @njit(cache=True)

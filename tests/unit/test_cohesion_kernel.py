@@ -1,32 +1,94 @@
-"""The per-body gather of the cohesive forces against a plain numpy sum."""
+"""The cohesion pass's per-body sums and its on-demand state, against plain Python.
 
+Reference: the per-interaction forces of ``_interaction`` evaluated one by one in
+Python (its ``py_func``, the same formulas without compilation) and summed onto the
+bodies with numpy. The compiled pass sums in another order (fixed parts, FMA
+contraction), so the two agree to round-off: 1e-12 relative to the largest force
+(about 30 additions per body of terms of that size, each exact to 1e-16). The
+compiled result must not depend on the number of threads, bit for bit.
+"""
+
+import numba
 import numpy as np
+import pytest
 
-from cdem.kernels.cohesion import FX, FY, TQI, TQJ, gather_body_forces
+from cdem.kernels import cohesion as coh
 from cdem.state import bond_arrays
 
 
-def test_gather_matches_numpy_sum_in_the_same_order():
-    rng = np.random.default_rng(3)
-    n_bodies, nb = 40, 300
+def _random_bonds(seed, n_bodies=40, nb=300):
+    rng = np.random.default_rng(seed)
     bb = rng.integers(0, n_bodies, (nb, 2))
     bb[bb[:, 0] == bb[:, 1], 1] = (bb[bb[:, 0] == bb[:, 1], 0] + 1) % n_bodies
-    bonds = bond_arrays(bb, np.zeros((nb, 17)), n_bodies, np.ones((n_bodies, 3)), False)
-    adj_start, adj = bonds[4], bonds[5]
-    fout = rng.normal(size=(nb, 4))
-    fout[rng.random(nb) < 0.2] = 0.0  # broken interactions have zero rows
-    force = np.zeros((n_bodies, 3))
-    gather_body_forces(adj_start, adj, fout, force)
-    # Same summation order as adj (each body: the interactions where it is i, then j),
-    # so the result is exact, not merely close.
-    expected = np.zeros((n_bodies, 3))
-    for b in range(n_bodies):
-        for code in adj[adj_start[b]:adj_start[b + 1]]:
-            k, side = code >> 1, code & 1
-            sign = 1.0 if side else -1.0
-            expected[b, 0] += sign * fout[k, FX]
-            expected[b, 1] += sign * fout[k, FY]
-            expected[b, 2] += fout[k, TQJ if side else TQI]
-    np.testing.assert_array_equal(force, expected)
-    # And the physics: every interaction's force appears once on j and once, opposite, on i.
-    np.testing.assert_allclose(force[:, :2].sum(axis=0), 0.0, atol=1e-12)
+    rows = rng.normal(size=(nb, coh.N_BOND_FIELDS))
+    rows[:, [coh.KN, coh.KT, coh.CN, coh.CT, coh.L0]] = np.abs(
+        rows[:, [coh.KN, coh.KT, coh.CN, coh.CT, coh.L0]])
+    rows[:, [coh.DN_MAX, coh.DT_MAX]] = 1e9  # nothing breaks unless a test says so
+    bonds = bond_arrays(bb, rows, n_bodies, np.ones((n_bodies, 3)), False)
+    bpk = bonds[9]
+    bpk[:, :2] = rng.normal(size=(n_bodies, 2)) * 3.0
+    half = rng.uniform(-np.pi, np.pi, n_bodies)
+    bpk[:, 2], bpk[:, 3] = np.cos(half), np.sin(half)
+    bpk[:, 4:7] = rng.normal(size=(n_bodies, 3))
+    return bonds
+
+
+def _reference(bonds, mode):
+    bb, bf, b_state, _, _, _, _, _, _, bpk, _, _ = bonds
+    force = np.zeros((bpk.shape[0], 3))
+    for k in range(len(bb)):
+        if b_state[k] != coh.ALIVE:
+            continue
+        i, j = bb[k]
+        r = coh._interaction.py_func(bpk, bf, k, i, j, mode, 1.0)
+        fx, fy, tqi, tqj = r[6:10]
+        force[i] += (-fx, -fy, tqi)
+        force[j] += (fx, fy, tqj)
+    return force
+
+
+def _run(bonds, mode, threads):
+    bb, bf, b_state, b_event, _, _, fcoh, _, _, bpk, bout, acc = bonds
+    old = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        broke = coh.cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, 1.0, 7, b_event)
+    finally:
+        numba.set_num_threads(old)
+    coh.sum_parts(acc, fcoh)
+    return broke, fcoh.copy()
+
+
+@pytest.mark.parametrize("mode", [coh.MODE_OBJECTIVE, coh.MODE_PAPER])
+def test_body_sums_match_python_and_not_the_thread_count(mode):
+    one = _random_bonds(3)
+    broke, f1 = _run(one, mode, 1)
+    assert broke == 0
+    ref = _reference(one, mode)
+    np.testing.assert_allclose(f1, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # Forces are equal and opposite: the total force on the bodies vanishes.
+    np.testing.assert_allclose(f1[:, :2].sum(axis=0), 0.0, atol=1e-12 * np.abs(ref).max())
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        two = _random_bonds(3)
+        _, f2 = _run(two, mode, 2)
+        np.testing.assert_array_equal(f1, f2)
+
+
+def test_breakage_removes_the_force_and_keeps_the_state_at_breakage():
+    bonds = _random_bonds(4)
+    bb, bf, b_state, b_event, _, _, _, _, _, bpk, bout, _ = bonds
+    # Thresholds of interactions 0..49 below their current stretch: they break now.
+    ref_state = np.zeros((len(bb), coh.N_BOND_OUT))
+    coh.interaction_state(bpk, bb, bf, b_state, ref_state, coh.MODE_OBJECTIVE, 1.0)
+    bf[:50, coh.DN_MAX] = ref_state[:50, coh.DELTA_N] - 1.0
+    broke, force = _run(bonds, coh.MODE_OBJECTIVE, 1)
+    assert broke == 50 and np.all(b_state[:50] != coh.ALIVE) and np.all(b_state[50:] == 0)
+    assert np.all(b_event[:50, 0] == 7) and np.all(np.isnan(b_event[50:, 0]))
+    np.testing.assert_allclose(force, _reference(bonds, coh.MODE_OBJECTIVE), rtol=0,
+                               atol=1e-12 * np.abs(force).max())
+    # Broken rows keep their state at breakage, with no force; the on-demand state
+    # fills the alive ones with the values of the evaluation.
+    np.testing.assert_array_equal(bout[:50, coh.DELTA_N], ref_state[:50, coh.DELTA_N])
+    assert np.all(bout[:50, [coh.FN, coh.FT]] == 0.0)
+    coh.interaction_state(bpk, bb, bf, b_state, bout, coh.MODE_OBJECTIVE, 1.0)
+    np.testing.assert_array_equal(bout[50:], ref_state[50:])
