@@ -32,7 +32,7 @@ BASE = {"name": "t", "seed": 1, "packing": {"n_particles": 40, "phi": 0.75}, "co
         "compression": {"velocity": 2.5e-4, "max_steps": 200, "record_every": 20,
                         "snapshot_every": 100, "checkpoint_every": 100}}
 GRID = {"cohesion.sigma_r": [5.0e-3, 1.0e-2], "contact.mu_pp": [0.1, 0.3]}
-TIMING = ("wall_time_s", "run_wall_time_s", "steps_per_second", "timing_s.")
+TIMING = ("wall_time_s", "cpu_time_s", "run_wall_time_s", "steps_per_second", "timing_s.")
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
