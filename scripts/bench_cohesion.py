@@ -8,7 +8,7 @@ its full Delaunay network (Voronoi sections, R/r = 1, critical damping: about
 bottom wall fixed and the top wall moving down at 2e-5 per unit time (dt 0.1).
 
 Printed: per step (median of the measured steps, after a warm-up), the time of
-the cohesion pass (forces at q_m, breakage, gather per body), the contact
+the cohesion pass (forces at q_m, breakage, sums per body), the contact
 detection and solve, ns per cohesive interaction per step on 1 and 2 threads
 (the same steps replayed from the same state), the speed-up, the share of the
 step spent in cohesion, and the damping treatment chosen.
