@@ -117,7 +117,6 @@ def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r
         r[:, coh.AJX] = cj * world[:, 0] + sj * world[:, 1]
         r[:, coh.AJY] = -sj * world[:, 0] + cj * world[:, 1]
         r[:, coh.N0X], r[:, coh.N0Y] = n0[:, 0], n0[:, 1]
-        r[:, coh.TH0I], r[:, coh.TH0J] = thi, thj
         r[:, coh.CB0] = np.cos(0.5 * (thi + thj))
         r[:, coh.SB0] = np.sin(0.5 * (thi + thj))
         r[:, coh.L0] = l0

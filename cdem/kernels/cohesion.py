@@ -40,9 +40,11 @@ packed once per step.
 import numpy as np
 from numba import njit, prange
 
-(AIX, AIY, AJX, AJY, N0X, N0Y, TH0I, TH0J, L0, KN, KT, CN, CT, DN_MAX, DT_MAX,
- CB0, SB0) = range(17)
-N_BOND_FIELDS = 17  # CB0, SB0: cos and sin of the mean bonding angle (TH0I + TH0J) / 2
+(AIX, AIY, AJX, AJY, N0X, N0Y, L0, KN, KT, CN, CT, DN_MAX, DT_MAX, CB0, SB0) = range(15)
+# CB0, SB0: cos and sin of the mean bonding angle (theta_i0 + theta_j0) / 2, all the
+# objective form needs of the bonding angles. 15 columns: 120 bytes a row, streamed
+# once per step (the pass is bound by this traffic on a large network).
+N_BOND_FIELDS = 15
 (DELTA_N, DELTA_T, FN, FT, NXC, NYC) = range(6)
 N_BOND_OUT = 8
 # The interactions are summed in this many fixed parts (one per thread at most), so
