@@ -555,7 +555,9 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
         fig = _sweep_metric_figure(df, x, y, hue)
     elif kind == "work-precision":
         name = f"work-precision-{y or 'E_M'}.png"
-        fig = _work_precision_figure(df, keys, y or "E_M", x or "wall_time_s")
+        # CPU time where the runs recorded it (other processes do not inflate it).
+        cost = "cpu_time_s" if "cpu_time_s" in df.columns else "wall_time_s"
+        fig = _work_precision_figure(df, keys, y or "E_M", x or cost)
     else:
         name = "curves-normalised.png" if normalise else "curves.png"
         fig = _sweep_curves_figure(path, df, keys, hue, normalise)

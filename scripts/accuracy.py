@@ -111,6 +111,41 @@ def figure(rows, path):
     fig.savefig(path, dpi=120)
 
 
+def reading(rows, ref_s):
+    """One line per finding, each from the rows it states."""
+    out = []
+    default = next((r for r in rows if r["sweep"] == "dt" and r["dt"] == 0.1), None)
+    dt_rows = [r for r in rows if r["sweep"] == "dt"]
+    tol_rows = [r for r in rows if r["sweep"] == "tol"]
+    if dt_rows:
+        worst = max(dt_rows, key=lambda r: r["E_M"])
+        big = max(dt_rows, key=lambda r: r["dt"])
+        out.append(
+            f"- **Time step** (tol 1e-4): every dt from {min(r['dt'] for r in dt_rows):g} to "
+            f"{max(r['dt'] for r in dt_rows):g} gives E_M within "
+            f"{100 * worst['E_M']:.1f} % (worst: dt {worst['dt']:g}) and the peak stress "
+            f"within {100 * max(r['peak_stress'] for r in dt_rows):.1f} % of the reference; "
+            f"dt {big['dt']:g} costs {big['cpu_s']:.0f} CPU s against {default['cpu_s']:.0f} "
+            "at the benchmark's 0.1." if default else "")
+    if tol_rows:
+        parts = ", ".join(f"{r['value']}: {100 * r['E_M']:.1f} % / {100 * r['peak_stress']:.1f} % "
+                          f"({r['iters']:.0f} sweeps a step, {r['cpu_s']:.0f} s)" for r in tol_rows)
+        out.append(f"- **Tolerance** (dt 0.1), errors of E_M / peak stress: {parts}.")
+    if default:
+        for r in rows:
+            if r["sweep"] in ("dt", "tol"):
+                continue
+            out.append(
+                f"- **{r['sweep']} = {r['value']}** (dt {r['dt']:g}): "
+                f"{r['cpu_s'] / default['cpu_s']:.2f} x the default's CPU time "
+                f"({r['iters']:.1f} sweeps a step against {default['iters']:.1f}), E_M error "
+                f"{100 * r['E_M']:.2f} % against {100 * default['E_M']:.2f} % for the default.")
+    out.append(
+        "- **Peak strain**: the curve has a plateau with secondary peaks, so which one is "
+        "highest can change with any setting: its error is a poor measure of accuracy.")
+    return [line for line in out if line]
+
+
 def _value(v):
     if isinstance(v, float) and math.isnan(v):
         return "null"
@@ -199,6 +234,7 @@ def main():
         lines.append(f"| {100 * b:g} % | {r['sweep']} = {r['value']} (dt {r['dt']:g}, tol "
                      f"{r['tol']:g}) | {r['cpu_s']:.0f} | {r['E_M']:.1e} | "
                      f"{r['peak_stress']:.1e} |")
+    lines += ["", "## Reading (computed from the table)", "", *reading(rows, ref_s)]
     lines.append("")
     text = "\n".join(lines)
     print(text)
