@@ -111,7 +111,25 @@ def figure(rows, path):
     fig.savefig(path, dpi=120)
 
 
-def reading(rows, ref_s):
+SWEEP_ORDER = {name: k for k, (name, _) in enumerate(SWEEPS)}
+
+
+def _sort_key(value):
+    try:
+        return (0, -float(value))
+    except ValueError:  # null (watch off) and names come after the numbers
+        return (1, value)
+
+
+def noise_floor(rows):
+    """The largest E_M / peak-stress error among the best-resolved runs."""
+    fine = [r for r in rows if (r["sweep"] == "dt" and r["dt"] <= 0.025)
+            or (r["sweep"] == "tol" and r["tol"] <= 1e-6)
+            or (r["sweep"] == "damping" and r["dt"] <= 0.01)]
+    return max((max(r["E_M"], r["peak_stress"]) for r in fine), default=0.0)
+
+
+def reading(rows, ref_s, floor):
     """One line per finding, each from the rows it states."""
     out = []
     default = next((r for r in rows if r["sweep"] == "dt" and r["dt"] == 0.1), None)
@@ -126,7 +144,10 @@ def reading(rows, ref_s):
             f"{100 * worst['E_M']:.1f} % (worst: dt {worst['dt']:g}) and the peak stress "
             f"within {100 * max(r['peak_stress'] for r in dt_rows):.1f} % of the reference; "
             f"dt {big['dt']:g} costs {big['cpu_s']:.0f} CPU s against {default['cpu_s']:.0f} "
-            "at the benchmark's 0.1." if default else "")
+            "at the benchmark's 0.1. "
+            + ("No order in dt can be seen: every error is within twice the noise floor."
+               if max(max(r["E_M"], r["peak_stress"]) for r in dt_rows) <= 2 * floor
+               else "") if default else "")
     if tol_rows:
         parts = ", ".join(f"{r['value']}: {100 * r['E_M']:.1f} % / {100 * r['peak_stress']:.1f} % "
                           f"({r['iters']:.0f} sweeps a step, {r['cpu_s']:.0f} s)" for r in tol_rows)
@@ -188,6 +209,9 @@ def main():
                          "iters": float(t.solver_iterations.mean()),
                          **errors(s, t, ref_s, ref_t), "E": s.E_M, "peak": s.peak_stress})
             print(rows[-1], flush=True)
+    # Each sweep's rows from the largest value to the smallest (results.csv is in the
+    # order the runs finished).
+    rows.sort(key=lambda r: (SWEEP_ORDER[r["sweep"]], _sort_key(r["value"])))
     lines = [
         "# Speed against error (reduced benchmark)",
         "",
@@ -217,6 +241,7 @@ def main():
         lines += ["", "Runs that did not give a result:", "", *failures]
     dt_rows = [r for r in rows if r["sweep"] == "dt"]
     tol_rows = [r for r in rows if r["sweep"] == "tol"]
+    floor = noise_floor(rows)
     lines += ["", "Observed orders (consecutive pairs, large to small):", ""]
     for name, sub, x in (("dt", dt_rows, "dt"), ("tol", tol_rows, "tol")):
         for metric in ("E_M", "peak_stress", "curve_L2"):
@@ -227,6 +252,10 @@ def main():
               "|---|---|---|---|---|"]
     for b in BUDGETS:
         fits = [r for r in rows if r["E_M"] <= b and r["peak_stress"] <= b]
+        if b < floor:
+            lines.append(f"| {100 * b:g} % | below the noise floor ({100 * floor:.2f} %): "
+                         "no setting can be told apart | | | |")
+            continue
         if not fits:
             lines.append(f"| {100 * b:g} % | none of the table | | | |")
             continue
@@ -234,7 +263,11 @@ def main():
         lines.append(f"| {100 * b:g} % | {r['sweep']} = {r['value']} (dt {r['dt']:g}, tol "
                      f"{r['tol']:g}) | {r['cpu_s']:.0f} | {r['E_M']:.1e} | "
                      f"{r['peak_stress']:.1e} |")
-    lines += ["", "## Reading (computed from the table)", "", *reading(rows, ref_s)]
+    lines += ["", f"Noise floor: {100 * floor:.2f} %, the largest E_M or peak-stress error "
+              "among the runs that resolve the reference's settings best (dt <= 0.025 at "
+              "tol 1e-4, tol <= 1e-6 at dt 0.1, and the dt 0.01 damping runs): errors below "
+              "it do not rank settings.", "", "## Reading (computed from the table)", "",
+              *reading(rows, ref_s, floor)]
     lines.append("")
     text = "\n".join(lines)
     print(text)
