@@ -32,9 +32,9 @@ rows (columns below, read-only during a run); ``b_state[nb]`` 0 alive, 1 broken
 in tension, 2 broken in shear; ``b_event[nb, 0:3]`` breakage step and position;
 ``bout[nb, N_BOND_OUT]`` the state of the last step (Delta_n, Delta_t, F_n, F_t,
 current normal), filled on demand (:func:`interaction_state`) and at breakage;
-``acc[COHESION_PARTS, n, 3]`` per-part body force accumulators. Bodies are read from ``bpk[n, 8]``
-(x, y, cos and sin of half the angle, vx, vy, w), one cache line per body,
-packed once per step.
+``acc[COHESION_PARTS, n, 3]`` per-part body force accumulators. Bodies are read
+from ``bpk[n, 8]`` (x, y, cos and sin of half the angle, vx, vy, w), one cache
+line per body, packed once per step.
 """
 
 import numpy as np
