@@ -36,11 +36,11 @@ SWEEPS = sorted((Path(__file__).resolve().parents[2] / "configs").rglob("*.yml")
 
 @pytest.mark.parametrize("path", SWEEPS, ids=lambda p: p.name)
 def test_sweep_file_is_valid_and_plans_its_runs(path):
-    from cdem.sweep import load_sweep
-
     import math
 
     import yaml
+
+    from cdem.sweep import load_sweep
 
     plan = load_sweep(path)  # every grid point checked by the spec models
     raw = yaml.safe_load(path.read_text())
