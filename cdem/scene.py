@@ -206,6 +206,7 @@ class Scene:
             raise ValueError(f"relaxation: must be in (0, 2) (got {relaxation!r})")
         self.relaxation = relaxation
         self.bond_damping_used = None  # "explicit" or "implicit" once compiled with bonds
+        self._bonds_evaluated = False  # the cohesion pass's input (bpk) holds a step
         self.time = 0.0
         self.n_steps = 0
         self._materials: dict[str, int] = {}
@@ -423,7 +424,7 @@ class Scene:
             return  # the lists hold the truth (not compiled, or bonds added since)
         bonds = self._arrays["bonds"]
         bb, bf, b_state, b_event = bonds[:4]
-        if getattr(self, "_bonds_evaluated", False):
+        if self._bonds_evaluated:
             # The kernel keeps the last evaluation's input (bpk), not the interactions'
             # state: recompute it, the same numbers as in that step.
             coh.interaction_state(bonds[9], bb, bf, b_state, bonds[10],

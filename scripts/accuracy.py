@@ -191,7 +191,7 @@ def main():
         df, out = run_sweep(stem, work, sample_from=ref_out)
         for _, s in df.iterrows():
             label = f"{stem} {key} = {_value(s[key])}"
-            dt = float(s.get("solver.dt", 0.1)) if "solver.dt" in df else 0.1
+            dt = float(s.get("solver.dt", 0.1))  # the base's, where the grid leaves it
             if s.status != "ok":
                 failures.append(f"- {label}: {str(s.error).split(';')[0]}")
                 continue
@@ -204,8 +204,8 @@ def main():
                 continue
             t = curve(out, s.run_id)
             rows.append({"sweep": stem, "value": _value(s[key]), "dt": dt,
-                         "tol": float(s.get("solver.tol", 1e-4)) if "solver.tol" in df
-                         else 1e-4, "cpu_s": float(s.cpu_time_s), "steps": int(s.steps),
+                         "tol": float(s.get("solver.tol", 1e-4)),
+                         "cpu_s": float(s.cpu_time_s), "steps": int(s.steps),
                          "iters": float(t.solver_iterations.mean()),
                          **errors(s, t, ref_s, ref_t), "E": s.E_M, "peak": s.peak_stress})
             print(rows[-1], flush=True)
