@@ -20,6 +20,7 @@ import math
 import warnings
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
 from cdem import solver
@@ -603,6 +604,7 @@ class Scene:
             self._compile_bonds()
         a = self._arrays
         stats = np.zeros((int(n_steps), len(STAT_NAMES)))
+        a["iparams"][solver.I_THREADS] = numba.get_num_threads()
         done = 0
         while done < n_steps:
             chunk = min(self.steps_per_chunk, n_steps - done)

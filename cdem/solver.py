@@ -23,7 +23,7 @@ polygons or discs beyond dispatching to :mod:`cdem.kernels.narrowphase`.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
 from cdem.kernels.cohesion import (
@@ -68,8 +68,10 @@ from cdem.kernels.narrowphase import (
  P_RELAX) = range(9)
 N_FLOAT_PARAMS = 9
 # Indices into the integer parameter array.
-I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP = range(4)
-N_INT_PARAMS = 4
+# I_THREADS: the Numba threads of this call (1: the serial twins of the parallel
+# kernels run), set by the caller at each call.
+I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS = range(5)
+N_INT_PARAMS = 5
 # Indices into the integer state array.
 (S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED, S_BROKEN, S_DAMP_DIRTY,
  S_NARROW_TESTS, S_NWATCH, S_WATCH_ROWS) = range(11)
@@ -85,6 +87,9 @@ STATUS_NONFINITE = 2
 # A state value beyond this magnitude counts as a blow-up (stops the run before the
 # broad phase meets overflowing coordinates).
 RUNAWAY = 1e100
+# With more than one thread, the narrow phase runs on this many consecutive pair ranges
+# in parallel (its rows are those of one serial loop, in the same order).
+DETECT_PARTS = 2
 
 
 @njit(cache=True)
@@ -133,24 +138,6 @@ def predict(pos, ang, vel, h, theta, pos_m, ang_m):
         pos_m[b, 0] = pos[b, 0] + c * vel[b, 0]
         pos_m[b, 1] = pos[b, 1] + c * vel[b, 1]
         ang_m[b] = ang[b] + c * vel[b, 2]
-
-
-@njit(cache=True)
-def world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals):
-    for b in range(pos_m.shape[0]):
-        if kind[b] != KIND_POLYGON:
-            continue
-        c = np.cos(ang_m[b])
-        s = np.sin(ang_m[b])
-        for k in range(vstart[b], vstart[b] + vcount[b]):
-            x = verts[k, 0]
-            y = verts[k, 1]
-            wverts[k, 0] = pos_m[b, 0] + c * x - s * y
-            wverts[k, 1] = pos_m[b, 1] + s * x + c * y
-            nx = normals[k, 0]
-            ny = normals[k, 1]
-            wnormals[k, 0] = c * nx - s * ny
-            wnormals[k, 1] = s * nx + c * ny
 
 
 @njit(cache=True)
@@ -296,28 +283,11 @@ def _append_rows(p, bi, bj, count, pts, gap, feat, normal, mu, e, vel, pos_m, pa
 
 
 @njit(cache=True)
-def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
-           pos_m, ang_m, narrow_skip=1):
-    """Broad and narrow phase at the predicted configuration; fills contact rows.
-
-    Skip (``narrow_skip``): the narrow phase of a pair gives a lower bound ``s``
-    on the gap of any point it can give (a separating-axis distance less the
-    reference-face hysteresis, or a signed distance). The pair is not tested
-    again while ``s`` minus the most that gap can have shrunk since (the two
-    bodies' travel, plus their rotation times the lever ``2 (R_i + R_j) +
-    alert + 2 skin``, a bound on any vertex's distance from the other body's
-    centroid while the Verlet list holds) stays beyond the step's row limit.
-    With the limit at the alert distance, a skipped test would have found no
-    point: the rows are the same as without skipping, bit for bit.
-
-    Watch (``fparams[P_WATCH]`` below the alert distance, inelastic pairs): a
-    pair whose nearest point is farther than the watch distance gives no rows;
-    it goes to the watch list with its gap (or the bound, if skipped) and
-    :func:`settle_watch` checks it against the solved velocities.
-
-    Returns STATUS_OK, or STATUS_PAIR_OVERFLOW (with ``istate[S_NEEDED]``)
-    before anything is changed when the pair arrays are too small.
-    """
+def _detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                  fparams, pos_m, narrow_skip):
+    """The narrow phase of pairs ``p0 .. p1`` (see :func:`detect`): their rows from
+    row ``nc`` and their watched pairs from slot ``nw``. Returns (row end, watch end,
+    narrow tests)."""
     (pos, ang, vel, invm, fext, radius, kind, vstart, vcount, material, is_large, is_fixed,
      reaction) = bodies
     verts, normals, wverts, wnormals = shapes
@@ -331,38 +301,12 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     rec_rate = fparams[P_REC_RATE]
     rec_speed = fparams[P_REC_SPEED]
     watch_limit = min(fparams[P_WATCH], alert) if fparams[P_WATCH] > 0.0 else alert
-    n = pos.shape[0]
-    world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals)
-    n_pairs = istate[S_NPAIRS]
-    if n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, ref_pos, ref_ang, radius) > skin:
-        old_pairs = pairs[: max(n_pairs, 0)].copy()
-        old_ref = pair_ref[: max(n_pairs, 0)].copy()
-        old_npts = pair_npts[: max(n_pairs, 0)].copy()
-        old_feat = pair_feat[: max(n_pairs, 0)].copy()
-        old_r = pair_r[: max(n_pairs, 0)].copy()
-        got = build_pairs(pos_m, radius, is_large, is_fixed, kind, vstart, vcount, wverts,
-                          wnormals, alert + skin, pairs)
-        if got < 0:
-            pairs[: old_pairs.shape[0]] = old_pairs  # the failed build wrote over them
-            istate[S_NEEDED] = -got
-            return STATUS_PAIR_OVERFLOW
-        _carry_pairs(old_pairs, old_pairs.shape[0], old_ref, old_npts, old_feat, old_r,
-                     pairs, got, n, pair_ref, pair_npts, pair_feat, pair_r)
-        n_pairs = got
-        istate[S_NPAIRS] = got
-        istate[S_REBUILDS] += 1
-        ref_pos[:, :] = pos_m
-        ref_ang[:] = ang_m
-        pair_skip[:got, 0] = -np.inf
-    advance_odometers(pos_m, ang_m, odometer, prev_m)
     pts = np.empty((2, 2))
     gap = np.empty(2)
     feat = np.empty(2, np.int64)
     normal = np.empty(2)
-    nc = 0
-    nw = 0
     tests = 0
-    for p in range(n_pairs):
+    for p in range(p0, p1):
         bi = pairs[p, 0]
         bj = pairs[p, 1]
         e = e_table[material[bi], material[bj]]
@@ -488,6 +432,155 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
             kept += 1
             nc += 1
         pair_npts[p] = 0  # refilled with this step's impulses after the solve
+    return nc, nw, tests
+
+
+@njit(cache=True)
+def _move_rows(contacts, src, dst, count):
+    """Move rows ``src .. src + count`` down to ``dst`` (``dst <= src``)."""
+    cf, cb, c_pair, c_slot, c_feat, c_order = contacts
+    for r in range(count):
+        a = src + r
+        b = dst + r
+        cf[b, :] = cf[a, :]
+        cb[b, 0] = cb[a, 0]
+        cb[b, 1] = cb[a, 1]
+        c_pair[b] = c_pair[a]
+        c_slot[b] = c_slot[a]
+        c_feat[b] = c_feat[a]
+
+
+def _make_world_geometry(parallel):
+    """World-frame vertices and edge normals at q_m, over the bodies in parallel or
+    not (the same arithmetic either way)."""
+
+    @njit(cache=True, parallel=parallel)
+    def world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals):
+        for b in prange(pos_m.shape[0]):
+            if kind[b] != KIND_POLYGON:
+                continue
+            c = np.cos(ang_m[b])
+            s = np.sin(ang_m[b])
+            for k in range(vstart[b], vstart[b] + vcount[b]):
+                x = verts[k, 0]
+                y = verts[k, 1]
+                wverts[k, 0] = pos_m[b, 0] + c * x - s * y
+                wverts[k, 1] = pos_m[b, 1] + s * x + c * y
+                nx = normals[k, 0]
+                ny = normals[k, 1]
+                wnormals[k, 0] = c * nx - s * ny
+                wnormals[k, 1] = s * nx + c * ny
+    return world_geometry
+
+
+world_geometry = _make_world_geometry(False)
+world_geometry_parallel = _make_world_geometry(True)
+
+
+@njit(cache=True, parallel=True)
+def _narrow_parts(n_pairs, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                  fparams, pos_m, narrow_skip, ends):
+    """:func:`_detect_range` on ``DETECT_PARTS`` consecutive pair ranges in parallel,
+    part ``q`` writing its rows from ``2 p0`` and its watched pairs from ``p0`` (``p0``
+    its first pair: a pair gives at most two rows), into ``ends[q]``."""
+    n_parts = ends.shape[0]
+    for q in prange(n_parts):
+        p0 = q * n_pairs // n_parts
+        p1 = (q + 1) * n_pairs // n_parts
+        nc, nw, tests = _detect_range(p0, p1, 2 * p0, p0, bodies, shapes, pairs_state,
+                                      contacts, mu_table, e_table, fparams, pos_m,
+                                      narrow_skip)
+        ends[q, 0] = nc
+        ends[q, 1] = nw
+        ends[q, 2] = tests
+
+
+@njit(cache=True)
+def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
+           pos_m, ang_m, narrow_skip=1, threads=1):
+    """Broad and narrow phase at the predicted configuration; fills contact rows.
+
+    Skip (``narrow_skip``): the narrow phase of a pair gives a lower bound ``s``
+    on the gap of any point it can give (a separating-axis distance less the
+    reference-face hysteresis, or a signed distance). The pair is not tested
+    again while ``s`` minus the most that gap can have shrunk since (the two
+    bodies' travel, plus their rotation times the lever ``2 (R_i + R_j) +
+    alert + 2 skin``, a bound on any vertex's distance from the other body's
+    centroid while the Verlet list holds) stays beyond the step's row limit.
+    With the limit at the alert distance, a skipped test would have found no
+    point: the rows are the same as without skipping, bit for bit.
+
+    Watch (``fparams[P_WATCH]`` below the alert distance, inelastic pairs): a
+    pair whose nearest point is farther than the watch distance gives no rows;
+    it goes to the watch list with its gap (or the bound, if skipped) and
+    :func:`settle_watch` checks it against the solved velocities.
+
+    Returns STATUS_OK, or STATUS_PAIR_OVERFLOW (with ``istate[S_NEEDED]``)
+    before anything is changed when the pair arrays are too small.
+    """
+    (pos, ang, vel, invm, fext, radius, kind, vstart, vcount, material, is_large, is_fixed,
+     reaction) = bodies
+    verts, normals, wverts, wnormals = shapes
+    (pairs, pair_ref, pair_npts, pair_feat, pair_r, ref_pos, ref_ang, pair_skip, odometer,
+     prev_m, watch, watch_gap) = pairs_state
+    cf, cb, c_pair, c_slot, c_feat, c_order = contacts
+    alert = fparams[P_ALERT]
+    skin = fparams[P_SKIN]
+    n = pos.shape[0]
+    # One thread runs the serial twins: a parallel region costs its scheduling even then.
+    threaded = threads > 1
+    if threaded:
+        world_geometry_parallel(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts,
+                                wnormals)
+    else:
+        world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals)
+    n_pairs = istate[S_NPAIRS]
+    if n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, ref_pos, ref_ang, radius) > skin:
+        old_pairs = pairs[: max(n_pairs, 0)].copy()
+        old_ref = pair_ref[: max(n_pairs, 0)].copy()
+        old_npts = pair_npts[: max(n_pairs, 0)].copy()
+        old_feat = pair_feat[: max(n_pairs, 0)].copy()
+        old_r = pair_r[: max(n_pairs, 0)].copy()
+        got = build_pairs(pos_m, radius, is_large, is_fixed, kind, vstart, vcount, wverts,
+                          wnormals, alert + skin, pairs)
+        if got < 0:
+            pairs[: old_pairs.shape[0]] = old_pairs  # the failed build wrote over them
+            istate[S_NEEDED] = -got
+            return STATUS_PAIR_OVERFLOW
+        _carry_pairs(old_pairs, old_pairs.shape[0], old_ref, old_npts, old_feat, old_r,
+                     pairs, got, n, pair_ref, pair_npts, pair_feat, pair_r)
+        n_pairs = got
+        istate[S_NPAIRS] = got
+        istate[S_REBUILDS] += 1
+        ref_pos[:, :] = pos_m
+        ref_ang[:] = ang_m
+        pair_skip[:got, 0] = -np.inf
+    advance_odometers(pos_m, ang_m, odometer, prev_m)
+    if threaded:
+        # DETECT_PARTS consecutive pair ranges in parallel, then each part's rows and
+        # watched pairs moved down after the previous part's: the rows come out in
+        # pair order, as from the one loop of a single thread.
+        ends = np.empty((DETECT_PARTS, 3), np.int64)
+        _narrow_parts(n_pairs, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                      fparams, pos_m, narrow_skip, ends)
+        nc = ends[0, 0]
+        nw = ends[0, 1]
+        tests = ends[0, 2]
+        for q in range(1, DETECT_PARTS):
+            p0 = q * n_pairs // DETECT_PARTS
+            count = ends[q, 0] - 2 * p0
+            if count > 0 and nc != 2 * p0:
+                _move_rows(contacts, 2 * p0, nc, count)
+            nc += count
+            for w in range(ends[q, 1] - p0):
+                watch[nw + w] = watch[p0 + w]
+                watch_gap[nw + w] = watch_gap[p0 + w]
+            nw += ends[q, 1] - p0
+            tests += ends[q, 2]
+    else:
+        nc, nw, tests = _detect_range(0, n_pairs, 0, 0, bodies, shapes, pairs_state,
+                                      contacts, mu_table, e_table, fparams, pos_m,
+                                      narrow_skip)
     block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
     istate[S_NCONTACTS] = nc
     istate[S_NWATCH] = nw
@@ -712,7 +805,7 @@ def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, bonds, mu_table, e
         rebuilds = istate[S_REBUILDS]
         broke = cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
         status = detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams,
-                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP])
+                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS])
         if status != STATUS_OK:
             return s, status
         solve(bodies, contacts, bonds, fparams, iparams, istate, row)

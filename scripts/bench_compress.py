@@ -55,7 +55,8 @@ def phase_split(spec, sample, n_steps, warmup):
         solver.cohesion(bonds, invm, fp, ip, ist, a["pos_m"], a["ang_m"], vel)
         t2 = clock()
         status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
-                               a["pos_m"], a["ang_m"], ip[solver.I_NARROW_SKIP])
+                               a["pos_m"], a["ang_m"], ip[solver.I_NARROW_SKIP],
+                               ip[solver.I_THREADS])
         t3 = clock()
         if status != solver.STATUS_OK:
             raise RuntimeError("pair overflow while profiling: rerun")

@@ -8,6 +8,7 @@ is the same scene with the skip off, and the comparison is exact (the rows,
 their order and so every float operation are the same when the bound holds).
 """
 
+import numba
 import numpy as np
 import pytest
 
@@ -119,3 +120,35 @@ def test_watch_gives_rows_to_a_fast_grain():
     ref_gap = runs[None][1].min()
     watch_gap = runs[1e-3][1].min()
     assert watch_gap >= ref_gap - 1e-3, (watch_gap, ref_gap)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two Numba threads")
+@pytest.mark.parametrize("watch", [None, 1e-3])
+def test_two_threads_give_the_rows_of_one(watch):
+    """The pile of :func:`_settled`, 300 more steps on one and on two threads.
+
+    With two threads the narrow phase runs on two pair ranges at once and moves the
+    second range's rows and watched pairs down after the first's (solver.detect);
+    the rows, their order and so every later float operation must be those of the
+    one serial loop: the trajectories and the last step's watch list are compared
+    exactly.
+    """
+    runs = []
+    old = numba.get_num_threads()
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            scene = _settled(watch)
+            scene.step(300)
+            pairs, ist = scene._arrays["pairs"], scene._arrays["istate"]
+            nw = ist[solver.S_NWATCH]
+            runs.append((scene.positions.copy(), scene.angles.copy(),
+                         scene.velocities.copy(), scene.step_stats.copy(),
+                         pairs[10][:nw].copy(), pairs[11][:nw].copy()))
+    finally:
+        numba.set_num_threads(old)
+    assert runs[0][3][:, 3].min() > 100  # contact rows in every step
+    if watch is not None:
+        assert len(runs[0][4]) > 50  # and watched pairs (the list is compared too)
+    for a, b in zip(runs[0], runs[1], strict=True):
+        np.testing.assert_array_equal(a, b)
