@@ -50,7 +50,9 @@ from cdem.kernels.contact import (
     RT,
     TARGET,
     coulomb_residual,
+    coulomb_residual_parallel,
     delassus,
+    delassus_parallel,
     gauss_seidel,
     gauss_seidel_relaxed,
     warm_start,
@@ -651,7 +653,14 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
         iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm_eff, fparams, iparams)
         stats_row[0] += iters
         stats_row[1] = change
-        stats_row[2] = coulomb_residual(cf, cb, nc, vel)
+        stats_row[2] = _residual(cf, cb, nc, vel, iparams)
+
+
+@njit(cache=True)
+def _residual(cf, cb, nc, vel, iparams):
+    if iparams[I_THREADS] > 1:
+        return coulomb_residual_parallel(cf, cb, nc, vel)
+    return coulomb_residual(cf, cb, nc, vel)
 
 
 @njit(cache=True)
@@ -697,12 +706,18 @@ def _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams):
                                 iparams[I_MAX_ITER], omega)
 
 
-@njit(cache=True)
-def free_velocity(vel, invm, fext, fcoh, h):
-    """v_free = v_n + h M^-1 (F_ext + F_coh) (``invm`` is 0 on prescribed motions)."""
-    for b in range(vel.shape[0]):
-        for d in range(3):
-            vel[b, d] += h * invm[b, d] * (fext[b, d] + fcoh[b, d])
+def _make_free_velocity(parallel):
+    @njit(cache=True, parallel=parallel)
+    def free_velocity(vel, invm, fext, fcoh, h):
+        """v_free = v_n + h M^-1 (F_ext + F_coh) (``invm`` is 0 on prescribed motions)."""
+        for b in prange(vel.shape[0]):
+            for d in range(3):
+                vel[b, d] += h * invm[b, d] * (fext[b, d] + fcoh[b, d])
+    return free_velocity
+
+
+free_velocity = _make_free_velocity(False)
+free_velocity_parallel = _make_free_velocity(True)
 
 
 @njit(cache=True)
@@ -718,13 +733,17 @@ def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
     invm = bonds[8]
     cf, cb, c_pair, c_slot, c_feat, c_order = contacts
     nc = istate[S_NCONTACTS]
-    free_velocity(vel, invm, fext, fcoh, fparams[P_DT])
-    delassus(cf, cb, nc, invm)
+    if iparams[I_THREADS] > 1:  # the parallel twins: the same numbers
+        free_velocity_parallel(vel, invm, fext, fcoh, fparams[P_DT])
+        delassus_parallel(cf, cb, nc, invm)
+    else:
+        free_velocity(vel, invm, fext, fcoh, fparams[P_DT])
+        delassus(cf, cb, nc, invm)
     warm_start(cf, cb, nc, vel, invm)
     iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams)
     stats_row[0] = iters
     stats_row[1] = change
-    stats_row[2] = coulomb_residual(cf, cb, nc, vel)
+    stats_row[2] = _residual(cf, cb, nc, vel, iparams)
 
 
 @njit(cache=True)

@@ -23,7 +23,7 @@ per-degree-of-freedom inverse masses ``invm[n, 3]`` (0 for prescribed ones).
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 # The 16 columns every sweep reads come first (two cache lines of a 64-byte aligned
 # row); the sliding branch's extra data and the output geometry follow.
@@ -39,6 +39,8 @@ SINGULAR_DET = 1e-12
 GS_BLOCK = 16
 # Blocks are shuffled within super-blocks of this many blocks (about 200 kB of rows).
 GS_SUPERBLOCK = 64
+# The Coulomb residual sums its rows in this many fixed ranges (threads share them).
+RESIDUAL_PARTS = 2
 
 
 @njit(cache=True, inline="always")
@@ -82,30 +84,67 @@ def local_coulomb_solve(cf, k, an, at):
     return -qn * cf[k, IWNN], 0.0
 
 
-@njit(cache=True)
-def delassus(cf, cb, nc, invm, first=0):
-    """Fill the ``W`` columns of rows ``first .. nc`` from the normals, lever arms
-    and inverse masses."""
-    for k in range(first, nc):
-        i = cb[k, 0]
-        j = cb[k, 1]
-        nx = cf[k, NX]
-        ny = cf[k, NY]
-        tx = -ny
-        ty = nx
-        mxi = invm[i, 0]
-        myi = invm[i, 1]
-        mri = invm[i, 2]
-        mxj = invm[j, 0]
-        myj = invm[j, 1]
-        mrj = invm[j, 2]
-        mx = mxi + mxj
-        my = myi + myj
-        cf[k, WNN] = mx * nx * nx + my * ny * ny + mri * cf[k, RIN] ** 2 + mrj * cf[k, RJN] ** 2
-        cf[k, WNT] = (mx * nx * tx + my * ny * ty + mri * cf[k, RIN] * cf[k, RIT]
-                      + mrj * cf[k, RJN] * cf[k, RJT])
-        cf[k, WTT] = mx * tx * tx + my * ty * ty + mri * cf[k, RIT] ** 2 + mrj * cf[k, RJT] ** 2
-    delassus_inverses(cf, nc, first)
+@njit(cache=True, inline="always")
+def _delassus_row(cf, cb, k, invm):
+    """The ``W`` columns of row ``k``, and their inverses (0 where undefined)."""
+    i = cb[k, 0]
+    j = cb[k, 1]
+    nx = cf[k, NX]
+    ny = cf[k, NY]
+    tx = -ny
+    ty = nx
+    mxi = invm[i, 0]
+    myi = invm[i, 1]
+    mri = invm[i, 2]
+    mxj = invm[j, 0]
+    myj = invm[j, 1]
+    mrj = invm[j, 2]
+    mx = mxi + mxj
+    my = myi + myj
+    cf[k, WNN] = mx * nx * nx + my * ny * ny + mri * cf[k, RIN] ** 2 + mrj * cf[k, RJN] ** 2
+    cf[k, WNT] = (mx * nx * tx + my * ny * ty + mri * cf[k, RIN] * cf[k, RIT]
+                  + mrj * cf[k, RJN] * cf[k, RJT])
+    cf[k, WTT] = mx * tx * tx + my * ty * ty + mri * cf[k, RIT] ** 2 + mrj * cf[k, RJT] ** 2
+    _delassus_inverse_row(cf, k)
+
+
+@njit(cache=True, inline="always")
+def _delassus_inverse_row(cf, k):
+    wnn = cf[k, WNN]
+    wnt = cf[k, WNT]
+    wtt = cf[k, WTT]
+    mu = cf[k, MU]
+    cf[k, IWNN] = 1.0 / wnn if wnn > 0.0 else 0.0
+    det = wnn * wtt - wnt * wnt
+    if det > SINGULAR_DET * wnn * wtt:
+        cf[k, I11] = wtt / det
+        cf[k, I12] = -wnt / det
+        cf[k, I22] = wnn / det
+    else:
+        cf[k, I11] = 0.0
+        cf[k, I12] = 0.0
+        cf[k, I22] = 0.0
+    sp = wnn + mu * wnt
+    sm = wnn - mu * wnt
+    cf[k, ISP] = 1.0 / sp if sp > 0.0 else 0.0
+    cf[k, ISM] = 1.0 / sm if sm > 0.0 else 0.0
+
+
+def _make_delassus(parallel):
+    """The Delassus fill over the rows, in parallel or not (rows are independent)."""
+
+    @njit(cache=True, parallel=parallel)
+    def delassus(cf, cb, nc, invm, first=0):
+        """Fill the ``W`` columns of rows ``first .. nc`` from the normals, lever arms
+        and inverse masses, and ``1 / W_nn``, ``W^-1`` and ``1 / (W_nn +- mu W_nt)``
+        (0 if undefined)."""
+        for k in prange(first, nc):
+            _delassus_row(cf, cb, k, invm)
+    return delassus
+
+
+delassus = _make_delassus(False)
+delassus_parallel = _make_delassus(True)
 
 
 @njit(cache=True)
@@ -113,24 +152,7 @@ def delassus_inverses(cf, nc, first=0):
     """``1 / W_nn``, ``W^-1`` and ``1 / (W_nn +- mu W_nt)`` of rows ``first .. nc`` (0 if
     undefined)."""
     for k in range(first, nc):
-        wnn = cf[k, WNN]
-        wnt = cf[k, WNT]
-        wtt = cf[k, WTT]
-        mu = cf[k, MU]
-        cf[k, IWNN] = 1.0 / wnn if wnn > 0.0 else 0.0
-        det = wnn * wtt - wnt * wnt
-        if det > SINGULAR_DET * wnn * wtt:
-            cf[k, I11] = wtt / det
-            cf[k, I12] = -wnt / det
-            cf[k, I22] = wnn / det
-        else:
-            cf[k, I11] = 0.0
-            cf[k, I12] = 0.0
-            cf[k, I22] = 0.0
-        sp = wnn + mu * wnt
-        sm = wnn - mu * wnt
-        cf[k, ISP] = 1.0 / sp if sp > 0.0 else 0.0
-        cf[k, ISM] = 1.0 / sm if sm > 0.0 else 0.0
+        _delassus_inverse_row(cf, k)
 
 
 @njit(cache=True, inline="always")
@@ -247,19 +269,11 @@ gauss_seidel_relaxed = _make_gauss_seidel(True)
 
 
 @njit(cache=True)
-def coulomb_residual(cf, cb, nc, vel):
-    """Solver-independent residual of the contact law at the final velocities.
-
-    Per contact, the natural map of the Coulomb complementarity with De
-    Saxce's modified velocity ``u~ = (u_n - target + mu |u_t|, u_t)``:
-    ``res = |r - P_K(r - rho u~)|`` with ``rho = 1 / W_nn`` and ``K`` the
-    friction cone (``rho = 0`` for a contact no body can move along).
-    Returns ``sqrt(sum res^2) / sqrt(sum |r|^2)`` (0 when no impulse), so
-    solvers compare on the same footing.
-    """
+def _residual_sums(cf, cb, k0, k1, vel):
+    """``(sum res^2, sum |r|^2)`` of :func:`coulomb_residual` over rows ``k0 .. k1``."""
     sum_res2 = 0.0
     sum_r2 = 0.0
-    for k in range(nc):
+    for k in range(k0, k1):
         i = cb[k, 0]
         j = cb[k, 1]
         un, ut = _local_velocity(vel, i, j, cf[k, NX], cf[k, NY], cf[k, RIN], cf[k, RIT],
@@ -284,6 +298,38 @@ def coulomb_residual(cf, cb, nc, vel):
             pt = mu * s * proj
         sum_res2 += (rn - pn) ** 2 + (rt - pt) ** 2
         sum_r2 += rn * rn + rt * rt
-    if sum_r2 == 0.0:
-        return 0.0
-    return np.sqrt(sum_res2 / sum_r2)
+    return sum_res2, sum_r2
+
+
+def _make_coulomb_residual(parallel):
+    """The residual over ``RESIDUAL_PARTS`` fixed row ranges, summed in order: the same
+    number on one thread or several."""
+
+    @njit(cache=True, parallel=parallel)
+    def coulomb_residual(cf, cb, nc, vel):
+        """Solver-independent residual of the contact law at the final velocities.
+
+        Per contact, the natural map of the Coulomb complementarity with De
+        Saxce's modified velocity ``u~ = (u_n - target + mu |u_t|, u_t)``:
+        ``res = |r - P_K(r - rho u~)|`` with ``rho = 1 / W_nn`` and ``K`` the
+        friction cone (``rho = 0`` for a contact no body can move along).
+        Returns ``sqrt(sum res^2) / sqrt(sum |r|^2)`` (0 when no impulse), so
+        solvers compare on the same footing.
+        """
+        sums = np.empty((RESIDUAL_PARTS, 2))
+        for q in prange(RESIDUAL_PARTS):
+            sums[q, 0], sums[q, 1] = _residual_sums(cf, cb, q * nc // RESIDUAL_PARTS,
+                                                    (q + 1) * nc // RESIDUAL_PARTS, vel)
+        sum_res2 = 0.0
+        sum_r2 = 0.0
+        for q in range(RESIDUAL_PARTS):
+            sum_res2 += sums[q, 0]
+            sum_r2 += sums[q, 1]
+        if sum_r2 == 0.0:
+            return 0.0
+        return np.sqrt(sum_res2 / sum_r2)
+    return coulomb_residual
+
+
+coulomb_residual = _make_coulomb_residual(False)
+coulomb_residual_parallel = _make_coulomb_residual(True)
