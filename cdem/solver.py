@@ -54,7 +54,9 @@ from cdem.kernels.contact import (
     delassus,
     delassus_parallel,
     gauss_seidel,
+    gauss_seidel_parallel,
     gauss_seidel_relaxed,
+    gauss_seidel_relaxed_parallel,
     warm_start,
 )
 from cdem.kernels.narrowphase import (
@@ -75,9 +77,12 @@ N_FLOAT_PARAMS = 9
 I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS = range(5)
 N_INT_PARAMS = 5
 # Indices into the integer state array.
+# S_GROUPS .. S_GROUPS + 5: the step's row groups for Gauss-Seidel (r1, r2, and the
+# blocks of each group, see group_block_order); S_PAIR1, S_PAIR2: the pair groups.
 (S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED, S_BROKEN, S_DAMP_DIRTY,
- S_NARROW_TESTS, S_NWATCH, S_WATCH_ROWS) = range(11)
-N_INT_STATE = 11
+ S_NARROW_TESTS, S_NWATCH, S_WATCH_ROWS, S_GROUPS, _S_G1, _S_G2, _S_G3, _S_G4, S_PAIR1,
+ S_PAIR2) = range(18)
+N_INT_STATE = 18
 # Per-step statistics columns.
 (ST_ITER, ST_CHANGE, ST_RESIDUAL, ST_ROWS, ST_ACTIVE, ST_PAIRS, ST_REBUILT,
  ST_BROKEN) = range(8)
@@ -89,9 +94,6 @@ STATUS_NONFINITE = 2
 # A state value beyond this magnitude counts as a blow-up (stops the run before the
 # broad phase meets overflowing coordinates).
 RUNAWAY = 1e100
-# With more than one thread, the narrow phase runs on this many consecutive pair ranges
-# in parallel (its rows are those of one serial loop, in the same order).
-DETECT_PARTS = 2
 
 
 @njit(cache=True)
@@ -131,6 +133,93 @@ def block_order(order, n_blocks, state):
             order[pos + b] = first + b
         _shuffle(order, pos, count, state)
         pos += count
+
+
+@njit(cache=True)
+def group_block_order(block_start, r1, r2, nc, state):
+    """Seeded Gauss-Seidel order of the three row groups ``0 .. r1``, ``r1 .. r2`` and
+    ``r2 .. nc``: each group's blocks of ``GS_BLOCK`` rows in :func:`block_order`'s
+    order, as their first rows, group after group in ``block_start``; the group
+    bounds and block counts in ``state[S_GROUPS:S_GROUPS + 5]`` (the ``groups`` of
+    ``contact.gauss_seidel``)."""
+    pos = 0
+    lo = 0
+    for g in range(3):
+        hi = r1 if g == 0 else (r2 if g == 1 else nc)
+        nb = (hi - lo + GS_BLOCK - 1) // GS_BLOCK
+        block_order(block_start[pos:], nb, state)
+        for b in range(pos, pos + nb):
+            block_start[b] = lo + block_start[b] * GS_BLOCK
+        state[S_GROUPS + 2 + g] = nb
+        pos += nb
+        lo = hi
+    state[S_GROUPS] = r1
+    state[S_GROUPS + 1] = r2
+
+
+@njit(cache=True)
+def group_pairs(pos_m, invm, pairs, n_pairs, pair_ref, pair_npts, pair_feat, pair_r, istate):
+    """Order the pairs in three groups for a parallel Gauss-Seidel; returns nothing,
+    sets ``istate[S_PAIR1]``, ``istate[S_PAIR2]``.
+
+    The moving bodies (some inverse mass) are split in two halves at the median of
+    their coordinate along the wider extent; the bodies without (walls, platens)
+    belong to neither. The pairs within the first half come first, then those
+    within the second, then the rest (across the split or with a body of neither):
+    the rows of the first two groups touch disjoint sets of moving bodies. The
+    order is stable, so each group keeps the (i, j) order of the list.
+    """
+    n = pos_m.shape[0]
+    side = np.full(n, 2, np.int64)
+    moving = np.empty(n, np.bool_)
+    count = 0
+    for b in range(n):
+        moving[b] = invm[b, 0] > 0.0 or invm[b, 1] > 0.0 or invm[b, 2] > 0.0
+        if moving[b]:
+            count += 1
+    if count > 0:
+        xs = np.empty(count)
+        ys = np.empty(count)
+        c = 0
+        for b in range(n):
+            if moving[b]:
+                xs[c] = pos_m[b, 0]
+                ys[c] = pos_m[b, 1]
+                c += 1
+        axis = 0 if xs.max() - xs.min() >= ys.max() - ys.min() else 1
+        split = np.median(xs if axis == 0 else ys)
+        for b in range(n):
+            if moving[b]:
+                side[b] = 0 if pos_m[b, axis] < split else 1
+    group = np.empty(n_pairs, np.int64)
+    counts = np.zeros(3, np.int64)
+    for p in range(n_pairs):
+        si = side[pairs[p, 0]]
+        g = si if si == side[pairs[p, 1]] else 2
+        group[p] = g
+        counts[g] += 1
+    start = np.array([0, counts[0], counts[0] + counts[1]])
+    dest = np.empty(n_pairs, np.int64)
+    for p in range(n_pairs):
+        dest[p] = start[group[p]]
+        start[group[p]] += 1
+    old_pairs = pairs[:n_pairs].copy()
+    old_ref = pair_ref[:n_pairs].copy()
+    old_npts = pair_npts[:n_pairs].copy()
+    old_feat = pair_feat[:n_pairs].copy()
+    old_r = pair_r[:n_pairs].copy()
+    for p in range(n_pairs):
+        d = dest[p]
+        pairs[d, 0] = old_pairs[p, 0]
+        pairs[d, 1] = old_pairs[p, 1]
+        pair_ref[d] = old_ref[p]
+        pair_npts[d] = old_npts[p]
+        for q in range(2):
+            pair_feat[d, q] = old_feat[p, q]
+            pair_r[d, q, 0] = old_r[p, q, 0]
+            pair_r[d, q, 1] = old_r[p, q, 1]
+    istate[S_PAIR1] = counts[0]
+    istate[S_PAIR2] = counts[0] + counts[1]
 
 
 @njit(cache=True)
@@ -480,18 +569,16 @@ world_geometry_parallel = _make_world_geometry(True)
 
 
 @njit(cache=True, parallel=True)
-def _narrow_parts(n_pairs, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
                   fparams, pos_m, narrow_skip, ends):
-    """:func:`_detect_range` on ``DETECT_PARTS`` consecutive pair ranges in parallel,
-    part ``q`` writing its rows from ``2 p0`` and its watched pairs from ``p0`` (``p0``
-    its first pair: a pair gives at most two rows), into ``ends[q]``."""
-    n_parts = ends.shape[0]
-    for q in prange(n_parts):
-        p0 = q * n_pairs // n_parts
-        p1 = (q + 1) * n_pairs // n_parts
-        nc, nw, tests = _detect_range(p0, p1, 2 * p0, p0, bodies, shapes, pairs_state,
-                                      contacts, mu_table, e_table, fparams, pos_m,
-                                      narrow_skip)
+    """:func:`_detect_range` on the pairs ``0 .. p1`` and ``p1 .. p2`` in parallel, the
+    second writing its rows from ``2 p1`` and its watched pairs from ``p1`` (a pair
+    gives at most two rows), into ``ends[0]``, ``ends[1]``."""
+    for q in prange(2):
+        p0 = 0 if q == 0 else p1
+        nc, nw, tests = _detect_range(p0, p1 if q == 0 else p2, 2 * p0, p0, bodies, shapes,
+                                      pairs_state, contacts, mu_table, e_table, fparams,
+                                      pos_m, narrow_skip)
         ends[q, 0] = nc
         ends[q, 1] = nw
         ends[q, 2] = tests
@@ -538,19 +625,24 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
         world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals)
     n_pairs = istate[S_NPAIRS]
     if n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, ref_pos, ref_ang, radius) > skin:
-        old_pairs = pairs[: max(n_pairs, 0)].copy()
-        old_ref = pair_ref[: max(n_pairs, 0)].copy()
-        old_npts = pair_npts[: max(n_pairs, 0)].copy()
-        old_feat = pair_feat[: max(n_pairs, 0)].copy()
-        old_r = pair_r[: max(n_pairs, 0)].copy()
+        # The old list is in groups (group_pairs): back to (i, j) order for the carry.
+        keep = np.argsort(pairs[: max(n_pairs, 0), 0] * n + pairs[: max(n_pairs, 0), 1])
+        old_pairs = pairs[keep]
+        old_ref = pair_ref[keep]
+        old_npts = pair_npts[keep]
+        old_feat = pair_feat[keep]
+        old_r = pair_r[keep]
         got = build_pairs(pos_m, radius, is_large, is_fixed, kind, vstart, vcount, wverts,
                           wnormals, alert + skin, pairs)
         if got < 0:
-            pairs[: old_pairs.shape[0]] = old_pairs  # the failed build wrote over them
+            for m in range(keep.shape[0]):  # the failed build wrote over the list
+                pairs[keep[m], 0] = old_pairs[m, 0]
+                pairs[keep[m], 1] = old_pairs[m, 1]
             istate[S_NEEDED] = -got
             return STATUS_PAIR_OVERFLOW
         _carry_pairs(old_pairs, old_pairs.shape[0], old_ref, old_npts, old_feat, old_r,
                      pairs, got, n, pair_ref, pair_npts, pair_feat, pair_r)
+        group_pairs(pos_m, invm, pairs, got, pair_ref, pair_npts, pair_feat, pair_r, istate)
         n_pairs = got
         istate[S_NPAIRS] = got
         istate[S_REBUILDS] += 1
@@ -558,32 +650,37 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
         ref_ang[:] = ang_m
         pair_skip[:got, 0] = -np.inf
     advance_odometers(pos_m, ang_m, odometer, prev_m)
+    # The pair groups of group_pairs, their rows in the same groups (the Gauss-Seidel
+    # groups): the first two groups at once with more than one thread (the second's
+    # rows and watched pairs then moved down after the first's, so the rows are those
+    # of one serial loop, in the same order), then the third.
+    p1 = istate[S_PAIR1]
+    p2 = istate[S_PAIR2]
     if threaded:
-        # DETECT_PARTS consecutive pair ranges in parallel, then each part's rows and
-        # watched pairs moved down after the previous part's: the rows come out in
-        # pair order, as from the one loop of a single thread.
-        ends = np.empty((DETECT_PARTS, 3), np.int64)
-        _narrow_parts(n_pairs, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+        ends = np.empty((2, 3), np.int64)
+        _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
                       fparams, pos_m, narrow_skip, ends)
-        nc = ends[0, 0]
+        r1 = ends[0, 0]
         nw = ends[0, 1]
-        tests = ends[0, 2]
-        for q in range(1, DETECT_PARTS):
-            p0 = q * n_pairs // DETECT_PARTS
-            count = ends[q, 0] - 2 * p0
-            if count > 0 and nc != 2 * p0:
-                _move_rows(contacts, 2 * p0, nc, count)
-            nc += count
-            for w in range(ends[q, 1] - p0):
-                watch[nw + w] = watch[p0 + w]
-                watch_gap[nw + w] = watch_gap[p0 + w]
-            nw += ends[q, 1] - p0
-            tests += ends[q, 2]
+        count = ends[1, 0] - 2 * p1
+        if count > 0 and r1 != 2 * p1:
+            _move_rows(contacts, 2 * p1, r1, count)
+        r2 = r1 + count
+        for w in range(ends[1, 1] - p1):
+            watch[nw + w] = watch[p1 + w]
+            watch_gap[nw + w] = watch_gap[p1 + w]
+        nw += ends[1, 1] - p1
+        tests = ends[0, 2] + ends[1, 2]
     else:
-        nc, nw, tests = _detect_range(0, n_pairs, 0, 0, bodies, shapes, pairs_state,
-                                      contacts, mu_table, e_table, fparams, pos_m,
-                                      narrow_skip)
-    block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
+        r1, nw, tests = _detect_range(0, p1, 0, 0, bodies, shapes, pairs_state, contacts,
+                                      mu_table, e_table, fparams, pos_m, narrow_skip)
+        r2, nw, t2 = _detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
+                                   mu_table, e_table, fparams, pos_m, narrow_skip)
+        tests += t2
+    nc, nw, t3 = _detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
+                               mu_table, e_table, fparams, pos_m, narrow_skip)
+    tests += t3
+    group_block_order(c_order, r1, r2, nc, istate)
     istate[S_NCONTACTS] = nc
     istate[S_NWATCH] = nw
     istate[S_NARROW_TESTS] += tests
@@ -649,8 +746,10 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
         added += nc - nc0
         istate[S_NCONTACTS] = nc
         delassus(cf, cb, nc, invm_eff, nc0)  # the new rows start with no impulse
-        block_order(c_order, (nc + GS_BLOCK - 1) // GS_BLOCK, istate)
-        iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm_eff, fparams, iparams)
+        # The new rows join the third group (they may touch bodies of both halves).
+        group_block_order(c_order, istate[S_GROUPS], istate[S_GROUPS + 1], nc, istate)
+        iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm_eff, fparams, iparams,
+                                      istate)
         stats_row[0] += iters
         stats_row[1] = change
         stats_row[2] = _residual(cf, cb, nc, vel, iparams)
@@ -696,14 +795,22 @@ def cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
 
 
 @njit(cache=True)
-def _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams):
-    """Plain Gauss-Seidel, or the relaxed kernel when ``solver.relaxation`` is not 1."""
+def _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams, istate):
+    """Plain Gauss-Seidel, or the relaxed kernel when ``solver.relaxation`` is not 1, on
+    the row groups of ``istate`` (their first two at once with more than one thread)."""
     omega = fparams[P_RELAX]
+    groups = istate[S_GROUPS:S_GROUPS + 5]
+    tol = fparams[P_TOL]
+    max_iter = iparams[I_MAX_ITER]
+    if iparams[I_THREADS] > 1:
+        if omega == 1.0:
+            return gauss_seidel_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
+                                         max_iter, 1.0)
+        return gauss_seidel_relaxed_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
+                                             max_iter, omega)
     if omega == 1.0:
-        return gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams[P_TOL],
-                            iparams[I_MAX_ITER], 1.0)
-    return gauss_seidel_relaxed(cf, cb, nc, c_order, vel, invm, fparams[P_TOL],
-                                iparams[I_MAX_ITER], omega)
+        return gauss_seidel(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter, 1.0)
+    return gauss_seidel_relaxed(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter, omega)
 
 
 def _make_free_velocity(parallel):
@@ -740,7 +847,7 @@ def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
         free_velocity(vel, invm, fext, fcoh, fparams[P_DT])
         delassus(cf, cb, nc, invm)
     warm_start(cf, cb, nc, vel, invm)
-    iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams)
+    iters, change = _gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams, istate)
     stats_row[0] = iters
     stats_row[1] = change
     stats_row[2] = _residual(cf, cb, nc, vel, iparams)

@@ -144,7 +144,7 @@ def empty_contacts(capacity: int) -> tuple:
     """Contact-row arrays for ``capacity`` contact points (rows cache-line aligned)."""
     return (aligned_zeros((capacity, N_CONTACT_FIELDS)), np.zeros((capacity, 2), np.int64),
             np.zeros(capacity, np.int64), np.zeros(capacity, np.int64),
-            np.zeros(capacity, np.int64), np.zeros(capacity // GS_BLOCK + 1, np.int64))
+            np.zeros(capacity, np.int64), np.zeros(capacity // GS_BLOCK + 4, np.int64))
 
 
 def bond_arrays(bodies_ij: np.ndarray, rows: np.ndarray, n_bodies: int, invm: np.ndarray,

@@ -139,7 +139,8 @@ def timed_steps(scene, n_steps):
         delassus(contacts[0], contacts[1], nc, bodies[3])
         warm_start(contacts[0], contacts[1], nc, bodies[2], bodies[3])
         tg = time.perf_counter()
-        iters, _ = gauss_seidel(contacts[0], contacts[1], nc, contacts[5], bodies[2], bodies[3],
+        iters, _ = gauss_seidel(contacts[0], contacts[1], nc, contacts[5],
+                                ist[solver.S_GROUPS:solver.S_GROUPS + 5], bodies[2], bodies[3],
                                 fp[solver.P_TOL], scene.max_iter, 1.0)
         tg2 = time.perf_counter()
         residual = coulomb_residual(contacts[0], contacts[1], nc, bodies[2])

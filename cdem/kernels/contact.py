@@ -202,11 +202,57 @@ def _relax(rn0, rt0, rn, rt, omega, mu):
     return rn, rt
 
 
-def _make_gauss_seidel(relaxed):
-    """The Gauss-Seidel kernel, with (``relaxed``) or without the relaxation step."""
+def _make_sweep(relaxed):
+    """One Gauss-Seidel pass over a range of row blocks, with (``relaxed``) or without
+    the relaxation step."""
 
     @njit(cache=True, fastmath={"contract"})
-    def gauss_seidel(cf, cb, nc, block_order, vel, invm, tol, max_iter, omega):
+    def sweep(cf, cb, block_start, b_lo, b_hi, row_end, vel, invm, omega):
+        """Local solves of the rows of blocks ``b_lo .. b_hi`` (block ``b``: rows
+        ``block_start[b] ..`` up to ``GS_BLOCK`` of them, before ``row_end``), each
+        with the velocities left by the previous one. Returns ``(sum |dr|^2,
+        sum |r|^2)``."""
+        sum_dr2 = 0.0
+        sum_r2 = 0.0
+        for b in range(b_lo, b_hi):
+            first = block_start[b]
+            for k in range(first, min(first + GS_BLOCK, row_end)):
+                i = cb[k, 0]
+                j = cb[k, 1]
+                nx = cf[k, NX]
+                ny = cf[k, NY]
+                rin = cf[k, RIN]
+                rit = cf[k, RIT]
+                rjn = cf[k, RJN]
+                rjt = cf[k, RJT]
+                rn0 = cf[k, RN]
+                rt0 = cf[k, RT]
+                un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
+                rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
+                if relaxed:  # a compile-time constant: plain sweeps carry no branch
+                    rn, rt = _relax(rn0, rt0, rn, rt, omega, cf[k, MU])
+                drn = rn - rn0
+                drt = rt - rt0
+                _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
+                cf[k, RN] = rn
+                cf[k, RT] = rt
+                sum_dr2 += drn * drn + drt * drt
+                sum_r2 += rn * rn + rt * rt
+        return sum_dr2, sum_r2
+    return sweep
+
+
+_sweep = _make_sweep(False)
+_sweep_relaxed = _make_sweep(True)
+
+
+def _make_gauss_seidel(relaxed, parallel):
+    """The Gauss-Seidel kernel: relaxed or not, its two independent row groups in
+    parallel or one after the other (the same numbers either way)."""
+    sweep = _sweep_relaxed if relaxed else _sweep
+
+    @njit(cache=True, parallel=parallel)
+    def gauss_seidel(cf, cb, nc, block_start, groups, vel, invm, tol, max_iter, omega):
         """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
 
         ``omega`` relaxes each local solve (1: plain Gauss-Seidel): the new impulse
@@ -215,43 +261,40 @@ def _make_gauss_seidel(relaxed):
         ``omega <= 1``; over-relaxation can leave the cone). The converged point is
         the same: at a fixed point ``r_local = r0`` whatever ``omega``.
 
-        Rows are visited in blocks of ``GS_BLOCK``, block ``block_order[b]`` at
-        position ``b``. Convergence (LMGC90's quadratic norm):
-        ``sqrt(sum |dr|^2 / sum |r|^2)`` over one sweep. ``vel`` must hold the free
+        Row groups (``groups = (r1, r2, nb1, nb2, nb3)``): rows ``0 .. r1`` and
+        ``r1 .. r2`` touch disjoint sets of moving bodies, so a sweep visits the two
+        at once (with ``parallel``) and then the rows ``r2 .. nc``; the result is that
+        of visiting them one group after the other. Each group is visited in blocks
+        of ``GS_BLOCK`` rows, in the order of ``block_start`` (``nb1``, ``nb2``,
+        ``nb3`` blocks per group, see ``solver.group_block_order``). One group
+        holding every row: ``groups = (nc, nc, n_blocks, 0, 0)``.
+
+        Convergence (LMGC90's quadratic norm): ``sqrt(sum |dr|^2 / sum |r|^2)``
+        over one sweep, the groups' sums added in order. ``vel`` must hold the free
         velocity plus the effect of the impulses in ``cf``; it is updated in place.
         Returns (sweeps, change).
         """
+        r1 = groups[0]
+        r2 = groups[1]
+        nb1 = groups[2]
+        nb12 = nb1 + groups[3]
+        nb123 = nb12 + groups[4]
+        sums = np.zeros((3, 2))
         change = 0.0
         it = 0
-        n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
         while it < max_iter:
             it += 1
-            sum_dr2 = 0.0
-            sum_r2 = 0.0
-            for b in range(n_blocks):
-                first = block_order[b] * GS_BLOCK
-                for k in range(first, min(first + GS_BLOCK, nc)):
-                    i = cb[k, 0]
-                    j = cb[k, 1]
-                    nx = cf[k, NX]
-                    ny = cf[k, NY]
-                    rin = cf[k, RIN]
-                    rit = cf[k, RIT]
-                    rjn = cf[k, RJN]
-                    rjt = cf[k, RJT]
-                    rn0 = cf[k, RN]
-                    rt0 = cf[k, RT]
-                    un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
-                    rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
-                    if relaxed:  # a compile-time constant: plain sweeps carry no branch
-                        rn, rt = _relax(rn0, rt0, rn, rt, omega, cf[k, MU])
-                    drn = rn - rn0
-                    drt = rt - rt0
-                    _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
-                    cf[k, RN] = rn
-                    cf[k, RT] = rt
-                    sum_dr2 += drn * drn + drt * drt
-                    sum_r2 += rn * rn + rt * rt
+            for q in prange(2):
+                if q == 0:
+                    d, r = sweep(cf, cb, block_start, 0, nb1, r1, vel, invm, omega)
+                else:
+                    d, r = sweep(cf, cb, block_start, nb1, nb12, r2, vel, invm, omega)
+                sums[q, 0] = d
+                sums[q, 1] = r
+            sums[2, 0], sums[2, 1] = sweep(cf, cb, block_start, nb12, nb123, nc, vel, invm,
+                                           omega)
+            sum_dr2 = sums[0, 0] + sums[1, 0] + sums[2, 0]
+            sum_r2 = sums[0, 1] + sums[1, 1] + sums[2, 1]
             if sum_r2 > 0.0:
                 change = np.sqrt(sum_dr2 / sum_r2)
             else:
@@ -263,9 +306,19 @@ def _make_gauss_seidel(relaxed):
 
 
 # Plain Gauss-Seidel (``omega`` ignored) and its relaxed variant, compiled apart so that
-# a plain solve carries no cost, nor any change of its arithmetic, for the option.
-gauss_seidel = _make_gauss_seidel(False)
-gauss_seidel_relaxed = _make_gauss_seidel(True)
+# a plain solve carries no cost, nor any change of its arithmetic, for the option; each
+# with a parallel twin for CDEM_THREADS > 1.
+gauss_seidel = _make_gauss_seidel(False, False)
+gauss_seidel_relaxed = _make_gauss_seidel(True, False)
+gauss_seidel_parallel = _make_gauss_seidel(False, True)
+gauss_seidel_relaxed_parallel = _make_gauss_seidel(True, True)
+
+
+def one_group(nc):
+    """``groups`` for :func:`gauss_seidel` with every row in one group, visited in
+    ``block_start = GS_BLOCK * order`` of a block order."""
+    n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
+    return np.array([nc, nc, n_blocks, 0, 0], np.int64)
 
 
 @njit(cache=True)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from cdem import Scene, solver
+from cdem.kernels.contact import GS_BLOCK
 from cdem.state import box, regular_polygon
 
 
@@ -152,3 +153,26 @@ def test_two_threads_give_the_rows_of_one(watch):
         assert len(runs[0][4]) > 50  # and watched pairs (the list is compared too)
     for a, b in zip(runs[0], runs[1], strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_the_first_two_row_groups_touch_disjoint_moving_bodies():
+    """The Gauss-Seidel groups (solver.group_pairs, group_block_order): the rows of
+    the first two groups, solved at once with two threads, must share no body and
+    touch no body without inverse mass (a wall, whose velocity both would write);
+    the block starts must cover each group's rows once."""
+    scene = _settled(None)
+    scene.step(5)
+    a = scene._arrays
+    ist = a["istate"]
+    cb = a["contacts"][1]
+    invm = a["bodies"][3]
+    r1, r2, nb1, nb2, nb3 = ist[solver.S_GROUPS:solver.S_GROUPS + 5]
+    nc = ist[solver.S_NCONTACTS]
+    assert 0 < r1 < r2 < nc  # three groups, none empty, in this pile
+    first, second = set(cb[:r1].ravel()), set(cb[r1:r2].ravel())
+    assert not first & second
+    assert np.all(invm[list(first | second)].max(axis=1) > 0.0)
+    starts = a["contacts"][5][: nb1 + nb2 + nb3]
+    covered = np.concatenate([np.arange(s, min(s + GS_BLOCK, e)) for s, e in zip(
+        starts, [r1] * nb1 + [r2] * nb2 + [nc] * nb3, strict=True)])
+    np.testing.assert_array_equal(np.sort(covered), np.arange(nc))
