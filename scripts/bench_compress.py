@@ -22,8 +22,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 import pandas as pd
+from numba import njit, objmode
 
 from cdem import __version__, api, solver
 from cdem.build.sample import scene_from_sample
@@ -33,43 +35,68 @@ from cdem.spec import load_spec
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper" / "benchmark.yaml"
 
 
+@njit
+def _clock():
+    with objmode(t="f8"):
+        t = time.perf_counter()
+    return t
+
+
+@njit
+def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ip, ist, pos_m,
+                 ang_m, spent):
+    """``solver.run_chunk``'s step, with the wall time of each phase added to
+    ``spent`` (a clock read through objmode, about a microsecond, between phases)."""
+    pos, ang, vel, invm = bodies[0], bodies[1], bodies[2], bodies[3]
+    h = fp[solver.P_DT]
+    theta = fp[solver.P_THETA]
+    row = np.empty(3)
+    for _ in range(n_steps):
+        t0 = _clock()
+        solver.predict(pos, ang, vel, h, theta, pos_m, ang_m)
+        t1 = _clock()
+        solver.cohesion(bonds, invm, fp, ip, ist, pos_m, ang_m, vel)
+        t2 = _clock()
+        status = solver.detect(bodies, shapes, pairs, contacts, mu, e, fp, ist, pos_m, ang_m,
+                               ip[solver.I_NARROW_SKIP], ip[solver.I_THREADS])
+        t3 = _clock()
+        if status != solver.STATUS_OK:
+            return False
+        solver.solve(bodies, contacts, bonds, fp, ip, ist, row)
+        solver.settle_watch(bodies, shapes, pairs, contacts, bonds, mu, e, fp, ip, ist, pos_m,
+                            row)
+        t4 = _clock()
+        solver.update(bodies, pairs, contacts, bonds, fp, ist, pos_m, ang_m)
+        ist[solver.S_STEP] += 1
+        t5 = _clock()
+        spent[0] += t1 - t0
+        spent[1] += t2 - t1
+        spent[2] += t3 - t2
+        spent[3] += t4 - t3
+        spent[4] += t5 - t4
+    return True
+
+
 def phase_split(spec, sample, n_steps, warmup):
-    """Mean wall time [ms] per phase of a step, kernels called one by one, after
-    ``warmup`` steps of loading (the warm start of a running compression)."""
+    """Mean wall time [ms] per phase of a step after ``warmup`` steps of loading (the
+    warm start of a running compression), timed inside compiled code, and the mean
+    ``Scene.step`` of the next ``n_steps`` steps for comparison."""
     scene, bottom, top = scene_from_sample(sample, spec)
     scene.set_velocity(top, (0.0, -spec.compression.velocity))
     scene.step(max(warmup, 1))  # compile, build the lists, warm the impulses
     a = scene._arrays
-    bodies, shapes, pairs, contacts, bonds = (a["bodies"], a["shapes"], a["pairs"],
-                                              a["contacts"], a["bonds"])
-    pos, ang, vel, invm = bodies[0], bodies[1], bodies[2], bodies[3]
-    fp, ip, ist = a["fparams"], a["iparams"], a["istate"]
-    h, theta = fp[solver.P_DT], fp[solver.P_THETA]
-    row = np.empty(3)
-    t = {"predict": 0.0, "cohesion": 0.0, "detection": 0.0, "contact solve": 0.0, "update": 0.0}
-    clock = time.perf_counter
-    for _ in range(n_steps):
-        t0 = clock()
-        solver.predict(pos, ang, vel, h, theta, a["pos_m"], a["ang_m"])
-        t1 = clock()
-        solver.cohesion(bonds, invm, fp, ip, ist, a["pos_m"], a["ang_m"], vel)
-        t2 = clock()
-        status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
-                               a["pos_m"], a["ang_m"], ip[solver.I_NARROW_SKIP],
-                               ip[solver.I_THREADS])
-        t3 = clock()
-        if status != solver.STATUS_OK:
-            raise RuntimeError("pair overflow while profiling: rerun")
-        solver.solve(bodies, contacts, bonds, fp, ip, ist, row)
-        solver.settle_watch(bodies, shapes, pairs, contacts, bonds, a["mu"], a["e"], fp, ip,
-                            ist, a["pos_m"], row)
-        t4 = clock()
-        solver.update(bodies, pairs, contacts, bonds, fp, ist, a["pos_m"], a["ang_m"])
-        ist[solver.S_STEP] += 1
-        t5 = clock()
-        for key, dt in zip(t, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
-            t[key] += dt
-    return {k: 1e3 * v / n_steps for k, v in t.items()}
+    args = (a["bodies"], a["shapes"], a["pairs"], a["contacts"], a["bonds"], a["mu"], a["e"],
+            a["fparams"], a["iparams"], a["istate"], a["pos_m"], a["ang_m"])
+    spent = np.zeros(5)
+    _timed_steps(1, *args, spent)  # compile the timed loop
+    spent[:] = 0.0
+    if not _timed_steps(n_steps, *args, spent):
+        raise RuntimeError("pair overflow while profiling: rerun")
+    t0 = time.perf_counter()
+    scene.step(n_steps)
+    whole = 1e3 * (time.perf_counter() - t0) / n_steps
+    names = ("predict", "cohesion", "detection", "contact solve", "update")
+    return {k: 1e3 * v / n_steps for k, v in zip(names, spent, strict=True)}, whole
 
 
 def behaviour(table, summary):
@@ -119,7 +146,7 @@ def main():
         wall = summary["wall_time_s"]
         table = pd.read_csv(run_dir / "stress_strain.csv")
         sample = read_sample(run_dir / "sample.h5")
-        split = phase_split(spec, sample, args.profile_steps, args.warmup)
+        split, whole_step = phase_split(spec, sample, args.profile_steps, args.warmup)
     b = behaviour(table, summary)
     timing = summary["timing_s"]
     step_ms = 1e3 * timing["steps"] / summary["steps"]
@@ -129,7 +156,8 @@ def main():
         "",
         f"Generated by `python scripts/bench_compress.py {' '.join(sys.argv[1:])}` on "
         f"{platform.machine()} ({platform.python_version()}), cdem {__version__}, "
-        f"{time.strftime('%Y-%m-%d %H:%M')}; single thread, one run.",
+        f"{time.strftime('%Y-%m-%d %H:%M')}; {numba.get_num_threads()} thread(s) "
+        f"(`CDEM_THREADS`), one run.",
         "",
         f"Spec: `{args.config.name}` with {args.overrides or 'no overrides'}; "
         f"{summary['n_particles']} grains, phi {summary['phi']:.4f}, "
@@ -148,8 +176,9 @@ def main():
         f"{timing['snapshot']:.1f} / {timing['checkpoint']:.1f} |",
         "",
         f"Phase split of a step ({args.profile_steps} steps after {args.warmup} steps of "
-        "loading, kernels called one by one; the split of the whole run is the same up to "
-        "the solver's iteration count, which is in `stress_strain.csv`):",
+        "loading, timed inside compiled code; the whole run's split differs by the solver's "
+        "sweeps and the contacts, which are in `stress_strain.csv`). The same state's next "
+        f"{args.profile_steps} steps through `Scene.step`: {whole_step:.3f} ms per step.",
         "",
         "| phase | ms per step | share |",
         "|---|---|---|",
