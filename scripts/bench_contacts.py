@@ -7,9 +7,12 @@ fixed, right and top walls moving inward at 0.05; friction 0.3 between grains,
 0.5 at the walls; alert distance 0.1 of the smallest circumradius; theta 0.5;
 dt 5e-4; Gauss-Seidel relative tolerance 1e-4 and 1e-3.
 
-Each step is run kernel by kernel so detection (prediction, Verlet list,
-narrow phase, row build) and solver (free velocity, warm start, Gauss-Seidel,
-residual) are timed apart. Printed per step, median and mean over the measured
+Each step runs in compiled code with a clock read between its phases, so
+detection (prediction, Verlet list, narrow phase, row build) and solver (free
+velocity, warm start, Gauss-Seidel, residual) are timed apart without the cost
+of calling each kernel from Python (until 2026-12-17 the kernels were called one
+by one from Python, which added about 2 ms of argument unboxing to a 5000-grain
+step's detection). Printed per step, median and mean over the measured
 steps: wall time, detection, solver, contact rows, iterations, ns per contact
 update (solver time / (rows x sweeps)) and the Coulomb projection residual
 reached (solver-independent, SPEC section 4).
@@ -34,6 +37,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from numba import njit, objmode
 
 from cdem import Scene, solver
 from cdem.kernels.contact import coulomb_residual, delassus, gauss_seidel, warm_start
@@ -115,40 +119,70 @@ def settled_sample(n, seed=0):
     return scene.positions[grains], scene.angles[grains]
 
 
-def timed_steps(scene, n_steps):
-    """Run ``n_steps`` kernel by kernel; returns per-step timings and counters."""
-    scene.step(0)
-    a = scene._arrays
-    bodies, shapes, pairs, contacts = a["bodies"], a["shapes"], a["pairs"], a["contacts"]
-    fp, ist = a["fparams"], a["istate"]
-    h, theta = fp[solver.P_DT], fp[solver.P_THETA]
-    rec = np.zeros((n_steps, 8))
+@njit
+def _clock():
+    with objmode(t="f8"):
+        t = time.perf_counter()
+    return t
+
+
+@njit
+def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ist, pos_m,
+                 ang_m, max_iter, rec):
+    """The contact steps of ``solver.run_chunk`` (no bonds here), each phase timed
+    inside compiled code (an objmode clock read, about a microsecond, between phases:
+    no Python call in the loop). ``rec[s]``: step, detection, solve wall times [s],
+    rows, sweeps, residual, pairs, Gauss-Seidel time. Returns False on a pair
+    overflow (grow and call again)."""
+    h = fp[solver.P_DT]
+    theta = fp[solver.P_THETA]
+    cf, cb, c_order = contacts[0], contacts[1], contacts[5]
+    vel, invm = bodies[2], bodies[3]
     for s in range(n_steps):
-        t0 = time.perf_counter()
-        solver.predict(bodies[0], bodies[1], bodies[2], h, theta, a["pos_m"], a["ang_m"])
-        status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
-                               a["pos_m"], a["ang_m"])
+        t0 = _clock()
+        solver.predict(bodies[0], bodies[1], vel, h, theta, pos_m, ang_m)
+        status = solver.detect(bodies, shapes, pairs, contacts, mu, e, fp, ist, pos_m, ang_m,
+                               1, 1)
         if status != solver.STATUS_OK:
-            scene._grow(int(ist[solver.S_NEEDED]))
-            pairs, contacts = a["pairs"], a["contacts"]
-            status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
-                                   a["pos_m"], a["ang_m"])
-        t1 = time.perf_counter()
+            return False
+        t1 = _clock()
         nc = ist[solver.S_NCONTACTS]
-        solver.free_velocity(bodies[2], bodies[3], bodies[4], a["bonds"][6], h)
-        delassus(contacts[0], contacts[1], nc, bodies[3])
-        warm_start(contacts[0], contacts[1], nc, bodies[2], bodies[3])
-        tg = time.perf_counter()
-        iters, _ = gauss_seidel(contacts[0], contacts[1], nc, contacts[5],
-                                ist[solver.S_GROUPS:solver.S_GROUPS + 5], bodies[2], bodies[3],
-                                fp[solver.P_TOL], scene.max_iter, 1.0)
-        tg2 = time.perf_counter()
-        residual = coulomb_residual(contacts[0], contacts[1], nc, bodies[2])
-        t2 = time.perf_counter()
-        solver.update(bodies, pairs, contacts, a["bonds"], fp, ist, a["pos_m"], a["ang_m"])
-        t3 = time.perf_counter()
-        rec[s] = (t3 - t0, t1 - t0, t2 - t1, nc, iters, residual, ist[solver.S_NPAIRS],
-                  tg2 - tg)
+        solver.free_velocity(vel, invm, bodies[4], bonds[6], h)
+        delassus(cf, cb, nc, invm)
+        warm_start(cf, cb, nc, vel, invm)
+        tg = _clock()
+        iters, _ = gauss_seidel(cf, cb, nc, c_order, ist[solver.S_GROUPS:solver.S_GROUPS + 5],
+                                vel, invm, fp[solver.P_TOL], max_iter, 1.0)
+        tg2 = _clock()
+        residual = coulomb_residual(cf, cb, nc, vel)
+        t2 = _clock()
+        solver.update(bodies, pairs, contacts, bonds, fp, ist, pos_m, ang_m)
+        ist[solver.S_STEP] += 1
+        t3 = _clock()
+        rec[s, 0] = t3 - t0
+        rec[s, 1] = t1 - t0
+        rec[s, 2] = t2 - t1
+        rec[s, 3] = nc
+        rec[s, 4] = iters
+        rec[s, 5] = residual
+        rec[s, 6] = ist[solver.S_NPAIRS]
+        rec[s, 7] = tg2 - tg
+    return True
+
+
+def timed_steps(scene, n_steps):
+    """Run ``n_steps`` phase-timed steps; returns per-step timings and counters."""
+    scene.step(0)
+    rec = np.zeros((n_steps, 8))
+    done = 0
+    while done < n_steps:
+        a = scene._arrays
+        args = (a["bodies"], a["shapes"], a["pairs"], a["contacts"], a["bonds"], a["mu"],
+                a["e"], a["fparams"], a["istate"], a["pos_m"], a["ang_m"], scene.max_iter)
+        if _timed_steps(1, *args, rec[done:done + 1]):  # one step per call: a pair
+            done += 1                                   # overflow is redone after growing
+        else:
+            scene._grow(int(a["istate"][solver.S_NEEDED]))
     return rec
 
 
