@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -25,7 +26,10 @@ from pathlib import Path
 import numba
 import numpy as np
 import pandas as pd
-from numba import njit, objmode
+from numba import njit
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import clock  # noqa: E402
 
 from cdem import __version__, api, solver
 from cdem.build.sample import scene_from_sample
@@ -33,13 +37,6 @@ from cdem.io.sample import read_sample
 from cdem.spec import load_spec
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper" / "benchmark.yaml"
-
-
-@njit
-def _clock():
-    with objmode(t="f8"):
-        t = time.perf_counter()
-    return t
 
 
 @njit
@@ -52,23 +49,23 @@ def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ip,
     theta = fp[solver.P_THETA]
     row = np.empty(3)
     for _ in range(n_steps):
-        t0 = _clock()
+        t0 = clock()
         solver.predict(pos, ang, vel, h, theta, pos_m, ang_m)
-        t1 = _clock()
+        t1 = clock()
         solver.cohesion(bonds, invm, fp, ip, ist, pos_m, ang_m, vel)
-        t2 = _clock()
+        t2 = clock()
         status = solver.detect(bodies, shapes, pairs, contacts, mu, e, fp, ist, pos_m, ang_m,
                                ip[solver.I_NARROW_SKIP], ip[solver.I_THREADS])
-        t3 = _clock()
+        t3 = clock()
         if status != solver.STATUS_OK:
             return False
         solver.solve(bodies, contacts, bonds, fp, ip, ist, row)
         solver.settle_watch(bodies, shapes, pairs, contacts, bonds, mu, e, fp, ip, ist, pos_m,
                             row)
-        t4 = _clock()
+        t4 = clock()
         solver.update(bodies, pairs, contacts, bonds, fp, ist, pos_m, ang_m)
         ist[solver.S_STEP] += 1
-        t5 = _clock()
+        t5 = clock()
         spent[0] += t1 - t0
         spent[1] += t2 - t1
         spent[2] += t3 - t2
@@ -125,8 +122,6 @@ def behaviour(table, summary):
 
 
 def main():
-    import sys
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", type=Path, default=CONFIG)
     ap.add_argument("--sample", type=Path, help="packed sample [default: pack first]")

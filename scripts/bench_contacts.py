@@ -37,7 +37,10 @@ from pathlib import Path
 
 import numba
 import numpy as np
-from numba import njit, objmode
+from numba import njit
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import clock  # noqa: E402
 
 from cdem import Scene, solver
 from cdem.kernels.contact import coulomb_residual, delassus, gauss_seidel, warm_start
@@ -120,13 +123,6 @@ def settled_sample(n, seed=0):
 
 
 @njit
-def _clock():
-    with objmode(t="f8"):
-        t = time.perf_counter()
-    return t
-
-
-@njit
 def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ist, pos_m,
                  ang_m, max_iter, rec):
     """The contact steps of ``solver.run_chunk`` (no bonds here), each phase timed
@@ -139,26 +135,26 @@ def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ist
     cf, cb, c_order = contacts[0], contacts[1], contacts[5]
     vel, invm = bodies[2], bodies[3]
     for s in range(n_steps):
-        t0 = _clock()
+        t0 = clock()
         solver.predict(bodies[0], bodies[1], vel, h, theta, pos_m, ang_m)
         status = solver.detect(bodies, shapes, pairs, contacts, mu, e, fp, ist, pos_m, ang_m,
                                1, 1)
         if status != solver.STATUS_OK:
             return False
-        t1 = _clock()
+        t1 = clock()
         nc = ist[solver.S_NCONTACTS]
         solver.free_velocity(vel, invm, bodies[4], bonds[6], h)
         delassus(cf, cb, nc, invm)
         warm_start(cf, cb, nc, vel, invm)
-        tg = _clock()
+        tg = clock()
         iters, _ = gauss_seidel(cf, cb, nc, c_order, ist[solver.S_GROUPS:solver.S_GROUPS + 5],
                                 vel, invm, fp[solver.P_TOL], max_iter, 1.0)
-        tg2 = _clock()
+        tg2 = clock()
         residual = coulomb_residual(cf, cb, nc, vel)
-        t2 = _clock()
+        t2 = clock()
         solver.update(bodies, pairs, contacts, bonds, fp, ist, pos_m, ang_m)
         ist[solver.S_STEP] += 1
-        t3 = _clock()
+        t3 = clock()
         rec[s, 0] = t3 - t0
         rec[s, 1] = t1 - t0
         rec[s, 2] = t2 - t1
