@@ -95,33 +95,56 @@ def delassus_matrix(rows, centres, masses, inertias, tangential=False):
     return (jac * inv) @ jac.T
 
 
-def sweep_orders(n_rows, block=None, n_orders=8, seed=0):
-    """Row orders of the engine's sweeps: blocks of ``block`` consecutive rows.
+def sweep_orders(n_rows, block=None, n_orders=8, seed=0, groups=None):
+    """Row orders of the engine's sweeps: each row group's blocks of ``block``
+    consecutive rows, group after group.
 
-    The engine stores a step's rows in pair order and visits them in blocks of
-    ``GS_BLOCK`` consecutive rows, the blocks in a seeded random order (a
-    block of 1 is a uniformly random row order). All block orders are
-    returned when there are at most ``n_orders``, else ``n_orders`` random ones.
+    The engine stores a step's rows in its pair groups (``solver.group_pairs``; see
+    :func:`engine_row_groups`) and visits each group in blocks of ``GS_BLOCK``
+    consecutive rows, the blocks in a seeded random order (a block of 1 is a
+    uniformly random row order within the group). ``groups`` lists the rows of each
+    group (None: one group of all rows). All orders are returned when there are at
+    most ``n_orders``, else ``n_orders`` random ones.
     """
     block = GS_BLOCK if block is None else block
-    blocks = [list(range(s, min(s + block, n_rows))) for s in range(0, n_rows, block)]
-    if math.factorial(len(blocks)) <= n_orders:
-        perms = itertools.permutations(range(len(blocks)))
+    groups = [np.arange(n_rows)] if groups is None else [np.asarray(g) for g in groups]
+    blocks = [[g[s:s + block] for s in range(0, len(g), block)] for g in groups if len(g)]
+    count = math.prod(math.factorial(len(bl)) for bl in blocks)
+    if count <= n_orders:
+        perms = itertools.product(*(itertools.permutations(range(len(bl))) for bl in blocks))
     else:
         rng = np.random.default_rng(seed)
-        perms = (rng.permutation(len(blocks)) for _ in range(n_orders))
-    return [np.concatenate([blocks[b] for b in p]) for p in perms]
+        perms = ([rng.permutation(len(bl)) for bl in blocks] for _ in range(n_orders))
+    return [np.concatenate([bl[b] for bl, p in zip(blocks, perm, strict=True) for b in p])
+            for perm in perms]
 
 
-def gs_sweeps_per_decade(w, block=None, n_orders=8, seed=0):
+def engine_row_groups(rows, centres, fixed=(-1,)):
+    """The engine's three Gauss-Seidel row groups (``solver.group_pairs``) of the
+    contact ``rows`` ``(i, j, ...)`` in storage order: the moving bodies split at the
+    median of their centres along the wider extent; rows within the first half,
+    within the second, then the rest (across the split or with a ``fixed`` body)."""
+    c = np.asarray(centres, float)
+    axis = 0 if np.ptp(c[:, 0]) >= np.ptp(c[:, 1]) else 1
+    split = np.median(c[:, axis])
+    side = {b: int(c[b, axis] >= split) for b in range(len(c))}
+    out = [[], [], []]
+    for r, row in enumerate(rows):
+        i, j = int(row[0]), int(row[1])
+        same = i not in fixed and j not in fixed and side[i] == side[j]
+        out[side[i] if same else 2].append(r)
+    return [np.array(g, np.int64) for g in out]
+
+
+def gs_sweeps_per_decade(w, block=None, n_orders=8, seed=0, groups=None):
     """Sweeps per decade of Gauss-Seidel on ``W`` in the engine's sweep orders.
 
-    ``W``'s rows must be in the engine's storage order (pair order, bodies
-    numbered as added). Returns the mean, min and max over the orders of
-    :func:`sweep_orders`.
+    ``W``'s rows must be in pair order (bodies numbered as added) and ``groups``
+    the engine's row groups in that order (:func:`engine_row_groups`). Returns the
+    mean, min and max over the orders of :func:`sweep_orders`.
     """
     rates = []
-    for p in sweep_orders(w.shape[0], block, n_orders, seed):
+    for p in sweep_orders(w.shape[0], block, n_orders, seed, groups):
         wp = w[np.ix_(p, p)]
         low = np.tril(wp)
         g = -np.linalg.solve(low, wp - low)
@@ -274,9 +297,15 @@ def _stack_delassus(n, disc=False, mass_top=1.0, g=1.0, h=1e-2):
     return w, u_free
 
 
+def stack_row_groups(n, disc=False):
+    """The engine's row groups of the stack (:func:`engine_row_groups`)."""
+    return engine_row_groups(*stack_geometry(n, disc))
+
+
 def stack_sweeps_theory(n, disc=False, mass_top=1.0):
     """GS sweeps per decade for the frictionless stack (fact 1), (mean, min, max)."""
-    return gs_sweeps_per_decade(_stack_delassus(n, disc, mass_top)[0])
+    return gs_sweeps_per_decade(_stack_delassus(n, disc, mass_top)[0],
+                                groups=stack_row_groups(n, disc))
 
 
 def tall_stack(n=10, mu=0.0, h=1e-2, g=1.0, tol=1e-6, steps=200, max_iter=1_000_000, seed=0):
@@ -370,10 +399,11 @@ def _convergence_rows(case, n, disc, mass_top, tols, seed, estimate, estimate_na
     late = [q for q, tol in enumerate(tols) if tol <= 1e-8]
     slope = float(np.polyfit(-np.log10(np.asarray(tols)[late]), np.asarray(counts)[late], 1)[0])
     w, u_free = _stack_delassus(n, disc, mass_top)
-    theory, lo, hi = gs_sweeps_per_decade(w)
+    groups = stack_row_groups(n, disc)
+    theory, lo, hi = gs_sweeps_per_decade(w, groups=groups)
     sims = []
     compressed = True
-    for order in sweep_orders(w.shape[0], n_orders=2, seed=seed):
+    for order in sweep_orders(w.shape[0], n_orders=2, seed=seed, groups=groups):
         sim, r = linear_gs_sweeps(w, u_free, tols, order)
         sims.append(sim)
         compressed &= bool(np.all(r > 0.0))
