@@ -314,13 +314,6 @@ gauss_seidel_parallel = _make_gauss_seidel(False, True)
 gauss_seidel_relaxed_parallel = _make_gauss_seidel(True, True)
 
 
-def one_group(nc):
-    """``groups`` for :func:`gauss_seidel` with every row in one group, visited in
-    ``block_start = GS_BLOCK * order`` of a block order."""
-    n_blocks = (nc + GS_BLOCK - 1) // GS_BLOCK
-    return np.array([nc, nc, n_blocks, 0, 0], np.int64)
-
-
 @njit(cache=True)
 def _residual_sums(cf, cb, k0, k1, vel):
     """``(sum res^2, sum |r|^2)`` of :func:`coulomb_residual` over rows ``k0 .. k1``."""
