@@ -65,7 +65,10 @@ from cdem.kernels.narrowphase import (
     disc_disc,
     polygon_disc,
     polygon_polygon,
+    polygon_polygon_cached,
+    polygon_polygon_full,
 )
+from cdem.state import FULL_INCIDENT, FULL_MARGIN, FULL_MAX_SEP, FULL_TRAVEL, FULL_TURN
 
 # Indices into the float parameter array.
 (P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED, P_WATCH,
@@ -429,9 +432,38 @@ def _detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_tabl
             kj = kind[bj]
             if ki == KIND_POLYGON and kj == KIND_POLYGON:
                 scale = min(radius[bi], radius[bj])
-                count, ref, low = polygon_polygon(wverts, wnormals, vstart[bi], vcount[bi],
-                                                  vstart[bj], vcount[bj], scale, alert,
-                                                  pair_ref[p], pts, gap, feat, normal)
+                count = -1
+                if narrow_skip:  # the last full call's choices, where they provably hold
+                    turned = odometer[bi, 1] + odometer[bj, 1] - pair_skip[p, FULL_TURN]
+                    lever = 2.0 * (radius[bi] + radius[bj]) + alert + 2.0 * skin
+                    moved = (odometer[bi, 0] + odometer[bj, 0] - pair_skip[p, FULL_TRAVEL]
+                             + lever * turned)
+                    (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+                     f1) = polygon_polygon_cached(
+                        wverts, wnormals, vstart[bi], vcount[bi], vstart[bj], vcount[bj],
+                        scale, alert, pair_ref[p], int(pair_skip[p, FULL_INCIDENT]),
+                        pair_skip[p, FULL_MAX_SEP], pair_skip[p, FULL_MARGIN], moved, turned)
+                    ref = pair_ref[p]
+                if count < 0:
+                    (count, ref, low, max_sep, inc, margin, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+                     f1) = polygon_polygon_full(wverts, wnormals, vstart[bi], vcount[bi],
+                                                vstart[bj], vcount[bj], scale, alert,
+                                                pair_ref[p])
+                    pair_skip[p, FULL_MAX_SEP] = max_sep
+                    pair_skip[p, FULL_MARGIN] = margin
+                    pair_skip[p, FULL_TRAVEL] = odometer[bi, 0] + odometer[bj, 0]
+                    pair_skip[p, FULL_TURN] = odometer[bi, 1] + odometer[bj, 1]
+                    pair_skip[p, FULL_INCIDENT] = inc
+                normal[0] = nx
+                normal[1] = ny
+                pts[0, 0] = x0
+                pts[0, 1] = y0
+                gap[0] = g0
+                feat[0] = f0
+                pts[1, 0] = x1
+                pts[1, 1] = y1
+                gap[1] = g1
+                feat[1] = f1
                 pair_ref[p] = ref
                 if count == 0:  # a call with no reference face may lose the hysteresis
                     low -= REFERENCE_HYSTERESIS * scale
@@ -649,6 +681,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
         ref_pos[:, :] = pos_m
         ref_ang[:] = ang_m
         pair_skip[:got, 0] = -np.inf
+        pair_skip[:got, FULL_INCIDENT] = -1.0
     advance_odometers(pos_m, ang_m, odometer, prev_m)
     # The pair groups of group_pairs, their rows in the same groups (the Gauss-Seidel
     # groups): the first two groups at once with more than one thread (the second's
@@ -736,6 +769,7 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
             count, low = _narrow(p, bi, bj, pos_m, radius, kind, vstart, vcount, wverts,
                                  wnormals, pair_ref, alert, pts, gap, feat, normal)
             pair_skip[p, 0] = -np.inf  # tested in the next step
+            pair_skip[p, FULL_INCIDENT] = -1.0  # by a full call (the reference may change)
             nc = _append_rows(p, bi, bj, count, pts, gap, feat, normal,
                               mu_table[material[bi], material[bj]],
                               e_table[material[bi], material[bj]], vel, pos_m, pair_npts,

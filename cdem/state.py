@@ -113,18 +113,28 @@ def box(width: float, height: float) -> np.ndarray:
     return np.array([[-hw, -hh], [hw, -hh], [hw, hh], [-hw, hh]])
 
 
+# pair_skip columns: 0-2 the skip bound's (separation, travel, rotation); then the
+# last full polygon-polygon call's (see empty_pairs).
+FULL_MAX_SEP, FULL_MARGIN, FULL_TRAVEL, FULL_TURN, FULL_INCIDENT = range(3, 8)
+N_SKIP_FIELDS = 8
+
+
 def empty_pairs(capacity: int, n_bodies: int) -> tuple:
     """Verlet-list arrays for ``capacity`` candidate pairs (warm-start memory).
 
     ``pair_skip[p]`` = (separation, summed odometers of the two bodies: travel,
     rotation) when the narrow phase last found the pair apart (separation
     -inf: evaluate it); ``odometer[b]`` = total travel and rotation of body
-    ``b`` at the predicted configurations; ``prev_m[b]`` = its last predicted
+    ``b`` at the predicted configurations; columns ``FULL_*`` of ``pair_skip``: what
+    the last full polygon-polygon call left for the cached one (its largest
+    separation, incident-edge margin, the summed odometers then, and its incident
+    edge, -1: none, make a full call); ``prev_m[b]`` = its last predicted
     position and angle; ``watch[k]``, ``watch_gap[k]`` the step's watched pairs
     and the least gap their rows could have.
     """
-    skip = np.zeros((capacity, 3))
+    skip = np.zeros((capacity, N_SKIP_FIELDS))
     skip[:, 0] = -np.inf
+    skip[:, FULL_INCIDENT] = -1.0
     return (np.zeros((capacity, 2), np.int64), np.full(capacity, -1, np.int64),
             np.zeros(capacity, np.int64), np.zeros((capacity, 2), np.int64),
             np.zeros((capacity, 2, 2)), np.zeros((n_bodies, 2)), np.zeros(n_bodies),

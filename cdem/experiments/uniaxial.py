@@ -145,6 +145,7 @@ class Compression:
         if state["config_hash"] != self.config_hash:
             raise ValueError("resume: the checkpoint belongs to another spec "
                              f"(got config hash {state['config_hash']}, spec {self.config_hash})")
+        _check_layout(state["scene"])
         self.scene, self.peak = state["scene"], state["peak"]
         self.timing, self.band = state["timing"], state["band"]
         return self.scene.n_steps
@@ -268,3 +269,22 @@ def _read_rows(path: Path, upto: int) -> list[dict]:
     with open(path, newline="") as f:
         rows = [r for r in csv.DictReader(f) if int(r["step"]) <= upto]
     return rows
+
+
+def _check_layout(scene):
+    """Refuse a checkpoint whose state arrays another engine version laid out (the
+    compiled kernels index them without bounds checks)."""
+    from cdem import solver
+    from cdem.state import N_SKIP_FIELDS
+
+    a = scene._arrays
+    if a is None:
+        return  # rebuilt from the scene's own description at the next step
+    expected = {"fparams": (solver.N_FLOAT_PARAMS,), "iparams": (solver.N_INT_PARAMS,),
+                "istate": (solver.N_INT_STATE,)}
+    got = {k: a[k].shape for k in expected}
+    skip = a["pairs"][7].shape[1:]
+    if got != expected or skip != (N_SKIP_FIELDS,):
+        raise ValueError("resume: the checkpoint was written by another cdem engine layout "
+                         f"(state arrays {got}, pair cache {skip}; this version expects "
+                         f"{expected}, ({N_SKIP_FIELDS},)); rerun without --resume")

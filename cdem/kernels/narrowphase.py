@@ -33,7 +33,7 @@ NO_REFERENCE = -1
 REFERENCE_HYSTERESIS = 1e-3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _edge_separation(verts, normals, a0, k, b0, nb_count):
     """Smallest distance of a vertex of B from the line of face ``k`` of A."""
     ax = verts[a0 + k, 0]
@@ -98,36 +98,221 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
     given this reference face cannot undercut by more than the bodies' motion
     (it keeps the face, or takes one that separates better by the hysteresis).
     """
+    r = polygon_polygon_full(verts, normals, a0, na_count, b0, nb_count, scale, alert,
+                             prev_ref)
+    store_manifold(r[0], r[6], r[7], r[8], r[9], r[10], r[11], r[12], r[13], r[14], r[15],
+                   pts, gap, feat, normal)
+    return r[0], r[1], r[2]
+
+
+@njit(cache=True)
+def store_manifold(count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1, pts, gap, feat, normal):
+    """Write a manifold returned as scalars into the scratch arrays."""
+    normal[0] = nx
+    normal[1] = ny
+    if count > 0:
+        pts[0, 0] = x0
+        pts[0, 1] = y0
+        gap[0] = g0
+        feat[0] = f0
+    if count > 1:
+        pts[1, 0] = x1
+        pts[1, 1] = y1
+        gap[1] = g1
+        feat[1] = f1
+
+
+# Float rounding allowance of the cached path's decisions (the world coordinates are
+# O(100) with rounding O(1e-14); the decisions it stands in for have margins O(1e-4)).
+CACHE_ROUNDING = 1e-10
+
+# The polygon kernels return their manifold as scalars, (count, ..., nx, ny, x0, y0,
+# g0, f0, x1, y1, g1, f1), and read the world arrays only: a Numba function that
+# writes into array arguments in loops with several exits keeps reference counts on
+# them, about 50-150 ns a call (measured), which is more than the geometry costs.
+
+
+@njit(cache=True)
+def polygon_polygon_full(verts, normals, a0, na_count, b0, nb_count, scale, alert, prev_ref):
+    """The separating-axis manifold of :func:`polygon_polygon`, as scalars.
+
+    Returns (count, reference face code, separation, largest separation of any face of
+    either polygon, incident edge (-1: returned before choosing one), its margin, nx,
+    ny, x0, y0, g0, f0, x1, y1, g1, f1). The margin is how much nearer anti-parallel
+    the incident edge is than the next one (``n_ref . n_m``, next smallest less
+    smallest); the last three values before the manifold are what
+    :func:`polygon_polygon_cached` needs to stand in for the next call.
+    """
+    count = 0
+    ref_code = NO_REFERENCE
+    inc = -1
+    max_sep = 0.0
+    margin = 0.0
+    nx = ny = x0 = y0 = g0 = x1 = y1 = g1 = 0.0
+    f0 = f1 = 0
+    sep_b = np.inf
+    edge_b = 0
     sep_a, edge_a = _max_separation(verts, normals, a0, na_count, b0, nb_count)
-    if sep_a > alert:
-        return 0, NO_REFERENCE, sep_a
-    sep_b, edge_b = _max_separation(verts, normals, b0, nb_count, a0, na_count)
-    if sep_b > alert:
-        return 0, NO_REFERENCE, sep_b
-    hyst = REFERENCE_HYSTERESIS * scale
-    # Prefer A as reference unless B separates clearly better (tie-break bias).
-    if sep_b > sep_a + hyst:
-        side = 1
-        ref_edge = edge_b
-        best = sep_b
-    else:
-        side = 0
-        ref_edge = edge_a
-        best = sep_a
-    ref_sep = best
-    if prev_ref != NO_REFERENCE:
-        p_side = prev_ref // FEATURE_BASE
-        p_edge = prev_ref % FEATURE_BASE
-        if p_side == 0 and p_edge < na_count:
-            p_sep = _edge_separation(verts, normals, a0, p_edge, b0, nb_count)
-        elif p_side == 1 and p_edge < nb_count:
-            p_sep = _edge_separation(verts, normals, b0, p_edge, a0, na_count)
+    ret_sep = sep_a
+    if sep_a <= alert:
+        sep_b, edge_b = _max_separation(verts, normals, b0, nb_count, a0, na_count)
+        ret_sep = sep_b
+    if sep_a <= alert and sep_b <= alert:
+        hyst = REFERENCE_HYSTERESIS * scale
+        # Prefer A as reference unless B separates clearly better (tie-break bias).
+        if sep_b > sep_a + hyst:
+            side = 1
+            ref_edge = edge_b
+            best = sep_b
         else:
-            p_sep = -np.inf
-        if p_sep >= best - hyst:
-            side = p_side
-            ref_edge = p_edge
-            ref_sep = p_sep
+            side = 0
+            ref_edge = edge_a
+            best = sep_a
+        ret_sep = best
+        if prev_ref != NO_REFERENCE:
+            p_side = prev_ref // FEATURE_BASE
+            p_edge = prev_ref % FEATURE_BASE
+            if p_side == 0 and p_edge < na_count:
+                p_sep = _edge_separation(verts, normals, a0, p_edge, b0, nb_count)
+            elif p_side == 1 and p_edge < nb_count:
+                p_sep = _edge_separation(verts, normals, b0, p_edge, a0, na_count)
+            else:
+                p_sep = -np.inf
+            if p_sep >= best - hyst:
+                side = p_side
+                ref_edge = p_edge
+                ret_sep = p_sep
+        inc, margin = _incident_edge(normals, side, ref_edge, na_count, nb_count, a0, b0)
+        max_sep = max(sep_a, sep_b)
+        ref_code = side * FEATURE_BASE + ref_edge
+        (count, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+         f1) = _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc, alert)
+        if count > 0 and f0 >= 0 and best > 0.0:  # clipped points (not the fallback)
+            # Separated corners: if the least gap exceeds the largest separation, the
+            # deepest vertex was clipped away and the clipped gap exceeds the true
+            # distance; report the true distance instead.
+            if count == 2 and g1 < g0:
+                if g1 > best + REFERENCE_HYSTERESIS * hyst:
+                    g1 = min(g1, _corner_distance(verts, a0, na_count, b0, nb_count))
+            elif g0 > best + REFERENCE_HYSTERESIS * hyst:
+                g0 = min(g0, _corner_distance(verts, a0, na_count, b0, nb_count))
+    return (count, ref_code, ret_sep, max_sep, inc, margin, nx, ny, x0, y0, g0, f0, x1, y1,
+            g1, f1)
+
+
+@njit(cache=True)
+def polygon_polygon_cached(verts, normals, a0, na_count, b0, nb_count, scale, alert, prev_ref,
+                           inc, max_sep, margin, moved, turned):
+    """:func:`polygon_polygon_full` from a previous call's choices, when they provably
+    hold.
+
+    ``max_sep``, ``inc`` and ``margin`` are what the last full call on the pair
+    returned (with the reference face ``prev_ref``); ``moved`` bounds how much any
+    face's separation can have changed since (travel plus rotation times the lever,
+    as in the narrow-phase skip) and ``turned`` the relative rotation. Every face's
+    separation is then within ``moved`` of its value then, so the largest is at most
+    ``max_sep + moved``, and every ``n_ref . n_m`` within ``turned``. If the previous
+    reference face still separates by at least that largest less the hysteresis, a
+    full call would keep it (and not return early); if ``2 turned`` is below the
+    incident edge's margin, it would take the same incident edge. The manifold is
+    then computed by the same code from the same choices: the result is the full
+    call's, bit for bit. Returns (count, separation, nx, ny, x0, y0, g0, f0, x1, y1,
+    g1, f1) with count -1 where that cannot be shown (the caller makes the full call).
+    """
+    count = -1
+    p_sep = 0.0
+    nx = ny = x0 = y0 = g0 = x1 = y1 = g1 = 0.0
+    f0 = f1 = 0
+    hyst = REFERENCE_HYSTERESIS * scale
+    best_bound = max_sep + moved + CACHE_ROUNDING
+    side = prev_ref // FEATURE_BASE
+    ref_edge = prev_ref % FEATURE_BASE
+    if (prev_ref != NO_REFERENCE and inc >= 0 and best_bound <= alert
+            and 2.0 * turned + CACHE_ROUNDING < margin
+            and ref_edge < (na_count if side == 0 else nb_count)):
+        if side == 0:
+            p_sep = _edge_separation(verts, normals, a0, ref_edge, b0, nb_count)
+        else:
+            p_sep = _edge_separation(verts, normals, b0, ref_edge, a0, na_count)
+        if p_sep >= best_bound - hyst:
+            (count, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+             f1) = _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc,
+                             alert)
+            if count > 0 and f0 >= 0 and best_bound > 0.0:
+                # The full call looks for separated corners when its largest separation
+                # ``best`` is positive and the least gap exceeds best + hyst / 1000.
+                # Here best >= p_sep (less the hysteresis if the reference face is on
+                # B): below that no full call looks; above it, make the full call.
+                low = g1 if count == 2 and g1 < g0 else g0
+                least_best = p_sep if side == 0 else p_sep - hyst
+                if low > least_best + REFERENCE_HYSTERESIS * hyst - CACHE_ROUNDING:
+                    count = -1
+    return count, p_sep, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
+
+
+@njit(cache=True)
+def _corner_distance(verts, a0, na_count, b0, nb_count):
+    """The true distance of two separated polygons (vertex to edge, both ways)."""
+    return min(_vertex_edge_distance(verts, a0, na_count, b0, nb_count),
+               _vertex_edge_distance(verts, b0, nb_count, a0, na_count))
+
+
+@njit(cache=True)
+def _incident_edge(normals, side, ref_edge, na_count, nb_count, a0, b0):
+    """The most anti-parallel edge of the other polygon to the reference face, and
+    its margin (next smallest ``n_ref . n_m`` less the smallest)."""
+    r0 = a0 if side == 0 else b0
+    i0 = b0 if side == 0 else a0
+    i_count = nb_count if side == 0 else na_count
+    nx = normals[r0 + ref_edge, 0]
+    ny = normals[r0 + ref_edge, 1]
+    inc = 0
+    dmin = np.inf
+    dnext = np.inf
+    for m in range(i_count):
+        d = nx * normals[i0 + m, 0] + ny * normals[i0 + m, 1]
+        if d < dmin:
+            dnext = dmin
+            dmin = d
+            inc = m
+        elif d < dnext:
+            dnext = d
+    return inc, dnext - dmin
+
+
+@njit(cache=True, inline="always")
+def _clip_end(qx, qy, sq, s_other, s_lo, s_hi, s1, ds, px1, py1, px2, py2, nx, ny, rx1, ry1,
+              alert):
+    """One end ``q`` of the incident edge clipped to the reference slab [s_lo, s_hi]
+    (``s_other``: the other end's coordinate). Returns (kept, x, y, gap)."""
+    keep = True
+    if sq < s_lo:
+        if s_other < s_lo:
+            keep = False
+        else:
+            u = (s_lo - s1) / ds
+            qx = px1 + u * (px2 - px1)
+            qy = py1 + u * (py2 - py1)
+    elif sq > s_hi:
+        if s_other > s_hi:
+            keep = False
+        else:
+            u = (s_hi - s1) / ds
+            qx = px1 + u * (px2 - px1)
+            qy = py1 + u * (py2 - py1)
+    g = nx * (qx - rx1) + ny * (qy - ry1)
+    if g > alert:
+        keep = False
+    return keep, qx - 0.5 * g * nx, qy - 0.5 * g * ny, g
+
+
+@njit(cache=True)
+def _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc, alert):
+    """The points of reference face ``ref_edge`` of polygon ``side`` (0: A) against
+    incident edge ``inc`` of the other: the incident edge clipped to the reference
+    edge's slab (feature ids >= 0), or the deepest incident vertex if the edge lies
+    beside it (one point, feature id < 0). Returns (count, nx, ny, x0, y0, g0, f0, x1,
+    y1, g1, f1), the normal from A to B."""
     if side == 0:
         r0 = a0
         r_count = na_count
@@ -150,14 +335,6 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
     ny = normals[r0 + ref_edge, 1]
     tx = -ny  # counter-clockwise edge direction: normal rotated by +90 degrees
     ty = nx
-    # Incident edge: the most anti-parallel edge of the other polygon.
-    inc = 0
-    dmin = np.inf
-    for m in range(i_count):
-        d = nx * normals[i0 + m, 0] + ny * normals[i0 + m, 1]
-        if d < dmin:
-            dmin = d
-            inc = m
     m2 = inc + 1
     if m2 == i_count:
         m2 = 0
@@ -171,52 +348,24 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
     s1 = tx * px1 + ty * py1
     s2 = tx * px2 + ty * py2
     ds = s2 - s1
-    count = 0
-    sign = 1.0 if side == 0 else -1.0
-    normal[0] = sign * nx
-    normal[1] = sign * ny
     base_feat = ((ref_code * FEATURE_BASE) + inc) * 2
-    for end in range(2):
-        if end == 0:
-            qx = px1
-            qy = py1
-            sq = s1
-        else:
-            qx = px2
-            qy = py2
-            sq = s2
-        if sq < s_lo:
-            if (end == 0 and s2 < s_lo) or (end == 1 and s1 < s_lo):
-                continue
-            u = (s_lo - s1) / ds
-            qx = px1 + u * (px2 - px1)
-            qy = py1 + u * (py2 - py1)
-        elif sq > s_hi:
-            if (end == 0 and s2 > s_hi) or (end == 1 and s1 > s_hi):
-                continue
-            u = (s_hi - s1) / ds
-            qx = px1 + u * (px2 - px1)
-            qy = py1 + u * (py2 - py1)
-        g = nx * (qx - rx1) + ny * (qy - ry1)
-        if g > alert:
-            continue
-        pts[count, 0] = qx - 0.5 * g * nx
-        pts[count, 1] = qy - 0.5 * g * ny
-        gap[count] = g
-        feat[count] = base_feat + end
-        count += 1
-    if count > 0 and best > 0.0:
-        low = 0
-        if count == 2 and gap[1] < gap[0]:
-            low = 1
-        if gap[low] > best + REFERENCE_HYSTERESIS * hyst:
-            # Separated corners: the deepest vertex was clipped away, so the clipped
-            # gap exceeds the true distance; report the true distance instead.
-            true = min(_vertex_edge_distance(verts, a0, na_count, b0, nb_count),
-                       _vertex_edge_distance(verts, b0, nb_count, a0, na_count))
-            if gap[low] > true:
-                gap[low] = true
-    if count == 0:
+    k0, xa, ya, ga = _clip_end(px1, py1, s1, s2, s_lo, s_hi, s1, ds, px1, py1, px2, py2, nx, ny,
+                               rx1, ry1, alert)
+    k1, xb, yb, gb = _clip_end(px2, py2, s2, s1, s_lo, s_hi, s1, ds, px1, py1, px2, py2, nx, ny,
+                               rx1, ry1, alert)
+    count = 0
+    x0 = y0 = g0 = x1 = y1 = g1 = 0.0
+    f0 = f1 = 0
+    if k0:
+        x0, y0, g0, f0 = xa, ya, ga, base_feat
+        count = 1
+        if k1:
+            x1, y1, g1, f1 = xb, yb, gb, base_feat + 1
+            count = 2
+    elif k1:
+        x0, y0, g0, f0 = xb, yb, gb, base_feat + 1
+        count = 1
+    else:
         # Incident edge entirely beside the reference edge (corner against corner):
         # fall back to the deepest vertex of the incident polygon along the normal.
         best_m = 0
@@ -227,14 +376,15 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
                 dbest = d
                 best_m = m
         if dbest <= alert:
-            qx = verts[i0 + best_m, 0]
-            qy = verts[i0 + best_m, 1]
-            pts[0, 0] = qx - 0.5 * dbest * nx
-            pts[0, 1] = qy - 0.5 * dbest * ny
-            gap[0] = dbest
-            feat[0] = -(((ref_code * FEATURE_BASE) + best_m) + 1)
+            x0 = verts[i0 + best_m, 0] - 0.5 * dbest * nx
+            y0 = verts[i0 + best_m, 1] - 0.5 * dbest * ny
+            g0 = dbest
+            f0 = -(((ref_code * FEATURE_BASE) + best_m) + 1)
             count = 1
-    return count, ref_code, ref_sep
+    if side != 0:
+        nx = -nx
+        ny = -ny
+    return count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
 
 
 @njit(cache=True)

@@ -213,3 +213,22 @@ def test_orientation_distributions_at_any_snapshot(full_run):
     assert first["bond_histogram"].sum() == last["bond_histogram"].sum() + last[
         "broken_histogram"].sum()
     assert 0.0 <= last["fabric_bonds"] < 2.0
+
+
+def test_a_checkpoint_of_another_engine_layout_is_refused():
+    """The kernels index the state arrays without bounds checks: a checkpoint whose
+    arrays another version laid out (here the pair cache of before the cached polygon
+    call, 3 columns) must be refused, not resumed."""
+    from cdem import Scene
+    from cdem.experiments.uniaxial import _check_layout
+    from cdem.state import regular_polygon
+
+    scene = Scene(dt=1e-3)
+    scene.add_polygon(regular_polygon(5, 0.5))
+    scene.step(1)
+    _check_layout(scene)  # this version's own layout passes
+    pairs = list(scene._arrays["pairs"])
+    pairs[7] = pairs[7][:, :3].copy()
+    scene._arrays["pairs"] = tuple(pairs)
+    with pytest.raises(ValueError, match="another cdem engine layout"):
+        _check_layout(scene)

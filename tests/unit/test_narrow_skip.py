@@ -6,6 +6,9 @@ closed (solver.detect) stays beyond it. If the bound were wrong, a skipped
 pair would miss a contact row and the trajectories would part; the reference
 is the same scene with the skip off, and the comparison is exact (the rows,
 their order and so every float operation are the same when the bound holds).
+The skip switch also switches the cached polygon-polygon call (a tested pair's
+reference face and incident edge reused while the motion bound shows a full call
+would keep them), so the same comparison covers it.
 """
 
 import numba
@@ -14,7 +17,7 @@ import pytest
 
 from cdem import Scene, solver
 from cdem.kernels.contact import GS_BLOCK
-from cdem.state import box, regular_polygon
+from cdem.state import FULL_TRAVEL, box, regular_polygon
 
 
 def _scene(narrow_skip, spin, alert=None):
@@ -59,14 +62,20 @@ def test_skip_is_bit_identical_and_skips(spin):
     for skip in (False, True):
         scene = _scene(skip, spin)
         scene.step(1500)
+        n_pairs = int(scene._arrays["istate"][solver.S_NPAIRS])
+        pair_skip = scene._arrays["pairs"][7][:n_pairs]
+        # pairs whose last test was the cached polygon call (its odometer snapshot is
+        # newer than the last full call's)
+        cached = int((pair_skip[:, 1] > pair_skip[:, FULL_TRAVEL]).sum())
         runs[skip] = (scene.positions.copy(), scene.angles.copy(), scene.velocities.copy(),
                       int(scene._arrays["istate"][solver.S_NARROW_TESTS]),
-                      scene.step_stats[:, 4].max())
+                      scene.step_stats[:, 4].max(), cached)
     off, on = runs[False], runs[True]
     assert off[4] >= 100  # a settled pile: many active contacts
     for a, b in zip(off[:3], on[:3], strict=True):
         np.testing.assert_array_equal(a, b)
     assert on[3] < 0.9 * off[3], (on[3], off[3])  # measured 0.85 (spin 0)
+    assert off[5] == 0 and on[5] >= 50, on[5]  # the cached polygon call ran (measured 123)
 
 
 def _settled(watch, seed=3):
