@@ -67,6 +67,7 @@ from cdem.kernels.narrowphase import (
     polygon_polygon,
     polygon_polygon_cached,
     polygon_polygon_full,
+    separated_corners,
 )
 from cdem.state import FULL_INCIDENT, FULL_MARGIN, FULL_MAX_SEP, FULL_TRAVEL, FULL_TURN
 
@@ -433,7 +434,7 @@ def _detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_tabl
             if ki == KIND_POLYGON and kj == KIND_POLYGON:
                 scale = min(radius[bi], radius[bj])
                 count = -1
-                if narrow_skip:  # the last full call's choices, where they provably hold
+                if narrow_skip and pair_skip[p, FULL_INCIDENT] >= 0.0:  # see polygon_polygon_cached
                     turned = odometer[bi, 1] + odometer[bj, 1] - pair_skip[p, FULL_TURN]
                     lever = 2.0 * (radius[bi] + radius[bj]) + alert + 2.0 * skin
                     moved = (odometer[bi, 0] + odometer[bj, 0] - pair_skip[p, FULL_TRAVEL]
@@ -445,10 +446,13 @@ def _detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_tabl
                         pair_skip[p, FULL_MAX_SEP], pair_skip[p, FULL_MARGIN], moved, turned)
                     ref = pair_ref[p]
                 if count < 0:
-                    (count, ref, low, max_sep, inc, margin, nx, ny, x0, y0, g0, f0, x1, y1, g1,
-                     f1) = polygon_polygon_full(wverts, wnormals, vstart[bi], vcount[bi],
-                                                vstart[bj], vcount[bj], scale, alert,
-                                                pair_ref[p])
+                    (count, ref, low, max_sep, inc, margin, corner, nx, ny, x0, y0, g0, f0, x1,
+                     y1, g1, f1) = polygon_polygon_full(wverts, wnormals, vstart[bi],
+                                                        vcount[bi], vstart[bj], vcount[bj],
+                                                        scale, alert, pair_ref[p])
+                    if corner:
+                        g0, g1 = separated_corners(wverts, vstart[bi], vcount[bi], vstart[bj],
+                                                   vcount[bj], count, g0, g1)
                     pair_skip[p, FULL_MAX_SEP] = max_sep
                     pair_skip[p, FULL_MARGIN] = margin
                     pair_skip[p, FULL_TRAVEL] = odometer[bi, 0] + odometer[bj, 0]

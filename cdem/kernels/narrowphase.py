@@ -33,7 +33,7 @@ NO_REFERENCE = -1
 REFERENCE_HYSTERESIS = 1e-3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _edge_separation(verts, normals, a0, k, b0, nb_count):
     """Smallest distance of a vertex of B from the line of face ``k`` of A."""
     ax = verts[a0 + k, 0]
@@ -48,7 +48,7 @@ def _edge_separation(verts, normals, a0, k, b0, nb_count):
     return sep
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _max_separation(verts, normals, a0, na_count, b0, nb_count):
     """Largest separation of B from a face of A, and that face."""
     best = -np.inf
@@ -61,7 +61,7 @@ def _max_separation(verts, normals, a0, na_count, b0, nb_count):
     return best, best_k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _vertex_edge_distance(verts, a0, na_count, b0, nb_count):
     """Smallest distance from a vertex of B to an edge of A (slow, exact path)."""
     best = np.inf
@@ -82,7 +82,7 @@ def _vertex_edge_distance(verts, a0, na_count, b0, nb_count):
     return np.sqrt(best)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, prev_ref,
                     pts, gap, feat, normal):
     """Contact manifold of polygons A (body i) and B (body j).
@@ -100,12 +100,15 @@ def polygon_polygon(verts, normals, a0, na_count, b0, nb_count, scale, alert, pr
     """
     r = polygon_polygon_full(verts, normals, a0, na_count, b0, nb_count, scale, alert,
                              prev_ref)
-    store_manifold(r[0], r[6], r[7], r[8], r[9], r[10], r[11], r[12], r[13], r[14], r[15],
+    g0, g1 = r[11], r[15]
+    if r[6]:
+        g0, g1 = separated_corners(verts, a0, na_count, b0, nb_count, r[0], g0, g1)
+    store_manifold(r[0], r[7], r[8], r[9], r[10], g0, r[12], r[13], r[14], g1, r[16],
                    pts, gap, feat, normal)
     return r[0], r[1], r[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def store_manifold(count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1, pts, gap, feat, normal):
     """Write a manifold returned as scalars into the scratch arrays."""
     normal[0] = nx
@@ -132,16 +135,18 @@ CACHE_ROUNDING = 1e-10
 # them, about 50-150 ns a call (measured), which is more than the geometry costs.
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polygon_polygon_full(verts, normals, a0, na_count, b0, nb_count, scale, alert, prev_ref):
     """The separating-axis manifold of :func:`polygon_polygon`, as scalars.
 
     Returns (count, reference face code, separation, largest separation of any face of
-    either polygon, incident edge (-1: returned before choosing one), its margin, nx,
-    ny, x0, y0, g0, f0, x1, y1, g1, f1). The margin is how much nearer anti-parallel
-    the incident edge is than the next one (``n_ref . n_m``, next smallest less
-    smallest); the last three values before the manifold are what
-    :func:`polygon_polygon_cached` needs to stand in for the next call.
+    either polygon, incident edge (-1: returned before choosing one), its margin,
+    separated corners (the caller then corrects the gaps with
+    :func:`separated_corners`), nx, ny, x0, y0, g0, f0, x1, y1, g1, f1). The margin
+    is how much nearer anti-parallel the incident edge is than the next one
+    (``n_ref . n_m``, next smallest less smallest); the largest separation, the
+    incident edge and its margin are what :func:`polygon_polygon_cached` needs to
+    stand in for the next call.
     """
     count = 0
     ref_code = NO_REFERENCE
@@ -152,55 +157,60 @@ def polygon_polygon_full(verts, normals, a0, na_count, b0, nb_count, scale, aler
     f0 = f1 = 0
     sep_b = np.inf
     edge_b = 0
+    # Every call below is unconditional (their results unused when the pair returned
+    # early): a call with array arguments made on one branch only costs Numba's
+    # reference counts at each entry of this function (about 35 ns, measured).
     sep_a, edge_a = _max_separation(verts, normals, a0, na_count, b0, nb_count)
-    ret_sep = sep_a
-    if sep_a <= alert:
-        sep_b, edge_b = _max_separation(verts, normals, b0, nb_count, a0, na_count)
-        ret_sep = sep_b
-    if sep_a <= alert and sep_b <= alert:
-        hyst = REFERENCE_HYSTERESIS * scale
-        # Prefer A as reference unless B separates clearly better (tie-break bias).
-        if sep_b > sep_a + hyst:
-            side = 1
-            ref_edge = edge_b
-            best = sep_b
-        else:
-            side = 0
-            ref_edge = edge_a
-            best = sep_a
+    sep_b, edge_b = _max_separation(verts, normals, b0, nb_count, a0, na_count)
+    apart = sep_a > alert or sep_b > alert
+    ret_sep = sep_a if sep_a > alert else sep_b
+    hyst = REFERENCE_HYSTERESIS * scale
+    # Prefer A as reference unless B separates clearly better (tie-break bias).
+    if sep_b > sep_a + hyst:
+        side = 1
+        ref_edge = edge_b
+        best = sep_b
+    else:
+        side = 0
+        ref_edge = edge_a
+        best = sep_a
+    p_side = prev_ref // FEATURE_BASE if prev_ref != NO_REFERENCE else 0
+    p_edge = prev_ref % FEATURE_BASE if prev_ref != NO_REFERENCE else 0
+    p_valid = prev_ref != NO_REFERENCE and p_edge < (na_count if p_side == 0 else nb_count)
+    if not p_valid:
+        p_side = 0
+        p_edge = 0
+    p_sep = _edge_separation(verts, normals, a0 if p_side == 0 else b0, p_edge,
+                             b0 if p_side == 0 else a0, nb_count if p_side == 0 else na_count)
+    if not apart:
         ret_sep = best
-        if prev_ref != NO_REFERENCE:
-            p_side = prev_ref // FEATURE_BASE
-            p_edge = prev_ref % FEATURE_BASE
-            if p_side == 0 and p_edge < na_count:
-                p_sep = _edge_separation(verts, normals, a0, p_edge, b0, nb_count)
-            elif p_side == 1 and p_edge < nb_count:
-                p_sep = _edge_separation(verts, normals, b0, p_edge, a0, na_count)
-            else:
-                p_sep = -np.inf
-            if p_sep >= best - hyst:
-                side = p_side
-                ref_edge = p_edge
-                ret_sep = p_sep
-        inc, margin = _incident_edge(normals, side, ref_edge, na_count, nb_count, a0, b0)
+        if p_valid and p_sep >= best - hyst:
+            side = p_side
+            ref_edge = p_edge
+            ret_sep = p_sep
+    inc, margin = _incident_edge(normals, side, ref_edge, na_count, nb_count, a0, b0)
+    (count, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+     f1) = _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc, alert)
+    # Separated corners: if the least gap exceeds the largest separation, the deepest
+    # vertex was clipped away and the clipped gap exceeds the true distance; report the
+    # true distance instead (clipped points only, not the fallback).
+    # The caller then calls separated_corners (a call here on that branch only would
+    # cost the reference counts of every call).
+    low = g1 if count == 2 and g1 < g0 else g0
+    corner = (not apart and count > 0 and f0 >= 0 and best > 0.0
+              and low > best + REFERENCE_HYSTERESIS * hyst)
+    if apart:
+        count = 0
+        inc = -1
+        margin = 0.0
+    else:
         max_sep = max(sep_a, sep_b)
         ref_code = side * FEATURE_BASE + ref_edge
-        (count, nx, ny, x0, y0, g0, f0, x1, y1, g1,
-         f1) = _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc, alert)
-        if count > 0 and f0 >= 0 and best > 0.0:  # clipped points (not the fallback)
-            # Separated corners: if the least gap exceeds the largest separation, the
-            # deepest vertex was clipped away and the clipped gap exceeds the true
-            # distance; report the true distance instead.
-            if count == 2 and g1 < g0:
-                if g1 > best + REFERENCE_HYSTERESIS * hyst:
-                    g1 = min(g1, _corner_distance(verts, a0, na_count, b0, nb_count))
-            elif g0 > best + REFERENCE_HYSTERESIS * hyst:
-                g0 = min(g0, _corner_distance(verts, a0, na_count, b0, nb_count))
-    return (count, ref_code, ret_sep, max_sep, inc, margin, nx, ny, x0, y0, g0, f0, x1, y1,
-            g1, f1)
+    return (count, ref_code, ret_sep, max_sep, inc, margin, corner, nx, ny, x0, y0, g0, f0, x1,
+            y1, g1, f1)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polygon_polygon_cached(verts, normals, a0, na_count, b0, nb_count, scale, alert, prev_ref,
                            inc, max_sep, margin, moved, turned):
     """:func:`polygon_polygon_full` from a previous call's choices, when they provably
@@ -219,45 +229,52 @@ def polygon_polygon_cached(verts, normals, a0, na_count, b0, nb_count, scale, al
     call's, bit for bit. Returns (count, separation, nx, ny, x0, y0, g0, f0, x1, y1,
     g1, f1) with count -1 where that cannot be shown (the caller makes the full call).
     """
-    count = -1
-    p_sep = 0.0
-    nx = ny = x0 = y0 = g0 = x1 = y1 = g1 = 0.0
-    f0 = f1 = 0
+    # The calls are unconditional, with valid indices, as in polygon_polygon_full.
     hyst = REFERENCE_HYSTERESIS * scale
     best_bound = max_sep + moved + CACHE_ROUNDING
-    side = prev_ref // FEATURE_BASE
-    ref_edge = prev_ref % FEATURE_BASE
-    if (prev_ref != NO_REFERENCE and inc >= 0 and best_bound <= alert
-            and 2.0 * turned + CACHE_ROUNDING < margin
-            and ref_edge < (na_count if side == 0 else nb_count)):
-        if side == 0:
-            p_sep = _edge_separation(verts, normals, a0, ref_edge, b0, nb_count)
-        else:
-            p_sep = _edge_separation(verts, normals, b0, ref_edge, a0, na_count)
-        if p_sep >= best_bound - hyst:
-            (count, nx, ny, x0, y0, g0, f0, x1, y1, g1,
-             f1) = _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc,
-                             alert)
-            if count > 0 and f0 >= 0 and best_bound > 0.0:
-                # The full call looks for separated corners when its largest separation
-                # ``best`` is positive and the least gap exceeds best + hyst / 1000.
-                # Here best >= p_sep (less the hysteresis if the reference face is on
-                # B): below that no full call looks; above it, make the full call.
-                low = g1 if count == 2 and g1 < g0 else g0
-                least_best = p_sep if side == 0 else p_sep - hyst
-                if low > least_best + REFERENCE_HYSTERESIS * hyst - CACHE_ROUNDING:
-                    count = -1
+    side = prev_ref // FEATURE_BASE if prev_ref != NO_REFERENCE else 0
+    ref_edge = prev_ref % FEATURE_BASE if prev_ref != NO_REFERENCE else 0
+    usable = (prev_ref != NO_REFERENCE and inc >= 0 and best_bound <= alert
+              and 2.0 * turned + CACHE_ROUNDING < margin
+              and ref_edge < (na_count if side == 0 else nb_count)
+              and inc < (nb_count if side == 0 else na_count))
+    if not usable:
+        side = 0
+        ref_edge = 0
+        inc = 0
+    p_sep = _edge_separation(verts, normals, a0 if side == 0 else b0, ref_edge,
+                             b0 if side == 0 else a0, nb_count if side == 0 else na_count)
+    (count, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+     f1) = _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc, alert)
+    if not usable or p_sep < best_bound - hyst:
+        count = -1
+    elif count > 0 and f0 >= 0 and best_bound > 0.0:
+        # The full call looks for separated corners when its largest separation
+        # ``best`` is positive and the least gap exceeds best + hyst / 1000. Here
+        # best >= p_sep (less the hysteresis if the reference face is on B): below
+        # that no full call looks; above it, make the full call.
+        low = g1 if count == 2 and g1 < g0 else g0
+        least_best = p_sep if side == 0 else p_sep - hyst
+        if low > least_best + REFERENCE_HYSTERESIS * hyst - CACHE_ROUNDING:
+            count = -1
     return count, p_sep, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
 
 
-@njit(cache=True)
-def _corner_distance(verts, a0, na_count, b0, nb_count):
-    """The true distance of two separated polygons (vertex to edge, both ways)."""
-    return min(_vertex_edge_distance(verts, a0, na_count, b0, nb_count),
+@njit(cache=True, error_model="numpy")
+def separated_corners(verts, a0, na_count, b0, nb_count, count, g0, g1):
+    """The gaps of a manifold whose full call flagged separated corners: the least
+    one replaced by the true distance of the two polygons (vertex to edge, both ways)
+    if that is smaller. Returns (g0, g1)."""
+    true = min(_vertex_edge_distance(verts, a0, na_count, b0, nb_count),
                _vertex_edge_distance(verts, b0, nb_count, a0, na_count))
+    if count == 2 and g1 < g0:
+        g1 = min(g1, true)
+    else:
+        g0 = min(g0, true)
+    return g0, g1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _incident_edge(normals, side, ref_edge, na_count, nb_count, a0, b0):
     """The most anti-parallel edge of the other polygon to the reference face, and
     its margin (next smallest ``n_ref . n_m`` less the smallest)."""
@@ -280,7 +297,7 @@ def _incident_edge(normals, side, ref_edge, na_count, nb_count, a0, b0):
     return inc, dnext - dmin
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clip_end(qx, qy, sq, s_other, s_lo, s_hi, s1, ds, px1, py1, px2, py2, nx, ny, rx1, ry1,
               alert):
     """One end ``q`` of the incident edge clipped to the reference slab [s_lo, s_hi]
@@ -306,7 +323,7 @@ def _clip_end(qx, qy, sq, s_other, s_lo, s_hi, s1, ds, px1, py1, px2, py2, nx, n
     return keep, qx - 0.5 * g * nx, qy - 0.5 * g * ny, g
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc, alert):
     """The points of reference face ``ref_edge`` of polygon ``side`` (0: A) against
     incident edge ``inc`` of the other: the incident edge clipped to the reference
@@ -384,10 +401,13 @@ def _manifold(verts, normals, side, ref_edge, na_count, nb_count, a0, b0, inc, a
     if side != 0:
         nx = -nx
         ny = -ny
+    # One last use of verts after the branches: with its last uses inside them, Numba
+    # keeps a reference count on it at every call (the manifold's branches above).
+    count += verts.shape[0] * 0
     return count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, feat, normal):
     """One contact point between polygon A and a disc (centre, radius).
 
@@ -456,7 +476,7 @@ def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, 
     return 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def disc_disc(xi, yi, ri, xj, yj, rj, alert, pts, gap, feat, normal):
     """One contact point between two discs; normal from i to j."""
     dx = xj - xi

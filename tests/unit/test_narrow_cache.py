@@ -93,8 +93,9 @@ def test_cached_call_is_the_full_call_or_declines():
         k = cached[0]
         assert full[0] == k
         assert full[2] == cached[1]  # the separation, bit for bit
-        assert full[6:8] == cached[2:4]  # the normal
-        assert full[8:8 + 4 * k] == cached[4:4 + 4 * k]  # points, gaps, feature ids
+        assert not full[6]  # no separated-corner correction
+        assert full[7:9] == cached[2:4]  # the normal
+        assert full[9:9 + 4 * k] == cached[4:4 + 4 * k]  # points, gaps, feature ids
     assert accepted > 300 and declined > 800, (accepted, declined)  # measured 446, 1554
 
 
@@ -154,6 +155,6 @@ def test_cached_call_tracks_a_corner_turning_on_a_face():
         accepted += 1
         k = cached[0]
         assert full[4] == inc and full[0] == k and full[2] == cached[1]
-        assert full[6:8 + 4 * k] == cached[2:4 + 4 * k]
+        assert not full[6] and full[7:9 + 4 * k] == cached[2:4 + 4 * k]
     # measured: 959 accepted, 541 declined, 177 swaps of the incident edge
     assert accepted > 600 and declined > 300 and swapped > 100, (accepted, declined, swapped)
