@@ -428,8 +428,12 @@ class Scene:
         if self._bonds_evaluated:
             # The kernel keeps the last evaluation's input (bpk), not the interactions'
             # state: recompute it, the same numbers as in that step.
-            coh.interaction_state(bonds[9], bb, bf, b_state, bonds[10],
-                                  int(self._arrays["iparams"][solver.I_BOND_MODE]), 1.0)
+            mode = int(self._arrays["iparams"][solver.I_BOND_MODE])
+            if mode == coh.MODE_OBJECTIVE:
+                coh.interaction_state_units(bonds[9], bb, bonds[13], bonds[12], b_state,
+                                            bonds[10], 1.0)
+            else:
+                coh.interaction_state(bonds[9], bb, bf, b_state, bonds[10], mode, 1.0)
         self._bond_ij, self._bond_rows = bb.copy(), bf.copy()
         self._bond_state, self._bond_events = b_state.copy(), b_event.copy()
         self._bond_out = bonds[10].copy()

@@ -27,7 +27,9 @@ from numba import njit, prange
 
 from cdem.kernels.broadphase import KIND_POLYGON, build_pairs, max_displacement
 from cdem.kernels.cohesion import (
+    MODE_OBJECTIVE,
     cohesive_forces,
+    cohesive_forces_units,
     drop_broken_damping,
     own_damping,
     pack_bodies,
@@ -810,12 +812,17 @@ def cohesion(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
     bonds returns at once. Returns the
     number of interactions broken in this step.
     """
-    bb, bf, b_state, b_event, adj_start, adj, fcoh, damp, invm_eff, bpk, bout, acc = bonds
+    (bb, bf, b_state, b_event, adj_start, adj, fcoh, damp, invm_eff, bpk, bout, acc, units,
+     unit_rows) = bonds
     if bb.shape[0] == 0:
         return 0
     pack_bodies(pos_m, ang_m, vel, bpk)
-    broke = cohesive_forces(bpk, bb, bf, b_state, bout, acc, iparams[I_BOND_MODE], 1.0,
-                            istate[S_STEP], b_event)
+    if iparams[I_BOND_MODE] == MODE_OBJECTIVE:  # by pairs of mirror interactions
+        broke = cohesive_forces_units(bpk, bb, unit_rows, units, b_state, bout, acc, 1.0,
+                                      istate[S_STEP], b_event)
+    else:
+        broke = cohesive_forces(bpk, bb, bf, b_state, bout, acc, iparams[I_BOND_MODE], 1.0,
+                                istate[S_STEP], b_event)
     sum_parts(acc, fcoh)
     if iparams[I_IMPLICIT_DAMPING] == 1:
         h = fparams[P_DT]

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdem.kernels.cohesion import COHESION_PARTS, N_BOND_FIELDS, N_BOND_OUT
+from cdem.kernels.cohesion import COHESION_PARTS, N_BOND_FIELDS, N_BOND_OUT, mirror_units
 from cdem.kernels.contact import GS_BLOCK, N_CONTACT_FIELDS
 
 BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
@@ -157,9 +157,14 @@ def empty_contacts(capacity: int) -> tuple:
             np.zeros(capacity, np.int64), np.zeros(capacity // GS_BLOCK + 4, np.int64))
 
 
+N_BOND_ARRAYS = 14
+
+
 def bond_arrays(bodies_ij: np.ndarray, rows: np.ndarray, n_bodies: int, invm: np.ndarray,
                 implicit_damping: bool, state=None, events=None, bout=None) -> tuple:
-    """The cohesion tuple for interactions ``bodies_ij[nb, 2]`` with rows ``rows``."""
+    """The cohesion tuple for interactions ``bodies_ij[nb, 2]`` with rows ``rows``
+    (:data:`N_BOND_ARRAYS` arrays; the last two: the mirror units of the objective
+    form's pass and their rows, ``cohesion.mirror_units``)."""
     nb = len(bodies_ij)
     bb = np.ascontiguousarray(bodies_ij, dtype=np.int64).reshape(nb, 2)
     bf = np.ascontiguousarray(rows, dtype=float).reshape(nb, N_BOND_FIELDS)
@@ -174,7 +179,8 @@ def bond_arrays(bodies_ij: np.ndarray, rows: np.ndarray, n_bodies: int, invm: np
     np.add.at(adj_start, owners + 1, 1)
     adj_start = np.cumsum(adj_start)
     invm_eff = invm.copy() if implicit_damping else invm
+    units, unit_rows = mirror_units(bb, bf)
     return (bb, bf, b_state, b_event, adj_start, adj, np.zeros((n_bodies, 3)),
             np.zeros((n_bodies, 3)), invm_eff, aligned_zeros((n_bodies, 8)),
             np.zeros((nb, N_BOND_OUT)) if bout is None else np.asarray(bout, float).copy(),
-            np.zeros((COHESION_PARTS, n_bodies, 3)))
+            np.zeros((COHESION_PARTS, n_bodies, 3)), units, unit_rows)

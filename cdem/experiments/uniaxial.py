@@ -275,7 +275,7 @@ def _check_layout(scene):
     """Refuse a checkpoint whose state arrays another engine version laid out (the
     compiled kernels index them without bounds checks)."""
     from cdem import solver
-    from cdem.state import N_SKIP_FIELDS
+    from cdem.state import N_BOND_ARRAYS, N_SKIP_FIELDS
 
     a = scene._arrays
     if a is None:
@@ -284,6 +284,10 @@ def _check_layout(scene):
                 "istate": (solver.N_INT_STATE,)}
     got = {k: a[k].shape for k in expected}
     skip = a["pairs"][7].shape[1:]
+    if "bonds" in a and len(a["bonds"]) != N_BOND_ARRAYS:
+        raise ValueError("resume: the checkpoint was written by another cdem engine layout "
+                         f"({len(a['bonds'])} cohesion arrays, this version has "
+                         f"{N_BOND_ARRAYS}); rerun without --resume")
     if got != expected or skip != (N_SKIP_FIELDS,):
         raise ValueError("resume: the checkpoint was written by another cdem engine layout "
                          f"(state arrays {got}, pair cache {skip}; this version expects "

@@ -209,6 +209,201 @@ def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, 
     return broke
 
 
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _unit_common(bpk, bp, q, i, j, damping_scale):
+    """What the two interactions of unit ``q`` (objective form) share, from the unit's
+    row ``bp[q]`` (the first interaction's offsets; the mirror's are their negatives,
+    as ``bond_rows`` builds them): the normal, the rotated offsets of the first, and
+    the stretch and rate split into a common part and the part that changes sign.
+
+    The centre separation ``D = x_j - x_i`` and the rotated offsets ``E = R a_j - R
+    a_i`` give ``d = D + sign E``, ``Delta = (D - l0 n) + sign E``: rounding of the
+    order of the pair's size, not of the coordinates (``_interaction`` forms ``x_j + R
+    a_j - x_i - R a_i``, whose rounding is 1e-10 of ``Delta`` at coordinates of 100).
+    """
+    chi = bpk[i, 2]
+    shi = bpk[i, 3]
+    chj = bpk[j, 2]
+    shj = bpk[j, 3]
+    ci = chi * chi - shi * shi
+    si = 2.0 * shi * chi
+    cj = chj * chj - shj * shj
+    sj = 2.0 * shj * chj
+    aix, aiy = _rot(ci, si, bp[q, AIX], bp[q, AIY])
+    ajx, ajy = _rot(cj, sj, bp[q, AJX], bp[q, AJY])
+    cs = chi * chj - shi * shj
+    ss = shi * chj + chi * shj
+    cb0 = bp[q, CB0]
+    sb0 = bp[q, SB0]
+    cp = cs * cb0 + ss * sb0
+    sp = ss * cb0 - cs * sb0
+    nx, ny = _rot(cp, sp, bp[q, N0X], bp[q, N0Y])
+    tx = -ny
+    ty = nx
+    ddx = bpk[j, 0] - bpk[i, 0]
+    ddy = bpk[j, 1] - bpk[i, 1]
+    ex = ajx - aix
+    ey = ajy - aiy
+    wi = bpk[i, 6]
+    wj = bpk[j, 6]
+    spin = 0.5 * (wi + wj)
+    # Relative velocity of the points less the pair's mean spin: (v_j - v_i) + (w_j x
+    # R a_j - w_i x R a_i) - spin x d, split as for d.
+    vx = (bpk[j, 4] - bpk[i, 4]) + spin * ddy
+    vy = (bpk[j, 5] - bpk[i, 5]) - spin * ddx
+    wx = (wi * aiy - wj * ajy) + spin * ey
+    wy = (wj * ajx - wi * aix) - spin * ex
+    l0 = bp[q, L0]
+    bx = ddx - l0 * nx
+    by = ddy - l0 * ny
+    return (nx, ny, aix, aiy, ajx, ajy, ddx, ddy, ex, ey,
+            bx * nx + by * ny, ex * nx + ey * ny, bx * tx + by * ty, ex * tx + ey * ty,
+            vx * nx + vy * ny, wx * nx + wy * ny, vx * tx + vy * ty, wx * tx + wy * ty)
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _unit_sign(common, sign, kn, kt, cn, ct):
+    """The interaction of sign ``sign`` (+1: the unit's first, -1: its mirror) from
+    :func:`_unit_common`. Returns ``(Delta_n, Delta_t, F_n, F_t, F_x, F_y, torque_i,
+    torque_j, m_x, m_y)`` as :func:`_interaction` (force on ``j``, midpoint ``m``
+    relative to the centre of ``i``)."""
+    (nx, ny, aix, aiy, ajx, ajy, ddx, ddy, ex, ey, dn0, dn1, dt0, dt1, un0, un1, ut0,
+     ut1) = common
+    delta_n = dn0 + sign * dn1
+    delta_t = dt0 + sign * dt1
+    fn = -(kn * delta_n + cn * (un0 + sign * un1))
+    ft = -(kt * delta_t + ct * (ut0 + sign * ut1))
+    fx = fn * nx - ft * ny
+    fy = fn * ny + ft * nx
+    dx = ddx + sign * ex
+    dy = ddy + sign * ey
+    extra = -0.5 * (dx * fy - dy * fx)
+    tqj = sign * (ajx * fy - ajy * fx) + extra
+    tqi = -sign * (aix * fy - aiy * fx) + extra
+    return (delta_n, delta_t, fn, ft, fx, fy, tqi, tqj, sign * aix + 0.5 * dx,
+            sign * aiy + 0.5 * dy)
+
+
+@njit(cache=True)
+def _record_breakage(k, dn, dt, dn_max, nx, ny, x, y, step, b_state, b_event, bout):
+    """Interaction ``k`` breaks now: its mode, event (step, midpoint) and state at
+    breakage, with no force."""
+    b_state[k] = BROKEN_TENSION if dn > dn_max else BROKEN_SHEAR
+    b_event[k, 0] = step
+    b_event[k, 1] = x
+    b_event[k, 2] = y
+    bout[k, DELTA_N] = dn
+    bout[k, DELTA_T] = dt
+    bout[k, FN] = 0.0
+    bout[k, FT] = 0.0
+    bout[k, NXC] = nx
+    bout[k, NYC] = ny
+
+
+@njit(cache=True, parallel=True, fastmath={"contract"})
+def cohesive_forces_units(bpk, bb, bp, units, b_state, bout, acc, damping_scale, step, b_event):
+    """:func:`cohesive_forces` for the objective form, by units: ``units[q]`` = (first
+    interaction ``k``, count 1 or 2); a unit of 2 is an interaction and its mirror
+    (``k + 1``, the same bodies and constants, negated offsets), whose forces are summed
+    before they go to the bodies (one scatter per pair, not per interaction). Fixed
+    parts of units, summed in order by :func:`sum_parts`, as there."""
+    nu = units.shape[0]
+    n_parts = acc.shape[0]
+    broke = 0
+    for part in prange(n_parts):
+        a = acc[part]
+        a[:, :] = 0.0
+        for q in range(part * nu // n_parts, (part + 1) * nu // n_parts):
+            k = units[q, 0]
+            i = bb[k, 0]
+            j = bb[k, 1]
+            common = _unit_common(bpk, bp, q, i, j, damping_scale)
+            kn = bp[q, KN]
+            kt = bp[q, KT]
+            cn = damping_scale * bp[q, CN]
+            ct = damping_scale * bp[q, CT]
+            dn_max = bp[q, DN_MAX]
+            dt_max = bp[q, DT_MAX]
+            # Both signs computed and weighted (0: broken, breaking, or no mirror):
+            # branch-free, 1.3x faster than a loop over the unit's interactions.
+            dn1, dt1, _, _, fx1, fy1, tqi1, tqj1, mx1, my1 = _unit_sign(common, 1.0, kn, kt,
+                                                                        cn, ct)
+            dn2, dt2, _, _, fx2, fy2, tqi2, tqj2, mx2, my2 = _unit_sign(common, -1.0, kn, kt,
+                                                                        cn, ct)
+            on1 = b_state[k] == ALIVE
+            on2 = units[q, 1] == 2 and b_state[k + 1] == ALIVE
+            break1 = on1 and (dn1 > dn_max or abs(dt1) > dt_max)
+            break2 = on2 and (dn2 > dn_max or abs(dt2) > dt_max)
+            w1 = 1.0 if on1 and not break1 else 0.0
+            w2 = 1.0 if on2 and not break2 else 0.0
+            fx = w1 * fx1 + w2 * fx2
+            fy = w1 * fy1 + w2 * fy2
+            a[i, 0] -= fx
+            a[i, 1] -= fy
+            a[i, 2] += w1 * tqi1 + w2 * tqi2
+            a[j, 0] += fx
+            a[j, 1] += fy
+            a[j, 2] += w1 * tqj1 + w2 * tqj2
+            if break1 or break2:
+                x = bpk[i, 0]
+                y = bpk[i, 1]
+                if break1:
+                    _record_breakage(k, dn1, dt1, dn_max, common[0], common[1], x + mx1,
+                                     y + my1, step, b_state, b_event, bout)
+                    broke += 1
+                if break2:
+                    _record_breakage(k + 1, dn2, dt2, dn_max, common[0], common[1], x + mx2,
+                                     y + my2, step, b_state, b_event, bout)
+                    broke += 1
+    return broke
+
+
+@njit(cache=True, parallel=True, fastmath={"contract"})
+def interaction_state_units(bpk, bb, bp, units, b_state, bout, damping_scale):
+    """:func:`interaction_state` for :func:`cohesive_forces_units` (the same
+    arithmetic)."""
+    for q in prange(units.shape[0]):
+        k = units[q, 0]
+        common = _unit_common(bpk, bp, q, bb[k, 0], bb[k, 1], damping_scale)
+        for m in range(units[q, 1]):
+            km = k + m
+            if b_state[km] != ALIVE:
+                continue
+            dn, dt, fn, ft, _, _, _, _, _, _ = _unit_sign(
+                common, 1.0 - 2.0 * m, bp[q, KN], bp[q, KT], damping_scale * bp[q, CN],
+                damping_scale * bp[q, CT])
+            bout[km, DELTA_N] = dn
+            bout[km, DELTA_T] = dt
+            bout[km, FN] = fn
+            bout[km, FT] = ft
+            bout[km, NXC] = common[0]
+            bout[km, NYC] = common[1]
+
+
+def mirror_units(bb, bf):
+    """The units of :func:`cohesive_forces_units`: (first interaction, count) with
+    count 2 where interaction ``k + 1`` mirrors ``k`` exactly (same bodies, negated
+    offsets, equal constants) and ``k`` starts no other unit, else 1; and the units'
+    rows (the first interaction's)."""
+    nb = len(bb)
+    offsets = [AIX, AIY, AJX, AJY]
+    rest = [c for c in range(N_BOND_FIELDS) if c not in offsets]
+    mirror = np.zeros(nb, bool)  # interaction k + 1 mirrors k
+    if nb > 1:
+        mirror[:-1] = ((bb[:-1] == bb[1:]).all(axis=1)
+                       & (bf[:-1][:, offsets] == -bf[1:][:, offsets]).all(axis=1)
+                       & (bf[:-1][:, rest] == bf[1:][:, rest]).all(axis=1))
+    mirror = mirror.tolist()
+    units = []
+    k = 0
+    while k < nb:
+        count = 2 if mirror[k] else 1
+        units.append((k, count))
+        k += count
+    units = np.array(units, dtype=np.int64).reshape(-1, 2)
+    return units, np.ascontiguousarray(bf[units[:, 0]])
+
+
 @njit(cache=True)
 def sum_parts(acc, force):
     """``force[b] = sum over parts of acc[part, b]``, parts in order."""

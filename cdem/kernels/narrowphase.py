@@ -249,12 +249,13 @@ def polygon_polygon_cached(verts, normals, a0, na_count, b0, nb_count, scale, al
     if not usable or p_sep < best_bound - hyst:
         count = -1
     elif count > 0 and f0 >= 0 and best_bound > 0.0:
-        # The full call looks for separated corners when its largest separation
+        # The full call corrects separated corners when its largest separation
         # ``best`` is positive and the least gap exceeds best + hyst / 1000. Here
-        # best >= p_sep (less the hysteresis if the reference face is on B): below
-        # that no full call looks; above it, make the full call.
+        # best >= p_sep (less the hysteresis if the reference face is on B), so a
+        # positive best is at least max(that, 0): with the least gap not beyond that
+        # plus hyst / 1000, no full call corrects; beyond it, make the full call.
         low = g1 if count == 2 and g1 < g0 else g0
-        least_best = p_sep if side == 0 else p_sep - hyst
+        least_best = max(p_sep if side == 0 else p_sep - hyst, 0.0)
         if low > least_best + REFERENCE_HYSTERESIS * hyst - CACHE_ROUNDING:
             count = -1
     return count, p_sep, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1

@@ -16,7 +16,10 @@ from cdem.kernels import cohesion as coh
 from cdem.state import bond_arrays
 
 
-def _random_bonds(seed, n_bodies=40, nb=300):
+def _random_bonds(seed, n_bodies=40, nb=300, mirrored=False):
+    """Random interactions; ``mirrored``: most of them in mirror pairs (interaction
+    ``k + 1`` the same as ``k`` with negated offsets, as bond_rows builds a pair),
+    some single, in a random order."""
     rng = np.random.default_rng(seed)
     bb = rng.integers(0, n_bodies, (nb, 2))
     bb[bb[:, 0] == bb[:, 1], 1] = (bb[bb[:, 0] == bb[:, 1], 0] + 1) % n_bodies
@@ -24,6 +27,18 @@ def _random_bonds(seed, n_bodies=40, nb=300):
     rows[:, [coh.KN, coh.KT, coh.CN, coh.CT, coh.L0]] = np.abs(
         rows[:, [coh.KN, coh.KT, coh.CN, coh.CT, coh.L0]])
     rows[:, [coh.DN_MAX, coh.DT_MAX]] = 1e9  # nothing breaks unless a test says so
+    if mirrored:
+        single = rng.random(nb) < 0.2
+        bb_list, row_list = [], []
+        for k in range(nb):
+            bb_list.append(bb[k])
+            row_list.append(rows[k])
+            if not single[k]:
+                mirror = rows[k].copy()
+                mirror[[coh.AIX, coh.AIY, coh.AJX, coh.AJY]] *= -1.0
+                bb_list.append(bb[k])
+                row_list.append(mirror)
+        bb, rows = np.array(bb_list), np.array(row_list)
     bonds = bond_arrays(bb, rows, n_bodies, np.ones((n_bodies, 3)), False)
     bpk = bonds[9]
     bpk[:, :2] = rng.normal(size=(n_bodies, 2)) * 3.0
@@ -34,7 +49,7 @@ def _random_bonds(seed, n_bodies=40, nb=300):
 
 
 def _reference(bonds, mode):
-    bb, bf, b_state, _, _, _, _, _, _, bpk, _, _ = bonds
+    bb, bf, b_state, _, _, _, _, _, _, bpk, _, _ = bonds[:12]
     force = np.zeros((bpk.shape[0], 3))
     for k in range(len(bb)):
         if b_state[k] != coh.ALIVE:
@@ -47,12 +62,19 @@ def _reference(bonds, mode):
     return force
 
 
-def _run(bonds, mode, threads):
-    bb, bf, b_state, b_event, _, _, fcoh, _, _, bpk, bout, acc = bonds
+def _run(bonds, mode, threads, units=False):
+    """The pass the solver runs: by mirror units for the objective form (``units``),
+    else per interaction."""
+    bb, bf, b_state, b_event, _, _, fcoh, _, _, bpk, bout, acc, unit_ids, unit_rows = bonds
     old = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        broke = coh.cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, 1.0, 7, b_event)
+        if units:
+            broke = coh.cohesive_forces_units(bpk, bb, unit_rows, unit_ids, b_state, bout, acc,
+                                              1.0, 7, b_event)
+        else:
+            broke = coh.cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, 1.0, 7,
+                                        b_event)
     finally:
         numba.set_num_threads(old)
     coh.sum_parts(acc, fcoh)
@@ -76,7 +98,7 @@ def test_body_sums_match_python_and_not_the_thread_count(mode):
 
 def test_breakage_removes_the_force_and_keeps_the_state_at_breakage():
     bonds = _random_bonds(4)
-    bb, bf, b_state, b_event, _, _, _, _, _, bpk, bout, _ = bonds
+    bb, bf, b_state, b_event, _, _, _, _, _, bpk, bout, _ = bonds[:12]
     # Thresholds of interactions 0..49 below their current stretch: they break now.
     ref_state = np.zeros((len(bb), coh.N_BOND_OUT))
     coh.interaction_state(bpk, bb, bf, b_state, ref_state, coh.MODE_OBJECTIVE, 1.0)
@@ -92,3 +114,51 @@ def test_breakage_removes_the_force_and_keeps_the_state_at_breakage():
     assert np.all(bout[:50, [coh.FN, coh.FT]] == 0.0)
     coh.interaction_state(bpk, bb, bf, b_state, bout, coh.MODE_OBJECTIVE, 1.0)
     np.testing.assert_array_equal(bout[50:], ref_state[50:])
+
+
+def test_mirror_units_match_python_breakage_and_threads():
+    """The objective form's pass by mirror units (cohesive_forces_units): the same
+    per-interaction forces as ``_interaction`` to round-off (1e-12 of the largest
+    force, as above: the units' arrangement d = D + sign E rounds differently, closer
+    to exact), every mirror pair found, breakage per interaction, the on-demand state
+    the same numbers as the pass, and no dependence on the thread count."""
+    bonds = _random_bonds(5, mirrored=True)
+    bb, bf, b_state, b_event, _, _, _, _, _, bpk, bout, _, units, unit_rows = bonds
+    pairs = int((units[:, 1] == 2).sum())
+    assert pairs == (len(bb) - len(units)) and pairs > 200, (pairs, len(units))
+    assert np.array_equal(unit_rows, bf[units[:, 0]])
+    broke, f1 = _run(bonds, coh.MODE_OBJECTIVE, 1, units=True)
+    assert broke == 0
+    ref = _reference(bonds, coh.MODE_OBJECTIVE)
+    np.testing.assert_allclose(f1, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # Break the second interaction of 40 pairs and 10 singles through their thresholds.
+    state = np.zeros((len(bb), coh.N_BOND_OUT))
+    coh.interaction_state_units(bpk, bb, unit_rows, units, b_state, state, 1.0)
+    reference_state = np.zeros_like(state)
+    coh.interaction_state(bpk, bb, bf, b_state, reference_state, coh.MODE_OBJECTIVE, 1.0)
+    np.testing.assert_allclose(state, reference_state, rtol=0,
+                               atol=1e-12 * np.abs(reference_state).max())
+    chosen = np.concatenate((units[units[:, 1] == 2][:40, 0] + 1,
+                             units[units[:, 1] == 1][:10, 0]))
+    rows = np.searchsorted(units[:, 0], chosen, side="right") - 1
+    unit_rows[rows, coh.DT_MAX] = np.abs(state[chosen, coh.DELTA_T]) * (1 - 1e-9)
+    # a unit's threshold is its pair's: its other interaction breaks too if its own
+    # shear is as large; count what must break from the state
+    k_all = np.concatenate([np.arange(units[q, 0], units[q, 0] + units[q, 1]) for q in rows])
+    q_all = np.concatenate([np.full(units[q, 1], q) for q in rows])
+    expected = np.unique(k_all[np.abs(state[k_all, coh.DELTA_T])
+                               > unit_rows[q_all, coh.DT_MAX]])
+    assert set(chosen) <= set(expected)
+    broke, force = _run(bonds, coh.MODE_OBJECTIVE, 1, units=True)
+    assert broke == len(expected)
+    assert set(np.flatnonzero(b_state != coh.ALIVE)) == set(expected)
+    assert np.all(b_state[expected] == coh.BROKEN_SHEAR) and np.all(b_event[expected, 0] == 7)
+    np.testing.assert_array_equal(bout[expected, coh.DELTA_T], state[expected, coh.DELTA_T])
+    ref = _reference(bonds, coh.MODE_OBJECTIVE)  # the alive ones only
+    np.testing.assert_allclose(force, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        fresh = _random_bonds(5, mirrored=True)
+        _, g1 = _run(fresh, coh.MODE_OBJECTIVE, 1, units=True)
+        fresh = _random_bonds(5, mirrored=True)
+        _, g2 = _run(fresh, coh.MODE_OBJECTIVE, 2, units=True)
+        np.testing.assert_array_equal(g1, g2)
