@@ -65,7 +65,9 @@ from cdem.kernels.narrowphase import (
     NO_REFERENCE,
     REFERENCE_HYSTERESIS,
     disc_disc,
+    disc_disc_point,
     polygon_disc,
+    polygon_disc_point,
     polygon_polygon,
     polygon_polygon_cached,
     polygon_polygon_full,
@@ -473,20 +475,28 @@ def _detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_tabl
                 pair_ref[p] = ref
                 if count == 0:  # a call with no reference face may lose the hysteresis
                     low -= REFERENCE_HYSTERESIS * scale
-            elif ki == KIND_POLYGON:
-                count = polygon_disc(wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0],
-                                     pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
-                low = gap[0]
-            elif kj == KIND_POLYGON:
-                count = polygon_disc(wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0],
-                                     pos_m[bi, 1], radius[bi], alert, pts, gap, feat, normal)
-                normal[0] = -normal[0]
-                normal[1] = -normal[1]
-                low = gap[0]
             else:
-                count = disc_disc(pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0],
-                                  pos_m[bj, 1], radius[bj], alert, pts, gap, feat, normal)
-                low = gap[0]
+                # The disc kernels return their point as scalars (see narrowphase).
+                if ki == KIND_POLYGON:
+                    count, low, nx, ny, x0, y0 = polygon_disc_point(
+                        wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0], pos_m[bj, 1],
+                        radius[bj], alert)
+                elif kj == KIND_POLYGON:
+                    count, low, nx, ny, x0, y0 = polygon_disc_point(
+                        wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0], pos_m[bi, 1],
+                        radius[bi], alert)
+                    nx = -nx
+                    ny = -ny
+                else:
+                    count, low, nx, ny, x0, y0 = disc_disc_point(
+                        pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0], pos_m[bj, 1],
+                        radius[bj], alert)
+                gap[0] = low
+                normal[0] = nx
+                normal[1] = ny
+                pts[0, 0] = x0
+                pts[0, 1] = y0
+                feat[0] = 0
         if narrow_skip:
             pair_skip[p, 0] = low
             pair_skip[p, 1] = odometer[bi, 0] + odometer[bj, 0]

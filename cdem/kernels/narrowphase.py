@@ -415,8 +415,31 @@ def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, 
     The normal points from the polygon towards the disc; it is the direction
     from the closest boundary point to the centre (continuous across the
     face/vertex regions), or the face normal of least penetration when the
-    centre is inside the polygon.
+    centre is inside the polygon. (:func:`polygon_disc_point` into the scratch
+    arrays; with no point, ``gap[0]`` the signed distance.)
     """
+    count, g, nx, ny, px, py = polygon_disc_point(verts, normals, a0, na_count, cx, cy, radius,
+                                                  alert)
+    _store_point(count, g, nx, ny, px, py, pts, gap, feat, normal)
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def _store_point(count, g, nx, ny, px, py, pts, gap, feat, normal):
+    gap[0] = g
+    if count > 0:
+        normal[0] = nx
+        normal[1] = ny
+        pts[0, 0] = px
+        pts[0, 1] = py
+        feat[0] = 0
+
+
+@njit(cache=True, error_model="numpy")
+def polygon_disc_point(verts, normals, a0, na_count, cx, cy, radius, alert):
+    """:func:`polygon_disc` as scalars (no array written, one exit: see
+    polygon_polygon_full). Returns (count, gap, nx, ny, x, y); with no point, the
+    gap is the signed distance (or a lower bound of it)."""
     best_sep = -np.inf
     best_k = 0
     for k in range(na_count):
@@ -425,14 +448,13 @@ def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, 
         if s > best_sep:
             best_sep = s
             best_k = k
+    count = 1
+    g = best_sep - radius
+    nx = normals[a0 + best_k, 0]
+    ny = normals[a0 + best_k, 1]
     if best_sep - radius > alert:
-        gap[0] = best_sep - radius
-        return 0
-    if best_sep <= 0.0:
-        nx = normals[a0 + best_k, 0]
-        ny = normals[a0 + best_k, 1]
-        g = best_sep - radius
-    else:
+        count = 0
+    elif best_sep > 0.0:
         # Closest point on the boundary.
         dbest = np.inf
         qx = 0.0
@@ -458,45 +480,36 @@ def polygon_disc(verts, normals, a0, na_count, cx, cy, radius, alert, pts, gap, 
                 qx = px
                 qy = py
         dist = np.sqrt(dbest)
+        g = dist - radius
         if dist - radius > alert:
-            gap[0] = dist - radius
-            return 0
-        if dist > 0.0:
+            count = 0
+        elif dist > 0.0:
             nx = (cx - qx) / dist
             ny = (cy - qy) / dist
-        else:
-            nx = normals[a0 + best_k, 0]
-            ny = normals[a0 + best_k, 1]
-        g = dist - radius
-    normal[0] = nx
-    normal[1] = ny
-    pts[0, 0] = cx - (radius + 0.5 * g) * nx
-    pts[0, 1] = cy - (radius + 0.5 * g) * ny
-    gap[0] = g
-    feat[0] = 0
-    return 1
+    count += verts.shape[0] * 0  # one last use of verts after the branches (_manifold)
+    return (count, g, nx, ny, cx - (radius + 0.5 * g) * nx, cy - (radius + 0.5 * g) * ny)
 
 
 @njit(cache=True, error_model="numpy")
 def disc_disc(xi, yi, ri, xj, yj, rj, alert, pts, gap, feat, normal):
-    """One contact point between two discs; normal from i to j."""
+    """One contact point between two discs; normal from i to j (:func:`disc_disc_point`
+    into the scratch arrays; with no point, ``gap[0]`` the signed distance)."""
+    count, g, nx, ny, px, py = disc_disc_point(xi, yi, ri, xj, yj, rj, alert)
+    _store_point(count, g, nx, ny, px, py, pts, gap, feat, normal)
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def disc_disc_point(xi, yi, ri, xj, yj, rj, alert):
+    """:func:`disc_disc` as scalars: (count, gap, nx, ny, x, y)."""
     dx = xj - xi
     dy = yj - yi
     dist = np.sqrt(dx * dx + dy * dy)
     g = dist - ri - rj
-    if g > alert:
-        gap[0] = g
-        return 0
+    nx = 1.0
+    ny = 0.0
     if dist > 0.0:
         nx = dx / dist
         ny = dy / dist
-    else:
-        nx = 1.0
-        ny = 0.0
-    normal[0] = nx
-    normal[1] = ny
-    pts[0, 0] = xi + (ri + 0.5 * g) * nx
-    pts[0, 1] = yi + (ri + 0.5 * g) * ny
-    gap[0] = g
-    feat[0] = 0
-    return 1
+    return (0 if g > alert else 1, g, nx, ny, xi + (ri + 0.5 * g) * nx,
+            yi + (ri + 0.5 * g) * ny)
