@@ -62,6 +62,36 @@ def _rot(c, s, x, y):
     return c * x - s * y, s * x + c * y
 
 
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _rotated_offsets(bpk, rows, k, i, j):
+    """The half-angle cosines and sines of bodies ``i`` and ``j`` and the offsets of row
+    ``k`` rotated into the world frame: (chi, shi, chj, shj, aix, aiy, ajx, ajy)."""
+    chi = bpk[i, 2]
+    shi = bpk[i, 3]
+    chj = bpk[j, 2]
+    shj = bpk[j, 3]
+    ci = chi * chi - shi * shi
+    si = 2.0 * shi * chi
+    cj = chj * chj - shj * shj
+    sj = 2.0 * shj * chj
+    aix, aiy = _rot(ci, si, rows[k, AIX], rows[k, AIY])
+    ajx, ajy = _rot(cj, sj, rows[k, AJX], rows[k, AJY])
+    return chi, shi, chj, shj, aix, aiy, ajx, ajy
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _objective_normal(chi, shi, chj, shj, rows, k):
+    """The objective form's normal ``R(phi) n0``, ``phi = theta_i / 2 + theta_j / 2 -
+    beta`` (beta the mean bonding angle, row ``k``)."""
+    cs = chi * chj - shi * shj
+    ss = shi * chj + chi * shj
+    cb0 = rows[k, CB0]
+    sb0 = rows[k, SB0]
+    cp = cs * cb0 + ss * sb0
+    sp = ss * cb0 - cs * sb0
+    return _rot(cp, sp, rows[k, N0X], rows[k, N0Y])
+
+
 @njit(cache=True, parallel=True)
 def pack_bodies(pos, ang, vel, bpk):
     """``bpk[b] = (x, y, cos(theta / 2), sin(theta / 2), vx, vy, w)``: one sincos a body."""
@@ -83,16 +113,7 @@ def _interaction(bpk, bf, k, i, j, mode, damping_scale):
     m_x, m_y)``: the force ``F`` is on ``j`` (its opposite on ``i``), ``m`` the
     midpoint of the two cohesion points relative to the centre of ``i``.
     """
-    chi = bpk[i, 2]
-    shi = bpk[i, 3]
-    chj = bpk[j, 2]
-    shj = bpk[j, 3]
-    ci = chi * chi - shi * shi
-    si = 2.0 * shi * chi
-    cj = chj * chj - shj * shj
-    sj = 2.0 * shj * chj
-    aix, aiy = _rot(ci, si, bf[k, AIX], bf[k, AIY])
-    ajx, ajy = _rot(cj, sj, bf[k, AJX], bf[k, AJY])
+    chi, shi, chj, shj, aix, aiy, ajx, ajy = _rotated_offsets(bpk, bf, k, i, j)
     dx = bpk[j, 0] + ajx - bpk[i, 0] - aix
     dy = bpk[j, 1] + ajy - bpk[i, 1] - aiy
     # Relative velocity of the points: v + w x a, with w x a = w (-a_y, a_x).
@@ -105,14 +126,7 @@ def _interaction(bpk, bf, k, i, j, mode, damping_scale):
     l0 = bf[k, L0]
     inv_dist = 0.0
     if mode == MODE_OBJECTIVE:
-        # phi = theta_i / 2 + theta_j / 2 - beta, beta the mean bonding angle.
-        cs = chi * chj - shi * shj
-        ss = shi * chj + chi * shj
-        cb0 = bf[k, CB0]
-        sb0 = bf[k, SB0]
-        cp = cs * cb0 + ss * sb0
-        sp = ss * cb0 - cs * sb0
-        nx, ny = _rot(cp, sp, n0x, n0y)
+        nx, ny = _objective_normal(chi, shi, chj, shj, bf, k)
         spin = 0.5 * (wi + wj)
         ux += spin * dy  # minus the pair's mean spin: w x d = w (-d_y, d_x)
         uy -= spin * dx
@@ -221,23 +235,8 @@ def _unit_common(bpk, bp, q, i, j, damping_scale):
     order of the pair's size, not of the coordinates (``_interaction`` forms ``x_j + R
     a_j - x_i - R a_i``, whose rounding is 1e-10 of ``Delta`` at coordinates of 100).
     """
-    chi = bpk[i, 2]
-    shi = bpk[i, 3]
-    chj = bpk[j, 2]
-    shj = bpk[j, 3]
-    ci = chi * chi - shi * shi
-    si = 2.0 * shi * chi
-    cj = chj * chj - shj * shj
-    sj = 2.0 * shj * chj
-    aix, aiy = _rot(ci, si, bp[q, AIX], bp[q, AIY])
-    ajx, ajy = _rot(cj, sj, bp[q, AJX], bp[q, AJY])
-    cs = chi * chj - shi * shj
-    ss = shi * chj + chi * shj
-    cb0 = bp[q, CB0]
-    sb0 = bp[q, SB0]
-    cp = cs * cb0 + ss * sb0
-    sp = ss * cb0 - cs * sb0
-    nx, ny = _rot(cp, sp, bp[q, N0X], bp[q, N0Y])
+    chi, shi, chj, shj, aix, aiy, ajx, ajy = _rotated_offsets(bpk, bp, q, i, j)
+    nx, ny = _objective_normal(chi, shi, chj, shj, bp, q)
     tx = -ny
     ty = nx
     ddx = bpk[j, 0] - bpk[i, 0]

@@ -148,15 +148,8 @@ def polygon_polygon_full(verts, normals, a0, na_count, b0, nb_count, scale, aler
     incident edge and its margin are what :func:`polygon_polygon_cached` needs to
     stand in for the next call.
     """
-    count = 0
     ref_code = NO_REFERENCE
-    inc = -1
     max_sep = 0.0
-    margin = 0.0
-    nx = ny = x0 = y0 = g0 = x1 = y1 = g1 = 0.0
-    f0 = f1 = 0
-    sep_b = np.inf
-    edge_b = 0
     # Every call below is unconditional (their results unused when the pair returned
     # early): a call with array arguments made on one branch only costs Numba's
     # reference counts at each entry of this function (about 35 ns, measured).
