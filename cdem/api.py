@@ -10,6 +10,7 @@ raise ``NotImplementedError``.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 from cdem import __version__
@@ -50,7 +51,7 @@ def pack(spec: ExperimentSpec, out: Path | None = None, quiet: bool = False) -> 
     reached (nothing is written), :class:`SpecError` for a spec without a
     ``packing`` section or an output directory that cannot be written.
     """
-    from cdem.build.packing import PackingError, pack_sample
+    from cdem.build.packing import PackingError, pack_sample, platen_warning
     from cdem.build.sample import sample_contents
     from cdem.io.sample import write_sample
     from cdem.progress import Progress
@@ -69,9 +70,14 @@ def pack(spec: ExperimentSpec, out: Path | None = None, quiet: bool = False) -> 
     out.mkdir(parents=True, exist_ok=True)
     path = write_sample(out / "sample.h5", spec_yaml=resolved_yaml(spec), **contents)
     a = contents["attrs"]
+    bottom, top = packed.info["n_bottom_platen"], packed.info["n_top_platen"]
     progress.message(f"sample: {path}: {a['n_particles']} grains, phi {a['phi']:.4f}, "
                      f"H/W {a['aspect_ratio']:.4f}, z {a['z']:.3f} (bulk {a['z_bulk']:.3f}), "
-                     f"{a['n_pairs']} bonded pairs")
+                     f"{a['n_pairs']} bonded pairs, grains on the platens {bottom} (bottom) "
+                     f"and {top} (top)")
+    warning = platen_warning(bottom, top, a["width"])
+    if warning is not None:  # shown even when quiet
+        print(warning, file=sys.stderr)
     return path
 
 

@@ -73,6 +73,12 @@ DISC_POLYGON_VERTICES = 64
 LOOSE_GAP = 0.05
 # Clipping tolerance [d]: a grain poking out of a cut line by less is left alone.
 CLIP_TOL = 1e-9
+# A platen on fewer grains than this share of the other platen's, or than this many
+# per d of the sample's width, is flagged (platen_warning): the load enters the sample
+# through those few grains, and rupture starts under them (docs/benchmark-diagnosis.md:
+# 7 grains against 62; the benchmark's sample has 56 and 63 on 64.9 d).
+PLATEN_BALANCE = 0.5
+PLATEN_PER_WIDTH = 0.25
 
 SHAPE_VERTICES = {"triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
 
@@ -404,6 +410,32 @@ def smooth(shapes, positions, angles, faces, depth):
     return shapes, positions, (y_lo, y_hi), np.array(clipped, np.int64), cut
 
 
+def platen_grains(shapes, positions, angles, clipped, lines):
+    """How many of the ``clipped`` grains lie on the bottom and on the top cut line
+    ``lines = (y_bottom, y_top)``: the grains each platen loads at the start."""
+    bottom = top = 0
+    for k in clipped:
+        y = _world(shapes[k], positions[k], angles[k])[:, 1]
+        bottom += bool(y.min() <= lines[0] + CLIP_TOL)
+        top += bool(y.max() >= lines[1] - CLIP_TOL)
+    return bottom, top
+
+
+def platen_warning(bottom: int, top: int, width: float) -> str | None:
+    """A warning when a platen rests on fewer than ``PLATEN_BALANCE`` times the
+    grains of the other, or on fewer than ``PLATEN_PER_WIDTH`` grains per d of the
+    ``width`` (None otherwise)."""
+    few, many = (("top", top), ("bottom", bottom)) if top < bottom else (
+        ("bottom", bottom), ("top", top))
+    if few[1] >= PLATEN_BALANCE * many[1] and few[1] >= PLATEN_PER_WIDTH * width:
+        return None
+    grains = "grain" if few[1] == 1 else "grains"
+    return (f"warning: the {few[0]} platen rests on {few[1]} {grains} and the {many[0]} one "
+            f"on {many[1]}, across {width:.1f} d: the load enters the sample through those "
+            f"few grains, and rupture can start under them (a sample below its jamming "
+            f"point keeps a rough surface; docs/packing.md)")
+
+
 def grain_phi(p) -> float:
     """The grains' solid fraction the packing ``p`` targets (``phi_basis``: disc
     counts the deposited discs, of which each polygon keeps the inscribed share)."""
@@ -497,6 +529,8 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     new_shapes, new_pos, (y_lo, y_hi), clipped, cut = smooth(shapes, pos, ang, faces,
                                                              smooth_depth)
     info["n_clipped"] = int(len(clipped))
+    info["n_bottom_platen"], info["n_top_platen"] = platen_grains(new_shapes, new_pos, ang,
+                                                                  clipped, (y_lo, y_hi))
     info["area_cut"] = float(cut)
     phases["smooth"] = {"wall_time_s": clock() - t0, "steps": 0}
     box = (float(faces[0]), float(y_lo), float(faces[2]), float(y_hi))

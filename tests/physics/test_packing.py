@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from cdem import api
-from cdem.build.packing import clip_below
+from cdem.build.packing import clip_below, platen_warning
 from cdem.io.sample import read_sample
 from cdem.spec import load_spec
 from cdem.state import polygon_properties
@@ -57,8 +57,21 @@ def test_smoothing_leaves_flat_faces_on_both_platens(tmp_path):
             touching_bottom += 1
     clipped = int(s.statistics["n_clipped"])
     assert touching_top + touching_bottom == clipped > 0
+    assert int(s.statistics["n_top_platen"]) == touching_top
+    assert int(s.statistics["n_bottom_platen"]) == touching_bottom
     # Mean grain mass is 1 before smoothing (SPEC section 1 units): slightly below after.
     assert 0.97 < s.mass.mean() <= 1.0
+
+
+def test_platen_warning_flags_a_platen_on_few_grains():
+    """The rule of platen_warning on the samples of docs/benchmark-diagnosis.md: the
+    disc reading's 5000 grains (7 on the top platen, 62 on the bottom, 74.7 d wide)
+    are flagged, the benchmark's (56 and 63 on 64.9 d) are not; a loose 500-grain
+    sample with 2 and 1 grains on 29 d is flagged although balanced."""
+    warning = platen_warning(62, 7, 74.7)
+    assert "top platen rests on 7 grains" in warning and "bottom one on 62" in warning
+    assert platen_warning(63, 56, 64.9) is None
+    assert "bottom platen rests on 1 grain " in platen_warning(1, 2, 29.0)
 
 
 def test_clip_of_a_square_by_a_line():
