@@ -249,6 +249,9 @@ def _summary(out, spec, sample, run, result, wall_time, h, cpu_time) -> dict:
         "max_stress_mismatch_pre_peak": float(
             (table.stress_top - table.stress_bottom).abs()[table.step <= summary["peak_step"]]
             .max() / summary["peak_stress"]) if summary["peak_stress"] > 0 else math.nan,
+        "max_stress_mismatch_mean_pre_peak": float(
+            table.stress_mismatch_mean.abs()[table.step <= summary["peak_step"]].max()
+            / summary["peak_stress"]) if summary["peak_stress"] > 0 else math.nan,
         "seed": spec.seed, "cdem_version": __version__, "config_hash": h,
     })
     tmp = out / ".summary.json.tmp"

@@ -232,6 +232,10 @@ class Scene:
         self._bond_events = np.zeros((0, 3))
         self._arrays = None  # compiled state (tuples of the kernels), None when stale
         self.step_stats = np.zeros((0, len(STAT_NAMES)))
+        # Bodies whose reactions are summed at every step (track_reactions).
+        self._tracked = np.zeros(0, np.int64)
+        self._reaction_sum = np.zeros((0, 3))
+        self._reaction_steps = 0
 
     # ------------------------------------------------------------------ set-up
 
@@ -615,9 +619,11 @@ class Scene:
             got, status = solver.run_chunk(chunk, a["bodies"], a["shapes"], a["pairs"],
                                            a["contacts"], a["bonds"], a["mu"], a["e"],
                                            a["fparams"], a["iparams"], a["istate"], a["pos_m"],
-                                           a["ang_m"], stats[done:done + chunk])
+                                           a["ang_m"], stats[done:done + chunk], self._tracked,
+                                           self._reaction_sum)
             done += got
             self.n_steps += got
+            self._reaction_steps += got
             if got:
                 self._bonds_evaluated = True
             self.time = self.n_steps * self.dt
@@ -679,6 +685,31 @@ class Scene:
         """(fx, fy, torque) exerted on ``body`` by contacts in the last step."""
         b = self._check_body(body)
         return self._state()["bodies"][12][b].copy()
+
+    def track_reactions(self, bodies) -> None:
+        """Sum the reactions of ``bodies`` at every step from now on (for
+        :meth:`mean_reaction`); replaces the tracked set and clears the sums."""
+        self._tracked = np.array([self._check_body(b) for b in bodies], np.int64)
+        self._reaction_sum = np.zeros((len(self._tracked), 3))
+        self._reaction_steps = 0
+
+    def mean_reaction(self, body) -> np.ndarray:
+        """(fx, fy, torque) on a tracked ``body``, averaged over the steps since
+        :meth:`track_reactions` or :meth:`reset_mean_reactions`: the impulse over
+        those steps divided by their duration. With no step yet, the last step's
+        :meth:`reaction`."""
+        b = self._check_body(body)
+        where = np.flatnonzero(self._tracked == b)
+        if len(where) == 0:
+            raise ValueError(f"body: {body!r} is not tracked (track_reactions)")
+        if self._reaction_steps == 0:
+            return self.reaction(b)
+        return self._reaction_sum[where[0]] / self._reaction_steps
+
+    def reset_mean_reactions(self) -> None:
+        """Start the tracked bodies' sums again from the next step."""
+        self._reaction_sum[:] = 0.0
+        self._reaction_steps = 0
 
     def kinetic_energy(self) -> float:
         """Kinetic energy of the free degrees of freedom."""

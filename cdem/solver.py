@@ -963,8 +963,11 @@ def _finite(pos, ang, vel):
 
 @njit(cache=True)
 def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table,
-              fparams, iparams, istate, pos_m, ang_m, stats):
+              fparams, iparams, istate, pos_m, ang_m, stats, tracked, rsum):
     """Run up to ``n_steps`` steps; returns (steps done, status).
+
+    ``rsum[k]`` adds the reaction of body ``tracked[k]`` at every step done (for the
+    mean force on a platen over a recording interval; empty arrays track nothing).
 
     Stops early with STATUS_PAIR_OVERFLOW (the step is not done; grow the pair
     arrays and call again) or STATUS_NONFINITE (after the step whose state
@@ -995,6 +998,10 @@ def run_chunk(n_steps, bodies, shapes, pairs_state, contacts, bonds, mu_table, e
                                              pos_m, row)
         active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
         istate[S_STEP] += 1
+        reaction = bodies[12]
+        for k in range(tracked.shape[0]):
+            for d in range(3):
+                rsum[k, d] += reaction[tracked[k], d]
         stats[s, ST_ITER] = row[0]
         stats[s, ST_CHANGE] = row[1]
         stats[s, ST_RESIDUAL] = row[2]

@@ -102,8 +102,12 @@ def behaviour(table, summary):
     pre = table.iloc[: k + 1]
     post = table.iloc[k:]
     first_break = table.step[table.n_broken > 0]
-    mism = float((pre.stress_top - pre.stress_bottom).abs()[pre.stress_top >= 0.1 * peak].max()
-                 / peak)
+    loaded = pre.stress_top >= 0.1 * peak
+    mism = float((pre.stress_top - pre.stress_bottom).abs()[loaded].max() / peak)
+    # The same on the platens' mean stresses over each row's interval (cdem >= 0.1.0
+    # tables after 2026-12-17; nan for older ones).
+    mism_mean = (float(pre.stress_mismatch_mean.abs()[loaded].max() / peak)
+                 if "stress_mismatch_mean" in pre else float("nan"))
     # Secondary peaks: local maxima after the peak that rise > 5 % of the peak above the
     # preceding minimum (a 5-row running mean first, against the single-step noise).
     s = post.stress_top.rolling(5, center=True, min_periods=1).mean().to_numpy()
@@ -118,7 +122,8 @@ def behaviour(table, summary):
             "breakage_before_peak": bool(len(first_break) and first_break.iloc[0] < table.step[k]),
             "first_breakage_step": int(first_break.iloc[0]) if len(first_break) else None,
             "peak_step": int(table.step[k]), "drop_after_peak": drop,
-            "secondary_peaks": secondary, "platen_mismatch_pre_peak": mism}
+            "secondary_peaks": secondary, "platen_mismatch_pre_peak": mism,
+            "platen_mismatch_mean_pre_peak": mism_mean}
 
 
 def main():
@@ -193,8 +198,10 @@ def main():
         f"{b['first_breakage_step']}, peak at {b['peak_step']}) | yes |",
         f"| stress drop after the peak | {100 * b['drop_after_peak']:.0f} % of the peak | sharp |",
         f"| secondary peaks (> 5 % rises) | {b['secondary_peaks']} | some, with mu_pp = 0.3 |",
-        f"| platen mismatch up to the peak | {100 * b['platen_mismatch_pre_peak']:.2f} % | "
-        "<= 2 % |",
+        f"| platen mismatch up to the peak, at the rows' steps | "
+        f"{100 * b['platen_mismatch_pre_peak']:.2f} % | <= 2 % |",
+        f"| platen mismatch up to the peak, means over the rows' intervals | "
+        f"{100 * b['platen_mismatch_mean_pre_peak']:.2f} % | <= 2 % |",
         f"| nu_M | {b['nu_M']:.3f} | 0.1-0.3 |",
         "",
     ]

@@ -5,9 +5,11 @@ The loading programme, between compiled chunks of ``record_every`` steps:
 1. bottom platen fixed, top platen driven down at ``velocity`` (``V_c``); no
    gravity, no lateral walls, platen friction ``mu_pw``;
 2. every chunk: one row of ``stress_strain.csv`` (strain ``(H0 - H) / H0``, the
-   platens' stresses ``F / W0``, broken interactions by mode, contacts, kinetic
-   energy, solver iterations and residual, the central band's lateral strain) and
-   the same values as H5MD observables in ``run.h5``;
+   platens' stresses ``F / W0`` at the row's step and averaged over the steps since
+   the last row (``_mean``: the impulse over the interval's duration), broken
+   interactions by mode, contacts, kinetic energy, solver iterations and residual,
+   the central band's lateral strain) and the same values as H5MD observables in
+   ``run.h5``;
 3. every ``snapshot_every`` steps a snapshot (positions, rotations, velocities,
    bond states, contact forces) and the breakage events so far;
 4. every ``checkpoint_every`` steps the whole state goes to ``checkpoint.pkl``
@@ -37,7 +39,8 @@ from cdem.kernels import cohesion as coh
 
 COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mismatch",
            "broken_fraction", "broken_tension", "broken_shear", "n_broken", "n_contacts",
-           "kinetic_energy", "solver_iterations", "solver_residual", "lateral_strain")
+           "kinetic_energy", "solver_iterations", "solver_residual", "lateral_strain",
+           "stress_top_mean", "stress_bottom_mean", "stress_mismatch_mean")
 # A grain faster than this [d / t0] means the run has blown up (V_c is ~1e-5).
 RUNAWAY_SPEED = 1.0
 # A grain farther outside the initial sample box than this many times the box's larger
@@ -71,6 +74,8 @@ class Compression:
         c = spec.compression
         self.scene, self.bottom, self.top = scene_from_sample(sample, spec)
         self.scene.set_velocity(self.top, (0.0, -c.velocity))
+        # The platens' reactions summed over each recording interval (the _mean columns).
+        self.scene.track_reactions([self.top, self.bottom])
         self.n = sample.n_particles
         x0, y0, x1, y1 = sample.box
         self.box0 = np.array(sample.box, float)
@@ -92,6 +97,9 @@ class Compression:
         strain = (self.H0 - (y_hi - y_lo)) / self.H0
         top = s.reaction(self.top)[1] / self.W0        # grains push the top platen up
         bottom = -s.reaction(self.bottom)[1] / self.W0  # and the bottom one down
+        top_mean = s.mean_reaction(self.top)[1] / self.W0  # over the steps since the last row
+        bottom_mean = -s.mean_reaction(self.bottom)[1] / self.W0
+        s.reset_mean_reactions()
         state = self.bond_states()
         n_t = int(np.count_nonzero(state == coh.BROKEN_TENSION))
         n_s = int(np.count_nonzero(state == coh.BROKEN_SHEAR))
@@ -104,7 +112,9 @@ class Compression:
                 "broken_shear": n_s * frac, "n_broken": n_t + n_s,
                 "n_contacts": int(stats[4]), "kinetic_energy": s.kinetic_energy(),
                 "solver_iterations": int(stats[0]), "solver_residual": float(stats[2]),
-                "lateral_strain": self.band.strain(pos)}
+                "lateral_strain": self.band.strain(pos), "stress_top_mean": top_mean,
+                "stress_bottom_mean": bottom_mean,
+                "stress_mismatch_mean": top_mean - bottom_mean}
 
     def bond_states(self) -> np.ndarray:
         """(nb,) alive / broken mode of every interaction (compiled at the first step)."""
@@ -277,6 +287,9 @@ def _check_layout(scene):
     from cdem import solver
     from cdem.state import N_BOND_ARRAYS, N_SKIP_FIELDS
 
+    if not hasattr(scene, "_tracked"):
+        raise ValueError("resume: the checkpoint was written by an earlier cdem (its scene "
+                         "does not track the platens' mean reactions); rerun without --resume")
     a = scene._arrays
     if a is None:
         return  # rebuilt from the scene's own description at the next step
