@@ -75,7 +75,7 @@ LOOSE_GAP = 0.05
 CLIP_TOL = 1e-9
 # A platen on fewer grains than this share of the other platen's, or than this many
 # per d of the sample's width, is flagged (platen_warning): the load enters the sample
-# through those few grains, and rupture starts under them (docs/benchmark-diagnosis.md:
+# through those few grains, and rupture can start under them (docs/benchmark-diagnosis.md:
 # 7 grains against 62; the benchmark's sample has 56 and 63 on 64.9 d).
 PLATEN_BALANCE = 0.5
 PLATEN_PER_WIDTH = 0.25
