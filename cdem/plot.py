@@ -220,7 +220,8 @@ def _read_summary(src: _Source) -> dict:
     if not isinstance(raw, dict):
         raise PlotInputError(f"summary.json: not a JSON object (got {str(path)!r})")
     out = {}
-    for key in ("E_M", "E_M_r2", "E_M_intercept", "nu_M", "peak_stress", "peak_strain"):
+    for key in ("E_M", "E_M_r2", "E_M_intercept", "nu_M", "peak_stress", "peak_strain",
+                "max_stress_mismatch_pre_peak", "max_stress_mismatch_mean_pre_peak"):
         value = raw.get(key)
         out[key] = float(value) if isinstance(value, (int, float)) else math.nan
     rng = raw.get("fit_strain_range")
@@ -396,9 +397,15 @@ def _stress_strain_figure(src: _Source) -> Figure:
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize="small")
+    def percent(key):
+        value = summary.get(key)
+        return _fmt(None if value is None else 100.0 * value, ".2f")
+
     text = (f"E_M = {_fmt(summary.get('E_M'))}\nR^2 = {_fmt(summary.get('E_M_r2'), '.4f')}\n"
             f"nu_M = {_fmt(summary.get('nu_M'), '.3f')}\n"
-            f"peak = {_fmt(pk)} at {_fmt(pk_eps)}")
+            f"peak = {_fmt(pk)} at {_fmt(pk_eps)}\n"
+            f"platens differ up to the peak by {percent('max_stress_mismatch_pre_peak')} %\n"
+            f"(row means: {percent('max_stress_mismatch_mean_pre_peak')} %) of the peak")
     ax.text(0.98, 0.03, text, transform=ax.transAxes, ha="right", va="bottom",
             fontsize="small", bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.9})
     return fig
