@@ -13,11 +13,14 @@ benchmark's sample, ``cdem pack configs/paper/benchmark.yaml``):
     cdem pack $C --set packing.phi_basis=disc -o runs/diag/disc
     cdem compress $C --sample runs/diag/disc/sample.h5 -o runs/diag/discrun \\
         --set packing.phi_basis=disc --set compression.max_steps=300000
+    cdem pack $C --set seed=2 -o runs/diag/seed2
+    cdem compress $C --set seed=2 --sample runs/diag/seed2/sample.h5 -o runs/diag/seed2run
     python scripts/diagnose_benchmark.py --runs runs/diag -o docs/benchmark-diagnosis.md
 
 ``nobreak`` makes every interaction unbreakable (thresholds 200 times the benchmark's),
 ``mu0`` removes grain-grain friction, ``discrun`` is the benchmark on a sample packed
-to the disc reading of phi (docs/packing.md). The checks are those of
+to the disc reading of phi (docs/packing.md), ``seed2run`` (optional) the benchmark on
+a second sample packed with another seed. The checks are those of
 ``scripts/bench_compress.py`` (issue 5).
 """
 
@@ -102,6 +105,50 @@ def _breakage_row(name, run):
     return (f"| {name} | {len(step)} (steps {step.min()}-{step.max()}) | "
             f"{np.median(side):.1f} / {side.max():.1f} | {np.median(platen):.1f} / "
             f"{platen.min():.1f} | {int(top.sum())} | {100 * np.mean(mode == 1):.0f} % |")
+
+
+def _second_sample(base_dir, seed2_dir, base, other):
+    """The issue's checks on the benchmark's sample and on a second SPEC sample."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_compress import behaviour
+
+    rows = []
+    for run_dir, summary in ((base_dir, base), (seed2_dir, other)):
+        table = pd.read_csv(run_dir / "stress_strain.csv")
+        b = behaviour(table, summary)
+        top, bottom, _ = _platen_grains(run_dir)
+        rows.append((summary, b, top, bottom))
+    (sa, ba, ta, bta), (sb, bb, tb, btb) = rows
+
+    def row(label, f):
+        return f"| {label} | {f(sa, ba)} | {f(sb, bb)} |"
+
+    return [
+        "## A second sample",
+        "",
+        "The benchmark spec with `seed: 2`: another packing of the same protocol, and the "
+        "checks of issue 5 on both (`scripts/bench_compress.py`'s):",
+        "",
+        "| check | seed 1 (the benchmark) | seed 2 |",
+        "|---|---|---|",
+        row("phi", lambda s, b: f"{s['phi']:.4f}"),
+        f"| grains on the platens (bottom / top) | {bta} / {ta} | {btb} / {tb} |",
+        row("E_M", lambda s, b: f"{s['E_M']:.3f}"),
+        row("R^2 of the E_M fit (> 0.99)", lambda s, b: f"{s['E_M_r2']:.5f}"),
+        row("nu_M (0.1-0.3)", lambda s, b: f"{s['nu_M']:.3f}"),
+        row("peak stress, step", lambda s, b: f"{s['peak_stress']:.3e}, {s['peak_step']}"),
+        row("first breakage: step", lambda s, b: f"{b['first_breakage_step']}"),
+        row("platen mismatch up to the peak, rows / means (<= 2 %)",
+            lambda s, b: f"{100 * b['platen_mismatch_pre_peak']:.2f} / "
+                         f"{100 * b['platen_mismatch_mean_pre_peak']:.2f} %"),
+        row("drop after the peak", lambda s, b: f"{100 * b['drop_after_peak']:.0f} %"),
+        row("secondary peaks", lambda s, b: f"{b['secondary_peaks']}"),
+        row("steps, stop", lambda s, b: f"{s['steps']}, {s['stop_reason']}"),
+        row("wall time [s]", lambda s, b: f"{s['wall_time_s']:.0f}"),
+        "",
+    ]
 
 
 def main():
@@ -223,6 +270,9 @@ def main():
         "that fall back under 50 % after the first breakage burst, which give the low R^2.",
         "",
     ]
+    seed2 = args.runs / "seed2run"
+    if (seed2 / "summary.json").is_file():
+        lines += _second_sample(r["base"], seed2, s["base"], _summary(seed2))
     args.out.write_text("\n".join(lines) + "\n")
     print(args.out.read_text())
 
