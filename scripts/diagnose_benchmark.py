@@ -37,7 +37,8 @@ import numpy as np
 import pandas as pd
 
 from cdem import __version__
-from cdem.analysis.stress_strain import FIT_RANGE, _fit, macroscopic
+from cdem.analysis.stress_strain import FIT_RANGE, _fit
+from cdem.build.packing import platen_grains
 from cdem.io.sample import read_sample
 
 # Loading steps sampled in the comparison tables.
@@ -55,14 +56,13 @@ def _summary(run: Path) -> dict:
 
 
 def _fit_window(table: pd.DataFrame):
-    """The steps of the E_M fit (SPEC section 8 rows) of a run that has a peak."""
-    m = macroscopic(table.reset_index(drop=True))
+    """First and last step of the E_M fit's rows (SPEC section 8) of a run with a peak."""
     sig = table["stress_top"].to_numpy()
     k = int(np.argmax(sig))
     lo, hi = FIT_RANGE
     sel = (np.arange(len(sig)) <= k) & (sig >= lo * sig[k]) & (sig <= hi * sig[k])
     steps = table["step"].to_numpy()[sel]
-    return m, int(steps.min()), int(steps.max())
+    return int(steps.min()), int(steps.max())
 
 
 def _r2_between(table, first, last):
@@ -86,17 +86,15 @@ def _first_breakages(run: Path):
     return step, side, platen, top, mode, box
 
 
-def _platen_grains(run: Path, tol=1e-6):
-    """Grains of the run's sample whose lowest (highest) vertex is on the bottom (top)
-    platen's face, within ``tol`` d: the grains the platens load at the start."""
+def _platen_grains(run: Path):
+    """Grains of the run's sample on the top and on the bottom platen's face (what
+    ``cdem pack`` records, counted again for samples made before it did), and the
+    sample's width."""
     smp = read_sample(run / "sample.h5")
     x0, y0, x1, y1 = smp.box
-    top = bottom = 0
-    for b in range(len(smp.vstart)):
-        v = smp.vertices[smp.vstart[b]:smp.vstart[b] + smp.vcount[b]]
-        y = smp.position[b, 1] + np.sin(smp.angle[b]) * v[:, 0] + np.cos(smp.angle[b]) * v[:, 1]
-        top += bool(y1 - y.max() < tol)
-        bottom += bool(y.min() - y0 < tol)
+    shapes = [smp.vertices[a:a + c] for a, c in zip(smp.vstart, smp.vcount, strict=True)]
+    bottom, top = platen_grains(shapes, smp.position, smp.angle, range(len(shapes)),
+                                (y0, y1))
     return top, bottom, x1 - x0
 
 
@@ -160,7 +158,7 @@ def main():
     r = {k: args.runs / k for k in ("base", "nobreak", "mu0", "discrun")}
     t = {k: _table(v) for k, v in r.items()}
     s = {k: _summary(v) for k, v in r.items()}
-    m, first, last = _fit_window(t["base"])
+    first, last = _fit_window(t["base"])
     lines = [
         "# The benchmark's elastic part and platen mismatch: a diagnosis",
         "",
@@ -262,7 +260,7 @@ def main():
         f"| wall time [s] | {ds['wall_time_s']:.0f} | {s['base']['wall_time_s']:.0f} |",
     ]
     branch_end = int(d.step[d.stress_top > FIT_RANGE[1] * ds["peak_stress"]].iloc[0])
-    _, r2_branch, n_branch = _r2_between(d, _fit_window(d)[1], branch_end)
+    _, r2_branch, n_branch = _r2_between(d, _fit_window(d)[0], branch_end)
     lines += [
         "",
         f"The disc sample's rows up to its first crossing of {FIT_RANGE[1]:.0%} of the peak "
