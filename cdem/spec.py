@@ -250,6 +250,15 @@ class PackingSpec(BaseModel):
         "apart, not pressed together by the walls (see docs/packing.md)")
     final_mix_steps: int | None = Field(
         3000, ge=1, description="steps of the final mixing phase; null: mix_steps")
+    final_mix_travel: float = Field(
+        30.0, gt=0, allow_inf_nan=False,
+        description="distance the grains' random speed carries them in the final mixing "
+        "phase (long enough to homogenise the deposit's loose top; docs/packing.md) [d]")
+    press_layer: float = Field(
+        3.0, ge=0, allow_inf_nan=False,
+        description="the press: after the last mixing the platens alone close the box, "
+        "sweeping a jammed layer this thick onto each, so the smoothing cuts a flat face "
+        "of many grains (travel press_layer (0.84 - phi) / phi each); 0: no press [d]")
 
     @field_validator("size_range")
     @classmethod

@@ -79,6 +79,11 @@ CLIP_TOL = 1e-9
 # 7 grains against 62; the benchmark's sample has 56 and 63 on 64.9 d).
 PLATEN_BALANCE = 0.5
 PLATEN_PER_WIDTH = 0.25
+# The press (packing.press_layer): solid fraction [-] at which frictionless pentagons
+# jam under this protocol (0.83-0.86 measured; Lubachevsky-Stillinger 0.838, Shubin
+# 2025). A layer of thickness L at the packing's phi, swept onto a platen, becomes
+# jammed after a travel of L (PRESS_JAMMING_PHI - phi) / phi.
+PRESS_JAMMING_PHI = 0.84
 
 SHAPE_VERTICES = {"triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
 
@@ -288,6 +293,12 @@ def _target_box(area, phi, aspect, cut_area_per_width, smooth, x_mid, y_mid):
     return np.array([x_mid - 0.5 * w, y_mid - 0.5 * h, x_mid + 0.5 * w, y_mid + 0.5 * h])
 
 
+def press_travel(phi: float, layer: float) -> float:
+    """Travel [d] of each platen in the press: a layer ``layer`` thick at the end,
+    swept up from a packing at ``phi``, jams at :data:`PRESS_JAMMING_PHI`."""
+    return layer * max(PRESS_JAMMING_PHI - phi, 0.0) / phi
+
+
 def clip_below(world, line_y):
     """The part of the convex polygon ``world (k, 2)`` with ``y <= line_y``."""
     out = []
@@ -488,11 +499,14 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     start = np.array([0.0, 0.0, width, top])
     phi_start = area / (width * top)
     info["replaced_phi"] = float(phi_start)
-    if phi_start > phi - CORRECTION_AT[0]:
+    # The walls compress to the target box made taller by the press (_compress).
+    h_target = _target_box(area, phi, p.aspect_ratio, 0.0, smooth_depth, 0.0, 0.0)[3] * 2.0
+    phi_stage = phi * h_target / (h_target + 2.0 * press_travel(phi, p.press_layer))
+    if phi_start > phi_stage - CORRECTION_AT[0]:
         # Denser than the target already: open the box, and spread the grains with it
         # (a uniform dilation about the bottom centre keeps convex grains apart); the
         # mixing phases of the compression then randomise the spread deposit.
-        grow = math.sqrt(phi_start / (phi - 2.0 * CORRECTION_AT[0]))
+        grow = math.sqrt(phi_start / (phi_stage - 2.0 * CORRECTION_AT[0]))
         start = np.array([0.5 * width * (1 - grow), 0.0, 0.5 * width * (1 + grow), top * grow])
         centres = np.column_stack((0.5 * width + grow * (centres[:, 0] - 0.5 * width),
                                    grow * centres[:, 1]))
@@ -556,8 +570,16 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
     # The box shrinks about its centre: each wall travels half its side's change.
     x_mid, y_mid = 0.5 * (start[0] + start[2]), 0.5 * (start[1] + start[3])
     cut_per_width = 0.0
-    target = _target_box(area, phi_target, p.aspect_ratio, cut_per_width, p.smooth_depth,
-                         x_mid, y_mid)
+    # The press (packing.press_layer): the walls compress to a box taller by the press's
+    # travel at each platen; the platens then close it alone (_press).
+    travel = press_travel(phi_target, p.press_layer)
+    widen = np.array([0.0, -travel, 0.0, travel])
+
+    def box_for(cut):
+        return _target_box(area, phi_target, p.aspect_ratio, cut, p.smooth_depth,
+                           x_mid, y_mid) + widen
+
+    target = box_for(cut_per_width)
     corrections = list(CORRECTION_AT)
     steps = mix_steps = since_mix = 0
     mix_speed = min(MIX_TRAVEL / (p.mix_steps * dt), 0.5 * solver.alert_distance / dt) \
@@ -569,7 +591,7 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
     # 27 % of the interactions without, 15 % after 200 steps, 3 % after 3000 (the paper
     # reports about 2 %). It runs 0.002 in phi before the target (see below).
     final = (p.final_mix_steps or p.mix_steps) if p.final_mix else 0
-    final_speed = min(MIX_TRAVEL / (final * dt), 0.5 * solver.alert_distance / dt) \
+    final_speed = min(p.final_mix_travel / (final * dt), 0.5 * solver.alert_distance / dt) \
         if final else 0.0
 
     def remaining_steps(now):
@@ -580,9 +602,10 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
         f = walls.faces()
         return area / ((f[2] - f[0]) * (f[3] - f[1]))
 
-    def phi_smoothed(c):
-        """phi after smoothing, with ``c`` the area cut per unit width."""
-        f = walls.faces()
+    def phi_smoothed(c, f=None):
+        """phi after smoothing, with ``c`` the area cut per unit width (of the walls'
+        box ``f``, the current one by default)."""
+        f = walls.faces() if f is None else f
         w = f[2] - f[0]
         return (area - c * w) / (w * (f[3] - f[1] - 2.0 * p.smooth_depth))
 
@@ -627,7 +650,9 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
             n_jams += 1
             continue
         progress.update(steps, f"phi {phi_smoothed(cut_per_width):.4f}")
-        if corrections and phi_smoothed(cut_per_width) >= phi_target - corrections[0]:
+        # The box the walls compress to has phi_stage (phi_target without a press).
+        phi_stage = phi_smoothed(cut_per_width, target)
+        if corrections and phi_smoothed(cut_per_width) >= phi_stage - corrections[0]:
             corrections.pop(0)
             if not corrections and p.final_mix and final:
                 # The last shake, 0.002 before the target: the grains' final places
@@ -638,14 +663,19 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
                 steps += final
                 since_mix = 0
             cut_per_width = _cut_per_width(scene, n, walls, p.smooth_depth)
-            target = _target_box(area, phi_target, p.aspect_ratio, cut_per_width,
-                                 p.smooth_depth, x_mid, y_mid)
+            target = box_for(cut_per_width)
         if since_mix >= p.mix_every and p.mix_steps and left > m:
             walls.stop()
             _mix(scene, n, mix_speed, p.mix_steps, rng, spec)
             mix_steps += p.mix_steps
             since_mix = 0
     walls.stop()
+    pressed = {}
+    if travel > 0.0:
+        _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
+        pressed = _press(scene, walls, n, travel, lambda c: box_for(c) - widen, spec)
+        steps += pressed.pop("steps")
+        cut_per_width = pressed.pop("cut_per_width")
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
     scene.step(1)  # one still step: the contact forces of the final state
     _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
@@ -654,7 +684,41 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
     progress.done()
     return {"steps": steps + 1, "mix_steps": mix_steps, "max_overlap": max_overlap,
             "n_jams": n_jams, "final_overlap": max(final_overlap, 0.0),
-            "cut_per_width": cut_per_width}
+            "cut_per_width": cut_per_width, **pressed}
+
+
+# Passes of the press's last approach: each measures the cut of the current box and
+# moves the platens onto the box that cut gives (the cut changes little between passes).
+PRESS_PASSES = 2
+
+
+def _press(scene, walls, n, travel, final_box, spec):
+    """The platens alone close the box by ``travel`` each at ``wall_speed``, the side
+    walls (nearly) still: the grains they meet are swept into a jammed layer on each platen, so
+    the smoothing cuts a flat face of many grains also on a sample below its jamming
+    point (SPEC section 7, smoothing; docs/packing.md). ``final_box(cut)`` is the box
+    of the target phi and aspect ratio for a cut ``cut`` per unit width; the last
+    passes land on it with the cut measured there. Returns statistics."""
+    p, dt = spec.packing, spec.solver.dt
+    steps, max_overlap = 0, 0.0
+    cut = _cut_per_width(scene, n, walls, p.smooth_depth)
+    for _ in range(1 + PRESS_PASSES):
+        target = final_box(cut)  # the side walls move only by the cut's correction
+        left = max(int(math.ceil(np.abs(target - walls.faces()).max() / (p.wall_speed * dt))), 1)
+        while left > 0:
+            m = min(CHECK_EVERY, left)
+            walls.move_to(walls.faces() + (target - walls.faces()) * (m / left), m, dt)
+            scene.step(m)
+            steps += m
+            left -= m
+            c = scene.contacts()
+            if len(c):
+                max_overlap = max(max_overlap, float(-c.gap.min()))
+        walls.stop()
+        _grain_velocities(scene, n, np.zeros((n, 2)), np.zeros(n))
+        cut = _cut_per_width(scene, n, walls, p.smooth_depth)
+    return {"steps": steps, "cut_per_width": cut, "press_travel": travel,
+            "press_max_overlap": max_overlap}
 
 
 def _mix(scene, n, speed, n_steps, rng, spec):

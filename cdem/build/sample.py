@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from cdem.analysis.gaps import gap_statistics
 from cdem.build.network import (
     build_network,
     fabric_anisotropy,
@@ -138,6 +139,8 @@ def sample_contents(packed, spec) -> dict:
             statistics[f"{phase}_{key}"] = value
     for key, value in packed.info.items():
         statistics[key] = value
+    # Pairs within 1e-4, 1e-3 and 1e-2 d: how near the sample is to its contact skeleton.
+    statistics.update(gap_statistics(packed.shapes, packed.positions, packed.angles))
     contact_pairs = len({(int(a), int(b)) for a, b in contacts[:, :2]}) if len(contacts) else 0
     stats_attrs.update({"z": z, "z_bulk": z_bulk, "n_pairs": n_pairs,
                         "n_interactions": n_inter, "n_contacts": len(contacts),

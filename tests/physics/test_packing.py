@@ -137,7 +137,7 @@ def test_a_loose_sample_reaches_its_phi_and_touches_both_platens(tmp_path):
     reached to the bisection's precision, and every platen has a clipped grain on it.
     H/W is the gas's own (the dilation is uniform): within 10 % of the target.
     """
-    s = _pack(tmp_path, "loose", n_particles=200, phi=0.6, phi_basis="disc")
+    s = _pack(tmp_path, "loose", n_particles=200, phi=0.6, phi_basis="disc", press_layer=0.0)
     ratio = 5 * np.sin(2 * np.pi / 5) / (2 * np.pi)
     assert abs(s.attrs["phi"] - 0.6 * ratio) <= 0.002
     assert abs(s.attrs["aspect_ratio"] / 1.2 - 1.0) <= 0.1
@@ -147,3 +147,24 @@ def test_a_loose_sample_reaches_its_phi_and_touches_both_platens(tmp_path):
     bottoms = [s.world_vertices(k)[:, 1].min() for k in range(s.n_particles)]
     assert max(tops) == pytest.approx(y1, abs=1e-9)
     assert min(bottoms) == pytest.approx(y0, abs=1e-9)
+
+
+@pytest.mark.parametrize("phi, per_width", [(0.84, 0.7), (0.60, 0.6)])
+def test_the_press_puts_a_flat_face_of_many_grains_on_each_platen_of_a_loose_sample(
+        tmp_path, phi, per_width):
+    """Issue 16: a sample below its jamming point (the disc reading: grains at 0.636
+    and 0.454) keeps the deposit's loose, rough top without the press (the 1000-grain
+    sample at 0.84 rested on 7 grains at the top against 28 at the bottom). With the
+    press, the two platens rest on counts within a factor 2/3 of each other, phi and
+    H / W stay on target, and each platen holds at least ``per_width`` grains per d:
+    0.7 at 0.84 (the issue's figure for the benchmark); 0.6 at 0.60, above the 0.57
+    per d that a line through the unpressed gas would cut (phi x mean caliper / mean
+    area = 0.454 x 1.264, Cauchy-Crofton), so the press, not chance, makes the face."""
+    s = _pack(tmp_path, f"loose{phi}", n_particles=400, phi=phi, phi_basis="disc")
+    width = s.box[2] - s.box[0]
+    bottom, top = int(s.statistics["n_bottom_platen"]), int(s.statistics["n_top_platen"])
+    assert min(bottom, top) >= per_width * width
+    assert min(bottom, top) >= 2.0 / 3.0 * max(bottom, top)
+    assert abs(s.attrs["phi"] - 0.757 * phi) <= 0.002
+    assert abs(s.attrs["aspect_ratio"] / 1.2 - 1.0) <= 0.01
+    assert float(s.statistics["press_travel"]) > 0.0
