@@ -237,7 +237,8 @@ def _summary(out, spec, sample, run, result, wall_time, h, cpu_time) -> dict:
     summary.update({
         "phi": float(a["phi"]), "z": float(a["z"]), "z_bulk": float(a["z_bulk"]),
         "n_particles": int(a["n_particles"]), "n_pairs": int(a["n_pairs"]),
-        "n_interactions": int(run.n_inter), "steps": result["steps"],
+        "n_interactions": int(run.n_inter), "n_debris": int(len(run.debris)),
+        "steps": result["steps"],
         "stop_reason": result["stop_reason"], "wall_time_s": wall_time,
         # CPU seconds of this process (the run's threads): on a shared machine the
         # cost measure that other processes do not inflate. A resumed run counts

@@ -372,6 +372,26 @@ class Scene:
             self._arrays["bodies"][2][:] = full
         self._vel = [row.copy() for row in full]
 
+    def freeze(self, bodies) -> None:
+        """Stop ``bodies`` for good: zero velocity and prescribed (driven) from now on.
+
+        For debris far from everything (a fragment that flew off a broken sample): it
+        can no longer interact, and a frozen body no longer forces Verlet rebuilds.
+        The compiled state is changed in place (no recompilation)."""
+        for body in np.atleast_1d(bodies):
+            b = self._check_body(int(body))
+            self._driven[b] = np.array([True, True, True])
+            self._vel[b] = np.zeros(3)
+            if self._arrays is None:
+                continue
+            arrays = self._arrays["bodies"]
+            arrays[2][b] = 0.0   # velocity
+            arrays[3][b] = 0.0   # inverse mass
+            arrays[4][b] = 0.0   # external force
+            arrays[11][b] = True  # fixed: no pair with another fixed body
+            if "bonds" in self._arrays:
+                self._arrays["bonds"][8][b] = 0.0  # the step's effective inverse mass
+
     def set_recovery(self, speed: float, rate: float | None = None) -> None:
         """Change the overlap recovery (``recovery_speed``, ``recovery_rate``) from the
         next step on; ``speed = 0`` is pure Moreau-Jean."""

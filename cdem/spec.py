@@ -159,8 +159,9 @@ class CohesionSpec(BaseModel):
         description="target mean coordination 2 n_pairs / N [-]; null: the full network",
     )
     section: Literal["voronoi", "radius"] = Field(
-        "voronoi",
-        description="paste section per interaction: clipped Voronoi edge / n_pts, or 2 R / n_pts",
+        "radius",
+        description="paste section per interaction: 2 R / n_pts (radius: the paper's phi "
+        "study, docs/packing.md), or the clipped Voronoi edge / n_pts",
     )
     damping_ratio: float = Field(
         1.0, ge=0, allow_inf_nan=False, description="fraction of critical damping [-]"
@@ -218,9 +219,10 @@ class PackingSpec(BaseModel):
     orientation: Literal["same", "random"] = Field("same", description="polygon orientations")
     phi: float = Field(0.84, gt=0, lt=1, description="target solid fraction [-]")
     phi_basis: Literal["grain", "disc"] = Field(
-        "grain", description="area phi counts: grain (SPEC section 7: the grains' area over "
-        "the box's) or disc (the deposited discs' area, the polygons' circumscribed "
-        "discs: grain phi = phi x the inscribed polygon's area ratio; see docs/packing.md)")
+        "disc", description="area phi counts: disc (the deposited discs' area, the polygons' "
+        "circumscribed discs: grain phi = phi x the inscribed polygon's area ratio; the "
+        "reading that reproduces the paper, docs/packing.md) or grain (the grains' area "
+        "over the box's)")
     aspect_ratio: float = Field(1.2, gt=0, allow_inf_nan=False, description="H / W [-]")
     wall_speed: float = Field(5e-3, gt=0, allow_inf_nan=False, description="V [d / t0]")
     mix_every: int = Field(2000, ge=1, description="compression steps between mixings")

@@ -17,9 +17,11 @@ The loading programme, between compiled chunks of ``record_every`` steps:
 5. stop at ``eps_max``, ``max_steps``, or when the top stress has fallen below
    ``stop_fraction`` of its peak after the peak.
 
-An instability (non-finite state, a grain faster than :data:`RUNAWAY_SPEED`, a grain
-lost out of the sample) stops the run with :class:`InstabilityError`; every row and
-snapshot written so far stays in the files.
+An instability (non-finite state, a grain faster than :data:`RUNAWAY_SPEED`) stops
+the run with :class:`InstabilityError`; every row and snapshot written so far stays in
+the files. A grain that drifts farther than :data:`LOST_FACTOR` box sides out of the
+sample is debris of a broken sample, not an instability: it is frozen where it is
+(``Scene.freeze``) and counted (``n_debris`` in the summary).
 """
 
 from __future__ import annotations
@@ -44,8 +46,9 @@ COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mism
 # A grain faster than this [d / t0] means the run has blown up (V_c is ~1e-5).
 RUNAWAY_SPEED = 1.0
 # A grain farther outside the initial sample box than this many times the box's larger
-# side is lost (a blow-up's debris; a fragment that spalls off after the peak drifts at
-# ~1e-3 d/t0 and stays near: 5 d, the first limit, stopped the benchmark at the peak).
+# side is debris and is frozen (a fragment that spalls off after the peak drifts at
+# ~1e-3 d/t0; such a grain, lost at strain 0.0087 on a 1000-grain sample, used to stop
+# the run as an instability).
 LOST_FACTOR = 1.0
 CHECKPOINT = "checkpoint.pkl"
 
@@ -84,6 +87,7 @@ class Compression:
         self.peak = (-math.inf, 0.0, 0)  # stress, strain, step
         self.timing = {"steps": 0.0, "record": 0.0, "snapshot": 0.0, "checkpoint": 0.0}
         self.n_inter = self.scene.n_interactions
+        self.debris = np.zeros(0, np.int64)  # grains frozen as debris (check_stable)
 
     # ------------------------------------------------------------- state
     def faces(self):
@@ -137,15 +141,17 @@ class Compression:
         far = LOST_FACTOR * max(x1 - x0, y1 - y0)
         out = ((pos[:, 0] < x0 - far) | (pos[:, 0] > x1 + far)
                | (pos[:, 1] < y0 - far) | (pos[:, 1] > y1 + far))
-        if out.any():
-            k = int(np.flatnonzero(out)[0])
-            raise InstabilityError(f"instability {where}: grain {k} lost at "
-                                   f"({pos[k, 0]:.2f}, {pos[k, 1]:.2f}), outside the sample")
+        out[self.debris] = False
+        if out.any():  # debris of the broken sample: frozen where it is
+            lost = np.flatnonzero(out)
+            s.freeze(lost)
+            self.debris = np.concatenate((self.debris, lost))
 
     # -------------------------------------------------------- checkpoints
     def save_checkpoint(self):
         blob = pickle.dumps({"scene": self.scene, "peak": self.peak, "timing": self.timing,
-                             "band": self.band, "config_hash": self.config_hash},
+                             "band": self.band, "config_hash": self.config_hash,
+                             "debris": self.debris},
                             protocol=pickle.HIGHEST_PROTOCOL)
         _atomic_bytes(self.out / CHECKPOINT, blob)
 
@@ -158,6 +164,7 @@ class Compression:
         _check_layout(state["scene"])
         self.scene, self.peak = state["scene"], state["peak"]
         self.timing, self.band = state["timing"], state["band"]
+        self.debris = state.get("debris", np.zeros(0, np.int64))
         return self.scene.n_steps
 
     # ---------------------------------------------------------------- run

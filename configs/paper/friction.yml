@@ -1,11 +1,15 @@
-# The paper's study of the interparticle friction at three solid fractions: small effect on E_M, nu_M 0.15-0.2.
-# Each run is the benchmark compression (benchmark.yaml: 5000 pentagons, about 40 min a
-# run here at the paper's V_c); runs sharing a packing reuse one sample. For a reduced
-# study add e.g. `packing.n_particles: [1000]` to the grid.
-#   cdem sweep configs/paper/friction.yml [--workers N | --scheduler ADDRESS]
+# The friction study at phi 0.6, 0.7, 0.84: E_M changes by < 4 %, nu_M 0.145-0.2; at 0.84
+# mu 0 falls to near zero after the peak, mu 0.3 shows secondary peaks (run past them).
+# Each run is the benchmark compression (benchmark.yaml: 5000 pentagons, V_c = 2e-5,
+# dt = 0.1; 5-15 minutes a run on one thread here); runs sharing a packing reuse one
+# sample. docs/paper-reproduction.md reads the results (scripts/paper_reproduction.py).
+#   cdem sweep configs/paper/friction.yml -o runs/paper/friction [--workers N | --scheduler ADDRESS]
 name: paper-friction
 base: benchmark.yaml
 grid:
-  contact.mu_pp: [0.0, 0.1, 0.3, 0.5, 0.7]
   packing.phi: [0.60, 0.70, 0.84]
+  contact.mu_pp: [0.0, 0.1, 0.3, 0.5, 0.7]
+  compression.eps_max: [0.008]
+  compression.stop_fraction: [0.05]
+  compression.max_steps: [1000000]
 replicates: 1

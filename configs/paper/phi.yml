@@ -1,8 +1,8 @@
-# The paper's study of the solid fraction (SPEC section 10): E_M grows with phi.
-# Each run is the benchmark compression (benchmark.yaml: 5000 pentagons, about 40 min a
-# run here at the paper's V_c); runs sharing a packing reuse one sample. For a reduced
-# study add e.g. `packing.n_particles: [1000]` to the grid.
-#   cdem sweep configs/paper/phi.yml [--workers N | --scheduler ADDRESS]
+# The solid fraction study (SPEC section 10): E_M grows with phi, by up to 40 %.
+# Each run is the benchmark compression (benchmark.yaml: 5000 pentagons, V_c = 2e-5,
+# dt = 0.1; 5-15 minutes a run on one thread here); runs sharing a packing reuse one
+# sample. docs/paper-reproduction.md reads the results (scripts/paper_reproduction.py).
+#   cdem sweep configs/paper/phi.yml -o runs/paper/phi [--workers N | --scheduler ADDRESS]
 name: paper-phi
 base: benchmark.yaml
 grid:

@@ -1,8 +1,9 @@
-# The paper's study of the rotation resistance R/r at phi = 0.84: E_M grows, levelling off above 1.
-# Each run is the benchmark compression (benchmark.yaml: 5000 pentagons, about 40 min a
-# run here at the paper's V_c); runs sharing a packing reuse one sample. For a reduced
-# study add e.g. `packing.n_particles: [1000]` to the grid.
-#   cdem sweep configs/paper/rotation.yml [--workers N | --scheduler ADDRESS]
+# The rotation-resistance study at phi 0.84: E_M grows with R/r by about 20 %, levelling
+# off above 1.
+# Each run is the benchmark compression (benchmark.yaml: 5000 pentagons, V_c = 2e-5,
+# dt = 0.1; 5-15 minutes a run on one thread here); runs sharing a packing reuse one
+# sample. docs/paper-reproduction.md reads the results (scripts/paper_reproduction.py).
+#   cdem sweep configs/paper/rotation.yml -o runs/paper/rotation [--workers N | --scheduler ADDRESS]
 name: paper-rotation
 base: benchmark.yaml
 grid:
