@@ -12,7 +12,8 @@ from typing import Annotated, NoReturn
 import typer
 
 from cdem import __version__, api
-from cdem.spec import ExperimentSpec, SpecError, load_spec
+from cdem.errors import RunError, SpecError
+from cdem.spec import ExperimentSpec, load_spec
 
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
@@ -87,7 +88,7 @@ def pack(
         api.pack(spec, out=out, quiet=quiet)
     except SpecError as error:
         _bad_input(error)
-    except api.RunError as error:
+    except RunError as error:
         _failed(error)
 
 
@@ -110,7 +111,7 @@ def compress(
         api.compress(spec, out=out, sample=sample, resume=resume, quiet=quiet)
     except SpecError as error:
         _bad_input(error)
-    except api.RunError as error:
+    except RunError as error:
         _failed(error)
 
 
@@ -140,7 +141,7 @@ def sweep(
         api.sweep(sweep_file, out=out, scheduler=scheduler, workers=workers, quiet=quiet)
     except SpecError as error:
         _bad_input(error)
-    except api.RunError as error:
+    except RunError as error:
         _failed(error)
 
 

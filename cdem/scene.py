@@ -23,19 +23,39 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
-from cdem import solver
-from cdem.kernels import cohesion as coh
-from cdem.kernels.broadphase import KIND_DISC, KIND_POLYGON
-from cdem.kernels.cohesion import MODE_OBJECTIVE, MODE_PAPER, N_BOND_FIELDS, N_BOND_OUT
-from cdem.kernels.contact import GAP, NX, NY, PX, PY, RN, RT
-from cdem.state import (
-    PER_PAIR_FIELDS,
-    bond_arrays,
-    edge_normals,
-    empty_contacts,
-    empty_pairs,
-    polygon_properties,
+from cdem.args import finite_scalar, finite_vector, nonnegative, positive
+from cdem.engine import layout as L
+from cdem.engine.arrays import bond_arrays, empty_contacts, empty_pairs
+from cdem.engine.laws.cohesion import (
+    bond_parameters,
+    bond_rows,
+    interaction_state,
+    interaction_state_units,
 )
+from cdem.engine.layout import (
+    ALIVE,
+    BROKEN_TENSION,
+    GAP,
+    KIND_DISC,
+    KIND_POLYGON,
+    MODE_OBJECTIVE,
+    MODE_PAPER,
+    N_BOND_FIELDS,
+    N_BOND_OUT,
+    NX,
+    NY,
+    PER_PAIR_FIELDS,
+    PX,
+    PY,
+    RN,
+    RT,
+    STAT_NAMES,
+    Bodies,
+    Engine,
+    Shapes,
+)
+from cdem.engine.step import RUNAWAY, run_chunk
+from cdem.geometry import edge_normals, polygon_properties
 
 # Default alert distance and Verlet skin, in mean equivalent diameters of the free bodies.
 DEFAULT_ALERT_FACTOR = 0.05
@@ -44,99 +64,8 @@ DEFAULT_SKIN_FACTOR = 0.1
 LARGE_BODY_FACTOR = 4.0
 # Initial pair capacity per body; grown on overflow.
 PAIRS_PER_BODY = 4
-STAT_NAMES = ("iterations", "change", "residual", "rows", "active", "pairs", "rebuilt",
-              "broken")
 BOND_MODES = ("objective", "paper")
 DAMPING_TREATMENTS = ("auto", "explicit", "implicit")
-
-
-def _finite_vector(name, value, size):
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.shape != (size,):
-        raise ValueError(f"{name}: expected {size} numbers (got {value!r})")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite (got {value!r})")
-    return arr
-
-
-def _finite_scalar(name, value):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number (got {value!r})") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name}: must be finite (got {value!r})")
-    return x
-
-
-def bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts) -> dict:
-    """Check the cohesion parameters; ``ValueError`` naming the first bad one."""
-    out = {"R_over_r": _finite_scalar("R_over_r", R_over_r), "E": _positive("E", E),
-           "nu": _finite_scalar("nu", nu), "sigma_r": _positive("sigma_r", sigma_r),
-           "damping_ratio": _finite_scalar("damping_ratio", damping_ratio)}
-    if out["R_over_r"] < 0.0:
-        raise ValueError(f"R_over_r: must be >= 0 (got {R_over_r!r})")
-    if not -1.0 < out["nu"] < 0.5:
-        raise ValueError(f"nu: must be in (-1, 0.5) (got {nu!r})")
-    if out["damping_ratio"] < 0.0:
-        raise ValueError(f"damping_ratio: must be >= 0 (got {damping_ratio!r})")
-    out["sigma_r_t"] = (out["sigma_r"] / (2.0 * (1.0 + out["nu"])) if sigma_r_t is None
-                        else _positive("sigma_r_t", sigma_r_t))
-    if int(n_pts) != n_pts or not 1 <= n_pts <= 2:
-        raise ValueError(f"n_pts: must be 1 or 2 in 2D (got {n_pts!r})")
-    out["n_pts"] = int(n_pts)
-    return out
-
-
-def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r,
-              damping_ratio, sigma_r_t, n_pts):
-    """Interaction rows (``n_pts`` per pair, pair-major) for pairs at (xi, thi), (xj, thj).
-
-    ``xi, xj (p, 2)`` centres, ``ri, rj (p,)`` equivalent radii, ``m_eff (p,)``
-    the pairs' reduced masses, ``section (p,)`` per interaction or ``None`` for
-    ``2 R / n_pts``. SPEC section 5 gives every formula used.
-    """
-    d = xj - xi
-    l0 = np.linalg.norm(d, axis=1)
-    if np.any(l0 <= 0.0):
-        raise ValueError("body_j: bonded bodies must have distinct centres")
-    n0 = d / l0[:, None]
-    t0 = np.column_stack((-n0[:, 1], n0[:, 0]))
-    big_r = R_over_r * np.minimum(ri, rj)
-    offsets = np.array([0.0]) if n_pts == 1 else np.array([1.0, -1.0])
-    s_int = 2.0 * big_r / n_pts if section is None else section
-    kn = E * s_int / l0
-    kt = kn / (2.0 * (1.0 + nu))
-    p = len(l0)
-    rows = np.zeros((p * n_pts, N_BOND_FIELDS))
-    for m, s in enumerate(offsets):
-        world = s * big_r[:, None] * t0  # the same offset on both bodies
-        r = rows[m::n_pts]
-        ci, si, cj, sj = np.cos(thi), np.sin(thi), np.cos(thj), np.sin(thj)
-        r[:, coh.AIX] = ci * world[:, 0] + si * world[:, 1]   # R(-theta_i) world
-        r[:, coh.AIY] = -si * world[:, 0] + ci * world[:, 1]
-        r[:, coh.AJX] = cj * world[:, 0] + sj * world[:, 1]
-        r[:, coh.AJY] = -sj * world[:, 0] + cj * world[:, 1]
-        r[:, coh.N0X], r[:, coh.N0Y] = n0[:, 0], n0[:, 1]
-        r[:, coh.CB0] = np.cos(0.5 * (thi + thj))
-        r[:, coh.SB0] = np.sin(0.5 * (thi + thj))
-        r[:, coh.L0] = l0
-        r[:, coh.KN], r[:, coh.KT] = kn, kt
-        # Two prescribed bodies (infinite reduced mass) get no dashpot: nothing can move.
-        finite = np.isfinite(m_eff)
-        m_fin = np.where(finite, m_eff, 0.0)
-        r[:, coh.CN] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kn * m_fin), 0.0)
-        r[:, coh.CT] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kt * m_fin), 0.0)
-        r[:, coh.DN_MAX] = l0 * sigma_r / E
-        r[:, coh.DT_MAX] = 2.0 * (1.0 + nu) * l0 * sigma_r_t / E
-    return rows
-
-
-def _positive(name, value):
-    x = _finite_scalar(name, value)
-    if x <= 0.0:
-        raise ValueError(f"{name}: must be > 0 (got {value!r})")
-    return x
 
 
 class Scene:
@@ -167,21 +96,21 @@ class Scene:
                  alert_distance=None, skin=None, recovery_speed=0.0, recovery_rate=0.2,
                  seed=0, steps_per_chunk=1000, bond_displacement="objective",
                  bond_damping="auto", narrow_skip=True, watch_distance=None, relaxation=1.0):
-        self.dt = _positive("dt", dt)
-        self.gravity = _finite_vector("gravity", gravity, 2)
-        theta = _finite_scalar("theta", theta)
+        self.dt = positive("dt", dt)
+        self.gravity = finite_vector("gravity", gravity, 2)
+        theta = finite_scalar("theta", theta)
         if not 0.5 <= theta <= 1.0:
             raise ValueError(f"theta: must be in [0.5, 1] (got {theta!r})")
         self.theta = theta
-        self.tol = _positive("tol", tol)
+        self.tol = positive("tol", tol)
         if int(max_iter) != max_iter or max_iter < 1:
             raise ValueError(f"max_iter: must be an integer >= 1 (got {max_iter!r})")
         self.max_iter = int(max_iter)
-        self._alert = None if alert_distance is None else self._nonnegative(
+        self._alert = None if alert_distance is None else nonnegative(
             "alert_distance", alert_distance)
-        self._skin = None if skin is None else _positive("skin", skin)
-        self.recovery_speed = self._nonnegative("recovery_speed", recovery_speed)
-        rate = _finite_scalar("recovery_rate", recovery_rate)
+        self._skin = None if skin is None else positive("skin", skin)
+        self.recovery_speed = nonnegative("recovery_speed", recovery_speed)
+        rate = finite_scalar("recovery_rate", recovery_rate)
         if not 0.0 <= rate <= 1.0:
             raise ValueError(f"recovery_rate: must be in [0, 1] (got {recovery_rate!r})")
         self.recovery_rate = rate
@@ -201,8 +130,8 @@ class Scene:
         self.bond_damping = bond_damping
         self.narrow_skip = bool(narrow_skip)
         self.watch_distance = (None if watch_distance is None
-                               else self._nonnegative("watch_distance", watch_distance))
-        relaxation = _finite_scalar("relaxation", relaxation)
+                               else nonnegative("watch_distance", watch_distance))
+        relaxation = finite_scalar("relaxation", relaxation)
         if not 0.0 < relaxation < 2.0:
             raise ValueError(f"relaxation: must be in (0, 2) (got {relaxation!r})")
         self.relaxation = relaxation
@@ -230,21 +159,14 @@ class Scene:
         self._bonds_dirty = False
         self._bond_state = np.zeros(0, np.int64)
         self._bond_events = np.zeros((0, 3))
-        self._arrays = None  # compiled state (tuples of the kernels), None when stale
-        self.step_stats = np.zeros((0, len(STAT_NAMES)))
+        self._engine = None  # compiled state (layout.Engine), None when stale
+        self._step_stats = np.zeros((0, len(STAT_NAMES)))
         # Bodies whose reactions are summed at every step (track_reactions).
         self._tracked = np.zeros(0, np.int64)
         self._reaction_sum = np.zeros((0, 3))
         self._reaction_steps = 0
 
     # ------------------------------------------------------------------ set-up
-
-    @staticmethod
-    def _nonnegative(name, value):
-        x = _finite_scalar(name, value)
-        if x < 0.0:
-            raise ValueError(f"{name}: must be >= 0 (got {value!r})")
-        return x
 
     def _material_id(self, name, create=True):
         if not isinstance(name, str) or not name:
@@ -259,7 +181,7 @@ class Scene:
 
     def set_friction(self, material_a: str, material_b: str, mu: float) -> None:
         """Coulomb coefficient between two materials (symmetric; default 0)."""
-        mu = _finite_scalar("mu", mu)
+        mu = finite_scalar("mu", mu)
         if mu < 0.0:
             raise ValueError(f"mu: friction must be >= 0 (got {mu!r})")
         a, b = self._material_id(material_a), self._material_id(material_b)
@@ -268,7 +190,7 @@ class Scene:
 
     def set_restitution(self, material_a: str, material_b: str, e: float) -> None:
         """Normal restitution (Newton) between two materials, in [0, 1] (default 0)."""
-        e = _finite_scalar("e", e)
+        e = finite_scalar("e", e)
         if not 0.0 <= e <= 1.0:
             raise ValueError(f"e: restitution must be in [0, 1] (got {e!r})")
         a, b = self._material_id(material_a), self._material_id(material_b)
@@ -289,11 +211,11 @@ class Scene:
 
     def _add_body(self, kind, shape, area, polar, position, angle, velocity, omega, density,
                   material, driven):
-        density = _positive("density", density)
-        pos = _finite_vector("position", position, 2)
-        ang = _finite_scalar("angle", angle)
-        vel = _finite_vector("velocity", velocity, 2)
-        om = _finite_scalar("omega", omega)
+        density = positive("density", density)
+        pos = finite_vector("position", position, 2)
+        ang = finite_scalar("angle", angle)
+        vel = finite_vector("velocity", velocity, 2)
+        om = finite_scalar("omega", omega)
         if isinstance(driven, (bool, np.bool_)):
             flags = np.array([bool(driven)] * 3)
         else:
@@ -326,8 +248,8 @@ class Scene:
         (bool, or 3 bools for x, y, rotation) prescribes the motion.
         """
         local, area, centroid, polar = polygon_properties(vertices)
-        pos = _finite_vector("position", position, 2)
-        ang = _finite_scalar("angle", angle)
+        pos = finite_vector("position", position, 2)
+        ang = finite_scalar("angle", angle)
         c, s = math.cos(ang), math.sin(ang)
         shifted = pos + np.array([c * centroid[0] - s * centroid[1],
                                   s * centroid[0] + c * centroid[1]])
@@ -337,10 +259,17 @@ class Scene:
     def add_disc(self, radius, position=(0.0, 0.0), angle=0.0, velocity=(0.0, 0.0), omega=0.0,
                  density=1.0, material="default", driven=False) -> int:
         """Add a disc of the given radius; returns its body index."""
-        r = _positive("radius", radius)
+        r = positive("radius", radius)
         area = math.pi * r * r
         return self._add_body(KIND_DISC, r, area, 0.5 * area * r * r, position, angle, velocity,
                               omega, density, material, driven)
+
+    def shape(self, body):
+        """Body ``body``'s shape: its vertices ``(k, 2)`` in the body frame (about the
+        centroid), or a disc's radius."""
+        b = self._check_body(body)
+        shape = self._shape[b]
+        return shape if isinstance(shape, float) else shape.copy()
 
     def _check_body(self, body):
         if not isinstance(body, (int, np.integer)) or not 0 <= body < len(self._kind):
@@ -350,10 +279,10 @@ class Scene:
     def set_velocity(self, body, velocity, omega=0.0) -> None:
         """Set a body's velocity (the prescribed motion of a driven body)."""
         b = self._check_body(body)
-        v = _finite_vector("velocity", velocity, 2)
-        om = _finite_scalar("omega", omega)
-        if self._arrays is not None:
-            self._arrays["bodies"][2][b] = (v[0], v[1], om)
+        v = finite_vector("velocity", velocity, 2)
+        om = finite_scalar("omega", omega)
+        if self._engine is not None:
+            self._engine.bodies.vel[b] = (v[0], v[1], om)
         self._vel[b] = np.array([v[0], v[1], om])
 
     def set_velocities(self, velocities, omegas=None) -> None:
@@ -368,8 +297,8 @@ class Scene:
         if not (np.all(np.isfinite(v)) and np.all(np.isfinite(om))):
             raise ValueError("velocities: must be finite (got NaN or infinity)")
         full = np.column_stack((v, om))
-        if self._arrays is not None:
-            self._arrays["bodies"][2][:] = full
+        if self._engine is not None:
+            self._engine.bodies.vel[:] = full
         self._vel = [row.copy() for row in full]
 
     def freeze(self, bodies) -> None:
@@ -382,62 +311,61 @@ class Scene:
             b = self._check_body(int(body))
             self._driven[b] = np.array([True, True, True])
             self._vel[b] = np.zeros(3)
-            if self._arrays is None:
+            if self._engine is None:
                 continue
-            arrays = self._arrays["bodies"]
-            arrays[2][b] = 0.0   # velocity
-            arrays[3][b] = 0.0   # inverse mass
-            arrays[4][b] = 0.0   # external force
-            arrays[11][b] = True  # fixed: no pair with another fixed body
-            if "bonds" in self._arrays:
-                self._arrays["bonds"][8][b] = 0.0  # the step's effective inverse mass
+            bodies_state = self._engine.bodies
+            bodies_state.vel[b] = 0.0
+            bodies_state.invm[b] = 0.0
+            bodies_state.fext[b] = 0.0
+            bodies_state.is_fixed[b] = True  # no pair with another fixed body
+            self._engine.bonds.invm_eff[b] = 0.0  # the step's effective inverse mass
 
     def set_recovery(self, speed: float, rate: float | None = None) -> None:
         """Change the overlap recovery (``recovery_speed``, ``recovery_rate``) from the
         next step on; ``speed = 0`` is pure Moreau-Jean."""
-        self.recovery_speed = self._nonnegative("recovery_speed", speed)
+        self.recovery_speed = nonnegative("recovery_speed", speed)
         if rate is not None:
-            rate = _finite_scalar("recovery_rate", rate)
+            rate = finite_scalar("recovery_rate", rate)
             if not 0.0 <= rate <= 1.0:
                 raise ValueError(f"recovery_rate: must be in [0, 1] (got {rate!r})")
             self.recovery_rate = rate
-        if self._arrays is not None:
-            self._arrays["fparams"][solver.P_REC_SPEED] = self.recovery_speed
-            self._arrays["fparams"][solver.P_REC_RATE] = self.recovery_rate
+        if self._engine is not None:
+            self._engine.fparams[L.P_REC_SPEED] = self.recovery_speed
+            self._engine.fparams[L.P_REC_RATE] = self.recovery_rate
 
     def set_watch_distance(self, distance: float | None) -> None:
         """Change the watch distance (see the class) from the next step on; None: off."""
         self.watch_distance = (None if distance is None
-                               else self._nonnegative("watch_distance", distance))
-        if self._arrays is not None:
-            self._arrays["fparams"][solver.P_WATCH] = self.watch_distance or 0.0
+                               else nonnegative("watch_distance", distance))
+        if self._engine is not None:
+            self._engine.fparams[L.P_WATCH] = self.watch_distance or 0.0
 
     def set_gravity(self, gravity) -> None:
         """Change the gravity vector (acceleration) from the next step on."""
-        self.gravity = _finite_vector("gravity", gravity, 2)
-        if self._arrays is not None:
+        self.gravity = finite_vector("gravity", gravity, 2)
+        if self._engine is not None:
             self._refresh_external_force()
 
     def apply_force(self, body, force, torque=0.0) -> None:
         """Constant external force and torque on a body until changed."""
         b = self._check_body(body)
-        f = _finite_vector("force", force, 2)
-        t = _finite_scalar("torque", torque)
+        f = finite_vector("force", force, 2)
+        t = finite_scalar("torque", torque)
         self._force[b] = np.array([f[0], f[1], t])
-        if self._arrays is not None:
+        if self._engine is not None:
             self._refresh_external_force()
 
     # -------------------------------------------------------------- compiling
 
     def _invalidate(self):
         self._sync_from_arrays()
-        self._arrays = None
+        self._engine = None
 
     def _sync_from_arrays(self):
         """Copy the dynamic state back into the per-body lists before editing."""
-        if self._arrays is None:
+        if self._engine is None:
             return
-        pos, ang, vel = self._arrays["bodies"][:3]
+        pos, ang, vel = self._engine.bodies.pos, self._engine.bodies.ang, self._engine.bodies.vel
         for b in range(pos.shape[0]):
             self._pos[b] = pos[b].copy()
             self._ang[b] = float(ang[b])
@@ -445,22 +373,22 @@ class Scene:
         self._sync_bonds()
 
     def _sync_bonds(self):
-        if self._arrays is None or "bonds" not in self._arrays or self._bonds_dirty:
+        if self._engine is None or self._engine.bonds is None or self._bonds_dirty:
             return  # the lists hold the truth (not compiled, or bonds added since)
-        bonds = self._arrays["bonds"]
-        bb, bf, b_state, b_event = bonds[:4]
+        bonds = self._engine.bonds
         if self._bonds_evaluated:
             # The kernel keeps the last evaluation's input (bpk), not the interactions'
             # state: recompute it, the same numbers as in that step.
-            mode = int(self._arrays["iparams"][solver.I_BOND_MODE])
-            if mode == coh.MODE_OBJECTIVE:
-                coh.interaction_state_units(bonds[9], bb, bonds[13], bonds[12], b_state,
-                                            bonds[10], 1.0)
+            mode = int(self._engine.iparams[L.I_BOND_MODE])
+            if mode == MODE_OBJECTIVE:
+                interaction_state_units(bonds.bpk, bonds.bb, bonds.unit_rows, bonds.units,
+                                        bonds.b_state, bonds.bout, 1.0)
             else:
-                coh.interaction_state(bonds[9], bb, bf, b_state, bonds[10], mode, 1.0)
-        self._bond_ij, self._bond_rows = bb.copy(), bf.copy()
-        self._bond_state, self._bond_events = b_state.copy(), b_event.copy()
-        self._bond_out = bonds[10].copy()
+                interaction_state(bonds.bpk, bonds.bb, bonds.bf, bonds.b_state, bonds.bout,
+                                  mode, 1.0)
+        self._bond_ij, self._bond_rows = bonds.bb.copy(), bonds.bf.copy()
+        self._bond_state, self._bond_events = bonds.b_state.copy(), bonds.b_event.copy()
+        self._bond_out = bonds.bout.copy()
 
     def _tables(self):
         nm = max(len(self._materials), 1)
@@ -473,12 +401,13 @@ class Scene:
         return mu, e
 
     def _refresh_tables(self):
-        if self._arrays is not None:
-            self._arrays["mu"], self._arrays["e"] = self._tables()
+        if self._engine is not None:
+            mu, e = self._tables()
+            self._engine = self._engine._replace(mu=mu, e=e)
 
     def _refresh_external_force(self):
-        bodies = self._arrays["bodies"]
-        invm, fext = bodies[3], bodies[4]
+        bodies = self._engine.bodies
+        invm, fext = bodies.invm, bodies.fext
         fext[:, :] = np.array(self._force).reshape(-1, 3)
         fext[:, 0:2] += np.outer(self._mass, self.gravity)
         fext[invm == 0.0] = 0.0
@@ -517,37 +446,38 @@ class Scene:
                                else DEFAULT_ALERT_FACTOR * eq_diam)
         skin = self._skin if self._skin is not None else DEFAULT_SKIN_FACTOR * eq_diam
         self.skin = skin
-        bodies = (np.array(self._pos).reshape(n, 2), np.array(self._ang, dtype=float),
-                  np.array(self._vel).reshape(n, 3), invm, np.zeros((n, 3)), radius, kind,
-                  vstart, vcount, np.array(self._material_of, dtype=np.int64), is_large,
-                  is_fixed, np.zeros((n, 3)))
-        shapes = (verts, normals, np.zeros_like(verts), np.zeros_like(normals))
+        bodies = Bodies(pos=np.array(self._pos).reshape(n, 2),
+                        ang=np.array(self._ang, dtype=float),
+                        vel=np.array(self._vel).reshape(n, 3), invm=invm,
+                        fext=np.zeros((n, 3)), radius=radius, kind=kind, vstart=vstart,
+                        vcount=vcount, material=np.array(self._material_of, dtype=np.int64),
+                        is_large=is_large, is_fixed=is_fixed, reaction=np.zeros((n, 3)))
+        shapes = Shapes(verts=verts, normals=normals, wverts=np.zeros_like(verts),
+                        wnormals=np.zeros_like(normals))
         cap = PAIRS_PER_BODY * n + 16
-        iparams = np.zeros(solver.N_INT_PARAMS, np.int64)
-        iparams[solver.I_MAX_ITER] = self.max_iter
-        iparams[solver.I_NARROW_SKIP] = int(self.narrow_skip)
-        iparams[solver.I_BOND_MODE] = (MODE_OBJECTIVE if self.bond_displacement == "objective"
+        iparams = np.zeros(L.N_INT_PARAMS, np.int64)
+        iparams[L.I_MAX_ITER] = self.max_iter
+        iparams[L.I_NARROW_SKIP] = int(self.narrow_skip)
+        iparams[L.I_BOND_MODE] = (MODE_OBJECTIVE if self.bond_displacement == "objective"
                                        else MODE_PAPER)
-        istate = np.zeros(solver.N_INT_STATE, np.int64)
-        istate[solver.S_NPAIRS] = -1  # forces a first build
-        istate[solver.S_RNG] = self.seed * 2654435761 + 12345
-        fparams = np.zeros(solver.N_FLOAT_PARAMS)
-        fparams[solver.P_DT] = self.dt
-        fparams[solver.P_THETA] = self.theta
-        fparams[solver.P_TOL] = self.tol
-        fparams[solver.P_ALERT] = self.alert_distance
-        fparams[solver.P_SKIN] = skin
-        fparams[solver.P_REC_RATE] = self.recovery_rate
-        fparams[solver.P_REC_SPEED] = self.recovery_speed
-        fparams[solver.P_WATCH] = self.watch_distance or 0.0
-        fparams[solver.P_RELAX] = self.relaxation
+        istate = np.zeros(L.N_INT_STATE, np.int64)
+        istate[L.S_NPAIRS] = -1  # forces a first build
+        istate[L.S_RNG] = self.seed * 2654435761 + 12345
+        fparams = np.zeros(L.N_FLOAT_PARAMS)
+        fparams[L.P_DT] = self.dt
+        fparams[L.P_THETA] = self.theta
+        fparams[L.P_TOL] = self.tol
+        fparams[L.P_ALERT] = self.alert_distance
+        fparams[L.P_SKIN] = skin
+        fparams[L.P_REC_RATE] = self.recovery_rate
+        fparams[L.P_REC_SPEED] = self.recovery_speed
+        fparams[L.P_WATCH] = self.watch_distance or 0.0
+        fparams[L.P_RELAX] = self.relaxation
         mu, e = self._tables()
-        self._arrays = {
-            "bodies": bodies, "shapes": shapes, "pairs": empty_pairs(cap, n),
-            "contacts": empty_contacts(2 * cap), "mu": mu, "e": e, "fparams": fparams,
-            "istate": istate, "iparams": iparams, "pos_m": np.zeros((n, 2)),
-            "ang_m": np.zeros(n),
-        }
+        self._engine = Engine(
+            bodies=bodies, shapes=shapes, pairs=empty_pairs(cap, n),
+            contacts=empty_contacts(2 * cap), bonds=None, mu=mu, e=e, fparams=fparams,
+            iparams=iparams, istate=istate, pos_m=np.zeros((n, 2)), ang_m=np.zeros(n))
         self._refresh_external_force()
         self._compile_bonds()
 
@@ -555,8 +485,8 @@ class Scene:
         """(Re)build the cohesion tuple; choose the damping treatment for ``auto``
         (explicit when ``dt`` is within its predicted limit); warn when ``dt``
         exceeds the predicted limit of the treatment used."""
-        a = self._arrays
-        invm = a["bodies"][3]
+        a = self._engine
+        invm = a.bodies.invm
         implicit = False
         self._bonds_dirty = False
         if len(self._bond_ij):
@@ -574,46 +504,48 @@ class Scene:
                               f"{limit:.3g} of the cohesive forces with {self.bond_damping_used}"
                               " damping: the run is expected to blow up", RuntimeWarning,
                               stacklevel=3)
-        a["bonds"] = bond_arrays(self._bond_ij, self._bond_rows, len(self._kind), invm,
-                                 implicit, self._bond_state, self._bond_events, self._bond_out)
-        a["iparams"][solver.I_IMPLICIT_DAMPING] = int(implicit)
-        a["istate"][solver.S_DAMP_DIRTY] = int(implicit)
+        bonds = bond_arrays(self._bond_ij, self._bond_rows, len(self._kind), invm, implicit,
+                            self._bond_state, self._bond_events, self._bond_out)
+        self._engine = a._replace(bonds=bonds)
+        a.iparams[L.I_IMPLICIT_DAMPING] = int(implicit)
+        a.istate[L.S_DAMP_DIRTY] = int(implicit)
         self._bonds_evaluated = False  # bpk holds no evaluation yet
 
     def _critical_dt_arrays(self, damping):
         from cdem.stability import critical_dt
 
-        bodies = self._arrays["bodies"]
-        free = bodies[3] > 0
-        return critical_dt(bodies[0], bodies[1], np.array(self._mass), np.array(self._inertia),
+        bodies = self._engine.bodies
+        free = bodies.invm > 0
+        return critical_dt(bodies.pos, bodies.ang, np.array(self._mass), np.array(self._inertia),
                            free, self._bond_ij, self._bond_rows,
-                           self._bond_state == coh.ALIVE, self.bond_displacement, damping)
+                           self._bond_state == ALIVE, self.bond_displacement, damping)
 
     def _area(self, b):
         if self._kind[b] == KIND_DISC:
             return math.pi * self._shape[b] ** 2
         return polygon_properties(self._shape[b])[1]
 
-    def _grow(self, needed):
-        """Reallocate the pair and contact arrays for ``needed`` pairs.
+    def grow_pairs(self, needed: int) -> None:
+        """Reallocate the pair and contact arrays for ``needed`` pairs (what a chunk
+        that stopped on STATUS_PAIR_OVERFLOW asks for in ``istate[S_NEEDED]``).
 
         The current pair list and its warm-start memory are copied over; the step
         whose rebuild overflowed is then redone by the caller. The contact rows are
         rebuilt every step, so they start empty.
         """
-        a = self._arrays
+        a = self._state()
         n = len(self._kind)
         cap = int(needed * 1.5) + 16
-        old = a["pairs"]
+        old = a.pairs
         new = empty_pairs(cap, n)
-        n_old = max(int(a["istate"][solver.S_NPAIRS]), 0)
-        for field, (src, dst) in enumerate(zip(old, new, strict=True)):
+        n_old = max(int(a.istate[L.S_NPAIRS]), 0)
+        for field in new._fields:
+            src, dst = getattr(old, field), getattr(new, field)
             if field in PER_PAIR_FIELDS:
                 dst[:n_old] = src[:n_old]
             else:
                 dst[...] = src  # ref_pos, ref_ang, odometer, prev_m are per body
-        a["pairs"] = new
-        a["contacts"] = empty_contacts(2 * cap)
+        self._engine = a._replace(pairs=new, contacts=empty_contacts(2 * cap))
 
     # ---------------------------------------------------------------- running
 
@@ -626,39 +558,35 @@ class Scene:
         """
         if int(n_steps) != n_steps or n_steps < 0:
             raise ValueError(f"n_steps: must be an integer >= 0 (got {n_steps!r})")
-        if self._arrays is None:
+        if self._engine is None:
             self._compile()
         elif self._bonds_dirty:
             self._compile_bonds()
-        a = self._arrays
         stats = np.zeros((int(n_steps), len(STAT_NAMES)))
-        a["iparams"][solver.I_THREADS] = numba.get_num_threads()
+        self._engine.iparams[L.I_THREADS] = numba.get_num_threads()
         done = 0
         while done < n_steps:
             chunk = min(self.steps_per_chunk, n_steps - done)
-            got, status = solver.run_chunk(chunk, a["bodies"], a["shapes"], a["pairs"],
-                                           a["contacts"], a["bonds"], a["mu"], a["e"],
-                                           a["fparams"], a["iparams"], a["istate"], a["pos_m"],
-                                           a["ang_m"], stats[done:done + chunk], self._tracked,
-                                           self._reaction_sum)
+            got, status = run_chunk(chunk, self._engine, stats[done:done + chunk],
+                                    self._tracked, self._reaction_sum)
             done += got
             self.n_steps += got
             self._reaction_steps += got
             if got:
                 self._bonds_evaluated = True
             self.time = self.n_steps * self.dt
-            if status == solver.STATUS_PAIR_OVERFLOW:
-                self._grow(int(a["istate"][solver.S_NEEDED]))
+            if status == L.STATUS_PAIR_OVERFLOW:
+                self.grow_pairs(int(self._engine.istate[L.S_NEEDED]))
                 continue
             self._check_finite()  # raises on STATUS_NONFINITE
             if callback is not None:
                 callback(self)
-        self.step_stats = stats
+        self._step_stats = stats
 
     def _check_finite(self):
-        pos, ang, vel = self._arrays["bodies"][:3]
-        state = np.column_stack((pos, ang, vel))
-        bad = ~(np.abs(state) < solver.RUNAWAY).all(axis=1)
+        b = self._engine.bodies
+        state = np.column_stack((b.pos, b.ang, b.vel))
+        bad = ~(np.abs(state) < RUNAWAY).all(axis=1)
         if bad.any():
             b = int(np.flatnonzero(bad)[0])
             raise RuntimeError(f"instability at step {self.n_steps} (time {self.time:g}): "
@@ -666,10 +594,57 @@ class Scene:
 
     # ----------------------------------------------------------------- output
 
-    def _state(self):
-        if self._arrays is None:
+    def layout_problem(self) -> str | None:
+        """Why this scene's compiled state (say, unpickled from a checkpoint of another
+        cdem) does not fit this engine's layout, or None."""
+        if not hasattr(self, "_engine") or not hasattr(self, "_tracked"):
+            return "a scene of an earlier cdem"
+        a = self._engine
+        if a is None:
+            return None  # rebuilt from the scene's own description at the next step
+        if type(a) is not Engine or type(a.bonds) is not type(None) and len(a.bonds) != len(
+                L.BOND_FIELDS):
+            return "state groups of another layout"
+        expected = {"fparams": (L.N_FLOAT_PARAMS,), "iparams": (L.N_INT_PARAMS,),
+                    "istate": (L.N_INT_STATE,)}
+        got = {k: getattr(a, k).shape for k in expected}
+        skip = a.pairs.pair_skip.shape[1:]
+        if got != expected or skip != (L.N_SKIP_FIELDS,):
+            return (f"state arrays {got}, pair cache {skip}; this version expects {expected}, "
+                    f"({L.N_SKIP_FIELDS},)")
+        return None
+
+    def _state(self) -> Engine:
+        if self._engine is None:
             self._compile()
-        return self._arrays
+        return self._engine
+
+    @property
+    def engine(self) -> Engine:
+        """The compiled state (:class:`cdem.engine.layout.Engine`), compiled on first
+        access: for scripts and tests that call the kernels themselves. Its arrays are
+        the scene's own (writes change the scene); adding bodies or bonds, or changing
+        materials, replaces it."""
+        if self._bonds_dirty and self._engine is not None:
+            self._compile_bonds()
+        return self._state()
+
+    @property
+    def step_stats(self):
+        """DataFrame of the last :meth:`step` call, one row per step: Gauss-Seidel
+        sweeps, relative impulse change, Coulomb residual, contact rows, active contacts,
+        candidate pairs, list rebuilt (0/1), interactions broken."""
+        import pandas as pd
+
+        return pd.DataFrame(self._step_stats, columns=list(STAT_NAMES))
+
+    @property
+    def last_step_stats(self) -> np.ndarray:
+        """The last step's statistics (the columns of :attr:`step_stats`), zeros before
+        any step."""
+        if len(self._step_stats):
+            return self._step_stats[-1].copy()
+        return np.zeros(len(STAT_NAMES))
 
     @property
     def n_bodies(self) -> int:
@@ -678,20 +653,20 @@ class Scene:
     @property
     def positions(self) -> np.ndarray:
         """Centroids (n, 2), a copy."""
-        return self._state()["bodies"][0].copy()
+        return self._state().bodies.pos.copy()
 
     @property
     def angles(self) -> np.ndarray:
-        return self._state()["bodies"][1].copy()
+        return self._state().bodies.ang.copy()
 
     @property
     def velocities(self) -> np.ndarray:
         """Centroid velocities (n, 2), a copy."""
-        return self._state()["bodies"][2][:, 0:2].copy()
+        return self._state().bodies.vel[:, 0:2].copy()
 
     @property
     def omegas(self) -> np.ndarray:
-        return self._state()["bodies"][2][:, 2].copy()
+        return self._state().bodies.vel[:, 2].copy()
 
     @property
     def masses(self) -> np.ndarray:
@@ -704,7 +679,7 @@ class Scene:
     def reaction(self, body) -> np.ndarray:
         """(fx, fy, torque) exerted on ``body`` by contacts in the last step."""
         b = self._check_body(body)
-        return self._state()["bodies"][12][b].copy()
+        return self._state().bodies.reaction[b].copy()
 
     def track_reactions(self, bodies) -> None:
         """Sum the reactions of ``bodies`` at every step from now on (for
@@ -734,7 +709,7 @@ class Scene:
     def kinetic_energy(self) -> float:
         """Kinetic energy of the free degrees of freedom."""
         a = self._state()
-        invm, vel = a["bodies"][3], a["bodies"][2]
+        invm, vel = a.bodies.invm, a.bodies.vel
         m = np.column_stack((self._mass, self._mass, self._inertia))
         return float(0.5 * np.sum(np.where(invm > 0, m * vel * vel, 0.0)))
 
@@ -778,12 +753,12 @@ class Scene:
             raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
         params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
         if section is not None:
-            section = _finite_scalar("section", section)
+            section = finite_scalar("section", section)
             if section <= 0.0:
                 raise ValueError(f"section: must be > 0 (got {section!r})")
         self._state()
         self._sync_bonds()
-        pos, ang = self._arrays["bodies"][0], self._arrays["bodies"][1]
+        pos, ang = self._engine.bodies.pos, self._engine.bodies.ang
         rows = bond_rows(pos[[i]], pos[[j]], ang[[i]], ang[[j]],
                          np.array([self.equivalent_radius(i)]),
                          np.array([self.equivalent_radius(j)]),
@@ -814,7 +789,7 @@ class Scene:
                                  f"(got shape {section.shape})")
         self._state()
         self._sync_bonds()
-        pos, ang = self._arrays["bodies"][0], self._arrays["bodies"][1]
+        pos, ang = self._engine.bodies.pos, self._engine.bodies.ang
         radii = np.array([self.equivalent_radius(b) for b in range(n)])
         i, j = pairs[:, 0], pairs[:, 1]
         rows = bond_rows(pos[i], pos[j], ang[i], ang[j], radii[i], radii[j],
@@ -826,22 +801,22 @@ class Scene:
                       n_pts=2, box=None, rule="mirror", max_bond_length_factor=2.5):
         """Bond the Delaunay neighbours among ``bodies`` (default: every free body).
 
-        The network (SPEC section 6, :func:`cdem.build.network.build_network`):
+        The network (SPEC section 6, :func:`cdem.prep.network.build_network`):
         Delaunay pairs of the centres, hull slivers dropped (``rule``), sections
         from the clipped Voronoi edges (``section="voronoi"``, per interaction
         the edge length / ``n_pts``) or ``2 R / n_pts`` (``"radius"``), randomly
         reduced to mean coordination ``z`` (seeded; ``None`` = full network).
         Returns the network's statistics (counts, ``z``, ``z_bulk``, rules).
         """
-        from cdem.build.network import build_network
+        from cdem.prep.network import build_network
 
         params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
         if bodies is None:
             self._state()
-            bodies = np.flatnonzero(self._arrays["bodies"][3].any(axis=1))
+            bodies = np.flatnonzero(self._engine.bodies.invm.any(axis=1))
         bodies = np.asarray([self._check_body(b) for b in bodies], dtype=np.int64)
         self._state()
-        pos = self._arrays["bodies"][0]
+        pos = self._engine.bodies.pos
         radii = np.array([self.equivalent_radius(b) for b in bodies])
         net = build_network(pos[bodies], radii, box=box, section=section, z=z,
                             R_over_r=params["R_over_r"], n_pts=params["n_pts"], seed=seed,
@@ -864,7 +839,7 @@ class Scene:
         self._bond_ij = np.vstack((self._bond_ij, ij)).astype(np.int64)
         self._bond_rows = np.vstack((self._bond_rows, rows))
         out = np.zeros((len(ij), N_BOND_OUT))
-        out[:, coh.NXC], out[:, coh.NYC] = rows[:, coh.N0X], rows[:, coh.N0Y]
+        out[:, L.NXC], out[:, L.NYC] = rows[:, L.N0X], rows[:, L.N0Y]
         self._bond_out = np.vstack((self._bond_out, out))
         self._bond_state = np.concatenate((self._bond_state, np.zeros(len(ij), np.int64)))
         self._bond_events = np.vstack((self._bond_events, np.full((len(ij), 3), np.nan)))
@@ -874,6 +849,18 @@ class Scene:
     @property
     def n_interactions(self) -> int:
         return len(self._bond_ij)
+
+    @property
+    def bond_bodies(self) -> np.ndarray:
+        """``(nb, 2)`` the bodies ``i, j`` of each cohesive interaction, a copy."""
+        return self._bond_ij.copy()
+
+    def bond_states(self) -> np.ndarray:
+        """``(nb,)`` each interaction's state at the last step: ``layout.ALIVE``,
+        ``BROKEN_TENSION`` or ``BROKEN_SHEAR``."""
+        if self._bonds_dirty or self._engine is None or self._engine.bonds is None:
+            return self._bond_state.copy()
+        return self._engine.bonds.b_state.copy()
 
     def bonds(self):
         """DataFrame, one row per cohesive interaction (state at the last step).
@@ -893,12 +880,12 @@ class Scene:
                 n_pts[k] = n_pts[k - 1] + 1 if same[k] else 0
         return pd.DataFrame({
             "body_i": ij[:, 0], "body_j": ij[:, 1], "point": n_pts,
-            "alive": self._bond_state == coh.ALIVE,
-            "delta_n": out[:, coh.DELTA_N], "delta_t": out[:, coh.DELTA_T],
-            "fn": -out[:, coh.FN], "ft": out[:, coh.FT],
-            "nx": out[:, coh.NXC], "ny": out[:, coh.NYC],
-            "fx": out[:, coh.FN] * out[:, coh.NXC] - out[:, coh.FT] * out[:, coh.NYC],
-            "fy": out[:, coh.FN] * out[:, coh.NYC] + out[:, coh.FT] * out[:, coh.NXC],
+            "alive": self._bond_state == ALIVE,
+            "delta_n": out[:, L.DELTA_N], "delta_t": out[:, L.DELTA_T],
+            "fn": -out[:, L.FN], "ft": out[:, L.FT],
+            "nx": out[:, L.NXC], "ny": out[:, L.NYC],
+            "fx": out[:, L.FN] * out[:, L.NXC] - out[:, L.FT] * out[:, L.NYC],
+            "fy": out[:, L.FN] * out[:, L.NYC] + out[:, L.FT] * out[:, L.NXC],
         })
 
     def breakages(self):
@@ -906,7 +893,7 @@ class Scene:
         import pandas as pd
 
         self._sync_bonds()
-        broken = np.flatnonzero(self._bond_state != coh.ALIVE)
+        broken = np.flatnonzero(self._bond_state != ALIVE)
         ev = self._bond_events[broken]
         order = np.lexsort((broken, ev[:, 0]))
         broken, ev = broken[order], ev[order]
@@ -914,7 +901,7 @@ class Scene:
             "step": ev[:, 0].astype(np.int64), "time": ev[:, 0] * self.dt,
             "body_i": self._bond_ij[broken, 0], "body_j": self._bond_ij[broken, 1],
             "interaction": broken, "x": ev[:, 1], "y": ev[:, 2],
-            "mode": np.where(self._bond_state[broken] == coh.BROKEN_TENSION, "tension", "shear"),
+            "mode": np.where(self._bond_state[broken] == BROKEN_TENSION, "tension", "shear"),
         })
 
     def contacts(self):
@@ -926,8 +913,8 @@ class Scene:
         import pandas as pd
 
         a = self._state()
-        cf, cb = a["contacts"][0], a["contacts"][1]
-        nc = int(a["istate"][solver.S_NCONTACTS])
+        cf, cb = a.contacts.cf, a.contacts.cb
+        nc = int(a.istate[L.S_NCONTACTS])
         rows = cf[:nc]
         keep = rows[:, RN] > 0.0
         rows = rows[keep]

@@ -22,6 +22,8 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from cdem.errors import SpecError
+
 __all__ = [
     "CohesionSpec",
     "CompressionSpec",
@@ -35,14 +37,6 @@ __all__ = [
     "read_yaml_mapping",
     "resolved_yaml",
 ]
-
-
-class SpecError(ValueError):
-    """Invalid experiment spec: ``lines`` has one ``path.to.key: message (got value)`` each."""
-
-    def __init__(self, lines: Iterable[str]):
-        self.lines: list[str] = list(lines)
-        super().__init__("\n".join(self.lines))
 
 
 # strict: no silent str -> number or bool -> number coercion; int is still accepted as float.
@@ -184,7 +178,7 @@ class CohesionSpec(BaseModel):
     )
     sliver_rule: Literal["mirror", "length", "none"] = Field(
         "mirror",
-        description="hull-sliver filter of the Delaunay network (cdem.build.network)",
+        description="hull-sliver filter of the Delaunay network (cdem.prep.network)",
     )
 
     @property
@@ -192,7 +186,13 @@ class CohesionSpec(BaseModel):
         """``sigma_r_t`` [E_mu], the paper's ``sigma_r / (2 (1 + nu))`` when not given."""
         if self.sigma_r_t is not None:
             return self.sigma_r_t
-        return self.sigma_r / (2.0 * (1.0 + self.nu))
+        return paper_shear_strength(self.sigma_r, self.nu)
+
+
+def paper_shear_strength(sigma_r: float, nu: float) -> float:
+    """The paper's shear strength ``sigma_r / (2 (1 + nu))`` [E_mu]: the tension and
+    shear thresholds are then both ``l0 sigma_r / E`` (SPEC section 5)."""
+    return sigma_r / (2.0 * (1.0 + nu))
 
 
 SHAPES = {"disc": 0, "triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
@@ -526,6 +526,72 @@ def load_spec(
     if problems:
         raise SpecError(problems)
     return spec
+
+
+def packing_dt(spec: ExperimentSpec) -> float:
+    """The packing's time step [t0]: ``packing.dt``, or ``solver.dt`` when not given."""
+    if spec.packing is not None and spec.packing.dt is not None:
+        return spec.packing.dt
+    return spec.solver.dt
+
+
+def scene_options(spec: ExperimentSpec, stage: str = "experiment") -> dict:
+    """The keyword arguments of :class:`cdem.Scene` for a spec, the one mapping from
+    the YAML to the engine.
+
+    ``stage="experiment"``: the ``solver`` and ``cohesion`` sections as written.
+    ``stage="packing"``: the packing's own step (:func:`packing_dt`) and contact solve
+    (``packing.tol``, ``packing.max_iter``), and the overlap recovery on at up to
+    ``PACKING_RECOVERY_OVER_WALL_SPEED`` times the wall speed (the packing is geometry:
+    no force law is affected); the alert distance and skin are the caller's."""
+    s = spec.solver
+    common = {"theta": s.theta, "recovery_rate": s.recovery_rate, "seed": s.seed}
+    if stage == "packing":
+        p = spec.packing
+        return {**common, "dt": packing_dt(spec), "tol": p.tol, "max_iter": p.max_iter,
+                "recovery_speed": max(s.recovery_speed,
+                                      PACKING_RECOVERY_OVER_WALL_SPEED * p.wall_speed)}
+    if stage != "experiment":
+        raise ValueError(f"stage: must be experiment or packing (got {stage!r})")
+    c = spec.cohesion
+    return {**common, "dt": s.dt, "tol": s.tol, "max_iter": s.max_iter,
+            "alert_distance": s.alert_distance, "recovery_speed": s.recovery_speed,
+            "steps_per_chunk": s.steps_per_chunk, "watch_distance": s.watch_distance,
+            "relaxation": s.relaxation,
+            "bond_displacement": c.displacement if c else "objective",
+            "bond_damping": c.damping_treatment if c else "auto"}
+
+
+# Overlap recovery while packing: overlaps are pushed out at up to this multiple of the
+# wall speed (scene_options).
+PACKING_RECOVERY_OVER_WALL_SPEED = 4.0
+
+
+# Solver keys the packing reads (its tolerance and iterations are packing.tol, max_iter).
+PACKING_SOLVER_KEYS = ("dt", "theta", "alert_distance", "recovery_speed", "recovery_rate",
+                       "seed")
+# Cohesion keys that change the network itself (the rest are constants of the bonds).
+NETWORK_KEYS = ("z", "section", "n_pts", "max_bond_length_factor", "sliver_rule")
+
+
+def packing_key(spec: ExperimentSpec) -> dict:
+    """Everything a packed sample depends on: two specs with equal keys share a sample.
+
+    The ``packing`` section, the seed, the solver settings the packing uses, and the
+    cohesion keys that shape the network (not the bond constants, which
+    ``cdem compress`` rebuilds from its own spec).
+    """
+    d = spec.model_dump(mode="json")
+    cohesion = d.get("cohesion")
+    solver = {k: d["solver"][k] for k in PACKING_SOLVER_KEYS}
+    packing = d.get("packing")
+    if packing is not None:  # the step the packing runs with, wherever it is given
+        packing = dict(packing)
+        packing.pop("dt", None)
+        solver["dt"] = packing_dt(spec)
+    # The deposit's friction is packing.deposit_mu_pp/pw: contact is the experiment's own.
+    return {"packing": packing, "seed": d["seed"], "solver": solver,
+            "network": None if cohesion is None else {k: cohesion.get(k) for k in NETWORK_KEYS}}
 
 
 def resolved_yaml(spec: ExperimentSpec) -> str:

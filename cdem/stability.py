@@ -31,7 +31,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh
 
-from cdem.kernels import cohesion as coh
+from cdem.engine import layout as lay
+from cdem.engine.arrays import bond_arrays
+from cdem.engine.laws.cohesion import own_damping
 
 # Bisection resolution on the critical step, relative.
 BISECTION_RTOL = 1e-6
@@ -40,17 +42,17 @@ BISECTION_RTOL = 1e-6
 def _levers(pos, ang, bb, bf, mode):
     ci, si = np.cos(ang[bb[:, 0]]), np.sin(ang[bb[:, 0]])
     cj, sj = np.cos(ang[bb[:, 1]]), np.sin(ang[bb[:, 1]])
-    ai = np.column_stack((ci * bf[:, coh.AIX] - si * bf[:, coh.AIY],
-                          si * bf[:, coh.AIX] + ci * bf[:, coh.AIY]))
-    aj = np.column_stack((cj * bf[:, coh.AJX] - sj * bf[:, coh.AJY],
-                          sj * bf[:, coh.AJX] + cj * bf[:, coh.AJY]))
+    ai = np.column_stack((ci * bf[:, lay.AIX] - si * bf[:, lay.AIY],
+                          si * bf[:, lay.AIX] + ci * bf[:, lay.AIY]))
+    aj = np.column_stack((cj * bf[:, lay.AJX] - sj * bf[:, lay.AJY],
+                          sj * bf[:, lay.AJX] + cj * bf[:, lay.AJY]))
     d = pos[bb[:, 1]] + aj - pos[bb[:, 0]] - ai
     if mode == "objective":
         return ai + 0.5 * d, aj - 0.5 * d, d
     return ai, aj, d
 
 
-def assemble(pos, ang, bb, bf, mode, stiff=(coh.KN, coh.KT)):
+def assemble(pos, ang, bb, bf, mode, stiff=(lay.KN, lay.KT)):
     """Sparse ``3n x 3n`` matrix ``sum J^T (a n n^T + b t t^T) J`` of the interactions."""
     n = len(pos)
     if len(bb) == 0:
@@ -58,7 +60,7 @@ def assemble(pos, ang, bb, bf, mode, stiff=(coh.KN, coh.KT)):
     ei, ej, d = _levers(pos, ang, bb, bf, mode)
     dist = np.linalg.norm(d, axis=1)
     nrm = np.where(dist[:, None] > 0, d / np.where(dist > 0, dist, 1.0)[:, None],
-                   bf[:, [coh.N0X, coh.N0Y]])
+                   bf[:, [lay.N0X, lay.N0Y]])
     tan = np.column_stack((-nrm[:, 1], nrm[:, 0]))
     nb = len(bb)
     jac = np.zeros((nb, 2, 6))
@@ -108,12 +110,10 @@ def _damped_limit(omega, c):
 
 def own_damping_diagonal(bb, bf, n_bodies):
     """Each body's own dashpot coefficient per degree of freedom, (n, 3), as the
-    kernel puts it in the effective mass (:func:`cdem.kernels.cohesion.own_damping`)."""
-    from cdem.state import bond_arrays
-
+    kernel puts it in the effective mass (:func:`cdem.engine.laws.cohesion.own_damping`)."""
     bonds = bond_arrays(bb, bf, n_bodies, np.zeros((n_bodies, 3)), False)
     damp = np.zeros((n_bodies, 3))
-    coh.own_damping(bonds[4], bonds[5], bonds[1], bonds[2], damp)
+    own_damping(bonds.adj_start, bonds.adj, bonds.bf, bonds.b_state, damp)
     return damp
 
 
@@ -185,7 +185,7 @@ def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
     omega = math.sqrt(lam_k)
     if damping == "none":
         return 2.0 / omega
-    c = assemble(pos, ang, bb, bf, mode, stiff=(coh.CN, coh.CT))[idx][:, idx]
+    c = assemble(pos, ang, bb, bf, mode, stiff=(lay.CN, lay.CT))[idx][:, idx]
     if damping == "implicit":
         return _implicit_limit(k, c, m[idx], idx, bb, bf, len(pos), omega)
     c_tilde = (scale @ c @ scale).tocsr()

@@ -12,7 +12,7 @@ A sweep file (YAML)::
 :func:`load_sweep` checks everything before any run starts (:class:`SpecError`, one
 line per problem) and plans the runs: one per grid point and replicate, named by
 ``run_id = config_hash(run spec)``. :func:`run_sweep` packs each distinct packing
-(:func:`cdem.api.packing_key`) once into ``OUT/samples/<packing id>/sample.h5``,
+(:func:`cdem.spec.packing_key`) once into ``OUT/samples/<packing id>/sample.h5``,
 compresses every run into ``OUT/runs/<run_id>/`` from its packing's sample, and appends
 one row per finished run to ``OUT/results.csv``. Rows with status ``ok`` are not run
 again, so an interrupted sweep finishes what is missing when started again.
@@ -138,7 +138,7 @@ def _canonical(value: Any) -> str:
 
 def packing_id(spec: ExperimentSpec) -> str:
     """16 hex digits naming the packed sample a spec uses."""
-    from cdem.api import packing_key
+    from cdem.spec import packing_key
 
     return hashlib.sha256(_canonical(packing_key(spec)).encode()).hexdigest()[:16]
 
@@ -305,7 +305,7 @@ def result_row(run: Run, keys: list[str], result: dict) -> dict[str, Any]:
 
 def _one_line(err: BaseException) -> str:
     """The message of a cdem error, ``Type: message`` of any other, on one line."""
-    from cdem.api import RunError
+    from cdem.errors import RunError
 
     if isinstance(err, SpecError):
         return "; ".join(err.lines)
@@ -317,7 +317,8 @@ def _one_line(err: BaseException) -> str:
 
 def pack_task(spec: dict, sample: str) -> dict:
     """Pack ``spec`` into ``sample`` (skipped when it exists); ``{"ok", "sample"|"error"}``."""
-    from cdem.api import RunError, pack
+    from cdem.errors import RunError
+    from cdem.runs import pack
 
     target = Path(sample)
     if target.is_file():
@@ -340,8 +341,9 @@ def run_task(spec: dict, run_dir: str, packed: dict) -> dict:
     A finished run in ``run_dir`` is read back; a half-finished one is resumed from
     its checkpoint, or started again when it has none.
     """
-    from cdem.api import RunError, compress
+    from cdem.errors import RunError
     from cdem.experiments.uniaxial import CHECKPOINT
+    from cdem.runs import compress
 
     if not packed["ok"]:
         return {"status": "failed", "error": packed["error"]}

@@ -31,8 +31,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_contacts as bc  # noqa: E402
 
-from cdem import Scene, solver  # noqa: E402
-from cdem.state import box, regular_polygon  # noqa: E402
+from cdem import Scene  # noqa: E402
+from cdem.engine import layout as L  # noqa: E402
+from cdem.engine.detect import detect  # noqa: E402
+from cdem.engine.laws.cohesion import cohesion_step  # noqa: E402
+from cdem.engine.solve import solve  # noqa: E402
+from cdem.engine.step import predict, update  # noqa: E402
+from cdem.geometry import box, regular_polygon  # noqa: E402
 
 PLATEN_SPEED = 2e-5
 DT = 0.1
@@ -72,48 +77,46 @@ def bonded_sample(n, seed=0):
 def timed(scene, n_steps):
     """Per step: (cohesion, detection, solve, rest) seconds, replayed kernel by kernel."""
     scene.step(0)
-    a = scene._arrays
-    bodies, shapes, pairs, contacts, bonds = (a["bodies"], a["shapes"], a["pairs"],
-                                              a["contacts"], a["bonds"])
-    fp, ip, ist = a["fparams"], a["iparams"], a["istate"]
-    h, theta = fp[solver.P_DT], fp[solver.P_THETA]
-    row = np.zeros(3)
     rec = np.zeros((n_steps, 4))
+    row = np.zeros(3)
     for s in range(n_steps):
+        a = scene.engine
+        b, fp, ip, ist = a.bodies, a.fparams, a.iparams, a.istate
+        h, theta = fp[L.P_DT], fp[L.P_THETA]
         t0 = time.perf_counter()
-        solver.predict(bodies[0], bodies[1], bodies[2], h, theta, a["pos_m"], a["ang_m"])
+        predict(b.pos, b.ang, b.vel, h, theta, a.pos_m, a.ang_m)
         t1 = time.perf_counter()
-        solver.cohesion(bonds, bodies[3], fp, ip, ist, a["pos_m"], a["ang_m"], bodies[2])
+        cohesion_step(a.bonds, b.invm, fp, ip, ist, a.pos_m, a.ang_m, b.vel)
         t2 = time.perf_counter()
-        status = solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
-                               a["pos_m"], a["ang_m"])
-        if status != solver.STATUS_OK:
-            scene._grow(int(ist[solver.S_NEEDED]))
-            pairs, contacts = a["pairs"], a["contacts"]
-            solver.detect(bodies, shapes, pairs, contacts, a["mu"], a["e"], fp, ist,
-                          a["pos_m"], a["ang_m"])
+        status = detect(b, a.shapes, a.pairs, a.contacts, a.mu, a.e, fp, ist, a.pos_m, a.ang_m)
+        if status != L.STATUS_OK:
+            scene.grow_pairs(int(ist[L.S_NEEDED]))
+            a = scene.engine
+            detect(b, a.shapes, a.pairs, a.contacts, a.mu, a.e, fp, ist, a.pos_m, a.ang_m)
         t3 = time.perf_counter()
-        solver.solve(bodies, contacts, bonds, fp, ip, ist, row)
+        solve(b, a.contacts, a.bonds, fp, ip, ist, row)
         t4 = time.perf_counter()
-        solver.update(bodies, pairs, contacts, bonds, fp, ist, a["pos_m"], a["ang_m"])
-        ist[solver.S_STEP] += 1
+        update(b, a.pairs, a.contacts, a.bonds, fp, ist, a.pos_m, a.ang_m)
+        ist[L.S_STEP] += 1
         t5 = time.perf_counter()
         rec[s] = (t2 - t1, t3 - t2, t4 - t3, (t1 - t0) + (t5 - t4))
     return rec
 
 
+GROUPS = ("bodies", "pairs", "contacts", "bonds")
+
+
 def snapshot(scene):
-    a = scene._arrays
-    return {k: [x.copy() for x in a[k]] for k in ("bodies", "pairs", "contacts", "bonds")} | {
-        "istate": a["istate"].copy()}
+    a = scene.engine
+    return {k: [x.copy() for x in getattr(a, k)] for k in GROUPS} | {"istate": a.istate.copy()}
 
 
 def restore(scene, snap):
-    a = scene._arrays
-    for k in ("bodies", "pairs", "contacts", "bonds"):
-        for dst, src in zip(a[k], snap[k], strict=True):
+    a = scene.engine
+    for k in GROUPS:
+        for dst, src in zip(getattr(a, k), snap[k], strict=True):
             dst[...] = src
-    a["istate"][...] = snap["istate"]
+    a.istate[...] = snap["istate"]
 
 
 def main(argv=None):

@@ -31,40 +31,46 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import clock  # noqa: E402
 
-from cdem import __version__, api, solver
-from cdem.build.sample import scene_from_sample
+from cdem import __version__, api
+from cdem.analysis.behaviour import curve_behaviour
+from cdem.engine import layout as L
+from cdem.engine.detect import detect
+from cdem.engine.laws.cohesion import cohesion_step
+from cdem.engine.solve import settle_watch, solve
+from cdem.engine.step import predict, update
 from cdem.io.sample import read_sample
+from cdem.prep.sample import scene_from_sample
 from cdem.spec import load_spec
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper" / "benchmark.yaml"
 
 
 @njit
-def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ip, ist, pos_m,
-                 ang_m, spent):
-    """``solver.run_chunk``'s step, with the wall time of each phase added to
+def _timed_steps(n_steps, engine, spent):
+    """``engine.step.run_chunk``'s step, with the wall time of each phase added to
     ``spent`` (a clock read through objmode, about a microsecond, between phases)."""
-    pos, ang, vel, invm = bodies[0], bodies[1], bodies[2], bodies[3]
-    h = fp[solver.P_DT]
-    theta = fp[solver.P_THETA]
+    bodies, fp, ip, ist = engine.bodies, engine.fparams, engine.iparams, engine.istate
+    pos_m, ang_m = engine.pos_m, engine.ang_m
+    h = fp[L.P_DT]
+    theta = fp[L.P_THETA]
     row = np.empty(3)
     for _ in range(n_steps):
         t0 = clock()
-        solver.predict(pos, ang, vel, h, theta, pos_m, ang_m)
+        predict(bodies.pos, bodies.ang, bodies.vel, h, theta, pos_m, ang_m)
         t1 = clock()
-        solver.cohesion(bonds, invm, fp, ip, ist, pos_m, ang_m, vel)
+        cohesion_step(engine.bonds, bodies.invm, fp, ip, ist, pos_m, ang_m, bodies.vel)
         t2 = clock()
-        status = solver.detect(bodies, shapes, pairs, contacts, mu, e, fp, ist, pos_m, ang_m,
-                               ip[solver.I_NARROW_SKIP], ip[solver.I_THREADS])
+        status = detect(bodies, engine.shapes, engine.pairs, engine.contacts, engine.mu,
+                        engine.e, fp, ist, pos_m, ang_m, ip[L.I_NARROW_SKIP], ip[L.I_THREADS])
         t3 = clock()
-        if status != solver.STATUS_OK:
+        if status != L.STATUS_OK:
             return False
-        solver.solve(bodies, contacts, bonds, fp, ip, ist, row)
-        solver.settle_watch(bodies, shapes, pairs, contacts, bonds, mu, e, fp, ip, ist, pos_m,
-                            row)
+        solve(bodies, engine.contacts, engine.bonds, fp, ip, ist, row)
+        settle_watch(bodies, engine.shapes, engine.pairs, engine.contacts, engine.bonds,
+                     engine.mu, engine.e, fp, ip, ist, pos_m, row)
         t4 = clock()
-        solver.update(bodies, pairs, contacts, bonds, fp, ist, pos_m, ang_m)
-        ist[solver.S_STEP] += 1
+        update(bodies, engine.pairs, engine.contacts, engine.bonds, fp, ist, pos_m, ang_m)
+        ist[L.S_STEP] += 1
         t5 = clock()
         spent[0] += t1 - t0
         spent[1] += t2 - t1
@@ -81,13 +87,10 @@ def phase_split(spec, sample, n_steps, warmup):
     scene, bottom, top = scene_from_sample(sample, spec)
     scene.set_velocity(top, (0.0, -spec.compression.velocity))
     scene.step(max(warmup, 1))  # compile, build the lists, warm the impulses
-    a = scene._arrays
-    args = (a["bodies"], a["shapes"], a["pairs"], a["contacts"], a["bonds"], a["mu"], a["e"],
-            a["fparams"], a["iparams"], a["istate"], a["pos_m"], a["ang_m"])
     spent = np.zeros(5)
-    _timed_steps(1, *args, spent)  # compile the timed loop
+    _timed_steps(1, scene.engine, spent)  # compile the timed loop
     spent[:] = 0.0
-    if not _timed_steps(n_steps, *args, spent):
+    if not _timed_steps(n_steps, scene.engine, spent):
         raise RuntimeError("pair overflow while profiling: rerun")
     t0 = time.perf_counter()
     scene.step(n_steps)
@@ -97,33 +100,10 @@ def phase_split(spec, sample, n_steps, warmup):
 
 
 def behaviour(table, summary):
-    k = int(table.stress_top.idxmax())
-    peak = float(table.stress_top.iloc[k])
-    pre = table.iloc[: k + 1]
-    post = table.iloc[k:]
-    first_break = table.step[table.n_broken > 0]
-    loaded = pre.stress_top >= 0.1 * peak
-    mism = float((pre.stress_top - pre.stress_bottom).abs()[loaded].max() / peak)
-    # The same on the platens' mean stresses over each row's interval (cdem >= 0.1.0
-    # tables after 2026-12-17; nan for older ones).
-    mism_mean = (float(pre.stress_mismatch_mean.abs()[loaded].max() / peak)
-                 if "stress_mismatch_mean" in pre else float("nan"))
-    # Secondary peaks: local maxima after the peak that rise > 5 % of the peak above the
-    # preceding minimum (a 5-row running mean first, against the single-step noise).
-    s = post.stress_top.rolling(5, center=True, min_periods=1).mean().to_numpy()
-    secondary, low = 0, s[0]
-    for v in s[1:]:
-        low = min(low, v)
-        if v - low > 0.05 * peak:
-            secondary += 1
-            low = v
-    drop = float((peak - post.stress_top.min()) / peak)
-    return {"E_M_r2": summary["E_M_r2"], "nu_M": summary["nu_M"],
-            "breakage_before_peak": bool(len(first_break) and first_break.iloc[0] < table.step[k]),
-            "first_breakage_step": int(first_break.iloc[0]) if len(first_break) else None,
-            "peak_step": int(table.step[k]), "drop_after_peak": drop,
-            "secondary_peaks": secondary, "platen_mismatch_pre_peak": mism,
-            "platen_mismatch_mean_pre_peak": mism_mean}
+    b = curve_behaviour(table)
+    return {**b, "E_M_r2": summary["E_M_r2"], "nu_M": summary["nu_M"],
+            "breakage_before_peak": bool(b["first_breakage_step"] is not None
+                                         and b["first_breakage_step"] < b["peak_step"])}
 
 
 def main():

@@ -42,9 +42,18 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import clock  # noqa: E402
 
-from cdem import Scene, solver
-from cdem.kernels.contact import coulomb_residual, delassus, gauss_seidel, warm_start
-from cdem.state import box, regular_polygon
+from cdem import Scene
+from cdem.engine import layout as L
+from cdem.engine.detect import detect
+from cdem.engine.solve import (
+    coulomb_residual,
+    delassus,
+    free_velocity,
+    gauss_seidel,
+    warm_start,
+)
+from cdem.engine.step import predict, update
+from cdem.geometry import box, regular_polygon
 
 DENSITY = 2600.0
 GRAVITY = 9.81
@@ -123,37 +132,38 @@ def settled_sample(n, seed=0):
 
 
 @njit
-def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ist, pos_m,
-                 ang_m, max_iter, rec):
-    """The contact steps of ``solver.run_chunk`` (no bonds here), each phase timed
+def _timed_steps(n_steps, engine, max_iter, rec):
+    """The contact steps of ``engine.step.run_chunk`` (no bonds here), each phase timed
     inside compiled code (an objmode clock read, about a microsecond, between phases:
     no Python call in the loop). ``rec[s]``: step, detection, solve wall times [s],
     rows, sweeps, residual, pairs, Gauss-Seidel time. Returns False on a pair
     overflow (grow and call again)."""
-    h = fp[solver.P_DT]
-    theta = fp[solver.P_THETA]
-    cf, cb, c_order = contacts[0], contacts[1], contacts[5]
-    vel, invm = bodies[2], bodies[3]
+    bodies, contacts, fp, ist = engine.bodies, engine.contacts, engine.fparams, engine.istate
+    pos_m, ang_m = engine.pos_m, engine.ang_m
+    h = fp[L.P_DT]
+    theta = fp[L.P_THETA]
+    cf, cb, c_order = contacts.cf, contacts.cb, contacts.c_order
+    vel, invm = bodies.vel, bodies.invm
     for s in range(n_steps):
         t0 = clock()
-        solver.predict(bodies[0], bodies[1], vel, h, theta, pos_m, ang_m)
-        status = solver.detect(bodies, shapes, pairs, contacts, mu, e, fp, ist, pos_m, ang_m,
-                               1, 1)
-        if status != solver.STATUS_OK:
+        predict(bodies.pos, bodies.ang, vel, h, theta, pos_m, ang_m)
+        status = detect(bodies, engine.shapes, engine.pairs, contacts, engine.mu, engine.e,
+                        fp, ist, pos_m, ang_m, 1, 1)
+        if status != L.STATUS_OK:
             return False
         t1 = clock()
-        nc = ist[solver.S_NCONTACTS]
-        solver.free_velocity(vel, invm, bodies[4], bonds[6], h)
+        nc = ist[L.S_NCONTACTS]
+        free_velocity(vel, invm, bodies.fext, engine.bonds.fcoh, h)
         delassus(cf, cb, nc, invm)
         warm_start(cf, cb, nc, vel, invm)
         tg = clock()
-        iters, _ = gauss_seidel(cf, cb, nc, c_order, ist[solver.S_GROUPS:solver.S_GROUPS + 5],
-                                vel, invm, fp[solver.P_TOL], max_iter, 1.0)
+        iters, _ = gauss_seidel(cf, cb, nc, c_order, ist[L.S_GROUPS:L.S_GROUPS + 5],
+                                vel, invm, fp[L.P_TOL], max_iter, 1.0)
         tg2 = clock()
         residual = coulomb_residual(cf, cb, nc, vel)
         t2 = clock()
-        solver.update(bodies, pairs, contacts, bonds, fp, ist, pos_m, ang_m)
-        ist[solver.S_STEP] += 1
+        update(bodies, engine.pairs, contacts, engine.bonds, fp, ist, pos_m, ang_m)
+        ist[L.S_STEP] += 1
         t3 = clock()
         rec[s, 0] = t3 - t0
         rec[s, 1] = t1 - t0
@@ -161,7 +171,7 @@ def _timed_steps(n_steps, bodies, shapes, pairs, contacts, bonds, mu, e, fp, ist
         rec[s, 3] = nc
         rec[s, 4] = iters
         rec[s, 5] = residual
-        rec[s, 6] = ist[solver.S_NPAIRS]
+        rec[s, 6] = ist[L.S_NPAIRS]
         rec[s, 7] = tg2 - tg
     return True
 
@@ -172,13 +182,10 @@ def timed_steps(scene, n_steps):
     rec = np.zeros((n_steps, 8))
     done = 0
     while done < n_steps:
-        a = scene._arrays
-        args = (a["bodies"], a["shapes"], a["pairs"], a["contacts"], a["bonds"], a["mu"],
-                a["e"], a["fparams"], a["istate"], a["pos_m"], a["ang_m"], scene.max_iter)
-        if _timed_steps(1, *args, rec[done:done + 1]):  # one step per call: a pair
-            done += 1                                   # overflow is redone after growing
+        if _timed_steps(1, scene.engine, scene.max_iter, rec[done:done + 1]):
+            done += 1  # one step per call: a pair overflow is redone after growing
         else:
-            scene._grow(int(a["istate"][solver.S_NEEDED]))
+            scene.grow_pairs(int(scene.engine.istate[L.S_NEEDED]))
     return rec
 
 

@@ -6,7 +6,7 @@ Numba kernels. This script asks whether the gap is Numba's or the algorithm's on
 this machine: it times, on the same data and in alternating runs of the same
 minutes,
 
-- the Gauss-Seidel sweep (``cdem.kernels.contact.gauss_seidel``, one thread, no
+- the Gauss-Seidel sweep (``cdem.engine.solve.gauss_seidel``, one thread, no
   relaxation) on the first solve of the 5000-pentagon box of
   ``bench_contacts.py`` (its N = 5000 scene, 50 steps in), against the same sweep in
   C (``scripts/floor/gauss_seidel.c``: the same rows, block order and local solve),
@@ -46,9 +46,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_cohesion as bco  # noqa: E402
 import bench_contacts as bc  # noqa: E402
 
-from cdem import solver  # noqa: E402
-from cdem.kernels.cohesion import cohesive_forces_units, pack_bodies  # noqa: E402
-from cdem.kernels.contact import delassus, gauss_seidel, warm_start  # noqa: E402
+from cdem.engine import layout as lay  # noqa: E402
+from cdem.engine.detect import detect  # noqa: E402
+from cdem.engine.laws.cohesion import cohesive_forces_units, pack_bodies  # noqa: E402
+from cdem.engine.solve import delassus, free_velocity, gauss_seidel, warm_start  # noqa: E402
+from cdem.engine.step import predict  # noqa: E402
 
 HERE = Path(__file__).resolve().parent / "floor"
 FLAGS = ["-O3", "-march=native", "-ffp-contract=fast", "-fPIC", "-shared"]
@@ -78,36 +80,33 @@ def contact_state():
     pos, ang = bc.settled_sample(5000)
     scene, _, _ = bc.build_scene(5000, 1e-4, pos, ang)
     scene.step(50)
-    a = scene._arrays
-    bodies, contacts, fp, ist = a["bodies"], a["contacts"], a["fparams"], a["istate"]
-    h = fp[solver.P_DT]
-    solver.predict(bodies[0], bodies[1], bodies[2], h, fp[solver.P_THETA], a["pos_m"],
-                   a["ang_m"])
-    solver.detect(bodies, a["shapes"], a["pairs"], contacts, a["mu"], a["e"], fp, ist,
-                  a["pos_m"], a["ang_m"])
-    nc = int(ist[solver.S_NCONTACTS])
-    solver.free_velocity(bodies[2], bodies[3], bodies[4], a["bonds"][6], h)
-    delassus(contacts[0], contacts[1], nc, bodies[3])
-    warm_start(contacts[0], contacts[1], nc, bodies[2], bodies[3])
-    return {"cf": np.ascontiguousarray(contacts[0][:nc]),
-            "cb": np.ascontiguousarray(contacts[1][:nc]),
-            "vel": bodies[2].copy(), "invm": np.ascontiguousarray(bodies[3]),
-            "order": np.ascontiguousarray(contacts[5]),
-            "groups": np.ascontiguousarray(ist[solver.S_GROUPS:solver.S_GROUPS + 5])}
+    a = scene.engine
+    bodies, contacts, fp, ist = a.bodies, a.contacts, a.fparams, a.istate
+    h = fp[lay.P_DT]
+    predict(bodies.pos, bodies.ang, bodies.vel, h, fp[lay.P_THETA], a.pos_m, a.ang_m)
+    detect(bodies, a.shapes, a.pairs, contacts, a.mu, a.e, fp, ist, a.pos_m, a.ang_m)
+    nc = int(ist[lay.S_NCONTACTS])
+    free_velocity(bodies.vel, bodies.invm, bodies.fext, a.bonds.fcoh, h)
+    delassus(contacts.cf, contacts.cb, nc, bodies.invm)
+    warm_start(contacts.cf, contacts.cb, nc, bodies.vel, bodies.invm)
+    return {"cf": np.ascontiguousarray(contacts.cf[:nc]),
+            "cb": np.ascontiguousarray(contacts.cb[:nc]),
+            "vel": bodies.vel.copy(), "invm": np.ascontiguousarray(bodies.invm),
+            "order": np.ascontiguousarray(contacts.c_order),
+            "groups": np.ascontiguousarray(ist[lay.S_GROUPS:lay.S_GROUPS + 5])}
 
 
 def cohesion_state():
     """The bonded 5000-pentagon network of bench_cohesion.py after 50 steps."""
     scene, _, _ = bco.bonded_sample(5000)
     scene.step(50)
-    a = scene._arrays
-    (bb, _, b_state, _, _, _, _, _, _, bpk, _, _, units, unit_rows) = a["bonds"]
-    pack_bodies(a["pos_m"], a["ang_m"], a["bodies"][2], bpk)
-    return {"bpk": bpk.copy(), "bb": np.ascontiguousarray(bb), "bp": unit_rows.copy(),
-            "units": np.ascontiguousarray(units),
-            "b_state": np.ascontiguousarray(b_state, dtype=np.int64),
-            "pos_m": a["pos_m"].copy(), "ang_m": a["ang_m"].copy(),
-            "vel": a["bodies"][2].copy()}
+    a = scene.engine
+    bonds = a.bonds
+    pack_bodies(a.pos_m, a.ang_m, a.bodies.vel, bonds.bpk)
+    return {"bpk": bonds.bpk.copy(), "bb": np.ascontiguousarray(bonds.bb),
+            "bp": bonds.unit_rows.copy(), "units": np.ascontiguousarray(bonds.units),
+            "b_state": np.ascontiguousarray(bonds.b_state, dtype=np.int64),
+            "pos_m": a.pos_m.copy(), "ang_m": a.ang_m.copy(), "vel": a.bodies.vel.copy()}
 
 
 def time_contacts(libs, s, repeat, sweeps):

@@ -23,8 +23,8 @@ import time
 from pathlib import Path
 
 from cdem import __version__, api
-from cdem.build.sample import network_for
 from cdem.io.sample import read_sample
+from cdem.prep.sample import network_for
 from cdem.spec import load_spec
 
 

@@ -38,8 +38,8 @@ import pandas as pd
 
 from cdem import __version__
 from cdem.analysis.stress_strain import FIT_RANGE, _fit
-from cdem.build.packing import platen_grains
 from cdem.io.sample import read_sample
+from cdem.prep.packing import platen_grains
 
 # Loading steps sampled in the comparison tables.
 EVERY = 4000

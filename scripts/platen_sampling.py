@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cdem.build.sample import scene_from_sample
 from cdem.io.sample import read_sample
+from cdem.prep.sample import scene_from_sample
 from cdem.spec import load_spec
 
 CONFIG = Path(__file__).resolve().parent.parent / "configs" / "paper" / "benchmark.yaml"

@@ -22,7 +22,7 @@ GAP_THRESHOLDS = (1e-4, 1e-3, 1e-2)
 def world_vertices(shapes, positions, angles):
     """World-frame vertices padded to ``(n, K, 2)`` and their counts ``(n,)``; a
     polygon shorter than ``K`` repeats its first vertex."""
-    from cdem.build.packing import _world
+    from cdem.prep.packing import _world
 
     worlds = [_world(s, positions[k], angles[k]) for k, s in enumerate(shapes)]
     counts = np.array([len(w) for w in worlds], np.int64)

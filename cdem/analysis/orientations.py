@@ -3,7 +3,7 @@
 Contact normals are those of the force-bearing contacts of the snapshot (``fn > 0``,
 grains only); bond normals are the branch vectors, at the snapshot's positions, of the
 pairs with an intact interaction, and separately of the pairs with a broken one. The
-fabric anisotropy is that of :func:`cdem.build.network.fabric_anisotropy`.
+fabric anisotropy is that of :func:`cdem.prep.network.fabric_anisotropy`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import h5py
 import numpy as np
 
-from cdem.build.network import fabric_anisotropy, orientation_histogram
+from cdem.prep.network import fabric_anisotropy, orientation_histogram
 
 BINS = 36
 

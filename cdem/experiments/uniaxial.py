@@ -36,8 +36,9 @@ from pathlib import Path
 import numpy as np
 
 from cdem.analysis.band import LateralBand
-from cdem.build.sample import PLATEN_THICKNESS
-from cdem.kernels import cohesion as coh
+from cdem.engine import layout as coh
+from cdem.errors import InstabilityError
+from cdem.prep.sample import PLATEN_THICKNESS
 
 COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mismatch",
            "broken_fraction", "broken_tension", "broken_shear", "n_broken", "n_contacts",
@@ -53,10 +54,6 @@ LOST_FACTOR = 1.0
 CHECKPOINT = "checkpoint.pkl"
 
 
-class InstabilityError(RuntimeError):
-    """The run blew up; the message says when and where."""
-
-
 def _atomic_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     with open(tmp, "wb") as f:
@@ -70,7 +67,7 @@ class Compression:
     """One uniaxial compression run into directory ``out`` (see the module docstring)."""
 
     def __init__(self, spec, sample, out: Path, progress, clock=time.perf_counter):
-        from cdem.build.sample import scene_from_sample
+        from cdem.prep.sample import scene_from_sample
 
         self.spec, self.sample, self.out = spec, sample, Path(out)
         self.progress, self.clock = progress, clock
@@ -107,23 +104,23 @@ class Compression:
         state = self.bond_states()
         n_t = int(np.count_nonzero(state == coh.BROKEN_TENSION))
         n_s = int(np.count_nonzero(state == coh.BROKEN_SHEAR))
-        stats = s.step_stats[-1] if len(s.step_stats) else np.zeros(8)
+        stats = s.last_step_stats
         frac = 1.0 / self.n_inter if self.n_inter else 0.0
         pos = s.positions[:self.n]
         return {"step": s.n_steps, "time": s.time, "strain": strain, "stress_top": top,
                 "stress_bottom": bottom, "stress_mismatch": top - bottom,
                 "broken_fraction": (n_t + n_s) * frac, "broken_tension": n_t * frac,
                 "broken_shear": n_s * frac, "n_broken": n_t + n_s,
-                "n_contacts": int(stats[4]), "kinetic_energy": s.kinetic_energy(),
-                "solver_iterations": int(stats[0]), "solver_residual": float(stats[2]),
+                "n_contacts": int(stats[coh.ST_ACTIVE]), "kinetic_energy": s.kinetic_energy(),
+                "solver_iterations": int(stats[coh.ST_ITER]),
+                "solver_residual": float(stats[coh.ST_RESIDUAL]),
                 "lateral_strain": self.band.strain(pos), "stress_top_mean": top_mean,
                 "stress_bottom_mean": bottom_mean,
                 "stress_mismatch_mean": top_mean - bottom_mean}
 
     def bond_states(self) -> np.ndarray:
-        """(nb,) alive / broken mode of every interaction (compiled at the first step)."""
-        s = self.scene
-        return s._bond_state if (s._bonds_dirty or s._arrays is None) else s._arrays["bonds"][2]
+        """(nb,) alive / broken mode of every interaction."""
+        return self.scene.bond_states()
 
     def check_stable(self):
         s = self.scene
@@ -183,7 +180,7 @@ class Compression:
         writer = RunWriter(out / "run.h5", spec_yaml=spec_yaml, seed=self.spec.seed,
                            version=version, config_hash=config_hash, vertices=s.vertices,
                            vstart=s.vstart, vcount=s.vcount, radius=s.radius,
-                           bond_ij=self.scene._bond_ij[:, :2] if self.n_inter else
+                           bond_ij=self.scene.bond_bodies if self.n_inter else
                            np.zeros((0, 2), np.int64),
                            box=self.box0.reshape(2, 2), observables=list(COLUMNS[2:]),
                            resume_step=start_step if resume else None)
@@ -289,26 +286,9 @@ def _read_rows(path: Path, upto: int) -> list[dict]:
 
 
 def _check_layout(scene):
-    """Refuse a checkpoint whose state arrays another engine version laid out (the
-    compiled kernels index them without bounds checks)."""
-    from cdem import solver
-    from cdem.state import N_BOND_ARRAYS, N_SKIP_FIELDS
-
-    if not hasattr(scene, "_tracked"):
-        raise ValueError("resume: the checkpoint was written by an earlier cdem (its scene "
-                         "does not track the platens' mean reactions); rerun without --resume")
-    a = scene._arrays
-    if a is None:
-        return  # rebuilt from the scene's own description at the next step
-    expected = {"fparams": (solver.N_FLOAT_PARAMS,), "iparams": (solver.N_INT_PARAMS,),
-                "istate": (solver.N_INT_STATE,)}
-    got = {k: a[k].shape for k in expected}
-    skip = a["pairs"][7].shape[1:]
-    if "bonds" in a and len(a["bonds"]) != N_BOND_ARRAYS:
-        raise ValueError("resume: the checkpoint was written by another cdem engine layout "
-                         f"({len(a['bonds'])} cohesion arrays, this version has "
-                         f"{N_BOND_ARRAYS}); rerun without --resume")
-    if got != expected or skip != (N_SKIP_FIELDS,):
-        raise ValueError("resume: the checkpoint was written by another cdem engine layout "
-                         f"(state arrays {got}, pair cache {skip}; this version expects "
-                         f"{expected}, ({N_SKIP_FIELDS},)); rerun without --resume")
+    """Refuse a checkpoint whose state another engine version laid out (the compiled
+    kernels index it without bounds checks)."""
+    problem = scene.layout_problem() if hasattr(scene, "layout_problem") else "no layout"
+    if problem is not None:
+        raise ValueError(f"resume: the checkpoint was written by another cdem engine "
+                         f"({problem}); rerun without --resume")

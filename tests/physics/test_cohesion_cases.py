@@ -1,7 +1,7 @@
 """Physics tests of validation cases 11-16 and SPEC section 5's energy test
 (cohesive interactions).
 
-Each test runs a case of :mod:`cdem.validation.cases_cohesion` and asserts that
+Each test runs a case of :mod:`validation.cases_cohesion` and asserts that
 every row is within its tolerance; the references and the tolerances are derived
 in the case functions' docstrings (summarised here). Units: ``E = 1``, pair
 discs of diameter 1 and mass 1, centres ``l0 = 2`` apart, ``nu = 0.25``, two
@@ -17,7 +17,7 @@ import math
 
 import pytest
 
-from cdem.validation import cases_cohesion as cc
+from validation import cases_cohesion as cc
 
 
 def _assert_rows(rows):

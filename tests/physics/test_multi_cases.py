@@ -1,6 +1,6 @@
 """Physics tests of validation cases 5, 6, 7, 9 and 10 (many bodies in contact).
 
-Each test runs a case of :mod:`cdem.validation.cases_multi` and asserts that
+Each test runs a case of :mod:`validation.cases_multi` and asserts that
 every row is within its tolerance; the references and the tolerances are
 derived in the case functions' docstrings (and summarised here). Units: unit
 boxes of unit mass, ``g = 1``, ``h = 0.01``.
@@ -13,7 +13,7 @@ import functools
 import numpy as np
 import pytest
 
-from cdem.validation import cases_multi as cm
+from validation import cases_multi as cm
 
 
 def _assert_rows(rows):

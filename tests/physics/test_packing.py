@@ -14,13 +14,16 @@ import numpy as np
 import pytest
 
 from cdem import api
-from cdem.build.packing import clip_below, platen_warning
+from cdem.geometry import polygon_properties
 from cdem.io.sample import read_sample
+from cdem.prep.packing import clip_below, platen_warning
 from cdem.spec import load_spec
-from cdem.state import polygon_properties
 
 
 def _pack(tmp_path, name, **packing):
+    """A sample of ``packing``; phi counts the grains' area unless ``phi_basis`` says
+    otherwise (the protocol's targets are the grains' phi)."""
+    packing.setdefault("phi_basis", "grain")
     cohesion = packing.pop("cohesion", {"z": 6.0})
     seed = packing.pop("seed", 1)
     spec = load_spec(None, data={"name": name, "seed": seed, "packing": packing,
@@ -28,12 +31,13 @@ def _pack(tmp_path, name, **packing):
     return read_sample(api.pack(spec, out=tmp_path / name, quiet=True))
 
 
-@pytest.mark.parametrize("phi", [0.70, 0.84])
-def test_target_phi_and_aspect_ratio_are_reached(tmp_path, phi):
-    s = _pack(tmp_path, f"p{phi}", n_particles=300, phi=phi)
+@pytest.mark.parametrize("phi, basis", [(0.70, "grain"), (0.84, "grain"), (0.84, "disc")])
+def test_target_phi_and_aspect_ratio_are_reached(tmp_path, phi, basis):
+    s = _pack(tmp_path, f"p{phi}{basis}", n_particles=300, phi=phi, phi_basis=basis)
     x0, y0, x1, y1 = s.box
     assert s.area.sum() / ((x1 - x0) * (y1 - y0)) == pytest.approx(s.attrs["phi"], abs=1e-12)
-    assert abs(s.attrs["phi"] - phi) <= 0.002
+    ratio = 5 * np.sin(2 * np.pi / 5) / (2 * np.pi) if basis == "disc" else 1.0
+    assert abs(s.attrs["phi"] - ratio * phi) <= 0.002
     assert abs(s.attrs["aspect_ratio"] / 1.2 - 1.0) <= 0.01
     # Grains are inside the box (platen faces are the cut lines, overlap < 0.02 d).
     for k in range(s.n_particles):

@@ -1,6 +1,6 @@
 """Physics tests of validation cases 1-4 and 8 (one body or one pair, known answers).
 
-The scenes, references and tolerances live in :mod:`cdem.validation.cases_single`;
+The scenes, references and tolerances live in :mod:`validation.cases_single`;
 each case function's docstring derives its reference (Moreau-Jean update, Newton's
 impact law, Coulomb friction, rigid-body statics and rolling) and the tolerance
 (round-off, solver tolerance, or an O(h) bound). These tests assert every row,
@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from cdem.validation import cases_single as cs
+from validation import cases_single as cs
 
 
 def assert_rows(rows):
@@ -89,7 +89,7 @@ def test_bounce_comes_to_rest_without_jitter(e):
     t_ref, bound, _ = cs.rest_time_reference(e, 1.0, h)
     scene.step(int(math.ceil((t_ref + bound) / h)))
     rec = cs.StepRecord(scene, 3000)
-    active = rec.stats[:, cs.STAT_ACTIVE]
+    active = rec.stats[cs.STAT_ACTIVE].to_numpy()
     assert np.all(active == 2), np.unique(active)
     speed_bound = (cs.SOLVER_FACTOR * tol + 4 * cs.EPS) * cs.G * h
     assert np.abs(rec.vel[:, body]).max() <= speed_bound

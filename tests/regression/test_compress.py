@@ -221,14 +221,15 @@ def test_a_checkpoint_of_another_engine_layout_is_refused():
     call, 3 columns) must be refused, not resumed."""
     from cdem import Scene
     from cdem.experiments.uniaxial import _check_layout
-    from cdem.state import regular_polygon
+    from cdem.geometry import regular_polygon
 
     scene = Scene(dt=1e-3)
     scene.add_polygon(regular_polygon(5, 0.5))
     scene.step(1)
     _check_layout(scene)  # this version's own layout passes
-    pairs = list(scene._arrays["pairs"])
-    pairs[7] = pairs[7][:, :3].copy()
-    scene._arrays["pairs"] = tuple(pairs)
-    with pytest.raises(ValueError, match="another cdem engine layout"):
+    assert scene.layout_problem() is None
+    old = scene.engine.pairs._replace(pair_skip=scene.engine.pairs.pair_skip[:, :3].copy())
+    scene._engine = scene._engine._replace(pairs=old)  # what an old checkpoint would hold
+    assert "pair cache" in scene.layout_problem()
+    with pytest.raises(ValueError, match="another cdem engine"):
         _check_layout(scene)

@@ -154,7 +154,9 @@ def test_local_cluster_gives_the_same_numbers_as_the_scheduler(external, local):
 
 
 def test_a_failing_run_is_recorded_and_the_others_kept(scheduler, tmp_path):
-    sweep = write_sweep(tmp_path, "phi", grid={"packing.phi": [0.75, 0.97]})
+    # 0.97 of the grains' own area cannot be reached (they jam near 0.84).
+    sweep = write_sweep(tmp_path, "phi", grid={"packing.phi": [0.75, 0.97],
+                                               "packing.phi_basis": ["grain"]})
     out = tmp_path / "out"
     result = cdem_sweep(sweep, "-o", out, "-q", scheduler_env=scheduler)  # from the env
     assert result.returncode == 1

@@ -1,8 +1,8 @@
 """The cohesion pass's per-body sums and its on-demand state, against plain Python.
 
-Reference: the per-interaction forces of ``_interaction`` evaluated one by one in
-Python (its ``py_func``, the same formulas without compilation) and summed onto the
-bodies with numpy. The compiled pass sums in another order (fixed parts, FMA
+Reference: the per-interaction forces of ``tests/reference/cohesion.py`` (SPEC
+section 5 written one interaction at a time in plain Python) summed onto the bodies
+with numpy. The compiled pass sums in another order (fixed parts, FMA
 contraction), so the two agree to round-off: 1e-12 relative to the largest force
 (about 30 additions per body of terms of that size, each exact to 1e-16). The
 compiled result must not depend on the number of threads, bit for bit.
@@ -12,8 +12,10 @@ import numba
 import numpy as np
 import pytest
 
-from cdem.kernels import cohesion as coh
-from cdem.state import bond_arrays
+from cdem.engine import layout as L
+from cdem.engine.arrays import bond_arrays
+from cdem.engine.laws import cohesion as coh
+from tests.reference.cohesion import interaction
 
 
 def _random_bonds(seed, n_bodies=40, nb=300, mirrored=False):
@@ -23,10 +25,10 @@ def _random_bonds(seed, n_bodies=40, nb=300, mirrored=False):
     rng = np.random.default_rng(seed)
     bb = rng.integers(0, n_bodies, (nb, 2))
     bb[bb[:, 0] == bb[:, 1], 1] = (bb[bb[:, 0] == bb[:, 1], 0] + 1) % n_bodies
-    rows = rng.normal(size=(nb, coh.N_BOND_FIELDS))
-    rows[:, [coh.KN, coh.KT, coh.CN, coh.CT, coh.L0]] = np.abs(
-        rows[:, [coh.KN, coh.KT, coh.CN, coh.CT, coh.L0]])
-    rows[:, [coh.DN_MAX, coh.DT_MAX]] = 1e9  # nothing breaks unless a test says so
+    rows = rng.normal(size=(nb, L.N_BOND_FIELDS))
+    rows[:, [L.KN, L.KT, L.CN, L.CT, L.L0]] = np.abs(
+        rows[:, [L.KN, L.KT, L.CN, L.CT, L.L0]])
+    rows[:, [L.DN_MAX, L.DT_MAX]] = 1e9  # nothing breaks unless a test says so
     if mirrored:
         single = rng.random(nb) < 0.2
         bb_list, row_list = [], []
@@ -35,12 +37,12 @@ def _random_bonds(seed, n_bodies=40, nb=300, mirrored=False):
             row_list.append(rows[k])
             if not single[k]:
                 mirror = rows[k].copy()
-                mirror[[coh.AIX, coh.AIY, coh.AJX, coh.AJY]] *= -1.0
+                mirror[[L.AIX, L.AIY, L.AJX, L.AJY]] *= -1.0
                 bb_list.append(bb[k])
                 row_list.append(mirror)
         bb, rows = np.array(bb_list), np.array(row_list)
     bonds = bond_arrays(bb, rows, n_bodies, np.ones((n_bodies, 3)), False)
-    bpk = bonds[9]
+    bpk = bonds.bpk
     bpk[:, :2] = rng.normal(size=(n_bodies, 2)) * 3.0
     half = rng.uniform(-np.pi, np.pi, n_bodies)
     bpk[:, 2], bpk[:, 3] = np.cos(half), np.sin(half)
@@ -49,13 +51,13 @@ def _random_bonds(seed, n_bodies=40, nb=300, mirrored=False):
 
 
 def _reference(bonds, mode):
-    bb, bf, b_state, _, _, _, _, _, _, bpk, _, _ = bonds[:12]
+    bb, bf, b_state, bpk = bonds.bb, bonds.bf, bonds.b_state, bonds.bpk
     force = np.zeros((bpk.shape[0], 3))
     for k in range(len(bb)):
-        if b_state[k] != coh.ALIVE:
+        if b_state[k] != L.ALIVE:
             continue
         i, j = bb[k]
-        r = coh._interaction.py_func(bpk, bf, k, i, j, mode, 1.0)
+        r = interaction(bpk, bf, k, i, j, mode, 1.0)
         fx, fy, tqi, tqj = r[6:10]
         force[i] += (-fx, -fy, tqi)
         force[j] += (fx, fy, tqj)
@@ -65,7 +67,9 @@ def _reference(bonds, mode):
 def _run(bonds, mode, threads, units=False):
     """The pass the solver runs: by mirror units for the objective form (``units``),
     else per interaction."""
-    bb, bf, b_state, b_event, _, _, fcoh, _, _, bpk, bout, acc, unit_ids, unit_rows = bonds
+    bb, bf, b_state, b_event, bout = bonds.bb, bonds.bf, bonds.b_state, bonds.b_event, bonds.bout
+    fcoh, bpk, acc, unit_ids, unit_rows = (bonds.fcoh, bonds.bpk, bonds.acc, bonds.units,
+                                           bonds.unit_rows)
     old = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
@@ -81,7 +85,7 @@ def _run(bonds, mode, threads, units=False):
     return broke, fcoh.copy()
 
 
-@pytest.mark.parametrize("mode", [coh.MODE_OBJECTIVE, coh.MODE_PAPER])
+@pytest.mark.parametrize("mode", [L.MODE_OBJECTIVE, L.MODE_PAPER])
 def test_body_sums_match_python_and_not_the_thread_count(mode):
     one = _random_bonds(3)
     broke, f1 = _run(one, mode, 1)
@@ -98,67 +102,72 @@ def test_body_sums_match_python_and_not_the_thread_count(mode):
 
 def test_breakage_removes_the_force_and_keeps_the_state_at_breakage():
     bonds = _random_bonds(4)
-    bb, bf, b_state, b_event, _, _, _, _, _, bpk, bout, _ = bonds[:12]
+    bb, bf, b_state, b_event = bonds.bb, bonds.bf, bonds.b_state, bonds.b_event
+    bpk, bout = bonds.bpk, bonds.bout
     # Thresholds of interactions 0..49 below their current stretch: they break now.
-    ref_state = np.zeros((len(bb), coh.N_BOND_OUT))
-    coh.interaction_state(bpk, bb, bf, b_state, ref_state, coh.MODE_OBJECTIVE, 1.0)
-    bf[:50, coh.DN_MAX] = ref_state[:50, coh.DELTA_N] - 1.0
-    broke, force = _run(bonds, coh.MODE_OBJECTIVE, 1)
-    assert broke == 50 and np.all(b_state[:50] != coh.ALIVE) and np.all(b_state[50:] == 0)
+    ref_state = np.zeros((len(bb), L.N_BOND_OUT))
+    coh.interaction_state(bpk, bb, bf, b_state, ref_state, L.MODE_OBJECTIVE, 1.0)
+    bf[:50, L.DN_MAX] = ref_state[:50, L.DELTA_N] - 1.0
+    broke, force = _run(bonds, L.MODE_OBJECTIVE, 1)
+    assert broke == 50 and np.all(b_state[:50] != L.ALIVE) and np.all(b_state[50:] == 0)
     assert np.all(b_event[:50, 0] == 7) and np.all(np.isnan(b_event[50:, 0]))
-    np.testing.assert_allclose(force, _reference(bonds, coh.MODE_OBJECTIVE), rtol=0,
+    np.testing.assert_allclose(force, _reference(bonds, L.MODE_OBJECTIVE), rtol=0,
                                atol=1e-12 * np.abs(force).max())
     # Broken rows keep their state at breakage, with no force; the on-demand state
     # fills the alive ones with the values of the evaluation.
-    np.testing.assert_array_equal(bout[:50, coh.DELTA_N], ref_state[:50, coh.DELTA_N])
-    assert np.all(bout[:50, [coh.FN, coh.FT]] == 0.0)
-    coh.interaction_state(bpk, bb, bf, b_state, bout, coh.MODE_OBJECTIVE, 1.0)
+    np.testing.assert_array_equal(bout[:50, L.DELTA_N], ref_state[:50, L.DELTA_N])
+    assert np.all(bout[:50, [L.FN, L.FT]] == 0.0)
+    coh.interaction_state(bpk, bb, bf, b_state, bout, L.MODE_OBJECTIVE, 1.0)
     np.testing.assert_array_equal(bout[50:], ref_state[50:])
 
 
 def test_mirror_units_match_python_breakage_and_threads():
     """The objective form's pass by mirror units (cohesive_forces_units): the same
-    per-interaction forces as ``_interaction`` to round-off (1e-12 of the largest
+    per-interaction forces as the reference to round-off (1e-12 of the largest
     force, as above: the units' arrangement d = D + sign E rounds differently, closer
     to exact), every mirror pair found, breakage per interaction, the on-demand state
     the same numbers as the pass, and no dependence on the thread count."""
     bonds = _random_bonds(5, mirrored=True)
-    bb, bf, b_state, b_event, _, _, _, _, _, bpk, bout, _, units, unit_rows = bonds
+    bb, bf, b_state, b_event = bonds.bb, bonds.bf, bonds.b_state, bonds.b_event
+    bpk, bout, units, unit_rows = bonds.bpk, bonds.bout, bonds.units, bonds.unit_rows
     pairs = int((units[:, 1] == 2).sum())
     assert pairs == (len(bb) - len(units)) and pairs > 200, (pairs, len(units))
     assert np.array_equal(unit_rows, bf[units[:, 0]])
-    broke, f1 = _run(bonds, coh.MODE_OBJECTIVE, 1, units=True)
+    broke, f1 = _run(bonds, L.MODE_OBJECTIVE, 1, units=True)
     assert broke == 0
-    ref = _reference(bonds, coh.MODE_OBJECTIVE)
+    ref = _reference(bonds, L.MODE_OBJECTIVE)
     np.testing.assert_allclose(f1, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     # Break the second interaction of 40 pairs and 10 singles through their thresholds.
-    state = np.zeros((len(bb), coh.N_BOND_OUT))
+    state = np.zeros((len(bb), L.N_BOND_OUT))
     coh.interaction_state_units(bpk, bb, unit_rows, units, b_state, state, 1.0)
     reference_state = np.zeros_like(state)
-    coh.interaction_state(bpk, bb, bf, b_state, reference_state, coh.MODE_OBJECTIVE, 1.0)
+    for k in range(len(bb)):
+        dn, dt, nx, ny, fn, ft = interaction(bpk, bf, k, *bb[k], L.MODE_OBJECTIVE, 1.0)[:6]
+        reference_state[k, [L.DELTA_N, L.DELTA_T, L.FN, L.FT, L.NXC, L.NYC]] = (
+            dn, dt, fn, ft, nx, ny)
     np.testing.assert_allclose(state, reference_state, rtol=0,
                                atol=1e-12 * np.abs(reference_state).max())
     chosen = np.concatenate((units[units[:, 1] == 2][:40, 0] + 1,
                              units[units[:, 1] == 1][:10, 0]))
     rows = np.searchsorted(units[:, 0], chosen, side="right") - 1
-    unit_rows[rows, coh.DT_MAX] = np.abs(state[chosen, coh.DELTA_T]) * (1 - 1e-9)
+    unit_rows[rows, L.DT_MAX] = np.abs(state[chosen, L.DELTA_T]) * (1 - 1e-9)
     # a unit's threshold is its pair's: its other interaction breaks too if its own
     # shear is as large; count what must break from the state
     k_all = np.concatenate([np.arange(units[q, 0], units[q, 0] + units[q, 1]) for q in rows])
     q_all = np.concatenate([np.full(units[q, 1], q) for q in rows])
-    expected = np.unique(k_all[np.abs(state[k_all, coh.DELTA_T])
-                               > unit_rows[q_all, coh.DT_MAX]])
+    expected = np.unique(k_all[np.abs(state[k_all, L.DELTA_T])
+                               > unit_rows[q_all, L.DT_MAX]])
     assert set(chosen) <= set(expected)
-    broke, force = _run(bonds, coh.MODE_OBJECTIVE, 1, units=True)
+    broke, force = _run(bonds, L.MODE_OBJECTIVE, 1, units=True)
     assert broke == len(expected)
-    assert set(np.flatnonzero(b_state != coh.ALIVE)) == set(expected)
-    assert np.all(b_state[expected] == coh.BROKEN_SHEAR) and np.all(b_event[expected, 0] == 7)
-    np.testing.assert_array_equal(bout[expected, coh.DELTA_T], state[expected, coh.DELTA_T])
-    ref = _reference(bonds, coh.MODE_OBJECTIVE)  # the alive ones only
+    assert set(np.flatnonzero(b_state != L.ALIVE)) == set(expected)
+    assert np.all(b_state[expected] == L.BROKEN_SHEAR) and np.all(b_event[expected, 0] == 7)
+    np.testing.assert_array_equal(bout[expected, L.DELTA_T], state[expected, L.DELTA_T])
+    ref = _reference(bonds, L.MODE_OBJECTIVE)  # the alive ones only
     np.testing.assert_allclose(force, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     if numba.config.NUMBA_NUM_THREADS >= 2:
         fresh = _random_bonds(5, mirrored=True)
-        _, g1 = _run(fresh, coh.MODE_OBJECTIVE, 1, units=True)
+        _, g1 = _run(fresh, L.MODE_OBJECTIVE, 1, units=True)
         fresh = _random_bonds(5, mirrored=True)
-        _, g2 = _run(fresh, coh.MODE_OBJECTIVE, 2, units=True)
+        _, g2 = _run(fresh, L.MODE_OBJECTIVE, 2, units=True)
         np.testing.assert_array_equal(g1, g2)

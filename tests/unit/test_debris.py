@@ -45,8 +45,8 @@ def test_compression_freezes_a_lost_grain(tmp_path):
     run.scene.step(1)
     x0, y0, x1, y1 = run.box0
     far = 1.5 * LOST_FACTOR * max(x1 - x0, y1 - y0)
-    run.scene._arrays["bodies"][0][3] = (x1 + far, y1)
-    run.scene._arrays["bodies"][2][3] = (0.01, 0.0, 0.0)
+    run.scene.engine.bodies.pos[3] = (x1 + far, y1)
+    run.scene.engine.bodies.vel[3] = (0.01, 0.0, 0.0)
     run.last = run.row()
     run.check_stable()  # no InstabilityError
     assert run.debris.tolist() == [3]

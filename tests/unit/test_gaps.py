@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cdem.analysis.gaps import close_pairs, gap_counts
-from cdem.state import box
+from cdem.geometry import box
 
 
 def _squares(offset, angle=0.0):

@@ -6,20 +6,12 @@ import numpy as np
 import pytest
 
 from cdem import Scene
-from cdem.kernels.broadphase import build_pairs
-from cdem.kernels.contact import (
-    MU,
-    N_CONTACT_FIELDS,
-    RN,
-    RT,
-    WNN,
-    WNT,
-    WTT,
-    delassus_inverses,
-    local_coulomb_solve,
-)
-from cdem.kernels.narrowphase import NO_REFERENCE, polygon_polygon
-from cdem.state import box, edge_normals, regular_polygon
+from cdem.engine.detect.broadphase import build_pairs
+from cdem.engine.detect.narrowphase import NO_REFERENCE, polygon_polygon
+from cdem.engine.laws.contact import local_coulomb_solve
+from cdem.engine.layout import MU, N_CONTACT_FIELDS, RN, RT, WNN, WNT, WTT
+from cdem.engine.solve import delassus_inverses
+from cdem.geometry import box, edge_normals, regular_polygon
 
 
 def _world(poly, pos, ang):

@@ -3,7 +3,7 @@
 import numpy as np
 
 from cdem import Scene
-from cdem.state import box
+from cdem.geometry import box
 from tests.reference import naive
 
 
@@ -32,6 +32,6 @@ def test_frictionless_disc_pile_matches_naive_reference():
     for _ in range(800):
         ref_pos, ref_vel = naive.step(ref_pos, ref_vel, radius, mass, 0.0, h, theta, g, alert)
     scene.step(800)
-    assert scene.step_stats[:, 4].max() >= 6  # several contacts were active
+    assert scene.step_stats["active"].max() >= 6  # several contacts were active
     np.testing.assert_allclose(scene.positions[1:], ref_pos, rtol=0, atol=1e-8)
     np.testing.assert_allclose(scene.velocities[1:], ref_vel, rtol=0, atol=1e-6)

@@ -11,12 +11,12 @@ were wrong the two would differ in the points, the gaps or the feature ids.
 
 import numpy as np
 
-from cdem.kernels.narrowphase import (
+from cdem.engine.detect.narrowphase import (
     NO_REFERENCE,
     polygon_polygon_cached,
     polygon_polygon_full,
 )
-from cdem.state import regular_polygon
+from cdem.geometry import regular_polygon
 
 ALERT = 0.05
 

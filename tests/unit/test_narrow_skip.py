@@ -2,7 +2,7 @@
 
 A pair found apart by a separation ``s`` beyond the alert distance is not
 tested again while ``s`` minus the bound on how far the separation can have
-closed (solver.detect) stays beyond it. If the bound were wrong, a skipped
+closed (detect) stays beyond it. If the bound were wrong, a skipped
 pair would miss a contact row and the trajectories would part; the reference
 is the same scene with the skip off, and the comparison is exact (the rows,
 their order and so every float operation are the same when the bound holds).
@@ -15,9 +15,10 @@ import numba
 import numpy as np
 import pytest
 
-from cdem import Scene, solver
-from cdem.kernels.contact import GS_BLOCK
-from cdem.state import FULL_TRAVEL, box, regular_polygon
+from cdem import Scene
+from cdem.engine import layout as L
+from cdem.engine.order import GS_BLOCK
+from cdem.geometry import box, regular_polygon
 
 
 def _scene(narrow_skip, spin, alert=None):
@@ -62,14 +63,14 @@ def test_skip_is_bit_identical_and_skips(spin):
     for skip in (False, True):
         scene = _scene(skip, spin)
         scene.step(1500)
-        n_pairs = int(scene._arrays["istate"][solver.S_NPAIRS])
-        pair_skip = scene._arrays["pairs"][7][:n_pairs]
+        n_pairs = int(scene.engine.istate[L.S_NPAIRS])
+        pair_skip = scene.engine.pairs.pair_skip[:n_pairs]
         # pairs whose last test was the cached polygon call (its odometer snapshot is
         # newer than the last full call's)
-        cached = int((pair_skip[:, 1] > pair_skip[:, FULL_TRAVEL]).sum())
+        cached = int((pair_skip[:, L.SKIP_TRAVEL] > pair_skip[:, L.FULL_TRAVEL]).sum())
         runs[skip] = (scene.positions.copy(), scene.angles.copy(), scene.velocities.copy(),
-                      int(scene._arrays["istate"][solver.S_NARROW_TESTS]),
-                      scene.step_stats[:, 4].max(), cached)
+                      int(scene.engine.istate[L.S_NARROW_TESTS]),
+                      scene.step_stats["active"].max(), cached)
     off, on = runs[False], runs[True]
     assert off[4] >= 100  # a settled pile: many active contacts
     for a, b in zip(off[:3], on[:3], strict=True):
@@ -82,7 +83,7 @@ def _settled(watch, seed=3):
     scene = _scene(True, 0.0, alert=0.3)  # many pairs within alert, few touching
     scene.seed = seed
     scene.step(1500)  # settle, watch off
-    scene._arrays["istate"][solver.S_RNG] = seed * 2654435761 + 12345
+    scene.engine.istate[L.S_RNG] = seed * 2654435761 + 12345
     scene.set_watch_distance(watch)
     return scene
 
@@ -105,9 +106,9 @@ def test_watch_solves_the_same_problem():
     watched.step(600)
     spread = np.abs(other.positions - ref.positions).max()
     diff = np.abs(watched.positions - ref.positions).max()
-    ist = watched._arrays["istate"]
-    assert ist[solver.S_NWATCH] > 50  # pairs were watched instead of solved
-    assert watched.step_stats[:, 3].mean() < 0.8 * ref.step_stats[:, 3].mean()  # 304 -> 204
+    ist = watched.engine.istate
+    assert ist[L.S_NWATCH] > 50  # pairs were watched instead of solved
+    assert watched.step_stats["rows"].mean() < 0.8 * ref.step_stats["rows"].mean()  # 304 -> 204
     assert diff <= 3.0 * spread + 1e-12, (diff, spread)
 
 
@@ -126,7 +127,7 @@ def test_watch_gives_rows_to_a_fast_grain():
         gaps = scene.contacts()["gap"].to_numpy()
         runs[watch] = (scene, gaps)
     watched = runs[1e-3][0]
-    assert watched._arrays["istate"][solver.S_WATCH_ROWS] > 0  # the check added rows
+    assert watched.engine.istate[L.S_WATCH_ROWS] > 0  # the check added rows
     ref_gap = runs[None][1].min()
     watch_gap = runs[1e-3][1].min()
     assert watch_gap >= ref_gap - 1e-3, (watch_gap, ref_gap)
@@ -138,7 +139,7 @@ def test_two_threads_give_the_rows_of_one(watch):
     """The pile of :func:`_settled`, 300 more steps on one and on two threads.
 
     With two threads the narrow phase runs on two pair ranges at once and moves the
-    second range's rows and watched pairs down after the first's (solver.detect);
+    second range's rows and watched pairs down after the first's (detect);
     the rows, their order and so every later float operation must be those of the
     one serial loop: the trajectories and the last step's watch list are compared
     exactly.
@@ -150,14 +151,14 @@ def test_two_threads_give_the_rows_of_one(watch):
             numba.set_num_threads(threads)
             scene = _settled(watch)
             scene.step(300)
-            pairs, ist = scene._arrays["pairs"], scene._arrays["istate"]
-            nw = ist[solver.S_NWATCH]
+            pairs, ist = scene.engine.pairs, scene.engine.istate
+            nw = ist[L.S_NWATCH]
             runs.append((scene.positions.copy(), scene.angles.copy(),
-                         scene.velocities.copy(), scene.step_stats.copy(),
-                         pairs[10][:nw].copy(), pairs[11][:nw].copy()))
+                         scene.velocities.copy(), scene.step_stats.to_numpy(),
+                         pairs.watch[:nw].copy(), pairs.watch_gap[:nw].copy()))
     finally:
         numba.set_num_threads(old)
-    assert runs[0][3][:, 3].min() > 100  # contact rows in every step
+    assert runs[0][3][:, L.ST_ROWS].min() > 100  # contact rows in every step
     if watch is not None:
         assert len(runs[0][4]) > 50  # and watched pairs (the list is compared too)
     for a, b in zip(runs[0], runs[1], strict=True):
@@ -165,23 +166,23 @@ def test_two_threads_give_the_rows_of_one(watch):
 
 
 def test_the_first_two_row_groups_touch_disjoint_moving_bodies():
-    """The Gauss-Seidel groups (solver.group_pairs, group_block_order): the rows of
+    """The Gauss-Seidel groups (detect.pairs.group_pairs, group_block_order): the rows of
     the first two groups, solved at once with two threads, must share no body and
     touch no body without inverse mass (a wall, whose velocity both would write);
     the block starts must cover each group's rows once."""
     scene = _settled(None)
     scene.step(5)
-    a = scene._arrays
-    ist = a["istate"]
-    cb = a["contacts"][1]
-    invm = a["bodies"][3]
-    r1, r2, nb1, nb2, nb3 = ist[solver.S_GROUPS:solver.S_GROUPS + 5]
-    nc = ist[solver.S_NCONTACTS]
+    a = scene.engine
+    ist = a.istate
+    cb = a.contacts.cb
+    invm = a.bodies.invm
+    r1, r2, nb1, nb2, nb3 = ist[L.S_GROUPS:L.S_GROUPS + 5]
+    nc = ist[L.S_NCONTACTS]
     assert 0 < r1 < r2 < nc  # three groups, none empty, in this pile
     first, second = set(cb[:r1].ravel()), set(cb[r1:r2].ravel())
     assert not first & second
     assert np.all(invm[list(first | second)].max(axis=1) > 0.0)
-    starts = a["contacts"][5][: nb1 + nb2 + nb3]
+    starts = a.contacts.c_order[: nb1 + nb2 + nb3]
     covered = np.concatenate([np.arange(s, min(s + GS_BLOCK, e)) for s, e in zip(
         starts, [r1] * nb1 + [r2] * nb2 + [nc] * nb3, strict=True)])
     np.testing.assert_array_equal(np.sort(covered), np.arange(nc))

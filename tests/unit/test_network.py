@@ -1,4 +1,4 @@
-"""The cohesive network builder (cdem.build.network; SPEC.md sections 5 and 6)."""
+"""The cohesive network builder (cdem.prep.network; SPEC.md sections 5 and 6)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay, cKDTree
 
-from cdem.build.network import (
+from cdem.prep.network import (
     build_network,
     bulk_particles,
     coordination,

@@ -10,12 +10,12 @@ import pandas as pd
 import pytest
 
 from cdem import plot
-from cdem.build.network import fabric_anisotropy, orientation_histogram
-from cdem.build.sample import grain_arrays
+from cdem.geometry import regular_polygon
 from cdem.io.run_file import RunWriter
 from cdem.io.sample import write_sample
 from cdem.plot import PlotInputError, make_figure
-from cdem.state import regular_polygon
+from cdem.prep.network import fabric_anisotropy, orientation_histogram
+from cdem.prep.sample import grain_arrays
 
 PNG = b"\x89PNG\r\n\x1a\n"
 PAIRS = np.array([[0, 1], [1, 2], [3, 4], [4, 5], [0, 3], [1, 4], [2, 5]])

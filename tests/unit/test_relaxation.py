@@ -13,8 +13,9 @@ unique, so there the check is the solver-independent Coulomb residual.
 import numpy as np
 import pytest
 
-from cdem import Scene, solver
-from cdem.state import box, regular_polygon
+from cdem import Scene
+from cdem.engine import layout as L
+from cdem.geometry import box, regular_polygon
 
 
 def _pile(mu, relaxation=1.0):
@@ -39,26 +40,26 @@ def _pile(mu, relaxation=1.0):
 def _one_tight_step(mu, omega):
     scene = _pile(mu)
     scene.step(800)  # settle with plain Gauss-Seidel: the same state for every omega
-    scene._arrays["fparams"][solver.P_RELAX] = omega
-    scene._arrays["fparams"][solver.P_TOL] = 1e-11
+    scene.engine.fparams[L.P_RELAX] = omega
+    scene.engine.fparams[L.P_TOL] = 1e-11
     scene.step(1)
     return scene
 
 
 def test_relaxation_same_frictionless_solution():
     ref = _one_tight_step(0.0, 1.0)
-    assert ref.step_stats[-1, 4] >= 40  # contacts in the step: a real pile
+    assert ref.step_stats["active"].iloc[-1] >= 40  # contacts in the step: a real pile
     for omega in (0.7, 1.4):
         other = _one_tight_step(0.0, omega)
         np.testing.assert_allclose(other.velocities, ref.velocities, rtol=0, atol=1e-8)
         # the path differs: another number of sweeps
-        assert other.step_stats[-1, 0] != ref.step_stats[-1, 0]
+        assert other.step_stats["iterations"].iloc[-1] != ref.step_stats["iterations"].iloc[-1]
 
 
 @pytest.mark.parametrize("omega", [0.7, 1.3])
 def test_relaxation_satisfies_coulomb(omega):
     scene = _one_tight_step(0.4, omega)
-    assert scene.step_stats[-1, 2] < 1e-8  # residual column (solver-independent)
+    assert scene.step_stats["residual"].iloc[-1] < 1e-8  # solver-independent
 
 
 def test_relaxation_bounds():

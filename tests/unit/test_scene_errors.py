@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cdem import Scene
-from cdem.state import box, regular_polygon
+from cdem.geometry import box, regular_polygon
 
 SQUARE = box(1.0, 1.0)
 

@@ -1,87 +1,61 @@
-"""Contact law and its non-linear Gauss-Seidel solve (2D, Moreau-Jean).
+"""The contact problem of one step: Delassus blocks, warm start, the non-linear
+Gauss-Seidel sweeps and the solver-independent Coulomb residual (SPEC section 4).
 
-A contact point joins body ``i`` and body ``j`` with unit normal ``n`` (from
-``i`` to ``j``) and tangent ``t = (-n_y, n_x)``. Its local relative velocity is
-``u = H^T v`` with
-
-    u_n = n . (v_j - v_i) + w_j (r_j x n) - w_i (r_i x n)
-    u_t = t . (v_j - v_i) + w_j (r_j x t) - w_i (r_i x t)
-
-(``r`` the lever arms from the centres to the point, ``a x b = a_x b_y - a_y b_x``).
-The impulse ``r_n n + r_t t`` acts on ``j`` and its opposite on ``i``; the
-Delassus block ``W = H^T M^-1 H`` couples the two.
-
-The law, at velocity level (SPEC section 4): ``u_n >= target`` with ``r_n >= 0``
-and complementarity (``target`` carries the restitution, the anticipated gap or
-the overlap recovery), and Coulomb's law ``|r_t| <= mu r_n``, sliding opposite
-to ``u_t``. The local 2x2 problem is solved exactly by enumerating its cases
-(separation, sticking, sliding either way), as in Jean (1999).
-
-Contact rows are stored one per row of the float array ``cf`` (columns below)
-and the body indices in ``cb``; body velocities ``vel[n, 3] = (vx, vy, w)`` and
-per-degree-of-freedom inverse masses ``invm[n, 3]`` (0 for prescribed ones).
+Each row's Delassus block ``W = H^T M^-1 H`` couples its normal and tangential
+impulses; the sweeps visit the rows in the seeded block order of :mod:`.order`, each
+row solved exactly by :func:`cdem.engine.laws.contact.local_coulomb_solve` with the
+velocities left by the previous one. Bodies' velocities are ``vel[n, 3] = (vx, vy,
+w)`` and per-degree-of-freedom inverse masses ``invm[n, 3]`` (0 for prescribed ones:
+the step's effective ones, ``Bonds.invm_eff``, with implicit damping).
 """
 
 import numpy as np
 from numba import njit, prange
 
-# The 16 columns every sweep reads come first (two cache lines of a 64-byte aligned
-# row); the sliding branch's extra data and the output geometry follow.
-(NX, NY, RIN, RIT, RJN, RJT, WNN, WNT, MU, TARGET, RN, RT, IWNN, I11, I12, I22,
- WTT, ISP, ISM, GAP, PX, PY) = range(22)
-N_CONTACT_FIELDS = 24  # padded to three cache lines
+from cdem.engine.detect import append_rows, narrow_pair
+from cdem.engine.detect.pairs import forget_separation
+from cdem.engine.laws.contact import local_coulomb_solve, relax
+from cdem.engine.layout import (
+    I11,
+    I12,
+    I22,
+    I_MAX_ITER,
+    I_THREADS,
+    ISM,
+    ISP,
+    IWNN,
+    MU,
+    NX,
+    NY,
+    P_ALERT,
+    P_DT,
+    P_REC_RATE,
+    P_REC_SPEED,
+    P_RELAX,
+    P_SKIN,
+    P_THETA,
+    P_TOL,
+    RIN,
+    RIT,
+    RJN,
+    RJT,
+    RN,
+    RT,
+    S_GROUPS,
+    S_NCONTACTS,
+    S_NWATCH,
+    TARGET,
+    WNN,
+    WNT,
+    WTT,
+)
+from cdem.engine.order import GS_BLOCK, group_block_order
+
 # W is treated as singular below this relative determinant (e.g. a body free to
 # rotate only, touched through its centre).
 SINGULAR_DET = 1e-12
-# Gauss-Seidel visits the rows in blocks of this many consecutive rows, the blocks
-# in a seeded random order: random enough to avoid a sweep-direction bias, local
-# enough that the bodies of a block stay in cache.
-GS_BLOCK = 16
-# Blocks are shuffled within super-blocks of this many blocks (about 200 kB of rows).
-GS_SUPERBLOCK = 64
 # The Coulomb residual sums its rows in this many fixed ranges (threads share them).
 RESIDUAL_PARTS = 2
-
-
-@njit(cache=True, inline="always")
-def local_coulomb_solve(cf, k, an, at):
-    """Exact local solve of row ``k``: ``u_n >= 0 _|_ r_n >= 0`` and Coulomb.
-
-    ``an = u_n - target`` and ``at = u_t`` are the row's current local velocity
-    (with its current impulse ``r0 = (cf[k, RN], cf[k, RT])`` included); the new
-    impulse ``r`` makes ``u + W (r - r0)`` satisfy the law. With
-    ``q = a - W r0`` the velocity without this row: separation if ``q_n >= 0``;
-    sticking ``r = r0 - W^-1 a`` if inside the cone; else sliding
-    ``r_t = s mu r_n``, ``r_n = -q_n / (W_nn + s mu W_nt)`` for the sign ``s``
-    whose slip ``u_t`` does not have the sign of ``s``. Uses the precomputed
-    ``IWNN = 1 / W_nn``, ``W^-1`` (``I11, I12, I22``) and ``ISP, ISM =
-    1 / (W_nn +- mu W_nt)`` (0 where undefined). Returns ``(r_n, r_t)``.
-    """
-    rn0 = cf[k, RN]
-    rt0 = cf[k, RT]
-    wnt = cf[k, WNT]
-    qn = an - cf[k, WNN] * rn0 - wnt * rt0
-    if qn >= 0.0:
-        return 0.0, 0.0
-    mu = cf[k, MU]
-    if mu == 0.0:
-        return -qn * cf[k, IWNN], 0.0
-    i12 = cf[k, I12]
-    rn = rn0 - (cf[k, I11] * an + i12 * at)
-    rt = rt0 - (i12 * an + cf[k, I22] * at)
-    if rn > 0.0 and abs(rt) <= mu * rn:
-        return rn, rt
-    wtt = cf[k, WTT]
-    qt = at - wnt * rn0 - wtt * rt0
-    s = 1.0 if rt > 0.0 else -1.0
-    for _ in range(2):
-        rn = -qn * (cf[k, ISP] if s > 0.0 else cf[k, ISM])
-        ut = (wnt + s * mu * wtt) * rn + qt
-        if rn > 0.0 and s * ut <= 0.0:
-            return rn, s * mu * rn
-        s = -s
-    # Only reached for a singular W: the frictionless impulse is feasible.
-    return -qn * cf[k, IWNN], 0.0
 
 
 @njit(cache=True, inline="always")
@@ -185,23 +159,6 @@ def warm_start(cf, cb, nc, vel, invm):
                            cf[k, RIT], cf[k, RJN], cf[k, RJT], cf[k, RN], cf[k, RT])
 
 
-@njit(cache=True, inline="always")
-def _relax(rn0, rt0, rn, rt, omega, mu):
-    """``r0 + omega (r - r0)`` projected on the cone ``|r_t| <= mu r_n``, ``r_n >= 0``
-    (the tangential part clipped at fixed ``r_n``: the local law's own sliding
-    projection)."""
-    rn = rn0 + omega * (rn - rn0)
-    rt = rt0 + omega * (rt - rt0)
-    if rn <= 0.0:
-        return 0.0, 0.0
-    lim = mu * rn
-    if rt > lim:
-        rt = lim
-    elif rt < -lim:
-        rt = -lim
-    return rn, rt
-
-
 def _make_sweep(relaxed):
     """One Gauss-Seidel pass over a range of row blocks, with (``relaxed``) or without
     the relaxation step."""
@@ -230,7 +187,7 @@ def _make_sweep(relaxed):
                 un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
                 rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
                 if relaxed:  # a compile-time constant: plain sweeps carry no branch
-                    rn, rt = _relax(rn0, rt0, rn, rt, omega, cf[k, MU])
+                    rn, rt = relax(rn0, rt0, rn, rt, omega, cf[k, MU])
                 drn = rn - rn0
                 drt = rt - rt0
                 _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt)
@@ -266,7 +223,7 @@ def _make_gauss_seidel(relaxed, parallel):
         at once (with ``parallel``) and then the rows ``r2 .. nc``; the result is that
         of visiting them one group after the other. Each group is visited in blocks
         of ``GS_BLOCK`` rows, in the order of ``block_start`` (``nb1``, ``nb2``,
-        ``nb3`` blocks per group, see ``solver.group_block_order``). One group
+        ``nb3`` blocks per group, see ``order.group_block_order``). One group
         holding every row: ``groups = (nc, nc, n_blocks, 0, 0)``.
 
         Convergence (LMGC90's quadratic norm): ``sqrt(sum |dr|^2 / sum |r|^2)``
@@ -379,3 +336,137 @@ def _make_coulomb_residual(parallel):
 
 coulomb_residual = _make_coulomb_residual(False)
 coulomb_residual_parallel = _make_coulomb_residual(True)
+
+
+@njit(cache=True)
+def residual(cf, cb, nc, vel, iparams):
+    """:func:`coulomb_residual`, on the threads ``iparams[I_THREADS]`` says."""
+    if iparams[I_THREADS] > 1:
+        return coulomb_residual_parallel(cf, cb, nc, vel)
+    return coulomb_residual(cf, cb, nc, vel)
+
+
+@njit(cache=True)
+def run_gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams, istate):
+    """Plain Gauss-Seidel, or the relaxed kernel when ``solver.relaxation`` is not 1, on
+    the row groups of ``istate`` (their first two at once with more than one thread)."""
+    omega = fparams[P_RELAX]
+    groups = istate[S_GROUPS:S_GROUPS + 5]
+    tol = fparams[P_TOL]
+    max_iter = iparams[I_MAX_ITER]
+    if iparams[I_THREADS] > 1:
+        if omega == 1.0:
+            return gauss_seidel_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
+                                         max_iter, 1.0)
+        return gauss_seidel_relaxed_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
+                                             max_iter, omega)
+    if omega == 1.0:
+        return gauss_seidel(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter, 1.0)
+    return gauss_seidel_relaxed(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter, omega)
+
+
+def _make_free_velocity(parallel):
+    @njit(cache=True, parallel=parallel)
+    def free_velocity(vel, invm, fext, fcoh, h):
+        """v_free = v_n + h M^-1 (F_ext + F_coh) (``invm`` is 0 on prescribed motions)."""
+        for b in prange(vel.shape[0]):
+            for d in range(3):
+                vel[b, d] += h * invm[b, d] * (fext[b, d] + fcoh[b, d])
+    return free_velocity
+
+
+free_velocity = _make_free_velocity(False)
+free_velocity_parallel = _make_free_velocity(True)
+
+
+@njit(cache=True)
+def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
+    """Free velocity, warm start, Gauss-Seidel and the residual of one step.
+
+    The mass matrix is the step's effective one (``bonds.invm_eff``: the body masses,
+    plus each body's own dashpot under implicit damping).
+    """
+    vel = bodies.vel
+    invm = bonds.invm_eff
+    cf = contacts.cf
+    cb = contacts.cb
+    nc = istate[S_NCONTACTS]
+    if iparams[I_THREADS] > 1:  # the parallel twins: the same numbers
+        free_velocity_parallel(vel, invm, bodies.fext, bonds.fcoh, fparams[P_DT])
+        delassus_parallel(cf, cb, nc, invm)
+    else:
+        free_velocity(vel, invm, bodies.fext, bonds.fcoh, fparams[P_DT])
+        delassus(cf, cb, nc, invm)
+    warm_start(cf, cb, nc, vel, invm)
+    iters, change = run_gauss_seidel(cf, cb, nc, contacts.c_order, vel, invm, fparams,
+                                     iparams, istate)
+    stats_row[0] = iters
+    stats_row[1] = change
+    stats_row[2] = residual(cf, cb, nc, vel, iparams)
+
+
+@njit(cache=True)
+def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table, fparams,
+                 iparams, istate, pos_m, stats_row):
+    """Check the watched pairs against the solved velocities; give rows to any
+    that could have closed in the step, and solve again until none can.
+
+    A watched pair's rows would have a target ``-g / (theta h)`` with ``g`` at
+    least its watch gap. Its normal velocity is at most ``|v_i| + |v_j| +
+    |omega_i| (R_i + alert) + |omega_j| (R_j + alert)``; while ``theta h`` times
+    that is below the gap, the rows would carry no impulse, and the solution
+    without them solves the problem with them. Returns the rows added.
+    """
+    nw = istate[S_NWATCH]
+    if nw == 0:
+        return 0
+    pairs = pairs_state.pairs
+    watch = pairs_state.watch
+    watch_gap = pairs_state.watch_gap
+    vel = bodies.vel
+    radius = bodies.radius
+    material = bodies.material
+    cf = contacts.cf
+    cb = contacts.cb
+    h = fparams[P_DT]
+    theta = fparams[P_THETA]
+    alert = fparams[P_ALERT]
+    invm_eff = bonds.invm_eff  # the step's effective inverse masses, as in solve
+    added = 0
+    while True:
+        nc0 = istate[S_NCONTACTS]
+        nc = nc0
+        for w in range(nw):
+            if watch_gap[w] == np.inf:
+                continue  # already given its rows
+            p = watch[w]
+            bi = pairs[p, 0]
+            bj = pairs[p, 1]
+            speed = (np.sqrt(vel[bi, 0] ** 2 + vel[bi, 1] ** 2)
+                     + np.sqrt(vel[bj, 0] ** 2 + vel[bj, 1] ** 2)
+                     + abs(vel[bi, 2]) * (radius[bi] + alert)
+                     + abs(vel[bj, 2]) * (radius[bj] + alert))
+            if theta * h * speed * (1.0 + 1e-9) < watch_gap[w]:
+                continue
+            watch_gap[w] = np.inf
+            (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
+                p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, fparams[P_SKIN], False)
+            forget_separation(pairs_state.pair_skip, p)  # tested in the next step, in full
+            nc = append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1,
+                             mu_table[material[bi], material[bj]],
+                             e_table[material[bi], material[bj]], vel, pos_m, pairs_state,
+                             contacts, theta, h, fparams[P_REC_RATE], fparams[P_REC_SPEED],
+                             nc)
+        if nc == nc0:
+            return added
+        added += nc - nc0
+        istate[S_NCONTACTS] = nc
+        delassus(cf, cb, nc, invm_eff, nc0)  # the new rows start with no impulse
+        # The new rows join the third group (they may touch bodies of both halves).
+        group_block_order(contacts.c_order, istate[S_GROUPS], istate[S_GROUPS + 1], nc,
+                          istate)
+        iters, change = run_gauss_seidel(cf, cb, nc, contacts.c_order, vel, invm_eff,
+                                         fparams, iparams, istate)
+        stats_row[0] += iters
+        stats_row[1] = change
+        stats_row[2] = residual(cf, cb, nc, vel, iparams)

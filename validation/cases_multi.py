@@ -31,7 +31,7 @@ the impulses of a step, ``W`` the Delassus matrix of the active contacts):
    ``|W|_2 tol |r|_2`` (:func:`velocity_bound`). Without overlap recovery a
    penetration can only grow by ``h`` times that per step.
 
-Each case function returns :class:`~cdem.validation.CaseResult` rows; the
+Each case function returns :class:`~validation.CaseResult` rows; the
 physics tests assert that each row passes.
 """
 
@@ -44,18 +44,18 @@ import time
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from cdem.scene import STAT_NAMES, Scene
-from cdem.state import box, regular_polygon
-from cdem.validation import CaseResult
+from cdem.geometry import box, regular_polygon
+from cdem.scene import Scene
+from validation import CaseResult
 
 try:  # rows per Gauss-Seidel block of the engine (1 = rows in random order)
-    from cdem.kernels.contact import GS_BLOCK
+    from cdem.engine.order import GS_BLOCK
 except ImportError:  # pragma: no cover - engines without blocks shuffle single rows
     GS_BLOCK = 1
 
 LN10 = math.log(10.0)
-ITER = STAT_NAMES.index("iterations")
-ACTIVE = STAT_NAMES.index("active")
+ITER = "iterations"  # columns of Scene.step_stats
+ACTIVE = "active"
 
 
 # --------------------------------------------------------------------- theory helpers
@@ -203,7 +203,7 @@ def measured_sweeps_per_decade(build, tols):
     for tol in tols:
         scene = build(tol)
         scene.step(1)
-        counts.append(float(scene.step_stats[0, ITER]))
+        counts.append(float(scene.step_stats[ITER].iloc[0]))
     slope = float(np.polyfit(-np.log10(np.asarray(tols, float)), counts, 1)[0])
     return slope, counts
 
@@ -359,7 +359,7 @@ def tall_stack(n=10, mu=0.0, h=1e-2, g=1.0, tol=1e-6, steps=200, max_iter=1_000_
         absolute=True, params=params,
         note=(f"worst relative interface error {err[worst] / ref[worst]:.2e} at k={worst + 1}; "
               f"bound from s_dec={s_dec:.1f} (frictionless Delassus)"))]
-    iters = stats[:, ITER]
+    iters = stats[ITER].to_numpy()
     rows.append(CaseResult(
         case, "largest sweeps in a step (< max_iter: every step converged)", 0.0,
         float(iters.max()), float(max_iter - 1), steps, wall, absolute=True, params=params,
@@ -394,7 +394,7 @@ def _convergence_rows(case, n, disc, mass_top, tols, seed, estimate, estimate_na
     for tol in tols:
         scene = build(tol)
         scene.step(1)
-        counts.append(float(scene.step_stats[0, ITER]))
+        counts.append(float(scene.step_stats[ITER].iloc[0]))
     wall = time.perf_counter() - t0
     late = [q for q, tol in enumerate(tols) if tol <= 1e-8]
     slope = float(np.polyfit(-np.log10(np.asarray(tols)[late]), np.asarray(counts)[late], 1)[0])
@@ -495,7 +495,7 @@ def heavy_on_light(ratio=1000.0, mu=0.0, h=1e-2, g=1.0, tol=1e-6, steps=100,
                  / (h * ref))
         rows.append(CaseResult(case, name, 1.0, _pair_sum(contacts, a, b) / ref, bound, steps,
                                wall, params=params, note=f"bound from s_dec={s_dec:.0f}"))
-    iters = scene.step_stats[:, ITER]
+    iters = scene.step_stats[ITER].to_numpy()
     rows.append(CaseResult(
         case, "largest sweeps in a step (< max_iter: every step converged)", 0.0,
         float(iters.max()), float(max_iter - 1), steps, wall, absolute=True, params=params,
@@ -629,13 +629,13 @@ def pyramid(base=20, mu=0.5, h=1e-2, g=1.0, tol=1e-9, pitch=1.1, lift=0.01, sett
     for _ in range(max(settle // 50, 1)):
         wall += _step(scene, 50)
         ke_peak = max(ke_peak, scene.kinetic_energy())
-        collapse_iters.append(scene.step_stats[:, ITER].max())
+        collapse_iters.append(scene.step_stats[ITER].to_numpy().max())
     apex0 = scene.positions[apex].copy()
     wall += _step(scene, steps - 1)
-    iters = scene.step_stats[:, ITER]
+    iters = scene.step_stats[ITER].to_numpy()
     p_before = (m[:, None] * scene.velocities[ids]).sum(axis=0)
     wall += _step(scene, 1)
-    iters = np.append(iters, scene.step_stats[:, ITER])
+    iters = np.append(iters, scene.step_stats[ITER].to_numpy())
     p_after = (m[:, None] * scene.velocities[ids]).sum(axis=0)
     contacts = scene.contacts()
     index_of = {b: q for q, b in enumerate(ids)}
@@ -769,8 +769,8 @@ def elastic_gas(n_side=15, spacing=2.0, radius=0.5, speed=1.0, h=1e-2, tol=1e-6,
         before = (scene.positions + (1.0 - scene.theta) * h * scene.velocities,
                   scene.velocities, scene.omegas)
         wall += _step(scene, 1)
-        impacts += scene.step_stats[0, ACTIVE]
-        max_sweeps = max(max_sweeps, scene.step_stats[0, ITER])
+        impacts += scene.step_stats[ACTIVE].iloc[0]
+        max_sweeps = max(max_sweeps, scene.step_stats[ITER].iloc[0])
         contacts = scene.contacts()
         if not len(contacts):
             continue
@@ -984,7 +984,7 @@ def robust_geometry(name, h=1e-2, g=1.0, tol=1e-8, steps=400, overlap=1e-6, seed
         body_turn = float(np.abs(d_ang).max())
         ang_m = new_ang_m
         wall += _step(scene, 1)
-        iters.append(scene.step_stats[0, ITER])
+        iters.append(scene.step_stats[ITER].iloc[0])
         contacts = scene.contacts()
         keys = contacts.body_i.to_numpy() * n_bodies + contacts.body_j.to_numpy()
         uniq, first, count = np.unique(keys, return_index=True, return_counts=True)

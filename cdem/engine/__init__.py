@@ -1,11 +1,20 @@
-"""@njit kernels only: geometry, detection, contact solve (and later bonds).
+"""The compiled engine: every ``@njit`` kernel of cdem, nothing else.
 
-Numba's on-disk cache (``cache=True``) checks only the source file of each
-cached function, not the modules whose constants and callees were compiled
-into it: after a change to ``contact.py`` alone, a cached ``solver.detect``
-would keep the old column layout. So the first import of this package hashes
-every kernel source file and, when the hash differs from the one stored beside
-the cache, drops the cached kernels of the package before anything compiles.
+- :mod:`.layout`: the named state groups, their columns, parameter and counter indices;
+- :mod:`.arrays`: the state's allocation;
+- :mod:`.step`: the time loop (predict, cohesion, detect, solve, update) in chunks;
+- :mod:`.detect`: broad phase, narrow phase, pair bookkeeping, the contact rows;
+- :mod:`.laws`: the contact law (row target, local solve) and the cohesion law (force,
+  breakage, damping, and the interaction constants);
+- :mod:`.solve`: Delassus blocks, Gauss-Seidel sweeps, the Coulomb residual, the watch;
+- :mod:`.order`: the seeded Gauss-Seidel block order.
+
+Numba's on-disk cache (``cache=True``) checks only the source file of each cached
+function, not the modules whose constants and callees were compiled into it: after a
+change to ``layout.py`` alone, a cached ``step.run_chunk`` would keep the old column
+layout. So the first import of this package hashes every engine source file and, when
+the hash differs from the one stored beside the cache, drops the cached kernels of the
+package before anything compiles.
 """
 
 from __future__ import annotations
@@ -14,17 +23,16 @@ import hashlib
 import os
 from pathlib import Path
 
-_PACKAGE = Path(__file__).resolve().parent.parent  # the cdem/ folder
-_KERNEL_SOURCES = ("kernels/*.py", "solver.py")
+_ENGINE = Path(__file__).resolve().parent
+_PACKAGE = _ENGINE.parent  # the cdem/ folder
 _STAMP = _PACKAGE / "__pycache__" / "numba-kernels.sha256"
 
 
 def _sources_hash() -> str:
     digest = hashlib.sha256()
-    for pattern in _KERNEL_SOURCES:
-        for path in sorted(_PACKAGE.glob(pattern)):
-            digest.update(path.name.encode())
-            digest.update(path.read_bytes())
+    for path in sorted(_ENGINE.rglob("*.py")):
+        digest.update(str(path.relative_to(_ENGINE)).encode())
+        digest.update(path.read_bytes())
     return digest.hexdigest()
 
 

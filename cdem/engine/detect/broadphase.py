@@ -11,8 +11,8 @@ grains per large body.
 import numpy as np
 from numba import njit
 
-KIND_DISC = 0
-KIND_POLYGON = 1
+from cdem.engine.layout import KIND_POLYGON
+
 # Cell grids with more cells than this factor times the number of grains are
 # coarsened (a lost particle far away must not allocate a huge grid).
 MAX_CELLS_PER_BODY = 4

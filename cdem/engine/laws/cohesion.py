@@ -36,25 +36,48 @@ current normal), filled on demand (:func:`interaction_state`) and at breakage;
 from ``bpk[n, 8]`` (x, y, cos and sin of half the angle, vx, vy, w), one cache
 line per body, packed once per step.
 """
-
 import numpy as np
 from numba import njit, prange
 
-(AIX, AIY, AJX, AJY, N0X, N0Y, L0, KN, KT, CN, CT, DN_MAX, DT_MAX, CB0, SB0) = range(15)
-# CB0, SB0: cos and sin of the mean bonding angle (theta_i0 + theta_j0) / 2, all the
-# objective form needs of the bonding angles. 15 columns: 120 bytes a row, streamed
-# once per step (the pass is bound by this traffic on a large network).
-N_BOND_FIELDS = 15
-(DELTA_N, DELTA_T, FN, FT, NXC, NYC) = range(6)
-N_BOND_OUT = 8
-# The interactions are summed in this many fixed parts (one per thread at most), so
-# that the forces are the same, bit for bit, whatever the number of threads.
-COHESION_PARTS = 2
-ALIVE = 0
-BROKEN_TENSION = 1
-BROKEN_SHEAR = 2
-MODE_OBJECTIVE = 0
-MODE_PAPER = 1
+from cdem.args import finite_scalar, positive
+from cdem.engine.layout import (
+    AIX,
+    AIY,
+    AJX,
+    AJY,
+    ALIVE,
+    BROKEN_SHEAR,
+    BROKEN_TENSION,
+    CB0,
+    CN,
+    CT,
+    DELTA_N,
+    DELTA_T,
+    DN_MAX,
+    DT_MAX,
+    EV_STEP,
+    EV_X,
+    EV_Y,
+    FN,
+    FT,
+    I_BOND_MODE,
+    I_IMPLICIT_DAMPING,
+    KN,
+    KT,
+    L0,
+    MODE_OBJECTIVE,
+    N0X,
+    N0Y,
+    N_BOND_FIELDS,
+    NXC,
+    NYC,
+    P_DT,
+    S_BROKEN,
+    S_DAMP_DIRTY,
+    S_STEP,
+    SB0,
+)
+from cdem.spec import paper_shear_strength
 
 
 @njit(cache=True, inline="always")
@@ -105,65 +128,6 @@ def pack_bodies(pos, ang, vel, bpk):
         bpk[b, 6] = vel[b, 2]
 
 
-@njit(cache=True, inline="always", fastmath={"contract"})
-def _interaction(bpk, bf, k, i, j, mode, damping_scale):
-    """Interaction ``k`` between bodies ``i`` and ``j`` at the packed configuration.
-
-    Returns ``(Delta_n, Delta_t, n_x, n_y, F_n, F_t, F_x, F_y, torque_i, torque_j,
-    m_x, m_y)``: the force ``F`` is on ``j`` (its opposite on ``i``), ``m`` the
-    midpoint of the two cohesion points relative to the centre of ``i``.
-    """
-    chi, shi, chj, shj, aix, aiy, ajx, ajy = _rotated_offsets(bpk, bf, k, i, j)
-    dx = bpk[j, 0] + ajx - bpk[i, 0] - aix
-    dy = bpk[j, 1] + ajy - bpk[i, 1] - aiy
-    # Relative velocity of the points: v + w x a, with w x a = w (-a_y, a_x).
-    wi = bpk[i, 6]
-    wj = bpk[j, 6]
-    ux = bpk[j, 4] - wj * ajy - bpk[i, 4] + wi * aiy
-    uy = bpk[j, 5] + wj * ajx - bpk[i, 5] - wi * aix
-    n0x = bf[k, N0X]
-    n0y = bf[k, N0Y]
-    l0 = bf[k, L0]
-    inv_dist = 0.0
-    if mode == MODE_OBJECTIVE:
-        nx, ny = _objective_normal(chi, shi, chj, shj, bf, k)
-        spin = 0.5 * (wi + wj)
-        ux += spin * dy  # minus the pair's mean spin: w x d = w (-d_y, d_x)
-        uy -= spin * dx
-        # R(phi) (R(-phi) d - l0 n0) = d - l0 n: Delta in the frame (n, t).
-        ex = dx - l0 * nx
-        ey = dy - l0 * ny
-    else:
-        dist = np.sqrt(dx * dx + dy * dy)
-        nx = dx / dist
-        ny = dy / dist
-        ex = dx - l0 * n0x
-        ey = dy - l0 * n0y
-        inv_dist = 1.0 / dist
-    tx = -ny
-    ty = nx
-    delta_n = ex * nx + ey * ny
-    delta_t = ex * tx + ey * ty
-    un = ux * nx + uy * ny
-    ut = ux * tx + uy * ty
-    fn = -(bf[k, KN] * delta_n + damping_scale * bf[k, CN] * un)
-    ft = -(bf[k, KT] * delta_t + damping_scale * bf[k, CT] * ut)
-    if mode == MODE_PAPER:
-        # n turns with d: the gradient of (kn Dn^2 + kt Dt^2) / 2 has this extra
-        # tangential term, without which the form is not conservative for kn != kt.
-        ft -= (bf[k, KN] - bf[k, KT]) * delta_n * delta_t * inv_dist
-    fx = fn * nx + ft * tx
-    fy = fn * ny + ft * ty
-    tqj = ajx * fy - ajy * fx
-    tqi = -(aix * fy - aiy * fx)
-    if mode == MODE_OBJECTIVE:
-        extra = -0.5 * (dx * fy - dy * fx)
-        tqj += extra
-        tqi += extra
-    return (delta_n, delta_t, nx, ny, fn, ft, fx, fy, tqi, tqj, aix + 0.5 * dx,
-            aiy + 0.5 * dy)
-
-
 @njit(cache=True, parallel=True, fastmath={"contract"})
 def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, b_event):
     """Forces and torques of every alive interaction at the packed configuration
@@ -201,17 +165,9 @@ def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, 
             j = bb[k, 1]
             dn, dt, nx, ny, fn, ft, fx, fy, tqi, tqj, mx, my = _interaction(
                 bpk, bf, k, i, j, mode, damping_scale)
-            if dn > bf[k, DN_MAX] or abs(dt) > bf[k, DT_MAX]:
-                b_state[k] = BROKEN_TENSION if dn > bf[k, DN_MAX] else BROKEN_SHEAR
-                b_event[k, 0] = step
-                b_event[k, 1] = bpk[i, 0] + mx
-                b_event[k, 2] = bpk[i, 1] + my
-                bout[k, DELTA_N] = dn
-                bout[k, DELTA_T] = dt
-                bout[k, FN] = 0.0
-                bout[k, FT] = 0.0
-                bout[k, NXC] = nx
-                bout[k, NYC] = ny
+            if breaks(dn, dt, bf[k, DN_MAX], bf[k, DT_MAX]):
+                _record_breakage(k, dn, dt, bf[k, DN_MAX], nx, ny, bpk[i, 0] + mx,
+                                 bpk[i, 1] + my, step, b_state, b_event, bout)
                 broke += 1
                 continue
             a[i, 0] -= fx
@@ -283,14 +239,70 @@ def _unit_sign(common, sign, kn, kt, cn, ct):
             sign * aiy + 0.5 * dy)
 
 
+@njit(cache=True, inline="always", fastmath={"contract"})
+def _interaction(bpk, bf, k, i, j, mode, damping_scale):
+    """Interaction ``k`` between bodies ``i`` and ``j`` at the packed configuration.
+
+    Returns ``(Delta_n, Delta_t, n_x, n_y, F_n, F_t, F_x, F_y, torque_i, torque_j,
+    m_x, m_y)``: the force ``F`` is on ``j`` (its opposite on ``i``), ``m`` the
+    midpoint of the two cohesion points relative to the centre of ``i``. The
+    objective form is the unit law (:func:`_unit_common`, :func:`_unit_sign`) of an
+    interaction on its own; the paper's is written here.
+    """
+    if mode == MODE_OBJECTIVE:
+        common = _unit_common(bpk, bf, k, i, j, damping_scale)
+        dn, dt, fn, ft, fx, fy, tqi, tqj, mx, my = _unit_sign(
+            common, 1.0, bf[k, KN], bf[k, KT], damping_scale * bf[k, CN],
+            damping_scale * bf[k, CT])
+        return dn, dt, common[0], common[1], fn, ft, fx, fy, tqi, tqj, mx, my
+    _, _, _, _, aix, aiy, ajx, ajy = _rotated_offsets(bpk, bf, k, i, j)
+    dx = bpk[j, 0] + ajx - bpk[i, 0] - aix
+    dy = bpk[j, 1] + ajy - bpk[i, 1] - aiy
+    # Relative velocity of the points: v + w x a, with w x a = w (-a_y, a_x).
+    wi = bpk[i, 6]
+    wj = bpk[j, 6]
+    ux = bpk[j, 4] - wj * ajy - bpk[i, 4] + wi * aiy
+    uy = bpk[j, 5] + wj * ajx - bpk[i, 5] - wi * aix
+    dist = np.sqrt(dx * dx + dy * dy)
+    nx = dx / dist
+    ny = dy / dist
+    ex = dx - bf[k, L0] * bf[k, N0X]
+    ey = dy - bf[k, L0] * bf[k, N0Y]
+    inv_dist = 1.0 / dist
+    tx = -ny
+    ty = nx
+    delta_n = ex * nx + ey * ny
+    delta_t = ex * tx + ey * ty
+    un = ux * nx + uy * ny
+    ut = ux * tx + uy * ty
+    fn = -(bf[k, KN] * delta_n + damping_scale * bf[k, CN] * un)
+    ft = -(bf[k, KT] * delta_t + damping_scale * bf[k, CT] * ut)
+    # n turns with d: the gradient of (kn Dn^2 + kt Dt^2) / 2 has this extra
+    # tangential term, without which the form is not conservative for kn != kt.
+    ft -= (bf[k, KN] - bf[k, KT]) * delta_n * delta_t * inv_dist
+    fx = fn * nx + ft * tx
+    fy = fn * ny + ft * ty
+    tqj = ajx * fy - ajy * fx
+    tqi = -(aix * fy - aiy * fx)
+    return (delta_n, delta_t, nx, ny, fn, ft, fx, fy, tqi, tqj, aix + 0.5 * dx,
+            aiy + 0.5 * dy)
+
+
+@njit(cache=True, inline="always")
+def breaks(dn, dt, dn_max, dt_max):
+    """The breakage criterion (SPEC section 5): tension beyond ``dn_max`` (never in
+    compression) or shear beyond ``dt_max`` either way."""
+    return dn > dn_max or abs(dt) > dt_max
+
+
 @njit(cache=True)
 def _record_breakage(k, dn, dt, dn_max, nx, ny, x, y, step, b_state, b_event, bout):
     """Interaction ``k`` breaks now: its mode, event (step, midpoint) and state at
     breakage, with no force."""
     b_state[k] = BROKEN_TENSION if dn > dn_max else BROKEN_SHEAR
-    b_event[k, 0] = step
-    b_event[k, 1] = x
-    b_event[k, 2] = y
+    b_event[k, EV_STEP] = step
+    b_event[k, EV_X] = x
+    b_event[k, EV_Y] = y
     bout[k, DELTA_N] = dn
     bout[k, DELTA_T] = dt
     bout[k, FN] = 0.0
@@ -331,8 +343,8 @@ def cohesive_forces_units(bpk, bb, bp, units, b_state, bout, acc, damping_scale,
                                                                         cn, ct)
             on1 = b_state[k] == ALIVE
             on2 = units[q, 1] == 2 and b_state[k + 1] == ALIVE
-            break1 = on1 and (dn1 > dn_max or abs(dt1) > dt_max)
-            break2 = on2 and (dn2 > dn_max or abs(dt2) > dt_max)
+            break1 = on1 and breaks(dn1, dt1, dn_max, dt_max)
+            break2 = on2 and breaks(dn2, dt2, dn_max, dt_max)
             w1 = 1.0 if on1 and not break1 else 0.0
             w2 = 1.0 if on2 and not break2 else 0.0
             fx = w1 * fx1 + w2 * fx2
@@ -379,30 +391,6 @@ def interaction_state_units(bpk, bb, bp, units, b_state, bout, damping_scale):
             bout[km, NYC] = common[1]
 
 
-def mirror_units(bb, bf):
-    """The units of :func:`cohesive_forces_units`: (first interaction, count) with
-    count 2 where interaction ``k + 1`` mirrors ``k`` exactly (same bodies, negated
-    offsets, equal constants) and ``k`` starts no other unit, else 1; and the units'
-    rows (the first interaction's)."""
-    nb = len(bb)
-    offsets = [AIX, AIY, AJX, AJY]
-    rest = [c for c in range(N_BOND_FIELDS) if c not in offsets]
-    mirror = np.zeros(nb, bool)  # interaction k + 1 mirrors k
-    if nb > 1:
-        mirror[:-1] = ((bb[:-1] == bb[1:]).all(axis=1)
-                       & (bf[:-1][:, offsets] == -bf[1:][:, offsets]).all(axis=1)
-                       & (bf[:-1][:, rest] == bf[1:][:, rest]).all(axis=1))
-    mirror = mirror.tolist()
-    units = []
-    k = 0
-    while k < nb:
-        count = 2 if mirror[k] else 1
-        units.append((k, count))
-        k += count
-    units = np.array(units, dtype=np.int64).reshape(-1, 2)
-    return units, np.ascontiguousarray(bf[units[:, 0]])
-
-
 @njit(cache=True)
 def sum_parts(acc, force):
     """``force[b] = sum over parts of acc[part, b]``, parts in order."""
@@ -442,6 +430,13 @@ def _own_terms(bf, k, side):
     return c, c * (arm2 + 0.25 * bf[k, L0] ** 2)
 
 
+@njit(cache=True, inline="always")
+def effective_inverse_mass(invm, damp, h):
+    """A degree of freedom's inverse mass with its own dashpot ``damp`` implicit over a
+    step ``h``: ``1 / (m + h c)`` (SPEC section 5, stability)."""
+    return invm / (1.0 + h * damp * invm)
+
+
 @njit(cache=True)
 def own_damping(adj_start, adj, bf, b_state, damp):
     """Each body's own damping coefficient per degree of freedom (SPEC section 5).
@@ -470,7 +465,7 @@ def own_damping(adj_start, adj, bf, b_state, damp):
 def drop_broken_damping(bb, bf, b_state, b_event, step, damp, invm, invm_eff, h):
     """Remove the interactions broken at ``step`` from their bodies' own damping."""
     for k in range(bb.shape[0]):
-        if b_state[k] == ALIVE or b_event[k, 0] != step:
+        if b_state[k] == ALIVE or b_event[k, EV_STEP] != step:
             continue
         for side in range(2):
             b = bb[k, side]
@@ -479,4 +474,112 @@ def drop_broken_damping(bb, bf, b_state, b_event, step, damp, invm, invm_eff, h)
             damp[b, 1] = max(damp[b, 1] - c, 0.0)
             damp[b, 2] = max(damp[b, 2] - cr, 0.0)
             for d in range(3):
-                invm_eff[b, d] = invm[b, d] / (1.0 + h * damp[b, d] * invm[b, d])
+                invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
+
+
+@njit(cache=True)
+def cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
+    """The cohesive forces of one step at q_m with the velocities v_n, gathered per body
+    in ``bonds.fcoh``; breakage; the effective masses of implicit damping.
+
+    With implicit damping each body's own dashpot coefficient ``c`` enters the step's
+    effective mass ``m + h c`` (``bonds.invm_eff``), recomputed when an interaction
+    breaks (only its two bodies are updated). A scene without bonds returns at once.
+    Returns the number of interactions broken in this step.
+    """
+    bb = bonds.bb
+    bf = bonds.bf
+    b_state = bonds.b_state
+    b_event = bonds.b_event
+    damp = bonds.damp
+    invm_eff = bonds.invm_eff
+    if bb.shape[0] == 0:
+        return 0
+    pack_bodies(pos_m, ang_m, vel, bonds.bpk)
+    if iparams[I_BOND_MODE] == MODE_OBJECTIVE:  # by pairs of mirror interactions
+        broke = cohesive_forces_units(bonds.bpk, bb, bonds.unit_rows, bonds.units, b_state,
+                                      bonds.bout, bonds.acc, 1.0, istate[S_STEP], b_event)
+    else:
+        broke = cohesive_forces(bonds.bpk, bb, bf, b_state, bonds.bout, bonds.acc,
+                                iparams[I_BOND_MODE], 1.0, istate[S_STEP], b_event)
+    sum_parts(bonds.acc, bonds.fcoh)
+    if iparams[I_IMPLICIT_DAMPING] == 1:
+        h = fparams[P_DT]
+        if istate[S_DAMP_DIRTY] == 1:
+            own_damping(bonds.adj_start, bonds.adj, bf, b_state, damp)
+            for b in range(invm.shape[0]):
+                for d in range(3):
+                    invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
+            istate[S_DAMP_DIRTY] = 0
+        elif broke > 0:
+            drop_broken_damping(bb, bf, b_state, b_event, istate[S_STEP], damp, invm,
+                                invm_eff, h)
+    istate[S_BROKEN] += broke
+    return broke
+
+
+# --- the constants of an interaction (Python) ---------------------------------------------
+
+
+def bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts) -> dict:
+    """Check the cohesion parameters; ``ValueError`` naming the first bad one."""
+    out = {"R_over_r": finite_scalar("R_over_r", R_over_r), "E": positive("E", E),
+           "nu": finite_scalar("nu", nu), "sigma_r": positive("sigma_r", sigma_r),
+           "damping_ratio": finite_scalar("damping_ratio", damping_ratio)}
+    if out["R_over_r"] < 0.0:
+        raise ValueError(f"R_over_r: must be >= 0 (got {R_over_r!r})")
+    if not -1.0 < out["nu"] < 0.5:
+        raise ValueError(f"nu: must be in (-1, 0.5) (got {nu!r})")
+    if out["damping_ratio"] < 0.0:
+        raise ValueError(f"damping_ratio: must be >= 0 (got {damping_ratio!r})")
+    out["sigma_r_t"] = (paper_shear_strength(out["sigma_r"], out["nu"]) if sigma_r_t is None
+                        else positive("sigma_r_t", sigma_r_t))
+    if int(n_pts) != n_pts or not 1 <= n_pts <= 2:
+        raise ValueError(f"n_pts: must be 1 or 2 in 2D (got {n_pts!r})")
+    out["n_pts"] = int(n_pts)
+    return out
+
+
+def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r,
+              damping_ratio, sigma_r_t, n_pts):
+    """Interaction rows (``n_pts`` per pair, pair-major; columns ``layout.BOND_COLUMNS``)
+    for pairs at (xi, thi), (xj, thj).
+
+    ``xi, xj (p, 2)`` centres, ``ri, rj (p,)`` equivalent radii, ``m_eff (p,)``
+    the pairs' reduced masses, ``section (p,)`` per interaction or ``None`` for
+    ``2 R / n_pts``. SPEC section 5 gives every formula used.
+    """
+    d = xj - xi
+    l0 = np.linalg.norm(d, axis=1)
+    if np.any(l0 <= 0.0):
+        raise ValueError("body_j: bonded bodies must have distinct centres")
+    n0 = d / l0[:, None]
+    t0 = np.column_stack((-n0[:, 1], n0[:, 0]))
+    big_r = R_over_r * np.minimum(ri, rj)
+    offsets = np.array([0.0]) if n_pts == 1 else np.array([1.0, -1.0])
+    s_int = 2.0 * big_r / n_pts if section is None else section
+    kn = E * s_int / l0
+    kt = kn / (2.0 * (1.0 + nu))
+    p = len(l0)
+    rows = np.zeros((p * n_pts, N_BOND_FIELDS))
+    for m, s in enumerate(offsets):
+        world = s * big_r[:, None] * t0  # the same offset on both bodies
+        r = rows[m::n_pts]
+        ci, si, cj, sj = np.cos(thi), np.sin(thi), np.cos(thj), np.sin(thj)
+        r[:, AIX] = ci * world[:, 0] + si * world[:, 1]   # R(-theta_i) world
+        r[:, AIY] = -si * world[:, 0] + ci * world[:, 1]
+        r[:, AJX] = cj * world[:, 0] + sj * world[:, 1]
+        r[:, AJY] = -sj * world[:, 0] + cj * world[:, 1]
+        r[:, N0X], r[:, N0Y] = n0[:, 0], n0[:, 1]
+        r[:, CB0] = np.cos(0.5 * (thi + thj))
+        r[:, SB0] = np.sin(0.5 * (thi + thj))
+        r[:, L0] = l0
+        r[:, KN], r[:, KT] = kn, kt
+        # Two prescribed bodies (infinite reduced mass) get no dashpot: nothing can move.
+        finite = np.isfinite(m_eff)
+        m_fin = np.where(finite, m_eff, 0.0)
+        r[:, CN] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kn * m_fin), 0.0)
+        r[:, CT] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kt * m_fin), 0.0)
+        r[:, DN_MAX] = l0 * sigma_r / E
+        r[:, DT_MAX] = 2.0 * (1.0 + nu) * l0 * sigma_r_t / E
+    return rows

@@ -32,7 +32,7 @@ Facts used throughout:
    centres ``l0`` apart carries ``ROUNDING_OPS eps l0`` per step, added up
    linearly over the run: relative error ``ROUNDING_OPS n eps l0 / A``.
 
-Each ``case_*`` function returns :class:`~cdem.validation.CaseResult` rows; a
+Each ``case_*`` function returns :class:`~validation.CaseResult` rows; a
 row with ``tolerance = inf`` documents a figure and asserts nothing. Small
 scenes run with one Numba thread (:func:`single_thread`): the parallel
 kernels' thread start-up costs more than two bodies' arithmetic.
@@ -48,9 +48,9 @@ import warnings
 import numba
 import numpy as np
 
-from cdem.build.network import build_network
+from cdem.prep.network import build_network
 from cdem.scene import Scene
-from cdem.validation import CaseResult
+from validation import CaseResult
 
 EPS = float(np.finfo(float).eps)
 # Roundings of a position or velocity per step (predict, kick, drift, gather).
@@ -1204,7 +1204,7 @@ def case_16_stability(ratios=(0.0, 1.0, 2.0), n_side=20, resolution=1.02, implic
 
 def interaction_sections(scene, R_over_r):
     """Per-interaction sections of a scene bonded by ``bond_delaunay`` with the default
-    rules: the same :func:`cdem.build.network.build_network` call on the same
+    rules: the same :func:`cdem.prep.network.build_network` call on the same
     centres, checked against the scene's pair list."""
     df = scene.bonds()
     radii = np.array([scene.equivalent_radius(b) for b in range(scene.n_bodies)])

@@ -1,7 +1,7 @@
 """From a packed sample to ``sample.h5`` and back to a Scene.
 
 :func:`sample_contents` adds the cohesive network (SPEC section 6) and the
-statistics to a :class:`cdem.build.packing.Packed`; :func:`scene_from_sample`
+statistics to a :class:`cdem.prep.packing.Packed`; :func:`scene_from_sample`
 rebuilds the bonded sample between its platens for an experiment.
 """
 
@@ -12,23 +12,21 @@ import math
 import numpy as np
 
 from cdem.analysis.gaps import gap_statistics
-from cdem.build.network import (
+from cdem.engine.laws.cohesion import bond_parameters, bond_rows
+from cdem.engine.layout import BOND_COLUMNS, KIND_DISC, KIND_POLYGON
+from cdem.geometry import box as box_vertices
+from cdem.geometry import polygon_properties
+from cdem.io.sample import ORIENTATION_BINS
+from cdem.prep.network import (
     build_network,
     fabric_anisotropy,
     orientation_histogram,
     pair_normals,
 )
-from cdem.io.sample import ORIENTATION_BINS
-from cdem.kernels.broadphase import KIND_DISC, KIND_POLYGON
-from cdem.state import box as box_vertices
-from cdem.state import polygon_properties
 
 # Platen thickness [d] of the experiments' top and bottom walls.
 PLATEN_THICKNESS = 4.0
 
-# Column names of the interaction constants, in the order of cdem.kernels.cohesion.
-BOND_COLUMNS = ("aix", "aiy", "ajx", "ajy", "n0x", "n0y", "th0i", "th0j", "l0", "kn", "kt",
-                "cn", "ct", "dn_max", "dt_max", "cb0", "sb0")
 
 
 def grain_arrays(shapes, positions, angles, density) -> dict:
@@ -65,8 +63,6 @@ def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
     network (``z: 6`` is the paper's name for it; a real Delaunay network of a
     bounded sample has ``z`` a little below 6): the stats say so.
     """
-    from cdem.scene import bond_parameters
-
     full = build_network(positions, eq_radius, box=box, section=cohesion.section, z=None,
                          R_over_r=cohesion.R_over_r, n_pts=cohesion.n_pts, seed=seed,
                          rule=cohesion.sliver_rule,
@@ -92,8 +88,6 @@ def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
 
 def sample_contents(packed, spec) -> dict:
     """Everything :func:`cdem.io.sample.write_sample` takes, for a packed sample."""
-    from cdem.scene import bond_rows
-
     grains = grain_arrays(packed.shapes, packed.positions, packed.angles, packed.density)
     n = len(packed.shapes)
     eq_r = grains["equivalent_radius"]
@@ -158,15 +152,10 @@ def scene_from_sample(sample, spec, **scene_options):
     Returns ``(scene, bottom, top)``.
     """
     from cdem.scene import Scene
+    from cdem.spec import scene_options as options
 
-    s, c = spec.solver, spec.contact
-    scene = Scene(dt=s.dt, theta=s.theta, tol=s.tol, max_iter=s.max_iter,
-                  alert_distance=s.alert_distance, recovery_speed=s.recovery_speed,
-                  recovery_rate=s.recovery_rate, seed=s.seed, steps_per_chunk=s.steps_per_chunk,
-                  watch_distance=s.watch_distance, relaxation=s.relaxation,
-                  bond_displacement=(spec.cohesion.displacement if spec.cohesion else "objective"),
-                  bond_damping=(spec.cohesion.damping_treatment if spec.cohesion else "auto"),
-                  **scene_options)
+    c = spec.contact
+    scene = Scene(**{**options(spec), **scene_options})
     scene.set_friction("grain", "grain", c.mu_pp)
     scene.set_friction("grain", "wall", c.mu_pw)
     scene.set_restitution("grain", "grain", c.e_pp)

@@ -30,8 +30,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cdem.state import box as box_vertices
-from cdem.state import polygon_properties, regular_polygon
+from cdem.errors import PackingError
+from cdem.geometry import box as box_vertices
+from cdem.geometry import polygon_properties, regular_polygon
+from cdem.spec import packing_dt
 
 # Largest travel of a falling disc per step, in mean diameters: sets gravity so the
 # deposit never outruns the contact detection (the alert distance is larger).
@@ -57,9 +59,6 @@ RELAX_STEPS = 100
 BACKOFF = 0.01
 STALL_ATTEMPTS = 3
 JAM_PROGRESS = 0.001
-# Overlap recovery while packing: overlaps are pushed out at up to this multiple of the
-# wall speed (the packing is geometry only: no force law is affected).
-RECOVERY_OVER_WALL_SPEED = 4.0
 # Steps between checks of the compression (overlap, phi); phi changes ~3e-5 per step.
 CHECK_EVERY = 50
 # Wall thickness [d].
@@ -86,14 +85,6 @@ PLATEN_PER_WIDTH = 0.25
 PRESS_JAMMING_PHI = 0.84
 
 SHAPE_VERTICES = {"triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
-
-
-class PackingError(RuntimeError):
-    """The target cannot be reached; ``phi`` is the solid fraction reached."""
-
-    def __init__(self, message: str, phi: float):
-        super().__init__(message)
-        self.phi = phi
 
 
 @dataclass
@@ -206,12 +197,10 @@ class _Walls:
 
 def _scene(spec, gravity, alert):
     from cdem.scene import Scene
+    from cdem.spec import scene_options
 
-    s, p = spec.solver, spec.packing
-    return Scene(dt=s.dt, gravity=gravity, theta=s.theta, tol=p.tol, max_iter=p.max_iter,
-                 alert_distance=alert, skin=max(alert, 0.1),
-                 recovery_speed=max(s.recovery_speed, RECOVERY_OVER_WALL_SPEED * p.wall_speed),
-                 recovery_rate=s.recovery_rate, seed=s.seed, steps_per_chunk=CHECK_EVERY)
+    return Scene(gravity=gravity, alert_distance=alert, skin=max(alert, 0.1),
+                 steps_per_chunk=CHECK_EVERY, **scene_options(spec, "packing"))
 
 
 def _grain_velocities(scene, n_grains, v_grains, om_grains):
@@ -463,9 +452,9 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
 
     clock = clock or time.perf_counter
     progress = progress or Progress(quiet=True)
-    if spec.packing.dt is not None:  # the packing's own step (spec.solver.dt otherwise)
-        spec = spec.model_copy(
-            update={"solver": spec.solver.model_copy(update={"dt": spec.packing.dt})})
+    # The packing's own step (packing.dt, else solver.dt) for the phases below.
+    spec = spec.model_copy(
+        update={"solver": spec.solver.model_copy(update={"dt": packing_dt(spec)})})
     p, solver = spec.packing, spec.solver
     rng = np.random.default_rng(spec.seed)
     n = p.n_particles
@@ -555,7 +544,7 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
 def _cut_per_width(scene, n, walls, depth):
     """Area the smoothing would cut, per unit width, if the sample were smoothed now."""
     faces = walls.faces()
-    shapes = scene._shape[:n]
+    shapes = [scene.shape(b) for b in range(n)]
     pos, ang = scene.positions[:n], scene.angles[:n]
     _, _, _, _, cut = smooth(shapes, pos, ang, faces, depth)
     return cut / (faces[2] - faces[0])

@@ -1,7 +1,7 @@
 """Validation cases 1-4 and 8 (VALIDATION.md): one body, or one pair, with known answers.
 
 Every public function builds its scenes through :class:`cdem.Scene`, runs them and
-returns a list of :class:`~cdem.validation.CaseResult` rows. Its docstring derives
+returns a list of :class:`~validation.CaseResult` rows. Its docstring derives
 the reference and the tolerance of each row; no tolerance is tuned to the engine.
 Three kinds of tolerance appear:
 
@@ -40,9 +40,9 @@ import time
 
 import numpy as np
 
+from cdem.geometry import box, regular_polygon
 from cdem.scene import Scene
-from cdem.state import box, regular_polygon
-from cdem.validation import CaseResult
+from validation import CaseResult
 
 G = 9.81
 EPS = float(np.finfo(float).eps)
@@ -51,8 +51,8 @@ EPS = float(np.finfo(float).eps)
 ROUNDING_OPS = 8
 # Allowed relative impulse error per unit of the solver tolerance (see module doc).
 SOLVER_FACTOR = 2.0
-# Index of the "active contacts" column of Scene.step_stats.
-STAT_ACTIVE = 4
+# The "active contacts" column of Scene.step_stats.
+STAT_ACTIVE = "active"
 
 CASE1 = "1 free flight"
 CASE2 = "2 bouncing polygon"
@@ -82,7 +82,7 @@ class StepRecord:
         t0 = time.perf_counter()
         scene.step(n_steps, callback=self._store)
         self.wall_time = time.perf_counter() - t0
-        self.stats = scene.step_stats
+        self.stats = scene.step_stats  # a DataFrame
         self.steps = n_steps
 
     def _store(self, scene):
@@ -1036,7 +1036,7 @@ def case_8_overlap_recovery(h: float = 1e-3, tol: float = 1e-10, overlap: float 
         wall += _timed_step(scene, 1)
         v, om = scene.velocities, scene.omegas
         ke[k] = 0.5 * (np.sum(masses[:, None] * v * v) + np.sum(inertias * om * om))
-        if scene.step_stats[0, STAT_ACTIVE] > 0:
+        if scene.step_stats[STAT_ACTIVE].iloc[0] > 0:
             # The bound needs the normal's rotation over the steps that push.
             normals = scene.contacts()[["nx", "ny"]].to_numpy()
             if first_normal is None:

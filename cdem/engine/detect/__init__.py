@@ -1,0 +1,334 @@
+"""Contact detection at the predicted configuration: the broad phase (a Verlet list
+built with a cell list, :mod:`.broadphase`), the narrow phase (:mod:`.narrowphase`),
+the pair bookkeeping (:mod:`.pairs`), and the step's contact rows.
+
+Per candidate pair, :func:`detect_range` runs, in order: the skip test (a pair is not
+tested while its skip bound, :func:`.pairs.skip_bound`, stays beyond the step's row
+limit; with the limit at the alert distance a skipped test would have found no point,
+so the rows are the same as without skipping, bit for bit), :func:`narrow_pair`, the
+watch test, and :func:`append_rows`, which writes each point's row with the contact
+law's target (:func:`cdem.engine.laws.contact.row_target`).
+
+Watch (``fparams[P_WATCH]`` below the alert distance, inelastic pairs): a pair whose
+nearest point is farther than the watch distance gives no rows; it goes to the watch
+list with its gap (or the bound, if skipped) and ``solve.settle_watch`` checks it
+against the solved velocities.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from cdem.engine.detect.broadphase import max_displacement
+from cdem.engine.detect.narrowphase import (
+    NO_REFERENCE,
+    REFERENCE_HYSTERESIS,
+    disc_disc_point,
+    polygon_disc_point,
+    polygon_polygon_cached,
+    polygon_polygon_full,
+    separated_corners,
+)
+from cdem.engine.detect.pairs import (
+    advance_odometers,
+    move_rows,
+    rebuild_pairs,
+    remember_separation,
+    rotation_lever,
+    skip_bound,
+    world_geometry,
+    world_geometry_parallel,
+)
+from cdem.engine.laws.contact import fill_row, row_target
+from cdem.engine.layout import (
+    FULL_INCIDENT,
+    FULL_MARGIN,
+    FULL_MAX_SEP,
+    FULL_TRAVEL,
+    FULL_TURN,
+    KIND_POLYGON,
+    P_ALERT,
+    P_DT,
+    P_REC_RATE,
+    P_REC_SPEED,
+    P_SKIN,
+    P_THETA,
+    P_WATCH,
+    RN,
+    RT,
+    S_NARROW_TESTS,
+    S_NCONTACTS,
+    S_NPAIRS,
+    S_NWATCH,
+    S_PAIR1,
+    S_PAIR2,
+    STATUS_OK,
+    TARGET,
+)
+from cdem.engine.order import group_block_order
+
+
+@njit(cache=True, inline="always")
+def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, cached):
+    """The narrow phase of pair ``p`` (bodies ``bi``, ``bj``) at q_m.
+
+    Returns ``(count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1)``: up to two
+    points within ``alert`` (point, gap, feature id) with the pair's normal, and a
+    lower bound ``low`` on the gap of any point the pair can give, now or after the
+    bodies move, less that motion (a separating-axis distance less the reference
+    face's hysteresis, or a signed distance). With ``cached``, a polygon pair reuses
+    what its last full call left while the bodies' motion allows
+    (``narrowphase.polygon_polygon_cached``); every full call leaves it.
+    """
+    radius = bodies.radius
+    kind = bodies.kind
+    vstart = bodies.vstart
+    vcount = bodies.vcount
+    wverts = shapes.wverts
+    wnormals = shapes.wnormals
+    pair_ref = pairs_state.pair_ref
+    pair_skip = pairs_state.pair_skip
+    odometer = pairs_state.odometer
+    nx = ny = x0 = y0 = g0 = x1 = y1 = g1 = 0.0
+    f0 = f1 = 0
+    count = 0
+    dx = pos_m[bj, 0] - pos_m[bi, 0]
+    dy = pos_m[bj, 1] - pos_m[bi, 1]
+    reach = radius[bi] + radius[bj] + alert
+    if dx * dx + dy * dy > reach * reach:
+        pair_ref[p] = NO_REFERENCE
+        low = np.sqrt(dx * dx + dy * dy) - radius[bi] - radius[bj]
+        return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
+    ki = kind[bi]
+    kj = kind[bj]
+    if ki == KIND_POLYGON and kj == KIND_POLYGON:
+        scale = min(radius[bi], radius[bj])
+        count = -1
+        ref = pair_ref[p]
+        if cached and pair_skip[p, FULL_INCIDENT] >= 0.0:
+            turned = odometer[bi, 1] + odometer[bj, 1] - pair_skip[p, FULL_TURN]
+            lever = rotation_lever(radius, bi, bj, alert, skin)
+            moved = (odometer[bi, 0] + odometer[bj, 0] - pair_skip[p, FULL_TRAVEL]
+                     + lever * turned)
+            (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+             f1) = polygon_polygon_cached(
+                wverts, wnormals, vstart[bi], vcount[bi], vstart[bj], vcount[bj],
+                scale, alert, pair_ref[p], int(pair_skip[p, FULL_INCIDENT]),
+                pair_skip[p, FULL_MAX_SEP], pair_skip[p, FULL_MARGIN], moved, turned)
+        if count < 0:
+            (count, ref, low, max_sep, inc, margin, corner, nx, ny, x0, y0, g0, f0, x1,
+             y1, g1, f1) = polygon_polygon_full(wverts, wnormals, vstart[bi], vcount[bi],
+                                                vstart[bj], vcount[bj], scale, alert,
+                                                pair_ref[p])
+            if corner:
+                g0, g1 = separated_corners(wverts, vstart[bi], vcount[bi], vstart[bj],
+                                           vcount[bj], count, g0, g1)
+            pair_skip[p, FULL_MAX_SEP] = max_sep
+            pair_skip[p, FULL_MARGIN] = margin
+            pair_skip[p, FULL_TRAVEL] = odometer[bi, 0] + odometer[bj, 0]
+            pair_skip[p, FULL_TURN] = odometer[bi, 1] + odometer[bj, 1]
+            pair_skip[p, FULL_INCIDENT] = inc
+        pair_ref[p] = ref
+        if count == 0:  # a call with no reference face may lose the hysteresis
+            low -= REFERENCE_HYSTERESIS * scale
+        return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
+    # The disc kernels return their point as scalars (see narrowphase).
+    if ki == KIND_POLYGON:
+        count, low, nx, ny, x0, y0 = polygon_disc_point(
+            wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0], pos_m[bj, 1],
+            radius[bj], alert)
+    elif kj == KIND_POLYGON:
+        count, low, nx, ny, x0, y0 = polygon_disc_point(
+            wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0], pos_m[bi, 1],
+            radius[bi], alert)
+        nx = -nx
+        ny = -ny
+    else:
+        count, low, nx, ny, x0, y0 = disc_disc_point(
+            pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0], pos_m[bj, 1],
+            radius[bj], alert)
+    g0 = low
+    return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
+
+
+@njit(cache=True, inline="always")
+def append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1, mu, e, vel,
+                pos_m, pairs_state, contacts, theta, h, rec_rate, rec_speed, nc):
+    """The contact rows of pair ``p``'s points from row ``nc`` (an elastic pair's points
+    only once they touch), warm-started from the same feature's impulse of the previous
+    step; returns the new row count."""
+    pair_npts = pairs_state.pair_npts
+    pair_feat = pairs_state.pair_feat
+    pair_r = pairs_state.pair_r
+    cf = contacts.cf
+    cb = contacts.cb
+    kept = 0
+    for s in range(count):
+        g = g0 if s == 0 else g1
+        if g > 0.0 and e > 0.0:
+            continue  # an elastic impact is resolved once the surfaces meet
+        feat = f0 if s == 0 else f1
+        row = nc
+        fill_row(cf, row, x0 if s == 0 else x1, y0 if s == 0 else y1, g, nx, ny,
+                 pos_m[bi, 0], pos_m[bi, 1], pos_m[bj, 0], pos_m[bj, 1], mu)
+        rn0 = 0.0
+        rt0 = 0.0
+        for q in range(pair_npts[p]):
+            if pair_feat[p, q] == feat:
+                rn0 = pair_r[p, q, 0]
+                rt0 = pair_r[p, q, 1]
+        cf[row, TARGET] = row_target(cf, row, vel, bi, bj, g, e, rn0 > 0.0, theta, h,
+                                     rec_rate, rec_speed)
+        cf[row, RN] = rn0
+        cf[row, RT] = rt0 if mu > 0.0 else 0.0
+        cb[row, 0] = bi
+        cb[row, 1] = bj
+        contacts.c_pair[row] = p
+        contacts.c_slot[row] = kept
+        contacts.c_feat[row] = feat
+        kept += 1
+        nc += 1
+    pair_npts[p] = 0  # refilled with this step's impulses after the solve
+    return nc
+
+
+@njit(cache=True)
+def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                 fparams, pos_m, narrow_skip):
+    """The narrow phase of pairs ``p0 .. p1`` (see the module docstring): their rows from
+    row ``nc`` and their watched pairs from slot ``nw``. Returns (row end, watch end,
+    narrow tests)."""
+    pairs = pairs_state.pairs
+    pair_npts = pairs_state.pair_npts
+    pair_skip = pairs_state.pair_skip
+    odometer = pairs_state.odometer
+    watch = pairs_state.watch
+    watch_gap = pairs_state.watch_gap
+    material = bodies.material
+    radius = bodies.radius
+    vel = bodies.vel
+    h = fparams[P_DT]
+    theta = fparams[P_THETA]
+    alert = fparams[P_ALERT]
+    skin = fparams[P_SKIN]
+    rec_rate = fparams[P_REC_RATE]
+    rec_speed = fparams[P_REC_SPEED]
+    watch_limit = min(fparams[P_WATCH], alert) if fparams[P_WATCH] > 0.0 else alert
+    tests = 0
+    for p in range(p0, p1):
+        bi = pairs[p, 0]
+        bj = pairs[p, 1]
+        e = e_table[material[bi], material[bj]]
+        limit = alert if e > 0.0 else watch_limit  # rows only for points within it
+        if narrow_skip:
+            bound = skip_bound(pair_skip, p, odometer, bi, bj,
+                               rotation_lever(radius, bi, bj, alert, skin))
+            if bound > limit:
+                if bound <= alert:  # could have rows within the alert distance: watched
+                    watch[nw] = p
+                    watch_gap[nw] = bound
+                    nw += 1
+                    pair_npts[p] = 0
+                continue  # apart: no point within the limit, pair_npts 0 from its test
+        tests += 1
+        (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
+            p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, narrow_skip)
+        if narrow_skip:
+            remember_separation(pair_skip, p, odometer, bi, bj, low)
+        if count > 0 and limit < alert:
+            nearest = g0 if count == 1 else min(g0, g1)
+            if nearest > limit:
+                watch[nw] = p
+                watch_gap[nw] = nearest
+                nw += 1
+                pair_npts[p] = 0
+                continue
+        nc = append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1,
+                         mu_table[material[bi], material[bj]], e, vel, pos_m, pairs_state,
+                         contacts, theta, h, rec_rate, rec_speed, nc)
+    return nc, nw, tests
+
+
+@njit(cache=True, parallel=True)
+def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                  fparams, pos_m, narrow_skip, ends):
+    """:func:`detect_range` on the pairs ``0 .. p1`` and ``p1 .. p2`` in parallel, the
+    second writing its rows from ``2 p1`` and its watched pairs from ``p1`` (a pair
+    gives at most two rows), into ``ends[0]``, ``ends[1]``. (The state is passed on to
+    a call: a prange body must not write through a named tuple's field, which Numba
+    0.68 loses; ``layout``.)"""
+    for q in prange(2):
+        p0 = 0 if q == 0 else p1
+        nc, nw, tests = detect_range(p0, p1 if q == 0 else p2, 2 * p0, p0, bodies, shapes,
+                                     pairs_state, contacts, mu_table, e_table, fparams,
+                                     pos_m, narrow_skip)
+        ends[q, 0] = nc
+        ends[q, 1] = nw
+        ends[q, 2] = tests
+
+
+@njit(cache=True)
+def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
+           pos_m, ang_m, narrow_skip=1, threads=1):
+    """Broad and narrow phase at the predicted configuration; fills the contact rows
+    (``istate[S_NCONTACTS]``) in the Gauss-Seidel groups and block order.
+
+    The Verlet list is rebuilt when a body has moved more than half the skin since the
+    last build. Returns STATUS_OK, or STATUS_PAIR_OVERFLOW (with ``istate[S_NEEDED]``)
+    before anything is changed when the pair arrays are too small.
+    """
+    alert = fparams[P_ALERT]
+    skin = fparams[P_SKIN]
+    watch = pairs_state.watch
+    watch_gap = pairs_state.watch_gap
+    # One thread runs the serial twins: a parallel region costs its scheduling even then.
+    threaded = threads > 1
+    if threaded:
+        world_geometry_parallel(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
+                                shapes.verts, shapes.normals, shapes.wverts, shapes.wnormals)
+    else:
+        world_geometry(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount, shapes.verts,
+                       shapes.normals, shapes.wverts, shapes.wnormals)
+    n_pairs = istate[S_NPAIRS]
+    if n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, pairs_state.ref_pos,
+                                             pairs_state.ref_ang, bodies.radius) > skin:
+        status = rebuild_pairs(bodies, shapes, pairs_state, alert + skin, istate, pos_m,
+                               ang_m)
+        if status != STATUS_OK:
+            return status
+        n_pairs = istate[S_NPAIRS]
+    advance_odometers(pos_m, ang_m, pairs_state.odometer, pairs_state.prev_m)
+    # The pair groups of group_pairs, their rows in the same groups (the Gauss-Seidel
+    # groups): the first two groups at once with more than one thread (the second's
+    # rows and watched pairs then moved down after the first's, so the rows are those
+    # of one serial loop, in the same order), then the third.
+    p1 = istate[S_PAIR1]
+    p2 = istate[S_PAIR2]
+    if threaded:
+        ends = np.empty((2, 3), np.int64)
+        _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                      fparams, pos_m, narrow_skip, ends)
+        r1 = ends[0, 0]
+        nw = ends[0, 1]
+        count = ends[1, 0] - 2 * p1
+        if count > 0 and r1 != 2 * p1:
+            move_rows(contacts, 2 * p1, r1, count)
+        r2 = r1 + count
+        for w in range(ends[1, 1] - p1):
+            watch[nw + w] = watch[p1 + w]
+            watch_gap[nw + w] = watch_gap[p1 + w]
+        nw += ends[1, 1] - p1
+        tests = ends[0, 2] + ends[1, 2]
+    else:
+        r1, nw, tests = detect_range(0, p1, 0, 0, bodies, shapes, pairs_state, contacts,
+                                     mu_table, e_table, fparams, pos_m, narrow_skip)
+        r2, nw, t2 = detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
+                                  mu_table, e_table, fparams, pos_m, narrow_skip)
+        tests += t2
+    nc, nw, t3 = detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
+                              mu_table, e_table, fparams, pos_m, narrow_skip)
+    tests += t3
+    group_block_order(contacts.c_order, r1, r2, nc, istate)
+    istate[S_NCONTACTS] = nc
+    istate[S_NWATCH] = nw
+    istate[S_NARROW_TESTS] += tests
+    return STATUS_OK

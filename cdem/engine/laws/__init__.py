@@ -1,0 +1,2 @@
+"""The interaction laws, each written once: contact (unilateral, Coulomb) and cohesion
+(breakable spring-dashpots)."""

@@ -1,0 +1,155 @@
+"""The contact law (2D, Moreau-Jean): a contact row's target, its lever arms, and the
+exact local solve of one row.
+
+A contact point joins body ``i`` and body ``j`` with unit normal ``n`` (from ``i`` to
+``j``) and tangent ``t = (-n_y, n_x)``. Its local relative velocity is ``u = H^T v``
+with
+
+    u_n = n . (v_j - v_i) + w_j (r_j x n) - w_i (r_i x n)
+    u_t = t . (v_j - v_i) + w_j (r_j x t) - w_i (r_i x t)
+
+(``r`` the lever arms from the centres to the point, ``a x b = a_x b_y - a_y b_x``).
+The impulse ``r_n n + r_t t`` acts on ``j`` and its opposite on ``i``.
+
+The law, at velocity level (SPEC section 4): ``u_n >= target`` with ``r_n >= 0`` and
+complementarity, and Coulomb's law ``|r_t| <= mu r_n``, sliding opposite to ``u_t``.
+``target`` (:func:`row_target`) carries the anticipated gap, the restitution and the
+overlap recovery. The local 2x2 problem is solved exactly by enumerating its cases
+(separation, sticking, sliding either way), as in Jean (1999). The rows are laid out
+as :mod:`cdem.engine.layout` says (``CONTACT_COLUMNS``).
+"""
+
+from numba import njit
+
+from cdem.engine.layout import (
+    GAP,
+    I11,
+    I12,
+    I22,
+    ISM,
+    ISP,
+    IWNN,
+    MU,
+    NX,
+    NY,
+    PX,
+    PY,
+    RIN,
+    RIT,
+    RJN,
+    RJT,
+    RN,
+    RT,
+    WNN,
+    WNT,
+    WTT,
+)
+
+
+@njit(cache=True, inline="always")
+def row_target(cf, row, vel, bi, bj, g, e, lasting, theta, h, rec_rate, rec_speed):
+    """The velocity ``u_n`` row ``row`` (gap ``g``, geometry filled) must reach.
+
+    Apart (``g > 0``): ``-g / (theta h)``, so the row acts only if the point would
+    close within the step. Touching or overlapping: Newton's law ``u_n+ >= -e u_n-``
+    with ``u_n-`` the row's normal velocity at ``vel``; a ``lasting`` contact (one
+    that carried an impulse in the previous step) rebounds only from an approach
+    (else a body at rest on an overlap chatters), a newly active one takes ``u_n-``
+    whatever its sign (so that a separating contact closed by a neighbour's impact
+    gains no energy); then raised to the overlap recovery ``min(rec_rate (-g) /
+    (theta h), rec_speed)``.
+    """
+    if g > 0.0:
+        return -g / (theta * h)
+    target = 0.0
+    if e > 0.0:
+        dvx = vel[bj, 0] - vel[bi, 0]
+        dvy = vel[bj, 1] - vel[bi, 1]
+        un_minus = (cf[row, NX] * dvx + cf[row, NY] * dvy + vel[bj, 2] * cf[row, RJN]
+                    - vel[bi, 2] * cf[row, RIN])
+        if lasting:
+            target = -e * min(un_minus, 0.0)
+        else:
+            target = -e * un_minus
+    if rec_speed > 0.0:
+        rec = min(rec_rate * (-g) / (theta * h), rec_speed)
+        target = max(target, rec)
+    return target
+
+
+@njit(cache=True, inline="always")
+def fill_row(cf, row, px, py, g, nx, ny, xi, yi, xj, yj, mu):
+    """Row ``row``'s geometry: the normal, the lever-arm moments ``r x n`` and ``r x t``
+    of both bodies (centres ``(xi, yi)``, ``(xj, yj)``), friction, gap and point."""
+    rix = px - xi
+    riy = py - yi
+    rjx = px - xj
+    rjy = py - yj
+    cf[row, NX] = nx
+    cf[row, NY] = ny
+    cf[row, RIN] = rix * ny - riy * nx
+    cf[row, RIT] = rix * nx + riy * ny  # r x t with t = (-n_y, n_x)
+    cf[row, RJN] = rjx * ny - rjy * nx
+    cf[row, RJT] = rjx * nx + rjy * ny
+    cf[row, MU] = mu
+    cf[row, GAP] = g
+    cf[row, PX] = px
+    cf[row, PY] = py
+
+
+@njit(cache=True, inline="always")
+def local_coulomb_solve(cf, k, an, at):
+    """Exact local solve of row ``k``: ``u_n >= 0 _|_ r_n >= 0`` and Coulomb.
+
+    ``an = u_n - target`` and ``at = u_t`` are the row's current local velocity
+    (with its current impulse ``r0 = (cf[k, RN], cf[k, RT])`` included); the new
+    impulse ``r`` makes ``u + W (r - r0)`` satisfy the law. With
+    ``q = a - W r0`` the velocity without this row: separation if ``q_n >= 0``;
+    sticking ``r = r0 - W^-1 a`` if inside the cone; else sliding
+    ``r_t = s mu r_n``, ``r_n = -q_n / (W_nn + s mu W_nt)`` for the sign ``s``
+    whose slip ``u_t`` does not have the sign of ``s``. Uses the precomputed
+    ``IWNN = 1 / W_nn``, ``W^-1`` (``I11, I12, I22``) and ``ISP, ISM =
+    1 / (W_nn +- mu W_nt)`` (0 where undefined). Returns ``(r_n, r_t)``.
+    """
+    rn0 = cf[k, RN]
+    rt0 = cf[k, RT]
+    wnt = cf[k, WNT]
+    qn = an - cf[k, WNN] * rn0 - wnt * rt0
+    if qn >= 0.0:
+        return 0.0, 0.0
+    mu = cf[k, MU]
+    if mu == 0.0:
+        return -qn * cf[k, IWNN], 0.0
+    i12 = cf[k, I12]
+    rn = rn0 - (cf[k, I11] * an + i12 * at)
+    rt = rt0 - (i12 * an + cf[k, I22] * at)
+    if rn > 0.0 and abs(rt) <= mu * rn:
+        return rn, rt
+    wtt = cf[k, WTT]
+    qt = at - wnt * rn0 - wtt * rt0
+    s = 1.0 if rt > 0.0 else -1.0
+    for _ in range(2):
+        rn = -qn * (cf[k, ISP] if s > 0.0 else cf[k, ISM])
+        ut = (wnt + s * mu * wtt) * rn + qt
+        if rn > 0.0 and s * ut <= 0.0:
+            return rn, s * mu * rn
+        s = -s
+    # Only reached for a singular W: the frictionless impulse is feasible.
+    return -qn * cf[k, IWNN], 0.0
+
+
+@njit(cache=True, inline="always")
+def relax(rn0, rt0, rn, rt, omega, mu):
+    """``r0 + omega (r - r0)`` projected on the cone ``|r_t| <= mu r_n``, ``r_n >= 0``
+    (the tangential part clipped at fixed ``r_n``: the local law's own sliding
+    projection)."""
+    rn = rn0 + omega * (rn - rn0)
+    rt = rt0 + omega * (rt - rt0)
+    if rn <= 0.0:
+        return 0.0, 0.0
+    lim = mu * rn
+    if rt > lim:
+        rt = lim
+    elif rt < -lim:
+        rt = -lim
+    return rn, rt

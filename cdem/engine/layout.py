@@ -1,0 +1,154 @@
+"""Every layout of the engine's state: the named state groups, their columns, the
+parameter and counter indices, in one place.
+
+The compiled kernels receive the state as named tuples (``collections.namedtuple``,
+which Numba compiles to plain tuples: ``bodies.pos`` costs what ``bodies[0]`` did).
+Rows of 2D float arrays are read through the column constants below; their names
+are kept beside them (``*_COLUMNS``) for files and DataFrames.
+
+Units are the caller's (cdem's experiments: SPEC section 1).
+
+A trap of Numba 0.68: inside a ``prange`` body, a write through a named tuple's field
+(``bodies.vel[k] = ...``) is lost. Parallel kernels take plain arrays, or bind the
+fields to locals before the loop, or pass the tuple on to a function they call.
+
+State groups (``n`` bodies, ``m`` polygon vertices, ``P`` pair capacity, ``C``
+contact-row capacity, ``nb`` cohesive interactions):
+
+- :class:`Bodies`: ``pos[n, 2]`` centroids, ``ang[n]`` rotations [rad],
+  ``vel[n, 3]`` (vx, vy, omega), ``invm[n, 3]`` inverse mass and polar inertia per
+  degree of freedom (0 where prescribed), ``fext[n, 3]`` external force and torque,
+  ``radius[n]`` disc radius or polygon circumradius, ``kind[n]`` (:data:`KIND_DISC`,
+  :data:`KIND_POLYGON`), ``vstart[n]``, ``vcount[n]`` the polygon's vertex rows,
+  ``material[n]``, ``is_large[n]`` kept out of the cell grid, ``is_fixed[n]`` no free
+  degree of freedom, ``reaction[n, 3]`` force and torque of the last step's contacts
+  and bonds.
+- :class:`Shapes`: body-frame ``verts[m, 2]`` and outward edge ``normals[m, 2]``;
+  ``wverts``, ``wnormals`` the same in the world frame at the predicted configuration.
+- :class:`Pairs`: the Verlet list ``pairs[P, 2]`` and its memory (reference face,
+  warm-start impulses per feature, skip bound and cached narrow phase in
+  ``pair_skip[P, N_SKIP_FIELDS]``), the bodies' reference configuration and
+  odometers, the step's watched pairs.
+- :class:`Contacts`: the step's contact rows ``cf[C, N_CONTACT_FIELDS]`` (columns
+  below), their bodies ``cb[C, 2]``, pair, slot and feature, and the Gauss-Seidel
+  block order ``c_order``.
+- :class:`Bonds`: the cohesive interactions: bodies ``bb[nb, 2]``, constants
+  ``bf[nb, N_BOND_FIELDS]``, state and breakage events, each body's interactions
+  (``adj_start``, ``adj``), the gathered force ``fcoh[n, 3]``, each body's own
+  dashpot ``damp[n, 3]`` and the step's effective inverse mass ``invm_eff[n, 3]``,
+  the packed bodies ``bpk[n, 8]``, the last state ``bout[nb, N_BOND_OUT]``, the
+  per-part accumulators ``acc``, and the mirror units with their rows.
+- :class:`Engine`: all of the above, the parameters (``fparams``, ``iparams``),
+  the counters (``istate``) and the predicted configuration (``pos_m``, ``ang_m``).
+"""
+
+from collections import namedtuple
+
+# --- state groups ------------------------------------------------------------------------
+
+BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
+               "material", "is_large", "is_fixed", "reaction")
+SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals")
+PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang",
+               "pair_skip", "odometer", "prev_m", "watch", "watch_gap")
+# The fields of Pairs indexed per pair (the others are per body; the watch list is
+# rebuilt every step): what a reallocation copies over.
+PER_PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "pair_skip",
+                   "watch", "watch_gap")
+CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat", "c_order")
+BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "damp",
+               "invm_eff", "bpk", "bout", "acc", "units", "unit_rows")
+ENGINE_FIELDS = ("bodies", "shapes", "pairs", "contacts", "bonds", "mu", "e", "fparams",
+                 "iparams", "istate", "pos_m", "ang_m")
+
+Bodies = namedtuple("Bodies", BODY_FIELDS)
+Shapes = namedtuple("Shapes", SHAPE_FIELDS)
+Pairs = namedtuple("Pairs", PAIR_FIELDS)
+Contacts = namedtuple("Contacts", CONTACT_FIELDS)
+Bonds = namedtuple("Bonds", BOND_FIELDS)
+Engine = namedtuple("Engine", ENGINE_FIELDS)
+
+# --- bodies ------------------------------------------------------------------------------
+
+KIND_DISC = 0
+KIND_POLYGON = 1
+
+# --- parameters and counters -------------------------------------------------------------
+
+# fparams: the float parameters of a run.
+(P_DT, P_THETA, P_TOL, P_ALERT, P_SKIN, P_REC_RATE, P_REC_SPEED, P_WATCH,
+ P_RELAX) = range(9)
+N_FLOAT_PARAMS = 9
+# iparams: the integer parameters. I_THREADS: the Numba threads of this call (1: the
+# serial twins of the parallel kernels run), set by the caller at each call.
+I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS = range(5)
+N_INT_PARAMS = 5
+# istate: the counters and the step's bookkeeping. S_GROUPS .. S_GROUPS + 5: the step's
+# row groups for Gauss-Seidel (r1, r2, and the blocks of each group, see
+# solve.group_block_order); S_PAIR1, S_PAIR2: the pair groups (detect.pairs.group_pairs).
+(S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED, S_BROKEN, S_DAMP_DIRTY,
+ S_NARROW_TESTS, S_NWATCH, S_WATCH_ROWS, S_GROUPS, _S_G1, _S_G2, _S_G3, _S_G4, S_PAIR1,
+ S_PAIR2) = range(18)
+N_INT_STATE = 18
+
+# Per-step statistics (Scene.step_stats).
+STAT_NAMES = ("iterations", "change", "residual", "rows", "active", "pairs", "rebuilt",
+              "broken")
+(ST_ITER, ST_CHANGE, ST_RESIDUAL, ST_ROWS, ST_ACTIVE, ST_PAIRS, ST_REBUILT,
+ ST_BROKEN) = range(len(STAT_NAMES))
+N_STATS = len(STAT_NAMES)
+
+# run_chunk status codes.
+STATUS_OK = 0
+STATUS_PAIR_OVERFLOW = 1
+STATUS_NONFINITE = 2
+
+# --- pairs -------------------------------------------------------------------------------
+
+# pair_skip columns: the skip bound's (separation, travel, rotation), then what the last
+# full polygon-polygon call left for the cached one (its largest separation, the
+# incident-edge margin, the summed odometers then, and its incident edge: -1 none).
+(SKIP_SEP, SKIP_TRAVEL, SKIP_TURN, FULL_MAX_SEP, FULL_MARGIN, FULL_TRAVEL, FULL_TURN,
+ FULL_INCIDENT) = range(8)
+N_SKIP_FIELDS = 8
+
+# --- contact rows ------------------------------------------------------------------------
+
+# The 16 columns every sweep reads come first (two cache lines of a 64-byte aligned
+# row); the sliding branch's extra data and the output geometry follow.
+CONTACT_COLUMNS = ("nx", "ny", "rin", "rit", "rjn", "rjt", "wnn", "wnt", "mu", "target", "rn",
+                   "rt", "iwnn", "i11", "i12", "i22", "wtt", "isp", "ism", "gap", "px", "py")
+(NX, NY, RIN, RIT, RJN, RJT, WNN, WNT, MU, TARGET, RN, RT, IWNN, I11, I12, I22,
+ WTT, ISP, ISM, GAP, PX, PY) = range(len(CONTACT_COLUMNS))
+N_CONTACT_FIELDS = 24  # padded to three cache lines
+
+# --- cohesive interactions ---------------------------------------------------------------
+
+# bf columns: the points' body-frame offsets, the bonding normal, the rest length, the
+# stiffnesses and dashpots, the breakage thresholds, and cos and sin of the mean bonding
+# angle (theta_i0 + theta_j0) / 2 (all the objective form needs of the bonding angles).
+# 15 columns: 120 bytes a row, streamed once per step.
+BOND_COLUMNS = ("aix", "aiy", "ajx", "ajy", "n0x", "n0y", "l0", "kn", "kt", "cn", "ct",
+                "dn_max", "dt_max", "cb0", "sb0")
+(AIX, AIY, AJX, AJY, N0X, N0Y, L0, KN, KT, CN, CT, DN_MAX, DT_MAX, CB0,
+ SB0) = range(len(BOND_COLUMNS))
+N_BOND_FIELDS = len(BOND_COLUMNS)
+# bout columns: an interaction's last state (Delta, force, normal); 8 wide.
+BOND_OUT_COLUMNS = ("delta_n", "delta_t", "fn", "ft", "nx", "ny")
+(DELTA_N, DELTA_T, FN, FT, NXC, NYC) = range(len(BOND_OUT_COLUMNS))
+N_BOND_OUT = 8
+# b_event columns: the step of the breakage and the interaction's midpoint then.
+(EV_STEP, EV_X, EV_Y) = range(3)
+# b_state values.
+ALIVE = 0
+BROKEN_TENSION = 1
+BROKEN_SHEAR = 2
+# iparams[I_BOND_MODE]: the relative displacement (SPEC section 5).
+MODE_OBJECTIVE = 0
+MODE_PAPER = 1
+# bpk columns: the bodies packed for the cohesion pass (one cache line a body).
+(BPK_X, BPK_Y, BPK_CH, BPK_SH, BPK_VX, BPK_VY, BPK_W) = range(7)
+N_BPK = 8
+# The interactions are summed in this many fixed parts (one per thread at most), so that
+# the forces are the same, bit for bit, whatever the number of threads.
+COHESION_PARTS = 2

@@ -1,0 +1,196 @@
+"""The time loop: Moreau-Jean steps run in compiled chunks.
+
+One step (SPEC section 3), as :func:`run_chunk` runs it::
+
+    q_m    = q_n + (1 - theta) h v_n                  predict        (predict)
+    F_coh  = cohesive forces at q_m with v_n; breakage              (laws.cohesion)
+    world vertices and normals at q_m                                 (detect)
+    if a body moved more than skin / 2 since the last list: rebuild the
+        Verlet list of candidate pairs (cell list), carry the warm start over
+    narrow phase at q_m on every candidate pair -> contact rows with
+        gap, normal, lever arms, feature id, warm-start impulse, target
+    shuffle the row blocks (seeded) -> Gauss-Seidel order
+    v_free = v_n + h M^-1 (F_ext + F_coh)                             (solve)
+    v      = v_free + M^-1 H r_warm                   warm start
+    Gauss-Seidel sweeps until the relative impulse change < tol
+    Coulomb projection residual at the final velocities
+    watched pairs that could close at v: rows, solve again  (solve.settle_watch)
+    q_{n+1} = q_m + theta h v_{n+1}                                   (update)
+    store impulses per pair feature, reactions per body
+
+Python sees the state only between chunks. The state is the named tuple
+:class:`cdem.engine.layout.Engine` of the groups of :mod:`cdem.engine.layout`.
+"""
+
+import numpy as np
+from numba import njit
+
+from cdem.engine.detect import detect
+from cdem.engine.laws.cohesion import cohesion_step
+from cdem.engine.layout import (
+    I_NARROW_SKIP,
+    I_THREADS,
+    NX,
+    NY,
+    P_DT,
+    P_THETA,
+    RIN,
+    RIT,
+    RJN,
+    RJT,
+    RN,
+    RT,
+    S_NCONTACTS,
+    S_NPAIRS,
+    S_REBUILDS,
+    S_STEP,
+    S_WATCH_ROWS,
+    ST_ACTIVE,
+    ST_BROKEN,
+    ST_CHANGE,
+    ST_ITER,
+    ST_PAIRS,
+    ST_REBUILT,
+    ST_RESIDUAL,
+    ST_ROWS,
+    STATUS_NONFINITE,
+    STATUS_OK,
+)
+from cdem.engine.solve import settle_watch, solve
+
+# A state value beyond this magnitude counts as a blow-up (stops the run before the
+# broad phase meets overflowing coordinates).
+RUNAWAY = 1e100
+
+
+@njit(cache=True)
+def predict(pos, ang, vel, h, theta, pos_m, ang_m):
+    c = (1.0 - theta) * h
+    for b in range(pos.shape[0]):
+        pos_m[b, 0] = pos[b, 0] + c * vel[b, 0]
+        pos_m[b, 1] = pos[b, 1] + c * vel[b, 1]
+        ang_m[b] = ang[b] + c * vel[b, 2]
+
+
+@njit(cache=True)
+def update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m):
+    """New configuration, per-pair impulse memory and reactions (contacts + bonds)."""
+    pos = bodies.pos
+    ang = bodies.ang
+    vel = bodies.vel
+    reaction = bodies.reaction
+    pair_npts = pairs_state.pair_npts
+    pair_feat = pairs_state.pair_feat
+    pair_r = pairs_state.pair_r
+    cf = contacts.cf
+    cb = contacts.cb
+    c_pair = contacts.c_pair
+    c_slot = contacts.c_slot
+    c_feat = contacts.c_feat
+    h = fparams[P_DT]
+    c = fparams[P_THETA] * h
+    for b in range(pos.shape[0]):
+        pos[b, 0] = pos_m[b, 0] + c * vel[b, 0]
+        pos[b, 1] = pos_m[b, 1] + c * vel[b, 1]
+        ang[b] = ang_m[b] + c * vel[b, 2]
+    reaction[:, :] = bonds.fcoh
+    active = 0
+    nc = istate[S_NCONTACTS]
+    for k in range(nc):
+        p = c_pair[k]
+        s = c_slot[k]
+        rn = cf[k, RN]
+        rt = cf[k, RT]
+        pair_feat[p, s] = c_feat[k]
+        pair_r[p, s, 0] = rn
+        pair_r[p, s, 1] = rt
+        if s + 1 > pair_npts[p]:
+            pair_npts[p] = s + 1
+        if rn > 0.0:
+            active += 1
+            nx = cf[k, NX]
+            ny = cf[k, NY]
+            fx = (rn * nx - rt * ny) / h
+            fy = (rn * ny + rt * nx) / h
+            i = cb[k, 0]
+            j = cb[k, 1]
+            reaction[j, 0] += fx
+            reaction[j, 1] += fy
+            reaction[j, 2] += (rn * cf[k, RJN] + rt * cf[k, RJT]) / h
+            reaction[i, 0] -= fx
+            reaction[i, 1] -= fy
+            reaction[i, 2] -= (rn * cf[k, RIN] + rt * cf[k, RIT]) / h
+    return active
+
+
+@njit(cache=True)
+def _finite(pos, ang, vel):
+    """False once any state value is non-finite or beyond ``RUNAWAY`` (a blow-up)."""
+    for b in range(pos.shape[0]):
+        for x in (pos[b, 0], pos[b, 1], ang[b], vel[b, 0], vel[b, 1], vel[b, 2]):
+            if not abs(x) < RUNAWAY:
+                return False
+    return True
+
+
+@njit(cache=True)
+def run_chunk(n_steps, engine, stats, tracked, rsum):
+    """Run up to ``n_steps`` steps of the :class:`~cdem.engine.layout.Engine` state;
+    returns (steps done, status).
+
+    ``rsum[k]`` adds the reaction of body ``tracked[k]`` at every step done (for the
+    mean force on a platen over a recording interval; empty arrays track nothing).
+
+    Stops early with STATUS_PAIR_OVERFLOW (the step is not done; grow the pair
+    arrays and call again) or STATUS_NONFINITE (after the step whose state
+    became non-finite).
+
+    ``stats[s]`` receives the step's iterations, relative impulse change,
+    Coulomb residual, contact rows, active contacts, candidate pairs, whether
+    the pair list was rebuilt and the interactions broken (``layout.STAT_NAMES``).
+    """
+    bodies = engine.bodies
+    shapes = engine.shapes
+    pairs_state = engine.pairs
+    contacts = engine.contacts
+    bonds = engine.bonds
+    fparams = engine.fparams
+    iparams = engine.iparams
+    istate = engine.istate
+    pos_m = engine.pos_m
+    ang_m = engine.ang_m
+    pos = bodies.pos
+    ang = bodies.ang
+    vel = bodies.vel
+    h = fparams[P_DT]
+    theta = fparams[P_THETA]
+    row = np.empty(3)
+    for s in range(n_steps):
+        predict(pos, ang, vel, h, theta, pos_m, ang_m)
+        rebuilds = istate[S_REBUILDS]
+        broke = cohesion_step(bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m, vel)
+        status = detect(bodies, shapes, pairs_state, contacts, engine.mu, engine.e, fparams,
+                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS])
+        if status != STATUS_OK:
+            return s, status
+        solve(bodies, contacts, bonds, fparams, iparams, istate, row)
+        istate[S_WATCH_ROWS] += settle_watch(bodies, shapes, pairs_state, contacts, bonds,
+                                             engine.mu, engine.e, fparams, iparams, istate,
+                                             pos_m, row)
+        active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
+        istate[S_STEP] += 1
+        reaction = bodies.reaction
+        for k in range(tracked.shape[0]):
+            for d in range(3):
+                rsum[k, d] += reaction[tracked[k], d]
+        stats[s, ST_ITER] = row[0]
+        stats[s, ST_CHANGE] = row[1]
+        stats[s, ST_RESIDUAL] = row[2]
+        stats[s, ST_ROWS] = istate[S_NCONTACTS]
+        stats[s, ST_ACTIVE] = active
+        stats[s, ST_PAIRS] = istate[S_NPAIRS]
+        stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+        stats[s, ST_BROKEN] = broke
+        if not _finite(pos, ang, vel):
+            return s + 1, STATUS_NONFINITE
+    return n_steps, STATUS_OK
