@@ -594,12 +594,13 @@ class Scene:
 
     # ----------------------------------------------------------------- output
 
-    def layout_problem(self) -> str | None:
+    def layout_problem(self, engine: Engine | None = None) -> str | None:
         """Why this scene's compiled state (say, unpickled from a checkpoint of another
-        cdem) does not fit this engine's layout, or None."""
+        cdem), or the given ``engine`` state, does not fit this engine's layout; None
+        if it fits."""
         if not hasattr(self, "_engine") or not hasattr(self, "_tracked"):
             return "a scene of an earlier cdem"
-        a = self._engine
+        a = self._engine if engine is None else engine
         if a is None:
             return None  # rebuilt from the scene's own description at the next step
         if type(a) is not Engine or type(a.bonds) is not type(None) and len(a.bonds) != len(

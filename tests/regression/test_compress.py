@@ -229,7 +229,10 @@ def test_a_checkpoint_of_another_engine_layout_is_refused():
     _check_layout(scene)  # this version's own layout passes
     assert scene.layout_problem() is None
     old = scene.engine.pairs._replace(pair_skip=scene.engine.pairs.pair_skip[:, :3].copy())
-    scene._engine = scene._engine._replace(pairs=old)  # what an old checkpoint would hold
-    assert "pair cache" in scene.layout_problem()
+    assert "pair cache" in scene.layout_problem(scene.engine._replace(pairs=old))
+
+    class EarlierScene:  # what a checkpoint of cdem before the engine layout unpickles to
+        pass
+
     with pytest.raises(ValueError, match="another cdem engine"):
-        _check_layout(scene)
+        _check_layout(EarlierScene())

@@ -89,7 +89,7 @@ def test_no_private_scene_attribute_outside_the_facade():
             if path.name in ("scene.py", "test_architecture.py"):
                 continue
             for k, line in enumerate(path.read_text().splitlines(), 1):
-                if PRIVATE_READ.search(line) and "_replace" not in line:
+                if PRIVATE_READ.search(line):
                     offenders.append(f"{path.relative_to(ROOT)}:{k}: {line.strip()}")
     assert offenders == []
 
