@@ -84,7 +84,10 @@ def _largest(mat):
     if mat.shape[0] <= 3:
         w, v = np.linalg.eigh(mat.toarray())
         return float(w[-1]), v[:, -1]
-    w, v = eigsh(mat, k=1, which="LA", tol=1e-8)
+    # A fixed start vector: ARPACK's default is random, which made the critical step
+    # (and a damping choice made near it) differ in its last digits between processes.
+    start = np.random.default_rng(0).uniform(0.5, 1.5, mat.shape[0])
+    w, v = eigsh(mat, k=1, which="LA", tol=1e-8, v0=start)
     return float(w[0]), v[:, 0]
 
 
