@@ -81,7 +81,10 @@ class Scene:
     Gauss-Seidel order; ``steps_per_chunk`` steps run in compiled code between
     Python callbacks. ``narrow_skip`` (default on) lets the narrow phase skip
     a pair until the bodies have moved far enough to close the separation it
-    last found (bit-identical results; off only to check that).
+    last found (bit-identical results; off only to check that). ``sleeping_pairs``
+    (default on): grain pairs whose skip bound keeps them beyond the row limit for a
+    while are not visited until the grains' motion could bring them there
+    (``cdem.engine.detect.pairs``; bit-identical results, off only to check that).
     ``watch_distance`` (default None: off) below the alert distance: contact
     points farther apart than it get no rows unless the solved velocities show
     they could close within the step (checked every step, then solved with
@@ -95,7 +98,8 @@ class Scene:
     def __init__(self, dt=1e-3, gravity=(0.0, 0.0), theta=0.5, tol=1e-6, max_iter=10_000, *,
                  alert_distance=None, skin=None, recovery_speed=0.0, recovery_rate=0.2,
                  seed=0, steps_per_chunk=1000, bond_displacement="objective",
-                 bond_damping="auto", narrow_skip=True, watch_distance=None, relaxation=1.0):
+                 bond_damping="auto", narrow_skip=True, watch_distance=None, relaxation=1.0,
+                 sleeping_pairs=True):
         self.dt = positive("dt", dt)
         self.gravity = finite_vector("gravity", gravity, 2)
         theta = finite_scalar("theta", theta)
@@ -129,6 +133,7 @@ class Scene:
                              f"(got {bond_damping!r})")
         self.bond_damping = bond_damping
         self.narrow_skip = bool(narrow_skip)
+        self.sleeping_pairs = bool(sleeping_pairs)
         self.watch_distance = (None if watch_distance is None
                                else nonnegative("watch_distance", watch_distance))
         relaxation = finite_scalar("relaxation", relaxation)
@@ -453,11 +458,12 @@ class Scene:
                         vcount=vcount, material=np.array(self._material_of, dtype=np.int64),
                         is_large=is_large, is_fixed=is_fixed, reaction=np.zeros((n, 3)))
         shapes = Shapes(verts=verts, normals=normals, wverts=np.zeros_like(verts),
-                        wnormals=np.zeros_like(normals))
+                        wnormals=np.zeros_like(normals), wstamp=np.full(n, -1, np.int64))
         cap = PAIRS_PER_BODY * n + 16
         iparams = np.zeros(L.N_INT_PARAMS, np.int64)
         iparams[L.I_MAX_ITER] = self.max_iter
         iparams[L.I_NARROW_SKIP] = int(self.narrow_skip)
+        iparams[L.I_SLEEP] = int(self.sleeping_pairs)
         iparams[L.I_BOND_MODE] = (MODE_OBJECTIVE if self.bond_displacement == "objective"
                                        else MODE_PAPER)
         istate = np.zeros(L.N_INT_STATE, np.int64)
@@ -603,8 +609,8 @@ class Scene:
         a = self._engine if engine is None else engine
         if a is None:
             return None  # rebuilt from the scene's own description at the next step
-        if type(a) is not Engine or type(a.bonds) is not type(None) and len(a.bonds) != len(
-                L.BOND_FIELDS):
+        if (type(a) is not Engine or len(a.pairs) != len(L.PAIR_FIELDS)
+                or a.bonds is not None and len(a.bonds) != len(L.BOND_FIELDS)):
             return "state groups of another layout"
         expected = {"fparams": (L.N_FLOAT_PARAMS,), "iparams": (L.N_INT_PARAMS,),
                     "istate": (L.N_INT_STATE,)}

@@ -61,13 +61,14 @@ def _timed_steps(n_steps, engine, spent):
         cohesion_step(engine.bonds, bodies.invm, fp, ip, ist, pos_m, ang_m, bodies.vel)
         t2 = clock()
         status = detect(bodies, engine.shapes, engine.pairs, engine.contacts, engine.mu,
-                        engine.e, fp, ist, pos_m, ang_m, ip[L.I_NARROW_SKIP], ip[L.I_THREADS])
+                        engine.e, fp, ist, pos_m, ang_m, ip[L.I_NARROW_SKIP], ip[L.I_THREADS],
+                        ip[L.I_SLEEP])
         t3 = clock()
         if status != L.STATUS_OK:
             return False
         solve(bodies, engine.contacts, engine.bonds, fp, ip, ist, row)
         settle_watch(bodies, engine.shapes, engine.pairs, engine.contacts, engine.bonds,
-                     engine.mu, engine.e, fp, ip, ist, pos_m, row)
+                     engine.mu, engine.e, fp, ip, ist, pos_m, ang_m, row)
         t4 = clock()
         update(bodies, engine.pairs, engine.contacts, engine.bonds, fp, ist, pos_m, ang_m)
         ist[L.S_STEP] += 1

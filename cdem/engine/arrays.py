@@ -14,6 +14,7 @@ from cdem.engine.layout import (
     N_BOND_FIELDS,
     N_BOND_OUT,
     N_BPK,
+    N_CLOCK,
     N_CONTACT_FIELDS,
     N_SKIP_FIELDS,
     SKIP_SEP,
@@ -35,7 +36,8 @@ def empty_pairs(capacity: int, n_bodies: int) -> Pairs:
     make a full call); ``odometer[b]`` = total travel and rotation of body ``b`` at
     the predicted configurations; ``prev_m[b]`` = its last predicted position and
     angle; ``watch[k]``, ``watch_gap[k]`` the step's watched pairs and the least gap
-    their rows could have.
+    their rows could have; ``wake[p]``, ``floor[p]`` a sleeping pair's wake-up and
+    floor clocks (-inf, inf: awake; ``detect.pairs``), ``clock`` the motion clock.
     """
     skip = np.zeros((capacity, N_SKIP_FIELDS))
     skip[:, SKIP_SEP] = -np.inf
@@ -47,7 +49,9 @@ def empty_pairs(capacity: int, n_bodies: int) -> Pairs:
                  pair_r=np.zeros((capacity, 2, 2)), ref_pos=np.zeros((n_bodies, 2)),
                  ref_ang=np.zeros(n_bodies), pair_skip=skip,
                  odometer=np.zeros((n_bodies, 2)), prev_m=np.zeros((n_bodies, 3)),
-                 watch=np.zeros(capacity, np.int64), watch_gap=np.zeros(capacity))
+                 watch=np.zeros(capacity, np.int64), watch_gap=np.zeros(capacity),
+                 wake=np.full(capacity, -np.inf), floor=np.full(capacity, np.inf),
+                 clock=np.zeros(N_CLOCK))
 
 
 def aligned_zeros(shape, alignment=64) -> np.ndarray:

@@ -24,11 +24,13 @@ contact-row capacity, ``nb`` cohesive interactions):
   degree of freedom, ``reaction[n, 3]`` force and torque of the last step's contacts
   and bonds.
 - :class:`Shapes`: body-frame ``verts[m, 2]`` and outward edge ``normals[m, 2]``;
-  ``wverts``, ``wnormals`` the same in the world frame at the predicted configuration.
+  ``wverts``, ``wnormals`` the same in the world frame at the predicted configuration,
+  computed when the narrow phase needs them: ``wstamp[n]`` the step they are of.
 - :class:`Pairs`: the Verlet list ``pairs[P, 2]`` and its memory (reference face,
   warm-start impulses per feature, skip bound and cached narrow phase in
   ``pair_skip[P, N_SKIP_FIELDS]``), the bodies' reference configuration and
-  odometers, the step's watched pairs.
+  odometers, the step's watched pairs, and the sleeping pairs' wake-up and floor
+  clocks (``wake``, ``floor``) with the motion clock ``clock[N_CLOCK]``.
 - :class:`Contacts`: the step's contact rows ``cf[C, N_CONTACT_FIELDS]`` (columns
   below), their bodies ``cb[C, 2]``, pair, slot and feature, and the Gauss-Seidel
   block order ``c_order``.
@@ -48,13 +50,14 @@ from collections import namedtuple
 
 BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
                "material", "is_large", "is_fixed", "reaction")
-SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals")
+SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals", "wstamp")
 PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang",
-               "pair_skip", "odometer", "prev_m", "watch", "watch_gap")
-# The fields of Pairs indexed per pair (the others are per body; the watch list is
-# rebuilt every step): what a reallocation copies over.
+               "pair_skip", "odometer", "prev_m", "watch", "watch_gap", "wake", "floor",
+               "clock")
+# The fields of Pairs indexed per pair (the others are per body or per run; the watch
+# list is rebuilt every step): what a reallocation copies over.
 PER_PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "pair_skip",
-                   "watch", "watch_gap")
+                   "watch", "watch_gap", "wake", "floor")
 CONTACT_FIELDS = ("cf", "cb", "c_pair", "c_slot", "c_feat", "c_order")
 BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "damp",
                "invm_eff", "bpk", "bout", "acc", "units", "unit_rows")
@@ -81,8 +84,10 @@ KIND_POLYGON = 1
 N_FLOAT_PARAMS = 9
 # iparams: the integer parameters. I_THREADS: the Numba threads of this call (1: the
 # serial twins of the parallel kernels run), set by the caller at each call.
-I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS = range(5)
-N_INT_PARAMS = 5
+# I_SLEEP: grain pairs far from their row limit sleep (detect.pairs); 0 only to check
+# that the rows are the same without.
+I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS, I_SLEEP = range(6)
+N_INT_PARAMS = 6
 # istate: the counters and the step's bookkeeping. S_GROUPS .. S_GROUPS + 5: the step's
 # row groups for Gauss-Seidel (r1, r2, and the blocks of each group, see
 # solve.group_block_order); S_PAIR1, S_PAIR2: the pair groups (detect.pairs.group_pairs).
@@ -111,6 +116,14 @@ STATUS_NONFINITE = 2
 (SKIP_SEP, SKIP_TRAVEL, SKIP_TURN, FULL_MAX_SEP, FULL_MARGIN, FULL_TRAVEL, FULL_TURN,
  FULL_INCIDENT) = range(8)
 N_SKIP_FIELDS = 8
+
+# Sleeping pairs (detect.pairs): clock columns. CLOCK: the motion clock, the sum over
+# steps of the largest reach any grain's motion adds in a step (travel plus rotation
+# times LEVER); LEVER: the largest rotation lever of a pair of grains; SPEED: the step's
+# bound on any grain pair's closing speed (solve.settle_watch); FLOOR: the least floor
+# of the pairs asleep in the step.
+(CLOCK, CLOCK_LEVER, CLOCK_SPEED, CLOCK_FLOOR) = range(4)
+N_CLOCK = 4
 
 # --- contact rows ------------------------------------------------------------------------
 

@@ -12,10 +12,12 @@ the step's effective ones, ``Bonds.invm_eff``, with implicit damping).
 import numpy as np
 from numba import njit, prange
 
-from cdem.engine.detect import append_rows, narrow_pair
-from cdem.engine.detect.pairs import forget_separation
+from cdem.engine.detect import append_rows, narrow_pair, row_limit
+from cdem.engine.detect.pairs import forget_separation, rotation_lever, skip_bound, wake_up
 from cdem.engine.laws.contact import local_coulomb_solve, relax
 from cdem.engine.layout import (
+    CLOCK,
+    CLOCK_FLOOR,
     I11,
     I12,
     I22,
@@ -43,7 +45,9 @@ from cdem.engine.layout import (
     RT,
     S_GROUPS,
     S_NCONTACTS,
+    S_NPAIRS,
     S_NWATCH,
+    S_STEP,
     TARGET,
     WNN,
     WNT,
@@ -405,9 +409,76 @@ def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
     stats_row[2] = residual(cf, cb, nc, vel, iparams)
 
 
+@njit(cache=True, inline="always")
+def _pair_speed(vel, radius, alert, bi, bj):
+    """A bound on how fast a point of pair ``(bi, bj)`` can close its gap."""
+    return (np.sqrt(vel[bi, 0] ** 2 + vel[bi, 1] ** 2)
+            + np.sqrt(vel[bj, 0] ** 2 + vel[bj, 1] ** 2)
+            + abs(vel[bi, 2]) * (radius[bi] + alert)
+            + abs(vel[bj, 2]) * (radius[bj] + alert))
+
+
+# The sleeping pairs' watch check is made with this relative margin on the speed bound
+# (twice a grain's, against the sum of the pair's four terms: a few ulps).
+SLEEP_SPEED_MARGIN = 1e-6
+
+
+@njit(cache=True)
+def _grain_speed(vel, radius, is_large, alert):
+    """Twice the largest :func:`_pair_speed` term of a grain (no large body): a bound on
+    any grain pair's speed."""
+    top = 0.0
+    for b in range(vel.shape[0]):
+        if not is_large[b]:
+            top = max(top, np.sqrt(vel[b, 0] ** 2 + vel[b, 1] ** 2)
+                      + abs(vel[b, 2]) * (radius[b] + alert))
+    return 2.0 * top
+
+
+@njit(cache=True)
+def _wake_watched(bodies, pairs_state, e_table, fparams, istate, n_pairs):
+    """The watch list with the sleeping pairs in it: the list the loop without sleeping
+    pairs would have made (pairs in list order, each sleeping pair that its skip bound
+    puts in the watch band with that bound as its gap), so the check goes on as there.
+    Returns the new length."""
+    pairs = pairs_state.pairs
+    watch = pairs_state.watch
+    watch_gap = pairs_state.watch_gap
+    clock = pairs_state.clock[CLOCK]
+    alert = fparams[P_ALERT]
+    skin = fparams[P_SKIN]
+    nw = istate[S_NWATCH]
+    merged = np.empty(nw + n_pairs, np.int64)
+    gaps = np.empty(nw + n_pairs)
+    k = 0
+    out = 0
+    for p in range(n_pairs):
+        if k < nw and watch[k] == p:
+            merged[out] = p
+            gaps[out] = watch_gap[k]
+            out += 1
+            k += 1
+        elif pairs_state.wake[p] > clock and pairs_state.floor[p] < np.inf:
+            bi = pairs[p, 0]
+            bj = pairs[p, 1]
+            limit = row_limit(e_table[bodies.material[bi], bodies.material[bj]], alert,
+                              fparams)
+            bound = skip_bound(pairs_state.pair_skip, p, pairs_state.odometer, bi, bj,
+                               rotation_lever(bodies.radius, bi, bj, alert, skin))
+            if limit < bound <= alert:
+                merged[out] = p
+                gaps[out] = bound
+                out += 1
+    watch[:out] = merged[:out]
+    watch_gap[:out] = gaps[:out]
+    istate[S_NWATCH] = out
+    pairs_state.clock[CLOCK_FLOOR] = np.inf  # all in the list now
+    return out
+
+
 @njit(cache=True)
 def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table, fparams,
-                 iparams, istate, pos_m, stats_row):
+                 iparams, istate, pos_m, ang_m, stats_row):
     """Check the watched pairs against the solved velocities; give rows to any
     that could have closed in the step, and solve again until none can.
 
@@ -415,10 +486,13 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
     least its watch gap. Its normal velocity is at most ``|v_i| + |v_j| +
     |omega_i| (R_i + alert) + |omega_j| (R_j + alert)``; while ``theta h`` times
     that is below the gap, the rows would carry no impulse, and the solution
-    without them solves the problem with them. Returns the rows added.
+    without them solves the problem with them. The sleeping pairs (``detect.pairs``)
+    are checked at once: their watch gaps are at least their least floor less twice
+    the motion clock, and their speeds at most :func:`_grain_speed`; when that check
+    fails, they join the list (:func:`_wake_watched`). Returns the rows added.
     """
     nw = istate[S_NWATCH]
-    if nw == 0:
+    if nw == 0 and pairs_state.clock[CLOCK_FLOOR] == np.inf:
         return 0
     pairs = pairs_state.pairs
     watch = pairs_state.watch
@@ -434,6 +508,13 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
     invm_eff = bonds.invm_eff  # the step's effective inverse masses, as in solve
     added = 0
     while True:
+        least = pairs_state.clock[CLOCK_FLOOR]
+        if least < np.inf:
+            lower = least - 2.0 * pairs_state.clock[CLOCK]  # the sleeping pairs' least gap
+            speed = _grain_speed(vel, radius, bodies.is_large, alert)
+            if theta * h * speed * (1.0 + SLEEP_SPEED_MARGIN) >= lower:
+                nw = _wake_watched(bodies, pairs_state, e_table, fparams, istate,
+                                   istate[S_NPAIRS])
         nc0 = istate[S_NCONTACTS]
         nc = nc0
         for w in range(nw):
@@ -442,15 +523,14 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
             p = watch[w]
             bi = pairs[p, 0]
             bj = pairs[p, 1]
-            speed = (np.sqrt(vel[bi, 0] ** 2 + vel[bi, 1] ** 2)
-                     + np.sqrt(vel[bj, 0] ** 2 + vel[bj, 1] ** 2)
-                     + abs(vel[bi, 2]) * (radius[bi] + alert)
-                     + abs(vel[bj, 2]) * (radius[bj] + alert))
+            speed = _pair_speed(vel, radius, alert, bi, bj)
             if theta * h * speed * (1.0 + 1e-9) < watch_gap[w]:
                 continue
             watch_gap[w] = np.inf
+            wake_up(pairs_state, p)
             (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
-                p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, fparams[P_SKIN], False)
+                p, bi, bj, bodies, shapes, pairs_state, pos_m, ang_m, istate[S_STEP], alert,
+                fparams[P_SKIN], False)
             forget_separation(pairs_state.pair_skip, p)  # tested in the next step, in full
             nc = append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1,
                              mu_table[material[bi], material[bj]],

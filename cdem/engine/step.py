@@ -29,6 +29,7 @@ from cdem.engine.detect import detect
 from cdem.engine.laws.cohesion import cohesion_step
 from cdem.engine.layout import (
     I_NARROW_SKIP,
+    I_SLEEP,
     I_THREADS,
     NX,
     NY,
@@ -170,13 +171,14 @@ def run_chunk(n_steps, engine, stats, tracked, rsum):
         rebuilds = istate[S_REBUILDS]
         broke = cohesion_step(bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m, vel)
         status = detect(bodies, shapes, pairs_state, contacts, engine.mu, engine.e, fparams,
-                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS])
+                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS],
+                        iparams[I_SLEEP])
         if status != STATUS_OK:
             return s, status
         solve(bodies, contacts, bonds, fparams, iparams, istate, row)
         istate[S_WATCH_ROWS] += settle_watch(bodies, shapes, pairs_state, contacts, bonds,
                                              engine.mu, engine.e, fparams, iparams, istate,
-                                             pos_m, row)
+                                             pos_m, ang_m, row)
         active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
         istate[S_STEP] += 1
         reaction = bodies.reaction

@@ -106,8 +106,10 @@ def test_watch_solves_the_same_problem():
     watched.step(600)
     spread = np.abs(other.positions - ref.positions).max()
     diff = np.abs(watched.positions - ref.positions).max()
-    ist = watched.engine.istate
-    assert ist[L.S_NWATCH] > 50  # pairs were watched instead of solved
+    ist, pairs = watched.engine.istate, watched.engine.pairs
+    n = int(ist[L.S_NPAIRS])
+    asleep = (pairs.wake[:n] > pairs.clock[L.CLOCK]) & (pairs.floor[:n] < np.inf)
+    assert ist[L.S_NWATCH] + asleep.sum() > 50  # pairs were watched (awake or asleep)
     assert watched.step_stats["rows"].mean() < 0.8 * ref.step_stats["rows"].mean()  # 304 -> 204
     assert diff <= 3.0 * spread + 1e-12, (diff, spread)
 
@@ -186,3 +188,29 @@ def test_the_first_two_row_groups_touch_disjoint_moving_bodies():
     covered = np.concatenate([np.arange(s, min(s + GS_BLOCK, e)) for s, e in zip(
         starts, [r1] * nb1 + [r2] * nb2 + [nc] * nb3, strict=True)])
     np.testing.assert_array_equal(np.sort(covered), np.arange(nc))
+
+
+@pytest.mark.parametrize("watch", [None, 1e-3])
+def test_sleeping_pairs_give_the_same_rows(watch):
+    """Sleeping pairs (detect.pairs) are not visited while the grains' motion cannot
+    bring them within their row limit; the rows, and so the trajectories, must be those
+    of the loop that visits every pair, bit for bit. The pile of :func:`_settled`, 300
+    more steps, then a disc shot into it at 40 d/s (the watch's check of the sleeping
+    pairs then fails and they join the list, solve.settle_watch)."""
+    runs = []
+    for sleeping in (False, True):
+        scene = _settled(watch)
+        scene.sleeping_pairs = sleeping
+        scene.engine.iparams[L.I_SLEEP] = int(sleeping)
+        scene.step(300)
+        n = int(scene.engine.istate[L.S_NPAIRS])
+        asleep = int((scene.engine.pairs.wake[:n] > scene.engine.pairs.clock[L.CLOCK]).sum())
+        scene.add_disc(0.4, position=(0.3, 14.0), velocity=(0.0, -40.0), material="grain")
+        scene.step(200)
+        runs.append((scene.positions.copy(), scene.angles.copy(), scene.velocities.copy(),
+                     scene.step_stats.to_numpy(), asleep))
+    # pairs asleep before the shot: 32 without the watch (alert 0.3: those beyond it),
+    # hundreds with it (beyond the watch distance)
+    assert runs[0][4] == 0 and runs[1][4] >= (20 if watch is None else 100), runs[1][4]
+    for a, b in zip(runs[0][:4], runs[1][:4], strict=True):
+        np.testing.assert_array_equal(a, b)

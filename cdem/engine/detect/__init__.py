@@ -30,6 +30,8 @@ from cdem.engine.detect.narrowphase import (
 )
 from cdem.engine.detect.pairs import (
     advance_odometers,
+    ensure_world,
+    fall_asleep,
     move_rows,
     rebuild_pairs,
     remember_separation,
@@ -40,6 +42,8 @@ from cdem.engine.detect.pairs import (
 )
 from cdem.engine.laws.contact import fill_row, row_target
 from cdem.engine.layout import (
+    CLOCK,
+    CLOCK_FLOOR,
     FULL_INCIDENT,
     FULL_MARGIN,
     FULL_MAX_SEP,
@@ -61,6 +65,7 @@ from cdem.engine.layout import (
     S_NWATCH,
     S_PAIR1,
     S_PAIR2,
+    S_STEP,
     STATUS_OK,
     TARGET,
 )
@@ -68,14 +73,17 @@ from cdem.engine.order import group_block_order
 
 
 @njit(cache=True, inline="always")
-def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, cached):
+def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, ang_m, step, alert, skin,
+                cached):
     """The narrow phase of pair ``p`` (bodies ``bi``, ``bj``) at q_m.
 
     Returns ``(count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1)``: up to two
     points within ``alert`` (point, gap, feature id) with the pair's normal, and a
     lower bound ``low`` on the gap of any point the pair can give, now or after the
     bodies move, less that motion (a separating-axis distance less the reference
-    face's hysteresis, or a signed distance). With ``cached``, a polygon pair reuses
+    face's hysteresis, or a signed distance). The bodies' world geometry is computed
+    for ``step`` if it is not yet (:func:`.pairs.ensure_world`). With ``cached``, a
+    polygon pair reuses
     what its last full call left while the bodies' motion allows
     (``narrowphase.polygon_polygon_cached``); every full call leaves it.
     """
@@ -98,6 +106,8 @@ def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, cach
         pair_ref[p] = NO_REFERENCE
         low = np.sqrt(dx * dx + dy * dy) - radius[bi] - radius[bj]
         return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
+    ensure_world(bi, step, bodies, shapes, pos_m, ang_m)
+    ensure_world(bj, step, bodies, shapes, pos_m, ang_m)
     ki = kind[bi]
     kj = kind[bj]
     if ki == KIND_POLYGON and kj == KIND_POLYGON:
@@ -191,20 +201,33 @@ def append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1, mu, e,
     return nc
 
 
+@njit(cache=True, inline="always")
+def row_limit(e, alert, fparams):
+    """The gap within which a pair's points get rows: the alert distance for an elastic
+    pair, else the watch distance (when set below it)."""
+    if e > 0.0 or fparams[P_WATCH] <= 0.0:
+        return alert
+    return min(fparams[P_WATCH], alert)
+
+
 @njit(cache=True)
 def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                 fparams, pos_m, narrow_skip):
+                 fparams, pos_m, ang_m, step, narrow_skip, sleep=1):
     """The narrow phase of pairs ``p0 .. p1`` (see the module docstring): their rows from
     row ``nc`` and their watched pairs from slot ``nw``. Returns (row end, watch end,
-    narrow tests)."""
+    narrow tests, the least floor of the sleeping pairs)."""
     pairs = pairs_state.pairs
     pair_npts = pairs_state.pair_npts
     pair_skip = pairs_state.pair_skip
     odometer = pairs_state.odometer
     watch = pairs_state.watch
     watch_gap = pairs_state.watch_gap
+    wake = pairs_state.wake
+    floor = pairs_state.floor
+    clock = pairs_state.clock[CLOCK]
     material = bodies.material
     radius = bodies.radius
+    is_large = bodies.is_large
     vel = bodies.vel
     h = fparams[P_DT]
     theta = fparams[P_THETA]
@@ -212,13 +235,17 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
     skin = fparams[P_SKIN]
     rec_rate = fparams[P_REC_RATE]
     rec_speed = fparams[P_REC_SPEED]
-    watch_limit = min(fparams[P_WATCH], alert) if fparams[P_WATCH] > 0.0 else alert
     tests = 0
+    least_floor = np.inf
     for p in range(p0, p1):
+        if wake[p] > clock:  # asleep: its bound is beyond its limit (pairs.fall_asleep)
+            if floor[p] < least_floor:
+                least_floor = floor[p]
+            continue
         bi = pairs[p, 0]
         bj = pairs[p, 1]
         e = e_table[material[bi], material[bj]]
-        limit = alert if e > 0.0 else watch_limit  # rows only for points within it
+        limit = row_limit(e, alert, fparams)  # rows only for points within it
         if narrow_skip:
             bound = skip_bound(pair_skip, p, odometer, bi, bj,
                                rotation_lever(radius, bi, bj, alert, skin))
@@ -228,10 +255,13 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
                     watch_gap[nw] = bound
                     nw += 1
                     pair_npts[p] = 0
+                if sleep and not (is_large[bi] or is_large[bj]):
+                    fall_asleep(pairs_state, p, bound, limit, limit < alert)
                 continue  # apart: no point within the limit, pair_npts 0 from its test
         tests += 1
         (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
-            p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, narrow_skip)
+            p, bi, bj, bodies, shapes, pairs_state, pos_m, ang_m, step, alert, skin,
+            narrow_skip)
         if narrow_skip:
             remember_separation(pair_skip, p, odometer, bi, bj, low)
         if count > 0 and limit < alert:
@@ -245,30 +275,31 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
         nc = append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1,
                          mu_table[material[bi], material[bj]], e, vel, pos_m, pairs_state,
                          contacts, theta, h, rec_rate, rec_speed, nc)
-    return nc, nw, tests
+    return nc, nw, tests, least_floor
 
 
 @njit(cache=True, parallel=True)
 def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                  fparams, pos_m, narrow_skip, ends):
+                  fparams, pos_m, ang_m, step, narrow_skip, sleep, ends, floors):
     """:func:`detect_range` on the pairs ``0 .. p1`` and ``p1 .. p2`` in parallel, the
     second writing its rows from ``2 p1`` and its watched pairs from ``p1`` (a pair
-    gives at most two rows), into ``ends[0]``, ``ends[1]``. (The state is passed on to
-    a call: a prange body must not write through a named tuple's field, which Numba
-    0.68 loses; ``layout``.)"""
+    gives at most two rows), into ``ends[0]``, ``ends[1]`` and ``floors``. (The state is
+    passed on to a call: a prange body must not write through a named tuple's field,
+    which Numba 0.68 loses; ``layout``.)"""
     for q in prange(2):
         p0 = 0 if q == 0 else p1
-        nc, nw, tests = detect_range(p0, p1 if q == 0 else p2, 2 * p0, p0, bodies, shapes,
-                                     pairs_state, contacts, mu_table, e_table, fparams,
-                                     pos_m, narrow_skip)
+        nc, nw, tests, least = detect_range(p0, p1 if q == 0 else p2, 2 * p0, p0, bodies,
+                                            shapes, pairs_state, contacts, mu_table, e_table,
+                                            fparams, pos_m, ang_m, step, narrow_skip, sleep)
         ends[q, 0] = nc
         ends[q, 1] = nw
         ends[q, 2] = tests
+        floors[q] = least
 
 
 @njit(cache=True)
 def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
-           pos_m, ang_m, narrow_skip=1, threads=1):
+           pos_m, ang_m, narrow_skip=1, threads=1, sleep=1):
     """Broad and narrow phase at the predicted configuration; fills the contact rows
     (``istate[S_NCONTACTS]``) in the Gauss-Seidel groups and block order.
 
@@ -282,21 +313,27 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     watch_gap = pairs_state.watch_gap
     # One thread runs the serial twins: a parallel region costs its scheduling even then.
     threaded = threads > 1
-    if threaded:
-        world_geometry_parallel(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
-                                shapes.verts, shapes.normals, shapes.wverts, shapes.wnormals)
-    else:
-        world_geometry(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount, shapes.verts,
-                       shapes.normals, shapes.wverts, shapes.wnormals)
+    step = istate[S_STEP]
     n_pairs = istate[S_NPAIRS]
     if n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, pairs_state.ref_pos,
                                              pairs_state.ref_ang, bodies.radius) > skin:
+        # The rebuild needs every polygon's world geometry; otherwise the narrow phase
+        # computes the few it needs (pairs.ensure_world).
+        if threaded:
+            world_geometry_parallel(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
+                                    shapes.verts, shapes.normals, shapes.wverts,
+                                    shapes.wnormals, shapes.wstamp, step)
+        else:
+            world_geometry(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
+                           shapes.verts, shapes.normals, shapes.wverts, shapes.wnormals,
+                           shapes.wstamp, step)
         status = rebuild_pairs(bodies, shapes, pairs_state, alert + skin, istate, pos_m,
                                ang_m)
         if status != STATUS_OK:
             return status
         n_pairs = istate[S_NPAIRS]
-    advance_odometers(pos_m, ang_m, pairs_state.odometer, pairs_state.prev_m)
+    advance_odometers(pos_m, ang_m, pairs_state.odometer, pairs_state.prev_m,
+                      bodies.is_large, pairs_state.clock)
     # The pair groups of group_pairs, their rows in the same groups (the Gauss-Seidel
     # groups): the first two groups at once with more than one thread (the second's
     # rows and watched pairs then moved down after the first's, so the rows are those
@@ -305,8 +342,10 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     p2 = istate[S_PAIR2]
     if threaded:
         ends = np.empty((2, 3), np.int64)
+        floors = np.empty(2)
         _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                      fparams, pos_m, narrow_skip, ends)
+                      fparams, pos_m, ang_m, step, narrow_skip, sleep, ends, floors)
+        least = min(floors[0], floors[1])
         r1 = ends[0, 0]
         nw = ends[0, 1]
         count = ends[1, 0] - 2 * p1
@@ -319,14 +358,19 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
         nw += ends[1, 1] - p1
         tests = ends[0, 2] + ends[1, 2]
     else:
-        r1, nw, tests = detect_range(0, p1, 0, 0, bodies, shapes, pairs_state, contacts,
-                                     mu_table, e_table, fparams, pos_m, narrow_skip)
-        r2, nw, t2 = detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
-                                  mu_table, e_table, fparams, pos_m, narrow_skip)
+        r1, nw, tests, least = detect_range(0, p1, 0, 0, bodies, shapes, pairs_state,
+                                            contacts, mu_table, e_table, fparams, pos_m,
+                                            ang_m, step, narrow_skip, sleep)
+        r2, nw, t2, f2 = detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
+                                      mu_table, e_table, fparams, pos_m, ang_m, step,
+                                      narrow_skip, sleep)
         tests += t2
-    nc, nw, t3 = detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
-                              mu_table, e_table, fparams, pos_m, narrow_skip)
+        least = min(least, f2)
+    nc, nw, t3, f3 = detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
+                                  mu_table, e_table, fparams, pos_m, ang_m, step, narrow_skip,
+                                  sleep)
     tests += t3
+    pairs_state.clock[CLOCK_FLOOR] = min(least, f3)
     group_block_order(contacts.c_order, r1, r2, nc, istate)
     istate[S_NCONTACTS] = nc
     istate[S_NWATCH] = nw

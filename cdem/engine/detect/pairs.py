@@ -8,6 +8,19 @@ can have shrunk since (the two bodies' travel plus their rotation times the leve
 ``2 (R_i + R_j) + alert + 2 skin``, a bound on any vertex's distance from the other
 body's centroid while the Verlet list holds) stays beyond the step's row limit, the
 pair is not tested again.
+
+Sleeping pairs: evaluating that bound for every pair at every step costs what the
+pair list costs, though in a quasi-static run a grain moves 1e-6 d a step. The motion
+clock ``C`` (``clock[CLOCK]``, advanced by :func:`advance_odometers`) adds at each step
+the largest reach any grain's motion adds (travel plus rotation times ``LEVER``, the
+largest lever of a grain pair): a grain pair's gap shrinks by at most ``2 dC``. A grain
+pair skipped with bound ``b`` at clock ``C0`` sleeps until ``C`` reaches ``C0 + (b -
+limit) / 2`` (:func:`fall_asleep`): until then its bound stays beyond the limit, so
+the skip test would skip it at every step, and it is not visited. Its ``floor``, ``b +
+2 C0``, bounds its watch gap from below (``floor - 2 C``), which lets the watch check
+the sleeping pairs at once (``solve.settle_watch``). Pairs with a platen or another
+large body do not sleep (their lever is the platen's size). The rows are those of the
+loop without sleeping, bit for bit.
 """
 
 import numpy as np
@@ -16,6 +29,8 @@ from numba import njit, prange
 from cdem.engine.detect.broadphase import build_pairs
 from cdem.engine.detect.narrowphase import NO_REFERENCE
 from cdem.engine.layout import (
+    CLOCK,
+    CLOCK_LEVER,
     FULL_INCIDENT,
     KIND_POLYGON,
     S_NEEDED,
@@ -58,6 +73,28 @@ def forget_separation(pair_skip, p):
     """Pair ``p`` is tested, by a full call, at the next step."""
     pair_skip[p, SKIP_SEP] = -np.inf
     pair_skip[p, FULL_INCIDENT] = -1.0
+
+
+# A sleeping pair wakes this much [d] before its bound could reach the limit (more
+# than the rounding of the odometer sums, 1e-16 of their size).
+SLEEP_MARGIN = 1e-12
+
+
+@njit(cache=True, inline="always")
+def fall_asleep(pairs_state, p, bound, limit, watched):
+    """Pair ``p``, skipped with ``bound`` beyond ``limit`` at the current clock, sleeps
+    (the module docstring); ``watched``: it can be on the watch list (its floor is
+    then kept, else none)."""
+    clock = pairs_state.clock[CLOCK]
+    pairs_state.wake[p] = clock + 0.5 * (bound - limit) - SLEEP_MARGIN
+    pairs_state.floor[p] = bound + 2.0 * clock if watched else np.inf
+
+
+@njit(cache=True, inline="always")
+def wake_up(pairs_state, p):
+    """Pair ``p`` is awake: visited at every step until it falls asleep again."""
+    pairs_state.wake[p] = -np.inf
+    pairs_state.floor[p] = np.inf
 
 
 @njit(cache=True)
@@ -184,20 +221,43 @@ def rebuild_pairs(bodies, shapes, pairs_state, cutoff, istate, pos_m, ang_m):
     pairs_state.ref_ang[:] = ang_m
     pairs_state.pair_skip[:got, SKIP_SEP] = -np.inf
     pairs_state.pair_skip[:got, FULL_INCIDENT] = -1.0
+    pairs_state.wake[:got] = -np.inf  # every pair of the new list is tested first
+    pairs_state.floor[:got] = np.inf
+    pairs_state.clock[CLOCK_LEVER] = grain_lever(bodies.radius, bodies.is_large, cutoff)
     return STATUS_OK
 
 
 @njit(cache=True)
-def advance_odometers(pos_m, ang_m, odometer, prev_m):
-    """Add each body's travel and rotation since the last predicted configuration."""
+def grain_lever(radius, is_large, cutoff):
+    """The largest rotation lever of a pair of grains (no large body): ``4 R_max +
+    alert + 2 skin``, with ``cutoff = alert + skin``, at least :func:`rotation_lever`
+    of any such pair."""
+    r_max = 0.0
+    for b in range(radius.shape[0]):
+        if not is_large[b] and radius[b] > r_max:
+            r_max = radius[b]
+    return 4.0 * r_max + 2.0 * cutoff
+
+
+@njit(cache=True)
+def advance_odometers(pos_m, ang_m, odometer, prev_m, is_large, clock):
+    """Add each body's travel and rotation since the last predicted configuration, and
+    the largest reach of a grain's (not large) motion to the motion clock."""
+    lever = clock[CLOCK_LEVER]
+    reach = 0.0
     for b in range(pos_m.shape[0]):
         dx = pos_m[b, 0] - prev_m[b, 0]
         dy = pos_m[b, 1] - prev_m[b, 1]
-        odometer[b, 0] += np.sqrt(dx * dx + dy * dy)
-        odometer[b, 1] += abs(ang_m[b] - prev_m[b, 2])
+        travel = np.sqrt(dx * dx + dy * dy)
+        turn = abs(ang_m[b] - prev_m[b, 2])
+        odometer[b, 0] += travel
+        odometer[b, 1] += turn
         prev_m[b, 0] = pos_m[b, 0]
         prev_m[b, 1] = pos_m[b, 1]
         prev_m[b, 2] = ang_m[b]
+        if not is_large[b]:
+            reach = max(reach, travel + lever * turn)
+    clock[CLOCK] += reach
 
 
 @njit(cache=True)
@@ -216,26 +276,46 @@ def move_rows(contacts, src, dst, count):
         contacts.c_feat[b] = contacts.c_feat[a]
 
 
+@njit(cache=True, inline="always")
+def world_body(b, pos_m, ang_m, vstart, vcount, verts, normals, wverts, wnormals):
+    """Polygon ``b``'s world-frame vertices and edge normals at q_m."""
+    c = np.cos(ang_m[b])
+    s = np.sin(ang_m[b])
+    for k in range(vstart[b], vstart[b] + vcount[b]):
+        x = verts[k, 0]
+        y = verts[k, 1]
+        wverts[k, 0] = pos_m[b, 0] + c * x - s * y
+        wverts[k, 1] = pos_m[b, 1] + s * x + c * y
+        nx = normals[k, 0]
+        ny = normals[k, 1]
+        wnormals[k, 0] = c * nx - s * ny
+        wnormals[k, 1] = s * nx + c * ny
+
+
+@njit(cache=True, inline="always")
+def ensure_world(b, step, bodies, shapes, pos_m, ang_m):
+    """Polygon ``b``'s world geometry of this ``step``, computed if not yet (the narrow
+    phase asks for the bodies of the pairs it tests: a quasi-static run tests a few,
+    and the others' geometry is not needed)."""
+    if shapes.wstamp[b] != step and bodies.kind[b] == KIND_POLYGON:
+        world_body(b, pos_m, ang_m, bodies.vstart, bodies.vcount, shapes.verts,
+                   shapes.normals, shapes.wverts, shapes.wnormals)
+        shapes.wstamp[b] = step
+
+
 def _make_world_geometry(parallel):
-    """World-frame vertices and edge normals at q_m, over the bodies in parallel or
-    not (the same arithmetic either way)."""
+    """World-frame vertices and edge normals at q_m of every polygon (a rebuild of the
+    pair list needs them), over the bodies in parallel or not (the same arithmetic
+    either way)."""
 
     @njit(cache=True, parallel=parallel)
-    def world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals):
+    def world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals,
+                       wstamp, step):
         for b in prange(pos_m.shape[0]):
             if kind[b] != KIND_POLYGON:
                 continue
-            c = np.cos(ang_m[b])
-            s = np.sin(ang_m[b])
-            for k in range(vstart[b], vstart[b] + vcount[b]):
-                x = verts[k, 0]
-                y = verts[k, 1]
-                wverts[k, 0] = pos_m[b, 0] + c * x - s * y
-                wverts[k, 1] = pos_m[b, 1] + s * x + c * y
-                nx = normals[k, 0]
-                ny = normals[k, 1]
-                wnormals[k, 0] = c * nx - s * ny
-                wnormals[k, 1] = s * nx + c * ny
+            world_body(b, pos_m, ang_m, vstart, vcount, verts, normals, wverts, wnormals)
+            wstamp[b] = step
     return world_geometry
 
 
