@@ -8,7 +8,6 @@ import time
 
 from numba import njit, objmode
 
-
 CPU = os.environ.get("CDEM_CLOCK") == "cpu"
 
 
