@@ -220,6 +220,7 @@ class Compression:
                         self._snapshot(writer)
                     if step % c.checkpoint_every == 0:
                         t0 = self.clock()
+                        writer.flush()  # the file holds every row up to the checkpoint
                         self.save_checkpoint()
                         self.timing["checkpoint"] += self.clock() - t0
                     if not recorded:

@@ -53,6 +53,8 @@ BREAKAGE_COLUMNS = {"step": np.int64, "time": np.float64, "interaction": np.int6
                     "body_i": np.int64, "body_j": np.int64, "x": np.float64, "y": np.float64,
                     "mode": np.int8}
 MODE_CODES = {"tension": 0, "shear": 1}
+# Observable rows written to the file at once (RunWriter.write_observables).
+OBSERVABLE_BATCH = 50
 
 
 def world_layout(vertices, vstart, vcount, radius):
@@ -230,9 +232,12 @@ class RunWriter:
         None: create the file (overwriting). An int S: reopen the file, drop
         every record with step > S (and a ``/xdmf`` group, now stale), append.
 
-    Each ``write_*`` call flushes. The file is in SWMR mode from the end of
-    ``__init__`` on: a reader may open it with
-    ``h5py.File(path, "r", libver="latest", swmr=True)``.
+    Snapshots and breakages are flushed as they are written; the observables' rows
+    are held and written, one resize a dataset, every :data:`OBSERVABLE_BATCH` rows
+    and at every :meth:`flush` (a snapshot, a checkpoint, :meth:`close`): one row a
+    time cost 8 ms on the benchmark (16 datasets resized, the file flushed), 8 % of its
+    run. The file is in SWMR mode from the end of ``__init__`` on: a reader may open it
+    with ``h5py.File(path, "r", libver="latest", swmr=True)``.
     """
 
     def __init__(self, path, *, spec_yaml: str, seed: int, version: str, config_hash: str,
@@ -286,6 +291,7 @@ class RunWriter:
         self._last_snap = int(self._snap_step[-1]) if len(self._snap_step) else None
         self._last_obs = (int(self._obs_step[-1])
                           if self.observables and len(self._obs_step) else None)
+        self._pending = []  # observables' rows not yet written (write_observables)
         f.swmr_mode = True
         f.flush()
 
@@ -430,12 +436,22 @@ class RunWriter:
         step = self._next_step(step, self._last_obs, "observable")
         if not self.observables:
             return
-        for name, ds in self._obs.items():
-            _append(ds, [float(values[name])])
-        _append(self._obs_time, [float(time)])
-        _append(self._obs_step, [step])
+        self._pending.append((step, float(time), [float(values[n]) for n in self.observables]))
         self._last_obs = step
-        self.flush()
+        if len(self._pending) >= OBSERVABLE_BATCH:
+            self.flush()
+
+    def _write_pending(self):
+        """The observables' rows held since the last flush, one resize a dataset."""
+        if not self._pending:
+            return
+        steps, times, rows = zip(*self._pending, strict=True)
+        table = np.array(rows, dtype=np.float64)
+        for k, name in enumerate(self.observables):
+            _append(self._obs[name], table[:, k])
+        _append(self._obs_time, times)
+        _append(self._obs_step, steps)
+        self._pending = []
 
     def write_snapshot(self, step: int, time: float, positions, angles, velocities, omegas,
                        bond_alive, box, contacts) -> None:
@@ -522,13 +538,14 @@ class RunWriter:
         self.flush()
 
     def flush(self) -> None:
-        """Flush everything written so far to the file."""
+        """Write the held observables' rows and flush everything to the file."""
+        self._write_pending()
         self._f.flush()
 
     def close(self) -> None:
         """Flush and close the file (idempotent)."""
         if self._f.id.valid:
-            self._f.flush()
+            self.flush()
             self._f.close()
 
     def __enter__(self):

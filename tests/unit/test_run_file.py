@@ -251,9 +251,28 @@ def test_reader_sees_rows_while_the_writer_is_open(tmp_path):
 
     with writer(path) as w:
         write_steps(w, [0, 100], [0])
+        w.flush()  # observables' rows are written in batches (and at snapshots)
         assert read() == {"obs": [0.0, 100.0], "snap": [0], "contacts": 2}
-        write_steps(w, [200], [200])
+        write_steps(w, [200], [200])  # the snapshot flushes the row before it
         assert read() == {"obs": [0.0, 100.0, 200.0], "snap": [0, 200], "contacts": 6}
+
+
+def test_observables_are_written_in_batches(tmp_path):
+    """A row is held until OBSERVABLE_BATCH rows are, or a flush: a reader sees the
+    whole batches, then everything after the flush."""
+    from cdem.io.run_file import OBSERVABLE_BATCH
+
+    path = tmp_path / "run.h5"
+    with writer(path) as w:
+        steps = list(range(0, 100 * (OBSERVABLE_BATCH + 3), 100))
+        for step in steps:
+            w.write_observables(step, step * DT, {k: float(step) for k in OBSERVABLES})
+        with h5py.File(path, "r", libver="latest", swmr=True) as f:
+            seen = f["observables"][OBSERVABLES[0]]["step"][:]
+        assert list(seen) == steps[:OBSERVABLE_BATCH]
+        w.flush()
+        with h5py.File(path, "r", libver="latest", swmr=True) as f:
+            assert list(f["observables"][OBSERVABLES[0]]["step"][:]) == steps
 
 
 def test_vertices_world_of_a_rotated_square_and_a_disc(tmp_path):
