@@ -103,12 +103,17 @@ def compress(
     resume: Annotated[
         bool, typer.Option("--resume", help="Continue from the last checkpoint.")
     ] = False,
+    restart: Annotated[
+        bool, typer.Option("--restart", help="Start a run that holds outputs again from its "
+                           "beginning (its outputs are removed, its sample kept).")
+    ] = False,
     quiet: QuietOption = False,
 ) -> None:
     """Uniaxial compression; packs first when no --sample is given."""
     spec = _load(config, overrides)
     try:
-        api.compress(spec, out=out, sample=sample, resume=resume, quiet=quiet)
+        api.compress(spec, out=out, sample=sample, resume=resume, quiet=quiet,
+                     restart=restart)
     except SpecError as error:
         _bad_input(error)
     except RunError as error:
@@ -172,5 +177,36 @@ def plot(
     typer.echo(str(figure))
 
 
+def run() -> None:
+    """The ``cdem`` entry point: the Typer app, with its own usage errors (an unknown
+    option, ``--workers 0``) on one line, exit status 2, as every other bad input."""
+    import sys
+
+    try:  # Typer >= 0.24 bundles its own copy of click
+        from typer._click import exceptions as clicks
+    except ImportError:  # pragma: no cover - older Typer on click
+        from click import exceptions as clicks
+
+    try:
+        code = app(standalone_mode=False, prog_name="cdem")
+    except clicks.NoArgsIsHelpError as err:
+        err.show()  # `cdem` alone: the help, as before
+        sys.exit(0)
+    except clicks.UsageError as err:
+        where = err.ctx.command_path if err.ctx is not None else "cdem"
+        message = " ".join(err.format_message().split())
+        typer.echo(f"{where}: {message} (see {where} --help)", err=True)
+        sys.exit(EXIT_BAD_INPUT)
+    except clicks.ClickException as err:
+        typer.echo(f"cdem: {' '.join(err.format_message().split())}", err=True)
+        sys.exit(err.exit_code)
+    except (getattr(clicks, "Abort", KeyboardInterrupt), KeyboardInterrupt):
+        typer.echo("aborted", err=True)
+        sys.exit(EXIT_FAILED)
+    except typer.Exit as err:
+        sys.exit(err.exit_code)
+    sys.exit(code if isinstance(code, int) else 0)
+
+
 if __name__ == "__main__":
-    app()
+    run()

@@ -101,6 +101,14 @@ def _resolve(path) -> _Source:
     raise PlotInputError(f"path: not a cdem sample file or run file (got {str(path)!r})")
 
 
+def _writable(path: Path) -> Path:
+    """``path`` if its directory can be written, else :class:`PlotInputError`."""
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise PlotInputError(f"out: directory cannot be written (got {str(path.parent)!r}); "
+                             "give -o a writable place")
+    return path
+
+
 def _out_path(src: _Source, kind: str, out) -> Path:
     name = "movie.gif" if kind == "movie" else f"{kind}.png"
     if src.run_dir is None:
@@ -108,10 +116,10 @@ def _out_path(src: _Source, kind: str, out) -> Path:
     else:
         default = src.run_dir / name
     if out is None:
-        return default
+        return _writable(default)
     out = Path(out)
     if out.is_dir():
-        return out / default.name
+        return _writable(out / default.name)
     if not out.parent.is_dir():
         raise PlotInputError(f"out: directory does not exist (got {str(out)!r})")
     suffix = out.suffix.lower().lstrip(".")
@@ -123,7 +131,7 @@ def _out_path(src: _Source, kind: str, out) -> Path:
                                  f"write a .gif instead (got {str(out)!r})")
     elif suffix not in Figure().canvas.get_supported_filetypes():
         raise PlotInputError(f"out: unsupported image format {out.suffix!r} (got {str(out)!r})")
-    return out
+    return _writable(out)
 
 
 def make_figure(path, kind: str | None = None, out=None, *, x: str | None = None,
@@ -573,7 +581,7 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
         out = out / name
     elif out != path / name:
         out = _out_path(_Source(None, path, None, kind), kind, out)  # checks dir and format
-    return _write_atomic(out, lambda tmp: fig.savefig(tmp, dpi=DPI))
+    return _write_atomic(_writable(out), lambda tmp: fig.savefig(tmp, dpi=DPI))
 
 
 def _read_results(path: Path):

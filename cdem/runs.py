@@ -39,21 +39,44 @@ def default_out(spec: ExperimentSpec) -> Path:
     return RUNS_DIR / spec.name
 
 
+# What a compression run writes into its directory (besides sample.h5 and the lock):
+# removed by --restart.
+RUN_FILES = ("run.h5", "run.xdmf", "stress_strain.csv", "summary.json", "checkpoint.pkl",
+             "stress-strain.png")
+
+
 def pack(spec: ExperimentSpec, out: Path | None = None, quiet: bool = False) -> Path:
     """Build a sample (sections ``packing`` and ``cohesion``) into ``out/sample.h5``.
 
     Returns the sample's path. Raises :class:`RunError` when the target cannot be
     reached (nothing is written), :class:`SpecError` for a spec without a
-    ``packing`` section or an output directory that cannot be written.
+    ``packing`` section, an output directory that cannot be written, holds a
+    compression run, or belongs to another process (:mod:`cdem.io.lock`).
     """
+    from cdem.io.lock import DirectoryLock
+
+    if spec.packing is None:
+        raise SpecError(["packing: the section is required to pack a sample (got none)"])
+    out = check_writable(default_out(spec) if out is None else out)
+    _refuse_run_directory(out)
+    with DirectoryLock(out, "cdem pack"):
+        _refuse_run_directory(out)  # again, now that it is ours
+        return _pack_into(spec, out, quiet)
+
+
+def _refuse_run_directory(out: Path) -> None:
+    if (out / "run.h5").exists():
+        raise SpecError([f"out: {str(out)!r} holds a compression run (run.h5): its sample "
+                         "stays with it; pack into another directory"])
+
+
+def _pack_into(spec: ExperimentSpec, out: Path, quiet: bool) -> Path:
+    """:func:`pack`'s work, in a directory the caller owns."""
     from cdem.io.sample import write_sample
     from cdem.prep.packing import PackingError, pack_sample, platen_warning
     from cdem.prep.sample import sample_contents
     from cdem.progress import Progress
 
-    if spec.packing is None:
-        raise SpecError(["packing: the section is required to pack a sample (got none)"])
-    out = check_writable(default_out(spec) if out is None else out)
     progress = Progress(quiet)
     try:
         packed = pack_sample(spec, progress=progress)
@@ -76,91 +99,193 @@ def pack(spec: ExperimentSpec, out: Path | None = None, quiet: bool = False) -> 
     return path
 
 
+def _read(path: Path, spec: ExperimentSpec):
+    """A sample checked whole and against ``spec`` (:func:`cdem.io.sample.read_sample`);
+    bad ones are :class:`SpecError`."""
+    from cdem.io.sample import SampleFileError, read_sample, sample_problem
+
+    try:
+        sample = read_sample(path)
+    except SampleFileError as err:
+        raise SpecError([str(err)]) from None
+    problem = sample_problem(sample, with_cohesion=spec.cohesion is not None)
+    if problem is not None:
+        raise SpecError([f"sample: {problem} (got {str(path)!r})"])
+    return sample
+
+
+def _same_file_content(a: Path, b: Path) -> bool:
+    import filecmp
+
+    return a.exists() and b.exists() and filecmp.cmp(a, b, shallow=False)
+
+
 def compress(
     spec: ExperimentSpec,
     out: Path | None = None,
     sample: Path | None = None,
     resume: bool = False,
     quiet: bool = False,
+    restart: bool = False,
 ) -> Path:
     """Uniaxial compression into ``out``; packs first when no ``sample`` is given.
 
     Writes ``sample.h5`` (a copy of ``sample``, or the packed one), ``run.h5``,
     ``run.xdmf``, ``stress_strain.csv``, ``summary.json`` and the stress-strain
-    figure; ``resume`` continues from ``out/checkpoint.pkl``. Returns ``out``.
-    Raises :class:`SpecError` for bad input (nothing written) and :class:`RunError`
-    for a run that failed (what was recorded is kept).
+    figure; ``resume`` continues from ``out/checkpoint.pkl`` (with ``sample`` only if
+    it is the run's own, the same content); ``restart`` starts a run that holds
+    outputs again from its beginning (its outputs are removed, its sample kept). The
+    directory belongs to this call while it runs (:mod:`cdem.io.lock`). Returns
+    ``out``. Raises :class:`SpecError` for bad input (nothing written) and
+    :class:`RunError` for a run that failed (what was recorded is kept).
     """
-    import shutil
     import time
 
     from cdem.errors import InstabilityError
     from cdem.experiments.uniaxial import CHECKPOINT, Compression
-    from cdem.io.sample import SampleFileError, read_sample
+    from cdem.io.lock import DirectoryLock
     from cdem.progress import Progress
 
     if spec.compression is None:
         raise SpecError(["compression: the section is required to compress (got none)"])
     out = check_writable(default_out(spec) if out is None else out)
-    if resume and sample is not None:
-        raise SpecError([f"--resume, --sample: a resumed run uses the sample in its own "
-                         f"directory; give one of them (got both, sample {str(sample)!r})"])
-    if resume and not (out / CHECKPOINT).exists():
-        raise SpecError([f"--resume: no checkpoint to resume from in {str(out)!r}"])
-    if not resume and (out / "run.h5").exists():
-        raise SpecError([f"out: {str(out)!r} holds a run already; continue it with --resume "
-                         "or choose another -o"])
+    if resume and restart:
+        raise SpecError(["--resume, --restart: continue the run or start it again, not both"])
     source = None
     if sample is not None:
-        try:
-            source = read_sample(sample)
-        except SampleFileError as err:
-            raise SpecError([str(err)]) from None
-    if resume:
-        try:
-            source = read_sample(out / "sample.h5")
-        except SampleFileError as err:
-            raise SpecError([str(err)]) from None
-    if source is None and (out / "sample.h5").exists():
-        try:  # a sample packed into this directory from the same packing spec is reused
-            existing = read_sample(out / "sample.h5")
-            if packing_key(load_spec(None, data=_yaml(existing.spec_yaml))) == packing_key(spec):
-                source = existing
-        except (SampleFileError, SpecError):
-            pass
-    if source is None and spec.packing is None:
-        raise SpecError(["packing: needed to pack a sample first, or give --sample (got none)"])
-    progress = Progress(quiet)
-    t_start = time.perf_counter()
-    cpu_start = time.process_time()
-    if source is None:
-        source = read_sample(pack(spec, out=out, quiet=quiet))
-    elif sample is not None and not resume:
-        out.mkdir(parents=True, exist_ok=True)
-        if Path(sample).resolve() != (out / "sample.h5").resolve():
-            shutil.copyfile(sample, out / "sample.h5")
-    run = Compression(spec, source, out, progress)
-    h = config_hash(spec)
+        source = _read(sample, spec)
+    if resume and sample is not None and not _same_file_content(Path(sample),
+                                                               out / "sample.h5"):
+        raise SpecError([f"--resume, --sample: {str(sample)!r} is not the sample the run in "
+                         f"{str(out)!r} was started with; resume without --sample"])
+    _compress_state(out, resume, restart, spec, CHECKPOINT)  # refusals before any write
+    lock = DirectoryLock(out, "cdem compress").acquire()
     try:
-        result = run.run(resume, h, resolved_yaml(spec), __version__)
-    except InstabilityError as err:
-        raise RunError(f"{err}; rows and snapshots so far are in {str(out)!r}") from None
-    finally:
-        _finish_files(out)
-    summary = _summary(out, spec, source, run, result, time.perf_counter() - t_start, h,
-                       time.process_time() - cpu_start)
-    progress.message(f"run: {out}: {summary['steps']} steps ({summary['stop_reason']}), "
-                     f"E_M {summary['E_M']:.4g} (R^2 {summary['E_M_r2']:.4f}), nu_M "
-                     f"{summary['nu_M']:.3f}, peak {summary['peak_stress']:.4g} at strain "
-                     f"{summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s "
-                     "(nan: too few rows or grains to fit)")
-    try:
-        from cdem.plot import make_figure
+        _compress_state(out, resume, restart, spec, CHECKPOINT)  # now that it is ours
+        _remove_stale_temporaries(out)
+        if restart:
+            for name in RUN_FILES:
+                (out / name).unlink(missing_ok=True)
+        if resume:
+            source = _read(out / "sample.h5", spec)
+        if source is None and (out / "sample.h5").exists():
+            try:  # a sample packed into this directory from the same packing spec is reused
+                existing = _read(out / "sample.h5", spec)
+                if packing_key(load_spec(None, data=_yaml(existing.spec_yaml))) == packing_key(
+                        spec):
+                    source = existing
+            except SpecError:
+                pass
+        if source is None and spec.packing is None:
+            raise SpecError(["packing: needed to pack a sample first, or give --sample "
+                             "(got none)"])
+        progress = Progress(quiet)
+        t_start = time.perf_counter()
+        cpu_start = time.process_time()
+        if source is None:
+            source = _read(_pack_into(spec, out, quiet), spec)
+        elif sample is not None and not resume:
+            if Path(sample).resolve() != (out / "sample.h5").resolve():
+                _copy_atomic(Path(sample), out / "sample.h5")
+        _warn_other_packing(source, spec, sample)
+        run = Compression(spec, source, out, progress)
+        h = config_hash(spec)
+        try:
+            result = run.run(resume, h, resolved_yaml(spec), __version__)
+        except InstabilityError as err:
+            raise RunError(f"{err}; rows and snapshots so far are in {str(out)!r}") from None
+        finally:
+            _finish_files(out)
+        summary = _summary(out, spec, source, run, result, time.perf_counter() - t_start, h,
+                           time.process_time() - cpu_start)
+        progress.message(summary_line(out, summary))
+        try:
+            from cdem.plot import make_figure
 
-        make_figure(out, kind="stress-strain")
-    except ImportError:
-        pass
+            make_figure(out, kind="stress-strain")
+        except ImportError:
+            pass
+    finally:
+        lock.release()
     return out
+
+
+def _compress_state(out: Path, resume: bool, restart: bool, spec, checkpoint: str) -> None:
+    """The refusals that depend on what ``out`` holds: nothing to resume, a run
+    already there, a checkpoint of another spec."""
+    has_run = (out / "run.h5").exists()
+    if resume and not (out / checkpoint).exists():
+        why = ("it stopped before its first checkpoint" if has_run
+               else "it holds no run")
+        raise SpecError([f"--resume: no checkpoint to resume from in {str(out)!r} ({why}); "
+                         "start it again with --restart"])
+    if not resume and not restart and has_run:
+        raise SpecError([f"out: {str(out)!r} holds a run already; continue it with --resume, "
+                         "start it again with --restart, or choose another -o"])
+    if resume:
+        theirs = _run_config_hash(out / "run.h5")
+        ours = config_hash(spec)
+        if theirs is not None and theirs != ours:
+            raise SpecError([f"--resume: the run in {str(out)!r} was started with another spec "
+                             f"(config hash {theirs}, this one {ours}): resume it with the same "
+                             "config and --set options, or start it again with --restart"])
+
+
+def _run_config_hash(path: Path) -> str | None:
+    """The config hash ``run.h5`` was written with (None if it cannot be read)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r", libver="latest", swmr=True) as f:
+            value = f["parameters"].attrs["config_hash"]
+    except (OSError, KeyError):
+        return None
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def _remove_stale_temporaries(out: Path) -> None:
+    """Temporary files of a write that was killed (``.<name>.<pid>.tmp``): the directory
+    is this process's, so no other writer has them open."""
+    for tmp in out.glob(".*.tmp"):
+        tmp.unlink(missing_ok=True)
+
+
+def _copy_atomic(source: Path, target: Path) -> None:
+    import shutil
+
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    shutil.copyfile(source, tmp)
+    os.replace(tmp, target)
+
+
+def _warn_other_packing(sample, spec, given) -> None:
+    """One line when a given sample was packed from other packing settings than the
+    spec's (its own are used)."""
+    if given is None or spec.packing is None:
+        return
+    try:
+        theirs = load_spec(None, data=_yaml(sample.spec_yaml)).packing
+    except SpecError:
+        return
+    if theirs is None:
+        return
+    differ = [k for k, v in spec.packing.model_dump().items()
+              if getattr(theirs, k, v) != v]
+    if differ:
+        shown = ", ".join(f"packing.{k} {getattr(theirs, k)!r} (spec: "
+                          f"{getattr(spec.packing, k)!r})" for k in differ[:3])
+        more = f" and {len(differ) - 3} more" if len(differ) > 3 else ""
+        print(f"warning: {str(given)!r} was packed with {shown}{more}; the sample's grains "
+              "are used", file=sys.stderr)
+
+
+def summary_line(out: Path, summary: dict) -> str:
+    """The one line a finished run prints."""
+    return (f"run: {out}: {summary['steps']} steps ({summary['stop_reason']}), "
+            f"E_M {summary['E_M']:.4g} (R^2 {summary['E_M_r2']:.4f}), nu_M "
+            f"{summary['nu_M']:.3f}, peak {summary['peak_stress']:.4g} at strain "
+            f"{summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s "
+            "(nan: too few rows or grains to fit)")
 
 
 def _finite_or_null(value):

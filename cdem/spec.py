@@ -292,6 +292,8 @@ class CompressionSpec(BaseModel):
 
 
 _NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+# A name becomes a path component (runs/<name>, sweep run directories): at most this long.
+MAX_NAME = 100
 
 
 class ExperimentSpec(BaseModel):
@@ -314,6 +316,8 @@ class ExperimentSpec(BaseModel):
     @field_validator("name")
     @classmethod
     def _directory_safe(cls, name: str) -> str:
+        if len(name) > MAX_NAME:
+            raise ValueError(f"must be at most {MAX_NAME} characters (it names runs/<name>)")
         if not _NAME_PATTERN.fullmatch(name):
             raise ValueError("must be a directory name: letters, digits, '.', '_', '-'")
         return name
@@ -328,8 +332,40 @@ class ExperimentSpec(BaseModel):
 # --- YAML -----------------------------------------------------------------------------------
 
 
+# Limits of what a spec's YAML may hold: its size, and the nodes it composes to (an
+# alias counts as the nodes it stands for, so a 468-byte alias bomb is refused at once).
+MAX_YAML_BYTES = 1_000_000
+MAX_YAML_NODES = 100_000
+
+
 class _SpecLoader(yaml.SafeLoader):
-    """Safe loader that refuses duplicate keys and reads ``1e-3`` as a float (YAML 1.2)."""
+    """Safe loader that refuses duplicate keys, reads ``1e-3`` as a float (YAML 1.2),
+    and refuses documents of more than :data:`MAX_YAML_NODES` nodes, aliases
+    expanded."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._sizes: dict[int, int] = {}
+        self._nodes = 0
+
+    def compose_node(self, parent, index):
+        node = super().compose_node(parent, index)
+        size = self._sizes.get(id(node))
+        if size is None:  # a new node: itself and what it holds (aliases at their size)
+            size = 1
+            if isinstance(node, yaml.SequenceNode):
+                size += sum(self._sizes.get(id(n), 1) for n in node.value)
+            elif isinstance(node, yaml.MappingNode):
+                size += sum(self._sizes.get(id(k), 1) + self._sizes.get(id(v), 1)
+                            for k, v in node.value)
+            self._sizes[id(node)] = size
+        else:  # an alias of a node already composed
+            self._nodes += size
+        self._nodes += 1
+        if self._nodes > MAX_YAML_NODES or size > MAX_YAML_NODES:
+            raise yaml.YAMLError(f"more than {MAX_YAML_NODES} values once aliases are "
+                                 "expanded")
+        return node
 
     def construct_mapping(self, node, deep=False):
         seen = set()
@@ -360,17 +396,48 @@ def _yaml_problem(error: yaml.YAMLError) -> str:
 
 
 def _parse_yaml(text: str) -> Any:
+    if len(text) > MAX_YAML_BYTES:
+        raise yaml.YAMLError(f"larger than {MAX_YAML_BYTES // 1000} kB")
     return yaml.load(text, Loader=_SpecLoader)  # noqa: S506 - _SpecLoader is a SafeLoader
 
 
 def _show(value: Any, limit: int = 60) -> str:
-    """A value as the user wrote it in YAML, shortened."""
-    if value is None:
-        text = "null"
-    elif isinstance(value, bool):
-        text = "true" if value else "false"
-    else:
-        text = repr(value)
+    """A value as the user wrote it in YAML, shortened; the work is bounded by ``limit``
+    whatever the value (a list of ten million items, or a YAML alias bomb, is not
+    written out whole to be cut)."""
+    parts: list[str] = []
+    budget = [limit + 1]
+
+    def put(text: str) -> bool:
+        parts.append(text[: budget[0]])
+        budget[0] -= len(text)
+        return budget[0] > 0
+
+    def walk(v: Any) -> bool:
+        if v is None:
+            return put("null")
+        if isinstance(v, bool):
+            return put("true" if v else "false")
+        if isinstance(v, Mapping):
+            if not put("{"):
+                return False
+            for n, (k, item) in enumerate(v.items()):
+                if (n and not put(", ")) or not walk(k) or not put(": ") or not walk(item):
+                    return False
+            return put("}")
+        if isinstance(v, (list, tuple)):
+            if not put("["):
+                return False
+            for n, item in enumerate(v):
+                if (n and not put(", ")) or not walk(item):
+                    return False
+            return put("]")
+        if isinstance(v, str):
+            return put(repr(v[: budget[0] + 2]) if len(v) > budget[0] else repr(v))
+        return put(repr(v)[: budget[0] + 1])
+
+    walk(value)
+    text = "".join(parts)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -474,6 +541,9 @@ def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
     """
     source = str(path)
     try:
+        if Path(path).is_file() and Path(path).stat().st_size > MAX_YAML_BYTES:
+            raise SpecError([f"{source}: not valid YAML: larger than "
+                             f"{MAX_YAML_BYTES // 1000} kB"])
         text = Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise SpecError([f"{source}: file not found"]) from None

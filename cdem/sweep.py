@@ -398,15 +398,37 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, s
 
 def run_sweep(sweep: Sweep, out: Path, scheduler: str | None = None,
               workers: int | None = None, quiet: bool = False) -> dict[str, int]:
-    """Run the runs of ``sweep`` not yet ``ok`` in ``out/results.csv``; counts by status."""
-    from distributed import as_completed
-
+    """Run the runs of ``sweep`` not yet ``ok`` in ``out/results.csv``; counts by status.
+    The directory belongs to this driver while it runs (:mod:`cdem.io.lock`); each run's
+    own directory to the worker running it."""
+    from cdem.io.lock import DirectoryLock
     from cdem.progress import Progress
 
-    say = Progress(quiet).message
     out = Path(out).resolve()
+    with DirectoryLock(out, "cdem sweep"):  # one driver a sweep directory
+        return _run_sweep(sweep, out, scheduler, workers, Progress(quiet).message)
+
+
+def _complete_outputs(sweep: Sweep, out: Path, done: set[str]) -> None:
+    """A finished run killed between its summary and its figure gets the figure."""
+    from cdem.plot import make_figure
+
+    for run in sweep.runs:
+        run_dir = out / "runs" / run.run_id
+        if (run.run_id in done and (run_dir / "summary.json").is_file()
+                and not (run_dir / "stress-strain.png").exists()):
+            try:
+                make_figure(run_dir, kind="stress-strain")
+            except (OSError, ValueError):
+                pass  # the figure is an extra: a run's results stand without it
+
+
+def _run_sweep(sweep: Sweep, out: Path, scheduler, workers, say) -> dict[str, int]:
+    from distributed import as_completed
+
     results = Results(out / RESULTS)
     done = results.ok_ids()
+    _complete_outputs(sweep, out, done)
     pending = [r for r in sweep.runs if r.run_id not in done]
     counts = {"ok": len(sweep.runs) - len(pending), "failed": 0}
     if not pending:

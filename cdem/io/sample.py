@@ -15,7 +15,7 @@ Layout (format ``cdem-sample``, :data:`SCHEMA_VERSION`; lengths in d, masses in 
   and the platens' faces; attribute ``platen_thickness``;
 - ``/network``: ``pairs (p, 2)``, ``section (p,)`` (paste section S per interaction,
   ``nan`` for the ``radius`` rule), ``R (p,)``; ``interactions (nb, 2)`` and
-  ``constants (nb, k)`` (the rows of :mod:`cdem.kernels.cohesion`, column names in
+  ``constants (nb, k)`` (columns ``cdem.engine.layout.BOND_COLUMNS``, their names in
   the attribute ``columns``) as built from the spec's ``cohesion`` section; the
   network's statistics as attributes;
 - ``/contacts``: ``body_i, body_j, nx, ny`` of the force-bearing grain contacts at
@@ -146,6 +146,44 @@ def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, networ
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def sample_problem(sample: Sample, with_cohesion: bool = True) -> str | None:
+    """What is wrong with a sample read back, as a whole (None if nothing): finite
+    positions, angles, shapes and masses, the groups' sizes against each other and
+    against the root attributes, pair indices in range, and a cohesive network when
+    ``with_cohesion`` (a spec with a ``cohesion`` section)."""
+    n = len(sample.kind)
+    per_grain = {"position": (n, 2), "angle": (n,), "radius": (n,), "vstart": (n,),
+                 "vcount": (n,), "area": (n,), "mass": (n,), "inertia": (n,)}
+    for name, shape in per_grain.items():
+        if getattr(sample, name).shape != shape:
+            return (f"damaged: /grains/{name} has shape {getattr(sample, name).shape}, "
+                    f"{n} grains expect {shape}")
+    if n < 2 or int(sample.attrs.get("n_particles", n)) != n:
+        return f"damaged: {n} grains against n_particles {sample.attrs.get('n_particles')}"
+    for name in ("position", "angle", "radius", "area", "mass", "inertia", "vertices", "box"):
+        if not np.all(np.isfinite(getattr(sample, name))):
+            return f"damaged: /grains/{name} holds NaN or infinite values"
+    if np.any(sample.mass <= 0) or np.any(sample.area <= 0) or np.any(sample.inertia <= 0):
+        return "damaged: a grain's area, mass or inertia is not positive"
+    ends = sample.vstart + sample.vcount
+    if np.any(sample.vcount < 0) or np.any(ends > len(sample.vertices)):
+        return "damaged: /grains/vcount and vstart name vertices that are not there"
+    x0, y0, x1, y1 = sample.box
+    if not (x1 > x0 and y1 > y0):
+        return f"damaged: /box/faces {list(sample.box)} is not a box"
+    n_pairs = int(sample.attrs.get("n_pairs", len(sample.pairs)))
+    if with_cohesion and n_pairs > 0 and len(sample.pairs) == 0:
+        return (f"no cohesive network (/network/pairs missing) but the attributes count "
+                f"{n_pairs} pairs and the spec has a cohesion section")
+    if len(sample.pairs) != n_pairs:
+        return f"damaged: {len(sample.pairs)} pairs in /network against n_pairs {n_pairs}"
+    if len(sample.pairs) and (sample.pairs.min() < 0 or sample.pairs.max() >= n):
+        return "damaged: /network/pairs names grains that are not there"
+    if len(sample.section) != len(sample.pairs):
+        return "damaged: /network/section and pairs differ in length"
+    return None
 
 
 def read_sample(path) -> Sample:

@@ -87,7 +87,8 @@ def test_pack_writes_a_sample_with_the_contract_attributes(tmp_path):
     assert "n_particles: 60" in spec_yaml
     sample = read_sample(out / "sample.h5")
     assert sample.n_particles == 60 and len(sample.pairs) == sample.attrs["n_pairs"]
-    assert [p.name for p in out.iterdir()] == ["sample.h5"]  # no temporary left
+    # no temporary left (.lock: the directory lock, cdem.io.lock)
+    assert sorted(p.name for p in out.iterdir()) == [".lock", "sample.h5"]
 
 
 def test_foreign_files_are_refused(tmp_path):
