@@ -239,7 +239,7 @@ class Compression:
                         break
                 self.progress.done()
         finally:
-            if self.scene.n_steps % c.snapshot_every:
+            if writer.last_snapshot_step != self.scene.n_steps:  # the last state, once
                 self._snapshot(writer)
             writer.close()
         self.wall_time = self.clock() - t_start

@@ -537,6 +537,11 @@ class RunWriter:
         self._broken.update(inter[new].tolist())
         self.flush()
 
+    @property
+    def last_snapshot_step(self) -> int | None:
+        """The step of the last snapshot in the file (None: none yet)."""
+        return self._last_snap
+
     def flush(self) -> None:
         """Write the held observables' rows and flush everything to the file."""
         self._write_pending()

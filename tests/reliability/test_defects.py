@@ -269,3 +269,17 @@ def test_11_a_sample_of_other_packing_settings_is_named(root, tmp_path):
                   tmp_path / "other", "-q", "--set", "compression.max_steps=200")
     assert result.returncode == 0, result.stderr
     assert "packing.n_particles 40 (spec: 500)" in result.stderr
+
+
+def test_a_run_killed_after_its_last_checkpoint_and_snapshot_resumes(root, tmp_path):
+    """Found by scripts/stress_concurrency.py: killed after the last step's checkpoint
+    and final snapshot, but before its summary, a resume wrote that snapshot again and
+    failed (exit 1, 'snapshot step 2400 is not after the last one written'). Now it
+    finishes with the uninterrupted table."""
+    out = tmp_path / "last"
+    assert start(root, out).wait() == 0  # max_steps 2400: a checkpoint at the last step
+    table = (out / "stress_strain.csv").read_bytes()
+    (out / "summary.json").unlink()  # as if killed before the summary
+    result = cdem("compress", root / "c.yaml", "-o", out, "--resume", "-q")
+    assert result.returncode == 0, result.stderr
+    assert (out / "stress_strain.csv").read_bytes() == table
