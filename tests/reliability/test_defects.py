@@ -277,9 +277,12 @@ def test_a_run_killed_after_its_last_checkpoint_and_snapshot_resumes(root, tmp_p
     failed (exit 1, 'snapshot step 2400 is not after the last one written'). Now it
     finishes with the uninterrupted table."""
     out = tmp_path / "last"
-    assert start(root, out).wait() == 0  # max_steps 2400: a checkpoint at the last step
+    # max_steps 2400: a checkpoint at the last step, and a final snapshot (not a
+    # multiple of snapshot_every) after it
+    snap = ("--set", "compression.snapshot_every=700")
+    assert start(root, out, *snap).wait() == 0
     table = (out / "stress_strain.csv").read_bytes()
     (out / "summary.json").unlink()  # as if killed before the summary
-    result = cdem("compress", root / "c.yaml", "-o", out, "--resume", "-q")
+    result = cdem("compress", root / "c.yaml", "-o", out, "--resume", "-q", *snap)
     assert result.returncode == 0, result.stderr
     assert (out / "stress_strain.csv").read_bytes() == table
