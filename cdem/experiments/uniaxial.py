@@ -44,6 +44,11 @@ COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mism
            "broken_fraction", "broken_tension", "broken_shear", "n_broken", "n_contacts",
            "kinetic_energy", "solver_iterations", "solver_residual", "lateral_strain",
            "stress_top_mean", "stress_bottom_mean", "stress_mismatch_mean")
+# The unit of each column (README, Units): "1" for a number or a ratio; stresses are
+# forces per unit length, the kinetic energy per unit thickness.
+UNITS = {"step": "1", "time": "t0", "stress_top": "E_mu", "stress_bottom": "E_mu",
+         "stress_mismatch": "E_mu", "stress_top_mean": "E_mu", "stress_bottom_mean": "E_mu",
+         "stress_mismatch_mean": "E_mu", "kinetic_energy": "E_mu d^2"}
 # A grain faster than this [d / t0] means the run has blown up (V_c is ~1e-5).
 RUNAWAY_SPEED = 1.0
 # A grain farther outside the initial sample box than this many times the box's larger
@@ -183,7 +188,7 @@ class Compression:
                            bond_ij=self.scene.bond_bodies if self.n_inter else
                            np.zeros((0, 2), np.int64),
                            box=self.box0.reshape(2, 2), observables=list(COLUMNS[2:]),
-                           resume_step=start_step if resume else None)
+                           units=UNITS, resume_step=start_step if resume else None)
         t_start = self.clock()
         reason = "max_steps"
         if resume:  # the table up to the checkpoint, atomically, then appended to

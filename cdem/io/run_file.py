@@ -228,6 +228,9 @@ class RunWriter:
         Initial sample box ``[[x_min, y_min], [x_max, y_max]]`` (d).
     observables : list of str
         Names of the scalar observables given to :meth:`write_observables`.
+    units : dict, optional
+        The ``unit`` attribute of each observable's value ("1", dimensionless, for a
+        name it does not hold).
     resume_step : int, optional
         None: create the file (overwriting). An int S: reopen the file, drop
         every record with step > S (and a ``/xdmf`` group, now stale), append.
@@ -242,7 +245,7 @@ class RunWriter:
 
     def __init__(self, path, *, spec_yaml: str, seed: int, version: str, config_hash: str,
                  vertices, vstart, vcount, radius, bond_ij, box, observables,
-                 resume_step: int | None = None):
+                 units: dict | None = None, resume_step: int | None = None):
         self.path = Path(path)
         vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
         vstart, vcount = (np.asarray(a, dtype=np.int64).ravel() for a in (vstart, vcount))
@@ -250,6 +253,7 @@ class RunWriter:
         bond_ij = np.asarray(bond_ij, dtype=np.int64).reshape(-1, 2)
         self.n, self.nb = len(vcount), len(bond_ij)
         self.observables = [str(name) for name in observables]
+        self.units = dict(units or {})
         if len(vstart) != self.n or len(radius) != self.n:
             raise ValueError("vstart, vcount and radius must have one entry per grain")
         if np.any(vcount < 0) or np.any((vcount > 0) & (vstart + vcount > len(vertices))):
@@ -335,7 +339,7 @@ class RunWriter:
         otime = _series(obs, "_time", (), np.float64)
         otime.attrs["unit"] = np.bytes_("t0")
         for name in self.observables:
-            _element(obs, name, ostep, otime, ())
+            _element(obs, name, ostep, otime, (), unit=self.units.get(name, "1"))
         del obs["_step"], obs["_time"]
 
         con = f.create_group("connectivity")

@@ -1,18 +1,29 @@
-"""``run.xdmf``: the XDMF 3 sidecar that makes ParaView open ``run.h5`` as a time series.
+"""``run.xdmf``: the XDMF sidecar that makes ParaView open ``run.h5`` as a time series.
 
-One Temporal collection of Spatial collections, one per snapshot t, each with
+A Spatial collection of three Temporal collections (so a reader names its blocks
+``grains``, ``bonds`` and ``platens`` at every step; a Temporal collection of Spatial
+ones gets ``grains[8]`` at step 8 from VTK's legacy reader), one grid a snapshot:
 
-- ``grains``: one polygon cell per grain (``Mixed`` topology of Polygon cells,
-  or ``Polygon`` when all grains have the same vertex count) over the points
-  ``vertices_world[t]``; cell attributes ``id``, ``speed`` (d/t0), ``omega``
-  (rad/t0);
-- ``bonds`` (when there are any): one ``Polyline`` cell of 2 nodes per cohesive
-  interaction over the points ``position[t]``; cell attribute ``alive``.
+- ``grains``: one polygon cell per grain (``Mixed`` topology of Polygon cells, or
+  ``Polygon`` when all grains have the same vertex count) over the grains' outlines;
+  cell attributes ``id``, ``velocity`` (d/t0, a 3-vector with z = 0), ``speed``
+  (d/t0), ``omega`` (rad/t0), ``broken`` (the grain's broken interactions so far);
+- ``bonds`` (when there are any): one ``Polyline`` cell of 2 nodes per bonded pair
+  (drawn once, whatever its interactions) between the grains' centroids; cell
+  attributes ``alive`` (its interactions still alive, 0 to 2) and ``broken_mode``
+  (0 none broken, 1 tension, 2 shear: the mode of the pair's lower-numbered
+  broken interaction);
+- ``platens``: the two platens as rectangles (quads) at their positions.
 
-Time-dependent arrays are HyperSlabs picking row t of the (T, ...) datasets.
-The static arrays only the XDMF needs are written into ``run.h5`` under
-``/xdmf``: ``grain_topology`` (2 n + M,) or ``grain_cells`` (n, k), and ``speed``
-(T, n), the norm of the velocities.
+Every array a DataItem names is a plain HDF5 dataset (no HyperSlab: ParaView 5.11's
+Xdmf3 readers crash on hyperslab geometry, ``Skipping unrecognized array type``, then
+SIGSEGV in ``vtkXdmf3DataSet::CopyShape``). The per-snapshot arrays are written into
+``run.h5`` under ``/xdmf/t<k>`` when the sidecar is written, after the run; the static
+ones (topologies, ids) under ``/xdmf``.
+
+ParaView: open ``run.xdmf`` with the reader it offers first (Xdmf3ReaderS) or with
+the legacy "XDMF Reader"; both give the three blocks at every time step
+(``scripts/paraview_check.py`` checks the three readers and draws the README's picture).
 """
 
 from __future__ import annotations
@@ -27,6 +38,8 @@ import numpy as np
 from cdem.io.run_file import GRAINS
 
 POLYGON = 3  # XDMF cell code of a polygon, followed by its vertex count in Mixed topologies
+# Platen thickness drawn [d] (the experiments' own, cdem.prep.sample.PLATEN_THICKNESS).
+PLATEN_DRAWN = 4.0
 
 
 def _dims(shape):
@@ -49,27 +62,9 @@ def _hdf(parent, ref, ds):
     return item
 
 
-def _row(parent, ref, ds, t):
-    """HyperSlab DataItem picking row ``t`` of ``ds`` (shape (T, ...)): shape ds.shape[1:].
-
-    Its first child is a comment naming the row: VTK's XDMF reader keys its
-    geometry cache on the first child's text (and reports an error when there is
-    none), so the key must differ from one snapshot to the next.
-    """
-    shape = ds.shape
-    slab = ET.SubElement(parent, "DataItem", ItemType="HyperSlab", Type="HyperSlab",
-                         Dimensions=_dims(shape[1:]), **_number_type(ds.dtype))
-    slab.append(ET.Comment(f" row {t} of {ds.name} "))
-    start, stride, count = [t] + [0] * (len(shape) - 1), [1] * len(shape), [1, *shape[1:]]
-    sel = ET.SubElement(slab, "DataItem", Format="XML", NumberType="Int",
-                        Dimensions=f"3 {len(shape)}")
-    sel.text = "\n".join(_dims(r) for r in (start, stride, count))
-    _hdf(slab, ref, ds)
-    return slab
-
-
-def _attribute(grid, name, center="Cell"):
-    return ET.SubElement(grid, "Attribute", Name=name, AttributeType="Scalar", Center=center)
+def _attribute(grid, name, ref, ds, kind="Scalar", center="Cell"):
+    attr = ET.SubElement(grid, "Attribute", Name=name, AttributeType=kind, Center=center)
+    _hdf(attr, ref, ds)
 
 
 def _grain_topology(f):
@@ -90,6 +85,26 @@ def _grain_topology(f):
     return "Mixed", x.create_dataset("grain_topology", data=mixed)
 
 
+def bonded_pairs(bonds: np.ndarray):
+    """The distinct pairs of the interactions ``bonds (nb, 2)`` and, per interaction,
+    its pair's index: ``(pairs (p, 2), which (nb,))``."""
+    key = np.sort(bonds, axis=1)
+    pairs, which = np.unique(key, axis=0, return_inverse=True)
+    return pairs.astype(np.int64), which.ravel()
+
+
+def _pair_states(alive, which, n_pairs, modes):
+    """Per pair at one snapshot: alive interactions, and the first breakage's mode (1
+    tension, 2 shear, 0 none; the lower-numbered broken interaction's when both are).
+    ``modes (nb,)``: an interaction's breakage mode code."""
+    alive_pairs = np.bincount(which, weights=alive.astype(float), minlength=n_pairs)
+    mode = np.zeros(n_pairs, np.uint8)
+    broken = np.flatnonzero(alive == 0)
+    for k in broken[::-1]:  # the first (lowest index) wins
+        mode[which[k]] = modes[k]
+    return alive_pairs.astype(np.uint8), mode
+
+
 def write_xdmf(h5_path, xdmf_path) -> None:
     """Write the XDMF sidecar of a closed ``run.h5`` (and its ``/xdmf`` arrays).
 
@@ -104,53 +119,89 @@ def write_xdmf(h5_path, xdmf_path) -> None:
     h5_path, xdmf_path = Path(h5_path), Path(xdmf_path)
     ref = Path(os.path.relpath(h5_path.resolve(), xdmf_path.resolve().parent)).as_posix()
     root = ET.Element("Xdmf", Version="3.0")
-    series = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name="run",
-                           GridType="Collection", CollectionType="Temporal")
+    run = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name="run",
+                        GridType="Collection", CollectionType="Spatial")
+    series = {name: ET.SubElement(run, "Grid", Name=name, GridType="Collection",
+                                  CollectionType="Temporal")
+              for name in ("grains", "bonds", "platens")}
     with h5py.File(h5_path, "r+") as f:
         if "xdmf" in f:
             del f["xdmf"]
-        f.create_group("xdmf")
+        x = f.create_group("xdmf")
         g = f[GRAINS]
         kind, topo = _grain_topology(f)
         n = g["id"].shape[0]
-        vel = g["velocity/value"]
-        speed = f["xdmf"].create_dataset("speed", shape=vel.shape[:2], dtype=np.float64)
-        for t in range(vel.shape[0]):
-            speed[t] = np.hypot(vel[t, :, 0], vel[t, :, 1])
-        bonds, alive = f["connectivity/bonds"], f["connectivity/bond_alive/value"]
+        ids = g["id"]
+        bonds = f["connectivity/bonds"][()]
+        pairs, which = bonded_pairs(bonds) if len(bonds) else (np.zeros((0, 2), np.int64),
+                                                               np.zeros(0, np.int64))
+        pair_ds = x.create_dataset("bond_pairs", data=pairs)
+        modes = np.zeros(len(bonds), np.uint8)
+        brk = f["breakages"]
+        if len(brk["interaction"]):
+            modes[brk["interaction"][()]] = brk["mode"][()] + 1  # 0 tension -> 1, shear -> 2
+        platen_cells = x.create_dataset("platen_cells", data=np.array([[0, 1, 2, 3],
+                                                                       [4, 5, 6, 7]]))
+        alive_all = f["connectivity/bond_alive/value"]
+        edges, offset = g["box/edges/value"], g["box/offset/value"]
         for t, time in enumerate(g["position/time"][:]):
-            snap = ET.SubElement(series, "Grid", Name=f"snapshot_{t}", GridType="Collection",
-                                 CollectionType="Spatial")
-            ET.SubElement(snap, "Time", Value=repr(float(time)))
-            grains = ET.SubElement(snap, "Grid", Name="grains", GridType="Uniform")
+            s = x.create_group(f"t{t:05d}")
+            verts = s.create_dataset("vertices", data=g["vertices_world/value"][t])
+            vel = g["velocity/value"][t]
+            vel3 = s.create_dataset("velocity", data=np.column_stack((vel, np.zeros(n))))
+            speed = s.create_dataset("speed", data=np.hypot(vel[:, 0], vel[:, 1]))
+            omega = s.create_dataset("omega", data=g["omega/value"][t])
+            alive = alive_all[t] if len(bonds) else np.zeros(0, np.uint8)
+            broken_grain = np.bincount(bonds[alive == 0].ravel(), minlength=n) if len(
+                bonds) else np.zeros(n)
+            broken = s.create_dataset("broken", data=broken_grain.astype(np.int32))
+            (x0, y0), (w, h) = offset[t], edges[t]
+            th = PLATEN_DRAWN
+            plat = s.create_dataset("platen_points", data=np.array([
+                [x0 - th, y0 - th], [x0 + w + th, y0 - th], [x0 + w + th, y0], [x0 - th, y0],
+                [x0 - th, y0 + h], [x0 + w + th, y0 + h], [x0 + w + th, y0 + h + th],
+                [x0 - th, y0 + h + th]]))
+            grains = ET.SubElement(series["grains"], "Grid", Name="grains", GridType="Uniform")
             ET.SubElement(grains, "Time", Value=repr(float(time)))
             top = ET.SubElement(grains, "Topology", TopologyType=kind, NumberOfElements=str(n))
             if kind == "Polygon":
                 top.set("NodesPerElement", str(topo.shape[1]))
             _hdf(top, ref, topo)
-            _row(ET.SubElement(grains, "Geometry", GeometryType="XY"), ref,
-                 g["vertices_world/value"], t)
-            _hdf(_attribute(grains, "id"), ref, g["id"])
-            _row(_attribute(grains, "speed"), ref, speed, t)
-            _row(_attribute(grains, "omega"), ref, g["omega/value"], t)
-            if bonds.shape[0] == 0:
-                continue
-            links = ET.SubElement(snap, "Grid", Name="bonds", GridType="Uniform")
-            ET.SubElement(links, "Time", Value=repr(float(time)))
-            top = ET.SubElement(links, "Topology", TopologyType="Polyline", NodesPerElement="2",
-                                NumberOfElements=str(bonds.shape[0]))
-            _hdf(top, ref, bonds)
-            _row(ET.SubElement(links, "Geometry", GeometryType="XY"), ref,
-                 g["position/value"], t)
-            _row(_attribute(links, "alive"), ref, alive, t)
+            _hdf(ET.SubElement(grains, "Geometry", GeometryType="XY"), ref, verts)
+            _attribute(grains, "id", ref, ids)
+            _attribute(grains, "velocity", ref, vel3, kind="Vector")
+            _attribute(grains, "speed", ref, speed)
+            _attribute(grains, "omega", ref, omega)
+            _attribute(grains, "broken", ref, broken)
+            if len(bonds):
+                n_alive, mode = _pair_states(alive, which, len(pairs), modes)
+                a = s.create_dataset("bond_alive", data=n_alive)
+                m = s.create_dataset("bond_broken_mode", data=mode)
+                centres = s.create_dataset("centres", data=g["position/value"][t])
+                links = ET.SubElement(series["bonds"], "Grid", Name="bonds", GridType="Uniform")
+                ET.SubElement(links, "Time", Value=repr(float(time)))
+                top = ET.SubElement(links, "Topology", TopologyType="Polyline",
+                                    NodesPerElement="2", NumberOfElements=str(len(pairs)))
+                _hdf(top, ref, pair_ds)
+                _hdf(ET.SubElement(links, "Geometry", GeometryType="XY"), ref, centres)
+                _attribute(links, "alive", ref, a)
+                _attribute(links, "broken_mode", ref, m)
+            platens = ET.SubElement(series["platens"], "Grid", Name="platens",
+                                    GridType="Uniform")
+            ET.SubElement(platens, "Time", Value=repr(float(time)))
+            top = ET.SubElement(platens, "Topology", TopologyType="Quadrilateral",
+                                NumberOfElements="2")
+            _hdf(top, ref, platen_cells)
+            _hdf(ET.SubElement(platens, "Geometry", GeometryType="XY"), ref, plat)
+    if not len(series["bonds"]):
+        run.remove(series["bonds"])
     ET.indent(root)
-    for slab in root.iter("DataItem"):
-        if slab.get("ItemType") == "HyperSlab":
-            slab.text = None  # the comment first, no blank text before it
-    with open(xdmf_path, "w", encoding="utf-8") as out:
+    tmp = xdmf_path.with_name(f".{xdmf_path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", encoding="utf-8") as out:
         out.write('<?xml version="1.0" encoding="utf-8"?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n')
         out.write(ET.tostring(root, encoding="unicode"))
         out.write("\n")
+    os.replace(tmp, xdmf_path)
 
 
 def read_xdmf_paths(xdmf_path) -> list[tuple[str, tuple[int, ...]]]:

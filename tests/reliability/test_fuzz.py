@@ -27,8 +27,9 @@ from cdem.cli import app
 from cdem.errors import SpecError
 from cdem.spec import ExperimentSpec, load_spec
 
-SECTIONS = {name: sorted(field.annotation.model_fields) if hasattr(
-    field.annotation, "model_fields") else [] for name, field in ExperimentSpec.model_fields.items()}
+SECTIONS = {name: sorted(field.annotation.model_fields)
+            if hasattr(field.annotation, "model_fields") else []
+            for name, field in ExperimentSpec.model_fields.items()}
 for name, field in ExperimentSpec.model_fields.items():
     for candidate in getattr(field.annotation, "__args__", ()):
         if hasattr(candidate, "model_fields"):

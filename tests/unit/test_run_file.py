@@ -158,9 +158,14 @@ def test_xdmf_names_existing_datasets(run, tmp_path):
         import xml.etree.ElementTree as ET
 
         root = ET.parse(xdmf).getroot()
-        series = root.find("Domain/Grid")
-        assert series.get("CollectionType") == "Temporal"
-        assert len(series.findall("Grid")) == len(SNAPS)
+        run_grid = root.find("Domain/Grid")
+        assert run_grid.get("CollectionType") == "Spatial"
+        series = run_grid.findall("Grid")
+        assert [g.get("Name") for g in series] == ["grains", "bonds", "platens"]
+        for one in series:
+            assert one.get("CollectionType") == "Temporal"
+            assert len(one.findall("Grid")) == len(SNAPS)
+        assert not any(i.get("ItemType") == "HyperSlab" for i in root.iter("DataItem"))
         files = {i.text.strip().split(":")[0] for i in root.iter("DataItem")
                  if i.get("Format") == "HDF"}
         assert {(xdmf.parent / name).resolve() for name in files} == {run.resolve()}
