@@ -280,12 +280,23 @@ def _warn_other_packing(sample, spec, given) -> None:
 
 
 def summary_line(out: Path, summary: dict) -> str:
-    """The one line a finished run prints."""
+    """The one line a finished run prints; a missing or doubtful ``E_M`` or ``nu_M``
+    carries its reason (``fit_flags``)."""
+    flags = summary.get("fit_flags") or {}
+
+    def value(key, fmt):
+        v = summary.get(key)
+        text = "nan" if v is None or v != v else format(v, fmt)
+        return f"{text} [{flags[key]}]" if key in flags else text
+
+    r2 = summary.get("E_M_r2")
+    e_m = value("E_M", ".4g")
+    if r2 is not None and r2 == r2:
+        e_m = e_m.replace(" [", f" (R^2 {r2:.4f}) [", 1) if "E_M" in flags else (
+            f"{e_m} (R^2 {r2:.4f})")
     return (f"run: {out}: {summary['steps']} steps ({summary['stop_reason']}), "
-            f"E_M {summary['E_M']:.4g} (R^2 {summary['E_M_r2']:.4f}), nu_M "
-            f"{summary['nu_M']:.3f}, peak {summary['peak_stress']:.4g} at strain "
-            f"{summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s "
-            "(nan: too few rows or grains to fit)")
+            f"E_M {e_m}, nu_M {value('nu_M', '.3f')}, peak {summary['peak_stress']:.4g} at "
+            f"strain {summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s")
 
 
 def _finite_or_null(value):
@@ -332,6 +343,9 @@ def _summary(out, spec, sample, run, result, wall_time, h, cpu_time) -> dict:
         "phi": float(a["phi"]), "z": float(a["z"]), "z_bulk": float(a["z_bulk"]),
         "n_particles": int(a["n_particles"]), "n_pairs": int(a["n_pairs"]),
         "n_interactions": int(run.n_inter), "n_debris": int(len(run.debris)),
+        # broken counts are of interactions (two a bonded pair); pairs beside them
+        "final_n_broken": int(table["n_broken"].iloc[-1]),
+        "final_broken_pairs": run.broken_pairs(),
         "steps": result["steps"],
         "stop_reason": result["stop_reason"], "wall_time_s": wall_time,
         # CPU seconds of this process (the run's threads): on a shared machine the

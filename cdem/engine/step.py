@@ -196,3 +196,16 @@ def run_chunk(n_steps, engine, stats, tracked, rsum):
         if not _finite(pos, ang, vel):
             return s + 1, STATUS_NONFINITE
     return n_steps, STATUS_OK
+
+
+def kernels_state() -> str:
+    """Where :func:`run_chunk` stands in this process: ``"compiled"`` (compiled here,
+    the cache missing or stale), ``"loaded"`` (loaded from numba's cache), ``"cached"``
+    (not called yet; the cache holds an index for it: the first call loads it, or
+    recompiles it if the source changed) or ``"compile"`` (not called yet, no cache)."""
+    from pathlib import Path
+
+    if run_chunk.signatures:
+        return "compiled" if run_chunk.stats.cache_misses else "loaded"
+    index = Path(run_chunk.stats.cache_path).glob(f"{__name__.rsplit('.', 1)[-1]}.run_chunk-*.nbi")
+    return "cached" if any(index) else "compile"

@@ -233,8 +233,10 @@ class Compression:
                     r = self.last
                     if r["stress_top"] > self.peak[0]:
                         self.peak = (r["stress_top"], r["strain"], step)
+                    end, why = self.expected_end(step, r)
                     self.progress.update(step, f"strain {r['strain']:.2e} stress "
-                                         f"{r['stress_top']:.2e} broken {r['n_broken']}")
+                                         f"{r['stress_top']:.2e} broken {r['n_broken']} "
+                                         f"(to {why})", total=end)
                     if r["strain"] >= c.eps_max:
                         reason = "eps_max"
                         break
@@ -249,6 +251,31 @@ class Compression:
             writer.close()
         self.wall_time = self.clock() - t_start
         return {"stop_reason": reason, "steps": int(self.scene.n_steps)}
+
+    def broken_pairs(self) -> int:
+        """Bonded pairs with at least one broken interaction."""
+        if not self.n_inter:
+            return 0
+        broken = self.bond_states() != coh.ALIVE
+        pairs = np.sort(self.scene.bond_bodies[broken], axis=1)
+        return int(len(np.unique(pairs, axis=0)))
+
+    def expected_end(self, step: int, r: dict) -> tuple[int, str]:
+        """The step this run is expected to stop at and why: ``eps_max`` at the strain
+        rate so far or, once the stress falls after the peak, the post-peak stop where
+        the fall since the peak, at its mean rate, reaches ``stop_fraction`` of the
+        peak; never past ``max_steps``."""
+        c = self.spec.compression
+        ends = [(c.max_steps, "max_steps")]
+        if step > 0 and r["strain"] > 0:
+            ends.append((int(c.eps_max * step / r["strain"]), "eps_max"))
+        peak, _, peak_step = self.peak
+        fall = peak - r["stress_top"]
+        if c.stop_fraction > 0 and peak > 0 and step > peak_step and fall > 0.1 * peak:
+            left = (r["stress_top"] - c.stop_fraction * peak) * (step - peak_step) / fall
+            ends.append((step + max(int(left), 0), "the post-peak stop"))
+        end, why = min(ends)
+        return max(end, step), why
 
     def _record(self, table, fh, writer, r):
         t0 = self.clock()

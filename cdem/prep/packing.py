@@ -599,7 +599,7 @@ def _compress(scene, walls, n, area, spec, rng, progress, start):
         return (area - c * w) / (w * (f[3] - f[1] - 2.0 * p.smooth_depth))
 
     total = steps + remaining_steps(walls.faces())
-    progress.start("compress", total)
+    progress.start("pack", total)  # (the box closed to phi: "compress" is the run)
     while True:
         left = remaining_steps(walls.faces())
         if np.abs(target - walls.faces()).max() < 1e-9:

@@ -136,8 +136,17 @@ def test_resume_after_kill_gives_the_same_table(workdir, full_run):
     finally:
         proc.wait()
     assert not (out / "summary.json").exists()
-    result = runner.invoke(app, ["compress", str(workdir / "small.yaml"), "-o", str(out),
-                                 "--resume", "--quiet"])
+    # the command as first typed, plus --resume: accepted with the run's own sample
+    # (the same content), refused with another one
+    other = workdir / "other-sample.h5"
+    shutil.copyfile(workdir / "packed" / "sample.h5", other)
+    with h5py.File(other, "r+") as f:
+        f.attrs["seed"] = int(f.attrs["seed"]) + 1
+    resume = ["compress", str(workdir / "small.yaml"), "-o", str(out), "--resume", "--quiet"]
+    result = runner.invoke(app, [*resume, "--sample", str(other)])
+    assert result.exit_code == 2 and "is not the sample the run" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    result = runner.invoke(app, [*resume, "--sample", str(workdir / "packed" / "sample.h5")])
     assert result.exit_code == 0, result.output
     assert (out / "stress_strain.csv").read_bytes() == (full_run / "stress_strain.csv").read_bytes()
     assert check_h5md(out / "run.h5") == []

@@ -35,3 +35,41 @@ def test_band_strain_of_an_affine_displacement_is_its_gradient():
     moved[:, 1] *= 0.99                       # axial shortening does not enter
     assert band.strain(moved) == pytest.approx(3e-3, rel=1e-9)
     assert band.strain(x0) == 0.0
+
+
+def _curve(n_rows, lateral, noise=0.0):
+    """A linear rise to the peak at strain 1e-3 over ``n_rows`` rows, then a drop."""
+    rng = np.random.default_rng(1)
+    eps = np.linspace(0.0, 2e-3, 2 * n_rows + 1)
+    sig = np.where(eps <= 1e-3, 4.0 * eps, 4e-3 - 3.0 * (eps - 1e-3))
+    sig = sig + noise * rng.standard_normal(len(eps)) * (eps <= 1e-3) * (eps > 0)
+    sig[n_rows] = 4e-3  # the peak stays where it is
+    return pd.DataFrame({"step": np.arange(len(eps)), "strain": eps, "stress_top": sig,
+                         "lateral_strain": lateral(eps)})
+
+
+def test_fit_flags_name_missing_and_doubtful_values_only():
+    from cdem.runs import summary_line
+
+    sound = macroscopic(_curve(100, lambda e: 0.2 * e))
+    assert sound["fit_flags"] == {}
+    few = macroscopic(_curve(12, lambda e: 0.2 * e))  # 5 rows between 10 and 50 %
+    assert few["fit_rows"] == 5
+    assert few["fit_flags"] == {"E_M": "fitted on 5 rows (fewer than 10)",
+                                "nu_M": "fitted on 5 rows (fewer than 10)"}
+    noisy = macroscopic(_curve(100, lambda e: 0.2 * e + 1e-4 * np.sin(e * 4e4)))
+    assert set(noisy["fit_flags"]) == {"nu_M"}
+    assert noisy["fit_flags"]["nu_M"].startswith("R^2 ") and noisy["nu_M_r2"] < 0.9
+    no_band = macroscopic(_curve(100, lambda e: np.full_like(e, np.nan)))
+    assert set(no_band["fit_flags"]) == {"nu_M"} and "central band" in no_band["fit_flags"][
+        "nu_M"]
+    tiny = macroscopic(_curve(4, lambda e: 0.2 * e))  # 2 rows: no fit
+    assert tiny["fit_flags"]["E_M"] == "2 rows in the fit range (3 needed)"
+    base = {"steps": 10, "stop_reason": "eps_max", "peak_stress": 4e-3, "peak_strain": 1e-3,
+            "wall_time_s": 1.0}
+    line = summary_line("out", {**base, **sound})
+    assert "[" not in line and "nan" not in line
+    line = summary_line("out", {**base, **few})
+    assert line.count("[fitted on 5 rows (fewer than 10)]") == 2
+    line = summary_line("out", {**base, **tiny})
+    assert "E_M nan [2 rows in the fit range (3 needed)]" in line
