@@ -24,6 +24,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_show_locals=False,
+    rich_markup_mode=None,  # plain help: flags without a type, "[default: ...]" kept
 )
 
 OutOption = Annotated[
@@ -33,7 +34,13 @@ SetOption = Annotated[
     list[str] | None,
     typer.Option("--set", metavar="KEY=VALUE", help="Override a spec value, e.g. solver.dt=0.05."),
 ]
-QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
+QuietOption = Annotated[bool, typer.Option(
+    "--quiet", "-q", help="No progress bar and no phase lines (errors still print).")]
+ConfigArgument = Annotated[Path, typer.Argument(
+    metavar="CONFIG", help="Experiment spec (YAML); its keys: docs/config.md.")]
+# Every command's help ends by naming where the config keys are documented.
+KEYS = ("Config keys, their defaults, allowed values and units: docs/config.md (written "
+        "from cdem/spec.py); examples in configs/.")
 
 
 def _bad_input(error: SpecError) -> NoReturn:
@@ -75,9 +82,9 @@ def main(
     """Cohesive granular materials by non-smooth contact dynamics (2D)."""
 
 
-@app.command()
+@app.command(epilog=KEYS)
 def pack(
-    config: Annotated[Path, typer.Argument(help="Experiment spec (YAML).")],
+    config: ConfigArgument,
     out: OutOption = None,
     overrides: SetOption = None,
     quiet: QuietOption = False,
@@ -92,9 +99,9 @@ def pack(
         _failed(error)
 
 
-@app.command()
+@app.command(epilog=KEYS)
 def compress(
-    config: Annotated[Path, typer.Argument(help="Experiment spec (YAML).")],
+    config: ConfigArgument,
     sample: Annotated[
         Path | None, typer.Option("--sample", help="Packed sample.h5 [default: pack first].")
     ] = None,
@@ -120,9 +127,11 @@ def compress(
         _failed(error)
 
 
-@app.command()
+@app.command(epilog="A sweep spec: name, base (a config), grid (dotted keys to lists of "
+             "values), replicates; examples in configs/sweeps/ and configs/paper/. " + KEYS)
 def sweep(
-    sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", help="Sweep spec (YAML).")],
+    sweep_file: Annotated[Path, typer.Argument(
+        metavar="SWEEP", help="Sweep spec (YAML): a base config and a grid of its keys.")],
     out: OutOption = None,
     scheduler: Annotated[
         str | None,
@@ -150,12 +159,19 @@ def sweep(
         _failed(error)
 
 
-@app.command()
+KIND_HELP = ("Figure kind. From a sample file: sample, orientations. From a run directory "
+             "or run.h5: stress-strain (the default), sample, orientations, broken-map, "
+             "movie. From a sweep directory: sweep (the default; --x, --y, --hue), curves, "
+             "work-precision.")
+
+
+@app.command(epilog="Figures are written beside their input unless -o is given: "
+             "RUN/<kind>.png (movie.gif), SWEEP/<kind>.png, sample-<kind>.png. " + KEYS)
 def plot(
     input_path: Annotated[
         Path, typer.Argument(metavar="INPUT", help="Run directory, run file or sweep directory.")
     ],
-    kind: Annotated[str | None, typer.Option("--kind", help="Figure kind.")] = None,
+    kind: Annotated[str | None, typer.Option("--kind", metavar="KIND", help=KIND_HELP)] = None,
     out: Annotated[Path | None, typer.Option("-o", "--out", help="Figure file.")] = None,
     x: Annotated[str | None, typer.Option(
         "--x", metavar="KEY", help="--kind sweep: x axis, a grid key or a column.")] = None,

@@ -199,7 +199,7 @@ SHAPES = {"disc": 0, "triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
 
 
 class PackingSpec(BaseModel):
-    """Sample preparation (SPEC.md section 7); the protocol lands with ``cdem pack``.
+    """Sample preparation (SPEC.md section 7), ``cdem pack``.
 
     ``shape`` is a name of :data:`SHAPES` or ``polygon`` with ``n_vertices``;
     diameters (of the discs the polygons are inscribed in) are uniform in
@@ -227,7 +227,9 @@ class PackingSpec(BaseModel):
     wall_speed: float = Field(5e-3, gt=0, allow_inf_nan=False, description="V [d / t0]")
     mix_every: int = Field(2000, ge=1, description="compression steps between mixings")
     mix_steps: int = Field(200, ge=0, description="steps of each elastic mixing phase")
-    smooth_depth: float = Field(0.2, ge=0, allow_inf_nan=False, description="[d]")
+    smooth_depth: float = Field(0.2, ge=0, allow_inf_nan=False,
+                                description="grains crossing the lines this far inside the top and "
+                                "bottom walls are clipped flat there [d]")
     friction: float = Field(
         0.0, ge=0, allow_inf_nan=False,
         description="Coulomb coefficient in the compression phase [-]")
@@ -278,13 +280,16 @@ class PackingSpec(BaseModel):
 
 
 class CompressionSpec(BaseModel):
-    """Uniaxial compression (SPEC.md section 8); the run lands with ``cdem compress``."""
+    """Uniaxial compression (SPEC.md section 8), ``cdem compress``."""
 
     model_config = _MODEL_CONFIG
 
-    velocity: float = Field(2e-5, gt=0, allow_inf_nan=False, description="top platen V_c")
+    velocity: float = Field(2e-5, gt=0, allow_inf_nan=False,
+                            description="speed V_c of the top platen, driven down [d/t0]")
     eps_max: float = Field(0.01, gt=0, lt=1, description="axial strain to stop at [-]")
-    stop_fraction: float = Field(0.3, ge=0, lt=1, description="stop below this x peak")
+    stop_fraction: float = Field(
+        0.3, ge=0, lt=1, description="after the peak, stop once the stress falls below this "
+        "fraction of the peak; 0: run to eps_max [-]")
     record_every: int = Field(100, ge=1, description="steps between recorded rows")
     snapshot_every: int = Field(5000, ge=1, description="steps between snapshots")
     checkpoint_every: int = Field(20000, ge=1, description="steps between checkpoints")
@@ -327,6 +332,69 @@ class ExperimentSpec(BaseModel):
     def _empty_section_means_defaults(cls, section: Any) -> Any:
         # A YAML section whose keys are all commented out loads as null.
         return {} if section is None else section
+
+
+# --- reference ------------------------------------------------------------------------------
+
+
+def _constraint_text(field) -> str:
+    """The allowed values of a field: its literal choices, its bounds, null."""
+    import typing
+
+    parts = []
+    args = typing.get_args(field.annotation)
+    literal = [a for a in (args or (field.annotation,)) if typing.get_origin(a) is Literal]
+    if typing.get_origin(field.annotation) is Literal:
+        literal = [field.annotation]
+    for lit in literal:
+        parts.append(" / ".join(str(v) for v in typing.get_args(lit)))
+    for m in field.metadata:
+        for name, sign in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+            if getattr(m, name, None) is not None:
+                parts.append(f"{sign} {getattr(m, name)}")
+    if type(None) in args:
+        parts.append("or null")
+    return ", ".join(parts)
+
+
+def reference_markdown() -> str:
+    """docs/config.md: every section and key of a config, its default, allowed values
+    and meaning (``scripts/config_reference.py`` writes it)."""
+    lines = ["# Config keys", "",
+             "Every key of an experiment spec (the YAML given to `cdem pack`, `cdem compress`",
+             "and, as `base`, to `cdem sweep`), by section. Written by",
+             "`python scripts/config_reference.py` from `cdem/spec.py`; a test keeps it",
+             "current. Units (README, *Units*): lengths in d, times in t0, stresses in E_mu;",
+             "`[-]` dimensionless. A key left out takes its default; unknown keys and values",
+             "outside the allowed ones are refused with one line naming them.", ""]
+    sections = []
+    top = []
+    for name, field in ExperimentSpec.model_fields.items():
+        model = next((a for a in (field.annotation, *getattr(field.annotation, "__args__", ()))
+                      if isinstance(a, type) and issubclass(a, BaseModel)), None)
+        if model is None:
+            top.append((name, field))
+        else:
+            sections.append((name, model, field))
+
+    def table(fields):
+        out = ["| key | default | allowed | meaning |", "| --- | --- | --- | --- |"]
+        for key, f in fields:
+            default = f.get_default(call_default_factory=True)
+            default = "null" if default is None else str(default).lower() if isinstance(
+                default, bool) else default
+            text = (f.description or "").replace("|", "/")
+            out.append(f"| `{key}` | `{default}` | {_constraint_text(f)} | {text} |")
+        return out
+
+    lines += ["## Top level", ""] + table(top) + [""]
+    for name, model, field in sections:
+        optional = type(None) in getattr(field.annotation, "__args__", ())
+        doc = " ".join((model.__doc__ or "").split("\n\n")[0].split())
+        lines += [f"## `{name}`", "", doc + (" The section may be left out." if optional
+                                              else ""), ""]
+        lines += table(model.model_fields.items()) + [""]
+    return "\n".join(lines)
 
 
 # --- YAML -----------------------------------------------------------------------------------

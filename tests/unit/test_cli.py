@@ -84,3 +84,33 @@ def test_plot_with_missing_input_exits_2(tmp_path):
     result = runner.invoke(app, ["plot", str(tmp_path / "runs" / "demo")])
     assert result.exit_code == 2
     assert result.stderr.strip().endswith("demo: not found")
+
+
+def test_every_option_has_help_and_every_command_names_the_config_reference():
+    import typer
+
+    from cdem.plot import KINDS, SWEEP_KINDS
+
+    group = typer.main.get_command(app)
+    for name, command in group.commands.items():
+        for param in command.params:
+            if param.param_type_name == "option":
+                assert (param.help or "").strip(), (name, param.name)
+        result = runner.invoke(app, [name, "--help"], env={"COLUMNS": "200"})
+        assert result.exit_code == 0
+        assert "docs/config.md" in result.stdout, name
+        assert "<bool>" not in result.stdout and " ." not in result.stdout, result.stdout
+    plot_help = runner.invoke(app, ["plot", "--help"], env={"COLUMNS": "200"}).stdout
+    for kind in KINDS + SWEEP_KINDS:
+        assert kind in plot_help, kind
+
+
+def test_the_config_reference_is_current():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "scripts" / "config_reference.py"
+    result = subprocess.run([sys.executable, str(script), "--check"], capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
