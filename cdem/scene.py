@@ -743,7 +743,7 @@ class Scene:
         return math.sqrt(self._area(b) / math.pi)
 
     def bond(self, body_i, body_j, section=None, R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3,
-             damping_ratio=1.0, sigma_r_t=None, n_pts=2) -> np.ndarray:
+             damping_ratio=1.0, sigma_r_t=None, n_pts=2, replace=False) -> np.ndarray:
         """Bond two bodies with ``n_pts`` cohesive interactions (SPEC section 5).
 
         Cohesion points at ``+-R t0`` from both centres, ``R = R_over_r min(r_i,
@@ -754,6 +754,9 @@ class Scene:
         (tension) or ``|Delta_t| > 2 (1 + nu) l0 sigma_r_t / E`` (shear), with
         ``sigma_r_t`` defaulting to ``sigma_r / (2 (1 + nu))``. The bond is taken
         in the current configuration. Returns the new interactions' indices.
+
+        A pair bonded already raises ``ValueError``; ``replace=True`` removes its
+        interactions (intact or broken) first, which renumbers the later ones.
         """
         i, j = self._check_body(body_i), self._check_body(body_j)
         if i == j:
@@ -771,15 +774,16 @@ class Scene:
                          np.array([self.equivalent_radius(j)]),
                          self._effective_mass(np.array([i]), np.array([j])),
                          None if section is None else np.array([section]), **params)
-        return self._append_bonds(np.repeat([[i, j]], params["n_pts"], axis=0), rows)
+        return self._append_bonds([[i, j]], params["n_pts"], rows, replace)
 
     def bond_pairs(self, pairs, section=None, R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3,
-                   damping_ratio=1.0, sigma_r_t=None, n_pts=2) -> np.ndarray:
+                   damping_ratio=1.0, sigma_r_t=None, n_pts=2, replace=False) -> np.ndarray:
         """Bond many pairs at once: :meth:`bond` for each row of ``pairs (p, 2)``.
 
         ``section`` is ``None`` (``2 R / n_pts``) or ``(p,)`` values of ``S`` per
         interaction. Returns the new interactions' indices (``n_pts`` per pair,
-        pair-major).
+        pair-major). A pair listed twice, or bonded already, raises ``ValueError``
+        unless ``replace=True`` (see :meth:`bond`).
         """
         params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
@@ -801,11 +805,12 @@ class Scene:
         i, j = pairs[:, 0], pairs[:, 1]
         rows = bond_rows(pos[i], pos[j], ang[i], ang[j], radii[i], radii[j],
                          self._effective_mass(i, j), section, **params)
-        return self._append_bonds(np.repeat(pairs, params["n_pts"], axis=0), rows)
+        return self._append_bonds(pairs, params["n_pts"], rows, replace)
 
     def bond_delaunay(self, bodies=None, section="voronoi", z=None, seed=0, R_over_r=1.0,
                       E=1.0, nu=0.25, sigma_r=5e-3, damping_ratio=1.0, sigma_r_t=None,
-                      n_pts=2, box=None, rule="mirror", max_bond_length_factor=2.5):
+                      n_pts=2, box=None, rule="mirror", max_bond_length_factor=2.5,
+                      replace=False):
         """Bond the Delaunay neighbours among ``bodies`` (default: every free body).
 
         The network (SPEC section 6, :func:`cdem.prep.network.build_network`):
@@ -813,7 +818,9 @@ class Scene:
         from the clipped Voronoi edges (``section="voronoi"``, per interaction
         the edge length / ``n_pts``) or ``2 R / n_pts`` (``"radius"``), randomly
         reduced to mean coordination ``z`` (seeded; ``None`` = full network).
-        Returns the network's statistics (counts, ``z``, ``z_bulk``, rules).
+        Returns the network's statistics (counts, ``z``, ``z_bulk``, rules). A pair
+        of the network bonded already raises ``ValueError`` unless ``replace=True``
+        (see :meth:`bond`).
         """
         from cdem.prep.network import build_network
 
@@ -830,7 +837,7 @@ class Scene:
                             rule=rule, max_bond_length_factor=max_bond_length_factor)
         self.bond_pairs(bodies[net.pairs], net.section if section == "voronoi" else None,
                         **{k: v for k, v in params.items() if k != "sigma_r_t"},
-                        sigma_r_t=sigma_r_t)
+                        sigma_r_t=sigma_r_t, replace=replace)
         return net.stats
 
     def _effective_mass(self, i, j):
@@ -841,7 +848,28 @@ class Scene:
         with np.errstate(invalid="ignore"):
             return np.where(np.isinf(mi), mj, np.where(np.isinf(mj), mi, mi * mj / (mi + mj)))
 
-    def _append_bonds(self, ij, rows):
+    def _pair_keys(self, ij):
+        """One integer per row of ``ij (k, 2)``, the same for ``(i, j)`` and ``(j, i)``."""
+        ij = np.asarray(ij, dtype=np.int64).reshape(-1, 2)
+        return ij.min(axis=1) * len(self._kind) + ij.max(axis=1)
+
+    def _append_bonds(self, pairs, n_pts, rows, replace=False):
+        """Add ``n_pts`` interactions (``rows``, pair-major) to each of ``pairs (p, 2)``."""
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        new = self._pair_keys(pairs)
+        if len(np.unique(new)) != len(new):
+            raise ValueError("pairs: a pair is listed twice")
+        old = np.isin(self._pair_keys(self._bond_ij), new)
+        if old.any() and not replace:
+            i, j = self._bond_ij[np.flatnonzero(old)[0]]
+            raise ValueError(f"pairs: bodies {i} and {j} are bonded already ({int(old.sum())} "
+                             "interactions of the pairs given); replace=True rebonds them")
+        if old.any():  # replace: the pairs' interactions go, later ones move down
+            keep = ~old
+            self._bond_ij, self._bond_rows = self._bond_ij[keep], self._bond_rows[keep]
+            self._bond_out, self._bond_state = self._bond_out[keep], self._bond_state[keep]
+            self._bond_events = self._bond_events[keep]
+        ij = np.repeat(pairs, n_pts, axis=0)
         first = len(self._bond_ij)
         self._bond_ij = np.vstack((self._bond_ij, ij)).astype(np.int64)
         self._bond_rows = np.vstack((self._bond_rows, rows))

@@ -99,3 +99,23 @@ def test_auto_damping_picks_explicit_within_its_limit_and_implicit_beyond():
             warnings.simplefilter("error")
             scene.step(10)
         assert scene.bond_damping_used == expected
+
+
+def test_a_pair_is_bonded_once_unless_replaced():
+    scene, a, b = _pair()
+    c = scene.add_disc(0.5, position=(0.6, 1.0))
+    scene.bond(a, b)
+    scene.bond(b, c, n_pts=1)
+    for again in (lambda: scene.bond(b, a), lambda: scene.bond_pairs([[a, c], [a, b]]),
+                  lambda: scene.bond_delaunay()):
+        with pytest.raises(ValueError, match=r"^pairs: bodies 0 and 1 are bonded already"):
+            again()
+        assert scene.n_interactions == 3  # nothing added
+    with pytest.raises(ValueError, match=r"^pairs: a pair is listed twice"):
+        scene.bond_pairs([[a, c], [c, a]])
+    # replace: the pair's two interactions go, the later one moves down, new ones last
+    new = scene.bond(b, a, sigma_r=1e-2, n_pts=1, replace=True)
+    assert list(new) == [1]
+    assert [tuple(p) for p in scene.bond_bodies] == [(b, c), (b, a)]
+    scene.step(1)  # the network compiles and steps
+    assert scene.bonds().alive.all()
