@@ -5,12 +5,18 @@ directory or a run file (``run.h5``, whose directory is the run directory):
 
 - ``sample``: grains, cohesive network, platens (``sample.h5``; broken bonds at the
   last snapshot of ``run.h5`` in red when there is one);
-- ``orientations``: rose diagrams of contact and cohesive normals (``sample.h5``);
+- ``orientations``: rose diagrams of contact and cohesive normals at the start, the
+  peak and the end of a run (``run.h5``, ``summary.json`` or ``stress_strain.csv``),
+  or of a sample (``sample.h5``);
 - ``stress-strain``: platen stresses and broken fraction against strain
   (``stress_strain.csv``, ``summary.json`` if present);
 - ``broken-map``: interactions broken up to four strains around the peak
   (``sample.h5``, ``run.h5`` ``/breakages``, ``stress_strain.csv``);
-- ``movie``: one frame per snapshot of ``run.h5`` (GIF, or MP4 with ffmpeg).
+- ``movie``: one frame per snapshot of ``run.h5`` (at most :data:`MOVIE_FRAMES`), with
+  the stress-strain curve beside (GIF, or MP4 with ffmpeg).
+
+Broken counts are of cohesive interactions (two per bonded pair of grains), the
+pairs beside where the figure draws pairs.
 
 Figures are written to a temporary file beside the target and renamed.
 """
@@ -31,15 +37,26 @@ if "matplotlib.pyplot" not in sys.modules:  # headless; never switch an interact
     matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
+from matplotlib.animation import FFMpegWriter, PillowWriter  # noqa: E402
 from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import FuncFormatter, MaxNLocator  # noqa: E402
+from PIL import Image  # noqa: E402
 
 KINDS = ("sample", "orientations", "stress-strain", "broken-map", "movie")
 RUN_KINDS = ("stress-strain", "broken-map", "movie")
-DPI, MOVIE_DPI, MOVIE_FPS = 150, 72, 5
+DPI = 150
+# Movie: pixels per inch, frames per second, long side (px), frames at most.
+MOVIE_DPI, MOVIE_FPS, MOVIE_LONG_SIDE, MOVIE_FRAMES = 100, 5, 1080, 40
+MOVIE_SIDE = 4.0  # in: the column of the stress-strain inset
+X_LABEL, Y_LABEL = "x (d)", "y (d)"
+STRAIN_LABEL, STRESS_LABEL = "strain", "stress (E_mu)"
 GRAIN = {"facecolor": "0.85", "edgecolor": "0.4", "linewidths": 0.3}
-BOND, BROKEN = "tab:blue", "tab:red"
+BOND, BROKEN, CONTACT, FRAME_MARK = "tab:blue", "tab:red", "tab:orange", "tab:purple"
+PHASES = ("start", "peak", "end")  # the snapshots of a run's roses
+RADIAL_LABELS_AT = 67.5  # degrees: the ray of a rose's radial tick labels
 MODE_COLOURS = {0: ("tension", "tab:red"), 1: ("shear", "tab:blue")}
 CSV_COLUMNS = ("step", "strain", "stress_top", "stress_bottom", "broken_fraction",
                "broken_tension", "broken_shear")
@@ -229,7 +246,8 @@ def _read_summary(src: _Source) -> dict:
         raise PlotInputError(f"summary.json: not a JSON object (got {str(path)!r})")
     out = {}
     for key in ("E_M", "E_M_r2", "E_M_intercept", "nu_M", "peak_stress", "peak_strain",
-                "max_stress_mismatch_pre_peak", "max_stress_mismatch_mean_pre_peak"):
+                "peak_step", "max_stress_mismatch_pre_peak",
+                "max_stress_mismatch_mean_pre_peak"):
         value = raw.get(key)
         out[key] = float(value) if isinstance(value, (int, float)) else math.nan
     rng = raw.get("fit_strain_range")
@@ -254,16 +272,60 @@ def _run_file(src: _Source):
     return f
 
 
-def _broken_pairs_last(src: _Source) -> np.ndarray | None:
-    """Grain pairs (k, 2) with an interaction broken at the last snapshot of run.h5."""
-    if src.run_file is None or not src.run_file.is_file():
+def _has_run_file(src: _Source) -> bool:
+    return src.run_file is not None and src.run_file.is_file()
+
+
+def _broken_last(src: _Source) -> tuple[int, np.ndarray] | None:
+    """Interactions broken at the last snapshot of run.h5, and their grain pairs (k, 2)."""
+    if not _has_run_file(src):
         return None
     with _run_file(src) as f:
         t = len(f["particles/grains/position/step"])
         if t == 0:
             return None
         alive = f["connectivity/bond_alive/value"][t - 1].astype(bool)
-        return np.unique(f["connectivity/bonds"][()][~alive], axis=0)
+        return int((~alive).sum()), np.unique(f["connectivity/bonds"][()][~alive], axis=0)
+
+
+def _snapshot_steps(f, src: _Source) -> np.ndarray:
+    """Steps of the snapshots of the open run file; PlotInputError if there is none."""
+    step = f["particles/grains/position/step"][()]
+    if len(step) == 0:
+        raise PlotInputError(f"run.h5: no snapshot written yet (got {str(src.run_file)!r})")
+    return step
+
+
+def _strains(src: _Source, step, height) -> np.ndarray:
+    """Strain at ``step``: interpolated in stress_strain.csv, else from the box
+    ``height`` against the first snapshot's."""
+    if (src.run_dir / "stress_strain.csv").is_file():
+        df = _read_csv(src)
+        return np.interp(step, df["step"].to_numpy(), df["strain"].to_numpy())
+    return 1.0 - np.asarray(height) / height[0]
+
+
+def _peak_step(src: _Source) -> float:
+    """The peak's step: summary.json's ``peak_step``, else the step of the peak row of
+    stress_strain.csv."""
+    summary = _read_summary(src)
+    if np.isfinite(summary.get("peak_step", math.nan)):
+        return summary["peak_step"]
+    df = _read_csv(src)
+    return float(df["step"].iloc[_curve(df, summary)[1]])
+
+
+def _plural(n: int, noun: str) -> str:
+    """'1 contact', '2 contacts'."""
+    return f"{n} {noun}{'s' * (n != 1)}"
+
+
+def _count_label(interactions: int, pairs: int, of: tuple[int, int] | None = None) -> str:
+    """'120 interactions (70 pairs)', or with ``of`` totals '120 of 500 interactions
+    (70 of 250 pairs)'."""
+    if of is None:
+        return f"{_plural(interactions, 'interaction')} ({_plural(pairs, 'pair')})"
+    return f"{interactions} of {of[0]} interactions ({pairs} of {of[1]} pairs)"
 
 
 def _breakages(src: _Source) -> dict:
@@ -294,11 +356,14 @@ def _segments(position, pairs, n):
 
 
 def _frame(ax, box):
+    """Limits of ``box`` with a margin, equal aspect, axes labelled in d."""
     x0, y0, x1, y1 = box
     pad = 0.03 * max(x1 - x0, y1 - y0)
     ax.set_xlim(x0 - pad, x1 + pad)
     ax.set_ylim(y0 - pad, y1 + pad)
     ax.set_aspect("equal")
+    ax.set_xlabel(X_LABEL)
+    ax.set_ylabel(Y_LABEL)
 
 
 def _figsize(box, panels=1, max_width=10.0, max_height=7.0):
@@ -317,50 +382,148 @@ def _fmt(value, spec=".4g"):
 
 def _sample_figure(src: _Source) -> Figure:
     s = _read_sample(src)
-    broken = _broken_pairs_last(src)
+    broken = _broken_last(src)
     fig = Figure(figsize=_figsize(s.box), layout="constrained")
     ax = fig.add_subplot()
     _grains(ax, s)
     ax.add_collection(LineCollection(_segments(s.position, s.pairs, s.n_particles),
                                      colors=BOND, linewidths=0.6))
-    handles = [Line2D([], [], color=BOND, lw=0.6, label=f"cohesive pairs ({len(s.pairs)})")]
+    label = f"cohesive: {_count_label(len(s.interactions), len(s.pairs))}"
+    handles = [Line2D([], [], color=BOND, lw=0.6, label=label)]
     if broken is not None:
-        ax.add_collection(LineCollection(_segments(s.position, broken, s.n_particles),
+        n_broken, pairs = broken
+        ax.add_collection(LineCollection(_segments(s.position, pairs, s.n_particles),
                                          colors=BROKEN, linewidths=1.2))
-        handles.append(Line2D([], [], color=BROKEN, lw=1.2,
-                              label=f"broken at the last snapshot ({len(broken)})"))
+        label = f"broken at the last snapshot: {_count_label(n_broken, len(pairs))}"
+        handles.append(Line2D([], [], color=BROKEN, lw=1.2, label=label))
     _platens(ax, s.box)
     _frame(ax, s.box)
     a = s.attrs
     ax.set_title(f"N = {s.n_particles}, phi = {_fmt(float(a.get('phi', np.nan)), '.3f')}, "
                  f"z = {_fmt(float(a.get('z', np.nan)), '.2f')}")
-    fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize="small")
+    fig.legend(handles=handles, loc="outside lower center", ncols=1, fontsize="small")
     return fig
+
+
+@dataclass
+class _Rose:
+    """One rose diagram: ``counts`` of ``unit`` (e.g. 'contacts') over the bins
+    ``edges`` of [0, pi); its radius is the fraction of them in each bin."""
+
+    counts: np.ndarray
+    edges: np.ndarray
+    unit: str
+    colour: str
+    title: str
 
 
 def _orientations_figure(src: _Source) -> Figure:
+    """Roses at the start, peak and end of the run when there is a run file, else of
+    the sample."""
+    if _has_run_file(src):
+        return _roses_figure(_run_roses(src), ncols=len(PHASES),
+                             title="contact normals (top) and intact cohesive "
+                                   "interactions (bottom)")
+    return _roses_figure(_sample_roses(src), ncols=2)
+
+
+def _sample_roses(src: _Source) -> list[_Rose]:
     s = _read_sample(src)
-    st = s.statistics
-    fig = Figure(figsize=(10, 5), layout="constrained")
-    panels = (("contact_histogram", "fabric_contacts", "contact normals", "tab:orange"),
-              ("bond_histogram", "fabric_bonds", "cohesive normals", BOND))
-    for k, (key, fabric, label, colour) in enumerate(panels):
-        ax = fig.add_subplot(1, 2, k + 1, projection="polar")
+    st, roses = s.statistics, []
+    for key, fabric, unit, colour in (("contact_histogram", "fabric_contacts", "contacts",
+                                       CONTACT),
+                                      ("bond_histogram", "fabric_bonds", "pairs", BOND)):
         counts = np.asarray(st.get(key, []), dtype=float).ravel()
-        total = counts.sum()
-        if total == 0:
-            ax.set_title(f"{label}: none")
-            continue
         edges = np.asarray(st.get("orientation_edges", []), dtype=float).ravel()
         if len(edges) != len(counts) + 1:
             edges = np.linspace(0.0, np.pi, len(counts) + 1)
-        theta = np.concatenate((edges[:-1], edges[:-1] + np.pi))
-        ax.bar(theta, np.tile(counts / total, 2), width=np.tile(np.diff(edges), 2),
-               align="edge", color=colour, edgecolor="k", linewidth=0.3)
-        ax.set_yticklabels([])
-        ax.set_title(f"{label} ({int(total)})\nfabric anisotropy a = "
-                     f"{_fmt(float(s.attrs.get(fabric, np.nan)), '.3f')}")
+        n = int(counts.sum())
+        what = (f"contact normals: {_plural(n, 'contact')}" if unit == "contacts" else
+                f"cohesive normals: {_count_label(len(s.interactions), n)}")
+        a = _fmt(float(s.attrs.get(fabric, np.nan)), ".3f")
+        roses.append(_Rose(counts, edges, unit, colour, f"{what}\nfabric anisotropy a = {a}"))
+    return roses
+
+
+def _rose_snapshots(step, offset, peak_step) -> list[int]:
+    """Snapshots of the start (the first with contact rows: none are recorded before
+    the first step; the first snapshot if none has any), the peak (nearest
+    ``peak_step``) and the end."""
+    with_contacts = np.flatnonzero(np.diff(offset[:len(step) + 1]) > 0)
+    start = int(with_contacts[0]) if len(with_contacts) else 0
+    return [start, int(np.argmin(np.abs(step - peak_step))), len(step) - 1]
+
+
+def _run_roses(src: _Source) -> list[_Rose]:
+    from cdem.analysis.orientations import snapshot_orientations
+
+    peak = _peak_step(src)
+    with _run_file(src) as f:
+        step = _snapshot_steps(f, src)
+        height = f["particles/grains/box/edges/value"][:len(step), 1]
+        picks = _rose_snapshots(step, f["contacts/offset"][()], peak)
+        stats = [snapshot_orientations(f, t) for t in picks]
+    strain = _strains(src, step, height)[picks]
+    contacts, bonds = [], []
+    for phase, o, eps in zip(PHASES, stats, strain, strict=True):
+        when = f"{phase}: step {o['step']}, strain {_fmt(eps, '.3g')}"
+        n = _plural(int(o["contact_histogram"].sum()), "contact")
+        contacts.append(_Rose(o["contact_histogram"], o["edges"], "contacts", CONTACT,
+                              f"{when}\n{n}, a = {_fmt(o['fabric_contacts'], '.3f')}"))
+        n = _count_label(int(o["bond_histogram"].sum()), o["n_bond_pairs"])
+        bonds.append(_Rose(o["bond_histogram"], o["edges"], "intact interactions", BOND,
+                           f"{when}\nintact: {n}, a = {_fmt(o['fabric_bonds'], '.3f')}"))
+    return contacts + bonds
+
+
+def _roses_figure(roses: list[_Rose], ncols: int, title: str | None = None) -> Figure:
+    """``roses`` on a grid of ``ncols`` columns; roses of one unit share their radial
+    scale."""
+    nrows = -(-len(roses) // ncols)
+    fig = Figure(figsize=(4.4 * ncols, 4.9 * nrows), layout="constrained")
+    axes = [fig.add_subplot(nrows, ncols, k + 1, projection="polar")
+            for k in range(len(roses))]
+    top = {}
+    for ax, rose in zip(axes, roses, strict=True):
+        top[rose.unit] = max(top.get(rose.unit, 0.0), _rose(ax, rose))
+    for ax, rose in zip(axes, roses, strict=True):
+        if rose.counts.sum() > 0:
+            _radial_scale(ax, top[rose.unit])
+    if title:
+        fig.suptitle(title)
     return fig
+
+
+def _rose(ax, rose: _Rose) -> float:
+    """Draw ``rose`` (mirrored onto [pi, 2 pi)) with its radial scale; its largest
+    fraction, 0 if it counts nothing."""
+    ax.set_title(rose.title, fontsize="medium")
+    total = rose.counts.sum()
+    if total == 0:
+        ax.set_yticklabels([])
+        ax.text(0.5, 0.5, "none", transform=ax.transAxes, ha="center", va="center")
+        return 0.0
+    frac, left = rose.counts / total, rose.edges[:-1]
+    ax.bar(np.concatenate((left, left + np.pi)), np.tile(frac, 2),
+           width=np.tile(np.diff(rose.edges), 2), align="edge", color=rose.colour,
+           edgecolor="k", linewidth=0.3)
+    width = np.degrees(np.diff(rose.edges).mean())
+    ax.set_xlabel(f"radius: share of the {rose.unit} in each {width:.3g}° bin")
+    return float(frac.max())
+
+
+def _radial_scale(ax, top: float) -> None:
+    """Radius from 0 to a little over ``top``; three or so rings labelled in %, on a
+    white ground over the bars."""
+    ticks = MaxNLocator(3).tick_values(0.0, top)
+    ax.set_rlim(0.0, 1.1 * top)
+    ax.set_rticks(ticks[(ticks > 0) & (ticks <= 1.1 * top)])
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{100 * v:.3g} %"))
+    ax.set_rlabel_position(RADIAL_LABELS_AT)
+    for tick in ax.yaxis.get_major_ticks():
+        tick.label1.set_fontsize("small")
+        tick.label1.set_bbox({"facecolor": "white", "alpha": 0.8, "edgecolor": "none",
+                              "pad": 1.0})
 
 
 def _curve(df, summary):
@@ -379,8 +542,8 @@ def _curve(df, summary):
 def _stress_strain_figure(src: _Source) -> Figure:
     df, summary = _read_csv(src), _read_summary(src)
     eps = df["strain"].to_numpy()
-    fig = Figure(figsize=(8, 5), layout="constrained")
-    ax = fig.add_subplot()
+    fig = Figure(figsize=(10, 5), layout="constrained")
+    ax, side = fig.subplots(1, 2, width_ratios=(3, 1))
     ax.plot(eps, df["stress_top"], "-", color="k", lw=1.2, label="top platen")
     ax.plot(eps, df["stress_bottom"], "--", color="k", lw=1.0, label="bottom platen")
     E, b, rng = summary.get("E_M", math.nan), summary.get("E_M_intercept", 0.0), \
@@ -394,29 +557,44 @@ def _stress_strain_figure(src: _Source) -> Figure:
         ipk = _curve(df, summary)[1]
         pk_eps, pk = eps[ipk], float(df["stress_top"].iloc[ipk])
     ax.plot([pk_eps], [pk], "o", mfc="none", mec="tab:purple", ms=9, mew=1.5, label="peak")
-    ax.set_xlabel("axial strain")
-    ax.set_ylabel("platen stress")
+    ax.set_xlabel(STRAIN_LABEL)
+    ax.set_ylabel(STRESS_LABEL)
     ax2 = ax.twinx()
     ax2.plot(eps, df["broken_fraction"], color="tab:red", lw=1.2, label="broken (all)")
     ax2.plot(eps, df["broken_tension"], color="tab:red", lw=0.7, ls=":", label="tension")
     ax2.plot(eps, df["broken_shear"], color="tab:blue", lw=0.7, ls=":", label="shear")
     ax2.set_ylabel("broken fraction of interactions")
     ax2.set_ylim(bottom=0)
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize="small")
+    _side_notes(side, [ax, ax2], _stress_strain_notes(summary, pk, pk_eps))
+    return fig
+
+
+def _side_notes(side, axes, text: str) -> None:
+    """The legend of ``axes`` and ``text`` in the frameless axes ``side`` beside them,
+    where they cover no curve."""
+    handles, labels = [], []
+    for ax in axes:
+        h, lab = ax.get_legend_handles_labels()
+        handles, labels = handles + h, labels + lab
+    side.axis("off")
+    side.legend(handles, labels, loc="upper left", fontsize="small", borderaxespad=0.0)
+    side.text(0.0, 0.0, text, transform=side.transAxes, ha="left", va="bottom",
+              fontsize="small", bbox={"boxstyle": "round", "facecolor": "white"})
+
+
+def _stress_strain_notes(summary: dict, pk: float, pk_eps: float) -> str:
+    """The summary's elastic fit, peak and platen mismatch, one per line."""
     def percent(key):
         value = summary.get(key)
         return _fmt(None if value is None else 100.0 * value, ".2f")
 
-    text = (f"E_M = {_fmt(summary.get('E_M'))}\nR^2 = {_fmt(summary.get('E_M_r2'), '.4f')}\n"
+    return (f"E_M = {_fmt(summary.get('E_M'))} E_mu\n"
+            f"R^2 = {_fmt(summary.get('E_M_r2'), '.4f')}\n"
             f"nu_M = {_fmt(summary.get('nu_M'), '.3f')}\n"
-            f"peak = {_fmt(pk)} at {_fmt(pk_eps)}\n"
-            f"platens differ up to the peak by {percent('max_stress_mismatch_pre_peak')} %\n"
-            f"(row means: {percent('max_stress_mismatch_mean_pre_peak')} %) of the peak")
-    ax.text(0.98, 0.03, text, transform=ax.transAxes, ha="right", va="bottom",
-            fontsize="small", bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.9})
-    return fig
+            f"peak: stress {_fmt(pk)} E_mu\n  at strain {_fmt(pk_eps)}\n"
+            "platens differ up to the peak\n"
+            f"  by {percent('max_stress_mismatch_pre_peak')} % of the peak\n"
+            f"  (row means: {percent('max_stress_mismatch_mean_pre_peak')} %)")
 
 
 def _panel_rows(df, summary):
@@ -450,7 +628,7 @@ def _broken_map_figure(src: _Source) -> Figure:
         ax = fig.add_subplot(1, 4, k + 1)
         _grains(ax, s)
         upto = b_eps <= eps[row] + 1e-12 * max(1.0, abs(eps[row]))
-        counts = []
+        counts = {}
         for mode, (name, colour) in MODE_COLOURS.items():
             m = upto & (brk["mode"] == mode)
             i, j = brk["body_i"][m], brk["body_j"][m]
@@ -458,70 +636,188 @@ def _broken_map_figure(src: _Source) -> Figure:
             ax.add_collection(LineCollection(s.position[np.column_stack((i, j))[inside]],
                                              colors=colour, linewidths=1.5))
             ax.plot(brk["x"][m][~inside], brk["y"][m][~inside], ".", color=colour, ms=3)
-            counts.append(f"{int(m.sum())} {name}")
+            counts[name] = int(m.sum())
         _platens(ax, s.box)
         _frame(ax, s.box)
-        ax.set_title(f"{label}\nstrain {_fmt(eps[row])}, stress {_fmt(stress[row], '.3g')}\n"
-                     f"broken: {', '.join(counts)}", fontsize="small")
+        modes = ", ".join(f"{c} {name}" for name, c in counts.items())
+        ax.set_title(f"{label}\nstrain {_fmt(eps[row])}, stress {_fmt(stress[row], '.3g')} "
+                     f"E_mu\nbroken: {_plural(sum(counts.values()), 'interaction')} ({modes})",
+                     fontsize="small")
     fig.legend(handles=[Line2D([], [], color=c, lw=1.5, label=f"broken in {name}")
                         for name, c in MODE_COLOURS.values()],
                loc="outside lower center", ncols=2, fontsize="small")
     return fig
 
 
-def _movie(src: _Source, tmp: Path) -> None:
-    from matplotlib.animation import FFMpegWriter, PillowWriter
+@dataclass
+class _MovieData:
+    """The snapshots drawn as movie frames (at most :data:`MOVIE_FRAMES`, evenly
+    spread, the first and last among them) and the run's stress-strain curve."""
 
+    step: np.ndarray        # (F,) steps of the frames
+    strain: np.ndarray      # (F,)
+    verts: np.ndarray       # (F, M, 2) grain outlines
+    offset: np.ndarray      # (F, 2) box corner
+    edges: np.ndarray       # (F, 2) box size
+    wstart: np.ndarray      # (n,) first outline vertex of each grain
+    wcount: np.ndarray      # (n,)
+    pos: np.ndarray         # (F, n, 2)
+    pairs: np.ndarray       # (p, 2) bonded grain pairs
+    owner: np.ndarray       # (nb,) pair of each interaction between grains
+    broken: np.ndarray      # (F, nb) interaction broken
+    box: tuple              # the box holding every frame
+    curve: tuple | None     # (step, strain, stress) of stress_strain.csv
+
+
+def _movie_frames(t: int) -> np.ndarray:
+    """Snapshot indices of the frames: all ``t`` up to :data:`MOVIE_FRAMES`, else that
+    many evenly spread."""
+    return np.unique(np.linspace(0, t - 1, min(t, MOVIE_FRAMES)).round().astype(np.int64))
+
+
+def _read_movie(src: _Source) -> _MovieData:
     with _run_file(src) as f:
         g = f["particles/grains"]
-        t = len(g["position/step"])
-        if t == 0:
-            raise PlotInputError(f"run.h5: no snapshot written yet (got {str(src.run_file)!r})")
-        step = g["position/step"][:t]
-        pos, verts = g["position/value"][:t], g["vertices_world/value"][:t]
-        offset, edges = g["box/offset/value"][:t], g["box/edges/value"][:t]
+        step = _snapshot_steps(f, src)
+        frames = _movie_frames(len(step))
+        height = g["box/edges/value"][:len(step), 1]
+        cols = {name: g[f"{name}/value"][frames] for name in
+                ("position", "vertices_world", "box/offset", "box/edges")}
         wstart, wcount = g["world_vertex_start"][()], g["world_vertex_count"][()]
         bonds = f["connectivity/bonds"][()]
-        alive = f["connectivity/bond_alive/value"][:t].astype(bool)
-    n = len(wstart)
-    ok = (bonds < n).all(axis=1)
+        alive = f["connectivity/bond_alive/value"][frames].astype(bool)
+    ok = (bonds < len(wstart)).all(axis=1)
     pairs, owner = np.unique(bonds[ok], axis=0, return_inverse=True)
-    owner = owner.ravel()
-    csv = src.run_dir / "stress_strain.csv"
-    if csv.is_file():
-        df = _read_csv(src)
-        strain = np.interp(step, df["step"].to_numpy(), df["strain"].to_numpy())
-    else:  # from the box height
-        strain = 1.0 - edges[:, 1] / edges[0, 1]
+    verts, offset, edges = cols["vertices_world"], cols["box/offset"], cols["box/edges"]
     lo = np.minimum(verts.min(axis=(0, 1)), offset.min(axis=0))
     hi = np.maximum(verts.max(axis=(0, 1)), (offset + edges).max(axis=0))
-    box = (lo[0], lo[1], hi[0], hi[1])
+    curve = None
+    if (src.run_dir / "stress_strain.csv").is_file():
+        df = _read_csv(src)
+        curve = (df["step"].to_numpy(), df["strain"].to_numpy(), _curve(df, {})[0])
+    return _MovieData(step[frames], _strains(src, step, height)[frames], verts, offset, edges,
+                      wstart, wcount, cols["position"], pairs.reshape(-1, 2), owner.ravel(),
+                      ~alive[:, ok], (lo[0], lo[1], hi[0], hi[1]), curve)
 
-    fig = Figure(figsize=_figsize(box, max_width=7.0, max_height=6.0), layout="constrained")
-    ax = fig.add_subplot()
-    _frame(ax, box)
-    polys = PolyCollection([], **GRAIN)
-    lines = LineCollection([], linewidths=0.6)
-    ax.add_collection(polys)
-    ax.add_collection(lines)
-    platens = _platens(ax, box)
-    ax.set_title("step 0, strain 0, broken pairs 0/0")
-    fig.draw_without_rendering()  # lay out once, then keep the layout for every frame
-    fig.set_layout_engine("none")
-    writer = (FFMpegWriter if tmp.suffix.lower() == ".mp4" else PillowWriter)(fps=MOVIE_FPS)
-    with writer.saving(fig, str(tmp), dpi=MOVIE_DPI):
-        for k in range(t):
-            polys.set_verts([verts[k, s:s + c] for s, c in zip(wstart, wcount, strict=True)])
-            broken = np.zeros(len(pairs), bool)
-            np.logical_or.at(broken, owner, ~alive[k][ok])
-            lines.set_segments(pos[k][pairs])
-            lines.set_colors([BROKEN if b else BOND for b in broken])
-            lines.set_linewidths(np.where(broken, 1.2, 0.6))
-            (x0, y0), (w, h) = offset[k], edges[k]
-            for line, y in zip(platens, (y0, y0 + h), strict=True):
-                line.set_data([x0, x0 + w], [y, y])
-            ax.set_title(f"step {int(step[k])}, strain {_fmt(strain[k])}, "
-                         f"broken pairs {int(broken.sum())}/{len(pairs)}")
+
+def _movie_figsize(box) -> tuple[float, float]:
+    """Figure size (in) of the grains beside the inset's column, its long side
+    :data:`MOVIE_LONG_SIDE` px at :data:`MOVIE_DPI`."""
+    w, h = _figsize(box, max_width=8.0, max_height=8.0)
+    w += MOVIE_SIDE
+    scale = MOVIE_LONG_SIDE / MOVIE_DPI / max(w, h)
+    return (w * scale, h * scale)
+
+
+class _MovieFrames:
+    """The movie's figure: the grains, bonds and platens, with the stress-strain curve
+    in a small axes beside them (:attr:`inset`); :meth:`draw` shows one frame."""
+
+    def __init__(self, data: _MovieData):
+        self.data = d = data
+        self.fig = fig = Figure(figsize=_movie_figsize(d.box), layout="constrained")
+        w, _ = fig.get_size_inches()
+        gs = fig.add_gridspec(2, 2, width_ratios=(w - MOVIE_SIDE, MOVIE_SIDE),
+                              height_ratios=(1, 1.5))
+        self.ax = ax = fig.add_subplot(gs[:, 0])
+        _frame(ax, d.box)
+        self.polys = ax.add_collection(PolyCollection([], **GRAIN))
+        self.lines = ax.add_collection(LineCollection([], linewidths=0.6))
+        self.platens = _platens(ax, d.box)
+        self.inset = _movie_inset(fig.add_subplot(gs[0, 1]), d)
+        self.vline = self.inset.axvline(d.strain[0], color=FRAME_MARK, lw=0.8)
+        self.dot = self.inset.plot([], [], "o", color=FRAME_MARK, ms=6, label="frame")[0]
+        fig.legend(handles=[Line2D([], [], color=BOND, lw=0.6, label="intact pair"),
+                            Line2D([], [], color=BROKEN, lw=1.2,
+                                   label="pair with a broken interaction"),
+                            Line2D([], [], color="k", lw=2, label="platens")],
+                   loc="lower right", fontsize="small")
+        self.draw(0)
+        fig.draw_without_rendering()  # lay out once, then keep the layout for every frame
+        fig.set_layout_engine("none")
+
+    def __len__(self) -> int:
+        return len(self.data.step)
+
+    def draw(self, k: int) -> None:
+        """Show frame ``k``."""
+        d = self.data
+        self.polys.set_verts([d.verts[k, s:s + c] for s, c in zip(d.wstart, d.wcount,
+                                                                   strict=True)])
+        pair_broken = np.zeros(len(d.pairs), bool)
+        np.logical_or.at(pair_broken, d.owner, d.broken[k])
+        self.lines.set_segments(d.pos[k][d.pairs])
+        self.lines.set_colors([BROKEN if b else BOND for b in pair_broken])
+        self.lines.set_linewidths(np.where(pair_broken, 1.2, 0.6))
+        (x0, y0), (w, h) = d.offset[k], d.edges[k]
+        for line, y in zip(self.platens, (y0, y0 + h), strict=True):
+            line.set_data([x0, x0 + w], [y, y])
+        counts = _count_label(int(d.broken[k].sum()), int(pair_broken.sum()),
+                              of=(d.broken.shape[1], len(d.pairs)))
+        self.ax.set_title(f"step {int(d.step[k])}, strain {_fmt(d.strain[k])}\n"
+                          f"broken: {counts}")
+        self.vline.set_xdata([d.strain[k], d.strain[k]])
+        if d.curve is not None:
+            steps, _, stress = d.curve
+            self.dot.set_data([d.strain[k]], [np.interp(d.step[k], steps, stress)])
+
+
+def _movie_inset(ax, d: _MovieData):
+    """The small axes of the whole stress-strain curve (mean platen stress)."""
+    if d.curve is not None:
+        ax.plot(d.curve[1], d.curve[2], color="k", lw=1.0)
+    else:
+        ax.text(0.5, 0.5, "no stress_strain.csv", transform=ax.transAxes, ha="center")
+        ax.set_xlim(min(d.strain.min(), 0.0), 1.05 * max(d.strain.max(), 1e-12))
+        ax.set_yticks([])
+    ax.set_xlabel(STRAIN_LABEL, fontsize="small")
+    ax.set_ylabel(STRESS_LABEL, fontsize="small")
+    ax.set_title("mean platen stress", fontsize="small")
+    ax.tick_params(labelsize="x-small")
+    return ax
+
+
+def _movie_figure(src: _Source, frame: int = -1) -> Figure:
+    """The movie's figure showing frame ``frame`` (index among its frames)."""
+    frames = _MovieFrames(_read_movie(src))
+    frames.draw(range(len(frames))[frame])
+    return frames.fig
+
+
+def _movie_palette() -> Image.Image:
+    """A palette image of the movie's colours: the inks, the grounds (white, the grains'
+    face) and their blends at the antialiased edges; 32 colours."""
+    inks = [to_rgb(c) for c in ("k", GRAIN["edgecolor"], BOND, BROKEN, FRAME_MARK, "0.8")]
+    grounds = [to_rgb(c) for c in ("white", GRAIN["facecolor"])]
+    blends = [f * np.array(ink) + (1.0 - f) * np.array(ground)
+              for ink in inks for ground in grounds for f in (1 / 3, 2 / 3)]
+    rgb = np.round(255 * np.array(inks + grounds + blends)).astype(np.uint8)
+    palette = Image.new("P", (1, 1))
+    palette.putpalette(rgb.ravel().tolist())
+    return palette
+
+
+class _PaletteGifWriter(PillowWriter):
+    """PillowWriter mapping every frame to :func:`_movie_palette` (no dithering): the
+    broken bonds stay red, the GIF small, a frame in memory a byte a pixel."""
+
+    def setup(self, fig, outfile, dpi=None):
+        super().setup(fig, outfile, dpi=dpi)
+        self._palette = _movie_palette()
+
+    def grab_frame(self, **savefig_kwargs):
+        super().grab_frame(**savefig_kwargs)
+        self._frames[-1] = self._frames[-1].convert("RGB").quantize(
+            palette=self._palette, dither=Image.Dither.NONE)
+
+
+def _movie(src: _Source, tmp: Path) -> None:
+    frames = _MovieFrames(_read_movie(src))
+    writer = (FFMpegWriter if tmp.suffix.lower() == ".mp4" else _PaletteGifWriter)(
+        fps=MOVIE_FPS)
+    with writer.saving(frames.fig, str(tmp), dpi=MOVIE_DPI):
+        for k in range(len(frames)):
+            frames.draw(k)
             writer.grab_frame()
 
 
@@ -542,6 +838,10 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
       ``runs/<id>/stress_strain.csv``, coloured by ``hue`` when given; ``normalise``
       divides stress and strain by their values at each curve's peak. Default file
       ``curves.png`` (``curves-normalised.png``).
+    - ``work-precision``: the relative error of ``y`` (default ``E_M``) against the
+      run of the smallest ``solver.dt`` / ``solver.tol`` over the cost ``x`` (default
+      the CPU time); refused unless one of these is a grid key. Default file
+      ``work-precision-<y>.png``.
 
     Returns the path written; :class:`PlotInputError` names the option at fault.
     """
@@ -687,10 +987,10 @@ def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
         raise PlotInputError(f"runs: no stress_strain.csv under runs/<run_id>/ "
                              f"(got {str(path)!r})")
     ax.set_xlabel("axial strain / strain at the peak" if normalise else "axial strain")
-    ax.set_ylabel("stress / peak stress" if normalise else "mean platen stress")
+    ax.set_ylabel("stress / peak stress" if normalise else f"mean platen {STRESS_LABEL}")
     ax.set_title(f"{drawn} run{'s' * (drawn > 1)} (dotted: failed)", fontsize="medium")
     if drawn <= 12 or hue is not None:
-        ax.legend(fontsize="x-small")
+        fig.legend(loc="outside lower center", fontsize="x-small")  # below: covers no curve
     return fig
 
 
@@ -702,15 +1002,17 @@ def _work_precision_figure(df, keys, metric, cost) -> Figure:
     """Relative error of ``metric`` against the reference run (the ok run with the
     smallest ``solver.dt`` then ``solver.tol`` among the grid keys) against ``cost``
     (a column, default the wall time), log-log; one line per grid key, the other keys
-    at their reference values."""
-    ok = df[df.status == "ok"]
-    for column in (metric, cost):
-        if column not in ok.columns:
-            raise PlotInputError(f"--y: no such column in results.csv (got {column!r})")
-    order = [k for k in REFERENCE_KEYS if k in keys] or keys
+    at their reference values. :class:`PlotInputError` if neither reference key is a
+    grid key: errors against another setting would measure nothing."""
+    order = [k for k in REFERENCE_KEYS if k in keys]
     if not order:
-        raise PlotInputError("results.csv: no grid key to compare against a reference "
-                             "(got a sweep without a grid)")
+        raise PlotInputError(f"kind: work-precision needs {' or '.join(REFERENCE_KEYS)} "
+                             f"among the sweep's grid keys (got grid keys: "
+                             f"{', '.join(keys) or 'none'})")
+    ok = df[df.status == "ok"]
+    for option, column in (("--y", metric), ("--x", cost)):
+        if column not in ok.columns:
+            raise PlotInputError(f"{option}: no such column in results.csv (got {column!r})")
     ref = ok.sort_values(order).iloc[0]
     fig = Figure(figsize=(6.5, 4.8))
     ax = fig.subplots()

@@ -23,6 +23,10 @@ INTERACTIONS = np.repeat(PAIRS, 2, axis=0)  # two interactions per pair
 BOX = [-0.6, -0.6, 2.6, 1.6]
 # Breakages: (step, interaction, mode)
 EVENTS = [(50, 0, 0), (110, 4, 1), (150, 8, 0), (150, 9, 0), (190, 12, 1)]
+# Force-bearing grain contacts (i, j, nx, ny) of each snapshot: 2, 3 and 4 contacts.
+GRAIN_CONTACTS = {0: [(0, 1, 1, 0), (3, 4, 1, 0)],
+                  100: [(0, 1, 1, 0), (1, 4, 0, 1), (2, 5, 0, 1)],
+                  200: [(0, 3, 0, 1), (1, 4, 0, 1), (2, 5, 0, 1), (4, 5, 1, 0)]}
 
 
 def positions():
@@ -57,6 +61,13 @@ def curve(steps):
     return strain, np.maximum(stress, 0.05)
 
 
+def contact_rows(step):
+    """The snapshot's contact rows: its grain contacts, a platen contact (body 6) and a
+    contact without force, which the roses leave out."""
+    rows = [(i, j, 0.0, 0.0, nx, ny, 0.1, 0.0) for i, j, nx, ny in GRAIN_CONTACTS[step]]
+    return np.array(rows + [(0, 6, 0.0, -0.5, 0, -1, 0.1, 0.0), (1, 2, 0, 0, 1, 0, 0, 0)])
+
+
 def write_run(run_dir, csv=True, summary=True):
     run_dir.mkdir(parents=True, exist_ok=True)
     _, grains = write_small_sample(run_dir / "sample.h5")
@@ -85,7 +96,7 @@ def write_run(run_dir, csv=True, summary=True):
             gone = {e[1] for e in EVENTS if e[0] <= step}
             w.write_snapshot(step, step * 1e-3, pos, np.full(6, step * 1e-3), np.zeros((6, 2)),
                              np.zeros(6), [i not in gone for i in range(14)],
-                             [[-0.6, -0.6], [2.6, 1.6 - step * 2e-4]], np.zeros((0, 8)))
+                             [[-0.6, -0.6], [2.6, 1.6 - step * 2e-4]], contact_rows(step))
             rows = [e for e in EVENTS if e[0] <= step]
             i, j = INTERACTIONS[[e[1] for e in rows]].T.reshape(2, -1)
             w.write_breakages({"step": [e[0] for e in rows], "time": [e[0] * 1e-3 for e in rows],
@@ -122,6 +133,7 @@ def test_movie_writes_a_gif_with_one_frame_per_snapshot(run_dir):
     assert out.read_bytes()[:6] == b"GIF89a"
     with Image.open(out) as im:
         assert im.n_frames == 3
+        assert max(im.size) >= 1000
 
 
 def test_defaults_pick_kind_and_out(tmp_path, run_dir):
@@ -269,3 +281,176 @@ def test_work_precision_figure_picks_the_smallest_dt_as_reference(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(PlotInputError, match="no such column"):
         sweep_figure(tmp_path, "work-precision", y="nope")
+
+
+# -- issue 21: labels, legends, roses, movie inset, counts in interactions -------------
+
+def rendered(fig):
+    """``fig`` drawn on an Agg canvas; its renderer."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    return fig.canvas.get_renderer()
+
+
+def source(path):
+    return plot._resolve(path)
+
+
+def test_axes_are_labelled_with_units(run_dir):
+    for fig in (plot._sample_figure(source(run_dir)), plot._broken_map_figure(source(run_dir))):
+        assert fig.axes
+        for ax in fig.axes:
+            assert (ax.get_xlabel(), ax.get_ylabel()) == ("x (d)", "y (d)")
+    main, inset = plot._movie_figure(source(run_dir)).axes
+    assert (main.get_xlabel(), main.get_ylabel()) == ("x (d)", "y (d)")
+    assert (inset.get_xlabel(), inset.get_ylabel()) == ("strain", "stress (E_mu)")
+    ax = plot._stress_strain_figure(source(run_dir)).axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("strain", "stress (E_mu)")
+
+
+def test_stress_strain_legend_and_notes_are_beside_the_axes(run_dir):
+    fig = plot._stress_strain_figure(source(run_dir))
+    renderer = rendered(fig)
+    ax = fig.axes[0]
+    area = ax.get_window_extent(renderer)
+    legends = [a.get_legend() for a in fig.axes if a.get_legend()] + fig.legends
+    assert len(legends) == 1
+    labels = [t.get_text() for t in legends[0].get_texts()]
+    assert labels[:4] == ["top platen", "bottom platen", "E_M fit", "peak"]
+    assert not legends[0].get_window_extent(renderer).overlaps(area)
+    notes = [t for a in fig.axes for t in a.texts if "E_M =" in t.get_text()]
+    assert len(notes) == 1 and not notes[0].get_window_extent(renderer).overlaps(area)
+    assert fig.figbbox.contains(*legends[0].get_window_extent(renderer).max)
+
+
+def rose_axes(fig):
+    return [ax for ax in fig.axes if ax.name == "polar"]
+
+
+def assert_radial_scale(fig, units):
+    """Every rose of ``fig`` shows radial tick labels in % and says what the radius is."""
+    rendered(fig)
+    roses = rose_axes(fig)
+    assert [unit for unit in units for _ in range(len(roses) // len(units))] == [
+        ax.get_xlabel().removeprefix("radius: share of the ").removesuffix(" in each 5° bin")
+        for ax in roses]
+    for ax in roses:
+        ticks = [t for t in ax.get_yticklabels() if t.get_visible() and t.get_text()]
+        assert ticks and all(t.get_text().endswith("%") for t in ticks)
+
+
+def test_orientations_of_a_run_at_the_start_the_peak_and_the_end(run_dir):
+    fig = plot._orientations_figure(source(run_dir))
+    assert len(rose_axes(fig)) == 6
+    titles = [ax.get_title() for ax in rose_axes(fig)]
+    # Peak at step 100 (the stress maximum of stress_strain.csv: summary.json has no
+    # peak_step); contacts counted with fn > 0 between grains only.
+    fabric = [fabric_anisotropy(np.array(c, float)[:, 2:]) for c in GRAIN_CONTACTS.values()]
+    assert titles[:3] == [f"start: step 0, strain 0\n2 contacts, a = {fabric[0]:.3f}",
+                          f"peak: step 100, strain 0.01\n3 contacts, a = {fabric[1]:.3f}",
+                          f"end: step 200, strain 0.02\n4 contacts, a = {fabric[2]:.3f}"]
+    assert [t.split("\n")[1].split(",")[0] for t in titles[3:]] == [
+        "intact: 14 interactions (7 pairs)", "intact: 13 interactions (7 pairs)",
+        "intact: 9 interactions (6 pairs)"]
+    assert_radial_scale(fig, ["contacts", "intact interactions"])
+    # One radial scale per row, so that the roses of a row compare.
+    assert len({ax.get_rmax() for ax in rose_axes(fig)[:3]}) == 1
+
+
+def test_rose_snapshots_and_the_peak_step(tmp_path, run_dir):
+    steps = np.array([0, 100, 200, 300])
+    # No contact rows are recorded before the first step: the start is the next one.
+    assert plot._rose_snapshots(steps, np.array([0, 0, 5, 9, 12]), 180) == [1, 2, 3]
+    assert plot._rose_snapshots(steps, np.zeros(5, int), 0) == [0, 0, 3]
+    assert plot._peak_step(source(run_dir)) == 100  # from stress_strain.csv
+    run = write_run(tmp_path / "run")
+    summary = json.loads((run / "summary.json").read_text())
+    (run / "summary.json").write_text(json.dumps({**summary, "peak_step": 180}))
+    assert plot._peak_step(source(run)) == 180
+    titles = [ax.get_title() for ax in rose_axes(plot._orientations_figure(source(run)))]
+    assert titles[1].startswith("peak: step 200,")
+
+
+def test_orientations_of_a_sample_have_a_radial_scale(tmp_path):
+    sample, _ = write_small_sample(tmp_path / "s.h5")
+    fig = plot._orientations_figure(source(sample))
+    assert [ax.get_title().split("\n")[0] for ax in rose_axes(fig)] == [
+        "contact normals: 3 contacts", "cohesive normals: 14 interactions (7 pairs)"]
+    assert_radial_scale(fig, ["contacts", "pairs"])
+
+
+def test_movie_frame_has_a_stress_strain_inset_marking_its_strain(run_dir):
+    fig = plot._movie_figure(source(run_dir), 1)
+    main, inset = fig.axes
+    assert main.get_title() == ("step 100, strain 0.01\n"
+                                "broken: 1 of 14 interactions (1 of 7 pairs)")
+    (curve,) = [line for line in inset.lines if len(line.get_xdata()) > 2]
+    assert len(curve.get_xdata()) == 21  # every row of stress_strain.csv
+    (dot,) = [line for line in inset.lines if line.get_label() == "frame"]
+    assert list(dot.get_xdata()) == pytest.approx([0.01])
+    assert list(dot.get_ydata()) == pytest.approx([0.985])  # mean of the platens' stress
+    assert plot._movie_figure(source(run_dir)).axes[0].get_title().endswith(
+        "broken: 5 of 14 interactions (4 of 7 pairs)")
+
+
+def test_movie_keeps_its_frames_and_colours_few(tmp_path, monkeypatch):
+    from PIL import Image
+
+    assert list(plot._movie_frames(3)) == [0, 1, 2]
+    frames = plot._movie_frames(1000)
+    assert len(frames) == plot.MOVIE_FRAMES and frames[0] == 0 and frames[-1] == 999
+    monkeypatch.setattr(plot, "MOVIE_FRAMES", 2)
+    out = make_figure(write_run(tmp_path / "run"), "movie")
+    with Image.open(out) as im:
+        assert im.n_frames == 2
+        im.seek(1)
+        assert len(im.convert("RGB").getcolors(256)) <= 32
+
+
+def test_sample_figure_counts_interactions_and_pairs(run_dir):
+    fig = plot._sample_figure(source(run_dir))
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == [
+        "cohesive: 14 interactions (7 pairs)",
+        "broken at the last snapshot: 5 interactions (4 pairs)"]
+
+
+def test_broken_map_counts_interactions(run_dir):
+    titles = [ax.get_title() for ax in plot._broken_map_figure(source(run_dir)).axes]
+    # Panels at steps 80, 100, 120, 140 (test_panel_strains_around_the_peak).
+    assert [t.split("\n")[2] for t in titles] == [
+        "broken: 1 interaction (1 tension, 0 shear)",
+        "broken: 1 interaction (1 tension, 0 shear)",
+        "broken: 2 interactions (1 tension, 1 shear)",
+        "broken: 2 interactions (1 tension, 1 shear)"]
+
+
+def test_work_precision_refuses_a_sweep_without_dt_or_tol(tmp_path):
+    from cdem.plot import sweep_figure
+
+    pd.DataFrame({"run_id": ["r0", "r1"], "status": "ok", "friction.mu": [0.3, 0.5],
+                  "seed": 1, "E_M": [1.0, 1.1], "wall_time_s": [1.0, 2.0]}).to_csv(
+        tmp_path / "results.csv", index=False)
+    with pytest.raises(PlotInputError) as err:
+        sweep_figure(tmp_path, "work-precision", y="E_M")
+    assert str(err.value) == ("kind: work-precision needs solver.dt or solver.tol among "
+                              "the sweep's grid keys (got grid keys: friction.mu)")
+    assert listing(tmp_path) == ["results.csv"]
+
+
+def test_sweep_curves_legend_is_below_the_axes(tmp_path):
+    steps = np.arange(0, 201, 10)
+    strain, stress = curve(steps)
+    for k in range(2):
+        (tmp_path / "runs" / f"r{k}").mkdir(parents=True)
+        pd.DataFrame({"step": steps, "strain": strain, "stress_top": stress * (1 + k),
+                      "stress_bottom": stress * (1 + k)}).to_csv(
+            tmp_path / "runs" / f"r{k}" / "stress_strain.csv", index=False)
+    df = pd.DataFrame({"run_id": ["r0", "r1"], "status": "ok", "packing.phi": [0.6, 0.7],
+                       "seed": 1})
+    fig = plot._sweep_curves_figure(tmp_path, df, ["packing.phi"], None, False)
+    renderer = rendered(fig)
+    (ax,) = fig.axes
+    assert ax.get_ylabel() == "mean platen stress (E_mu)"
+    (legend,) = fig.legends
+    assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
