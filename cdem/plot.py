@@ -826,13 +826,29 @@ def _movie(src: _Source, tmp: Path) -> None:
 SWEEP_KINDS = ("sweep", "curves", "work-precision")
 
 
+# The units of the results.csv columns and grid keys that carry one (README, Units).
+COLUMN_UNITS = {"E_M": "E_mu", "peak_stress": "E_mu", "cohesion.sigma_r": "E_mu",
+                "cohesion.sigma_r_t": "E_mu", "cohesion.E": "E_mu", "solver.dt": "t0",
+                "compression.velocity": "d/t0", "packing.wall_speed": "d/t0",
+                "wall_time_s": "s", "cpu_time_s": "s", "run_wall_time_s": "s",
+                "steps_per_second": "1/s"}
+
+
+def column_label(name: str) -> str:
+    """An axis label for a results.csv column: the name and its unit, ``(-)`` for a
+    dimensionless one."""
+    return f"{name} ({COLUMN_UNITS.get(name, '-')})"
+
+
 def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None = None,
                  hue: str | None = None, normalise: bool = False, out=None) -> Path:
     """Draw a figure of the sweep directory ``path`` (``results.csv``, ``runs/<id>/``).
 
-    - ``sweep``: metric ``y`` (a column of ``results.csv``) against ``x`` (a grid key or
-      any column), mean over the ok runs at each ``x`` with the standard deviation
-      (over replicates) as error bars; one line per value of ``hue``. Default file
+    - ``sweep``: metric ``y`` (a column of ``results.csv``; default ``E_M``) against
+      ``x`` (a grid key or any column; default the first grid key), mean over the ok
+      runs at each ``x`` with the standard deviation (over replicates) as error bars;
+      one line per value of ``hue`` (default the second grid key, when ``x`` is the
+      first). Default file
       ``sweep-<y>-vs-<x>[-by-<hue>].png``.
     - ``curves``: the stress-strain curves (mean platen stress) of every run with a
       ``runs/<id>/stress_strain.csv``, coloured by ``hue`` when given; ``normalise``
@@ -853,18 +869,27 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
     if kind not in SWEEP_KINDS:
         raise PlotInputError(f"kind: unknown sweep figure kind (got {kind!r}); one of "
                              f"{', '.join(SWEEP_KINDS)}")
+    from pandas.api.types import is_numeric_dtype
+
     df = _read_results(table_path)
     keys = _grid_keys(df)
-    hint = f"grid keys: {', '.join(keys) or 'none'}"
-    if kind == "sweep":
-        for option, value in (("--x", x), ("--y", y)):
-            if value is None:
-                raise PlotInputError(f"{option}: the sweep figure needs --x KEY and --y "
-                                     f"METRIC (got none); {hint}")
+    metrics = [c for c in df.columns if c not in keys and c not in ("run_id", "status", "seed")
+               and is_numeric_dtype(df[c]) and df[c].notna().any()]
+    hint = {"--x": f"grid keys: {', '.join(keys) or 'none'}",
+            "--hue": f"grid keys: {', '.join(keys) or 'none'}",
+            "--y": f"metrics: {', '.join(metrics)}"}
+    if kind == "sweep":  # defaults: E_M against the first grid key, by the second
+        if x is None and not keys:
+            raise PlotInputError(f"--x: the sweep has no grid key to default to; give --x "
+                                 f"KEY, one of the columns (got none); {hint['--y']}")
+        x = keys[0] if x is None else x
+        y = "E_M" if y is None else y
+        if hue is None and len(keys) > 1 and x == keys[0]:
+            hue = keys[1]
     for option, value in (("--x", x), ("--y", y), ("--hue", hue)):
         if value is not None and value not in df.columns:
             raise PlotInputError(f"{option}: no such column in results.csv (got {value!r}); "
-                                 f"{hint}")
+                                 f"{hint[option]}")
     if kind == "sweep":
         name = f"sweep-{y}-vs-{x}" + (f"-by-{hue}" if hue else "") + ".png"
         fig = _sweep_metric_figure(df, x, y, hue)
@@ -939,8 +964,8 @@ def _sweep_metric_figure(df, x, y, hue) -> Figure:
                     capsize=3, lw=1.2, label=None if hue is None else f"{hue} = {value}")
     if categorical:
         ax.set_xticks(range(len(levels)), levels)
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(column_label(x))
+    ax.set_ylabel(column_label(y))
     lo, hi = min(counts), max(counts)
     ax.set_title(f"{y}: mean and std over {lo if lo == hi else f'{lo}-{hi}'} run"
                  f"{'s' * (hi > 1)} per point", fontsize="medium")
@@ -1027,8 +1052,8 @@ def _work_precision_figure(df, keys, metric, cost) -> Figure:
             ax.loglog(line[cost], err.clip(lower=1e-16), "o-", label=key)
             for c, e, v in zip(line[cost], err.clip(lower=1e-16), line[key], strict=True):
                 ax.annotate(f"{v:g}", (c, e), fontsize=7)
-    ax.set_xlabel(cost)
-    ax.set_ylabel(f"relative error of {metric}")
+    ax.set_xlabel(column_label(cost))
+    ax.set_ylabel(f"relative error of {metric} (-)")
     ax.set_title("reference: " + ", ".join(f"{k} = {ref[k]:g}" for k in order), fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)

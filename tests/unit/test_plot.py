@@ -454,3 +454,23 @@ def test_sweep_curves_legend_is_below_the_axes(tmp_path):
     assert ax.get_ylabel() == "mean platen stress (E_mu)"
     (legend,) = fig.legends
     assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
+
+
+def test_a_sweep_figure_defaults_and_names_metrics(tmp_path):
+    """``cdem plot SWEEP`` alone: E_M against the first grid key, by the second, with
+    units; a bad --y lists the metric columns."""
+    from cdem.plot import PlotInputError, column_label, sweep_figure
+
+    sweep = tmp_path / "sw"
+    sweep.mkdir()
+    pd.DataFrame({"run_id": ["a", "b", "c", "d"], "status": ["ok"] * 4,
+                  "cohesion.sigma_r": [1e-3, 2e-3, 1e-3, 2e-3],
+                  "contact.mu_pp": [0.1, 0.1, 0.3, 0.3], "seed": [1] * 4,
+                  "E_M": [1.0, 1.1, 1.2, 1.3], "peak_stress": [1e-3, 2e-3, 1e-3, 2e-3]}
+                 ).to_csv(sweep / "results.csv", index=False)
+    out = sweep_figure(sweep)
+    assert out.name == "sweep-E_M-vs-cohesion.sigma_r-by-contact.mu_pp.png"
+    assert column_label("E_M") == "E_M (E_mu)"
+    assert column_label("packing.phi") == "packing.phi (-)"
+    with pytest.raises(PlotInputError, match=r"^--y: .*metrics: E_M, peak_stress$"):
+        sweep_figure(sweep, y="foo")
