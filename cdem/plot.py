@@ -983,7 +983,8 @@ def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
     colours = matplotlib.colormaps["tab10"]
     labelled, drawn = set(), 0
     for k, row in enumerate(df.to_dict("records")):
-        csv = path / "runs" / str(row["run_id"]) / "stress_strain.csv"
+        run = Path(row["run_dir"]) if "run_dir" in row else path / "runs" / str(row["run_id"])
+        csv = run / "stress_strain.csv"
         if not csv.is_file():
             continue
         try:
@@ -1017,6 +1018,17 @@ def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
     if drawn <= 12 or hue is not None:
         fig.legend(loc="outside lower center", fontsize="x-small")  # below: covers no curve
     return fig
+
+
+def curves_figure(df, hue: str | None = None, normalise: bool = False) -> Figure:
+    """The stress-strain curves of the runs of ``df`` (rows of results.csv with a
+    ``run_dir`` column: runs of several sweep directories), as ``--kind curves``."""
+    return _sweep_curves_figure(Path("."), df, _grid_keys(df), hue, normalise)
+
+
+def metric_figure(df, x: str, y: str, hue: str | None = None) -> Figure:
+    """``y`` against ``x`` over the rows of ``df``, as ``--kind sweep``."""
+    return _sweep_metric_figure(df, x, y, hue)
 
 
 # Settings whose smallest values make the reference of a work-precision figure.

@@ -1,17 +1,21 @@
-"""docs/paper-reproduction.md: the paper's five parameter studies beside our runs.
+"""docs/paper-reproduction.md: the paper's material and its five studies at full size
+(issue 16), each beside the paper's statement, with figures and computed verdicts.
 
-Reads the sweep directories of the studies (``runs/reduced/<study>`` at 500 grains,
-``runs/reduced1000/<study>`` at 1000, ``runs/reduced/disc-<study>`` on the disc basis
-of phi; made by ``cdem sweep configs/paper/<set>/<study>.yml -o runs/<set>/<study>``),
-draws each study's figure with ``cdem.plot.sweep_figure`` into ``docs/figures/``,
-fits the trend the paper reports, and writes one verdict per study and size.
+Reads the sweep directories made by ``cdem sweep configs/paper/<study>.yml -o
+RUNS/paper/<study>`` (5000 grains) and ``cdem sweep configs/paper/size1000/<study>.yml -o
+RUNS/size1000/<study>`` (1000 grains, the four readings of phi and the paste section):
 
-    for s in phi coordination friction rotation strength; do
-        cdem sweep configs/paper/reduced/$s.yml -o runs/reduced/$s
-        cdem sweep configs/paper/reduced1000/$s.yml -o runs/reduced1000/$s; done
-    for s in disc-phi disc-friction; do
-        cdem sweep configs/paper/reduced/$s.yml -o runs/reduced/$s; done
-    python scripts/paper_reproduction.py -o docs/paper-reproduction.md
+    for s in benchmark-seeds readings phi coordination friction rotation strength; do
+        cdem sweep configs/paper/$s.yml -o runs/paper/$s; done
+    for s in phi friction rotation strength coordination; do
+        cdem sweep configs/paper/size1000/$s.yml -o runs/size1000/$s; done
+    python scripts/paper_reproduction.py --runs runs --runs-commit COMMIT
+
+A study may also be read from more than one directory (``--extra phi=DIR``: runs of the
+same grid run again, say with a larger ``max_steps``); a grid point run more than once
+counts once, preferring a run that reached its stop (eps_max or the post-peak stop) to
+one stopped at ``max_steps``. Every criterion is computed from the runs; a study with
+runs missing says how many. Figures go to ``docs/figures/paper/``.
 """
 
 from __future__ import annotations
@@ -19,212 +23,532 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import shutil
+import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from cdem import __version__
-from cdem.plot import sweep_figure
+from cdem.analysis.behaviour import (
+    breakage_positions,
+    curve_behaviour,
+    diagonal_concentration,
+    localisation,
+    run_behaviour,
+)
+from cdem.plot import curves_figure, metric_figure
 
 ROOT = Path(__file__).resolve().parent.parent
 SECTIONS = ("packing", "cohesion", "contact", "solver", "compression")
+READING = ["packing.phi_basis", "cohesion.section"]
+CHOSEN = ("disc", "radius")  # the defaults (docs/packing.md)
 
-STUDIES = {
-    "phi": {"x": "packing.phi", "y": "E_M", "hue": None,
-            "claim": "E_M grows with phi (by up to 40 % from 0.60 to 0.84)", "size": 0.40},
-    "coordination": {"x": "cohesion.z", "y": "E_M", "hue": None,
-                     "claim": "E_M falls linearly as z goes from 6 to 3; post-peak less brittle"},
-    "friction": {"x": "contact.mu_pp", "y": "E_M", "hue": "packing.phi",
-                 "claim": "small effect of mu_pp on E_M (< 4 %); nu_M about 0.15-0.2"},
-    "rotation": {"x": "cohesion.R_over_r", "y": "E_M", "hue": None,
-                 "claim": "E_M grows with R/r (by about 20 % up to 2), levelling off above 1",
-                 "size": 0.20},
-    "strength": {"x": "cohesion.sigma_r", "y": "peak_stress", "hue": None,
-                 "claim": "peak stress and strain scale with sigma_r; E_M unchanged"},
+# The acceptance of issue 16, as numbers.
+TOUCH_START, TOUCH_HALF = 0.04, 0.05
+PLATEN_PER_D, PLATEN_RATIO = 0.7, 2.0 / 3.0
+R2_MIN, BROKEN_HALF_MAX = 0.995, 0.001
+NU_RANGE = (0.14, 0.21)
+MISMATCH_MAX = 0.02
+CV_E_MAX, CV_PEAK_MAX = 0.05, 0.10
+PHI_GAIN = (0.20, 0.60)
+Z_R2 = 0.95
+FRICTION_E_MAX = 0.04
+ROTATION_GAIN = (0.10, 0.30)
+STRENGTH_E_SPREAD, STRENGTH_PEAK_SPREAD = 0.03, 0.15
+# A sharp drop: the stress falls by more than this share of the peak after it.
+SHARP_DROP = 0.5
+# "Falls to near zero after the peak": the post-peak minimum at most this share of the peak.
+NEAR_ZERO = 0.1
+# "Diagonal bands": breakages on the diagonals at least this many times as dense as evenly.
+DIAGONAL_MIN = 1.5
+
+STUDIES = {  # study: (x key, the paper's statement)
+    "phi": ("packing.phi", "E_M grows with phi, by up to 40 % from 0.60 to 0.84"),
+    "coordination": ("cohesion.z", "E_M falls linearly with z; the peak falls with z; the "
+                     "secondary peaks shrink with z; cracks are more diffuse at small z"),
+    "friction": ("contact.mu_pp", "friction changes E_M by less than 4 %, more at higher "
+                 "phi; nu_M 0.145-0.2, higher at higher phi and smaller mu; at 0.84, mu = 0 "
+                 "falls to near zero after the peak, mu = 0.3 shows secondary peaks"),
+    "rotation": ("cohesion.R_over_r", "E_M grows with R/r by about 20 %, levelling off "
+                 "above 1"),
+    "strength": ("cohesion.sigma_r", "peak stress and strain scale with sigma_r, E_M does "
+                 "not change; no secondary peaks at sigma_r = 2e-4"),
 }
+EXPECTED = {"phi": 6, "coordination": 4, "friction": 15, "rotation": 5, "strength": 5}
 
 
-def ok_rows(sweep_dir: Path) -> pd.DataFrame:
-    """The finished runs; a grid point run again (a retry, or a newer cdem whose
-    resolved spec hashes differently) counts once, with its latest row."""
-    df = pd.read_csv(sweep_dir / "results.csv")
-    df = df[df.status == "ok"]
-    keys = [c for c in df.columns if "." in c and c.split(".")[0] in SECTIONS] + ["seed"]
-    return df.drop_duplicates(subset=keys, keep="last")
+# -- reading the sweeps -------------------------------------------------------------------
+
+# Keys that only say how far a run goes: a grid point run again further (a larger
+# max_steps, no post-peak stop) is the same point.
+RUN_LENGTH_KEYS = ("compression.max_steps", "compression.stop_fraction",
+                   "compression.eps_max")
 
 
-def trend(df, x, y):
-    """Relative change of y from the smallest to the largest x, and the slope of a
-    straight-line fit of y / y(x_min) against x."""
-    g = df.groupby(x)[y].mean().sort_index()
-    rel = g / g.iloc[0]
-    slope = float(np.polyfit(g.index.to_numpy(float), rel.to_numpy(float), 1)[0])
-    return g, float(rel.iloc[-1] - 1.0), slope
+def study_rows(dirs: list[Path]) -> pd.DataFrame:
+    """The ok runs of the sweep directories ``dirs`` with a ``run_dir`` column; a grid
+    point run more than once (up to :data:`RUN_LENGTH_KEYS`) counts once: a run that
+    reached its stop over one stopped at max_steps, then the longest."""
+    frames = []
+    for d in dirs:
+        if not (d / "results.csv").is_file():
+            continue
+        df = pd.read_csv(d / "results.csv")
+        df = df[df.status == "ok"].copy()
+        df["run_dir"] = [str(d / "runs" / r) for r in df.run_id]
+        frames.append(df)
+    if not frames:
+        return pd.DataFrame()
+    df = pd.concat(frames, ignore_index=True)
+    keys = [c for c in df.columns if "." in c and c.split(".")[0] in SECTIONS
+            and c not in RUN_LENGTH_KEYS] + ["seed"]
+    keys = [k for k in keys if df[k].notna().all()]
+    df["_rank"] = (df.stop_reason != "max_steps").astype(int)
+    df = df.sort_values(["_rank", "steps"], kind="stable").drop_duplicates(subset=keys,
+                                                                           keep="last")
+    return df.drop(columns="_rank").reset_index(drop=True)
 
 
-def verdict(study, df):
-    s = STUDIES[study]
-    if study == "friction":
-        parts = []
-        for phi, sub in df.groupby("packing.phi"):
-            g, change, _ = trend(sub, "contact.mu_pp", "E_M")
-            parts.append(f"phi {phi:g}: E_M {100 * change:+.0f} % from mu {g.index[0]:g} to "
-                         f"{g.index[-1]:g}")
-        nu = df.nu_M.astype(float)
-        small = all(abs(float(p.split()[3])) < 10 for p in parts)
-        ok = small and nu.between(0.1, 0.3).all()
-        return ("reproduced" if ok else "differs") + ": " + "; ".join(parts) + (
-            f"; nu_M {nu.min():.2f}-{nu.max():.2f}")
-    if study == "strength":
-        g, change, _ = trend(df, s["x"], "peak_stress")
-        ratio = g.iloc[-1] / g.iloc[0]
-        xr = df[s["x"]].max() / df[s["x"]].min()
-        e = df.groupby(s["x"]).E_M.mean()
-        e_spread = float(e.max() / e.min() - 1.0)
-        ok = 0.5 * xr < ratio < 1.5 * xr and e_spread < 0.1
-        return (("reproduced" if ok else "differs") + f": peak stress x{ratio:.1f} for sigma_r "
-                f"x{xr:.0f}; E_M spread {100 * e_spread:.0f} %")
-    g, change, slope = trend(df, s["x"], s["y"])
-    # Every one grows with its x: coordination "falls as z goes from 6 to 3".
-    want = change > 0
-    word = "direction reproduced" if want else "differs"
-    if want and "size" in s and not 0.5 * s["size"] <= change <= 2.0 * s["size"]:
-        word += f", size differs (paper: {100 * s['size']:+.0f} %)"
-    return (f"{word}: {s['y']} {100 * change:+.0f} % from {s['x']} = {g.index[0]:g} to "
-            f"{g.index[-1]:g}")
+def with_curves(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with the post-peak measures of :func:`curve_behaviour` of each run."""
+    rows = []
+    for run in df.run_dir:
+        table = pd.read_csv(Path(run) / "stress_strain.csv")
+        rows.append(curve_behaviour(table))
+    extra = pd.DataFrame(rows, index=df.index)
+    return pd.concat([df, extra[[c for c in extra.columns if c not in df.columns]]], axis=1)
 
 
-SETS = {  # column label -> (sweep directory under --runs, study names)
-    "500 grains": ("reduced", None),
-    "1000 grains": ("reduced1000", None),
-}
-DISC = {"phi": "disc-phi", "friction": "disc-friction"}  # packing.phi_basis: disc, 500
+# -- verdicts --------------------------------------------------------------------------------
+
+def _all(oks) -> bool | None:
+    """False if any is False, else None if any is unknown, else True."""
+    if any(ok is False for ok in oks):
+        return False
+    return None if any(ok is None for ok in oks) else True
 
 
-def study_cell(d: Path, study: str, figures: Path, tag: str) -> str:
-    s = STUDIES[study]
-    if not (d / "results.csv").exists():
-        return "not run"
-    df = ok_rows(d)
-    fig = sweep_figure(d, "sweep", x=s["x"], y=s["y"], hue=s["hue"],
-                       out=figures / f"{tag}.png")
-    curves = sweep_figure(d, "curves", hue=s["hue"] or s["x"],
-                          out=figures / f"{tag}-curves.png")
-    for p in (fig, curves):
-        if p.parent != figures:
-            shutil.copy(p, figures / p.name)
-    return (f"{verdict(study, df)} ({len(df)} runs; [figure](figures/{tag}.png), "
-            f"[curves](figures/{tag}-curves.png))")
+def mark(ok: bool | None) -> str:
+    return "pending" if ok is None else ("**holds**" if ok else "**misses**")
 
 
-def start_contacts(d: Path) -> str:
-    """Median share of the interactions in contact at the first loading row."""
-    shares = []
-    for run in sorted((d / "runs").glob("*")):
-        table, summary = run / "stress_strain.csv", run / "summary.json"
-        if table.exists() and summary.exists():
-            n = json.loads(summary.read_text())["n_interactions"]
-            t = pd.read_csv(table)
-            if len(t) > 1:
-                shares.append(float(t.n_contacts.iloc[1]) / n)
-    return f"{100 * float(np.median(shares)):.1f} %" if shares else "-"
+def pct(v: float) -> str:
+    return f"{100 * v:+.1f} %"
 
 
-def reading(runs: Path) -> list[str]:
-    """The pattern behind the verdicts: the dense end against the rest (500 grains)."""
-    phi_dir, fric_dir = runs / "reduced" / "phi", runs / "reduced" / "friction"
-    if not (phi_dir / "results.csv").exists() or not (fric_dir / "results.csv").exists():
-        return []
-    phi = ok_rows(phi_dir).groupby("packing.phi")[["E_M", "nu_M"]].mean()
-    fric = ok_rows(fric_dir)
-    loose = phi[phi.index < 0.835]
-    dense = phi[phi.index >= 0.835]
-    f_loose = fric[fric["packing.phi"] < 0.835]
-    e_by_mu = f_loose.groupby(["packing.phi", "contact.mu_pp"]).E_M.mean().unstack()
-    mu_effect = float((e_by_mu.max(axis=1) / e_by_mu.min(axis=1) - 1.0).max())
-    return [
-        "",
-        "## Reading",
-        "",
-        f"- Up to phi = {loose.index.max():g} (500 grains) the samples behave as the paper's:"
-        f" E_M {loose.E_M.min():.2f}-{loose.E_M.max():.2f} (+"
-        f"{100 * (loose.E_M.iloc[-1] / loose.E_M.iloc[0] - 1):.0f} % from "
-        f"{loose.index.min():g}), nu_M {loose.nu_M.min():.2f}-{loose.nu_M.max():.2f} (the"
-        f" paper: 0.145-0.2), friction changes E_M by at most {100 * mu_effect:.1f} % (the "
-        "paper: < 4 %).",
-        f"- At phi = 0.84 E_M jumps to {dense.E_M.mean():.2f} and nu_M to "
-        f"{dense.nu_M.mean():.2f}: frictionless pentagons jam at about 0.85-0.86 under this "
-        "protocol, and near-touching pairs close during the loading; the stress-strain "
-        "curve then stiffens, so E_M (fitted between 10 % and 50 % of the peak) grows with "
-        "the bond strength and with friction. The paper's 0.84 sample behaves as ours do "
-        "below 0.84; the disc reading of phi (below) is one way to get there.",
+def gain(df, x, y="E_M"):
+    d = df.sort_values(x)
+    return float(d[y].iloc[-1] / d[y].iloc[0] - 1.0)
+
+
+def monotonic(values) -> bool:
+    v = np.asarray(values, float)
+    return bool(np.all(np.diff(v) > 0) or np.all(np.diff(v) < 0))
+
+
+def spread(values) -> float:
+    v = np.asarray(values, float)
+    return float((v.max() - v.min()) / v.mean())
+
+
+def secondary(run, expected: int) -> tuple[str, bool | None]:
+    """(measured, holds) of "secondary peaks" (``expected`` 1: some, 0: none) for one
+    run; not observed (None) when the post-peak stop ended the run."""
+    n, amp = int(run.secondary_peaks), float(run.secondary_amplitude)
+    if run.stop_reason == "post_peak":
+        return f"not observed: the run stopped at the post-peak stop ({n} before)", None
+    return f"{n} (largest rise {amp:.1%} of the peak)", (n >= 1) if expected else (n == 0)
+
+
+def verdicts(study: str, df: pd.DataFrame) -> list[tuple[str, str, bool | None]]:
+    """(criterion, measured, holds) rows of one study's runs."""
+    x = STUDIES[study][0]
+    if df.empty:
+        return [("runs", "none finished", None)]
+    d = df.sort_values(x)
+    out = []
+    complete = len(d) >= EXPECTED[study]
+    if not complete:
+        out.append(("runs", f"{len(d)} of {EXPECTED[study]} finished", None))
+    if study == "phi":
+        g = gain(d, x)
+        out.append(("E_M grows monotonically", ", ".join(f"{v:.3f}" for v in d.E_M),
+                    bool(np.all(np.diff(d.E_M) > 0))))
+        out.append((f"gain 0.60 -> 0.84 in {PHI_GAIN[0]:.0%}-{PHI_GAIN[1]:.0%}", pct(g),
+                    PHI_GAIN[0] <= g <= PHI_GAIN[1] if complete else None))
+    elif study == "coordination":
+        z, e = d[x].to_numpy(float), d.E_M.to_numpy(float)
+        if len(d) >= 3:
+            a, b = np.polyfit(z, e, 1)
+            r2 = 1 - np.sum((e - (a * z + b)) ** 2) / np.sum((e - e.mean()) ** 2)
+            out.append((f"E_M linear in z, R^2 >= {Z_R2}", f"slope {a:.3f} per unit z, "
+                        f"R^2 {r2:.3f}", bool(r2 >= Z_R2) if complete else None))
+        out.append(("the peak lower at lower z", ", ".join(f"{v:.2e}" for v in d.peak_stress),
+                    bool(np.all(np.diff(d.peak_stress) > 0))))
+        out.append(("secondary-peak amplitude falls with z",
+                    ", ".join(f"{v:.3f}" for v in d.secondary_amplitude),
+                    bool(np.all(np.diff(d.secondary_amplitude) > 0))))
+        out.append(("less localised cracks at small z (densest 10 % of cells' share)",
+                    ", ".join(f"{v:.2f}" for v in d.localisation),
+                    bool(np.all(np.diff(d.localisation) > 0))))
+    elif study == "friction":
+        for phi, g in d.groupby("packing.phi"):
+            g = g.sort_values(x)
+            base = g[g[x] == 0.0]
+            if base.empty:
+                out.append((f"phi {phi:g}: E_M / E_M(mu 0) within {FRICTION_E_MAX:.0%}",
+                            "no mu = 0 run yet", None))
+                continue
+            r = g.E_M.to_numpy() / float(base.E_M.iloc[0])
+            dev = float(np.max(np.abs(r - 1)))
+            out.append((f"phi {phi:g}: E_M / E_M(mu 0) within {FRICTION_E_MAX:.0%}",
+                        ", ".join(f"{v:.3f}" for v in r), dev <= FRICTION_E_MAX))
+        devs = [float(np.max(np.abs(g.E_M / g[g[x] == 0].E_M.iloc[0] - 1)))
+                for _, g in d.groupby("packing.phi") if (g[x] == 0).any()]
+        if len(devs) >= 2:
+            out.append(("the friction effect larger at higher phi",
+                        ", ".join(f"{v:.1%}" for v in devs), monotonic(devs) and
+                        devs[-1] > devs[0]))
+        nu = d.nu_M.to_numpy(float)
+        out.append((f"nu_M within {NU_RANGE[0]}-{NU_RANGE[1]}",
+                    f"{nu.min():.3f}-{nu.max():.3f}",
+                    bool(np.all((nu >= NU_RANGE[0]) & (nu <= NU_RANGE[1])))))
+        means = d.groupby("packing.phi").nu_M.mean()
+        out.append(("nu_M higher at higher phi (mean over mu)",
+                    ", ".join(f"{p:g}: {v:.3f}" for p, v in means.items()),
+                    bool(np.all(np.diff(means.to_numpy()) > 0))))
+        slopes = {p: np.polyfit(g[x], g.nu_M, 1)[0] for p, g in d.groupby("packing.phi")
+                  if len(g) >= 2}
+        out.append(("nu_M higher at smaller mu (slope of nu_M in mu, per phi)",
+                    ", ".join(f"{p:g}: {v:+.3f}" for p, v in slopes.items()),
+                    bool(all(v < 0 for v in slopes.values()))))
+        dense = d[np.isclose(d["packing.phi"], 0.84)]
+        for mu, check in ((0.0, "near_zero"), (0.3, "secondary")):
+            r = dense[np.isclose(dense[x], mu)]
+            if r.empty:
+                name = (f"phi 0.84, mu 0: the stress falls near zero after the peak (its "
+                        f"minimum / peak <= {NEAR_ZERO})" if check == "near_zero"
+                        else "phi 0.84, mu 0.3: secondary peaks")
+                out.append((name, "not run yet", None))
+            elif check == "near_zero":
+                v = 1.0 - float(r.drop_after_peak.iloc[0])
+                out.append((f"phi 0.84, mu 0: the stress falls near zero after the peak "
+                            f"(its minimum / peak <= {NEAR_ZERO})", f"{v:.3f}", v <= NEAR_ZERO))
+            else:
+                out.append(("phi 0.84, mu 0.3: secondary peaks", *secondary(r.iloc[0], 1)))
+    elif study == "rotation":
+        e = d.set_index(x).E_M
+        g = gain(d, x)
+        out.append((f"E_M gain R/r 0 -> 2 in {ROTATION_GAIN[0]:.0%}-{ROTATION_GAIN[1]:.0%}",
+                    pct(g), ROTATION_GAIN[0] <= g <= ROTATION_GAIN[1] if complete else None))
+        if {0.0, 1.0, 2.0} <= set(e.index):
+            lo, hi = e[1.0] - e[0.0], e[2.0] - e[1.0]
+            out.append(("most of it below R/r = 1", f"0 -> 1: {lo:+.3f}, 1 -> 2: {hi:+.3f}",
+                        bool(lo > hi)))
+    elif study == "strength":
+        s = spread(d.E_M)
+        out.append((f"E_M the same within {STRENGTH_E_SPREAD:.0%} ((max - min) / mean)",
+                    f"{s:.1%}", s <= STRENGTH_E_SPREAD))
+        ratio = d.peak_stress / d[x]
+        s = spread(ratio)
+        out.append((f"peak / sigma_r constant within {STRENGTH_PEAK_SPREAD:.0%}",
+                    ", ".join(f"{v:.3f}" for v in ratio) + f" (spread {s:.1%})",
+                    s <= STRENGTH_PEAK_SPREAD))
+        low = d[np.isclose(d[x], 2e-4)]
+        if len(low):
+            out.append(("no secondary peaks at 2e-4", *secondary(low.iloc[0], 0)))
+    return out
+
+
+# -- the benchmark ------------------------------------------------------------------------
+
+def benchmark_rows(df: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for rec in df.sort_values("seed").to_dict("records"):
+        b = run_behaviour(Path(rec["run_dir"]))
+        b["seed"] = int(rec["seed"])
+        b["diagonal"] = fracture(Path(rec["run_dir"]))[0]
+        b["run_dir"] = rec["run_dir"]
+        rows.append(b)
+    return pd.DataFrame(rows)
+
+
+def fracture(run_dir: Path, up_to_step: int | None = None) -> tuple[float, float]:
+    """(diagonal concentration, localisation) of the run's breakages."""
+    from cdem.io.sample import read_sample
+
+    box = read_sample(run_dir / "sample.h5").box
+    xy = breakage_positions(run_dir, up_to_step)
+    return diagonal_concentration(xy, box), localisation(xy, box)
+
+
+def benchmark_section(b: pd.DataFrame, figures: Path) -> list[str]:
+    if b.empty:
+        return ["No benchmark run has finished.", ""]
+    lines = ["| seed | touching at the first row | at half the peak | platens (per d) "
+             "bottom / top | E_M | R^2 | broken at half peak | nu_M | platen interval "
+             "means, up to the peak | drop after the peak | secondary peaks | peak stress "
+             "| breakages on the diagonals |", "|" + "---|" * 13]
+    for r in b.to_dict("records"):
+        lines.append(
+            f"| {r['seed']} | {r['touching_start']:.2%} (step {r['touching_start_step']}) | "
+            f"{r['touching_half_peak']:.2%} (step {r['touching_half_peak_step']}) | "
+            f"{r['platen_bottom_per_d']:.2f} / {r['platen_top_per_d']:.2f} | "
+            f"{r['E_M']:.4f} | {r['E_M_r2']:.5f} | {r['broken_fraction_half_peak']:.3%} | "
+            f"{r['nu_M']:.3f} | {r['platen_mismatch_mean_pre_peak']:.2%} | "
+            f"{r['drop_after_peak']:.0%} | {r['secondary_peaks']} | {r['peak_stress']:.5f} | "
+            f"{r['diagonal']:.2f} x |")
+    cv_e = float(b.E_M.std(ddof=1) / b.E_M.mean()) if len(b) > 1 else np.nan
+    cv_p = float(b.peak_stress.std(ddof=1) / b.peak_stress.mean()) if len(b) > 1 else np.nan
+    n3 = len(b) >= 3
+    low = np.minimum(b.platen_bottom_per_d, b.platen_top_per_d)
+    ratio = low / np.maximum(b.platen_bottom_per_d, b.platen_top_per_d)
+    checks = [
+        ("1. touching pairs <= 4 % of the interactions at the first row, <= 5 % at half "
+         "the peak", f"{b.touching_start.max():.2%}, {b.touching_half_peak.max():.2%} "
+         "(worst seed)", bool((b.touching_start <= TOUCH_START).all()
+                              and (b.touching_half_peak <= TOUCH_HALF).all())),
+        ("2. each platen on >= 0.7 grains per d, neither < 2/3 of the other",
+         f"{low.min():.2f} per d, ratio {ratio.min():.2f} (worst)",
+         bool((low >= PLATEN_PER_D).all() and (ratio >= PLATEN_RATIO).all())),
+        ("3. R^2 >= 0.995", f"{b.E_M_r2.min():.5f} (lowest)", bool((b.E_M_r2 >= R2_MIN).all())),
+        ("3. < 0.1 % broken at half the peak", f"{b.broken_fraction_half_peak.max():.3%}",
+         bool((b.broken_fraction_half_peak < BROKEN_HALF_MAX).all())),
+        ("3. nu_M within 0.14-0.21", f"{b.nu_M.min():.3f}-{b.nu_M.max():.3f}",
+         bool(b.nu_M.between(*NU_RANGE).all())),
+        ("3. platen interval means within 2 % of the peak, up to the peak",
+         "; ".join(f"seed {r['seed']}: {r['platen_mismatch_mean_pre_peak']:.2%} at step "
+                   f"{r['mismatch_step']} ({r['mismatch_stress_over_peak']:.0%} of the peak, "
+                   f"{r['mismatch_broken_fraction']:.2%} broken)" for r in b.to_dict("records")),
+         bool((b.platen_mismatch_mean_pre_peak <= MISMATCH_MAX).all())),
+        ("3. a sharp drop after the peak (> 50 % of the peak), then secondary peaks",
+         "; ".join(f"seed {r['seed']}: drop {r['drop_after_peak']:.0%}, then "
+                   f"{secondary(pd.Series(r), 1)[0]}" for r in b.to_dict("records")),
+         _all([(r["drop_after_peak"] > SHARP_DROP) and ok if ok is not None else None
+               for r in b.to_dict("records") for ok in [secondary(pd.Series(r), 1)[1]]])),
+        ("4. E_M coefficient of variation <= 5 %", f"{cv_e:.2%}",
+         bool(cv_e <= CV_E_MAX) if n3 else None),
+        ("4. peak stress coefficient of variation <= 10 %", f"{cv_p:.2%}",
+         bool(cv_p <= CV_PEAK_MAX) if n3 else None),
+        ("5. fracture: breakages on the diagonals >= 1.5 x as dense as evenly spread",
+         ", ".join(f"{v:.2f} x" for v in b.diagonal), bool((b.diagonal >= DIAGONAL_MIN).all())),
     ]
+    lines += ["", "| acceptance | measured | verdict |", "|---|---|---|"]
+    lines += [f"| {c} | {m} | {mark(ok)} |" for c, m, ok in checks]
+    fig = curves_figure(pd.DataFrame({"run_dir": b.run_dir, "run_id": b.seed.astype(str),
+                                      "status": "ok", "seed": b.seed}))
+    _save(fig, figures / "benchmark-curves.png")
+    _save(breakage_figure(b.run_dir, [f"seed {s}" for s in b.seed], diagonals=True),
+          figures / "benchmark-fracture.png")
+    lines += ["", "![benchmark curves](figures/paper/benchmark-curves.png)", "",
+              "![benchmark fracture](figures/paper/benchmark-fracture.png)", ""]
+    return lines
+
+
+def breakage_figure(run_dirs, titles, diagonals=False, up_to_step=None):
+    """Where the interactions broke, one panel a run (the sample box drawn; its
+    diagonals with ``diagonals``)."""
+    from matplotlib.figure import Figure
+
+    from cdem.io.sample import read_sample
+
+    run_dirs = [Path(r) for r in run_dirs]
+    fig = Figure(figsize=(3.2 * len(run_dirs), 4.2), layout="constrained")
+    for k, (run, title) in enumerate(zip(run_dirs, titles, strict=True)):
+        ax = fig.add_subplot(1, len(run_dirs), k + 1)
+        x0, y0, x1, y1 = read_sample(run / "sample.h5").box
+        xy = breakage_positions(run, up_to_step)
+        ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="0.5", lw=0.8)
+        if diagonals:
+            ax.plot([x0, x1], [y0, y1], [x0, x1], [y1, y0], color="0.7", lw=0.6, ls="--")
+        ax.scatter(xy[:, 0], xy[:, 1], s=0.5, color="tab:red")
+        ax.set_title(f"{title}: {len(xy)} broken", fontsize="small")
+        ax.set_aspect("equal")
+        ax.set_xlim(x0 - 2, x1 + 2)
+        ax.set_ylim(y0 - 2, y1 + 2)
+        ax.set_xlabel("x (d)")
+        ax.set_ylabel("y (d)")
+    return fig
+
+
+def _save(fig, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+# -- the studies ------------------------------------------------------------------------------
+
+def study_section(study: str, df: pd.DataFrame, figures: Path) -> list[str]:
+    x, claim = STUDIES[study]
+    lines = [f"### {study}", "", f"The paper: {claim}.", ""]
+    if df.empty:
+        return lines + ["No run has finished.", ""]
+    df = with_curves(df)
+    if study == "coordination":
+        df["localisation"] = [fracture(Path(r))[1] for r in df.run_dir]
+    cols = [x] + (["packing.phi"] if study == "friction" else []) + [
+        "E_M", "E_M_r2", "nu_M", "peak_stress", "peak_strain", "secondary_peaks",
+        "secondary_amplitude", "final_stress_over_peak", "steps", "stop_reason"]
+    if study == "coordination":
+        cols.insert(-2, "localisation")
+    d = df.sort_values([c for c in ("packing.phi", x) if c in df.columns])
+    lines += ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in d[cols].to_dict("records"):
+        lines.append("| " + " | ".join(_cell(r[c]) for c in cols) + " |")
+    lines += ["", "| criterion | measured | verdict |", "|---|---|---|"]
+    lines += [f"| {c} | {m} | {mark(ok)} |" for c, m, ok in verdicts(study, df)]
+    hue = "packing.phi" if study == "friction" else None
+    _save(metric_figure(df, x, "E_M", hue), figures / f"{study}-E_M.png")
+    _save(curves_figure(df, hue=hue if hue else x), figures / f"{study}-curves.png")
+    lines += ["", f"![{study} E_M](figures/paper/{study}-E_M.png) "
+              f"![{study} curves](figures/paper/{study}-curves.png)", ""]
+    if study == "coordination":
+        _save(breakage_figure(d.run_dir, [f"z = {v:g}" for v in d[x]]),
+              figures / "coordination-broken.png")
+        lines += ["![coordination broken maps](figures/paper/coordination-broken.png)", ""]
+    return lines
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def readings_section(df5000: pd.DataFrame, small: dict[str, pd.DataFrame]) -> list[str]:
+    lines = ["## The readings of phi and the paste section", ""]
+    if not df5000.empty:
+        cols = READING + ["E_M", "E_M_r2", "nu_M", "peak_stress", "peak_step", "steps",
+                          "stop_reason"]
+        lines += ["At 5000 grains, the benchmark's settings otherwise:", "",
+                  "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+        for r in df5000.sort_values(READING)[cols].to_dict("records"):
+            lines.append("| " + " | ".join(_cell(r[c]) for c in cols) + " |")
+        lines.append("")
+    for study, df in small.items():
+        if df.empty or not set(READING) <= set(df.columns):
+            continue
+        rows = {}
+        for reading, g in sorted(df.groupby(READING), key=lambda kv: kv[0] != CHOSEN):
+            g = with_curves(g)
+            if study == "coordination":
+                g["localisation"] = [fracture(Path(r))[1] for r in g.run_dir]
+            rows[reading] = {c: f"{m} {mark(ok)}" for c, m, ok in verdicts(study, g)}
+        names = list(dict.fromkeys(c for v in rows.values() for c in v))
+        lines += [f"At 1000 grains, the {study} study for each reading (the chosen one "
+                  "first; the criteria as at 5000 grains):", "",
+                  "| reading | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for (basis, section), v in rows.items():
+            lines.append(f"| {basis} / {section} | " + " | ".join(v.get(c, "") for c in names)
+                         + " |")
+        lines.append("")
+    return lines
+
+
+def samples_section(root: Path) -> list[str]:
+    """The 5000-grain samples of the studies: phi, platens, touching pairs, packing
+    time (the packing phases' wall times in the sample's statistics)."""
+    from cdem.io.sample import read_sample
+
+    seen, rows = set(), []
+    for path in sorted(root.glob("*/samples/*/sample.h5")):
+        if path.parent.name in seen:
+            continue
+        seen.add(path.parent.name)
+        smp = read_sample(path)
+        a, st = smp.attrs, smp.statistics
+        spec = yaml.safe_load(smp.spec_yaml)
+        w = float(a["width"])
+        rows.append({
+            "phi": spec["packing"]["phi"], "basis": spec["packing"]["phi_basis"],
+            "z": spec.get("cohesion", {}).get("z"), "seed": int(a["seed"]),
+            "grain phi": float(a["phi"]), "bottom / d": st["n_bottom_platen"] / w,
+            "top / d": st["n_top_platen"] / w,
+            "touching": st["pairs_within_1e-04"] / a["n_interactions"],
+            "within 1e-3": st["pairs_within_1e-03"] / a["n_interactions"],
+            "pack s": sum(float(v) for k, v in st.items() if k.endswith("wall_time_s"))})
+    if not rows:
+        return []
+    # a sample packed again by another sweep (the same packing spec) counts once
+    df = (pd.DataFrame(rows).sort_values(["basis", "phi", "z", "seed"], na_position="first")
+          .drop_duplicates(subset=["basis", "phi", "z", "seed", "grain phi"]))
+    lines = ["## The samples (5000 grains)", "",
+             "Every sample the 5000-grain studies packed: grains per d of width on each "
+             "platen, pairs within 1e-4 d (touching) and 1e-3 d as a share of the cohesive "
+             "interactions, and the packing's wall time (its phases; each packed while "
+             "another run used the second core).", "",
+             "| phi | basis | z | seed | grain phi | bottom platen / d | top platen / d | "
+             "touching | within 1e-3 d | packing (s) |", "|" + "---|" * 10]
+    for r in df.to_dict("records"):
+        lines.append(f"| {r['phi']} | {r['basis']} | {r['z']} | {r['seed']} | "
+                     f"{r['grain phi']:.3f} | {r['bottom / d']:.2f} | {r['top / d']:.2f} | "
+                     f"{r['touching']:.2%} | {r['within 1e-3']:.2%} | {r['pack s']:.0f} |")
+    low = np.minimum(df["bottom / d"], df["top / d"])
+    ratio = low / np.maximum(df["bottom / d"], df["top / d"])
+    lines += ["", f"Platens: at least {low.min():.2f} grains per d, the two within a ratio "
+              f"of {ratio.min():.2f} (acceptance: 0.7 and 2/3) "
+              f"{mark(bool((low >= PLATEN_PER_D).all() and (ratio >= PLATEN_RATIO).all()))}. "
+              f"Packing: at most {df['pack s'].max():.0f} s (acceptance: 15 min) "
+              f"{mark(bool(df['pack s'].max() <= 900))}.", ""]
+    return lines
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
+                              capture_output=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
 
 
 def main():
-    import sys
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=Path, default=ROOT / "runs")
+    ap.add_argument("--runs", type=Path, default=ROOT / "runs",
+                    help="holds paper/<study> and size1000/<study> sweep directories")
+    ap.add_argument("--extra", action="append", default=[], metavar="STUDY=DIR",
+                    help="another sweep directory of a study (repeatable)")
+    ap.add_argument("--runs-commit", default="unknown",
+                    help="the commit the sweeps ran from (recorded in the report)")
     ap.add_argument("-o", "--out", type=Path, default=ROOT / "docs" / "paper-reproduction.md")
     args = ap.parse_args()
-    figures = args.out.parent / "figures"
-    figures.mkdir(parents=True, exist_ok=True)
-    lines = [
-        "# The paper's parameter studies, reproduced",
-        "",
-        f"Generated by `python scripts/paper_reproduction.py {' '.join(sys.argv[1:])}` on "
-        f"{platform.machine()} ({platform.python_version()}), cdem {__version__}, "
-        f"{time.strftime('%Y-%m-%d %H:%M')}, from the sweeps in `configs/paper/reduced/` "
-        "(500 grains) and `configs/paper/reduced1000/` (1000 grains):",
-        "",
-        "    for s in phi coordination friction rotation strength; do",
-        "        cdem sweep configs/paper/reduced/$s.yml -o runs/reduced/$s",
-        "        cdem sweep configs/paper/reduced1000/$s.yml -o runs/reduced1000/$s; done",
-        "    for s in disc-phi disc-friction; do",
-        "        cdem sweep configs/paper/reduced/$s.yml -o runs/reduced/$s; done",
-        "",
-        "**Size.** The demo's sample (500 pentagons) and 1000 pentagons (the paper: 5000),",
-        "with the platen at 1e-4 (the paper: 2e-5), one seed per point. A trend is taken as",
-        "holding when both sizes give it.",
-        "",
-        "**Contacts.** The samples are packed to SPEC's `phi` (the grains' area over the",
-        "box's) with the default final mixing phase (docs/packing.md). At the first loading",
-        f"row, a median {start_contacts(args.runs / 'reduced' / 'friction')} of the"
-        " interactions are in contact (500 grains, friction study; the paper: about 2 %), but",
-        "near-touching pairs close during the loading and make the dense samples stiff and",
-        "dilatant. Trends in E_M are reported as the relative change, which is what the",
-        "paper's figures show.",
-        "",
-        "| study | the paper | " + " | ".join(SETS) + " |",
-        "|---|---|" + "---|" * len(SETS),
-    ]
-    for study, s in STUDIES.items():
-        cells = [study_cell(args.runs / sub / study, study, figures,
-                            study if sub == "reduced" else f"{study}-{sub}")
-                 for sub, _ in SETS.values()]
-        lines.append(f"| {study} | {s['claim']} | " + " | ".join(cells) + " |")
-    lines += reading(args.runs)
-    lines += [
-        "",
-        "## The disc reading of phi",
-        "",
-        "`packing.phi_basis: disc` counts the deposited discs' area in `phi` (the grains",
-        "keep 0.757 of it; docs/packing.md gives the reasons to try it). 500 grains:",
-        "",
-        "| study | the paper | disc basis, 500 grains |",
-        "|---|---|---|",
-    ]
-    for study, sub in DISC.items():
-        cell = study_cell(args.runs / "reduced" / sub, study, figures, sub)
-        lines.append(f"| {study} | {STUDIES[study]['claim']} | {cell} |")
-    lines.append("")
-    text = "\n".join(lines)
-    print(text)
-    args.out.write_text(text)
+    figures = args.out.parent / "figures" / "paper"
+    extra: dict[str, list[Path]] = {}
+    for item in args.extra:
+        study, _, d = item.partition("=")
+        extra.setdefault(study, []).append(Path(d))
+
+    def dirs(kind, study):
+        return [args.runs / kind / study] + (extra.get(study, []) if kind == "paper" else [])
+
+    t0 = time.time()
+    lines = ["# The paper's material and its five studies at full size", "",
+             f"Generated by `python scripts/paper_reproduction.py --runs {args.runs} "
+             + " ".join(f"--extra {e}" for e in args.extra)
+             + f" --runs-commit {args.runs_commit}` at commit {git_commit()} (cdem "
+             f"{__version__}, {platform.machine()}, {time.strftime('%Y-%m-%d %H:%M')}). The "
+             f"runs ran from commit {args.runs_commit} through `cdem sweep` "
+             "(`configs/paper/*.yml`, 5000 pentagons, V_c = 2e-5, dt = 0.1, the paper's "
+             "parameters; `configs/paper/size1000/*.yml` at 1000 grains). Defaults: "
+             f"`packing.phi_basis: {CHOSEN[0]}`, `cohesion.section: {CHOSEN[1]}` "
+             "(docs/packing.md). Every verdict below is computed from the runs against the "
+             "thresholds of issue 16, written in this script.", ""]
+    bench = study_rows(dirs("paper", "benchmark-seeds"))
+    lines += ["## The benchmark on three packings (seeds 0, 1, 2)", ""]
+    lines += benchmark_section(benchmark_rows(bench) if not bench.empty else pd.DataFrame(),
+                               figures)
+    lines += samples_section(args.runs / "paper")
+    lines += ["## The five studies (5000 grains)", ""]
+    for study in STUDIES:
+        lines += study_section(study, study_rows(dirs("paper", study)), figures)
+    small = {s: study_rows(dirs("size1000", s)) for s in STUDIES}
+    lines += readings_section(study_rows(dirs("paper", "readings")), small)
+    lines += [f"(Report computed in {time.time() - t0:.0f} s.)", ""]
+    args.out.write_text("\n".join(lines), encoding="utf-8")
+    print(f"wrote {args.out}")
+    print(json.dumps({"figures": str(figures)}))
 
 
 if __name__ == "__main__":

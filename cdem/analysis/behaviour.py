@@ -10,7 +10,10 @@ benchmark, as numbers:
 - the elastic part: ``E_M``, its ``R^2``, ``nu_M``, the interactions broken at half
   the peak;
 - quasi-statics: the largest platen mismatch up to the peak (interval means);
-- the post-peak: the drop after the peak and the secondary peaks.
+- the post-peak: the drop after the peak, the secondary peaks and their amplitude;
+- the fracture pattern, from the breakages' positions: their concentration on the
+  sample's diagonals (:func:`diagonal_concentration`) and their localisation
+  (:func:`localisation`).
 
 Scripts (``scripts/bench_compress.py``, ``scripts/paper_material.py``) use it; nothing
 in a run calls it.
@@ -48,6 +51,26 @@ def secondary_peaks(stress: np.ndarray, peak_index: int, peak: float) -> int:
     return count
 
 
+def secondary_amplitude(stress: np.ndarray, peak_index: int, peak: float) -> float:
+    """The largest rise after the peak above the preceding minimum of the smoothed
+    curve, as a share of the peak (0: the stress never recovers)."""
+    post = pd.Series(stress[peak_index:])
+    s = post.rolling(SECONDARY_SMOOTH_ROWS, center=True, min_periods=1).mean().to_numpy()
+    if len(s) < 2 or not peak > 0:
+        return 0.0
+    return float(np.max(s - np.minimum.accumulate(s)) / peak)
+
+
+def _largest_mismatch(rows: pd.DataFrame, peak: float) -> dict:
+    if "stress_mismatch_mean" not in rows or rows.empty:
+        return {"mismatch_step": None, "mismatch_stress_over_peak": np.nan,
+                "mismatch_broken_fraction": np.nan}
+    k = rows.stress_mismatch_mean.abs().idxmax()
+    return {"mismatch_step": int(rows.step[k]),
+            "mismatch_stress_over_peak": float(rows.stress_top[k] / peak),
+            "mismatch_broken_fraction": float(rows.broken_fraction[k])}
+
+
 def curve_behaviour(table: pd.DataFrame) -> dict:
     """Peak, first breakage, broken share at half the peak, drop, secondary peaks and
     the platens' mismatch up to the peak (rows and interval means, share of the peak),
@@ -66,11 +89,15 @@ def curve_behaviour(table: pd.DataFrame) -> dict:
         "first_breakage_step": int(broken.iloc[0]) if len(broken) else None,
         "drop_after_peak": float((peak - sig[k:].min()) / peak) if peak > 0 else np.nan,
         "secondary_peaks": secondary_peaks(sig, k, peak),
+        "secondary_amplitude": secondary_amplitude(sig, k, peak),
+        "final_stress_over_peak": float(sig[-1] / peak) if peak > 0 else np.nan,
         "platen_mismatch_pre_peak": float(
             (pre.stress_top - pre.stress_bottom).abs()[loaded].max() / peak),
         "platen_mismatch_mean_pre_peak": (
             float(pre.stress_mismatch_mean.abs()[loaded].max() / peak)
             if "stress_mismatch_mean" in pre else np.nan),
+        # where that largest interval-mean mismatch is, and what had broken by then
+        **_largest_mismatch(pre[loaded], peak),
         "final_strain": float(table.strain.iloc[-1]),
     }
     return out
@@ -128,3 +155,68 @@ def run_behaviour(run_dir: Path) -> dict:
         if key in st:
             out[key] = int(st[key])
     return out
+
+
+# The fracture pattern. A breakage within this share of the sample's width of one of its
+# diagonals is "on a diagonal" (the paper's two cones from the platens meet there).
+DIAGONAL_BAND = 0.1
+# Localisation: the share of the breakages in the densest LOCAL_TOP of the cells of a
+# LOCAL_CELLS grid over the sample (uniform: LOCAL_TOP; one crack: close to 1).
+LOCAL_CELLS = (10, 12)
+LOCAL_TOP = 0.1
+
+
+def breakage_positions(run_dir: Path, up_to_step: int | None = None) -> np.ndarray:
+    """``(k, 2)`` where the run's interactions broke (``run.h5``, ``/breakages``), up to
+    ``up_to_step`` when given."""
+    import h5py
+
+    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
+        b = f["breakages"]
+        xy = np.column_stack((b["x"][()], b["y"][()]))
+        step = b["step"][()]
+    return xy if up_to_step is None else xy[step <= up_to_step]
+
+
+def _distance_to_diagonals(xy: np.ndarray, box) -> np.ndarray:
+    x0, y0, x1, y1 = box
+    a, b = np.array([x0, y0]), np.array([x1, y1])
+    c, d = np.array([x0, y1]), np.array([x1, y0])
+
+    def to_line(p, q):
+        t = (q - p) / np.linalg.norm(q - p)
+        r = xy - p
+        return np.abs(r[:, 0] * t[1] - r[:, 1] * t[0])
+
+    return np.minimum(to_line(a, b), to_line(c, d))
+
+
+def diagonal_concentration(xy: np.ndarray, box, band: float = DIAGONAL_BAND) -> float:
+    """The share of the breakages within ``band x width`` of a diagonal of ``box``
+    ``(x0, y0, x1, y1)``, over the share of the box's area that band covers: 1 for
+    breakages spread evenly, above 1 when they follow the diagonals. Breakages outside
+    the box (fragments) are left out; nan without breakages."""
+    x0, y0, x1, y1 = box
+    inside = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+    xy = xy[inside]
+    if len(xy) == 0:
+        return float("nan")
+    half = band * (x1 - x0)
+    gx, gy = np.meshgrid(np.linspace(x0, x1, 400), np.linspace(y0, y1, 480))
+    grid = np.column_stack((gx.ravel(), gy.ravel()))
+    area = float(np.mean(_distance_to_diagonals(grid, box) <= half))
+    return float(np.mean(_distance_to_diagonals(xy, box) <= half) / area)
+
+
+def localisation(xy: np.ndarray, box, cells=LOCAL_CELLS, top: float = LOCAL_TOP) -> float:
+    """The share of the breakages in the densest ``top`` share of the cells of a
+    ``cells`` (nx, ny) grid over ``box``: ``top`` when they are spread evenly, towards 1
+    when they sit in one crack; nan without breakages in the box."""
+    x0, y0, x1, y1 = box
+    counts, _, _ = np.histogram2d(xy[:, 0], xy[:, 1], bins=cells, range=[[x0, x1], [y0, y1]])
+    counts = np.sort(counts.ravel())[::-1]
+    total = counts.sum()
+    if total == 0:
+        return float("nan")
+    k = max(1, int(round(top * counts.size)))
+    return float(counts[:k].sum() / total)

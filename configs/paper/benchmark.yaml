@@ -14,4 +14,4 @@ contact:     {mu_pp: 0.3, mu_pw: 0.5}
 solver:      {dt: 0.1, theta: 0.5, tol: 1.666e-4, max_iter: 200}
 compression: {velocity: 2.0e-5, eps_max: 0.01, stop_fraction: 0.3,
               record_every: 100, snapshot_every: 5000, checkpoint_every: 20000,
-              max_steps: 200000}
+              max_steps: 1000000}  # a safety limit: eps_max or the post-peak stop ends it

@@ -10,5 +10,4 @@ grid:
   cohesion.z: [6.0, 5.0, 4.0, 3.0]
   compression.eps_max: [0.009]
   compression.stop_fraction: [0.0]
-  compression.max_steps: [1000000]
 replicates: 1

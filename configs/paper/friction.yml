@@ -10,6 +10,5 @@ grid:
   packing.phi: [0.60, 0.70, 0.84]
   contact.mu_pp: [0.0, 0.1, 0.3, 0.5, 0.7]
   compression.eps_max: [0.008]
-  compression.stop_fraction: [0.05]
-  compression.max_steps: [1000000]
+  compression.stop_fraction: [0.0]
 replicates: 1

@@ -9,6 +9,5 @@ base: benchmark.yaml
 grid:
   cohesion.sigma_r: [2.0e-4, 5.0e-4, 1.0e-3, 2.0e-3, 5.0e-3]
   compression.eps_max: [0.008]
-  compression.stop_fraction: [0.05]
-  compression.max_steps: [1000000]
+  compression.stop_fraction: [0.0]
 replicates: 1

@@ -73,3 +73,32 @@ def test_fit_flags_name_missing_and_doubtful_values_only():
     assert line.count("[fitted on 5 rows (fewer than 10)]") == 2
     line = summary_line("out", {**base, **tiny})
     assert "E_M nan [2 rows in the fit range (3 needed)]" in line
+
+
+def test_fracture_measures_of_known_patterns():
+    from cdem.analysis.behaviour import diagonal_concentration, localisation
+
+    box = (0.0, 0.0, 10.0, 12.0)
+    rng = np.random.default_rng(3)
+    uniform = rng.uniform((0, 0), (10, 12), size=(20000, 2))
+    # evenly spread: the share on the diagonals is the share of the area (1), and the
+    # densest 10 % of the cells hold a little over 10 % (Poisson noise)
+    assert diagonal_concentration(uniform, box) == pytest.approx(1.0, abs=0.03)
+    assert 0.1 <= localisation(uniform, box) < 0.12
+    # on the two diagonals: 1 / (share of the area within 0.1 W of them, 0.45)
+    t = rng.uniform(0, 1, size=(2000, 1))
+    x = np.vstack((np.column_stack((10 * t, 12 * t)), np.column_stack((10 * t, 12 - 12 * t))))
+    assert diagonal_concentration(x, box) == pytest.approx(1 / 0.45, rel=0.03)
+    # one horizontal crack at mid-height: localised, not diagonal
+    crack = np.column_stack((rng.uniform(0, 10, 2000), np.full(2000, 6.1)))
+    assert localisation(crack, box) == pytest.approx(1.0)
+    assert diagonal_concentration(crack, box) < 1.0
+
+
+def test_secondary_amplitude_of_a_curve_with_a_second_peak():
+    from cdem.analysis.behaviour import secondary_amplitude
+
+    s = np.repeat([0, 1, 2, 3, 4, 1, 2, 3, 1], 10).astype(float)  # rows of 10 each
+    peak = int(np.argmax(s))
+    assert secondary_amplitude(s, peak, 4.0) == pytest.approx(0.5)  # 1 -> 3 of a peak of 4
+    assert secondary_amplitude(np.array([0, 4, 3, 2, 1, 0], float), 1, 4.0) == 0.0
