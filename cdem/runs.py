@@ -8,6 +8,7 @@ line), :class:`RunError` for a run that failed (exit 1).
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -163,6 +164,17 @@ def compress(
     try:
         _compress_state(out, resume, restart, spec, CHECKPOINT)  # now that it is ours
         _remove_stale_temporaries(out)
+        if resume and _finished(out, spec):  # nothing to run: complete what a kill left
+            if not (out / "run.xdmf").exists():
+                _finish_files(out)
+            if not (out / "stress-strain.png").exists():
+                from cdem.plot import make_figure
+
+                make_figure(out, kind="stress-strain")
+            summary = json.loads((out / "summary.json").read_text())
+            Progress(quiet).message(f"run: {out}: finished already ({summary['steps']} steps, "
+                                    f"{summary['stop_reason']}); nothing to resume")
+            return out
         if restart:
             for name in RUN_FILES:
                 (out / name).unlink(missing_ok=True)
@@ -229,6 +241,16 @@ def _compress_state(out: Path, resume: bool, restart: bool, spec, checkpoint: st
             raise SpecError([f"--resume: the run in {str(out)!r} was started with another spec "
                              f"(config hash {theirs}, this one {ours}): resume it with the same "
                              "config and --set options, or start it again with --restart"])
+
+
+def _finished(out: Path, spec) -> bool:
+    """``out`` holds a finished run of ``spec``: its summary.json (written last) with
+    this spec's config hash."""
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return summary.get("config_hash") == config_hash(spec)
 
 
 def _run_config_hash(path: Path) -> str | None:
@@ -329,7 +351,6 @@ def _finish_files(out: Path) -> None:
 
 
 def _summary(out, spec, sample, run, result, wall_time, h, cpu_time) -> dict:
-    import json
     import math
 
     import pandas as pd
@@ -343,6 +364,8 @@ def _summary(out, spec, sample, run, result, wall_time, h, cpu_time) -> dict:
         "phi": float(a["phi"]), "z": float(a["z"]), "z_bulk": float(a["z_bulk"]),
         "n_particles": int(a["n_particles"]), "n_pairs": int(a["n_pairs"]),
         "n_interactions": int(run.n_inter), "n_debris": int(len(run.debris)),
+        # the step and tolerance run; what solver.dt: auto chose and why (else null)
+        "dt": float(run.scene.dt), "tol": float(run.scene.tol), "solver_auto": run.auto_step,
         # broken counts are of interactions (two a bonded pair); pairs beside them
         "final_n_broken": int(table["n_broken"].iloc[-1]),
         "final_broken_pairs": run.broken_pairs(),

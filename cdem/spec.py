@@ -48,7 +48,12 @@ class SolverSpec(BaseModel):
 
     model_config = _MODEL_CONFIG
 
-    dt: float = Field(0.1, gt=0, allow_inf_nan=False, description="time step [t0]")
+    dt: float | Literal["auto"] = Field(
+        0.1, description="time step [t0]; auto: the largest step whose error on E_M and the "
+        "peak stress stays within error_budget (cdem.stability.auto_step; it sets tol too)")
+    error_budget: float = Field(
+        0.01, gt=0, le=0.1, allow_inf_nan=False,
+        description="with dt: auto, the relative error allowed on E_M and the peak stress [-]")
     theta: float = Field(0.5, ge=0.5, le=1, description="Moreau-Jean theta [-]")
     tol: float = Field(
         1.666e-4,
@@ -102,6 +107,19 @@ class SolverSpec(BaseModel):
             "< 1 under-, > 1 over-relaxation (projected on the friction cone) [-]"
         ),
     )
+
+    @field_validator("dt", mode="before")
+    @classmethod
+    def _step_or_auto(cls, value: Any) -> Any:
+        if value == "auto":
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError("must be a number or auto")
+        if value != value or value in (float("inf"), -float("inf")):
+            raise ValueError("must be a finite number or auto")
+        if value <= 0:
+            raise ValueError("must be > 0 or auto")
+        return value
 
 
 class ContactSpec(BaseModel):
@@ -666,11 +684,17 @@ def load_spec(
     return spec
 
 
+# The packing's step when neither packing.dt nor a number for solver.dt is given.
+AUTO_PACKING_DT = 0.1
+
+
 def packing_dt(spec: ExperimentSpec) -> float:
-    """The packing's time step [t0]: ``packing.dt``, or ``solver.dt`` when not given."""
+    """The packing's time step [t0]: ``packing.dt``, or ``solver.dt`` when not given
+    (:data:`AUTO_PACKING_DT` when that is ``auto``: the step is chosen for the bonded
+    sample, after the packing)."""
     if spec.packing is not None and spec.packing.dt is not None:
         return spec.packing.dt
-    return spec.solver.dt
+    return AUTO_PACKING_DT if spec.solver.dt == "auto" else spec.solver.dt
 
 
 def scene_options(spec: ExperimentSpec, stage: str = "experiment") -> dict:

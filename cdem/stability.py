@@ -198,3 +198,67 @@ def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
     if lam_c > 0.0:
         limit = min(limit, 2.0 / lam_c)
     return limit
+
+
+# -- solver.dt: auto ------------------------------------------------------------------------
+
+# The step's relative error on E_M and on the peak stress (the larger of the two) against
+# the step over the springs' own limit 2 / w_max (critical_dt(..., damping="none")),
+# measured on the benchmark against a dt = 0.0125 reference: (ratio, error) rows, ratio
+# increasing. Filled from docs/accuracy-paper.md (scripts/accuracy.py --paper).
+AUTO_CALIBRATION: tuple[tuple[float, float], ...] = ()
+# The calibration's errors are one sample's: a step is taken only if every calibrated
+# step up to it erred by at most this share of the budget.
+AUTO_MARGIN = 0.75
+# Never more than this share of the predicted stable step of the damping treatment used.
+AUTO_STABILITY_SHARE = 0.5
+# The platen travels at most budget x the median tension break displacement in a step
+# (a break is then resolved to within the budget of its threshold, whatever the rate).
+AUTO_RATE_SHARE = 1.0
+# Gauss-Seidel tolerance: the default within a budget of 1 % (docs/accuracy.md: E_M
+# and the peak stress move by < 0.3 % from tol 1e-4 to 1e-7), tighter in proportion below.
+AUTO_TOL = 1.666e-4
+AUTO_TOL_BUDGET = 0.01
+
+
+def auto_step(budget: float, springs_dt: float, damped_dt: float, platen_speed: float,
+              break_displacement: float, calibration=None) -> dict:
+    """The step and tolerance of ``solver.dt: auto`` for an error budget on E_M and the
+    peak stress, and why: the smallest of
+
+    - ``accuracy``: the largest calibrated ``dt / springs_dt`` whose error, and that of
+      every smaller calibrated step, is at most ``AUTO_MARGIN x budget``, times
+      ``springs_dt`` (the undamped springs' predicted limit, :func:`critical_dt` with
+      ``damping="none"``);
+    - ``stability``: ``AUTO_STABILITY_SHARE`` of ``damped_dt``, the predicted limit of
+      the damping treatment the run uses;
+    - ``loading``: ``AUTO_RATE_SHARE x budget x break_displacement / platen_speed``.
+
+    Returns ``{"dt", "tol", "limit", "error_budget", "springs_dt", "damped_dt",
+    "rate_dt", "accuracy_ratio"}``. Raises ``ValueError`` when no calibrated step
+    meets the budget (the budget is below the calibration's noise)."""
+    rows = AUTO_CALIBRATION if calibration is None else calibration
+    if not rows:
+        raise ValueError("solver.dt: auto has no calibration in this cdem (AUTO_CALIBRATION "
+                         "in cdem/stability.py is empty); give solver.dt")
+    ratio, worst = None, 0.0
+    for r, err in sorted(rows):
+        worst = max(worst, err)
+        if worst > AUTO_MARGIN * budget:
+            break
+        ratio = r
+    if ratio is None:
+        smallest = min((err for _, err in rows), default=math.nan)
+        raise ValueError(f"solver.error_budget: {budget:g} is below what the step's "
+                         f"calibration resolves (its smallest error {smallest:.2g}, "
+                         f"{AUTO_MARGIN:g} of the budget allowed); give solver.dt")
+    rate_dt = (AUTO_RATE_SHARE * budget * break_displacement / platen_speed
+               if platen_speed > 0 else math.inf)
+    limits = {"accuracy": ratio * springs_dt, "stability": AUTO_STABILITY_SHARE * damped_dt,
+              "loading": rate_dt}
+    limit = min(limits, key=limits.get)
+    tol = AUTO_TOL * min(1.0, budget / AUTO_TOL_BUDGET)
+    return {"dt": float(limits[limit]), "tol": float(tol), "limit": limit,
+            "error_budget": float(budget), "springs_dt": float(springs_dt),
+            "damped_dt": float(damped_dt), "rate_dt": float(rate_dt),
+            "accuracy_ratio": float(ratio)}

@@ -5,7 +5,9 @@ Concurrency (``--trials`` per mode): two ``cdem compress`` on one ``-o``,
 - ``at-once``: started together;
 - ``at-once-resume``: both ``--resume`` together, on a run killed after a checkpoint;
 - ``staggered``: the second started once the first has written ``run.h5``;
-- ``staggered-resume``: the second a ``--resume`` once the first has a checkpoint.
+- ``staggered-resume``: the second a ``--resume`` once the first has a checkpoint (if
+  the first has finished by the time the second takes the directory, the second says
+  "finished already" and changes nothing: that counts as the other's refusal).
 
 In every trial exactly one process must own the run (exit 0), the other exit 2 with one
 line, and the owner's ``stress_strain.csv`` must equal the uninterrupted run's byte for
@@ -60,8 +62,8 @@ def wait_for(path: Path, proc, timeout=120.0) -> bool:
     return True
 
 
-def refused_once(proc) -> bool:
-    lines = [line for line in proc.stderr.read().splitlines() if line.strip()]
+def refused_once(proc, err: str) -> bool:
+    lines = [line for line in err.splitlines() if line.strip()]
     return proc.returncode == 2 and len(lines) == 1 and "Traceback" not in lines[0]
 
 
@@ -88,13 +90,17 @@ def trial(root: Path, mode: str, work: Path, reference: bytes) -> tuple[bool, st
         a = spawn(command(root, out))
         wait_for(out / "checkpoint.pkl", a)
         b = spawn(command(root, out, "--resume"))
-    a.wait()
-    b.wait()
-    owners = [p for p in (a, b) if p.returncode == 0]
+    errs = {}
+    for p in (a, b):
+        errs[p] = p.communicate()[1]
+    # a --resume that started after the first run finished finds nothing to do: exit 0,
+    # "finished already", no file changed
+    late = [p for p in (a, b) if p.returncode == 0 and "finished already" in errs[p]]
+    owners = [p for p in (a, b) if p.returncode == 0 and p not in late]
     others = [p for p in (a, b) if p.returncode != 0]
-    if len(owners) != 1:
+    if len(owners) != 1 or len(others) + len(late) != 1:
         return False, f"exit codes {a.returncode}, {b.returncode}"
-    if not refused_once(others[0]):
+    if others and not refused_once(others[0], errs[others[0]]):
         return False, f"the other process: exit {others[0].returncode}"
     same = (out / "stress_strain.csv").read_bytes() == reference
     return same, "ok" if same else "the owner's table differs from the uninterrupted one"

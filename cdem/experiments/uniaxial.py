@@ -68,6 +68,39 @@ def _atomic_bytes(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
+def auto_settings(sample, spec) -> dict:
+    """``solver.dt: auto``: the step and tolerance :func:`cdem.stability.auto_step`
+    gives this sample and loading for ``solver.error_budget`` (the springs' and the
+    damping treatment's predicted limits on the bonded sample; the median tension
+    break displacement ``l0 sigma_r / E``, ``l0`` the bonded centres' distance)."""
+    import warnings
+
+    from cdem.prep.sample import scene_from_sample
+    from cdem.stability import auto_step
+
+    with warnings.catch_warnings():  # the provisional step is not the one run
+        warnings.simplefilter("ignore", RuntimeWarning)
+        scene, _, _ = scene_from_sample(sample, spec, dt=1.0)
+        springs = scene.critical_dt("none")
+        treatment = spec.cohesion.damping_treatment if spec.cohesion else "auto"
+        damped = scene.critical_dt("implicit" if treatment == "auto" else treatment)
+    coh = spec.cohesion
+    if coh is not None and scene.n_interactions:
+        ij = scene.bond_bodies
+        pos = scene.positions
+        l0 = float(np.median(np.hypot(*(pos[ij[:, 1]] - pos[ij[:, 0]]).T)))
+        break_displacement = l0 * coh.sigma_r / coh.E
+    else:
+        break_displacement = math.inf
+    try:
+        return auto_step(spec.solver.error_budget, springs, damped,
+                         spec.compression.velocity, break_displacement)
+    except ValueError as err:
+        from cdem.errors import SpecError
+
+        raise SpecError([str(err)]) from None
+
+
 class Compression:
     """One uniaxial compression run into directory ``out`` (see the module docstring)."""
 
@@ -77,7 +110,9 @@ class Compression:
         self.spec, self.sample, self.out = spec, sample, Path(out)
         self.progress, self.clock = progress, clock
         c = spec.compression
-        self.scene, self.bottom, self.top = scene_from_sample(sample, spec)
+        self.auto_step = auto_settings(sample, spec) if spec.solver.dt == "auto" else None
+        chosen = {} if self.auto_step is None else {k: self.auto_step[k] for k in ("dt", "tol")}
+        self.scene, self.bottom, self.top = scene_from_sample(sample, spec, **chosen)
         self.scene.set_velocity(self.top, (0.0, -c.velocity))
         # The platens' reactions summed over each recording interval (the _mean columns).
         self.scene.track_reactions([self.top, self.bottom])

@@ -245,3 +245,18 @@ def test_a_checkpoint_of_another_engine_layout_is_refused():
 
     with pytest.raises(ValueError, match="another cdem engine"):
         _check_layout(EarlierScene())
+
+
+def test_resume_of_a_finished_run_changes_nothing(workdir, full_run, tmp_path):
+    out = tmp_path / "finished"
+    shutil.copytree(full_run, out)
+    (out / "stress-strain.png").unlink()  # as if killed while drawing it
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    result = runner.invoke(app, ["compress", str(workdir / "small.yaml"), "-o", str(out),
+                                 "--resume"])
+    assert result.exit_code == 0, result.output
+    assert "finished already" in result.stderr and "nothing to resume" in result.stderr
+    after = {p.name: p.stat().st_mtime_ns for p in out.iterdir() if p.name != ".lock"}
+    assert (out / "stress-strain.png").is_file()  # completed
+    assert {k: v for k, v in after.items() if k != "stress-strain.png"} == {
+        k: v for k, v in before.items() if k != ".lock"}

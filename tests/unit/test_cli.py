@@ -21,7 +21,7 @@ def test_bad_value_exits_2_with_one_line_and_no_traceback(tmp_path):
     config.write_text("solver: {dt: -1}\n", encoding="utf-8")
     result = runner.invoke(app, ["compress", str(config)])
     assert result.exit_code == 2
-    assert result.stderr.splitlines() == ["solver.dt: must be > 0 (got -1)"]
+    assert result.stderr.splitlines() == ["solver.dt: must be > 0 or auto (got -1)"]
     assert "Traceback" not in result.output
     assert result.stdout == ""
     assert list(tmp_path.iterdir()) == [config]  # nothing written
@@ -33,7 +33,7 @@ def test_several_problems_are_one_line_each(tmp_path):
     result = runner.invoke(app, ["pack", str(config), "--set", "contact.mu_pp=-2"])
     assert result.exit_code == 2
     assert result.stderr.splitlines() == [
-        "solver.dt: must be > 0 (got -1)",
+        "solver.dt: must be > 0 or auto (got -1)",
         "solver.foo: unknown key (got 3)",
         "contact.mu_pp: must be >= 0 (got -2)",
     ]

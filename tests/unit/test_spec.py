@@ -98,8 +98,8 @@ def test_data_mapping_is_validated_and_not_modified():
 @pytest.mark.parametrize(
     "section, key, value, line",
     [
-        ("solver", "dt", 0, "solver.dt: must be > 0 (got 0)"),
-        ("solver", "dt", -1, "solver.dt: must be > 0 (got -1)"),
+        ("solver", "dt", 0, "solver.dt: must be > 0 or auto (got 0)"),
+        ("solver", "dt", -1, "solver.dt: must be > 0 or auto (got -1)"),
         ("solver", "theta", 0.4, "solver.theta: must be >= 0.5 (got 0.4)"),
         ("solver", "theta", 1.5, "solver.theta: must be <= 1 (got 1.5)"),
         ("solver", "tol", 0.0, "solver.tol: must be > 0 (got 0.0)"),
@@ -135,14 +135,14 @@ def test_wrong_types_are_refused():
     lines = problems(data={"solver": {"dt": "fast", "max_iter": 2.5}, "seed": True})
     assert lines == [
         "seed: must be an integer (got true)",
-        "solver.dt: must be a number (got 'fast')",
+        "solver.dt: must be a number or auto (got 'fast')",
         "solver.max_iter: must be an integer (got 2.5)",
     ]
 
 
 def test_non_finite_number_is_refused():
     lines = problems(overrides=["solver.dt=.inf"])
-    assert lines == ["solver.dt: must be a finite number (got inf)"]
+    assert lines == ["solver.dt: must be a finite number or auto (got inf)"]
 
 
 def test_section_that_is_not_a_mapping_is_refused():
@@ -171,7 +171,7 @@ def test_several_errors_at_once_one_line_each(tmp_path):
     lines = problems(path=path, overrides=["nokey"])
     assert lines == [
         "--set nokey: expected key=value (got 'nokey')",
-        "solver.dt: must be > 0 (got -1)",
+        "solver.dt: must be > 0 or auto (got -1)",
         "solver.theta: must be <= 1 (got 2)",
         "solver.bogus: unknown key (got 1)",
         "contact.mu_pp: must be >= 0 (got -1)",
@@ -233,7 +233,7 @@ def test_later_override_wins():
 
 
 def test_override_with_a_bad_value_reports_the_key():
-    assert problems(overrides=["solver.dt=-1"]) == ["solver.dt: must be > 0 (got -1)"]
+    assert problems(overrides=["solver.dt=-1"]) == ["solver.dt: must be > 0 or auto (got -1)"]
     assert problems(overrides=["solver.typo=1"]) == ["solver.typo: unknown key (got 1)"]
 
 
