@@ -49,7 +49,7 @@ class SolverSpec(BaseModel):
     model_config = _MODEL_CONFIG
 
     dt: float | Literal["auto"] = Field(
-        0.1, description="time step [t0]; auto: the largest step whose error on E_M and the "
+        0.1, json_schema_extra={"allowed": "> 0, or auto"}, description="time step [t0]; auto: the largest step whose error on E_M and the "
         "peak stress stays within error_budget (cdem.stability.auto_step; it sets tol too)")
     error_budget: float = Field(
         0.01, gt=0, le=0.1, allow_inf_nan=False,
@@ -356,8 +356,12 @@ class ExperimentSpec(BaseModel):
 
 
 def _constraint_text(field) -> str:
-    """The allowed values of a field: its literal choices, its bounds, null."""
+    """The allowed values of a field: its literal choices, its bounds, null (or what
+    its ``json_schema_extra["allowed"]`` says, for a field a validator checks)."""
     import typing
+
+    if isinstance(field.json_schema_extra, dict) and "allowed" in field.json_schema_extra:
+        return str(field.json_schema_extra["allowed"])
 
     parts = []
     args = typing.get_args(field.annotation)
