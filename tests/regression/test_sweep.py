@@ -237,7 +237,11 @@ def test_sweep_figures(external, tmp_path):
                          out=tmp_path / "c.png")
     assert curves == tmp_path / "c.png" and curves.read_bytes().startswith(PNG)
     assert make_figure(out, kind="curves").name == "curves.png"
-    with pytest.raises(PlotInputError, match="^--x: "):
-        make_figure(out)
+    # alone, a sweep figure is E_M against the first grid key, by the second
+    default = make_figure(out)
+    assert default == out / "sweep-E_M-vs-cohesion.sigma_r-by-contact.mu_pp.png"
+    assert default.read_bytes().startswith(PNG)
+    with pytest.raises(PlotInputError, match="^--x: no such column.*'sigma'"):
+        make_figure(out, x="sigma")
     with pytest.raises(PlotInputError, match="^--y: no such column.*'E'"):
         make_figure(out, x="contact.mu_pp", y="E")

@@ -154,15 +154,19 @@ def test_two_threads_give_the_rows_of_one(watch):
             scene = _settled(watch)
             scene.step(300)
             pairs, ist = scene.engine.pairs, scene.engine.istate
-            nw = ist[L.S_NWATCH]
+            nw, n = ist[L.S_NWATCH], int(ist[L.S_NPAIRS])
             runs.append((scene.positions.copy(), scene.angles.copy(),
                          scene.velocities.copy(), scene.step_stats.to_numpy(),
-                         pairs.watch[:nw].copy(), pairs.watch_gap[:nw].copy()))
+                         pairs.watch[:nw].copy(), pairs.watch_gap[:nw].copy(),
+                         pairs.wake[:n].copy(), pairs.floor[:n].copy()))
     finally:
         numba.set_num_threads(old)
     assert runs[0][3][:, L.ST_ROWS].min() > 100  # contact rows in every step
     if watch is not None:
-        assert len(runs[0][4]) > 50  # and watched pairs (the list is compared too)
+        # pairs were watched or put to sleep (both lists are compared): the watch list
+        # alone is short, since a pair whose skip bound keeps it apart sleeps instead
+        asleep = runs[0][7] < np.inf  # awake pairs have floor = inf
+        assert len(runs[0][4]) > 0 and len(runs[0][4]) + asleep.sum() > 50
     for a, b in zip(runs[0], runs[1], strict=True):
         np.testing.assert_array_equal(a, b)
 
