@@ -872,6 +872,10 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
     from pandas.api.types import is_numeric_dtype
 
     df = _read_results(table_path)
+    if not (df.status == "ok").any():
+        counts = df.status.value_counts()
+        raise PlotInputError(f"results.csv: no run has finished ok yet, nothing to draw (got "
+                             + ", ".join(f"{n} {s}" for s, n in counts.items()) + ")")
     keys = _grid_keys(df)
     metrics = [c for c in df.columns if c not in keys and c not in ("run_id", "status", "seed")
                and is_numeric_dtype(df[c]) and df[c].notna().any()]
@@ -1050,6 +1054,9 @@ def _work_precision_figure(df, keys, metric, cost) -> Figure:
     for option, column in (("--y", metric), ("--x", cost)):
         if column not in ok.columns:
             raise PlotInputError(f"{option}: no such column in results.csv (got {column!r})")
+    if len(ok) < 2:
+        raise PlotInputError(f"kind: work-precision needs two ok runs, a reference and one "
+                             f"to compare with it (got {len(ok)})")
     ref = ok.sort_values(order).iloc[0]
     fig = Figure(figsize=(6.5, 4.8))
     ax = fig.subplots()

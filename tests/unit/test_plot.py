@@ -474,3 +474,21 @@ def test_a_sweep_figure_defaults_and_names_metrics(tmp_path):
     assert column_label("packing.phi") == "packing.phi (-)"
     with pytest.raises(PlotInputError, match=r"^--y: .*metrics: E_M, peak_stress$"):
         sweep_figure(sweep, y="foo")
+
+
+@pytest.mark.parametrize("statuses, line", [
+    (["failed", "failed"], "results.csv: no run has finished ok yet, nothing to draw "
+                           "(got 2 failed)"),
+    (["ok", "failed"], "kind: work-precision needs two ok runs, a reference and one to "
+                       "compare with it (got 1)")])
+def test_work_precision_refuses_too_few_ok_runs(tmp_path, statuses, line):
+    """A sweep whose runs failed (or all but one): one line, not an IndexError."""
+    from cdem.plot import sweep_figure
+
+    pd.DataFrame({"run_id": ["r0", "r1"], "status": statuses, "solver.dt": [0.1, 0.05],
+                  "seed": 1, "E_M": [1.0, None], "wall_time_s": [1.0, 2.0]}).to_csv(
+        tmp_path / "results.csv", index=False)
+    with pytest.raises(PlotInputError) as err:
+        sweep_figure(tmp_path, "work-precision", y="E_M")
+    assert str(err.value) == line
+    assert listing(tmp_path) == ["results.csv"]
