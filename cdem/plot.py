@@ -874,7 +874,7 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
     df = _read_results(table_path)
     if not (df.status == "ok").any():
         counts = df.status.value_counts()
-        raise PlotInputError(f"results.csv: no run has finished ok yet, nothing to draw (got "
+        raise PlotInputError("results.csv: no run has finished ok yet, nothing to draw (got "
                              + ", ".join(f"{n} {s}" for s, n in counts.items()) + ")")
     keys = _grid_keys(df)
     metrics = [c for c in df.columns if c not in keys and c not in ("run_id", "status", "seed")

@@ -49,7 +49,8 @@ class SolverSpec(BaseModel):
     model_config = _MODEL_CONFIG
 
     dt: float | Literal["auto"] = Field(
-        0.1, json_schema_extra={"allowed": "> 0, or auto"}, description="time step [t0]; auto: the largest step whose error on E_M and the "
+        0.1, json_schema_extra={"allowed": "> 0, or auto"},
+        description="time step [t0]; auto: the largest step whose error on E_M and the "
         "peak stress stays within error_budget (cdem.stability.auto_step; it sets tol too)")
     error_budget: float = Field(
         0.01, gt=0, le=0.1, allow_inf_nan=False,
