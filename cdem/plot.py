@@ -985,7 +985,8 @@ def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
     ax = fig.add_subplot()
     hue_values = [] if hue is None else sorted(df[hue].dropna().unique().tolist(), key=str)
     colours = matplotlib.colormaps["tab10"]
-    labelled, drawn = set(), 0
+    labelled, drawn, failed = set(), 0, 0
+    varying = [key for key in keys if df[key].nunique(dropna=False) > 1]  # label by these
     for k, row in enumerate(df.to_dict("records")):
         run = Path(row["run_dir"]) if "run_dir" in row else path / "runs" / str(row["run_id"])
         csv = run / "stress_strain.csv"
@@ -1003,8 +1004,8 @@ def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
             stress, eps = stress / stress[ipk], eps / eps[ipk]
         if hue is None:
             colour = colours(k % 10)
-            label = ", ".join(f"{key}={row[key]}" for key in keys) or str(row["run_id"])
-            label = f"{label}, seed={row['seed']}"
+            label = ", ".join([f"{key}={row[key]}" for key in varying]
+                              + [f"seed={row['seed']}"])
         else:
             value = row[hue]
             colour = colours(hue_values.index(value) % 10 if value in hue_values else 0)
@@ -1013,12 +1014,14 @@ def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
         ax.plot(eps, stress, color=colour, lw=1.0, label=label,
                 ls="-" if row["status"] == "ok" else ":")
         drawn += 1
+        failed += row["status"] != "ok"
     if drawn == 0:
         raise PlotInputError(f"runs: no stress_strain.csv under runs/<run_id>/ "
                              f"(got {str(path)!r})")
     ax.set_xlabel("axial strain / strain at the peak" if normalise else "axial strain")
     ax.set_ylabel("stress / peak stress" if normalise else f"mean platen {STRESS_LABEL}")
-    ax.set_title(f"{drawn} run{'s' * (drawn > 1)} (dotted: failed)", fontsize="medium")
+    ax.set_title(f"{drawn} run{'s' * (drawn > 1)}"
+                 + (f" ({failed} failed, dotted)" if failed else ""), fontsize="medium")
     if drawn <= 12 or hue is not None:
         fig.legend(loc="outside lower center", fontsize="x-small")  # below: covers no curve
     return fig

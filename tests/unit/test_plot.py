@@ -447,13 +447,18 @@ def test_sweep_curves_legend_is_below_the_axes(tmp_path):
                       "stress_bottom": stress * (1 + k)}).to_csv(
             tmp_path / "runs" / f"r{k}" / "stress_strain.csv", index=False)
     df = pd.DataFrame({"run_id": ["r0", "r1"], "status": "ok", "packing.phi": [0.6, 0.7],
-                       "seed": 1})
-    fig = plot._sweep_curves_figure(tmp_path, df, ["packing.phi"], None, False)
+                       "contact.mu_pp": 0.3, "seed": 1})
+    fig = plot._sweep_curves_figure(tmp_path, df, ["packing.phi", "contact.mu_pp"], None,
+                                    False)
     renderer = rendered(fig)
     (ax,) = fig.axes
     assert ax.get_ylabel() == "mean platen stress (E_mu)"
+    assert ax.get_title() == "2 runs"  # no failed run, no word of one
     (legend,) = fig.legends
     assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer))
+    # the labels name what differs between the curves, not the key all share
+    assert [t.get_text() for t in legend.get_texts()] == ["packing.phi=0.6, seed=1",
+                                                         "packing.phi=0.7, seed=1"]
 
 
 def test_a_sweep_figure_defaults_and_names_metrics(tmp_path):
