@@ -26,6 +26,7 @@ def sweep(
     scheduler: str | None = None,
     workers: int | None = None,
     quiet: bool = False,
+    reuse: list[Path] | None = None,
 ) -> Path:
     """Run the parameter grid of the sweep file ``path`` into ``out``, resumably.
 
@@ -37,12 +38,17 @@ def sweep(
     written) and, once every run has finished and been recorded, :class:`RunError`
     when some failed.
     """
-    from cdem.sweep import RESULTS, load_sweep, run_sweep
+    from cdem.sweep import RESULTS, load_sweep, reuse_problem, run_sweep
 
     plan = load_sweep(path)
+    reuse = [Path(d) for d in reuse or []]
+    problem = reuse_problem(reuse)
+    if problem:
+        raise SpecError([problem])
     out = check_writable(RUNS_DIR / plan.name if out is None else Path(out))
     scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-    counts = run_sweep(plan, out, scheduler=scheduler, workers=workers, quiet=quiet)
+    counts = run_sweep(plan, out, scheduler=scheduler, workers=workers, quiet=quiet,
+                       reuse=reuse)
     if counts["failed"]:
         raise RunError(f"{counts['failed']} of {len(plan.runs)} runs failed, their errors "
                        f"are in {str(out / RESULTS)!r}; run the sweep again to retry them")

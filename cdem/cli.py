@@ -145,6 +145,12 @@ def sweep(
     workers: Annotated[
         int | None, typer.Option("--workers", min=1, help="Local worker processes.")
     ] = None,
+    reuse: Annotated[
+        list[Path] | None,
+        typer.Option("--reuse", metavar="DIR", help="Another sweep directory whose finished "
+                     "runs and samples of the same specs are taken over, not run again "
+                     "(repeatable)."),
+    ] = None,
     quiet: QuietOption = False,
 ) -> None:
     """Run a parameter grid, resumable; locally or on a Dask cluster.
@@ -152,7 +158,8 @@ def sweep(
     Runs already ok in OUT/results.csv are skipped; failed ones run again.
     """
     try:
-        api.sweep(sweep_file, out=out, scheduler=scheduler, workers=workers, quiet=quiet)
+        api.sweep(sweep_file, out=out, scheduler=scheduler, workers=workers, quiet=quiet,
+                  reuse=reuse)
     except SpecError as error:
         _bad_input(error)
     except RunError as error:

@@ -397,16 +397,78 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, s
 
 
 def run_sweep(sweep: Sweep, out: Path, scheduler: str | None = None,
-              workers: int | None = None, quiet: bool = False) -> dict[str, int]:
+              workers: int | None = None, quiet: bool = False,
+              reuse: list[Path] = ()) -> dict[str, int]:
     """Run the runs of ``sweep`` not yet ``ok`` in ``out/results.csv``; counts by status.
     The directory belongs to this driver while it runs (:mod:`cdem.io.lock`); each run's
-    own directory to the worker running it."""
+    own directory to the worker running it. Finished runs and packed samples of the same
+    specs in the sweep directories ``reuse`` are taken over (:func:`take_over`)."""
     from cdem.io.lock import DirectoryLock
     from cdem.progress import Progress
 
     out = Path(out).resolve()
     with DirectoryLock(out, "cdem sweep"):  # one driver a sweep directory
-        return _run_sweep(sweep, out, scheduler, workers, Progress(quiet).message)
+        say = Progress(quiet).message
+        for line in take_over(sweep, out, [Path(d) for d in reuse]):
+            say(line)
+        return _run_sweep(sweep, out, scheduler, workers, say)
+
+
+def reuse_problem(dirs: list[Path]) -> str | None:
+    """The ``--reuse`` refusal line, or None: each must be a sweep directory."""
+    for d in dirs:
+        if not (Path(d) / RESULTS).is_file():
+            return f"--reuse: not a sweep directory, no {RESULTS} in it (got {str(d)!r})"
+    return None
+
+
+def take_over(sweep: Sweep, out: Path, dirs: list[Path]) -> list[str]:
+    """Copy into ``out`` (hard links where the file system allows) each finished run of
+    ``dirs`` that is one of ``sweep``'s runs (same resolved spec: same run id, checked
+    against its summary's config hash) and each packed sample a pending run needs (same
+    packing id), so that studies sharing a grid point run it once. The sweep then reads
+    the finished runs back as if it had run them. Returns one line per directory."""
+    lines = []
+    for d in dirs:
+        runs = samples = 0
+        for run in sweep.runs:
+            src, dst = d / "runs" / run.run_id, out / "runs" / run.run_id
+            summary = _read_summary(src)
+            if (summary is not None and summary.get("config_hash") == run.run_id
+                    and _read_summary(dst) is None):
+                shutil.rmtree(dst, ignore_errors=True)
+                _copy_tree(src, dst)
+                runs += 1
+            s_src = d / "samples" / run.packing_id / "sample.h5"
+            s_dst = out / "samples" / run.packing_id / "sample.h5"
+            if s_src.is_file() and not s_dst.exists():
+                s_dst.parent.mkdir(parents=True, exist_ok=True)
+                tmp = s_dst.parent / f".tmp-{uuid.uuid4().hex}"
+                _link_or_copy(s_src, tmp)
+                os.replace(tmp, s_dst)
+                samples += 1
+        lines.append(f"--reuse {d}: {runs} finished run{'s' * (runs != 1)} and {samples} "
+                     f"sample{'s' * (samples != 1)} taken over")
+    return lines
+
+
+def _link_or_copy(src: Path, dst: Path) -> None:
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def _copy_tree(src: Path, dst: Path) -> None:
+    """``src`` into ``dst`` (hard-linked files), atomically: a temporary, then a rename."""
+    tmp = dst.parent / f".tmp-{uuid.uuid4().hex}"
+    tmp.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        shutil.copytree(src, tmp, copy_function=_link_or_copy,
+                        ignore=shutil.ignore_patterns(".lock", ".*.tmp"))
+        os.replace(tmp, dst)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _complete_outputs(sweep: Sweep, out: Path, done: set[str]) -> None:

@@ -245,3 +245,43 @@ def test_sweep_figures(external, tmp_path):
         make_figure(out, x="sigma")
     with pytest.raises(PlotInputError, match="^--y: no such column.*'E'"):
         make_figure(out, x="contact.mu_pp", y="E")
+
+
+def test_a_sweep_reuses_another_sweeps_finished_runs(local, tmp_path):
+    """Two studies sharing grid points (``--reuse``): the shared runs are taken over,
+    not run again (their tables are the other sweep's, byte for byte: the same files,
+    hard-linked), and their samples too; only the new point is run."""
+    _, first, _ = local
+    sweep = write_sweep(tmp_path, "study", grid={"cohesion.sigma_r": [5.0e-3, 1.0e-2],
+                                                 "contact.mu_pp": [0.3, 0.5]})
+    plan = load_sweep(sweep)
+    old = {r.run_id for r in load_sweep(first.parent / "grid.yaml").runs}
+    shared = [r.run_id for r in plan.runs if r.run_id in old]
+    assert len(shared) == 2 and len(plan.runs) == 4
+    out = tmp_path / "out"
+    result = cdem_sweep(sweep, "-o", out, "--workers", 1, "--reuse", first)
+    assert result.returncode == 0, result.stderr
+    assert "2 finished runs and 1 sample taken over" in result.stdout + result.stderr
+    df = read_results(out)
+    assert (df.status == "ok").all() and len(df) == 4
+    for run_id in shared:
+        a = out / "runs" / run_id / "stress_strain.csv"
+        b = first / "runs" / run_id / "stress_strain.csv"
+        assert a.read_bytes() == b.read_bytes()
+        # not run again: the run's own start time is the first sweep's
+        assert (json.loads((out / "runs" / run_id / "summary.json").read_text())
+                == json.loads((first / "runs" / run_id / "summary.json").read_text()))
+    fresh = [r.run_id for r in plan.runs if r.run_id not in old]
+    for run_id in fresh:
+        assert (out / "runs" / run_id / "stress_strain.csv").is_file()
+    assert not list(out.glob("**/.tmp-*"))
+
+
+def test_reuse_of_a_directory_that_is_not_a_sweep_is_refused(tmp_path):
+    sweep = write_sweep(tmp_path, "grid")
+    result = cdem_sweep(sweep, "-o", tmp_path / "out", "--reuse", tmp_path / "nowhere")
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"--reuse: not a sweep directory, no results.csv in it (got "
+        f"{str(tmp_path / 'nowhere')!r})"]
+    assert not (tmp_path / "out").exists()
