@@ -1,0 +1,10 @@
+# First pass of the 5000-grain studies (issue 16): a reduced grid, run to strain 0.008 without
+# the post-peak stop so every study shares the benchmark's point (seed 1). Commands: README.md.
+name: friction-hi
+base: ../benchmark.yaml
+grid:
+  packing.phi: [0.84]
+  contact.mu_pp: [0.0, 0.3, 0.7]
+  compression.eps_max: [0.008]
+  compression.stop_fraction: [0.0]
+replicates: 1

@@ -1,0 +1,9 @@
+# First pass of the 5000-grain studies (issue 16): a reduced grid, run to strain 0.008 without
+# the post-peak stop so every study shares the benchmark's point (seed 1). Commands: README.md.
+name: phi
+base: ../benchmark.yaml
+grid:
+  packing.phi: [0.60, 0.70, 0.80, 0.84]
+  compression.eps_max: [0.008]
+  compression.stop_fraction: [0.0]
+replicates: 1

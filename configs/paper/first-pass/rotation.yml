@@ -1,0 +1,9 @@
+# First pass of the 5000-grain studies (issue 16): a reduced grid, run to strain 0.008 without
+# the post-peak stop so every study shares the benchmark's point (seed 1). Commands: README.md.
+name: rotation
+base: ../benchmark.yaml
+grid:
+  cohesion.R_over_r: [0.0, 1.0, 2.0]
+  compression.eps_max: [0.008]
+  compression.stop_fraction: [0.0]
+replicates: 1

@@ -1,0 +1,9 @@
+# First pass of the 5000-grain studies (issue 16): a reduced grid, run to strain 0.008 without
+# the post-peak stop so every study shares the benchmark's point (seed 1). Commands: README.md.
+name: strength
+base: ../benchmark.yaml
+grid:
+  cohesion.sigma_r: [2.0e-4, 1.0e-3, 5.0e-3]
+  compression.eps_max: [0.008]
+  compression.stop_fraction: [0.0]
+replicates: 1
