@@ -208,7 +208,8 @@ def load_sweep(path: str | Path) -> Sweep:
 
 
 def _label(params: dict, seed: int) -> str:
-    return ", ".join([f"{k}={_show(v)}" for k, v in params.items()] + [f"seed={seed}"])
+    seed_item = [] if "seed" in params else [f"seed={seed}"]  # a grid over seeds names it
+    return ", ".join([f"{k}={_show(v)}" for k, v in params.items()] + seed_item)
 
 
 # -- the results table ------------------------------------------------------------------

@@ -285,3 +285,11 @@ def test_reuse_of_a_directory_that_is_not_a_sweep_is_refused(tmp_path):
         f"--reuse: not a sweep directory, no results.csv in it (got "
         f"{str(tmp_path / 'nowhere')!r})"]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_runs_label_names_the_seed_once():
+    """The progress line's label of a grid point; a grid over seeds names its seed once."""
+    from cdem.sweep import _label
+
+    assert _label({"seed": 0, "cohesion.z": 6.0}, 0) == "seed=0, cohesion.z=6.0"
+    assert _label({"cohesion.z": 6.0}, 3) == "cohesion.z=6.0, seed=3"
