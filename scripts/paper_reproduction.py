@@ -21,6 +21,7 @@ benchmark's point, seed 1, through ``--reuse``) is read with ``--first-pass``:
         cdem sweep $F/$s.yml -o $R/$s --reuse $R/bench-s1; done
     cdem sweep $F/friction-lo.yml -o $R/friction-lo --reuse $R/phi
     cdem sweep $F/readings-gr.yml -o $R/readings-gr
+    cdem sweep $F/size1000-phi.yml -o runs/size1000/phi
     python scripts/paper_reproduction.py --runs runs --first-pass --runs-commit COMMIT
 
 A study may also be read from more than one directory (``--extra phi=DIR``: runs of the
