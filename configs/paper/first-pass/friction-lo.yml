@@ -3,7 +3,7 @@
 name: friction-lo
 base: ../benchmark.yaml
 grid:
-  packing.phi: [0.60, 0.70]
+  packing.phi: [0.70]
   contact.mu_pp: [0.0, 0.3, 0.7]
   compression.eps_max: [0.008]
   compression.stop_fraction: [0.0]
