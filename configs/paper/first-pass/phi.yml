@@ -3,7 +3,7 @@
 name: phi
 base: ../benchmark.yaml
 grid:
-  packing.phi: [0.60, 0.70, 0.80, 0.84]
+  packing.phi: [0.60, 0.70, 0.84]
   compression.eps_max: [0.008]
   compression.stop_fraction: [0.0]
 replicates: 1
