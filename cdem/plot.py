@@ -978,12 +978,24 @@ def _sweep_metric_figure(df, x, y, hue) -> Figure:
     return fig
 
 
+def _natural(value):
+    """A sort key: numbers by value, before anything else by its text."""
+    import numbers
+
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return (0, float(value), "")
+    return (1, 0.0, str(value))
+
+
 def _sweep_curves_figure(path: Path, df, keys, hue, normalise) -> Figure:
     import pandas as pd
 
     fig = Figure(figsize=(8, 5), layout="constrained")
     ax = fig.add_subplot()
-    hue_values = [] if hue is None else sorted(df[hue].dropna().unique().tolist(), key=str)
+    hue_values = [] if hue is None else sorted(df[hue].dropna().unique().tolist(),
+                                               key=_natural)
+    if hue is not None:  # the legend in the hue's order
+        df = df.sort_values(hue, key=lambda c: c.map(_natural), kind="stable")
     colours = matplotlib.colormaps["tab10"]
     labelled, drawn, failed = set(), 0, 0
     varying = [key for key in keys if df[key].nunique(dropna=False) > 1]  # label by these

@@ -423,6 +423,9 @@ def study_section(study: str, df: pd.DataFrame, figures: Path) -> list[str]:
     _save(curves_figure(df, hue=hue if hue else x), figures / f"{study}-curves.png")
     lines += ["", f"![{study} E_M](figures/paper/{study}-E_M.png) "
               f"![{study} curves](figures/paper/{study}-curves.png)", ""]
+    if study == "strength":  # curves an order of magnitude apart: each over its own peak
+        _save(curves_figure(df, hue=x, normalise=True), figures / "strength-normalised.png")
+        lines += ["![strength normalised curves](figures/paper/strength-normalised.png)", ""]
     if study == "coordination":
         _save(breakage_figure(d.run_dir, [f"z = {v:g}" for v in d[x]]),
               figures / "coordination-broken.png")

@@ -497,3 +497,23 @@ def test_work_precision_refuses_too_few_ok_runs(tmp_path, statuses, line):
         sweep_figure(tmp_path, "work-precision", y="E_M")
     assert str(err.value) == line
     assert listing(tmp_path) == ["results.csv"]
+
+
+def test_sweep_curves_legend_follows_the_hue_in_numeric_order(tmp_path):
+    """sigma_r 2e-4, 5e-3, 1e-3 in the table: the legend reads 2e-4, 1e-3, 5e-3 (by
+    value, not as text)."""
+    steps = np.arange(0, 201, 10)
+    strain, stress = curve(steps)
+    values = [2e-4, 5e-3, 1e-3]
+    for k in range(3):
+        (tmp_path / "runs" / f"r{k}").mkdir(parents=True)
+        pd.DataFrame({"step": steps, "strain": strain, "stress_top": stress,
+                      "stress_bottom": stress}).to_csv(
+            tmp_path / "runs" / f"r{k}" / "stress_strain.csv", index=False)
+    df = pd.DataFrame({"run_id": ["r0", "r1", "r2"], "status": "ok",
+                       "cohesion.sigma_r": values, "seed": 1})
+    fig = plot._sweep_curves_figure(tmp_path, df, ["cohesion.sigma_r"], "cohesion.sigma_r",
+                                    False)
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "cohesion.sigma_r = 0.0002", "cohesion.sigma_r = 0.001", "cohesion.sigma_r = 0.005"]
