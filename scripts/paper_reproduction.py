@@ -149,7 +149,9 @@ def _all(oks) -> bool | None:
     return None if any(ok is None for ok in oks) else True
 
 
-def mark(ok: bool | None) -> str:
+def mark(ok: bool | None | str) -> str:
+    if ok == "info":  # a measured reading beside the criteria, not one of them
+        return "-"
     return "pending" if ok is None else ("**holds**" if ok else "**misses**")
 
 
@@ -278,7 +280,24 @@ def verdicts(study: str, df: pd.DataFrame) -> list[tuple[str, str, bool | None]]
         low = d[np.isclose(d[x], 2e-4)]
         if len(low):
             out.append(("no secondary peaks at 2e-4", *secondary(low.iloc[0], 0)))
+        # Why E_M can differ: the platen starts at V_c at once and the top platen reads
+        # the elastic wave's stress (rho c V_c) before the bottom feels anything; the
+        # fit's rows (10-50 % of the peak) hold it when that is a sizeable share.
+        jumps = [start_jump(Path(r)) for r in d.run_dir]
+        out.append(("reading: the top platen's stress at the first row, the bottom's 0: "
+                    "the start's elastic wave, as a share of the peak",
+                    ", ".join(f"{v:g}: {j:.1%}" for v, j in zip(d[x], jumps, strict=True)),
+                    "info"))
     return out
+
+
+def start_jump(run_dir: Path) -> float:
+    """The top platen's stress at the first recorded row after the start, over the
+    peak stress (mean of both platens) of the run."""
+    t = pd.read_csv(run_dir / "stress_strain.csv")
+    first = t[t.step > 0].iloc[0]
+    peak = (0.5 * (t.stress_top + t.stress_bottom)).max()
+    return float(first.stress_top / peak)
 
 
 # -- the benchmark ------------------------------------------------------------------------
@@ -424,7 +443,9 @@ def study_section(study: str, df: pd.DataFrame, figures: Path) -> list[str]:
     lines += ["", f"![{study} E_M](figures/paper/{study}-E_M.png) "
               f"![{study} curves](figures/paper/{study}-curves.png)", ""]
     if study == "strength":  # curves an order of magnitude apart: each over its own peak
-        _save(curves_figure(df, hue=x, normalise=True), figures / "strength-normalised.png")
+        fig = curves_figure(df, hue=x, normalise=True)
+        fig.axes[0].set_xlim(0.0, 3.0)  # the loading, the peak and the drop
+        _save(fig, figures / "strength-normalised.png")
         lines += ["![strength normalised curves](figures/paper/strength-normalised.png)", ""]
     if study == "coordination":
         _save(breakage_figure(d.run_dir, [f"z = {v:g}" for v in d[x]]),
