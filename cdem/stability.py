@@ -204,9 +204,13 @@ def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
 
 # The step's relative error on E_M and on the peak stress (the larger of the two) against
 # the step over the springs' own limit 2 / w_max (critical_dt(..., damping="none")),
-# measured on the benchmark against a dt = 0.0125 reference: (ratio, error) rows, ratio
-# increasing. Filled from docs/accuracy-paper.md (scripts/accuracy.py --paper).
-AUTO_CALIBRATION: tuple[tuple[float, float], ...] = ()
+# measured against a dt = 0.0125 reference: (ratio, error) rows, ratio increasing.
+# From docs/auto-calibration.md (scripts/auto_calibration.py, 2026-12-22): the benchmark's
+# material at 1000 grains, one sample, dt 0.025 to 0.8. The benchmark's own (5000 grains)
+# against its dt = 0.0125 reference is not measured yet.
+AUTO_CALIBRATION: tuple[tuple[float, float], ...] = (
+    (0.115, 0.00108), (0.23, 0.01359), (0.46, 0.01498), (0.9201, 0.01839),
+    (1.8401, 0.01244), (3.6803, 0.0136))
 # The calibration's errors are one sample's: a step is taken only if every calibrated
 # step up to it erred by at most this share of the budget.
 AUTO_MARGIN = 0.75

@@ -56,3 +56,47 @@ def test_the_spec_takes_auto_and_a_budget(tmp_path):
     from cdem.spec import packing_dt
 
     assert packing_dt(load_spec(None, ["solver.dt=auto"], )) == 0.1
+
+
+def test_the_committed_calibration_is_the_measured_one():
+    """AUTO_CALIBRATION is the tuple scripts/auto_calibration.py measured and wrote into
+    docs/auto-calibration.md (its rows: dt / springs_dt increasing, errors finite), and
+    with it a 1 % budget takes the smallest calibrated step while 2 % takes dt 0.1 on
+    the benchmark's springs' limit (0.2198; the report's table)."""
+    import ast
+    from pathlib import Path
+
+    from cdem.stability import AUTO_CALIBRATION
+
+    report = (Path(__file__).resolve().parents[2] / "docs" / "auto-calibration.md").read_text()
+    line = next(x for x in report.splitlines() if x.strip().startswith("AUTO_CALIBRATION ="))
+    assert ast.literal_eval(line.split("=", 1)[1].strip()) == AUTO_CALIBRATION
+    ratios = [r for r, _ in AUTO_CALIBRATION]
+    assert len(AUTO_CALIBRATION) >= 4 and ratios == sorted(ratios)
+    assert all(math.isfinite(e) and e >= 0 for _, e in AUTO_CALIBRATION)
+    one = auto_step(0.01, 0.2198, 1.455, 2e-5, 5e-3)
+    two = auto_step(0.02, 0.2198, 1.455, 2e-5, 5e-3)
+    assert one["limit"] == two["limit"] == "accuracy"
+    assert one["dt"] == pytest.approx(0.115 * 0.2198) and two["dt"] == pytest.approx(
+        0.46 * 0.2198)
+
+
+def test_dt_auto_runs_and_records_its_choice(tmp_path):
+    """A small compression with solver.dt: auto: the step it ran with is the one
+    auto_step gave, recorded in summary.json with why."""
+    import json
+
+    from cdem.api import compress
+
+    spec = load_spec(None, data={
+        "name": "t", "seed": 1, "packing": {"n_particles": 40, "phi": 0.75}, "cohesion": {},
+        "solver": {"dt": "auto", "error_budget": 0.02},
+        "compression": {"velocity": 2.5e-4, "max_steps": 200, "record_every": 20,
+                        "snapshot_every": 100, "checkpoint_every": 100}})
+    compress(spec, out=tmp_path / "run", quiet=True)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    auto = summary["solver_auto"]
+    assert summary["dt"] == pytest.approx(auto["dt"]) and auto["error_budget"] == 0.02
+    assert auto["limit"] in ("accuracy", "stability", "loading")
+    assert 0 < auto["dt"] <= min(auto["springs_dt"] * 3.6803, 0.5 * auto["damped_dt"],
+                                  auto["rate_dt"])
