@@ -172,7 +172,7 @@ class CohesionSpec(BaseModel):
         description="target mean coordination 2 n_pairs / N [-]; null: the full network",
     )
     section: Literal["voronoi", "radius"] = Field(
-        "radius",
+        "radius", validate_default=True,
         description="paste section per interaction: 2 R / n_pts (radius: the paper's phi "
         "study, docs/packing.md), or the clipped Voronoi edge / n_pts",
     )
@@ -199,6 +199,16 @@ class CohesionSpec(BaseModel):
         "mirror",
         description="hull-sliver filter of the Delaunay network (cdem.prep.network)",
     )
+
+    @field_validator("section")
+    @classmethod
+    def _section_with_points(cls, value: str, info) -> str:
+        # radius: S = 2 R / n_pts, no paste at all at R = 0 (a sample packed with another
+        # R_over_r would otherwise compress with zero-stiffness bonds)
+        if value == "radius" and info.data.get("R_over_r") == 0:
+            raise ValueError("must be voronoi when R_over_r is 0 (radius takes S = 2 R / "
+                             "n_pts, which is then 0)")
+        return value
 
     @property
     def shear_strength(self) -> float:

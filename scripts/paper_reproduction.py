@@ -262,12 +262,18 @@ def verdicts(study: str, df: pd.DataFrame) -> list[tuple[str, str, bool | None]]
     elif study == "rotation":
         e = d.set_index(x).E_M
         g = gain(d, x)
-        out.append((f"E_M gain R/r 0 -> 2 in {ROTATION_GAIN[0]:.0%}-{ROTATION_GAIN[1]:.0%}",
+        first = float(e.index.min())
+        out.append((f"E_M gain R/r {first:g} -> {float(e.index.max()):g} in "
+                    f"{ROTATION_GAIN[0]:.0%}-{ROTATION_GAIN[1]:.0%} (the paper's from 0 to 2)",
                     pct(g), ROTATION_GAIN[0] <= g <= ROTATION_GAIN[1] if complete else None))
-        if {0.0, 1.0, 2.0} <= set(e.index):
-            lo, hi = e[1.0] - e[0.0], e[2.0] - e[1.0]
-            out.append(("most of it below R/r = 1", f"0 -> 1: {lo:+.3f}, 1 -> 2: {hi:+.3f}",
-                        bool(lo > hi)))
+        if first < 1.0 and {1.0, 2.0} <= set(e.index):
+            lo, hi = e[1.0] - e[first], e[2.0] - e[1.0]
+            out.append(("most of it below R/r = 1", f"{first:g} -> 1: {lo:+.3f}, 1 -> 2: "
+                        f"{hi:+.3f}", bool(lo > hi)))
+        if 1.0 in e.index:  # section radius: S = 2 R / n_pts, the springs' stiffness ~ R
+            out.append(("reading: E_M / E_M(R/r = 1) against R/r (section radius makes the "
+                        "paste section, so the bond stiffness, proportional to R)",
+                        ", ".join(f"{v:g}: {e[v] / e[1.0]:.2f}" for v in e.index), "info"))
     elif study == "strength":
         s = spread(d.E_M)
         out.append((f"E_M the same within {STRENGTH_E_SPREAD:.0%} ((max - min) / mean)",

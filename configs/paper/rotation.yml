@@ -6,6 +6,8 @@
 #   cdem sweep configs/paper/rotation.yml -o runs/paper/rotation [--workers N | --scheduler ADDRESS]
 name: paper-rotation
 base: benchmark.yaml
+# R/r = 0 (the paper's first point) has no paste under section: radius (S = 2 R / n_pts,
+# refused); the study starts at 0.25. See docs/paper-reproduction.md, rotation.
 grid:
-  cohesion.R_over_r: [0.0, 0.5, 1.0, 1.5, 2.0]
+  cohesion.R_over_r: [0.25, 0.5, 1.0, 1.5, 2.0]
 replicates: 1

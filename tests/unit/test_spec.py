@@ -353,9 +353,19 @@ def test_each_cohesion_bound_is_refused_with_one_line(tmp_path, key, value, line
 
 def test_cohesion_bounds_themselves_are_accepted():
     cohesion = load_spec(
-        data={"cohesion": {"R_over_r": 0, "z": 0, "nu": -0.99, "damping_ratio": 0, "n_pts": 1}}
+        data={"cohesion": {"R_over_r": 0, "z": 0, "nu": -0.99, "damping_ratio": 0, "n_pts": 1,
+                           "section": "voronoi"}}
     ).cohesion
     assert cohesion.R_over_r == 0.0 and cohesion.z == 0.0 and cohesion.n_pts == 1
+
+
+def test_the_radius_section_refuses_cohesion_points_at_the_centres():
+    """section radius takes S = 2 R / n_pts: at R_over_r = 0 the bonds would have no
+    stiffness (a sample packed with another R_over_r compressed silently without paste)."""
+    with pytest.raises(SpecError) as err:
+        load_spec(None, ["cohesion.R_over_r=0"])
+    assert err.value.lines == ["cohesion.section: must be voronoi when R_over_r is 0 (radius "
+                               "takes S = 2 R / n_pts, which is then 0) (got 'radius')"]
 
 
 def test_cohesion_options_by_override():

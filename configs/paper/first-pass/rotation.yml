@@ -2,8 +2,10 @@
 # the post-peak stop so every study shares the benchmark's point (seed 1). Commands: README.md.
 name: rotation
 base: ../benchmark.yaml
+# R/r = 0 (the paper's first point) has no paste under section: radius (S = 2 R / n_pts,
+# refused); the study starts at 0.25. See docs/paper-reproduction.md, rotation.
 grid:
-  cohesion.R_over_r: [0.0, 1.0, 2.0]
+  cohesion.R_over_r: [0.25, 1.0, 2.0]
   compression.eps_max: [0.008]
   compression.stop_fraction: [0.0]
 replicates: 1

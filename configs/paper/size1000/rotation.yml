@@ -6,9 +6,11 @@
 #   cdem sweep configs/paper/size1000/rotation.yml -o runs/size1000/rotation
 name: size1000-rotation
 base: ../benchmark.yaml
+# R/r = 0 (the paper's first point) has no paste under section: radius (S = 2 R / n_pts,
+# refused); the study starts at 0.25. See docs/paper-reproduction.md, rotation.
 grid:
   packing.n_particles: [1000]
   packing.phi_basis: [disc, grain]
   cohesion.section: [radius, voronoi]
-  cohesion.R_over_r: [0.0, 0.5, 1.0, 1.5, 2.0]
+  cohesion.R_over_r: [0.25, 0.5, 1.0, 1.5, 2.0]
 replicates: 1
