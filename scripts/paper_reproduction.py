@@ -445,7 +445,9 @@ def study_section(study: str, df: pd.DataFrame, figures: Path) -> list[str]:
     lines += [f"| {c} | {m} | {mark(ok)} |" for c, m, ok in verdicts(study, df)]
     hue = "packing.phi" if study == "friction" else None
     _save(metric_figure(df, x, "E_M", hue), figures / f"{study}-E_M.png")
-    _save(curves_figure(df, hue=hue if hue else x), figures / f"{study}-curves.png")
+    # friction: one colour a run, labelled by phi and mu (a hue would hide one of them)
+    _save(curves_figure(df, hue=None if study == "friction" else x),
+          figures / f"{study}-curves.png")
     lines += ["", f"![{study} E_M](figures/paper/{study}-E_M.png) "
               f"![{study} curves](figures/paper/{study}-curves.png)", ""]
     if study == "strength":  # curves an order of magnitude apart: each over its own peak
