@@ -196,7 +196,7 @@ def verdicts(study: str, df: pd.DataFrame) -> list[tuple[str, str, bool | None]]
     if study == "phi":
         g = gain(d, x)
         out.append(("E_M grows monotonically", ", ".join(f"{v:.3f}" for v in d.E_M),
-                    bool(np.all(np.diff(d.E_M) > 0))))
+                    bool(np.all(np.diff(d.E_M) > 0)) if len(d) >= 2 else None))
         out.append((f"gain 0.60 -> 0.84 in {PHI_GAIN[0]:.0%}-{PHI_GAIN[1]:.0%}", pct(g),
                     PHI_GAIN[0] <= g <= PHI_GAIN[1] if complete else None))
     elif study == "coordination":
