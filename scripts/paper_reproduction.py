@@ -36,13 +36,13 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import yaml
+from _git import commit  # noqa: E402
 
 from cdem import __version__
 from cdem.analysis.behaviour import (
@@ -546,13 +546,6 @@ def samples_section(root: Path) -> list[str]:
     return lines
 
 
-def git_commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
-                              capture_output=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -584,7 +577,7 @@ def main():
                  ["python scripts/paper_reproduction.py", f"--runs {args.runs}"]
                  + ["--first-pass"] * args.first_pass + [f"--extra {e}" for e in given]
                  + [f"--runs-commit {args.runs_commit}"])
-             + f"` at commit {git_commit()} (cdem "
+             + f"` at commit {commit()} (cdem "
              f"{__version__}, {platform.machine()}, {time.strftime('%Y-%m-%d %H:%M')}). The "
              f"runs ran from commit {args.runs_commit} through `cdem sweep` "
              + ("(the reduced grids of `configs/paper/first-pass/*.yml`, to strain 0.008, "
