@@ -20,31 +20,22 @@ from __future__ import annotations
 import argparse
 import math
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from _git import commit  # noqa: E402
 
+from cdem.errors import SpecError
+from cdem.experiments.uniaxial import auto_limits, auto_settings
 from cdem.io.sample import read_sample
-from cdem.prep.sample import scene_from_sample
 from cdem.spec import load_spec
-from cdem.stability import AUTO_MARGIN, auto_step
+from cdem.stability import AUTO_MARGIN
 from cdem.sweep import load_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 BENCHMARK = ROOT / "configs" / "paper" / "benchmark.yaml"
 BUDGETS = (0.05, 0.02, 0.01)
-
-
-def springs_and_damped(sample_path: Path, spec) -> tuple[float, float]:
-    """The springs' and the implicit damping's predicted stable steps on a sample."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        scene, _, _ = scene_from_sample(read_sample(sample_path), spec, dt=1.0)
-        return scene.critical_dt("none"), scene.critical_dt("implicit")
-
 
 
 def main():
@@ -63,7 +54,7 @@ def main():
     run = plan.runs[0]
     spec = load_spec(data=run.spec)
     sample = args.runs / "samples" / run.packing_id / "sample.h5"
-    springs, damped = springs_and_damped(sample, spec)
+    springs, damped, _ = auto_limits(read_sample(sample), spec)
     ref = df.iloc[0]
     err_e = (df.E_M - ref.E_M).abs() / abs(ref.E_M)
     err_p = (df.peak_stress - ref.peak_stress).abs() / abs(ref.peak_stress)
@@ -92,22 +83,20 @@ def main():
               f"What `solver.dt: auto` then picks (every calibrated step up to the chosen one "
               f"within {AUTO_MARGIN:g} of the budget; platen speed {spec.compression.velocity:g}):",
               "", "| sample | budget | dt | tol | limit |", "|---|---|---|---|---|"]
-    samples = [("this sweep's", springs, damped, spec)]
+    samples = [("this sweep's", sample, spec)]
     if args.sample:
-        bench = load_spec(BENCHMARK)
-        s2, d2 = springs_and_damped(args.sample, bench)
-        samples.append((f"{args.sample.name} (springs_dt {s2:.4g}, implicit {d2:.4g})", s2, d2,
-                        bench))
-    for name, s, d, sp in samples:
-        coh = sp.cohesion
-        breaking = 1.0 * coh.sigma_r / coh.E  # l0 ~ 1 d
+        samples.append((args.sample.name, args.sample, load_spec(BENCHMARK)))
+    for name, path, sp in samples:
         for b in BUDGETS:
+            budget = load_spec(data=sp.model_dump(mode="json"),
+                               overrides=[f"solver.error_budget={b}"])
             try:
-                a = auto_step(b, s, d, sp.compression.velocity, breaking, calibration=rows)
-                lines.append(f"| {name} | {b:g} | {a['dt']:.4g} | {a['tol']:.3g} | "
-                             f"{a['limit']} |")
-            except ValueError as err:
-                lines.append(f"| {name} | {b:g} | refused | | {err} |")
+                a = auto_settings(read_sample(path), budget, calibration=rows)
+                lines.append(f"| {name} (springs_dt {a['springs_dt']:.4g}, implicit "
+                             f"{a['damped_dt']:.4g}) | {b:g} | {a['dt']:.4g} | "
+                             f"{a['tol']:.3g} | {a['limit']} |")
+            except SpecError as err:
+                lines.append(f"| {name} | {b:g} | refused | | {err.lines[0]} |")
     lines += ["", "A step's error here mixes the step's own error with the Gauss-Seidel "
               "path's: two runs that differ in any float operation part by about the same "
               "amount (docs/accuracy.md's noise floor), so the calibration is one sample's "

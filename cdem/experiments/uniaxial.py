@@ -68,15 +68,13 @@ def _atomic_bytes(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def auto_settings(sample, spec) -> dict:
-    """``solver.dt: auto``: the step and tolerance :func:`cdem.stability.auto_step`
-    gives this sample and loading for ``solver.error_budget`` (the springs' and the
-    damping treatment's predicted limits on the bonded sample; the median tension
-    break displacement ``l0 sigma_r / E``, ``l0`` the bonded centres' distance)."""
+def auto_limits(sample, spec) -> tuple[float, float, float]:
+    """What ``solver.dt: auto`` reads off a sample: the springs' and the damping
+    treatment's predicted stable steps on the bonded sample, and the median tension
+    break displacement ``l0 sigma_r / E`` (``l0`` the bonded centres' distance)."""
     import warnings
 
     from cdem.prep.sample import scene_from_sample
-    from cdem.stability import auto_step
 
     with warnings.catch_warnings():  # the provisional step is not the one run
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -89,12 +87,20 @@ def auto_settings(sample, spec) -> dict:
         ij = scene.bond_bodies
         pos = scene.positions
         l0 = float(np.median(np.hypot(*(pos[ij[:, 1]] - pos[ij[:, 0]]).T)))
-        break_displacement = l0 * coh.sigma_r / coh.E
-    else:
-        break_displacement = math.inf
+        return springs, damped, l0 * coh.sigma_r / coh.E
+    return springs, damped, math.inf
+
+
+def auto_settings(sample, spec, calibration=None) -> dict:
+    """``solver.dt: auto``: the step and tolerance :func:`cdem.stability.auto_step`
+    gives this sample (:func:`auto_limits`) and loading for ``solver.error_budget``,
+    with ``calibration`` rows instead of ``AUTO_CALIBRATION`` when given."""
+    from cdem.stability import auto_step
+
+    springs, damped, break_displacement = auto_limits(sample, spec)
     try:
         return auto_step(spec.solver.error_budget, springs, damped,
-                         spec.compression.velocity, break_displacement)
+                         spec.compression.velocity, break_displacement, calibration)
     except ValueError as err:
         from cdem.errors import SpecError
 
