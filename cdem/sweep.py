@@ -349,9 +349,8 @@ def run_task(spec: dict, run_dir: str, packed: dict) -> dict:
     if not packed["ok"]:
         return {"status": "failed", "error": packed["error"]}
     out = Path(run_dir)
-    run_id = out.name
-    summary = _read_summary(out)
-    if summary is not None and summary.get("config_hash") == run_id:
+    summary = _finished(out)
+    if summary is not None:
         return {"status": "ok", "summary": summary}
     resume = (out / "run.h5").exists() and (out / CHECKPOINT).exists()
     if out.exists() and not resume:
@@ -362,6 +361,15 @@ def run_task(spec: dict, run_dir: str, packed: dict) -> dict:
     except (RunError, SpecError) as err:
         return {"status": "failed", "error": _one_line(err)}
     return {"status": "ok", "summary": _read_summary(out)}
+
+
+def _finished(run_dir: Path) -> dict | None:
+    """The summary of the finished run in ``run_dir`` (named by its run id, the config
+    hash its summary records), or None."""
+    summary = _read_summary(run_dir)
+    if summary is not None and summary.get("config_hash") == run_dir.name:
+        return summary
+    return None
 
 
 def _read_summary(out: Path) -> dict | None:
@@ -434,9 +442,7 @@ def take_over(sweep: Sweep, out: Path, dirs: list[Path]) -> list[str]:
         runs = samples = 0
         for run in sweep.runs:
             src, dst = d / "runs" / run.run_id, out / "runs" / run.run_id
-            summary = _read_summary(src)
-            if (summary is not None and summary.get("config_hash") == run.run_id
-                    and _read_summary(dst) is None):
+            if _finished(src) is not None and _finished(dst) is None:
                 shutil.rmtree(dst, ignore_errors=True)
                 _copy_tree(src, dst)
                 runs += 1
