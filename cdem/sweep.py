@@ -434,7 +434,7 @@ def reuse_problem(dirs: list[Path]) -> str | None:
 def take_over(sweep: Sweep, out: Path, dirs: list[Path]) -> list[str]:
     """Copy into ``out`` (hard links where the file system allows) each finished run of
     ``dirs`` that is one of ``sweep``'s runs (same resolved spec: same run id, checked
-    against its summary's config hash) and each packed sample a pending run needs (same
+    against its summary's config hash) and each packed sample one of its runs uses (same
     packing id), so that studies sharing a grid point run it once. The sweep then reads
     the finished runs back as if it had run them. Returns one line per directory."""
     lines = []
