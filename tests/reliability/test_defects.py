@@ -80,7 +80,15 @@ def test_1_a_second_process_on_a_live_run_is_refused_and_the_run_is_intact(root,
     out = tmp_path / "live"
     first = start(root, out)
     wait_for(out / "checkpoint.pkl")
-    second = cdem("compress", root / "c.yaml", "-o", out, "--resume", "-q")
+    # Hold the owner still while the second process tries: on an idle machine the
+    # 40-grain run can finish before a second interpreter has started, and a finished
+    # run resumes to exit 0 (CI of 2026-12-22). A stopped process keeps its lock.
+    os.kill(first.pid, signal.SIGSTOP)
+    try:
+        assert first.poll() is None, "the first run ended before it could be held"
+        second = cdem("compress", root / "c.yaml", "-o", out, "--resume", "-q")
+    finally:
+        os.kill(first.pid, signal.SIGCONT)
     assert second.returncode == 2
     line = one_line(second)
     assert f"is in use by process {first.pid}" in line, line
