@@ -200,6 +200,7 @@ def compress(
             if Path(sample).resolve() != (out / "sample.h5").resolve():
                 _copy_atomic(Path(sample), out / "sample.h5")
         _warn_other_packing(source, spec, sample)
+        _check_voronoi_sections(source, spec)
         run = Compression(spec, source, out, progress)
         h = config_hash(spec)
         try:
@@ -278,6 +279,22 @@ def _copy_atomic(source: Path, target: Path) -> None:
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
     shutil.copyfile(source, tmp)
     os.replace(tmp, target)
+
+
+def _check_voronoi_sections(sample, spec) -> None:
+    """``section: voronoi`` reads the sample's stored sections, which are Voronoi ones
+    only when the sample was packed with ``voronoi`` (``radius`` and ``diameter``
+    rebuild theirs from the radii)."""
+    if spec.cohesion is None or spec.cohesion.section != "voronoi":
+        return
+    try:
+        theirs = load_spec(None, data=_yaml(sample.spec_yaml)).cohesion
+    except SpecError:
+        return
+    if theirs is not None and theirs.section != "voronoi":
+        raise SpecError([f"cohesion.section: voronoi needs a sample packed with section "
+                         f"voronoi, whose Voronoi sections it stores (got a sample packed "
+                         f"with {theirs.section!r})"])
 
 
 def _warn_other_packing(sample, spec, given) -> None:

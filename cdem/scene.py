@@ -816,7 +816,8 @@ class Scene:
         The network (SPEC section 6, :func:`cdem.prep.network.build_network`):
         Delaunay pairs of the centres, hull slivers dropped (``rule``), sections
         from the clipped Voronoi edges (``section="voronoi"``, per interaction
-        the edge length / ``n_pts``) or ``2 R / n_pts`` (``"radius"``), randomly
+        the edge length / ``n_pts``), ``2 min(r_i, r_j) / n_pts`` (``"diameter"``)
+        or ``2 R / n_pts`` (``"radius"``), randomly
         reduced to mean coordination ``z`` (seeded; ``None`` = full network).
         Returns the network's statistics (counts, ``z``, ``z_bulk``, rules). A pair
         of the network bonded already raises ``ValueError`` unless ``replace=True``
@@ -835,7 +836,7 @@ class Scene:
         net = build_network(pos[bodies], radii, box=box, section=section, z=z,
                             R_over_r=params["R_over_r"], n_pts=params["n_pts"], seed=seed,
                             rule=rule, max_bond_length_factor=max_bond_length_factor)
-        self.bond_pairs(bodies[net.pairs], net.section if section == "voronoi" else None,
+        self.bond_pairs(bodies[net.pairs], None if section == "radius" else net.section,
                         **{k: v for k, v in params.items() if k != "sigma_r_t"},
                         sigma_r_t=sigma_r_t, replace=replace)
         return net.stats

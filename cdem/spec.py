@@ -171,10 +171,11 @@ class CohesionSpec(BaseModel):
         allow_inf_nan=False,
         description="target mean coordination 2 n_pairs / N [-]; null: the full network",
     )
-    section: Literal["voronoi", "radius"] = Field(
-        "radius", validate_default=True,
-        description="paste section per interaction: 2 R / n_pts (radius: the paper's phi "
-        "study, docs/packing.md), or the clipped Voronoi edge / n_pts",
+    section: Literal["diameter", "voronoi", "radius"] = Field(
+        "diameter", validate_default=True,
+        description="paste section per interaction: 2 min(r_i, r_j) / n_pts (diameter: "
+        "independent of l0 and of R, the paper's phi and R/r studies, docs/packing.md), "
+        "2 R / n_pts (radius; the same at R/r = 1), or the clipped Voronoi edge / n_pts",
     )
     damping_ratio: float = Field(
         1.0, ge=0, allow_inf_nan=False, description="fraction of critical damping [-]"
@@ -206,8 +207,8 @@ class CohesionSpec(BaseModel):
         # radius: S = 2 R / n_pts, no paste at all at R = 0 (a sample packed with another
         # R_over_r would otherwise compress with zero-stiffness bonds)
         if value == "radius" and info.data.get("R_over_r") == 0:
-            raise ValueError("must be voronoi when R_over_r is 0 (radius takes S = 2 R / "
-                             "n_pts, which is then 0)")
+            raise ValueError("must be diameter or voronoi when R_over_r is 0 (radius takes "
+                             "S = 2 R / n_pts, which is then 0)")
         return value
 
     @property
@@ -767,8 +768,13 @@ def packing_key(spec: ExperimentSpec) -> dict:
         packing.pop("dt", None)
         solver["dt"] = packing_dt(spec)
     # The deposit's friction is packing.deposit_mu_pp/pw: contact is the experiment's own.
-    return {"packing": packing, "seed": d["seed"], "solver": solver,
-            "network": None if cohesion is None else {k: cohesion.get(k) for k in NETWORK_KEYS}}
+    network = None if cohesion is None else {k: cohesion.get(k) for k in NETWORK_KEYS}
+    if network is not None and network["section"] == "diameter":
+        # The same Delaunay network as radius (only voronoi drops pairs, those with an
+        # empty dual edge); the key keeps radius's name, so samples packed before the
+        # diameter rule existed are shared.
+        network["section"] = "radius"
+    return {"packing": packing, "seed": d["seed"], "solver": solver, "network": network}
 
 
 def resolved_yaml(spec: ExperimentSpec) -> str:

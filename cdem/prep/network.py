@@ -46,13 +46,14 @@ __all__ = [
     "fabric_anisotropy",
     "orientation_histogram",
     "pair_normals",
+    "diameter_sections",
     "radius_sections",
     "reduce_to_coordination",
     "voronoi_sections",
 ]
 
 SLIVER_RULES = ("mirror", "length", "none")
-SECTION_RULES = ("voronoi", "radius")
+SECTION_RULES = ("diameter", "voronoi", "radius")
 
 # Bulk particles: farther than this from every side of the box [mean diameters].
 BULK_MARGIN = 2.0
@@ -346,6 +347,22 @@ def radius_sections(R: Any, n_pts: int) -> np.ndarray:
     return 2.0 * np.asarray(R, dtype=float) / n_pts
 
 
+def diameter_sections(r_min: Any, n_pts: int) -> np.ndarray:
+    """``section: diameter``: ``S = 2 r_min / n_pts`` per interaction [d], the smaller
+    grain's equivalent diameter shared by its ``n_pts`` cohesion points.
+
+    Independent of ``l0`` (the paper's phi effect, "decreasing l0 will increase the
+    cohesive interaction stiffnesses") and of ``R`` (the paper's ``R/r = 0`` keeps its
+    paste, "no resistance to rotation"); equal to ``radius`` at ``R/r = 1``.
+
+    Parameters
+    ----------
+    r_min : (n_pairs,) the smaller equivalent radius of each pair [d].
+    n_pts : cohesive interactions per pair (2 in 2D).
+    """
+    return 2.0 * np.asarray(r_min, dtype=float) / n_pts
+
+
 # --- 4. reduced coordination ----------------------------------------------------------------
 
 
@@ -502,8 +519,8 @@ def build_network(
     radii : (N,) equivalent radii [d].
     box : ``(xmin, ymin, xmax, ymax)`` [d], the sample's bounding box, every centre
         strictly inside; default :func:`default_box`.
-    section : ``"voronoi"`` (``S`` = clipped Voronoi edge length / ``n_pts``) or
-        ``"radius"`` (``S = 2 R / n_pts``).
+    section : ``"diameter"`` (``S = 2 min(r_i, r_j) / n_pts``), ``"voronoi"`` (``S`` =
+        clipped Voronoi edge length / ``n_pts``) or ``"radius"`` (``S = 2 R / n_pts``).
     z : target mean coordination ``2 n_pairs / N``, or ``None``.
     R_over_r : cohesion-point radius over the smaller particle radius [-], ``>= 0``.
     n_pts : cohesive interactions per pair (2 in 2D).
@@ -547,8 +564,14 @@ def build_network(
         if section == "voronoi":
             length = length[kept]
 
-    R = R_over_r * np.minimum(r[pairs[:, 0]], r[pairs[:, 1]])
-    S = length / n_pts if section == "voronoi" else radius_sections(R, n_pts)
+    r_min = np.minimum(r[pairs[:, 0]], r[pairs[:, 1]])
+    R = R_over_r * r_min
+    if section == "voronoi":
+        S = length / n_pts
+    elif section == "diameter":
+        S = diameter_sections(r_min, n_pts)
+    else:
+        S = radius_sections(R, n_pts)
     if bulk_mask is None:
         bulk_mask = bulk_particles(points, r, b)
     z_all, z_bulk = coordination(pairs, n, bulk_mask)

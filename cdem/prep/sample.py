@@ -19,6 +19,7 @@ from cdem.geometry import polygon_properties
 from cdem.io.sample import ORIENTATION_BINS
 from cdem.prep.network import (
     build_network,
+    diameter_sections,
     fabric_anisotropy,
     orientation_histogram,
     pair_normals,
@@ -56,6 +57,21 @@ def grain_arrays(shapes, positions, angles, density) -> dict:
             "equivalent_radius": np.sqrt(area / math.pi), "density": float(density)}
 
 
+def sections_used(cohesion, stored, r_i, r_j):
+    """The paste section per pair that :func:`bond_rows` takes for the spec's rule.
+
+    ``voronoi``: the sample's stored sections; ``diameter``: ``2 min(r_i, r_j) /
+    n_pts`` (:func:`cdem.prep.network.diameter_sections`); ``radius``: ``None``, which
+    :func:`bond_rows` reads as ``2 R / n_pts``. ``r_i, r_j`` are the pairs' equivalent
+    radii.
+    """
+    if cohesion.section == "voronoi":
+        return stored
+    if cohesion.section == "diameter":
+        return diameter_sections(np.minimum(r_i, r_j), cohesion.n_pts)
+    return None
+
+
 def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
     """The cohesive network of the spec's ``cohesion`` section and its constants.
 
@@ -81,7 +97,7 @@ def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
     params = bond_parameters(cohesion.R_over_r, cohesion.E, cohesion.nu, cohesion.sigma_r,
                              cohesion.damping_ratio, cohesion.sigma_r_t, cohesion.n_pts)
     m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
-    section = net.section if cohesion.section == "voronoi" else None
+    section = sections_used(cohesion, net.section, eq_radius[i], eq_radius[j])
     return {"pairs": net.pairs, "section": net.section, "R": net.R, "stats": stats,
             "params": params, "m_eff": m_eff, "section_used": section}
 
@@ -179,7 +195,9 @@ def scene_from_sample(sample, spec, **scene_options):
                             material="wall", driven=True)
     if spec.cohesion is not None and len(sample.pairs):
         coh = spec.cohesion
-        section = sample.section if coh.section == "voronoi" else None
+        radii = np.array([scene.equivalent_radius(k) for k in range(sample.n_particles)])
+        i, j = sample.pairs[:, 0], sample.pairs[:, 1]
+        section = sections_used(coh, sample.section, radii[i], radii[j])
         scene.bond_pairs(sample.pairs, section=section, R_over_r=coh.R_over_r, E=coh.E,
                          nu=coh.nu, sigma_r=coh.sigma_r, damping_ratio=coh.damping_ratio,
                          sigma_r_t=coh.sigma_r_t, n_pts=coh.n_pts)

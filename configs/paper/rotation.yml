@@ -6,8 +6,11 @@
 #   cdem sweep configs/paper/rotation.yml -o runs/paper/rotation [--workers N | --scheduler ADDRESS]
 name: paper-rotation
 base: benchmark.yaml
-# R/r = 0 (the paper's first point) has no paste under section: radius (S = 2 R / n_pts,
-# refused); the study starts at 0.25. See docs/paper-reproduction.md, rotation.
+# section: diameter (S = 2 min(r_i, r_j) / n_pts) keeps the paste's section as R moves, so
+# R/r changes only the resistance to rotation, and R/r = 0 has paste ("no resistance to
+# rotation"). The benchmark's section: radius (S = 2 R / n_pts) is the same at R/r = 1 but
+# has no paste at R/r = 0. See docs/packing.md and docs/paper-reproduction.md, rotation.
 grid:
-  cohesion.R_over_r: [0.25, 0.5, 1.0, 1.5, 2.0]
+  cohesion.section: [diameter]
+  cohesion.R_over_r: [0.0, 0.5, 1.0, 1.5, 2.0]
 replicates: 1

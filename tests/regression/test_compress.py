@@ -260,3 +260,33 @@ def test_resume_of_a_finished_run_changes_nothing(workdir, full_run, tmp_path):
     assert (out / "stress-strain.png").is_file()  # completed
     assert {k: v for k, v in after.items() if k != "stress-strain.png"} == {
         k: v for k, v in before.items() if k != ".lock"}
+
+
+def test_the_diameter_section_is_the_radius_section_at_R_over_r_1(workdir, tmp_path):
+    """``section: diameter`` (S = 2 min(r_i, r_j) / n_pts) and ``radius`` (S = 2 R /
+    n_pts) are the same expression at R/r = 1, so the studies run with ``radius`` at
+    R/r = 1 stand for the new default: the two tables must be byte-identical (any
+    difference in S would show in the stress columns within the first rows)."""
+    tables = []
+    for rule in ("radius", "diameter"):
+        out = tmp_path / rule
+        result = _compress(workdir, out, "--set", f"cohesion.section={rule}",
+                           "--set", "compression.max_steps=800")
+        assert result.exit_code == 0, result.output
+        tables.append((out / "stress_strain.csv").read_bytes())
+    assert tables[0] == tables[1]
+    result = _compress(workdir, tmp_path / "rot", "--set", "cohesion.section=diameter",
+                       "--set", "cohesion.R_over_r=2.0", "--set", "compression.max_steps=800")
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "rot" / "stress_strain.csv").read_bytes() != tables[1]
+
+
+def test_voronoi_on_a_sample_packed_without_voronoi_sections_is_refused(workdir, tmp_path):
+    """The voronoi rule reads the sample's stored sections; a sample packed with another
+    rule stores 2 R / n_pts or 2 r_min / n_pts there, which would be used silently."""
+    out = tmp_path / "vor"
+    result = _compress(workdir, out, "--set", "cohesion.section=voronoi")
+    assert result.exit_code == 2
+    assert "cohesion.section: voronoi needs a sample packed with section voronoi" in \
+        result.output
+    assert not (out / "run.h5").exists()

@@ -14,6 +14,7 @@ from cdem.prep.network import (
     coordination,
     default_box,
     delaunay_pairs,
+    diameter_sections,
     drop_hull_slivers,
     fabric_anisotropy,
     orientation_histogram,
@@ -399,7 +400,7 @@ def test_build_network_on_a_square_lattice():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"section": "area"}, r"section: must be one of voronoi, radius \(got 'area'\)"),
+        ({"section": "area"}, r"section: must be one of diameter, voronoi, radius \(got 'area'\)"),
         ({"rule": "hull"}, r"rule: must be one of mirror, length, none \(got 'hull'\)"),
         ({"n_pts": 0}, r"n_pts: must be an integer >= 1 \(got 0\)"),
         ({"R_over_r": -1.0}, r"R_over_r: must be >= 0 \(got -1.0\)"),
@@ -470,3 +471,19 @@ def test_orientation_histogram_folds_directions_into_zero_to_pi():
     assert edges[0] == 0.0 and edges[-1] == pytest.approx(np.pi)
     assert counts.sum() == 5
     assert counts[0] == 2 and counts[18] == 2 and counts[9] == 1
+
+
+def test_diameter_sections_do_not_depend_on_R(packing):
+    """S = 2 min(r_i, r_j) / n_pts: the same network and sections at any R/r, the
+    radius rule's sections at R/r = 1 exactly, and paste at R/r = 0."""
+    centres, radii, box = packing
+    nets = {R: build_network(centres, radii, box, section="diameter", R_over_r=R)
+            for R in (0.0, 1.0, 2.0)}
+    radius = build_network(centres, radii, box, section="radius", R_over_r=1.0)
+    r_min = np.minimum(radii[radius.pairs[:, 0]], radii[radius.pairs[:, 1]])
+    for net in nets.values():
+        np.testing.assert_array_equal(net.pairs, radius.pairs)
+        np.testing.assert_array_equal(net.section, diameter_sections(r_min, 2))
+    np.testing.assert_array_equal(nets[1.0].section, radius.section)
+    assert np.all(nets[0.0].section > 0)
+    np.testing.assert_array_equal(nets[2.0].R, 2.0 * r_min)

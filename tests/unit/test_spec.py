@@ -305,7 +305,7 @@ def test_cohesion_defaults():
     assert (cohesion.E, cohesion.nu, cohesion.sigma_r) == (1.0, 0.25, 5e-3)
     assert cohesion.sigma_r_t is None and cohesion.z is None
     assert (cohesion.R_over_r, cohesion.damping_ratio, cohesion.n_pts) == (1.0, 1.0, 2)
-    assert cohesion.section == "radius" and cohesion.displacement == "objective"
+    assert cohesion.section == "diameter" and cohesion.displacement == "objective"
     assert cohesion.sliver_rule == "mirror" and cohesion.max_bond_length_factor == 2.5
 
 
@@ -328,7 +328,8 @@ def test_cohesion_shear_strength_defaults_to_the_papers_choice():
         ("sigma_r", -5e-3, "cohesion.sigma_r: must be > 0 (got -0.005)"),
         ("sigma_r_t", 0.0, "cohesion.sigma_r_t: must be > 0 (got 0.0)"),
         ("z", -1, "cohesion.z: must be >= 0 (got -1)"),
-        ("section", "area", "cohesion.section: must be one of voronoi, radius (got 'area')"),
+        ("section", "area",
+         "cohesion.section: must be one of diameter, voronoi, radius (got 'area')"),
         ("damping_ratio", -0.1, "cohesion.damping_ratio: must be >= 0 (got -0.1)"),
         (
             "displacement",
@@ -363,9 +364,12 @@ def test_the_radius_section_refuses_cohesion_points_at_the_centres():
     """section radius takes S = 2 R / n_pts: at R_over_r = 0 the bonds would have no
     stiffness (a sample packed with another R_over_r compressed silently without paste)."""
     with pytest.raises(SpecError) as err:
-        load_spec(None, ["cohesion.R_over_r=0"])
-    assert err.value.lines == ["cohesion.section: must be voronoi when R_over_r is 0 (radius "
-                               "takes S = 2 R / n_pts, which is then 0) (got 'radius')"]
+        load_spec(None, ["cohesion.R_over_r=0", "cohesion.section=radius"])
+    assert err.value.lines == ["cohesion.section: must be diameter or voronoi when R_over_r "
+                               "is 0 (radius takes S = 2 R / n_pts, which is then 0) "
+                               "(got 'radius')"]
+    # the default, diameter (S = 2 min(r_i, r_j) / n_pts), keeps its paste at R/r = 0
+    assert load_spec(None, ["cohesion.R_over_r=0"]).cohesion.section == "diameter"
 
 
 def test_cohesion_options_by_override():
