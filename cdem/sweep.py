@@ -7,6 +7,8 @@ A sweep file (YAML)::
     grid:                        # dotted keys -> lists; the cartesian product is run
       packing.phi: [0.60, 0.70]
       contact.mu_pp: [0.0, 0.3]
+      cohesion.sigma_r, compression.velocity:   # linked keys: one axis of value pairs
+        [[2.0e-4, 8.0e-7], [5.0e-3, 2.0e-5]]
     replicates: 1                # seeds base seed, base seed + 1, ...
 
 :func:`load_sweep` checks everything before any run starts (:class:`SpecError`, one
@@ -115,11 +117,34 @@ def _key_problem(key: str) -> str | None:
     return None if model is None else "a section, not a key; give its keys"
 
 
+def _linked(key: str) -> list[str]:
+    """The keys of a grid axis: ``"a.b"``, or linked keys ``"a.b, c.d"`` whose values
+    are given together, one list per point."""
+    return [part.strip() for part in str(key).split(",")]
+
+
 def _grid_problem(key: str, values: list) -> str | None:
-    problem = _key_problem(str(key)) or ("empty list" if not values else None)
+    keys = _linked(key)
+    problem = next((p for p in map(_key_problem, keys) if p), None)
+    if problem is None and len(set(keys)) < len(keys):
+        problem = "a key linked to itself"
+    problem = problem or ("empty list" if not values else None)
+    if problem is None and len(keys) > 1 and not all(
+            isinstance(v, list) and len(v) == len(keys) for v in values):
+        problem = f"each value of {len(keys)} linked keys must be a list of {len(keys)} values"
     if problem is None and len({_canonical(v) for v in values}) < len(values):
         problem = "repeated value"
     return f"grid.{key}: {problem} (got {_show(values)})" if problem else None
+
+
+def _axes(grid: dict[str, list]) -> tuple[list[str], list[list[tuple]]]:
+    """The grid's keys, flattened, and each axis's points as tuples of its keys' values."""
+    keys, axes = [], []
+    for key, values in grid.items():
+        linked = _linked(key)
+        keys += linked
+        axes.append([tuple(v) if len(linked) > 1 else (v,) for v in values])
+    return keys, axes
 
 
 def _set(data: dict, key: str, value: Any) -> None:
@@ -175,9 +200,15 @@ def load_sweep(path: str | Path) -> Sweep:
     except SpecError as err:
         raise SpecError([f"base.{line}" for line in err.lines]) from None
 
-    sweep = Sweep(name=model.name or path.stem, keys=list(model.grid))
+    keys, axes = _axes(model.grid)
+    repeated = sorted({k for k in keys if keys.count(k) > 1})
+    if repeated:
+        raise SpecError([f"grid: {k} is given on more than one axis (got {list(model.grid)})"
+                         for k in repeated])
+    sweep = Sweep(name=model.name or path.stem, keys=keys)
     problems, seen = [], {}
-    for values in itertools.product(*model.grid.values()):
+    for cell in itertools.product(*axes):
+        values = [v for axis in cell for v in axis]
         params = dict(zip(sweep.keys, values, strict=True))
         data = copy.deepcopy(base)
         for key, value in params.items():

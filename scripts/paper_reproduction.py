@@ -57,7 +57,11 @@ from cdem.plot import curves_figure, metric_figure
 ROOT = Path(__file__).resolve().parent.parent
 SECTIONS = ("packing", "cohesion", "contact", "solver", "compression")
 READING = ["packing.phi_basis", "cohesion.section"]
-CHOSEN = ("disc", "radius")  # the defaults (docs/packing.md)
+CHOSEN = ("disc", "diameter")  # the defaults (docs/packing.md)
+# The rotation study's other section (its first pass, RUNS/paper/rotation): the evidence
+# against it. At R/r = 1 both sections are the same expression, so the benchmark's runs
+# (section radius, the first pass) stand for the chosen one there.
+OTHER_SECTION = "radius"
 
 # The acceptance of issue 16, as numbers.
 TOUCH_START, TOUCH_HALF = 0.04, 0.05
@@ -81,7 +85,13 @@ DIAGONAL_MIN = 1.5
 # The first pass's sweep directories (configs/paper/first-pass/) by study.
 FIRST_PASS = (("benchmark-seeds", "bench-s1"), ("benchmark-seeds", "bench-s02"),
               ("friction", "friction-lo"), ("friction", "friction-hi"),
-              ("readings", "readings-dv"), ("readings", "readings-gr"))
+              ("readings", "readings-dv"), ("readings", "readings-gr"),
+              # the second pass (2026-12-22, commit 7a4ebde): the middle points, and the
+              # rotation study on section diameter (its R/r = 1 is the benchmark's point)
+              ("phi", "phi-mid"), ("strength", "strength-mid"), ("friction", "friction-mid"),
+              ("friction", "friction-lo-mid"), ("coordination", "coordination-mid"),
+              ("coordination", "bench-s1"), ("rotation", "rotation-diameter"),
+              ("rotation", "bench-s1"))
 
 STUDIES = {  # study: (x key, the paper's statement)
     "phi": ("packing.phi", "E_M grows with phi, by up to 40 % from 0.60 to 0.84"),
@@ -121,6 +131,7 @@ def study_rows(dirs: list[Path]) -> pd.DataFrame:
     if not frames:
         return pd.DataFrame()
     df = pd.concat(frames, ignore_index=True)
+    _fill_from_specs(df)
     keys = [c for c in df.columns if "." in c and c.split(".")[0] in SECTIONS
             and c not in RUN_LENGTH_KEYS] + ["seed"]
     keys = [k for k in keys if df[k].notna().all()]
@@ -128,6 +139,33 @@ def study_rows(dirs: list[Path]) -> pd.DataFrame:
     df = df.sort_values(["_rank", "steps"], kind="stable").drop_duplicates(subset=keys,
                                                                            keep="last")
     return df.drop(columns="_rank").reset_index(drop=True)
+
+
+# Keys a study's table needs even where a sweep did not grid them (a study read from
+# another study's point, e.g. the benchmark's R/r = 1 in the rotation study).
+SPEC_KEYS = ("packing.phi", "packing.phi_basis", "cohesion.section", "cohesion.R_over_r",
+             "cohesion.z", "cohesion.sigma_r", "contact.mu_pp")
+
+
+def _resolved(run_dir: str) -> dict:
+    import h5py
+
+    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
+        return yaml.safe_load(f["parameters/spec_yaml"][()].decode())
+
+
+def _fill_from_specs(df: pd.DataFrame) -> None:
+    """Fill the :data:`SPEC_KEYS` a row's sweep did not grid from its run's resolved spec
+    (``run.h5 /parameters/spec_yaml``), in place."""
+    for key in SPEC_KEYS:
+        section, name = key.split(".")
+        if key not in df.columns:
+            df[key] = None
+        missing = df[key].isna()
+        if missing.any():
+            df.loc[missing, key] = [_resolved(r)[section][name] for r in df.run_dir[missing]]
+        if name not in ("phi_basis", "section"):  # numbers stay numbers after the fill
+            df[key] = pd.to_numeric(df[key])
 
 
 def with_curves(df: pd.DataFrame) -> pd.DataFrame:
@@ -270,9 +308,8 @@ def verdicts(study: str, df: pd.DataFrame) -> list[tuple[str, str, bool | None]]
             lo, hi = e[1.0] - e[first], e[2.0] - e[1.0]
             out.append(("most of it below R/r = 1", f"{first:g} -> 1: {lo:+.3f}, 1 -> 2: "
                         f"{hi:+.3f}", bool(lo > hi)))
-        if 1.0 in e.index:  # section radius: S = 2 R / n_pts, the springs' stiffness ~ R
-            out.append(("reading: E_M / E_M(R/r = 1) against R/r (section radius makes the "
-                        "paste section, so the bond stiffness, proportional to R)",
+        if 1.0 in e.index:
+            out.append(("reading: E_M / E_M(R/r = 1) against R/r",
                         ", ".join(f"{v:g}: {e[v] / e[1.0]:.2f}" for v in e.index), "info"))
     elif study == "strength":
         s = spread(d.E_M)
@@ -294,7 +331,33 @@ def verdicts(study: str, df: pd.DataFrame) -> list[tuple[str, str, bool | None]]
                     "the start's elastic wave, as a share of the peak",
                     ", ".join(f"{v:g}: {j:.1%}" for v, j in zip(d[x], jumps, strict=True)),
                     "info"))
+        transits = [transits_to_peak(Path(r), e) for r, e in zip(d.run_dir, d.E_M, strict=True)]
+        out.append(("reading: the loading time to the peak in elastic-wave transits of the "
+                    "sample's height (t_peak sqrt(E_M / rho) / H0; a few is a dynamic test)",
+                    ", ".join(f"{v:g}: {n:.1f}" for v, n in zip(d[x], transits, strict=True)),
+                    "info"))
     return out
+
+
+def transits_to_peak(run_dir: Path, e_m: float) -> float:
+    """The loading time to the peak over the time an elastic wave takes to cross the
+    sample's height, ``t_peak sqrt(E_M / rho) / H0``: a few transits is a dynamic
+    loading, whatever the platen's speed looks like against the grains.
+
+    ``rho`` is the bulk density (the grains' density times their area fraction), ``H0``
+    the initial height (the top platen moves at ``V_c``, the bottom one is fixed:
+    ``H0 = V_c t / strain``)."""
+    from cdem.io.sample import read_sample
+
+    t = pd.read_csv(run_dir / "stress_strain.csv")
+    smp = read_sample(run_dir / "sample.h5")
+    spec = _resolved(str(run_dir))
+    moving = t[t.strain > 0]
+    h0 = float(spec["compression"]["velocity"] * moving.time.iloc[-1] / moving.strain.iloc[-1])
+    rho = float(smp.density) * float(smp.attrs["phi"])
+    mean = 0.5 * (t.stress_top + t.stress_bottom)
+    t_peak = float(t.time[mean.idxmax()])
+    return t_peak * np.sqrt(e_m / rho) / h0
 
 
 def start_jump(run_dir: Path) -> float:
@@ -424,9 +487,19 @@ def _save(fig, path: Path) -> None:
 
 # -- the studies ------------------------------------------------------------------------------
 
-def study_section(study: str, df: pd.DataFrame, figures: Path) -> list[str]:
+def study_section(study: str, df: pd.DataFrame, figures: Path,
+                  variant: str | None = None) -> list[str]:
+    """A study's table, verdicts and figures; ``variant`` names a section other than the
+    chosen one (its heading and figure names carry it)."""
     x, claim = STUDIES[study]
-    lines = [f"### {study}", "", f"The paper: {claim}.", ""]
+    name = study if variant is None else f"{study}-{variant}"
+    heading = study if variant is None else f"{study}, section {variant} (not chosen)"
+    lines = [f"### {heading}", "", f"The paper: {claim}.", ""]
+    if variant == "radius":
+        lines += ["Section radius takes S = 2 R / n_pts: the paste's section, so the bonds' "
+                  "stiffness, grows in proportion to R, and R/r = 0 has no paste at all "
+                  "(refused). The chosen section, diameter, is the same expression at "
+                  "R/r = 1 and keeps S as R moves.", ""]
     if df.empty:
         return lines + ["No run has finished.", ""]
     df = with_curves(df)
@@ -444,12 +517,12 @@ def study_section(study: str, df: pd.DataFrame, figures: Path) -> list[str]:
     lines += ["", "| criterion | measured | verdict |", "|---|---|---|"]
     lines += [f"| {c} | {m} | {mark(ok)} |" for c, m, ok in verdicts(study, df)]
     hue = "packing.phi" if study == "friction" else None
-    _save(metric_figure(df, x, "E_M", hue), figures / f"{study}-E_M.png")
+    _save(metric_figure(df, x, "E_M", hue), figures / f"{name}-E_M.png")
     # friction: one colour a run, labelled by phi and mu (a hue would hide one of them)
     _save(curves_figure(df, hue=None if study == "friction" else x),
-          figures / f"{study}-curves.png")
-    lines += ["", f"![{study} E_M](figures/paper/{study}-E_M.png) "
-              f"![{study} curves](figures/paper/{study}-curves.png)", ""]
+          figures / f"{name}-curves.png")
+    lines += ["", f"![{name} E_M](figures/paper/{name}-E_M.png) "
+              f"![{name} curves](figures/paper/{name}-curves.png)", ""]
     if study == "strength":  # curves an order of magnitude apart: each over its own peak
         fig = curves_figure(df, hue=x, normalise=True)
         fig.axes[0].set_xlim(0.0, 3.0)  # the loading, the peak and the drop
@@ -595,7 +668,15 @@ def main():
     lines += samples_section(args.runs / "paper")
     lines += ["## The five studies (5000 grains)", ""]
     for study in STUDIES:
-        lines += study_section(study, study_rows(dirs("paper", study)), figures)
+        df = study_rows(dirs("paper", study))
+        if study == "rotation" and not df.empty:
+            section, one = df["cohesion.section"], np.isclose(df["cohesion.R_over_r"], 1.0)
+            other = df[section == OTHER_SECTION].reset_index(drop=True)
+            df = df[(section == CHOSEN[1]) | one].reset_index(drop=True)
+            lines += study_section(study, df, figures)
+            lines += study_section(study, other, figures, variant=OTHER_SECTION)
+            continue
+        lines += study_section(study, df, figures)
     small = {s: study_rows(dirs("size1000", s)) for s in STUDIES}
     lines += readings_section(study_rows(dirs("paper", "readings")), small)
     lines += [f"(Report computed in {time.time() - t0:.0f} s.)", ""]

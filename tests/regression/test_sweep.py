@@ -217,8 +217,16 @@ def test_torn_last_row_is_dropped(tmp_path):
     (GRID, {"replicates": 0}, "replicates: must be >= 1 (got 0)"),
     (GRID, {"base": "missing.yaml"}, "base: file not found (got 'missing.yaml')"),
     (GRID, {"extra": 1}, "extra: unknown key (got 1)"),
+    ({"cohesion.sigma_r, compression.velocity": [[1e-3, 1e-5], [2e-3]]}, {},
+     "grid.cohesion.sigma_r, compression.velocity: each value of 2 linked keys must be a "
+     "list of 2 values (got [[0.001, 1e-05], [0.002]])"),
+    ({"cohesion.sigma_r, cohesion.sigma_r": [[1e-3, 1e-3]]}, {},
+     "grid.cohesion.sigma_r, cohesion.sigma_r: a key linked to itself (got [[0.001, 0.001]])"),
+    ({"cohesion.sigma_r, compression.velocity": [[1e-3, 1e-5]], "cohesion.sigma_r": [1e-3]},
+     {}, "grid: cohesion.sigma_r is given on more than one axis (got ['cohesion.sigma_r, "
+     "compression.velocity', 'cohesion.sigma_r'])"),
 ], ids=["unknown-key", "empty-list", "refused-value", "section", "replicates", "no-base",
-        "extra-key"])
+        "extra-key", "linked-length", "linked-twice", "linked-repeated"])
 def test_bad_sweep_files_exit_2_naming_key_and_value(tmp_path, grid, extra, line):
     sweep = write_sweep(tmp_path, "bad", grid=grid, **extra)
     result = runner.invoke(app, ["sweep", str(sweep), "-o", str(tmp_path / "out")])
@@ -293,3 +301,18 @@ def test_a_runs_label_names_the_seed_once():
 
     assert _label({"seed": 0, "cohesion.z": 6.0}, 0) == "seed=0, cohesion.z=6.0"
     assert _label({"cohesion.z": 6.0}, 3) == "cohesion.z=6.0, seed=3"
+
+
+def test_linked_keys_are_one_axis_of_the_grid(tmp_path):
+    """``"a, b": [[a1, b1], [a2, b2]]`` runs (a1, b1) and (a2, b2), not their product,
+    crossed with the other axes; the results name each key on its own."""
+    sweep = write_sweep(tmp_path, "linked", grid={
+        "cohesion.sigma_r, compression.velocity": [[2e-4, 8e-7], [5e-3, 2e-5]],
+        "contact.mu_pp": [0.0, 0.3]})
+    plan = load_sweep(sweep)
+    assert plan.keys == ["cohesion.sigma_r", "compression.velocity", "contact.mu_pp"]
+    got = [(r.spec["cohesion"]["sigma_r"], r.spec["compression"]["velocity"],
+            r.spec["contact"]["mu_pp"]) for r in plan.runs]
+    assert got == [(2e-4, 8e-7, 0.0), (2e-4, 8e-7, 0.3), (5e-3, 2e-5, 0.0), (5e-3, 2e-5, 0.3)]
+    assert [r.params for r in plan.runs][1] == {
+        "cohesion.sigma_r": 2e-4, "compression.velocity": 8e-7, "contact.mu_pp": 0.3}
