@@ -90,6 +90,7 @@ FIRST_PASS = (("benchmark-seeds", "bench-s1"), ("benchmark-seeds", "bench-s02"),
               # rotation study on section diameter (its R/r = 1 is the benchmark's point)
               ("phi", "phi-mid"), ("strength", "strength-mid"), ("friction", "friction-mid"),
               ("friction", "friction-lo-mid"), ("coordination", "coordination-mid"),
+              ("coordination", "coordination-z5"),
               ("coordination", "bench-s1"), ("rotation", "rotation-diameter"),
               ("rotation", "bench-s1"))
 

@@ -8,9 +8,8 @@ name: paper-rotation
 base: benchmark.yaml
 # section: diameter (S = 2 min(r_i, r_j) / n_pts) keeps the paste's section as R moves, so
 # R/r changes only the resistance to rotation, and R/r = 0 has paste ("no resistance to
-# rotation"). The benchmark's section: radius (S = 2 R / n_pts) is the same at R/r = 1 but
-# has no paste at R/r = 0. See docs/packing.md and docs/paper-reproduction.md, rotation.
+# rotation"). section: radius (S = 2 R / n_pts) is the same at R/r = 1 but has no paste at
+# R/r = 0. See docs/packing.md and docs/paper-reproduction.md, rotation.
 grid:
-  cohesion.section: [diameter]
   cohesion.R_over_r: [0.0, 0.5, 1.0, 1.5, 2.0]
 replicates: 1

@@ -8,6 +8,7 @@ base: ../benchmark.yaml
 # (refused), so the study starts at 0.25. The default section is now diameter
 # (rotation-diameter.yml). See docs/paper-reproduction.md, rotation.
 grid:
+  cohesion.section: [radius]
   cohesion.R_over_r: [0.25, 1.0, 2.0]
   compression.eps_max: [0.008]
   compression.stop_fraction: [0.0]
