@@ -128,7 +128,8 @@ def compress(
 
 
 @app.command(epilog="A sweep spec: name, base (a config), grid (dotted keys to lists of "
-             "values), replicates; examples in configs/sweeps/ and configs/paper/. " + KEYS)
+             "values; keys joined by a comma take lists of values together, one axis), "
+             "replicates; examples in configs/sweeps/ and configs/paper/. " + KEYS)
 def sweep(
     sweep_file: Annotated[Path, typer.Argument(
         metavar="SWEEP", help="Sweep spec (YAML): a base config and a grid of its keys.")],

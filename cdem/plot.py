@@ -889,7 +889,9 @@ def sweep_figure(path, kind: str = "sweep", x: str | None = None, y: str | None 
         x = keys[0] if x is None else x
         y = "E_M" if y is None else y
         if hue is None and len(keys) > 1 and x == keys[0]:
-            hue = keys[1]
+            # the next key that varies at a fixed x: a key linked to x (one axis of the
+            # grid, "a, b": [[a1, b1], ...]) would draw one point a line
+            hue = next((k for k in keys[1:] if df.groupby(x)[k].nunique().max() > 1), None)
     for option, value in (("--x", x), ("--y", y), ("--hue", hue)):
         if value is not None and value not in df.columns:
             raise PlotInputError(f"{option}: no such column in results.csv (got {value!r}); "

@@ -155,6 +155,7 @@ def compress(
     source = None
     if sample is not None:
         source = _read(sample, spec)
+        _check_voronoi_sections(source, spec)
     if resume and sample is not None and not _same_file_content(Path(sample),
                                                                out / "sample.h5"):
         raise SpecError([f"--resume, --sample: {str(sample)!r} is not the sample the run in "
@@ -200,7 +201,7 @@ def compress(
             if Path(sample).resolve() != (out / "sample.h5").resolve():
                 _copy_atomic(Path(sample), out / "sample.h5")
         _warn_other_packing(source, spec, sample)
-        _check_voronoi_sections(source, spec)
+        _check_voronoi_sections(source, spec)  # a sample found in out/ (resume, reuse)
         run = Compression(spec, source, out, progress)
         h = config_hash(spec)
         try:

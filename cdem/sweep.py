@@ -69,7 +69,8 @@ class SweepSpec(BaseModel):
     base: Any = Field(description="experiment spec file (relative to the sweep file) "
                       "or an inline spec mapping")
     grid: dict[str, list[Any]] = Field(default_factory=dict,
-                                       description="dotted spec keys -> values")
+                                       description="dotted spec keys -> values; "
+                                       "'a.b, c.d' -> [[b, d], ...], one axis")
     replicates: int = Field(1, ge=1, description="seeds per grid point")
 
     @field_validator("base")

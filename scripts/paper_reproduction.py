@@ -17,11 +17,20 @@ benchmark's point, seed 1, through ``--reuse``) is read with ``--first-pass``:
     F=configs/paper/first-pass; R=runs/paper
     cdem sweep $F/bench-s1.yml -o $R/bench-s1
     cdem sweep $F/bench-s02.yml -o $R/bench-s02
-    for s in strength rotation coordination readings-dv friction-hi phi; do
+    for s in strength coordination readings-dv friction-hi phi; do
         cdem sweep $F/$s.yml -o $R/$s --reuse $R/bench-s1; done
+    cdem sweep $F/rotation-radius.yml -o $R/rotation --reuse $R/bench-s1
     cdem sweep $F/friction-lo.yml -o $R/friction-lo --reuse $R/phi
     cdem sweep $F/readings-gr.yml -o $R/readings-gr
     cdem sweep $F/size1000-phi.yml -o runs/size1000/phi
+    # the second pass (middle points, rotation on section diameter, strength at V_c
+    # scaled with sigma_r, z = 5, 4, 3)
+    for s in rotation-diameter strength-qs coordination-z5; do
+        cdem sweep $F/$s.yml -o $R/$s --reuse $R/bench-s1; done
+    cdem sweep $F/phi-mid.yml -o $R/phi-mid
+    cdem sweep $F/coordination-mid.yml -o $R/coordination-mid
+    cdem sweep $F/friction-mid.yml -o $R/friction-mid --reuse $R/bench-s1 --reuse $R/phi
+    cdem sweep $F/friction-lo-mid.yml -o $R/friction-lo-mid --reuse $R/phi
     python scripts/paper_reproduction.py --runs runs --first-pass --runs-commit COMMIT
 
 A study may also be read from more than one directory (``--extra phi=DIR``: runs of the
@@ -62,6 +71,8 @@ CHOSEN = ("disc", "diameter")  # the defaults (docs/packing.md)
 # against it. At R/r = 1 both sections are the same expression, so the benchmark's runs
 # (section radius, the first pass) stand for the chosen one there.
 OTHER_SECTION = "radius"
+# The paper's platen speed [d / t0]; the strength study is also run with it scaled.
+PAPER_VC = 2e-5
 
 # The acceptance of issue 16, as numbers.
 TOUCH_START, TOUCH_HALF = 0.04, 0.05
@@ -88,7 +99,7 @@ FIRST_PASS = (("benchmark-seeds", "bench-s1"), ("benchmark-seeds", "bench-s02"),
               ("readings", "readings-dv"), ("readings", "readings-gr"),
               # the second pass (2026-12-22, commit 7a4ebde): the middle points, and the
               # rotation study on section diameter (its R/r = 1 is the benchmark's point)
-              ("phi", "phi-mid"), ("strength", "strength-mid"), ("friction", "friction-mid"),
+              ("phi", "phi-mid"), ("strength", "strength-qs"), ("friction", "friction-mid"),
               ("friction", "friction-lo-mid"), ("coordination", "coordination-mid"),
               ("coordination", "coordination-z5"),
               ("coordination", "bench-s1"), ("rotation", "rotation-diameter"),
@@ -145,7 +156,7 @@ def study_rows(dirs: list[Path]) -> pd.DataFrame:
 # Keys a study's table needs even where a sweep did not grid them (a study read from
 # another study's point, e.g. the benchmark's R/r = 1 in the rotation study).
 SPEC_KEYS = ("packing.phi", "packing.phi_basis", "cohesion.section", "cohesion.R_over_r",
-             "cohesion.z", "cohesion.sigma_r", "contact.mu_pp")
+             "cohesion.z", "cohesion.sigma_r", "contact.mu_pp", "compression.velocity")
 
 
 def _resolved(run_dir: str) -> dict:
@@ -167,6 +178,10 @@ def _fill_from_specs(df: pd.DataFrame) -> None:
             df.loc[missing, key] = [_resolved(r)[section][name] for r in df.run_dir[missing]]
         if name not in ("phi_basis", "section"):  # numbers stay numbers after the fill
             df[key] = pd.to_numeric(df[key])
+    # radius at R/r = 1 is the chosen diameter, the same expression (S = 2 r_min / n_pts;
+    # tests/regression/test_compress.py): the runs made with it count as diameter's
+    same = (df["cohesion.section"] == "radius") & np.isclose(df["cohesion.R_over_r"], 1.0)
+    df.loc[same, "cohesion.section"] = CHOSEN[1]
 
 
 def with_curves(df: pd.DataFrame) -> pd.DataFrame:
@@ -494,8 +509,15 @@ def study_section(study: str, df: pd.DataFrame, figures: Path,
     chosen one (its heading and figure names carry it)."""
     x, claim = STUDIES[study]
     name = study if variant is None else f"{study}-{variant}"
-    heading = study if variant is None else f"{study}, section {variant} (not chosen)"
+    heading = {None: study, "qs": f"{study}, V_c scaled with sigma_r (quasi-static)"}.get(
+        variant, f"{study}, section {variant} (not chosen)")
     lines = [f"### {heading}", "", f"The paper: {claim}.", ""]
+    if variant == "qs":
+        lines += ["V_c = 2e-5 sigma_r / 5e-3 and eps_max = 0.008 sigma_r / 5e-3 "
+                  "(`configs/paper/first-pass/strength-qs.yml`): every run takes the "
+                  "benchmark's steps to its peak, and as many elastic-wave transits of the "
+                  "sample. The paper's protocol, V_c = 2e-5 for every sigma_r, is the table "
+                  "above.", ""]
     if variant == "radius":
         lines += ["Section radius takes S = 2 R / n_pts: the paste's section, so the bonds' "
                   "stiffness, grows in proportion to R, and R/r = 0 has no paste at all "
@@ -672,10 +694,19 @@ def main():
         df = study_rows(dirs("paper", study))
         if study == "rotation" and not df.empty:
             section, one = df["cohesion.section"], np.isclose(df["cohesion.R_over_r"], 1.0)
-            other = df[section == OTHER_SECTION].reset_index(drop=True)
-            df = df[(section == CHOSEN[1]) | one].reset_index(drop=True)
+            other = df[(section == OTHER_SECTION) | one].reset_index(drop=True)
+            df = df[section == CHOSEN[1]].reset_index(drop=True)
             lines += study_section(study, df, figures)
             lines += study_section(study, other, figures, variant=OTHER_SECTION)
+            continue
+        if study == "strength" and not df.empty:
+            # V_c = 2e-5 for all (the paper's protocol) against V_c scaled with sigma_r
+            # (strength-qs.yml); the benchmark's point (5e-3 at 2e-5) is in both
+            paper = np.isclose(df["compression.velocity"], PAPER_VC)
+            bench = paper & np.isclose(df["cohesion.sigma_r"], 5e-3)
+            lines += study_section(study, df[paper].reset_index(drop=True), figures)
+            lines += study_section(study, df[~paper | bench].reset_index(drop=True), figures,
+                                   variant="qs")
             continue
         lines += study_section(study, df, figures)
     small = {s: study_rows(dirs("size1000", s)) for s in STUDIES}

@@ -275,10 +275,15 @@ def test_the_diameter_section_is_the_radius_section_at_R_over_r_1(workdir, tmp_p
         assert result.exit_code == 0, result.output
         tables.append((out / "stress_strain.csv").read_bytes())
     assert tables[0] == tables[1]
-    result = _compress(workdir, tmp_path / "rot", "--set", "cohesion.section=diameter",
-                       "--set", "cohesion.R_over_r=2.0", "--set", "compression.max_steps=800")
-    assert result.exit_code == 0, result.output
-    assert (tmp_path / "rot" / "stress_strain.csv").read_bytes() != tables[1]
+    # away from R/r = 1 the rules differ (S = 2 r_min / n_pts against 2 R / n_pts): a
+    # diameter run that fell back to radius at compress time would match it here
+    rot = []
+    for rule in ("radius", "diameter"):
+        result = _compress(workdir, tmp_path / f"rot-{rule}", "--set", f"cohesion.section={rule}",
+                           "--set", "cohesion.R_over_r=2.0", "--set", "compression.max_steps=800")
+        assert result.exit_code == 0, result.output
+        rot.append((tmp_path / f"rot-{rule}" / "stress_strain.csv").read_bytes())
+    assert rot[0] != rot[1] and rot[1] != tables[1]
 
 
 def test_voronoi_on_a_sample_packed_without_voronoi_sections_is_refused(workdir, tmp_path):
@@ -289,4 +294,4 @@ def test_voronoi_on_a_sample_packed_without_voronoi_sections_is_refused(workdir,
     assert result.exit_code == 2
     assert "cohesion.section: voronoi needs a sample packed with section voronoi" in \
         result.output
-    assert not (out / "run.h5").exists()
+    assert not out.exists() or not any(out.iterdir())

@@ -487,3 +487,18 @@ def test_diameter_sections_do_not_depend_on_R(packing):
     np.testing.assert_array_equal(nets[1.0].section, radius.section)
     assert np.all(nets[0.0].section > 0)
     np.testing.assert_array_equal(nets[2.0].R, 2.0 * r_min)
+
+
+def test_each_section_rule_reaches_the_bonds():
+    """cdem.prep.sample.sections_used, what pack and compress hand to bond_rows: the
+    stored Voronoi sections, 2 r_min / n_pts, or None (bond_rows's 2 R / n_pts)."""
+    from cdem.prep.sample import sections_used
+    from cdem.spec import CohesionSpec
+
+    stored = np.array([0.3, 0.7])
+    ri, rj = np.array([0.5, 0.4]), np.array([0.45, 0.6])
+    got = sections_used(CohesionSpec(section="voronoi"), stored, ri, rj)
+    np.testing.assert_array_equal(got, stored)
+    got = sections_used(CohesionSpec(section="diameter", R_over_r=2.0, n_pts=2), stored, ri, rj)
+    np.testing.assert_array_equal(got, [0.45, 0.4])  # 2 min(r_i, r_j) / 2, whatever R/r
+    assert sections_used(CohesionSpec(section="radius"), stored, ri, rj) is None

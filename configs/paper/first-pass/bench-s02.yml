@@ -2,7 +2,10 @@
 # the post-peak stop so every study shares the benchmark's point (seed 1). Commands: README.md.
 name: bench-s02
 base: ../benchmark.yaml
+# section: radius, as the base had when these ran (the same numbers as diameter at
+# R/r = 1); pinned so the run ids stay those runs'.
 grid:
+  cohesion.section: [radius]
   seed: [0, 2]
   compression.eps_max: [0.008]
   compression.stop_fraction: [0.0]

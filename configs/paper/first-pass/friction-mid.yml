@@ -4,7 +4,10 @@
 # after the peak (0.3).
 name: friction-mid
 base: ../benchmark.yaml
+# section: radius, as the base had when these ran (the same numbers as diameter at
+# R/r = 1); pinned so the run ids stay those runs'.
 grid:
+  cohesion.section: [radius]
   packing.phi: [0.84, 0.7]
   contact.mu_pp: [0.1, 0.5]
   compression.eps_max: [0.008]

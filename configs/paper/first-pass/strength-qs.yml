@@ -7,7 +7,10 @@
 # benchmark's point (bench-s1). No post-peak stop: the 2e-4 curve's secondary peaks.
 name: strength-qs
 base: ../benchmark.yaml
+# section: radius, as the base had when these ran (the same numbers as diameter at
+# R/r = 1); pinned so the run ids stay those runs'.
 grid:
+  cohesion.section: [radius]
   cohesion.sigma_r, compression.velocity, compression.eps_max:
     - [2.0e-4, 8.0e-7, 3.2e-4]
     - [1.0e-3, 4.0e-6, 1.6e-3]

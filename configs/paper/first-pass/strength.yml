@@ -2,7 +2,10 @@
 # the post-peak stop so every study shares the benchmark's point (seed 1). Commands: README.md.
 name: strength
 base: ../benchmark.yaml
+# section: radius, as the base had when these ran (the same numbers as diameter at
+# R/r = 1); pinned so the run ids stay those runs'.
 grid:
+  cohesion.section: [radius]
   cohesion.sigma_r: [2.0e-4, 1.0e-3, 5.0e-3]
   compression.eps_max: [0.008]
   compression.stop_fraction: [0.0]
