@@ -36,7 +36,9 @@ import numpy as np
 from _git import commit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-CONFIG = ROOT / "configs" / "paper" / "benchmark.yaml"
+# Each tree runs its own benchmark config (the benchmark as that commit defines it: since
+# dfa9d1e it says section diameter, before it section radius, the same numbers at R/r = 1).
+CONFIG = Path("configs") / "paper" / "benchmark.yaml"
 
 CHILD = r"""
 import hashlib, json, sys, time
@@ -61,7 +63,7 @@ print(json.dumps({"wall": w, "cpu": c, "digest": digest}))
 
 def run(tree: Path, sample: Path, warmup: int, steps: int, threads: int) -> dict:
     env = {**os.environ, "CDEM_THREADS": str(threads), "PYTHONPATH": str(tree)}
-    res = subprocess.run([sys.executable, "-c", CHILD, str(CONFIG), str(sample), str(warmup),
+    res = subprocess.run([sys.executable, "-c", CHILD, str(tree / CONFIG), str(sample), str(warmup),
                           str(steps)], check=True, capture_output=True, text=True, env=env,
                          cwd=tree)
     return json.loads(res.stdout.strip().splitlines()[-1])
@@ -157,7 +159,8 @@ def main():
         f"({platform.machine()}, {time.strftime('%Y-%m-%d %H:%M')}), old = commit "
         f"{commit(trees['old'])}, new = commit {commit(trees['new'])}, "
         f"{args.threads} thread(s), {args.warmup} warm-up steps then {args.steps} timed, "
-        f"runs alternating old/new. {args.note}",
+        f"runs alternating old/new, each tree with its own configs/paper/benchmark.yaml. "
+        f"{args.note}",
         "",
         "| tree | ms a step, wall (median) | ms a step, CPU (median) | runs, wall | runs, CPU |",
         "|---|---|---|---|---|",
