@@ -352,6 +352,12 @@ def verdicts(study: str, df: pd.DataFrame) -> list[tuple[str, str, bool | None]]
                     "sample's height (t_peak sqrt(E_M / rho) / H0; a few is a dynamic test)",
                     ", ".join(f"{v:g}: {n:.1f}" for v, n in zip(d[x], transits, strict=True)),
                     "info"))
+        # Contacts add stiffness as gaps close; a weaker paste peaks at a smaller strain,
+        # before they close.
+        touch = [run_behaviour(Path(r))["touching_half_peak"] for r in d.run_dir]
+        out.append(("reading: pairs touching (gap < 1e-4 d) at half the peak, share of the "
+                    "interactions", ", ".join(f"{v:g}: {t:.2%}" for v, t in
+                                              zip(d[x], touch, strict=True)), "info"))
     return out
 
 
