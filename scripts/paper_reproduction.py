@@ -100,7 +100,7 @@ FIRST_PASS = (("benchmark-seeds", "bench-s1"), ("benchmark-seeds", "bench-s02"),
               # the second pass (2026-12-22, commit 7a4ebde): the middle points, and the
               # rotation study on section diameter (its R/r = 1 is the benchmark's point)
               ("phi", "phi-mid"), ("strength", "strength-qs"), ("friction", "friction-mid"),
-              ("friction", "friction-lo-mid"), ("coordination", "coordination-mid"),
+              ("friction", "friction-lo-mid"), ("friction", "phi"), ("coordination", "coordination-mid"),
               ("coordination", "coordination-z5"),
               ("coordination", "bench-s1"), ("rotation", "rotation-diameter"),
               ("rotation", "bench-s1"))
@@ -555,8 +555,8 @@ def study_section(study: str, df: pd.DataFrame, figures: Path,
     if study == "strength":  # curves an order of magnitude apart: each over its own peak
         fig = curves_figure(df, hue=x, normalise=True)
         fig.axes[0].set_xlim(0.0, 3.0)  # the loading, the peak and the drop
-        _save(fig, figures / "strength-normalised.png")
-        lines += ["![strength normalised curves](figures/paper/strength-normalised.png)", ""]
+        _save(fig, figures / f"{name}-normalised.png")
+        lines += [f"![{name} normalised curves](figures/paper/{name}-normalised.png)", ""]
     if study == "coordination":
         _save(breakage_figure(d.run_dir, [f"z = {v:g}" for v in d[x]]),
               figures / "coordination-broken.png")
