@@ -100,7 +100,8 @@ FIRST_PASS = (("benchmark-seeds", "bench-s1"), ("benchmark-seeds", "bench-s02"),
               # the second pass (2026-12-22, commit 7a4ebde): the middle points, and the
               # rotation study on section diameter (its R/r = 1 is the benchmark's point)
               ("phi", "phi-mid"), ("strength", "strength-qs"), ("friction", "friction-mid"),
-              ("friction", "friction-lo-mid"), ("friction", "phi"), ("coordination", "coordination-mid"),
+              ("friction", "friction-lo-mid"), ("friction", "phi"),
+              ("coordination", "coordination-mid"),
               ("coordination", "coordination-z5"),
               ("coordination", "bench-s1"), ("rotation", "rotation-diameter"),
               ("rotation", "bench-s1"))
