@@ -464,6 +464,7 @@ class Scene:
         iparams[L.I_MAX_ITER] = self.max_iter
         iparams[L.I_NARROW_SKIP] = int(self.narrow_skip)
         iparams[L.I_SLEEP] = int(self.sleeping_pairs)
+        iparams[L.I_LAZY_WORLD] = 1
         iparams[L.I_BOND_MODE] = (MODE_OBJECTIVE if self.bond_displacement == "objective"
                                        else MODE_PAPER)
         istate = np.zeros(L.N_INT_STATE, np.int64)

@@ -62,7 +62,7 @@ def _timed_steps(n_steps, engine, spent):
         t2 = clock()
         status = detect(bodies, engine.shapes, engine.pairs, engine.contacts, engine.mu,
                         engine.e, fp, ist, pos_m, ang_m, ip[L.I_NARROW_SKIP], ip[L.I_THREADS],
-                        ip[L.I_SLEEP])
+                        ip[L.I_SLEEP], ip[L.I_LAZY_WORLD])
         t3 = clock()
         if status != L.STATUS_OK:
             return False

@@ -85,9 +85,13 @@ N_FLOAT_PARAMS = 9
 # iparams: the integer parameters. I_THREADS: the Numba threads of this call (1: the
 # serial twins of the parallel kernels run), set by the caller at each call.
 # I_SLEEP: grain pairs far from their row limit sleep (detect.pairs); 0 only to check
-# that the rows are the same without.
-I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS, I_SLEEP = range(6)
-N_INT_PARAMS = 6
+# that the rows are the same without. I_LAZY_WORLD 1: a step whose previous step made
+# few narrow tests computes the world geometry of the bodies it tests only, else of
+# every polygon (detect); 0 and 2 force every polygon and the tested bodies (the same
+# numbers; only to check that).
+(I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS, I_SLEEP,
+ I_LAZY_WORLD) = range(7)
+N_INT_PARAMS = 7
 # istate: the counters and the step's bookkeeping. S_GROUPS .. S_GROUPS + 5: the step's
 # row groups for Gauss-Seidel (r1, r2, and the blocks of each group, see
 # solve.group_block_order); S_PAIR1, S_PAIR2: the pair groups (detect.pairs.group_pairs).
@@ -121,9 +125,10 @@ N_SKIP_FIELDS = 8
 # steps of the largest reach any grain's motion adds in a step (travel plus rotation
 # times LEVER); LEVER: the largest rotation lever of a pair of grains; SPEED: the step's
 # bound on any grain pair's closing speed (solve.settle_watch); FLOOR: the least floor
-# of the pairs asleep in the step.
-(CLOCK, CLOCK_LEVER, CLOCK_SPEED, CLOCK_FLOOR) = range(4)
-N_CLOCK = 4
+# of the pairs asleep in the step; TESTS: the narrow tests of the last step (detect's
+# choice of world geometry).
+(CLOCK, CLOCK_LEVER, CLOCK_SPEED, CLOCK_FLOOR, CLOCK_TESTS) = range(5)
+N_CLOCK = 5
 
 # --- contact rows ------------------------------------------------------------------------
 

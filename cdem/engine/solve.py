@@ -13,7 +13,13 @@ import numpy as np
 from numba import njit, prange
 
 from cdem.engine.detect import append_rows, narrow_pair, row_limit
-from cdem.engine.detect.pairs import forget_separation, rotation_lever, skip_bound, wake_up
+from cdem.engine.detect.pairs import (
+    ensure_world,
+    forget_separation,
+    rotation_lever,
+    skip_bound,
+    wake_up,
+)
 from cdem.engine.laws.contact import local_coulomb_solve, relax
 from cdem.engine.layout import (
     CLOCK,
@@ -528,9 +534,12 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
                 continue
             watch_gap[w] = np.inf
             wake_up(pairs_state, p)
+            for b in (bi, bj):
+                ensure_world(b, istate[S_STEP], bodies.kind, shapes.wstamp, bodies.vstart,
+                             bodies.vcount, shapes.verts, shapes.normals, shapes.wverts,
+                             shapes.wnormals, pos_m, ang_m)
             (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
-                p, bi, bj, bodies, shapes, pairs_state, pos_m, ang_m, istate[S_STEP], alert,
-                fparams[P_SKIN], False)
+                p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, fparams[P_SKIN], False)
             forget_separation(pairs_state.pair_skip, p)  # tested in the next step, in full
             nc = append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1,
                              mu_table[material[bi], material[bj]],

@@ -28,6 +28,7 @@ from numba import njit
 from cdem.engine.detect import detect
 from cdem.engine.laws.cohesion import cohesion_step
 from cdem.engine.layout import (
+    I_LAZY_WORLD,
     I_NARROW_SKIP,
     I_SLEEP,
     I_THREADS,
@@ -172,7 +173,7 @@ def run_chunk(n_steps, engine, stats, tracked, rsum):
         broke = cohesion_step(bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m, vel)
         status = detect(bodies, shapes, pairs_state, contacts, engine.mu, engine.e, fparams,
                         istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS],
-                        iparams[I_SLEEP])
+                        iparams[I_SLEEP], iparams[I_LAZY_WORLD])
         if status != STATUS_OK:
             return s, status
         solve(bodies, contacts, bonds, fparams, iparams, istate, row)

@@ -218,3 +218,39 @@ def test_sleeping_pairs_give_the_same_rows(watch):
     assert runs[0][4] == 0 and runs[1][4] >= (20 if watch is None else 100), runs[1][4]
     for a, b in zip(runs[0][:4], runs[1][:4], strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_world_geometry_per_tested_body_gives_the_same_run(tmp_path):
+    """A bonded compression (100 grains, the spec defaults) with the world geometry
+    computed for the tested bodies only (``I_LAZY_WORLD`` 2, what ``detect`` does after
+    a step with few narrow tests, as on the 5000-grain benchmark) against the same run
+    with every polygon's geometry computed at every step (``I_LAZY_WORLD`` 0). The
+    geometry is the same arithmetic either way, so the runs must agree bit for bit; the
+    test also checks that the lazy run left bodies without the step's geometry (it ran
+    lazily) and the reference none."""
+    from cdem import api
+    from cdem.io.sample import read_sample
+    from cdem.prep.sample import scene_from_sample
+    from cdem.spec import load_spec
+
+    spec = load_spec(None, data={"name": "w", "packing": {"n_particles": 100},
+                                 "compression": {"max_steps": 10}})
+    sample = read_sample(api.pack(spec, out=tmp_path, quiet=True))
+    runs = []
+    for lazy in (2, 0):
+        scene, bottom, top = scene_from_sample(sample, spec)
+        scene.set_velocity(top, (0.0, -spec.compression.velocity))
+        scene.step(1)
+        scene.engine.iparams[L.I_LAZY_WORLD] = lazy
+        stale = 0
+        for _ in range(30):
+            scene.step(50)
+            step = scene.engine.istate[L.S_STEP] - 1
+            polygons = scene.engine.bodies.kind == L.KIND_POLYGON
+            stale += int((scene.engine.shapes.wstamp[polygons] != step).sum())
+        runs.append((scene.positions.copy(), scene.angles.copy(), scene.velocities.copy(),
+                     stale))
+    (*lazy_run, lazy_stale), (*full_run, full_stale) = runs
+    for a, b in zip(lazy_run, full_run, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert lazy_stale > 0 and full_stale == 0, (lazy_stale, full_stale)

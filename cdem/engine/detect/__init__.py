@@ -44,6 +44,7 @@ from cdem.engine.laws.contact import fill_row, row_target
 from cdem.engine.layout import (
     CLOCK,
     CLOCK_FLOOR,
+    CLOCK_TESTS,
     FULL_INCIDENT,
     FULL_MARGIN,
     FULL_MAX_SEP,
@@ -71,20 +72,26 @@ from cdem.engine.layout import (
 )
 from cdem.engine.order import group_block_order
 
+# Narrow tests per body at or above which a step computes every polygon's world geometry
+# at once instead of each tested body's (pairs.ensure_world). Measured on 2026-12-22,
+# one thread: the 1000-grain contact scene (scripts/bench_contacts.py, 2.5 tests per
+# body) detects in 0.95 ms a step with all at once and 1.45 ms with each tested body's;
+# the quasi-static benchmark (0.16 tests per body) steps 1.12 times slower with all at
+# once (scripts/bench_alternate.py).
+LAZY_WORLD_TESTS = 0.25
+
 
 @njit(cache=True, inline="always")
-def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, ang_m, step, alert, skin,
-                cached):
+def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, cached):
     """The narrow phase of pair ``p`` (bodies ``bi``, ``bj``) at q_m.
 
     Returns ``(count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1)``: up to two
     points within ``alert`` (point, gap, feature id) with the pair's normal, and a
     lower bound ``low`` on the gap of any point the pair can give, now or after the
     bodies move, less that motion (a separating-axis distance less the reference
-    face's hysteresis, or a signed distance). The bodies' world geometry is computed
-    for ``step`` if it is not yet (:func:`.pairs.ensure_world`). With ``cached``, a
-    polygon pair reuses
-    what its last full call left while the bodies' motion allows
+    face's hysteresis, or a signed distance). The bodies' world geometry must be that
+    of q_m (:func:`detect`, :func:`.pairs.ensure_world`). With ``cached``, a polygon
+    pair reuses what its last full call left while the bodies' motion allows
     (``narrowphase.polygon_polygon_cached``); every full call leaves it.
     """
     radius = bodies.radius
@@ -106,8 +113,6 @@ def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, ang_m, step, aler
         pair_ref[p] = NO_REFERENCE
         low = np.sqrt(dx * dx + dy * dy) - radius[bi] - radius[bj]
         return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
-    ensure_world(bi, step, bodies, shapes, pos_m, ang_m)
-    ensure_world(bj, step, bodies, shapes, pos_m, ang_m)
     ki = kind[bi]
     kj = kind[bj]
     if ki == KIND_POLYGON and kj == KIND_POLYGON:
@@ -212,10 +217,11 @@ def row_limit(e, alert, fparams):
 
 @njit(cache=True)
 def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                 fparams, pos_m, ang_m, step, narrow_skip, sleep=1):
+                 fparams, pos_m, ang_m, step, narrow_skip, sleep=1, lazy=1):
     """The narrow phase of pairs ``p0 .. p1`` (see the module docstring): their rows from
-    row ``nc`` and their watched pairs from slot ``nw``. Returns (row end, watch end,
-    narrow tests, the least floor of the sleeping pairs)."""
+    row ``nc`` and their watched pairs from slot ``nw``; with ``lazy``, the world
+    geometry of the bodies it tests (else :func:`detect` computed all). Returns (row end,
+    watch end, narrow tests, the least floor of the sleeping pairs)."""
     pairs = pairs_state.pairs
     pair_npts = pairs_state.pair_npts
     pair_skip = pairs_state.pair_skip
@@ -228,6 +234,14 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
     material = bodies.material
     radius = bodies.radius
     is_large = bodies.is_large
+    kind = bodies.kind
+    vstart = bodies.vstart
+    vcount = bodies.vcount
+    verts = shapes.verts
+    normals = shapes.normals
+    wverts = shapes.wverts
+    wnormals = shapes.wnormals
+    wstamp = shapes.wstamp
     vel = bodies.vel
     h = fparams[P_DT]
     theta = fparams[P_THETA]
@@ -259,9 +273,13 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
                     fall_asleep(pairs_state, p, bound, limit, limit < alert)
                 continue  # apart: no point within the limit, pair_npts 0 from its test
         tests += 1
+        if lazy:
+            ensure_world(bi, step, kind, wstamp, vstart, vcount, verts, normals, wverts,
+                         wnormals, pos_m, ang_m)
+            ensure_world(bj, step, kind, wstamp, vstart, vcount, verts, normals, wverts,
+                         wnormals, pos_m, ang_m)
         (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
-            p, bi, bj, bodies, shapes, pairs_state, pos_m, ang_m, step, alert, skin,
-            narrow_skip)
+            p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, narrow_skip)
         if narrow_skip:
             remember_separation(pair_skip, p, odometer, bi, bj, low)
         if count > 0 and limit < alert:
@@ -280,7 +298,7 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
 
 @njit(cache=True, parallel=True)
 def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                  fparams, pos_m, ang_m, step, narrow_skip, sleep, ends, floors):
+                  fparams, pos_m, ang_m, step, narrow_skip, sleep, lazy, ends, floors):
     """:func:`detect_range` on the pairs ``0 .. p1`` and ``p1 .. p2`` in parallel, the
     second writing its rows from ``2 p1`` and its watched pairs from ``p1`` (a pair
     gives at most two rows), into ``ends[0]``, ``ends[1]`` and ``floors``. (The state is
@@ -290,7 +308,8 @@ def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_tab
         p0 = 0 if q == 0 else p1
         nc, nw, tests, least = detect_range(p0, p1 if q == 0 else p2, 2 * p0, p0, bodies,
                                             shapes, pairs_state, contacts, mu_table, e_table,
-                                            fparams, pos_m, ang_m, step, narrow_skip, sleep)
+                                            fparams, pos_m, ang_m, step, narrow_skip, sleep,
+                                            lazy)
         ends[q, 0] = nc
         ends[q, 1] = nw
         ends[q, 2] = tests
@@ -299,13 +318,18 @@ def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_tab
 
 @njit(cache=True)
 def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
-           pos_m, ang_m, narrow_skip=1, threads=1, sleep=1):
+           pos_m, ang_m, narrow_skip=1, threads=1, sleep=1, lazy_world=1):
     """Broad and narrow phase at the predicted configuration; fills the contact rows
     (``istate[S_NCONTACTS]``) in the Gauss-Seidel groups and block order.
 
     The Verlet list is rebuilt when a body has moved more than half the skin since the
-    last build. Returns STATUS_OK, or STATUS_PAIR_OVERFLOW (with ``istate[S_NEEDED]``)
-    before anything is changed when the pair arrays are too small.
+    last build. The world geometry of every polygon is computed at a rebuild, and at a
+    step whose previous step made at least ``LAZY_WORLD_TESTS`` narrow tests per body;
+    otherwise the narrow phase computes that of the bodies it tests
+    (:func:`.pairs.ensure_world`). ``lazy_world`` 0 and 2 force either way (the same
+    numbers; only to check that). Returns STATUS_OK, or STATUS_PAIR_OVERFLOW
+    (with ``istate[S_NEEDED]``) before anything is changed when the pair arrays are too
+    small.
     """
     alert = fparams[P_ALERT]
     skin = fparams[P_SKIN]
@@ -315,10 +339,13 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     threaded = threads > 1
     step = istate[S_STEP]
     n_pairs = istate[S_NPAIRS]
-    if n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, pairs_state.ref_pos,
-                                             pairs_state.ref_ang, bodies.radius) > skin:
-        # The rebuild needs every polygon's world geometry; otherwise the narrow phase
-        # computes the few it needs (pairs.ensure_world).
+    rebuild = n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, pairs_state.ref_pos,
+                                                    pairs_state.ref_ang, bodies.radius) > skin
+    lazy = lazy_world == 2 or (lazy_world == 1 and pairs_state.clock[CLOCK_TESTS]
+                               < LAZY_WORLD_TESTS * pos_m.shape[0])
+    if rebuild or not lazy:
+        # A rebuild needs every polygon's world geometry; so does a step that tests
+        # many pairs, where asking per pair costs more than computing all.
         if threaded:
             world_geometry_parallel(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
                                     shapes.verts, shapes.normals, shapes.wverts,
@@ -327,6 +354,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
             world_geometry(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
                            shapes.verts, shapes.normals, shapes.wverts, shapes.wnormals,
                            shapes.wstamp, step)
+    if rebuild:
         status = rebuild_pairs(bodies, shapes, pairs_state, alert + skin, istate, pos_m,
                                ang_m)
         if status != STATUS_OK:
@@ -344,7 +372,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
         ends = np.empty((2, 3), np.int64)
         floors = np.empty(2)
         _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                      fparams, pos_m, ang_m, step, narrow_skip, sleep, ends, floors)
+                      fparams, pos_m, ang_m, step, narrow_skip, sleep, lazy, ends, floors)
         least = min(floors[0], floors[1])
         r1 = ends[0, 0]
         nw = ends[0, 1]
@@ -360,17 +388,18 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     else:
         r1, nw, tests, least = detect_range(0, p1, 0, 0, bodies, shapes, pairs_state,
                                             contacts, mu_table, e_table, fparams, pos_m,
-                                            ang_m, step, narrow_skip, sleep)
+                                            ang_m, step, narrow_skip, sleep, lazy)
         r2, nw, t2, f2 = detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
                                       mu_table, e_table, fparams, pos_m, ang_m, step,
-                                      narrow_skip, sleep)
+                                      narrow_skip, sleep, lazy)
         tests += t2
         least = min(least, f2)
     nc, nw, t3, f3 = detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
                                   mu_table, e_table, fparams, pos_m, ang_m, step, narrow_skip,
-                                  sleep)
+                                  sleep, lazy)
     tests += t3
     pairs_state.clock[CLOCK_FLOOR] = min(least, f3)
+    pairs_state.clock[CLOCK_TESTS] = tests
     group_block_order(contacts.c_order, r1, r2, nc, istate)
     istate[S_NCONTACTS] = nc
     istate[S_NWATCH] = nw

@@ -293,14 +293,14 @@ def world_body(b, pos_m, ang_m, vstart, vcount, verts, normals, wverts, wnormals
 
 
 @njit(cache=True, inline="always")
-def ensure_world(b, step, bodies, shapes, pos_m, ang_m):
+def ensure_world(b, step, kind, wstamp, vstart, vcount, verts, normals, wverts, wnormals,
+                 pos_m, ang_m):
     """Polygon ``b``'s world geometry of this ``step``, computed if not yet (the narrow
     phase asks for the bodies of the pairs it tests: a quasi-static run tests a few,
     and the others' geometry is not needed)."""
-    if shapes.wstamp[b] != step and bodies.kind[b] == KIND_POLYGON:
-        world_body(b, pos_m, ang_m, bodies.vstart, bodies.vcount, shapes.verts,
-                   shapes.normals, shapes.wverts, shapes.wnormals)
-        shapes.wstamp[b] = step
+    if wstamp[b] != step and kind[b] == KIND_POLYGON:
+        world_body(b, pos_m, ang_m, vstart, vcount, verts, normals, wverts, wnormals)
+        wstamp[b] = step
 
 
 def _make_world_geometry(parallel):
