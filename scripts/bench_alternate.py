@@ -15,7 +15,8 @@ the same positions after the timed steps, bit for bit.
 ``--bench contacts`` alternates each tree's own ``scripts/bench_contacts.py`` instead (one
 ``--n``, tolerance 1e-4, one run per call), and compares the median step time it prints
 (wall time: that script reports no CPU time; it runs one thread, so ``--threads`` does
-not apply; give ``--warmup`` and ``--steps`` for it, e.g. 50 and 300):
+not apply; give ``--warmup`` and ``--steps`` for it, e.g. 50 and 300). Both trees step
+the old tree's settled sample (copied into the new tree's ``scripts/.cache``):
 
     python scripts/bench_alternate.py --bench contacts --old /tmp/old --new . --n 1000 \
         --warmup 50 --steps 300
@@ -34,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 from _git import commit  # noqa: E402
+from bench_contacts_trees import share_sample  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 # Each tree runs its own benchmark config (the benchmark as that commit defines it: since
@@ -84,6 +86,7 @@ def run_contacts(tree: Path, n: int, warmup: int, steps: int) -> float:
 
 
 def contacts_main(args, trees) -> None:
+    share_sample([trees["old"], trees["new"]], args.n)  # both step the same grains
     for tree in trees.values():  # compile and cache each tree's kernels first
         run_contacts(tree, args.n, 5, 5)
     times = {k: [] for k in trees}
@@ -101,7 +104,8 @@ def contacts_main(args, trees) -> None:
         f"--repeats {args.repeats}` ({platform.machine()}, {time.strftime('%Y-%m-%d %H:%M')}"
         f"), old = commit {commit(trees['old'])}, new = commit {commit(trees['new'])}: each "
         f"tree's own scripts/bench_contacts.py (N = {args.n}, tol 1e-4, one thread), runs "
-        f"alternating old/new; each run's median step (wall). {args.note}",
+        f"alternating old/new, both on the old tree's settled sample; each run's median step "
+        f"(wall). {args.note}",
         "",
         "| tree | ms a step (median of runs) | runs |",
         "|---|---|---|",

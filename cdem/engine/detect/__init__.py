@@ -76,8 +76,9 @@ from cdem.engine.order import group_block_order
 # at once instead of each tested body's (pairs.ensure_world). Measured on 2026-12-22,
 # one thread: the 1000-grain contact scene (scripts/bench_contacts.py, 2.5 tests per
 # body) detects in 0.95 ms a step with all at once and 1.45 ms with each tested body's;
-# the quasi-static benchmark (0.16 tests per body) steps 1.12 times slower with all at
-# once (scripts/bench_alternate.py).
+# on the quasi-static benchmark (0.16 tests per body) all at once made the step 1.12
+# times that of the per-body geometry as it was before its arrays were bound outside
+# the pair loop (scripts/bench_alternate.py).
 LAZY_WORLD_TESTS = 0.25
 
 
