@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 from _git import commit  # noqa: E402
+from bench_contacts_trees import run as run_trees_bench  # noqa: E402
 from bench_contacts_trees import share_sample  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -73,16 +74,8 @@ def run(tree: Path, sample: Path, warmup: int, steps: int, threads: int) -> dict
 
 def run_contacts(tree: Path, n: int, warmup: int, steps: int) -> float:
     """The median step time [s] that ``tree``'s ``scripts/bench_contacts.py`` prints for
-    ``n`` grains at tolerance 1e-4 (the first column after N and tol)."""
-    env = {**os.environ, "PYTHONPATH": str(tree)}
-    res = subprocess.run([sys.executable, "scripts/bench_contacts.py", "--n", str(n), "--tol",
-                          "1e-4", "--steps", str(steps), "--warmup", str(warmup), "--repeat",
-                          "1"], check=True, capture_output=True, text=True, env=env, cwd=tree)
-    for line in res.stdout.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if cells and cells[0] == str(n):
-            return float(cells[2]) * 1e-3
-    raise RuntimeError(f"{tree}: no row for N = {n} in\n{res.stdout}")
+    ``n`` grains at tolerance 1e-4."""
+    return 1e-3 * run_trees_bench(tree, n, warmup, steps)["step"]
 
 
 def contacts_main(args, trees) -> None:
