@@ -201,7 +201,8 @@ def compress(
             if Path(sample).resolve() != (out / "sample.h5").resolve():
                 _copy_atomic(Path(sample), out / "sample.h5")
         _warn_other_packing(source, spec, sample)
-        _check_voronoi_sections(source, spec)  # a sample found in out/ (resume, reuse)
+        if sample is None or resume:  # a sample found or packed in out/ (--sample: above)
+            _check_voronoi_sections(source, spec)
         run = Compression(spec, source, out, progress)
         h = config_hash(spec)
         try:

@@ -80,8 +80,7 @@ def run_contacts(tree: Path, n: int, warmup: int, steps: int) -> float:
 
 def contacts_main(args, trees) -> None:
     share_sample([trees["old"], trees["new"]], args.n)  # both step the same grains
-    for tree in trees.values():  # compile and cache each tree's kernels first
-        run_contacts(tree, args.n, 5, 5)
+    run_contacts(trees["new"], args.n, 5, 5)  # compile and cache its kernels (old: above)
     times = {k: [] for k in trees}
     for i in range(args.repeats):
         for name, tree in trees.items():

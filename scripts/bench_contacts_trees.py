@@ -60,8 +60,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=2)
     args = ap.parse_args()
     trees = [t.resolve() for t in args.trees]
-    share_sample(trees, args.n)
-    for t in trees:  # compile and cache each tree's kernels first
+    share_sample(trees, args.n)  # runs the first tree once
+    for t in trees[1:]:  # compile and cache the other trees' kernels first
         run(t, args.n, 5, 5)
     runs = {t: [] for t in trees}
     for i in range(args.repeats):
