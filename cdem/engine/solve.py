@@ -12,10 +12,8 @@ the step's effective ones, ``Bonds.invm_eff``, with implicit damping).
 import numpy as np
 from numba import njit, prange
 
-from cdem.engine.detect import append_rows, narrow_pair, row_limit
+from cdem.engine.detect import detect_range, row_limit
 from cdem.engine.detect.pairs import (
-    ensure_world,
-    forget_separation,
     rotation_lever,
     skip_bound,
     wake_up,
@@ -37,8 +35,6 @@ from cdem.engine.layout import (
     NY,
     P_ALERT,
     P_DT,
-    P_REC_RATE,
-    P_REC_SPEED,
     P_RELAX,
     P_SKIN,
     P_THETA,
@@ -505,7 +501,6 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
     watch_gap = pairs_state.watch_gap
     vel = bodies.vel
     radius = bodies.radius
-    material = bodies.material
     cf = contacts.cf
     cb = contacts.cb
     h = fparams[P_DT]
@@ -523,29 +518,25 @@ def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table
                                    istate[S_NPAIRS])
         nc0 = istate[S_NCONTACTS]
         nc = nc0
+        chosen = np.empty(0, np.int64)
+        n_chosen = 0
         for w in range(nw):
             if watch_gap[w] == np.inf:
                 continue  # already given its rows
             p = watch[w]
-            bi = pairs[p, 0]
-            bj = pairs[p, 1]
-            speed = _pair_speed(vel, radius, alert, bi, bj)
+            speed = _pair_speed(vel, radius, alert, pairs[p, 0], pairs[p, 1])
             if theta * h * speed * (1.0 + 1e-9) < watch_gap[w]:
                 continue
             watch_gap[w] = np.inf
             wake_up(pairs_state, p)
-            for b in (bi, bj):
-                ensure_world(b, istate[S_STEP], bodies.kind, shapes.wstamp, bodies.vstart,
-                             bodies.vcount, shapes.verts, shapes.normals, shapes.wverts,
-                             shapes.wnormals, pos_m, ang_m)
-            (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
-                p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, fparams[P_SKIN], False)
-            forget_separation(pairs_state.pair_skip, p)  # tested in the next step, in full
-            nc = append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1,
-                             mu_table[material[bi], material[bj]],
-                             e_table[material[bi], material[bj]], vel, pos_m, pairs_state,
-                             contacts, theta, h, fparams[P_REC_RATE], fparams[P_REC_SPEED],
-                             nc)
+            if n_chosen == 0:
+                chosen = np.empty(nw - w, np.int64)
+            chosen[n_chosen] = p
+            n_chosen += 1
+        if n_chosen > 0:  # their rows, as detection gives them (each pair in full)
+            nc = detect_range(0, n_chosen, nc0, 0, bodies, shapes, pairs_state, contacts,
+                              mu_table, e_table, fparams, pos_m, ang_m, istate[S_STEP], 0,
+                              0, 1, chosen)[0]
         if nc == nc0:
             return added
         added += nc - nc0

@@ -5,9 +5,9 @@ the pair bookkeeping (:mod:`.pairs`), and the step's contact rows.
 Per candidate pair, :func:`detect_range` runs, in order: the skip test (a pair is not
 tested while its skip bound, :func:`.pairs.skip_bound`, stays beyond the step's row
 limit; with the limit at the alert distance a skipped test would have found no point,
-so the rows are the same as without skipping, bit for bit), :func:`narrow_pair`, the
-watch test, and :func:`append_rows`, which writes each point's row with the contact
-law's target (:func:`cdem.engine.laws.contact.row_target`).
+so the rows are the same as without skipping, bit for bit), the narrow phase, the
+watch test, and the rows, each point's with the contact law's lever arms and target
+(:mod:`cdem.engine.laws.contact`: ``fill_row``, ``normal_velocity``, ``row_target``).
 
 Watch (``fparams[P_WATCH]`` below the alert distance, inelastic pairs): a pair whose
 nearest point is farther than the watch distance gives no rows; it goes to the watch
@@ -30,17 +30,19 @@ from cdem.engine.detect.narrowphase import (
 )
 from cdem.engine.detect.pairs import (
     advance_odometers,
-    ensure_world,
     fall_asleep,
+    forget_separation,
     move_rows,
     rebuild_pairs,
+    refresh_world,
+    remember_full,
     remember_separation,
     rotation_lever,
     skip_bound,
     world_geometry,
     world_geometry_parallel,
 )
-from cdem.engine.laws.contact import fill_row, row_target
+from cdem.engine.laws.contact import fill_row, normal_velocity, row_target
 from cdem.engine.layout import (
     CLOCK,
     CLOCK_FLOOR,
@@ -73,138 +75,13 @@ from cdem.engine.layout import (
 from cdem.engine.order import group_block_order
 
 # Narrow tests per body at or above which a step computes every polygon's world geometry
-# at once instead of each tested body's (pairs.ensure_world). Measured on 2026-12-22,
+# at once instead of each tested body's (pairs.refresh_world). Measured on 2026-12-22,
 # one thread: the 1000-grain contact scene (scripts/bench_contacts.py, 2.5 tests per
 # body) detects in 0.95 ms a step with all at once and 1.45 ms with each tested body's;
 # on the quasi-static benchmark (0.16 tests per body) all at once made the step 1.12
 # times that of the per-body geometry as it was before its arrays were bound outside
 # the pair loop (scripts/bench_alternate.py).
 LAZY_WORLD_TESTS = 0.25
-
-
-@njit(cache=True, inline="always")
-def narrow_pair(p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, cached):
-    """The narrow phase of pair ``p`` (bodies ``bi``, ``bj``) at q_m.
-
-    Returns ``(count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1)``: up to two
-    points within ``alert`` (point, gap, feature id) with the pair's normal, and a
-    lower bound ``low`` on the gap of any point the pair can give, now or after the
-    bodies move, less that motion (a separating-axis distance less the reference
-    face's hysteresis, or a signed distance). The bodies' world geometry must be that
-    of q_m (:func:`detect`, :func:`.pairs.ensure_world`). With ``cached``, a polygon
-    pair reuses what its last full call left while the bodies' motion allows
-    (``narrowphase.polygon_polygon_cached``); every full call leaves it.
-    """
-    radius = bodies.radius
-    kind = bodies.kind
-    vstart = bodies.vstart
-    vcount = bodies.vcount
-    wverts = shapes.wverts
-    wnormals = shapes.wnormals
-    pair_ref = pairs_state.pair_ref
-    pair_skip = pairs_state.pair_skip
-    odometer = pairs_state.odometer
-    nx = ny = x0 = y0 = g0 = x1 = y1 = g1 = 0.0
-    f0 = f1 = 0
-    count = 0
-    dx = pos_m[bj, 0] - pos_m[bi, 0]
-    dy = pos_m[bj, 1] - pos_m[bi, 1]
-    reach = radius[bi] + radius[bj] + alert
-    if dx * dx + dy * dy > reach * reach:
-        pair_ref[p] = NO_REFERENCE
-        low = np.sqrt(dx * dx + dy * dy) - radius[bi] - radius[bj]
-        return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
-    ki = kind[bi]
-    kj = kind[bj]
-    if ki == KIND_POLYGON and kj == KIND_POLYGON:
-        scale = min(radius[bi], radius[bj])
-        count = -1
-        ref = pair_ref[p]
-        if cached and pair_skip[p, FULL_INCIDENT] >= 0.0:
-            turned = odometer[bi, 1] + odometer[bj, 1] - pair_skip[p, FULL_TURN]
-            lever = rotation_lever(radius, bi, bj, alert, skin)
-            moved = (odometer[bi, 0] + odometer[bj, 0] - pair_skip[p, FULL_TRAVEL]
-                     + lever * turned)
-            (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1,
-             f1) = polygon_polygon_cached(
-                wverts, wnormals, vstart[bi], vcount[bi], vstart[bj], vcount[bj],
-                scale, alert, pair_ref[p], int(pair_skip[p, FULL_INCIDENT]),
-                pair_skip[p, FULL_MAX_SEP], pair_skip[p, FULL_MARGIN], moved, turned)
-        if count < 0:
-            (count, ref, low, max_sep, inc, margin, corner, nx, ny, x0, y0, g0, f0, x1,
-             y1, g1, f1) = polygon_polygon_full(wverts, wnormals, vstart[bi], vcount[bi],
-                                                vstart[bj], vcount[bj], scale, alert,
-                                                pair_ref[p])
-            if corner:
-                g0, g1 = separated_corners(wverts, vstart[bi], vcount[bi], vstart[bj],
-                                           vcount[bj], count, g0, g1)
-            pair_skip[p, FULL_MAX_SEP] = max_sep
-            pair_skip[p, FULL_MARGIN] = margin
-            pair_skip[p, FULL_TRAVEL] = odometer[bi, 0] + odometer[bj, 0]
-            pair_skip[p, FULL_TURN] = odometer[bi, 1] + odometer[bj, 1]
-            pair_skip[p, FULL_INCIDENT] = inc
-        pair_ref[p] = ref
-        if count == 0:  # a call with no reference face may lose the hysteresis
-            low -= REFERENCE_HYSTERESIS * scale
-        return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
-    # The disc kernels return their point as scalars (see narrowphase).
-    if ki == KIND_POLYGON:
-        count, low, nx, ny, x0, y0 = polygon_disc_point(
-            wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0], pos_m[bj, 1],
-            radius[bj], alert)
-    elif kj == KIND_POLYGON:
-        count, low, nx, ny, x0, y0 = polygon_disc_point(
-            wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0], pos_m[bi, 1],
-            radius[bi], alert)
-        nx = -nx
-        ny = -ny
-    else:
-        count, low, nx, ny, x0, y0 = disc_disc_point(
-            pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0], pos_m[bj, 1],
-            radius[bj], alert)
-    g0 = low
-    return count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1
-
-
-@njit(cache=True, inline="always")
-def append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1, mu, e, vel,
-                pos_m, pairs_state, contacts, theta, h, rec_rate, rec_speed, nc):
-    """The contact rows of pair ``p``'s points from row ``nc`` (an elastic pair's points
-    only once they touch), warm-started from the same feature's impulse of the previous
-    step; returns the new row count."""
-    pair_npts = pairs_state.pair_npts
-    pair_feat = pairs_state.pair_feat
-    pair_r = pairs_state.pair_r
-    cf = contacts.cf
-    cb = contacts.cb
-    kept = 0
-    for s in range(count):
-        g = g0 if s == 0 else g1
-        if g > 0.0 and e > 0.0:
-            continue  # an elastic impact is resolved once the surfaces meet
-        feat = f0 if s == 0 else f1
-        row = nc
-        fill_row(cf, row, x0 if s == 0 else x1, y0 if s == 0 else y1, g, nx, ny,
-                 pos_m[bi, 0], pos_m[bi, 1], pos_m[bj, 0], pos_m[bj, 1], mu)
-        rn0 = 0.0
-        rt0 = 0.0
-        for q in range(pair_npts[p]):
-            if pair_feat[p, q] == feat:
-                rn0 = pair_r[p, q, 0]
-                rt0 = pair_r[p, q, 1]
-        cf[row, TARGET] = row_target(cf, row, vel, bi, bj, g, e, rn0 > 0.0, theta, h,
-                                     rec_rate, rec_speed)
-        cf[row, RN] = rn0
-        cf[row, RT] = rt0 if mu > 0.0 else 0.0
-        cb[row, 0] = bi
-        cb[row, 1] = bj
-        contacts.c_pair[row] = p
-        contacts.c_slot[row] = kept
-        contacts.c_feat[row] = feat
-        kept += 1
-        nc += 1
-    pair_npts[p] = 0  # refilled with this step's impulses after the solve
-    return nc
 
 
 @njit(cache=True, inline="always")
@@ -218,13 +95,36 @@ def row_limit(e, alert, fparams):
 
 @njit(cache=True)
 def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                 fparams, pos_m, ang_m, step, narrow_skip, sleep=1, lazy=1):
+                 fparams, pos_m, ang_m, step, narrow_skip, sleep=1, lazy=1, chosen=None):
     """The narrow phase of pairs ``p0 .. p1`` (see the module docstring): their rows from
     row ``nc`` and their watched pairs from slot ``nw``; with ``lazy``, the world
     geometry of the bodies it tests (else :func:`detect` computed all). Returns (row end,
-    watch end, narrow tests, the least floor of the sleeping pairs)."""
+    watch end, narrow tests, the least floor of the sleeping pairs).
+
+    With ``chosen`` (``solve.settle_watch``), the pairs ``chosen[p0:p1]`` instead, each
+    tested in full and given its rows, with no sleep, skip or watch test.
+
+    Per pair, the narrow phase gives up to two points within the alert distance (point,
+    gap, feature id) with the pair's normal, and a lower bound ``low`` on the gap of any
+    point the pair can give, now or after the bodies move, less that motion (a
+    separating-axis distance less the reference face's hysteresis, or a signed
+    distance); a polygon pair reuses what its last full call left while the bodies'
+    motion allows (``narrowphase.polygon_polygon_cached``), every full call leaves it.
+    Then each point's row (an elastic pair's only once they touch), warm-started from the
+    same feature's impulse of the previous step, with the contact law's lever arms and
+    target (:mod:`cdem.engine.laws.contact`).
+
+    The narrow phase and the rows are written in this loop, not in functions it calls:
+    an inlined function's array arguments are new variables, and each costs an atomic
+    reference count increment and decrement at each call that Numba does not prune
+    (``docs/architecture.md``); on the contact scene that made detection 2.6 times as
+    dear (2026-12-22).
+    """
     pairs = pairs_state.pairs
+    pair_ref = pairs_state.pair_ref
     pair_npts = pairs_state.pair_npts
+    pair_feat = pairs_state.pair_feat
+    pair_r = pairs_state.pair_r
     pair_skip = pairs_state.pair_skip
     odometer = pairs_state.odometer
     watch = pairs_state.watch
@@ -238,12 +138,17 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
     kind = bodies.kind
     vstart = bodies.vstart
     vcount = bodies.vcount
+    vel = bodies.vel
     verts = shapes.verts
     normals = shapes.normals
     wverts = shapes.wverts
     wnormals = shapes.wnormals
     wstamp = shapes.wstamp
-    vel = bodies.vel
+    cf = contacts.cf
+    cb = contacts.cb
+    c_pair = contacts.c_pair
+    c_slot = contacts.c_slot
+    c_feat = contacts.c_feat
     h = fparams[P_DT]
     theta = fparams[P_THETA]
     alert = fparams[P_ALERT]
@@ -252,16 +157,20 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
     rec_speed = fparams[P_REC_SPEED]
     tests = 0
     least_floor = np.inf
-    for p in range(p0, p1):
-        if wake[p] > clock:  # asleep: its bound is beyond its limit (pairs.fall_asleep)
-            if floor[p] < least_floor:
-                least_floor = floor[p]
-            continue
+    for k in range(p0, p1):
+        if chosen is None:
+            p = k
+            if wake[p] > clock:  # asleep: its bound is beyond its limit (pairs.fall_asleep)
+                if floor[p] < least_floor:
+                    least_floor = floor[p]
+                continue
+        else:
+            p = chosen[k]
         bi = pairs[p, 0]
         bj = pairs[p, 1]
         e = e_table[material[bi], material[bj]]
         limit = row_limit(e, alert, fparams)  # rows only for points within it
-        if narrow_skip:
+        if chosen is None and narrow_skip:
             bound = skip_bound(pair_skip, p, odometer, bi, bj,
                                rotation_lever(radius, bi, bj, alert, skin))
             if bound > limit:
@@ -274,16 +183,69 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
                     fall_asleep(pairs_state, p, bound, limit, limit < alert)
                 continue  # apart: no point within the limit, pair_npts 0 from its test
         tests += 1
-        if lazy:
-            ensure_world(bi, step, kind, wstamp, vstart, vcount, verts, normals, wverts,
-                         wnormals, pos_m, ang_m)
-            ensure_world(bj, step, kind, wstamp, vstart, vcount, verts, normals, wverts,
-                         wnormals, pos_m, ang_m)
-        (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1) = narrow_pair(
-            p, bi, bj, bodies, shapes, pairs_state, pos_m, alert, skin, narrow_skip)
-        if narrow_skip:
+        if lazy:  # the bodies' world geometry of this step (pairs.refresh_world)
+            if wstamp[bi] != step and kind[bi] == KIND_POLYGON:
+                refresh_world(bi, step, wstamp, vstart, vcount, verts, normals, wverts,
+                              wnormals, pos_m, ang_m)
+            if wstamp[bj] != step and kind[bj] == KIND_POLYGON:
+                refresh_world(bj, step, wstamp, vstart, vcount, verts, normals, wverts,
+                              wnormals, pos_m, ang_m)
+        # The narrow phase at q_m.
+        nx = ny = x0 = y0 = g0 = x1 = y1 = g1 = 0.0
+        f0 = f1 = 0
+        count = 0
+        dx = pos_m[bj, 0] - pos_m[bi, 0]
+        dy = pos_m[bj, 1] - pos_m[bi, 1]
+        reach = radius[bi] + radius[bj] + alert
+        if dx * dx + dy * dy > reach * reach:
+            pair_ref[p] = NO_REFERENCE
+            low = np.sqrt(dx * dx + dy * dy) - radius[bi] - radius[bj]
+        elif kind[bi] == KIND_POLYGON and kind[bj] == KIND_POLYGON:
+            scale = min(radius[bi], radius[bj])
+            count = -1
+            ref = pair_ref[p]
+            if chosen is None and narrow_skip and pair_skip[p, FULL_INCIDENT] >= 0.0:
+                turned = odometer[bi, 1] + odometer[bj, 1] - pair_skip[p, FULL_TURN]
+                moved = (odometer[bi, 0] + odometer[bj, 0] - pair_skip[p, FULL_TRAVEL]
+                         + rotation_lever(radius, bi, bj, alert, skin) * turned)
+                (count, low, nx, ny, x0, y0, g0, f0, x1, y1, g1,
+                 f1) = polygon_polygon_cached(
+                    wverts, wnormals, vstart[bi], vcount[bi], vstart[bj], vcount[bj],
+                    scale, alert, pair_ref[p], int(pair_skip[p, FULL_INCIDENT]),
+                    pair_skip[p, FULL_MAX_SEP], pair_skip[p, FULL_MARGIN], moved, turned)
+            if count < 0:
+                (count, ref, low, max_sep, inc, margin, corner, nx, ny, x0, y0, g0, f0, x1,
+                 y1, g1, f1) = polygon_polygon_full(wverts, wnormals, vstart[bi],
+                                                    vcount[bi], vstart[bj], vcount[bj],
+                                                    scale, alert, pair_ref[p])
+                if corner:
+                    g0, g1 = separated_corners(wverts, vstart[bi], vcount[bi], vstart[bj],
+                                               vcount[bj], count, g0, g1)
+                remember_full(pair_skip, p, odometer, bi, bj, max_sep, margin, inc)
+            pair_ref[p] = ref
+            if count == 0:  # a call with no reference face may lose the hysteresis
+                low -= REFERENCE_HYSTERESIS * scale
+        else:  # the disc kernels return their point as scalars (see narrowphase)
+            if kind[bi] == KIND_POLYGON:
+                count, low, nx, ny, x0, y0 = polygon_disc_point(
+                    wverts, wnormals, vstart[bi], vcount[bi], pos_m[bj, 0], pos_m[bj, 1],
+                    radius[bj], alert)
+            elif kind[bj] == KIND_POLYGON:
+                count, low, nx, ny, x0, y0 = polygon_disc_point(
+                    wverts, wnormals, vstart[bj], vcount[bj], pos_m[bi, 0], pos_m[bi, 1],
+                    radius[bi], alert)
+                nx = -nx
+                ny = -ny
+            else:
+                count, low, nx, ny, x0, y0 = disc_disc_point(
+                    pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0], pos_m[bj, 1],
+                    radius[bj], alert)
+            g0 = low
+        if chosen is not None:
+            forget_separation(pair_skip, p)  # tested in the next step, in full
+        elif narrow_skip:
             remember_separation(pair_skip, p, odometer, bi, bj, low)
-        if count > 0 and limit < alert:
+        if chosen is None and count > 0 and limit < alert:
             nearest = g0 if count == 1 else min(g0, g1)
             if nearest > limit:
                 watch[nw] = p
@@ -291,9 +253,35 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
                 nw += 1
                 pair_npts[p] = 0
                 continue
-        nc = append_rows(p, bi, bj, count, nx, ny, x0, y0, g0, f0, x1, y1, g1, f1,
-                         mu_table[material[bi], material[bj]], e, vel, pos_m, pairs_state,
-                         contacts, theta, h, rec_rate, rec_speed, nc)
+        # The rows.
+        mu = mu_table[material[bi], material[bj]]
+        kept = 0
+        for s in range(count):
+            g = g0 if s == 0 else g1
+            if g > 0.0 and e > 0.0:
+                continue  # an elastic impact is resolved once the surfaces meet
+            feat = f0 if s == 0 else f1
+            row = nc
+            fill_row(cf, row, x0 if s == 0 else x1, y0 if s == 0 else y1, g, nx, ny,
+                     pos_m[bi, 0], pos_m[bi, 1], pos_m[bj, 0], pos_m[bj, 1], mu)
+            rn0 = 0.0
+            rt0 = 0.0
+            for q in range(pair_npts[p]):
+                if pair_feat[p, q] == feat:
+                    rn0 = pair_r[p, q, 0]
+                    rt0 = pair_r[p, q, 1]
+            cf[row, TARGET] = row_target(g, e, rn0 > 0.0, normal_velocity(cf, row, vel, bi, bj),
+                                         theta, h, rec_rate, rec_speed)
+            cf[row, RN] = rn0
+            cf[row, RT] = rt0 if mu > 0.0 else 0.0
+            cb[row, 0] = bi
+            cb[row, 1] = bj
+            c_pair[row] = p
+            c_slot[row] = kept
+            c_feat[row] = feat
+            kept += 1
+            nc += 1
+        pair_npts[p] = 0  # refilled with this step's impulses after the solve
     return nc, nw, tests, least_floor
 
 
@@ -327,7 +315,7 @@ def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, is
     last build. The world geometry of every polygon is computed at a rebuild, and at a
     step whose previous step made at least ``LAZY_WORLD_TESTS`` narrow tests per body;
     otherwise the narrow phase computes that of the bodies it tests
-    (:func:`.pairs.ensure_world`). ``lazy_world`` 0 and 2 force either way (the same
+    (:func:`.pairs.refresh_world`). ``lazy_world`` 0 and 2 force either way (the same
     numbers; only to check that). Returns STATUS_OK, or STATUS_PAIR_OVERFLOW
     (with ``istate[S_NEEDED]``) before anything is changed when the pair arrays are too
     small.

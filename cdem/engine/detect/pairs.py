@@ -32,6 +32,10 @@ from cdem.engine.layout import (
     CLOCK,
     CLOCK_LEVER,
     FULL_INCIDENT,
+    FULL_MARGIN,
+    FULL_MAX_SEP,
+    FULL_TRAVEL,
+    FULL_TURN,
     KIND_POLYGON,
     S_NEEDED,
     S_NPAIRS,
@@ -66,6 +70,18 @@ def remember_separation(pair_skip, p, odometer, bi, bj, low):
     pair_skip[p, SKIP_SEP] = low
     pair_skip[p, SKIP_TRAVEL] = odometer[bi, 0] + odometer[bj, 0]
     pair_skip[p, SKIP_TURN] = odometer[bi, 1] + odometer[bj, 1]
+
+
+@njit(cache=True, inline="always")
+def remember_full(pair_skip, p, odometer, bi, bj, max_sep, margin, inc):
+    """Keep what a full polygon-polygon call found for pair ``p`` (its largest
+    separation, margin and incident edge, and the bodies' odometers), for the cached
+    calls that follow (``narrowphase.polygon_polygon_cached``)."""
+    pair_skip[p, FULL_MAX_SEP] = max_sep
+    pair_skip[p, FULL_MARGIN] = margin
+    pair_skip[p, FULL_TRAVEL] = odometer[bi, 0] + odometer[bj, 0]
+    pair_skip[p, FULL_TURN] = odometer[bi, 1] + odometer[bj, 1]
+    pair_skip[p, FULL_INCIDENT] = inc
 
 
 @njit(cache=True, inline="always")
@@ -292,15 +308,16 @@ def world_body(b, pos_m, ang_m, vstart, vcount, verts, normals, wverts, wnormals
         wnormals[k, 1] = s * nx + c * ny
 
 
-@njit(cache=True, inline="always")
-def ensure_world(b, step, kind, wstamp, vstart, vcount, verts, normals, wverts, wnormals,
-                 pos_m, ang_m):
-    """Polygon ``b``'s world geometry of this ``step``, computed if not yet (the narrow
-    phase asks for the bodies of the pairs it tests: a quasi-static run tests a few,
-    and the others' geometry is not needed)."""
-    if wstamp[b] != step and kind[b] == KIND_POLYGON:
-        world_body(b, pos_m, ang_m, vstart, vcount, verts, normals, wverts, wnormals)
-        wstamp[b] = step
+@njit(cache=True)
+def refresh_world(b, step, wstamp, vstart, vcount, verts, normals, wverts, wnormals, pos_m,
+                  ang_m):
+    """Polygon ``b``'s world geometry, stamped with this ``step``: the narrow phase asks
+    for that of the polygons it tests whose stamp is older (a quasi-static run tests a
+    few, and the others' geometry is not needed). Not inlined, and without the test: the
+    caller passes its own arrays, and a leaf call's reference counts are pruned, where
+    an inlined copy's arrays are new variables whose counts stay (``detect_range``)."""
+    world_body(b, pos_m, ang_m, vstart, vcount, verts, normals, wverts, wnormals)
+    wstamp[b] = step
 
 
 def _make_world_geometry(parallel):

@@ -47,26 +47,23 @@ from cdem.engine.layout import (
 
 
 @njit(cache=True, inline="always")
-def row_target(cf, row, vel, bi, bj, g, e, lasting, theta, h, rec_rate, rec_speed):
-    """The velocity ``u_n`` row ``row`` (gap ``g``, geometry filled) must reach.
+def row_target(g, e, lasting, un_minus, theta, h, rec_rate, rec_speed):
+    """The velocity ``u_n`` a row of gap ``g`` must reach.
 
     Apart (``g > 0``): ``-g / (theta h)``, so the row acts only if the point would
     close within the step. Touching or overlapping: Newton's law ``u_n+ >= -e u_n-``
-    with ``u_n-`` the row's normal velocity at ``vel``; a ``lasting`` contact (one
-    that carried an impulse in the previous step) rebounds only from an approach
-    (else a body at rest on an overlap chatters), a newly active one takes ``u_n-``
-    whatever its sign (so that a separating contact closed by a neighbour's impact
-    gains no energy); then raised to the overlap recovery ``min(rec_rate (-g) /
-    (theta h), rec_speed)``.
+    with ``u_n-`` the row's normal velocity before the step (:func:`normal_velocity`);
+    a ``lasting`` contact (one that carried an impulse in the previous step) rebounds
+    only from an approach (else a body at rest on an overlap chatters), a newly active
+    one takes ``u_n-`` whatever its sign (so that a separating contact closed by a
+    neighbour's impact gains no energy); then raised to the overlap recovery
+    ``min(rec_rate (-g) / (theta h), rec_speed)``. Scalars only: the narrow-phase loop
+    inlines it (``detect.detect_range``).
     """
     if g > 0.0:
         return -g / (theta * h)
     target = 0.0
     if e > 0.0:
-        dvx = vel[bj, 0] - vel[bi, 0]
-        dvy = vel[bj, 1] - vel[bi, 1]
-        un_minus = (cf[row, NX] * dvx + cf[row, NY] * dvy + vel[bj, 2] * cf[row, RJN]
-                    - vel[bi, 2] * cf[row, RIN])
         if lasting:
             target = -e * min(un_minus, 0.0)
         else:
@@ -75,6 +72,15 @@ def row_target(cf, row, vel, bi, bj, g, e, lasting, theta, h, rec_rate, rec_spee
         rec = min(rec_rate * (-g) / (theta * h), rec_speed)
         target = max(target, rec)
     return target
+
+
+@njit(cache=True, inline="always")
+def normal_velocity(cf, row, vel, bi, bj):
+    """Row ``row``'s ``u_n`` at the velocities ``vel`` (geometry filled)."""
+    dvx = vel[bj, 0] - vel[bi, 0]
+    dvy = vel[bj, 1] - vel[bi, 1]
+    return (cf[row, NX] * dvx + cf[row, NY] * dvy + vel[bj, 2] * cf[row, RJN]
+            - vel[bi, 2] * cf[row, RIN])
 
 
 @njit(cache=True, inline="always")
