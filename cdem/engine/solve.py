@@ -18,7 +18,7 @@ from cdem.engine.detect.pairs import (
     skip_bound,
     wake_up,
 )
-from cdem.engine.laws.contact import local_coulomb_solve, relax
+from cdem.engine.laws.contact import local_coulomb_solve, local_velocity, relax
 from cdem.engine.layout import (
     CLOCK,
     CLOCK_FLOOR,
@@ -147,15 +147,6 @@ def _apply_impulse(vel, invm, i, j, nx, ny, rin, rit, rjn, rjt, drn, drt):
     vel[i, 2] -= invm[i, 2] * (drn * rin + drt * rit)
 
 
-@njit(cache=True, inline="always")
-def _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt):
-    dvx = vel[j, 0] - vel[i, 0]
-    dvy = vel[j, 1] - vel[i, 1]
-    un = nx * dvx + ny * dvy + vel[j, 2] * rjn - vel[i, 2] * rin
-    ut = -ny * dvx + nx * dvy + vel[j, 2] * rjt - vel[i, 2] * rit
-    return un, ut
-
-
 @njit(cache=True)
 def warm_start(cf, cb, nc, vel, invm):
     """Add the impulses already stored in the contact rows to the velocities."""
@@ -190,7 +181,7 @@ def _make_sweep(relaxed):
                 rjt = cf[k, RJT]
                 rn0 = cf[k, RN]
                 rt0 = cf[k, RT]
-                un, ut = _local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
+                un, ut = local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt)
                 rn, rt = local_coulomb_solve(cf, k, un - cf[k, TARGET], ut)
                 if relaxed:  # a compile-time constant: plain sweeps carry no branch
                     rn, rt = relax(rn0, rt0, rn, rt, omega, cf[k, MU])
@@ -285,7 +276,7 @@ def _residual_sums(cf, cb, k0, k1, vel):
     for k in range(k0, k1):
         i = cb[k, 0]
         j = cb[k, 1]
-        un, ut = _local_velocity(vel, i, j, cf[k, NX], cf[k, NY], cf[k, RIN], cf[k, RIT],
+        un, ut = local_velocity(vel, i, j, cf[k, NX], cf[k, NY], cf[k, RIN], cf[k, RIT],
                                  cf[k, RJN], cf[k, RJT])
         mu = cf[k, MU]
         rn = cf[k, RN]

@@ -7,7 +7,7 @@ tested while its skip bound, :func:`.pairs.skip_bound`, stays beyond the step's 
 limit; with the limit at the alert distance a skipped test would have found no point,
 so the rows are the same as without skipping, bit for bit), the narrow phase, the
 watch test, and the rows, each point's with the contact law's lever arms and target
-(:mod:`cdem.engine.laws.contact`: ``fill_row``, ``normal_velocity``, ``row_target``).
+(:mod:`cdem.engine.laws.contact`: ``fill_row``, ``local_velocity``, ``row_target``).
 
 Watch (``fparams[P_WATCH]`` below the alert distance, inelastic pairs): a pair whose
 nearest point is farther than the watch distance gives no rows; it goes to the watch
@@ -42,7 +42,7 @@ from cdem.engine.detect.pairs import (
     world_geometry,
     world_geometry_parallel,
 )
-from cdem.engine.laws.contact import fill_row, normal_velocity, row_target
+from cdem.engine.laws.contact import fill_row, local_velocity, row_target
 from cdem.engine.layout import (
     CLOCK,
     CLOCK_FLOOR,
@@ -60,6 +60,10 @@ from cdem.engine.layout import (
     P_SKIN,
     P_THETA,
     P_WATCH,
+    RIN,
+    RIT,
+    RJN,
+    RJT,
     RN,
     RT,
     S_NARROW_TESTS,
@@ -270,8 +274,10 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
                 if pair_feat[p, q] == feat:
                     rn0 = pair_r[p, q, 0]
                     rt0 = pair_r[p, q, 1]
-            cf[row, TARGET] = row_target(g, e, rn0 > 0.0, normal_velocity(cf, row, vel, bi, bj),
-                                         theta, h, rec_rate, rec_speed)
+            un_minus = local_velocity(vel, bi, bj, nx, ny, cf[row, RIN], cf[row, RIT],
+                                      cf[row, RJN], cf[row, RJT])[0]
+            cf[row, TARGET] = row_target(g, e, rn0 > 0.0, un_minus, theta, h, rec_rate,
+                                         rec_speed)
             cf[row, RN] = rn0
             cf[row, RT] = rt0 if mu > 0.0 else 0.0
             cb[row, 0] = bi

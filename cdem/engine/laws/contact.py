@@ -52,7 +52,7 @@ def row_target(g, e, lasting, un_minus, theta, h, rec_rate, rec_speed):
 
     Apart (``g > 0``): ``-g / (theta h)``, so the row acts only if the point would
     close within the step. Touching or overlapping: Newton's law ``u_n+ >= -e u_n-``
-    with ``u_n-`` the row's normal velocity before the step (:func:`normal_velocity`);
+    with ``u_n-`` the row's normal velocity before the step (:func:`local_velocity`);
     a ``lasting`` contact (one that carried an impulse in the previous step) rebounds
     only from an approach (else a body at rest on an overlap chatters), a newly active
     one takes ``u_n-`` whatever its sign (so that a separating contact closed by a
@@ -75,12 +75,14 @@ def row_target(g, e, lasting, un_minus, theta, h, rec_rate, rec_speed):
 
 
 @njit(cache=True, inline="always")
-def normal_velocity(cf, row, vel, bi, bj):
-    """Row ``row``'s ``u_n`` at the velocities ``vel`` (geometry filled)."""
-    dvx = vel[bj, 0] - vel[bi, 0]
-    dvy = vel[bj, 1] - vel[bi, 1]
-    return (cf[row, NX] * dvx + cf[row, NY] * dvy + vel[bj, 2] * cf[row, RJN]
-            - vel[bi, 2] * cf[row, RIN])
+def local_velocity(vel, i, j, nx, ny, rin, rit, rjn, rjt):
+    """``(u_n, u_t)`` of a row (normal ``(nx, ny)``, lever-arm moments ``rin`` .. ``rjt``)
+    between bodies ``i`` and ``j`` at the velocities ``vel`` (the module docstring)."""
+    dvx = vel[j, 0] - vel[i, 0]
+    dvy = vel[j, 1] - vel[i, 1]
+    un = nx * dvx + ny * dvy + vel[j, 2] * rjn - vel[i, 2] * rin
+    ut = -ny * dvx + nx * dvy + vel[j, 2] * rjt - vel[i, 2] * rit
+    return un, ut
 
 
 @njit(cache=True, inline="always")
