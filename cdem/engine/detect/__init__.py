@@ -106,7 +106,9 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
     watch end, narrow tests, the least floor of the sleeping pairs).
 
     With ``chosen`` (``solve.settle_watch``), the pairs ``chosen[p0:p1]`` instead, each
-    tested in full and given its rows, with no sleep, skip or watch test.
+    tested by a full call and given its rows, with no sleep, skip or watch test
+    (``narrow_skip`` and ``sleep`` then play no part), its skip data cleared
+    (``pairs.forget_separation``: tested in full at the next step).
 
     Per pair, the narrow phase gives up to two points within the alert distance (point,
     gap, feature id) with the pair's normal, and a lower bound ``low`` on the gap of any
