@@ -80,11 +80,12 @@ from cdem.engine.order import group_block_order
 
 # Narrow tests per body at or above which a step computes every polygon's world geometry
 # at once instead of each tested body's (pairs.refresh_world). Measured on 2026-12-22,
-# one thread: the 1000-grain contact scene (scripts/bench_contacts.py, 2.5 tests per
-# body) detects in 0.95 ms a step with all at once and 1.45 ms with each tested body's;
-# on the quasi-static benchmark (0.16 tests per body) all at once made the step 1.12
-# times that of the per-body geometry as it was before its arrays were bound outside
-# the pair loop (scripts/bench_alternate.py).
+# one thread, at 0d616fd: the 1000-grain contact scene (scripts/bench_contacts.py, 2.0
+# tests per body, nearly every body tested) spends 0.33 ms a step on world geometry and
+# pair loop with all at once (0.06 + 0.27) and 0.39 with each tested body's; before
+# 0d616fd (counted references in the per-body path) the whole detection took 0.95
+# against 1.45. On the quasi-static benchmark (0.16 tests per body) all at once made the
+# step 1.12 times that of the per-body geometry (scripts/bench_alternate.py, c4c9891).
 LAZY_WORLD_TESTS = 0.25
 
 
