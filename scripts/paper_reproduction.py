@@ -49,12 +49,13 @@ The tables (``docs/data/paper/``):
   more); ``diagonal_*``, ``localisation_*``, ``top_fifth_*``, ``bottom_fifth_*`` the
   breakages' diagonal concentration, localisation and shares in the top and bottom
   fifths of the height, up to the ``peak`` and the ``stop``; ``n_pre_peak``,
-  ``n_third``, ``localisation_early``, ``localisation_late``, ``stage1_step`` the
-  breakage sequence (its first and last thirds before the peak); ``residual_stiffness``
-  (E_mu), ``residual_stress`` (over the peak), ``residual_rows`` what the rows from the
-  post-peak minimum carry; ``start_jump`` and ``transits_to_peak`` the loading's
-  dynamics; ``fabric_contacts``, ``fabric_bonds``, ``sample_n_contacts``, ``z``,
-  ``z_bulk`` the sample's;
+  ``n_third``, ``events_early``, ``events_late``, ``clustering_early``,
+  ``clustering_late``, ``stage1_step`` the breakage sequence (its first and last thirds
+  before the peak, grouped in events within ``EVENT_LINK`` mean grain diameters);
+  ``residual_stiffness`` (E_mu), ``residual_stress`` (over the peak), ``residual_rows``
+  what the rows from the post-peak minimum carry; ``start_jump`` and ``transits_to_peak``
+  the loading's dynamics; ``fabric_contacts``, ``fabric_bonds``, ``sample_n_contacts``,
+  ``z``, ``z_bulk`` the sample's;
 - ``curves.csv.gz``: ``run_id`` and :data:`CURVE_COLUMNS`, every recorded row of every
   run (a run shared by several studies once);
 - ``breakages.csv.gz``: ``run_id`` and :data:`BREAKAGE_COLUMNS`, every breakage (the
@@ -117,10 +118,10 @@ RUN_COLUMNS = (
     "mismatch_mean_to_90", "mismatch_to_90_step", "mismatch_to_90_stress_over_peak",
     "n_breakages", "n_breakages_peak", "diagonal_stop", "diagonal_peak",
     "localisation_stop", "localisation_peak", "top_fifth_stop", "bottom_fifth_stop",
-    "top_fifth_peak", "bottom_fifth_peak", "n_pre_peak", "n_third", "localisation_early",
-    "localisation_late", "stage1_step", "residual_stiffness", "residual_stress",
-    "residual_rows", "start_jump", "transits_to_peak", "fabric_contacts", "fabric_bonds",
-    "sample_n_contacts", "z", "z_bulk")
+    "top_fifth_peak", "bottom_fifth_peak", "n_pre_peak", "n_third", "events_early",
+    "events_late", "clustering_early", "clustering_late", "stage1_step",
+    "residual_stiffness", "residual_stress", "residual_rows", "start_jump", "transits_to_peak",
+    "fabric_contacts", "fabric_bonds", "sample_n_contacts", "z", "z_bulk")
 # Curves and breakages: six significant digits (stresses to 1e-6 of their scale,
 # positions to 1e-4 d) keep the ~70 runs under ~20 MB gzipped.
 FLOAT_FORMAT = "%.6g"
@@ -138,10 +139,12 @@ DIAGONAL_MIN = 1.5  # breakages on the diagonals at least this many times as den
 PACK_MAX_S = 900.0  # a 5000-grain packing within 15 minutes
 # Issue 24's acceptance and the claims it lists.
 FIFTHS_MAX = 1.5  # breakage in the top and bottom fifths within this factor
-# The breakage sequence: "random at first" when the first third of the pre-peak
-# breakages is at most RANDOM_WITHIN times as localised as as many breakages spread at
-# random; "localising before the peak" when the last third is at least LOCALISING times
-# as localised as the first.
+# The breakage sequence, read on events (cdem.analysis.behaviour.breakage_events):
+# "random at first" when the events of the first third of the pre-peak breakages lie at
+# most RANDOM_WITHIN times as close to one another as as many points spread at random;
+# "localising before the peak" when the last third's breakages gather in at least
+# LOCALISING times fewer events than the first's. (Both factors date from before the
+# event reading: not set on these runs.)
 RANDOM_WITHIN, LOCALISING = 1.25, 1.25
 SEQUENCE_MIN = 10  # fewer breakages in a third cannot show a pattern: not judged
 STEPS_TO_PEAK = (50_000, 100_000)  # the paper's steps to rupture
@@ -292,6 +295,7 @@ def run_metrics(run_dir: Path, spec: dict, summary: dict, sample) -> tuple[dict,
     """The readings of one run's files (:data:`RUN_COLUMNS`), its curve and its
     breakages."""
     from cdem.analysis.behaviour import (
+        EVENT_LINK,
         breakage_sequence,
         diagonal_concentration,
         fifths,
@@ -316,7 +320,9 @@ def run_metrics(run_dir: Path, spec: dict, summary: dict, sample) -> tuple[dict,
         out[f"diagonal_{when}"] = diagonal_concentration(pts, box) if len(pts) else np.nan
         out[f"localisation_{when}"] = localisation(pts, box) if len(pts) else np.nan
         out[f"top_fifth_{when}"], out[f"bottom_fifth_{when}"] = fifths(pts, box)
-    out.update(breakage_sequence(xy, brk.step.to_numpy(), peak_step, box))
+    d_mean = float(2.0 * np.sqrt(np.mean(sample.area) / np.pi))  # equivalent diameter
+    out.update(breakage_sequence(xy, brk.step.to_numpy(), peak_step, box,
+                                 link=EVENT_LINK * d_mean))
     m = mismatch_up_to(table)
     out.update(mismatch_mean_to_90=m["mismatch"], mismatch_to_90_step=m["step"],
                mismatch_to_90_stress_over_peak=m["stress_over_peak"])
@@ -703,7 +709,7 @@ def fifths_ratio(top: float, bottom: float) -> float:
 def benchmark_checks(b: pd.DataFrame) -> list[Verdict]:
     """The benchmark's verdicts (issue 16's acceptance 1-5, issue 24's 2 and the
     breakage sequence and the steps to rupture) over its runs ``b`` (one a seed)."""
-    from cdem.analysis.behaviour import MISMATCH_UP_TO, random_localisation
+    from cdem.analysis.behaviour import EVENT_LINK, MISMATCH_UP_TO
 
     if b.empty:
         return [Verdict("runs", "none finished", None)]
@@ -775,25 +781,25 @@ def benchmark_checks(b: pd.DataFrame) -> list[Verdict]:
                        "; ".join(f"{s}: top {t:.1%}, bottom {bt:.1%}" for s, t, bt in
                                  zip(seeds, b.top_fifth_peak, b.bottom_fifth_peak, strict=True)),
                        INFO, runs))
-    rnd = [random_localisation(int(n)) for n in b.n_third]
     # with fewer than SEQUENCE_MIN breakages in a third, neither is judged (pending)
     judged = bool((b.n_third >= SEQUENCE_MIN).all())
-    early = [e / r if r > 0 else np.nan for e, r in zip(b.localisation_early, rnd, strict=True)]
-    out.append(Verdict(f"breakage random at first: the first third of the pre-peak "
-                       f"breakages at most {RANDOM_WITHIN} x as localised as as many spread "
-                       "at random (densest 10 % of cells' share; every seed)",
-                       "; ".join(f"{s}: {e:.3f} against {r:.3f} ({q:.2f} x, {int(n)} "
-                                 "breakages)" for s, e, r, q, n in
-                                 zip(seeds, b.localisation_early, rnd, early, b.n_third,
-                                     strict=True)),
-                       bool(all(q <= RANDOM_WITHIN for q in early)) if judged else None, runs))
-    late = (b.localisation_late / b.localisation_early).to_numpy(float)
-    out.append(Verdict(f"then localising before the peak: the last third at least "
-                       f"{LOCALISING} x as localised as the first (every seed)",
-                       "; ".join(f"{s}: {lt:.3f} against {e:.3f} ({q:.2f} x)" for s, lt, e, q in
-                                 zip(seeds, b.localisation_late, b.localisation_early, late,
-                                     strict=True)),
-                       bool(all(q >= LOCALISING for q in late)) if judged else None, runs))
+    out.append(Verdict(f"breakage random at first: the events of the first third of the "
+                       f"pre-peak breakages (within {EVENT_LINK} d chained) at most "
+                       f"{RANDOM_WITHIN} x as close to one another as as many spread at "
+                       "random (mean nearest-neighbour distance; every seed)",
+                       "; ".join(f"{s}: {q:.2f} x ({int(m)} events of {int(n)} breakages)"
+                                 for s, q, m, n in zip(seeds, b.clustering_early,
+                                                       b.events_early, b.n_third, strict=True)),
+                       bool(all(q <= RANDOM_WITHIN for q in b.clustering_early))
+                       if judged else None, runs))
+    fewer = (b.events_early / b.events_late).to_numpy(float)
+    out.append(Verdict(f"then localising before the peak: the last third's breakages in at "
+                       f"least {LOCALISING} x fewer events than the first's (every seed)",
+                       "; ".join(f"{s}: {int(lt)} against {int(e)} ({q:.2f} x; clustering "
+                                 f"{c:.2f} x random)" for s, lt, e, q, c in
+                                 zip(seeds, b.events_late, b.events_early, fewer,
+                                     b.clustering_late, strict=True)),
+                       bool(all(q >= LOCALISING for q in fewer)) if judged else None, runs))
     out.append(Verdict(f"steps to the peak within the paper's {STEPS_TO_PEAK[0]:,}-"
                        f"{STEPS_TO_PEAK[1]:,} (every seed)",
                        ", ".join(f"{int(v):,}" for v in b.peak_step)
@@ -1353,14 +1359,16 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
                      int(r.secondary_peaks), f"{r.peak_stress:.5f}", f"{int(r.peak_step):,}",
                      f"{r.diagonal_stop:.2f} x",
                      f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%}",
-                     f"{r.localisation_early:.3f} / {r.localisation_late:.3f}"])
+                     f"{int(r.events_early)} / {int(r.events_late)} events of "
+                     f"{int(r.n_third)}; {r.clustering_early:.2f} / "
+                     f"{r.clustering_late:.2f} x random"])
     lines += md_table(["seed", "touching at the first row", "at half the peak",
                        "platens (per d) bottom / top", "E_M", "R^2", "broken at half peak",
                        "nu_M", "platen interval means, up to the peak", "up to 90 % of it",
                        "drop after the peak", "secondary peaks", "peak stress",
                        "steps to the peak", "breakages on the diagonals",
-                       "breakages in the top / bottom fifth", "localisation of the first / "
-                       "last third before the peak"], rows)
+                       "breakages in the top / bottom fifth", "the first / last third "
+                       "before the peak: events, their clustering"], rows)
     vs = benchmark_checks(b)
     lines += verdict_table(vs)
     # the steps to the peak of every run at the paper's V_c, whatever the study

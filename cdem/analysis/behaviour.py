@@ -13,9 +13,9 @@ benchmark, as numbers:
 - the post-peak: the drop after the peak, the secondary peaks and their amplitude;
 - the fracture pattern, from the breakages' positions: their concentration on the
   sample's diagonals (:func:`diagonal_concentration`), their localisation
-  (:func:`localisation`, against :func:`random_localisation` of as many breakages
-  spread at random), their shares in the top and bottom fifths of the height
-  (:func:`fifths`) and their sequence before the peak (:func:`breakage_sequence`);
+  (:func:`localisation`), their shares in the top and bottom fifths of the height
+  (:func:`fifths`) and their sequence before the peak (:func:`breakage_sequence`, on
+  events: :func:`breakage_events`, :func:`event_clustering`);
 - the platens' quasi-static check up to 90 % of the peak (:func:`mismatch_up_to`) and
   the residual stiffness after the peak (:func:`residual_stiffness`);
 - the anisotropy that isotropic normals show by chance (:func:`random_fabric`).
@@ -227,17 +227,56 @@ def localisation(xy: np.ndarray, box, cells=LOCAL_CELLS, top: float = LOCAL_TOP)
     return float(counts[:k].sum() / total)
 
 
-def random_localisation(n: int, cells=LOCAL_CELLS, top: float = LOCAL_TOP, draws: int = 200,
-                        seed: int = 0) -> float:
-    """The mean :func:`localisation` of ``n`` breakages spread uniformly over the box
-    (each cell equally likely; ``draws`` seeded draws): what "random" gives for that
-    count, above ``top`` for few breakages (Poisson noise); nan for ``n = 0``."""
-    if n <= 0:
+# The breakage sequence is read on events, not on single breakages: breakages within
+# EVENT_LINK mean grain diameters of one another (chained) are one event, one piece of a
+# crack. A pair's two interactions break a step apart, and a grain's bonds go together, so
+# single breakages come in clusters whatever their spread; counting them one by one made a
+# densest-cells share read 1.0 on the first and the last third alike (issue 24). On the
+# benchmark's three packings the event counts are the same at a link of 1.5 d and of 3 d:
+# the events are well apart, and the count does not hang on the link.
+EVENT_LINK = 1.5
+
+
+def breakage_events(xy: np.ndarray, link: float) -> np.ndarray:
+    """The event of each breakage ``xy`` (n, 2): breakages chained by distances up to
+    ``link`` share a label (0, 1, ... in order of first appearance)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = len(xy)
+    if n == 0:
+        return np.zeros(0, np.int64)
+    pairs = cKDTree(xy).query_pairs(link, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    _, first = np.unique(labels, return_index=True)
+    order = np.empty(len(first), np.int64)
+    order[np.argsort(first)] = np.arange(len(first))
+    return order[labels]
+
+
+def _mean_nearest(points: np.ndarray) -> float:
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(points).query(points, k=2)
+    return float(d[:, 1].mean())
+
+
+def event_clustering(centroids: np.ndarray, box, draws: int = 200, seed: int = 0) -> float:
+    """How much closer the events ``centroids`` (m, 2) lie to one another than as many
+    points spread uniformly over ``box`` (``draws`` seeded draws): the random points' mean
+    nearest-neighbour distance over the events'. 1 for events placed at random, above 1
+    when they gather, below 1 when they keep apart; nan for fewer than two events."""
+    m = len(centroids)
+    if m < 2:
         return float("nan")
-    k = int(np.prod(cells))
-    counts = np.random.default_rng(seed).multinomial(int(n), np.full(k, 1.0 / k), size=draws)
-    m = max(1, int(round(top * k)))
-    return float(np.mean(np.sort(counts, axis=1)[:, ::-1][:, :m].sum(axis=1) / n))
+    x0, y0, x1, y1 = box
+    rng = np.random.default_rng(seed)
+    rnd = np.mean([_mean_nearest(rng.uniform((x0, y0), (x1, y1), size=(m, 2)))
+                   for _ in range(draws)])
+    own = _mean_nearest(centroids)
+    return float(rnd / own) if own > 0 else float("inf")
 
 
 # The breakage sequence: the pre-peak breakages in order, split in thirds; stage I of
@@ -245,24 +284,31 @@ def random_localisation(n: int, cells=LOCAL_CELLS, top: float = LOCAL_TOP, draws
 SEQUENCE_PARTS = 3
 
 
-def breakage_sequence(xy: np.ndarray, steps: np.ndarray, peak_step: int, box,
+def breakage_sequence(xy: np.ndarray, steps: np.ndarray, peak_step: int, box, link: float,
                       parts: int = SEQUENCE_PARTS) -> dict:
-    """How the breakages up to ``peak_step`` spread as they come: ``localisation_early``
-    and ``localisation_late``, the :func:`localisation` of the first and of the last
-    ``1 / parts`` of them (in order of step: the same count each), ``n_third`` that
-    count, ``n_pre_peak`` all of them, and ``stage1_step`` the step of the last of the
-    first part (nan and None without breakages)."""
+    """How the breakages up to ``peak_step`` spread as they come. The first and the last
+    ``1 / parts`` of them (in order of step: the same count each, ``n_third``) are each
+    grouped in events (:func:`breakage_events` at ``link``): ``events_early`` and
+    ``events_late`` count them, ``clustering_early`` and ``clustering_late`` are their
+    centroids' :func:`event_clustering`. ``n_pre_peak`` counts all the pre-peak
+    breakages and ``stage1_step`` is the step of the last of the first part (nan and None
+    without breakages)."""
     steps = np.asarray(steps)
     pre = np.flatnonzero(steps <= peak_step)
     pre = pre[np.argsort(steps[pre], kind="stable")]
     n = len(pre) // parts
-    out = {"n_pre_peak": int(len(pre)), "n_third": int(n), "localisation_early": np.nan,
-           "localisation_late": np.nan, "stage1_step": None}
+    out = {"n_pre_peak": int(len(pre)), "n_third": int(n), "events_early": np.nan,
+           "events_late": np.nan, "clustering_early": np.nan, "clustering_late": np.nan,
+           "stage1_step": None}
     if n == 0:
         return out
-    out.update(localisation_early=localisation(xy[pre[:n]], box),
-               localisation_late=localisation(xy[pre[-n:]], box),
-               stage1_step=int(steps[pre[n - 1]]))
+    for when, part in (("early", xy[pre[:n]]), ("late", xy[pre[-n:]])):
+        labels = breakage_events(part, link)
+        m = int(labels.max()) + 1
+        centroids = np.array([part[labels == k].mean(axis=0) for k in range(m)])
+        out[f"events_{when}"] = m
+        out[f"clustering_{when}"] = event_clustering(centroids, box)
+    out["stage1_step"] = int(steps[pre[n - 1]])
     return out
 
 

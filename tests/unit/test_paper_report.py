@@ -100,19 +100,44 @@ def test_friction_verdicts_on_constructed_runs():
 def test_benchmark_fifths_and_sequence():
     assert pr.fifths_ratio(0.2, 0.15) == pytest.approx(4 / 3)
     assert pr.fifths_ratio(0.2, 0.0) == np.inf
-    from cdem.analysis.behaviour import breakage_sequence, fifths, random_localisation
+    from cdem.analysis.behaviour import (
+        breakage_events,
+        breakage_sequence,
+        event_clustering,
+        fifths,
+    )
 
-    box = (0.0, 0.0, 10.0, 12.0)
+    box = (0.0, 0.0, 100.0, 120.0)
     rng = np.random.default_rng(0)
-    spread_ = rng.uniform((0, 0), (10, 12), size=(600, 2))
-    crack = np.column_stack((rng.uniform(0, 10, 600), np.full(600, 6.1)))
-    xy = np.vstack((spread_, crack))
+    # early: 30 events spread at random, each a pair of breakages 0.5 apart (one pair's
+    # two interactions); late: the same count of breakages as 5 events along one crack
+    centres = []
+    while len(centres) < 30:  # at random, none within 3 of another (so 30 events)
+        c = rng.uniform((5, 5), (95, 115))
+        if all(np.hypot(*(c - o)) > 3.0 for o in centres):
+            centres.append(c)
+    centres = np.array(centres)
+    early = np.repeat(centres, 2, axis=0) + np.tile([[0.0, 0.0], [0.5, 0.0]], (30, 1))
+    crack = np.column_stack((np.repeat(np.arange(5) * 18.0, 12) + np.tile(np.arange(12) * 0.4, 5),
+                             np.full(60, 60.0)))
+    labels = breakage_events(crack, link=1.5)
+    assert labels.max() + 1 == 5 and (labels[:12] == 0).all()
+    xy = np.vstack((early, crack))
     steps = np.arange(len(xy))
-    seq = breakage_sequence(xy, steps, peak_step=len(xy) - 1, box=box, parts=2)
-    assert seq["n_third"] == 600 and seq["stage1_step"] == 599
-    assert seq["localisation_early"] == pytest.approx(random_localisation(600), rel=0.15)
-    assert seq["localisation_late"] == pytest.approx(1.0)
-    top, bottom = fifths(np.array([[1, 11.9], [1, 0.1], [1, 0.2], [1, 6.0]]), box)
+    seq = breakage_sequence(xy, steps, peak_step=len(xy) - 1, box=box, link=1.5, parts=2)
+    assert seq["n_third"] == 60 and seq["stage1_step"] == 59
+    # the events, not the breakages: 30 events early, 5 late
+    assert (seq["events_early"], seq["events_late"]) == (30, 5)
+    # random centres: clustering within the spread of 30 random points' mean nearest
+    # distance (its relative standard deviation is about 0.1 at 30 points)
+    assert 0.75 < seq["clustering_early"] < 1.3
+    # five events 18 apart on a line, against five random points' mean nearest distance
+    # (about 0.5 sqrt(area / 5) = 24.5 less edge effects): gathered, above 1
+    assert seq["clustering_late"] > 1.0
+    # two events at the same place: infinitely gathered; one event: nan
+    assert event_clustering(np.array([[1.0, 1.0], [1.0, 1.0]]), box) == np.inf
+    assert np.isnan(event_clustering(np.array([[1.0, 1.0]]), box))
+    top, bottom = fifths(np.array([[1, 119], [1, 1], [1, 2], [1, 60]]), box)
     assert (top, bottom) == (0.25, 0.5)
 
 
