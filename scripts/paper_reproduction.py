@@ -121,6 +121,7 @@ RUN_COLUMNS = (
     "top_fifth_peak", "bottom_fifth_peak", "n_pre_peak", "n_third", "events_early",
     "events_late", "clustering_early", "clustering_late", "stage1_step",
     "residual_stiffness", "residual_stress", "residual_rows", "start_jump", "transits_to_peak",
+    "shear_share", "post_peak_fast", "stress_fast_min",
     "fabric_contacts", "fabric_bonds", "sample_n_contacts", "z", "z_bulk")
 # Curves and breakages: six significant digits (stresses to 1e-6 of their scale,
 # positions to 1e-4 d) keep the ~70 runs under ~20 MB gzipped.
@@ -270,6 +271,27 @@ def _breakage_table(run_dir: Path, curve: pd.DataFrame) -> pd.DataFrame:
     return df[list(BREAKAGE_COLUMNS)]
 
 
+# How fast the sample fails: the share of the post-peak breakages within FAST_STEPS of
+# the peak, and the lowest stress in those steps over the peak (the release after the
+# peak; the benchmark's elastic wave crosses the sample in about 1000 steps).
+FAST_STEPS = 2000
+
+
+def failure_speed(table: pd.DataFrame, brk: pd.DataFrame, peak_step: int) -> dict:
+    """``shear_share`` (the breakages in shear, of all; mode 1 in ``run.h5``),
+    ``post_peak_fast`` (the post-peak breakages within :data:`FAST_STEPS` of the peak, of
+    all the post-peak ones) and ``stress_fast_min`` (the lowest top-platen stress in those
+    steps over the peak); nan without breakages or rows."""
+    post = brk.step.to_numpy() > peak_step
+    fast = post & (brk.step.to_numpy() <= peak_step + FAST_STEPS)
+    rows = table[(table.step > peak_step) & (table.step <= peak_step + FAST_STEPS)]
+    peak = float(table.stress_top.max())
+    return {"shear_share": float(np.mean(brk["mode"] == 1)) if len(brk) else np.nan,
+            "post_peak_fast": float(fast.sum() / post.sum()) if post.any() else np.nan,
+            "stress_fast_min": (float(rows.stress_top.min() / peak) if len(rows) and peak > 0
+                                else np.nan)}
+
+
 def start_jump(table: pd.DataFrame) -> float:
     """The top platen's stress at the first recorded row after the start over the peak
     (the start's elastic wave: the bottom platen reads nothing yet)."""
@@ -331,6 +353,7 @@ def run_metrics(run_dir: Path, spec: dict, summary: dict, sample) -> tuple[dict,
     out.update(residual_stiffness=r["stiffness"], residual_stress=r["stress"],
                residual_rows=r["rows"])
     out["start_jump"] = start_jump(table)
+    out.update(failure_speed(table, brk, peak_step))
     rho = float(sample.density) * float(sample.attrs["phi"])
     out["transits_to_peak"] = transits_to_peak(table, float(spec["compression"]["velocity"]),
                                                rho, float(e_m or np.nan))
@@ -781,6 +804,14 @@ def benchmark_checks(b: pd.DataFrame) -> list[Verdict]:
                        "; ".join(f"{s}: top {t:.1%}, bottom {bt:.1%}" for s, t, bt in
                                  zip(seeds, b.top_fifth_peak, b.bottom_fifth_peak, strict=True)),
                        INFO, runs))
+    if "post_peak_fast" in b:
+        out.append(Verdict(f"reading: how the sample fails (the breakages in shear; the "
+                           f"post-peak breakages within {FAST_STEPS:,} steps of the peak; "
+                           "the lowest stress in those steps over the peak)",
+                           "; ".join(f"{s}: {sh:.0%} shear, {f:.0%} within, down to {m:.0%}"
+                                     for s, sh, f, m in zip(seeds, b.shear_share,
+                                                            b.post_peak_fast, b.stress_fast_min,
+                                                            strict=True)), INFO, runs))
     # with fewer than SEQUENCE_MIN breakages in a third, neither is judged (pending)
     judged = bool((b.n_third >= SEQUENCE_MIN).all())
     out.append(Verdict(f"breakage random at first: the events of the first third of the "
@@ -1384,6 +1415,26 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
                   f"{STEPS_TO_PEAK[0]:,}-{STEPS_TO_PEAK[1]:,} to rupture).", ""]
     fig3(data, b, figures / "benchmark-fig3.png")
     lines += [image("benchmark-fig3.png", "benchmark: Fig. 3, curves and stages I-III"), ""]
+    if "post_peak_fast" in b:
+        from cdem.analysis.behaviour import FIFTH
+
+        most = float(b[["top_fifth_stop", "bottom_fifth_stop"]].max().max())
+        lines += [
+            "*Where the fracture pattern stands.* The platens no longer gather the breakage "
+            f"(the top and bottom fifths hold {most:.0%} of it at most, where an even spread "
+            f"gives {FIFTH:.0%}). The cracks cross the sample "
+            "(stage III above), but they are one or two tortuous shear cracks, not the "
+            "paper's diagonal planes or cones: "
+            f"{b.shear_share.min():.0%}-{b.shear_share.max():.0%} of the interactions break "
+            "in shear, and on the seeds that fail fast most of the post-peak breakage comes "
+            f"within {FAST_STEPS:,} steps of the peak "
+            f"({', '.join(f'{v:.0%}' for v in b.post_peak_fast)}), while the stress falls to "
+            f"{', '.join(f'{v:.0%}' for v in b.stress_fast_min)} of the peak. A crack that "
+            "runs across the sample in a few elastic transits ends where it meets a platen "
+            "or a side, so the top and bottom fifths differ, and one crack rarely follows a "
+            "corner-to-corner diagonal. The stage-III pattern is that of a dynamic release "
+            "after the peak; what would make it the paper's (slower loading after the peak, "
+            "more damping of the release, confinement) is not yet tested.", ""]
     return lines, vs
 
 
