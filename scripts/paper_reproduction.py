@@ -1103,6 +1103,14 @@ def strength_checks(df: pd.DataFrame, study: str) -> list[Verdict]:
         out.append(Verdict(name, ", ".join(f"{v:g}: {t:{fmt}}" for v, t in zip(d[x], d[col],
                                                                                 strict=True)),
                            INFO, runs))
+    touch = d.touching_half_peak.to_numpy(float)
+    if len(d) >= 3 and fitted and np.ptp(touch) > 0:
+        slope, icpt = np.polyfit(100.0 * touch, d.E_M.to_numpy(float), 1)
+        r2 = float(np.corrcoef(touch, d.E_M)[0, 1] ** 2)
+        out.append(Verdict("reading: E_M against the touching share at half the peak (a "
+                           "line through the runs: the contacts that close on the way up "
+                           "stiffen the sample, and a weaker paste peaks before they close)",
+                           f"{slope:+.3f} E_mu per % touching, R^2 {r2:.3f}", INFO, runs))
     return out
 
 
@@ -1868,6 +1876,38 @@ def _commits(data: Data) -> str:
     return ", ".join(vals) or "unknown (no table yet)"
 
 
+# The report of 2026-12-23 (commit a744f21: the objective law, the 3 d press), for the
+# comparison acceptance 5 of issue 24 asks for: its phi gain 0.60 -> 0.84, its z slope and
+# its E_M spreads over sigma_r (the paper's V_c, V_c scaled), read from that report.
+A744F21 = {"phi_gain": 0.221, "z_slope": 0.315, "strength": 0.214, "strength-qs": 0.037}
+
+
+def _changes_since_a744f21(data: Data) -> list[str]:
+    """The phi, z and sigma_r results against the report of a744f21, from the tables."""
+    phi, z = data.table("phi"), data.table("coordination")
+    st, qs = data.table("strength"), data.table("strength-qs")
+    if phi.empty or z.empty or st.empty or qs.empty:
+        return []
+    p = phi.sort_values("packing.phi")
+    gain = float(p.E_M.iloc[-1] / p.E_M.iloc[0] - 1.0)
+    slope = float(np.polyfit(z["cohesion.z"], z.E_M, 1)[0])
+    tq = qs.sort_values("cohesion.sigma_r")
+    return [
+        f"Against the report of 2026-12-23 (a744f21: the objective law, the 3 d press): the "
+        f"phi gain from {p['packing.phi'].iloc[0]:.2f} to {p['packing.phi'].iloc[-1]:.2f} "
+        f"is {gain:+.0%} (was {A744F21['phi_gain']:+.0%}; the paper: up to 40 %), the z "
+        f"slope {slope:.3f} per unit z (was {A744F21['z_slope']:.3f}), and E_M varies "
+        f"more with sigma_r: {spread(st.E_M):.1%} at the paper's V_c (was "
+        f"{A744F21['strength']:.1%}) and {spread(qs.E_M):.1%} at V_c scaled with sigma_r "
+        f"(was {A744F21['strength-qs']:.1%}). That is worse, and the strength section's "
+        "last reading gives the cause: under the paper's law the contacts carry part of "
+        "E_M (the rotation study's gain from R/r 0 to 1 comes through them), the touching "
+        f"share grows on the way to the peak ({tq.touching_half_peak.iloc[0]:.1%} at half "
+        f"the peak at sigma_r {tq['cohesion.sigma_r'].iloc[0]:g}, "
+        f"{tq.touching_half_peak.iloc[-1]:.1%} at {tq['cohesion.sigma_r'].iloc[-1]:g}), and a "
+        "weaker paste peaks at a smaller strain, before those contacts close.", ""]
+
+
 def data_section(data: Data, root: Path) -> list[str]:
     lines = ["## The data", "",
              "The report is built from these tables alone; the run directories are read "
@@ -1893,10 +1933,10 @@ def data_section(data: Data, root: Path) -> list[str]:
               "press and the objective law): its runs were lost with a machine, and the "
               "paper configs' defaults changed since (the paper's law, a 1 d press after a "
               "75 d final mix; docs/model-choices.md). Every figure here is from runs at "
-              "the new defaults; the phi, coordination and strength studies, and the "
-              "radius-section rotation study, wait for runs at them, so their figures "
-              "are gone until then. A study with fewer ok runs than planned was stopped "
-              "for time: its table says which points ran.", ""]
+              "the new defaults (the radius-section rotation study was not run again).",
+              ""] + _changes_since_a744f21(data) + [
+              "A study with fewer ok runs than planned was stopped for time: its table "
+              "says which points ran.", ""]
     return lines
 
 

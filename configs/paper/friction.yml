@@ -13,7 +13,8 @@
 # E_M and nu_M are what they give; mu 0 and 0.3 at 0.84 run to 0.006 (the post-peak of the
 # paper's Fig. 7). The grid lists the points by priority; `cdem sweep` runs them in its own
 # order (grouped by packing). On 2026-12-24 they ran one point at a time, by priority, as
-# one-point sweeps into the same directory (the same run ids); 17 of the 24 finished.
+# one-point sweeps into the same directory (the same run ids); 17 of the 24 finished that
+# day, the other 7 the next session (all 24, from the same commit).
 #   cdem sweep configs/paper/friction.yml -o runs/paper/friction --workers 1 \
 #       --reuse runs/paper/benchmark-seeds
 name: paper-friction

@@ -13,7 +13,8 @@
 # Scope (2026-12-24, the session's CPU budget): the paper's law on the five R/r, the
 # objective law on 0, 1 and 2 (R/r 1 stopping after the peak like the others). On 2026-12-24
 # the points ran one at a time, the paper's law first, as one-point sweeps into the same
-# directory (the same run ids); 21 of the 24 finished.
+# directory (the same run ids); 21 of the 24 finished that day, the other 3 the next
+# session (all 24, from the same commit).
 #   cdem sweep configs/paper/rotation.yml -o runs/paper/rotation --workers 1 \
 #       --reuse runs/paper/benchmark-seeds
 name: paper-rotation
