@@ -504,7 +504,7 @@ def _parse_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_SpecLoader)  # noqa: S506 - _SpecLoader is a SafeLoader
 
 
-def _show(value: Any, limit: int = 60) -> str:
+def show_value(value: Any, limit: int = 60) -> str:
     """A value as the user wrote it in YAML, shortened; the work is bounded by ``limit``
     whatever the value (a list of ten million items, or a YAML alias bomb, is not
     written out whole to be cut)."""
@@ -577,7 +577,7 @@ _BOUNDS = {
 }
 
 
-def _error_line(error: Mapping[str, Any]) -> str:
+def error_line(error: Mapping[str, Any]) -> str:
     """``path.to.key: message (got value)`` for one pydantic error."""
     # pydantic appends "[key]" to the loc of a dict key error; keep the key path only.
     loc = [str(part) for part in error["loc"] if part != "[key]"]
@@ -597,7 +597,7 @@ def _error_line(error: Mapping[str, Any]) -> str:
         message = error["msg"][:1].lower() + error["msg"][1:]
     if kind == "missing":
         return f"{where}: {message}"
-    return f"{where}: {message} (got {_show(error['input'])})"
+    return f"{where}: {message} (got {show_value(error['input'])})"
 
 
 # --- loading --------------------------------------------------------------------------------
@@ -621,7 +621,7 @@ def _apply_override(spec: dict[str, Any], override: str) -> str | None:
             child = node[part] = {}
         elif not isinstance(child, dict):
             prefix = ".".join(parts[: depth + 1])
-            return f"--set {key}: {prefix} is not a mapping (got {_show(child)})"
+            return f"--set {key}: {prefix} is not a mapping (got {show_value(child)})"
         node = child
     node[parts[-1]] = value
     return None
@@ -631,7 +631,7 @@ def _as_mapping(raw: Any, source: str) -> dict[str, Any]:
     if raw is None:  # an empty file: all defaults
         return {}
     if not isinstance(raw, Mapping):
-        raise SpecError([f"{source}: top level must be a mapping (got {_show(raw)})"])
+        raise SpecError([f"{source}: top level must be a mapping (got {show_value(raw)})"])
     return dict(raw)
 
 
@@ -695,7 +695,7 @@ def load_spec(
     try:
         spec = ExperimentSpec.model_validate(raw)
     except ValidationError as error:
-        problems.extend(_error_line(e) for e in error.errors())
+        problems.extend(error_line(e) for e in error.errors())
     if problems:
         raise SpecError(problems)
     return spec

@@ -42,14 +42,14 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from cdem.spec import (  # _error_line, _show: the spec's own one-line error format
+from cdem.spec import (  # error_line, show_value: the spec's own one-line error format
     ExperimentSpec,
     SpecError,
-    _error_line,
-    _show,
     config_hash,
+    error_line,
     load_spec,
     read_yaml_mapping,
+    show_value,
 )
 
 __all__ = ["Run", "Sweep", "SweepSpec", "load_sweep", "run_sweep"]
@@ -135,7 +135,7 @@ def _grid_problem(key: str, values: list) -> str | None:
         problem = f"each value of {len(keys)} linked keys must be a list of {len(keys)} values"
     if problem is None and len({_canonical(v) for v in values}) < len(values):
         problem = "repeated value"
-    return f"grid.{key}: {problem} (got {_show(values)})" if problem else None
+    return f"grid.{key}: {problem} (got {show_value(values)})" if problem else None
 
 
 def _axes(grid: dict[str, list]) -> tuple[list[str], list[list[tuple]]]:
@@ -192,7 +192,7 @@ def load_sweep(path: str | Path) -> Sweep:
     try:
         model = SweepSpec.model_validate(raw)
     except ValidationError as err:
-        problems += [_error_line(e) for e in err.errors()]
+        problems += [error_line(e) for e in err.errors()]
     if problems:
         raise SpecError(problems)
     base = _base(model, path)
@@ -241,7 +241,7 @@ def load_sweep(path: str | Path) -> Sweep:
 
 def _label(params: dict, seed: int) -> str:
     seed_item = [] if "seed" in params else [f"seed={seed}"]  # a grid over seeds names it
-    return ", ".join([f"{k}={_show(v)}" for k, v in params.items()] + seed_item)
+    return ", ".join([f"{k}={show_value(v)}" for k, v in params.items()] + seed_item)
 
 
 # -- the results table ------------------------------------------------------------------

@@ -112,7 +112,7 @@ def touching_pairs(run_dir: Path, sample, step: int) -> tuple[int, int]:
     snapshot's step."""
     import h5py
 
-    from cdem.analysis.gaps import close_pairs
+    from cdem.prep.gaps import close_pairs
 
     with h5py.File(Path(run_dir) / "run.h5", "r") as f:
         g = f["particles/grains"]

@@ -319,7 +319,9 @@ def _clean(poly, tol=1e-7):
     return poly
 
 
-def _world(shape, pos, ang):
+def world_outline(shape, pos, ang):
+    """World-frame vertices ``(k, 2)`` of a grain (a disc as the regular
+    ``DISC_POLYGON_VERTICES``-gon of its area) at ``pos``, rotated by ``ang``."""
     if isinstance(shape, float):  # a disc: the regular polygon of the same area
         shape = regular_polygon(DISC_POLYGON_VERTICES, shape / math.sqrt(
             inscribed_area_ratio(DISC_POLYGON_VERTICES)))
@@ -336,7 +338,7 @@ def grain_extent(shapes, positions, angles, faces):
             lo = min(lo, positions[k, 1] - shape)
             hi = max(hi, positions[k, 1] + shape)
         else:
-            y = _world(shape, positions[k], angles[k])[:, 1]
+            y = world_outline(shape, positions[k], angles[k])[:, 1]
             lo = min(lo, y.min())
             hi = max(hi, y.max())
     return max(faces[1], lo), min(faces[3], hi)
@@ -352,7 +354,7 @@ def _fit_loose(shapes, positions, angles, faces, area, phi, depth):
         if isinstance(shape, float):
             offsets.append((-shape, -shape, shape, shape))
         else:
-            w = _world(shape, np.zeros(2), angles[k])
+            w = world_outline(shape, np.zeros(2), angles[k])
             offsets.append((w[:, 0].min(), w[:, 1].min(), w[:, 0].max(), w[:, 1].max()))
     offsets = np.array(offsets)
     centre = 0.5 * np.array([faces[0] + faces[2], faces[1] + faces[3]])
@@ -395,7 +397,7 @@ def smooth(shapes, positions, angles, faces, depth):
         r = shape if isinstance(shape, float) else float(np.hypot(*shape.T).max())
         if positions[k, 1] + r <= y_hi - CLIP_TOL and positions[k, 1] - r >= y_lo + CLIP_TOL:
             continue
-        world = _world(shape, positions[k], angles[k])
+        world = world_outline(shape, positions[k], angles[k])
         if world[:, 1].max() <= y_hi + CLIP_TOL and world[:, 1].min() >= y_lo - CLIP_TOL:
             continue
         before = polygon_properties(world)[1]
@@ -415,7 +417,7 @@ def platen_grains(shapes, positions, angles, clipped, lines):
     ``lines = (y_bottom, y_top)``: the grains each platen loads at the start."""
     bottom = top = 0
     for k in clipped:
-        y = _world(shapes[k], positions[k], angles[k])[:, 1]
+        y = world_outline(shapes[k], positions[k], angles[k])[:, 1]
         bottom += bool(y.min() <= lines[0] + CLIP_TOL)
         top += bool(y.max() >= lines[1] - CLIP_TOL)
     return bottom, top

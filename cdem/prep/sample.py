@@ -11,12 +11,12 @@ import math
 
 import numpy as np
 
-from cdem.analysis.gaps import gap_statistics
 from cdem.engine.laws.cohesion import bond_parameters, bond_rows
 from cdem.engine.layout import BOND_COLUMNS, KIND_DISC, KIND_POLYGON
 from cdem.geometry import box as box_vertices
 from cdem.geometry import polygon_properties
 from cdem.io.sample import ORIENTATION_BINS, phi_bases
+from cdem.prep.gaps import gap_statistics
 from cdem.prep.network import (
     build_network,
     diameter_sections,

@@ -2,6 +2,9 @@
 
 - no import cycle among cdem's modules (imports inside functions count: a cycle hidden
   in a function is still a cycle of responsibilities);
+- no import upwards across the layers (``LAYERS``: sample preparation does not import
+  the analyses);
+- no module imports another's private name (``from cdem.x import _y``, ``x._y``);
 - no module outside the Scene facade reads a private attribute of a Scene;
 - the engine's state groups are read by name, not by position, outside ``layout``;
 - the validation cases are not in the installed package.
@@ -70,6 +73,62 @@ def _strongly_connected(graph):
 
 def test_no_import_cycle():
     assert _strongly_connected(_import_graph(_modules())) == []
+
+
+# (importer, imported): no module of the first package or module imports the second.
+LAYERS = (
+    ("cdem.prep", "cdem.analysis"),
+)
+
+
+def _within(name, prefix):
+    return name == prefix or name.startswith(prefix + ".")
+
+
+def test_no_import_upwards_across_the_layers():
+    graph = _import_graph(_modules())
+    offenders = sorted(f"{m} imports {n}" for m, names in graph.items() for n in names
+                       for low, high in LAYERS if _within(m, low) and _within(n, high))
+    assert offenders == []
+
+
+def _private_imports(mods):
+    """``module: name`` of every private name a cdem module takes from another one."""
+    out = []
+    for m, path in mods.items():
+        tree = ast.parse(path.read_text())
+        aliases = {}  # local name -> cdem module it stands for
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module in mods:
+                for a in node.names:
+                    full = f"{node.module}.{a.name}"
+                    if full in mods:
+                        aliases[a.asname or a.name] = full
+                    elif (a.name.startswith("_") and not a.name.startswith("__")
+                          and node.module != m):
+                        out.append(f"{m}: {node.module}.{a.name}")
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name in mods and a.asname:
+                        aliases[a.asname] = a.name
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id in aliases and node.attr.startswith("_")
+                    and not node.attr.startswith("__") and aliases[node.value.id] != m):
+                out.append(f"{m}: {aliases[node.value.id]}.{node.attr}")
+    return sorted(out)
+
+
+def test_no_module_imports_a_private_name_of_another():
+    assert _private_imports(_modules()) == []
+
+
+def test_the_private_name_check_finds_one(tmp_path):
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("from cdem.b import _hidden, shown\nimport cdem.b as bee\nbee._other\n")
+    b.write_text("_hidden = shown = _other = 1\n")
+    assert _private_imports({"cdem.a": a, "cdem.b": b}) == ["cdem.a: cdem.b._hidden",
+                                                            "cdem.a: cdem.b._other"]
 
 
 def test_the_cycle_check_finds_a_cycle():

@@ -1,4 +1,4 @@
-"""Gaps between grains (cdem.analysis.gaps) against exact geometry.
+"""Gaps between grains (cdem.prep.gaps) against exact geometry.
 
 References: two unit squares side by side at a gap g (edge to edge, distance g);
 corner to corner along the diagonal (distance g, Pythagoras); overlapping by g (the
@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from cdem.analysis.gaps import close_pairs, gap_counts
 from cdem.geometry import box
+from cdem.prep.gaps import close_pairs, gap_counts
 
 
 def _squares(offset, angle=0.0):

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cdem.prep.packing import world_outline
+
 # The thresholds [d] the sample's statistics count pairs within (issue 16).
 GAP_THRESHOLDS = (1e-4, 1e-3, 1e-2)
 
@@ -22,9 +24,7 @@ GAP_THRESHOLDS = (1e-4, 1e-3, 1e-2)
 def world_vertices(shapes, positions, angles):
     """World-frame vertices padded to ``(n, K, 2)`` and their counts ``(n,)``; a
     polygon shorter than ``K`` repeats its first vertex."""
-    from cdem.prep.packing import _world
-
-    worlds = [_world(s, positions[k], angles[k]) for k, s in enumerate(shapes)]
+    worlds = [world_outline(s, positions[k], angles[k]) for k, s in enumerate(shapes)]
     counts = np.array([len(w) for w in worlds], np.int64)
     out = np.empty((len(worlds), counts.max(initial=3), 2))
     for k, w in enumerate(worlds):
