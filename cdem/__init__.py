@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-__all__ = ["Scene", "__version__"]
+__all__ = ["CohesionParams", "ContactParams", "Scene", "__version__"]
 
 
 def __getattr__(name):
@@ -11,4 +11,12 @@ def __getattr__(name):
         from cdem.scene import Scene
 
         return Scene
+    if name == "CohesionParams":
+        from cdem.engine.laws.cohesion import CohesionParams
+
+        return CohesionParams
+    if name == "ContactParams":
+        from cdem.engine.laws.contact import ContactParams
+
+        return ContactParams
     raise AttributeError(f"module 'cdem' has no attribute {name!r}")

@@ -4,8 +4,12 @@ value, as ``name: must be ... (got value)``."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+_UNSET = object()
 
 
 def finite_vector(name, value, size):
@@ -39,3 +43,79 @@ def nonnegative(name, value):
     if x < 0.0:
         raise ValueError(f"{name}: must be >= 0 (got {value!r})")
     return x
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A parameter's allowed values, declared once (issue 25): the Python API checks an
+    argument with :meth:`check` (``name: must be ... (got value)``), and the YAML's
+    pydantic field is made by :meth:`field`, with the same limits.
+
+    ``gt``, ``ge``, ``lt``, ``le``: the limits (None: none); ``integer``: a whole
+    number; ``optional``: None is allowed (and means what the description says);
+    ``what``: a word the API's message puts before "must" (``mu: friction must be >=
+    0``); ``rule``: the API's message instead of the limits' own (``1 or 2 in 2D``).
+    ``default`` and ``description`` are the API's and the YAML's unless a field is
+    given others.
+    """
+
+    default: Any
+    description: str
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    integer: bool = False
+    optional: bool = False
+    what: str = ""
+    rule: str | None = None
+
+    def text(self) -> str:
+        """The limits as the API's messages say them: ``>= 0``, ``in (-1, 0.5)``."""
+        if self.rule is not None:
+            return self.rule
+        low = (f"({self.gt:g}" if self.gt is not None
+               else f"[{self.ge:g}" if self.ge is not None else None)
+        high = (f"{self.lt:g})" if self.lt is not None
+                else f"{self.le:g}]" if self.le is not None else None)
+        if low is not None and high is not None:
+            return f"in {low}, {high}"
+        if low is not None:
+            return (">" if low[0] == "(" else ">=") + " " + low[1:]
+        if high is not None:
+            return ("<" if high[-1] == ")" else "<=") + " " + high[:-1]
+        return "finite"
+
+    def allows(self, x) -> bool:
+        return ((self.gt is None or x > self.gt) and (self.ge is None or x >= self.ge)
+                and (self.lt is None or x < self.lt) and (self.le is None or x <= self.le))
+
+    def check(self, name, value):
+        """``value`` as a float (an int when ``integer``), or ``ValueError`` naming
+        ``name``."""
+        if value is None and self.optional:
+            return None
+        what = f"{self.what} " if self.what else ""
+        if self.integer:
+            ok = (not isinstance(value, (bool, np.bool_))
+                  and isinstance(value, (int, np.integer, float, np.floating))
+                  and float(value).is_integer() and self.allows(value))
+            if not ok:
+                raise ValueError(f"{name}: {what}must be {self.text()} (got {value!r})")
+            return int(value)
+        x = finite_scalar(name, value)
+        if not self.allows(x):
+            raise ValueError(f"{name}: {what}must be {self.text()} (got {value!r})")
+        return x
+
+    def field(self, default=_UNSET, description=None, **extra):
+        """The pydantic ``Field`` of a YAML key holding this parameter."""
+        from pydantic import Field
+
+        limits = {k: getattr(self, k) for k in ("gt", "ge", "lt", "le")
+                  if getattr(self, k) is not None}
+        if not self.integer:
+            limits["allow_inf_nan"] = False
+        return Field(self.default if default is _UNSET else default,
+                     description=self.description if description is None else description,
+                     **limits, **extra)

@@ -27,11 +27,12 @@ from cdem.args import finite_scalar, finite_vector, nonnegative, positive
 from cdem.engine import layout as L
 from cdem.engine.arrays import bond_arrays, empty_contacts, empty_pairs
 from cdem.engine.laws.cohesion import (
-    bond_parameters,
+    CohesionParams,
     bond_rows,
     interaction_state,
     interaction_state_units,
 )
+from cdem.engine.laws.contact import CONTACT_PARAMETERS, RECOVERY_PARAMETERS, ContactParams
 from cdem.engine.layout import (
     ALIVE,
     BROKEN_TENSION,
@@ -113,11 +114,10 @@ class Scene:
         self._alert = None if alert_distance is None else nonnegative(
             "alert_distance", alert_distance)
         self._skin = None if skin is None else positive("skin", skin)
-        self.recovery_speed = nonnegative("recovery_speed", recovery_speed)
-        rate = finite_scalar("recovery_rate", recovery_rate)
-        if not 0.0 <= rate <= 1.0:
-            raise ValueError(f"recovery_rate: must be in [0, 1] (got {recovery_rate!r})")
-        self.recovery_rate = rate
+        self.recovery_speed = RECOVERY_PARAMETERS["recovery_speed"].check("recovery_speed",
+                                                                          recovery_speed)
+        self.recovery_rate = RECOVERY_PARAMETERS["recovery_rate"].check("recovery_rate",
+                                                                        recovery_rate)
         if int(seed) != seed or seed < 0:
             raise ValueError(f"seed: must be an integer >= 0 (got {seed!r})")
         self.seed = int(seed)
@@ -184,20 +184,25 @@ class Scene:
             self._invalidate()
         return self._materials[name]
 
+    def set_contact(self, material_a: str, material_b: str, contact: ContactParams) -> None:
+        """The contact law between two materials (symmetric): friction and restitution."""
+        if not isinstance(contact, ContactParams):
+            raise ValueError(f"contact: expected a ContactParams (got {contact!r})")
+        a, b = self._material_id(material_a), self._material_id(material_b)
+        self._friction[(min(a, b), max(a, b))] = contact.mu
+        self._restitution[(min(a, b), max(a, b))] = contact.e
+        self._refresh_tables()
+
     def set_friction(self, material_a: str, material_b: str, mu: float) -> None:
         """Coulomb coefficient between two materials (symmetric; default 0)."""
-        mu = finite_scalar("mu", mu)
-        if mu < 0.0:
-            raise ValueError(f"mu: friction must be >= 0 (got {mu!r})")
+        mu = CONTACT_PARAMETERS["mu"].check("mu", mu)
         a, b = self._material_id(material_a), self._material_id(material_b)
         self._friction[(min(a, b), max(a, b))] = mu
         self._refresh_tables()
 
     def set_restitution(self, material_a: str, material_b: str, e: float) -> None:
         """Normal restitution (Newton) between two materials, in [0, 1] (default 0)."""
-        e = finite_scalar("e", e)
-        if not 0.0 <= e <= 1.0:
-            raise ValueError(f"e: restitution must be in [0, 1] (got {e!r})")
+        e = CONTACT_PARAMETERS["e"].check("e", e)
         a, b = self._material_id(material_a), self._material_id(material_b)
         self._restitution[(min(a, b), max(a, b))] = e
         self._refresh_tables()
@@ -328,12 +333,11 @@ class Scene:
     def set_recovery(self, speed: float, rate: float | None = None) -> None:
         """Change the overlap recovery (``recovery_speed``, ``recovery_rate``) from the
         next step on; ``speed = 0`` is pure Moreau-Jean."""
-        self.recovery_speed = nonnegative("recovery_speed", speed)
+        self.recovery_speed = RECOVERY_PARAMETERS["recovery_speed"].check("recovery_speed",
+                                                                          speed)
         if rate is not None:
-            rate = finite_scalar("recovery_rate", rate)
-            if not 0.0 <= rate <= 1.0:
-                raise ValueError(f"recovery_rate: must be in [0, 1] (got {rate!r})")
-            self.recovery_rate = rate
+            self.recovery_rate = RECOVERY_PARAMETERS["recovery_rate"].check("recovery_rate",
+                                                                            rate)
         if self._engine is not None:
             self._engine.fparams[L.P_REC_SPEED] = self.recovery_speed
             self._engine.fparams[L.P_REC_RATE] = self.recovery_rate
@@ -743,17 +747,16 @@ class Scene:
         b = self._check_body(body)
         return math.sqrt(self._area(b) / math.pi)
 
-    def bond(self, body_i, body_j, section=None, R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3,
-             damping_ratio=1.0, sigma_r_t=None, n_pts=2, replace=False) -> np.ndarray:
-        """Bond two bodies with ``n_pts`` cohesive interactions (docs/model.md section 5).
+    def bond(self, body_i, body_j, cohesion: CohesionParams | None = None, *, section=None,
+             replace=False) -> np.ndarray:
+        """Bond two bodies with ``cohesion.n_pts`` cohesive interactions (docs/model.md
+        section 5) of the constants ``cohesion`` (default ``CohesionParams()``).
 
         Cohesion points at ``+-R t0`` from both centres, ``R = R_over_r min(r_i,
         r_j)`` (``r`` the equivalent radius), ``t0`` the centre line turned by
         +90 degrees; ``section`` is ``S`` per interaction (``None``: ``2 R /
-        n_pts``); ``kn = E S / l0``, ``kt = kn / (2 (1 + nu))``; dashpots
-        ``damping_ratio * 2 sqrt(k m_eff)``; breakage at ``Delta_n > l0 sigma_r / E``
-        (tension) or ``|Delta_t| > 2 (1 + nu) l0 sigma_r_t / E`` (shear), with
-        ``sigma_r_t`` defaulting to ``sigma_r / (2 (1 + nu))``. The bond is taken
+        n_pts``); the stiffnesses, dashpots and breakage thresholds are
+        :func:`cdem.engine.laws.cohesion.interaction_constants`. The bond is taken
         in the current configuration. Returns the new interactions' indices.
 
         A pair bonded already raises ``ValueError``; ``replace=True`` removes its
@@ -762,23 +765,16 @@ class Scene:
         i, j = self._check_body(body_i), self._check_body(body_j)
         if i == j:
             raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
-        params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
         if section is not None:
             section = finite_scalar("section", section)
             if section <= 0.0:
                 raise ValueError(f"section: must be > 0 (got {section!r})")
-        self._state()
-        self._sync_bonds()
-        pos, ang = self._engine.bodies.pos, self._engine.bodies.ang
-        rows = bond_rows(pos[[i]], pos[[j]], ang[[i]], ang[[j]],
-                         np.array([self.equivalent_radius(i)]),
-                         np.array([self.equivalent_radius(j)]),
-                         self._effective_mass(np.array([i]), np.array([j])),
-                         None if section is None else np.array([section]), **params)
-        return self._append_bonds([[i, j]], params["n_pts"], rows, replace)
+        return self.bond_pairs([[i, j]], cohesion,
+                               section=None if section is None else [section],
+                               replace=replace)
 
-    def bond_pairs(self, pairs, section=None, R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3,
-                   damping_ratio=1.0, sigma_r_t=None, n_pts=2, replace=False) -> np.ndarray:
+    def bond_pairs(self, pairs, cohesion: CohesionParams | None = None, *, section=None,
+                   replace=False) -> np.ndarray:
         """Bond many pairs at once: :meth:`bond` for each row of ``pairs (p, 2)``.
 
         ``section`` is ``None`` (``2 R / n_pts``) or ``(p,)`` values of ``S`` per
@@ -786,7 +782,9 @@ class Scene:
         pair-major). A pair listed twice, or bonded already, raises ``ValueError``
         unless ``replace=True`` (see :meth:`bond`).
         """
-        params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
+        cohesion = CohesionParams() if cohesion is None else cohesion
+        if not isinstance(cohesion, CohesionParams):
+            raise ValueError(f"cohesion: expected a CohesionParams (got {cohesion!r})")
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         n = len(self._kind)
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):
@@ -802,45 +800,19 @@ class Scene:
         self._state()
         self._sync_bonds()
         pos, ang = self._engine.bodies.pos, self._engine.bodies.ang
-        radii = np.array([self.equivalent_radius(b) for b in range(n)])
         i, j = pairs[:, 0], pairs[:, 1]
+        radii = np.zeros(n)
+        for b in np.unique(pairs):
+            radii[b] = self.equivalent_radius(int(b))
         rows = bond_rows(pos[i], pos[j], ang[i], ang[j], radii[i], radii[j],
-                         self._effective_mass(i, j), section, **params)
-        return self._append_bonds(pairs, params["n_pts"], rows, replace)
+                         self._effective_mass(i, j), section, cohesion)
+        return self._append_bonds(pairs, cohesion.n_pts, rows, replace)
 
-    def bond_delaunay(self, bodies=None, section="voronoi", z=None, seed=0, R_over_r=1.0,
-                      E=1.0, nu=0.25, sigma_r=5e-3, damping_ratio=1.0, sigma_r_t=None,
-                      n_pts=2, box=None, rule="mirror", max_bond_length_factor=2.5,
-                      replace=False):
-        """Bond the Delaunay neighbours among ``bodies`` (default: every free body).
-
-        The network (docs/model.md section 6, :func:`cdem.prep.network.build_network`):
-        Delaunay pairs of the centres, hull slivers dropped (``rule``), sections
-        from the clipped Voronoi edges (``section="voronoi"``, per interaction
-        the edge length / ``n_pts``), ``2 min(r_i, r_j) / n_pts`` (``"diameter"``)
-        or ``2 R / n_pts`` (``"radius"``), randomly
-        reduced to mean coordination ``z`` (seeded; ``None`` = full network).
-        Returns the network's statistics (counts, ``z``, ``z_bulk``, rules). A pair
-        of the network bonded already raises ``ValueError`` unless ``replace=True``
-        (see :meth:`bond`).
-        """
-        from cdem.prep.network import build_network
-
-        params = bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts)
-        if bodies is None:
-            self._state()
-            bodies = np.flatnonzero(self._engine.bodies.invm.any(axis=1))
-        bodies = np.asarray([self._check_body(b) for b in bodies], dtype=np.int64)
-        self._state()
-        pos = self._engine.bodies.pos
-        radii = np.array([self.equivalent_radius(b) for b in bodies])
-        net = build_network(pos[bodies], radii, box=box, section=section, z=z,
-                            R_over_r=params["R_over_r"], n_pts=params["n_pts"], seed=seed,
-                            rule=rule, max_bond_length_factor=max_bond_length_factor)
-        self.bond_pairs(bodies[net.pairs], None if section == "radius" else net.section,
-                        **{k: v for k, v in params.items() if k != "sigma_r_t"},
-                        sigma_r_t=sigma_r_t, replace=replace)
-        return net.stats
+    @property
+    def driven(self) -> np.ndarray:
+        """``(n, 3)`` bools: which degrees of freedom (x, y, rotation) of each body are
+        prescribed, a copy."""
+        return self._state().bodies.invm == 0.0
 
     def _effective_mass(self, i, j):
         mass = np.array(self._mass)

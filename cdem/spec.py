@@ -22,6 +22,11 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from cdem.engine.laws.cohesion import COHESION_PARAMETERS as _COHESION
+from cdem.engine.laws.cohesion import CohesionParams
+from cdem.engine.laws.contact import CONTACT_PARAMETERS as _CONTACT
+from cdem.engine.laws.contact import RECOVERY_PARAMETERS as _RECOVERY
+from cdem.engine.laws.contact import ContactParams
 from cdem.errors import SpecError
 
 __all__ = [
@@ -69,21 +74,8 @@ class SolverSpec(BaseModel):
         allow_inf_nan=False,
         description="gap below which a pair is a contact candidate [d]",
     )
-    recovery_speed: float = Field(
-        0.0,
-        ge=0,
-        allow_inf_nan=False,
-        description=(
-            "cap on the speed at which overlaps are pushed apart [d/t0]; "
-            "0 = pure Moreau-Jean: overlaps never grow but are not corrected"
-        ),
-    )
-    recovery_rate: float = Field(
-        0.2,
-        ge=0,
-        le=1,
-        description="fraction of an overlap removed per step, bounded by recovery_speed [-]",
-    )
+    recovery_speed: float = _RECOVERY["recovery_speed"].field()
+    recovery_rate: float = _RECOVERY["recovery_rate"].field()
     steps_per_chunk: int = Field(
         1000, ge=1, description="steps run in compiled code between Python callbacks"
     )
@@ -128,10 +120,20 @@ class ContactSpec(BaseModel):
 
     model_config = _MODEL_CONFIG
 
-    mu_pp: float = Field(0.3, ge=0, allow_inf_nan=False, description="particle/particle friction")
-    mu_pw: float = Field(0.5, ge=0, allow_inf_nan=False, description="particle/wall friction")
-    e_pp: float = Field(0.0, ge=0, le=1, description="particle/particle normal restitution")
-    e_pw: float = Field(0.0, ge=0, le=1, description="particle/wall normal restitution")
+    mu_pp: float = _CONTACT["mu"].field(0.3, "particle/particle friction")
+    mu_pw: float = _CONTACT["mu"].field(0.5, "particle/wall friction")
+    e_pp: float = _CONTACT["e"].field(0.0, "particle/particle normal restitution")
+    e_pw: float = _CONTACT["e"].field(0.0, "particle/wall normal restitution")
+
+    @property
+    def grain_grain(self) -> ContactParams:
+        """The law between two grains."""
+        return ContactParams(mu=self.mu_pp, e=self.e_pp)
+
+    @property
+    def grain_wall(self) -> ContactParams:
+        """The law between a grain and a wall or platen."""
+        return ContactParams(mu=self.mu_pw, e=self.e_pw)
 
 
 class CohesionSpec(BaseModel):
@@ -145,26 +147,11 @@ class CohesionSpec(BaseModel):
 
     model_config = _MODEL_CONFIG
 
-    E: float = Field(1.0, gt=0, allow_inf_nan=False, description="paste Young's modulus [E_mu]")
-    nu: float = Field(0.25, gt=-1, lt=0.5, description="paste Poisson ratio [-]")
-    sigma_r: float = Field(
-        5e-3,
-        gt=0,
-        allow_inf_nan=False,
-        description="tensile strength sigma_r_n of the paste [E_mu]",
-    )
-    sigma_r_t: float | None = Field(
-        None,
-        gt=0,
-        allow_inf_nan=False,
-        description="shear strength of the paste [E_mu]; null: sigma_r / (2 (1 + nu))",
-    )
-    R_over_r: float = Field(
-        1.0,
-        ge=0,
-        allow_inf_nan=False,
-        description="cohesion-point radius R over the smaller particle radius [-]",
-    )
+    E: float = _COHESION["E"].field()
+    nu: float = _COHESION["nu"].field()
+    sigma_r: float = _COHESION["sigma_r"].field()
+    sigma_r_t: float | None = _COHESION["sigma_r_t"].field()
+    R_over_r: float = _COHESION["R_over_r"].field()
     z: float | None = Field(
         None,
         ge=0,
@@ -177,9 +164,7 @@ class CohesionSpec(BaseModel):
         "independent of l0 and of R, the paper's phi and R/r studies, docs/packing.md), "
         "2 R / n_pts (radius; the same at R/r = 1), or the clipped Voronoi edge / n_pts",
     )
-    damping_ratio: float = Field(
-        1.0, ge=0, allow_inf_nan=False, description="fraction of critical damping [-]"
-    )
+    damping_ratio: float = _COHESION["damping_ratio"].field()
     displacement: Literal["objective", "paper"] = Field(
         "objective",
         description="relative displacement: co-rotational (objective) or the paper's",
@@ -189,7 +174,7 @@ class CohesionSpec(BaseModel):
         description="dashpots: explicit, implicit in each body's own coefficient, or auto "
         "(explicit within its predicted stable step, else implicit; docs/engine.md)",
     )
-    n_pts: int = Field(2, ge=1, description="cohesive interactions per pair")
+    n_pts: int = _COHESION["n_pts"].field()
     max_bond_length_factor: float = Field(
         2.5,
         gt=0,
@@ -212,17 +197,16 @@ class CohesionSpec(BaseModel):
         return value
 
     @property
+    def params(self) -> CohesionParams:
+        """The bonds' constants of this section, as the law takes them."""
+        return CohesionParams(E=self.E, nu=self.nu, sigma_r=self.sigma_r,
+                              sigma_r_t=self.sigma_r_t, R_over_r=self.R_over_r,
+                              damping_ratio=self.damping_ratio, n_pts=self.n_pts)
+
+    @property
     def shear_strength(self) -> float:
         """``sigma_r_t`` [E_mu], the paper's ``sigma_r / (2 (1 + nu))`` when not given."""
-        if self.sigma_r_t is not None:
-            return self.sigma_r_t
-        return paper_shear_strength(self.sigma_r, self.nu)
-
-
-def paper_shear_strength(sigma_r: float, nu: float) -> float:
-    """The paper's shear strength ``sigma_r / (2 (1 + nu))`` [E_mu]: the tension and
-    shear thresholds are then both ``l0 sigma_r / E`` (docs/model.md section 5.6)."""
-    return sigma_r / (2.0 * (1.0 + nu))
+        return self.params.shear_strength
 
 
 SHAPES = {"disc": 0, "triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}

@@ -1,15 +1,11 @@
 """Critical time step of the explicit cohesive forces (docs/model.md section 5.7).
 
-The springs and dashpots are linearised about the current configuration:
-interaction ``k`` sees the relative displacement of its two points
-
-    dDelta = dx_j - dx_i + dtheta_j z x e_j - dtheta_i z x e_i
-
-with the lever ``e`` from each centre to the midpoint of the two points in the
-objective form (the point itself in the paper's form), and contributes
-``J^T (kn n n^T + kt t t^T) J`` to the stiffness ``K`` (the same with ``cn, ct``
-to the damping ``C``). On the free degrees of freedom, the largest eigenvalue of
-``M^-1/2 K M^-1/2`` is ``w_max^2`` (Lanczos, ``scipy.sparse.linalg.eigsh``).
+The springs and dashpots are linearised about the current configuration by the law
+itself (:func:`cdem.engine.laws.cohesion.interaction_tangents`): interaction ``k``
+contributes ``J^T (kn n n^T + kt t t^T) J`` to the stiffness ``K`` (the same with ``cn,
+ct`` to the damping ``C``), in the law's own frame. On the free degrees of freedom, the
+largest eigenvalue of ``M^-1/2 K M^-1/2`` is ``w_max^2`` (Lanczos,
+``scipy.sparse.linalg.eigsh``).
 
 The step of docs/model.md section 3 at ``theta = 0.5`` is Stoermer-Verlet for the springs:
 stable for ``h w < 2``. An explicit dashpot (velocity ``v_n``) lowers the limit:
@@ -33,44 +29,20 @@ from scipy.sparse.linalg import eigsh
 
 from cdem.engine import layout as lay
 from cdem.engine.arrays import bond_arrays
-from cdem.engine.laws.cohesion import own_damping
+from cdem.engine.laws.cohesion import interaction_tangents, own_damping
 
 # Bisection resolution on the critical step, relative.
 BISECTION_RTOL = 1e-6
 
 
-def _levers(pos, ang, bb, bf, mode):
-    ci, si = np.cos(ang[bb[:, 0]]), np.sin(ang[bb[:, 0]])
-    cj, sj = np.cos(ang[bb[:, 1]]), np.sin(ang[bb[:, 1]])
-    ai = np.column_stack((ci * bf[:, lay.AIX] - si * bf[:, lay.AIY],
-                          si * bf[:, lay.AIX] + ci * bf[:, lay.AIY]))
-    aj = np.column_stack((cj * bf[:, lay.AJX] - sj * bf[:, lay.AJY],
-                          sj * bf[:, lay.AJX] + cj * bf[:, lay.AJY]))
-    d = pos[bb[:, 1]] + aj - pos[bb[:, 0]] - ai
-    if mode == "objective":
-        return ai + 0.5 * d, aj - 0.5 * d, d
-    return ai, aj, d
-
-
 def assemble(pos, ang, bb, bf, mode, stiff=(lay.KN, lay.KT)):
-    """Sparse ``3n x 3n`` matrix ``sum J^T (a n n^T + b t t^T) J`` of the interactions."""
+    """Sparse ``3n x 3n`` matrix ``sum J^T (a n n^T + b t t^T) J`` of the interactions,
+    each linearised by the law's own :func:`cdem.engine.laws.cohesion.interaction_tangents`
+    (``stiff``: the row columns ``a, b``)."""
     n = len(pos)
     if len(bb) == 0:
         return sp.csr_matrix((3 * n, 3 * n))
-    ei, ej, d = _levers(pos, ang, bb, bf, mode)
-    dist = np.linalg.norm(d, axis=1)
-    nrm = np.where(dist[:, None] > 0, d / np.where(dist > 0, dist, 1.0)[:, None],
-                   bf[:, [lay.N0X, lay.N0Y]])
-    tan = np.column_stack((-nrm[:, 1], nrm[:, 0]))
-    nb = len(bb)
-    jac = np.zeros((nb, 2, 6))
-    jac[:, :, 0:2] = -np.eye(2)
-    jac[:, :, 3:5] = np.eye(2)
-    jac[:, 0, 2], jac[:, 1, 2] = ei[:, 1], -ei[:, 0]      # -(z x e_i)
-    jac[:, 0, 5], jac[:, 1, 5] = -ej[:, 1], ej[:, 0]      # +(z x e_j)
-    loc = (bf[:, stiff[0], None, None] * nrm[:, :, None] * nrm[:, None, :]
-           + bf[:, stiff[1], None, None] * tan[:, :, None] * tan[:, None, :])
-    elem = np.einsum("kai,kab,kbj->kij", jac, loc, jac)
+    elem = interaction_tangents(pos, ang, bb, bf, mode, stiff)
     dofs = np.column_stack((3 * bb[:, 0], 3 * bb[:, 0] + 1, 3 * bb[:, 0] + 2,
                             3 * bb[:, 1], 3 * bb[:, 1] + 1, 3 * bb[:, 1] + 2))
     rows = np.repeat(dofs, 6, axis=1).ravel()

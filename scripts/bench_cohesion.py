@@ -35,10 +35,11 @@ import bench_contacts as bc  # noqa: E402
 from cdem import Scene  # noqa: E402
 from cdem.engine import layout as L  # noqa: E402
 from cdem.engine.detect import detect  # noqa: E402
-from cdem.engine.laws.cohesion import cohesion_step  # noqa: E402
+from cdem.engine.laws.cohesion import CohesionParams, cohesion_step  # noqa: E402
 from cdem.engine.solve import solve  # noqa: E402
 from cdem.engine.step import predict, update  # noqa: E402
 from cdem.geometry import box, regular_polygon  # noqa: E402
+from cdem.prep.network import bond_delaunay  # noqa: E402
 
 PLATEN_SPEED = 2e-5
 DT = 0.1
@@ -69,8 +70,9 @@ def bonded_sample(n, seed=0):
                             material="wall", driven=True)
     grains = [scene.add_polygon(regular_polygon(5, rc[k]), position=positions[k], angle=angles[k],
                                 density=density, material="grain") for k in range(n)]
-    stats = scene.bond_delaunay(bodies=grains, section="voronoi", R_over_r=1.0, E=1.0, nu=0.25,
-                                sigma_r=5e-3, damping_ratio=1.0)
+    stats = bond_delaunay(scene, CohesionParams(R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3,
+                                                damping_ratio=1.0),
+                          bodies=grains, section="voronoi")
     scene.set_velocity(top, (0.0, -PLATEN_SPEED))
     return scene, stats, (bottom, top)
 

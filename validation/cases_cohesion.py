@@ -49,7 +49,8 @@ import warnings
 import numba
 import numpy as np
 
-from cdem.prep.network import build_network
+from cdem.engine.laws.cohesion import CohesionParams
+from cdem.prep.network import bond_delaunay, build_network
 from cdem.scene import Scene
 from validation import CaseResult
 
@@ -124,8 +125,8 @@ def pair_scene(h, mode="objective", damping="explicit", section=None, R_over_r=1
     density = mass / (math.pi * RADIUS ** 2)
     i = scene.add_disc(RADIUS, (0.0, 0.0), velocity=vel_i, density=density, driven=driven_i)
     j = scene.add_disc(RADIUS, (l0, 0.0), velocity=vel_j, density=density, driven=driven_j)
-    scene.bond(i, j, section=section, R_over_r=R_over_r, E=E_PASTE, nu=nu, sigma_r=sigma_r,
-               damping_ratio=damping_ratio, n_pts=N_PTS)
+    scene.bond(i, j, CohesionParams(R_over_r=R_over_r, E=E_PASTE, nu=nu, sigma_r=sigma_r,
+                                    damping_ratio=damping_ratio, n_pts=N_PTS), section=section)
     return scene, i, j
 
 
@@ -943,9 +944,10 @@ def lattice_test(mode="objective", R_over_r=1.0, strain=1e-5, n_cols=11, n_rows=
         for b, p in enumerate(pts):
             lattice.add_disc(radius, p, density=1.0,
                              driven=(False, True, False) if driven[b] else False)
+        paste = CohesionParams(R_over_r=R_over_r, E=E_PASTE, nu=NU, sigma_r=UNBREAKABLE,
+                               damping_ratio=damping_ratio)
         for i, j in pairs:
-            lattice.bond(int(i), int(j), section=section, R_over_r=R_over_r, E=E_PASTE, nu=NU,
-                         sigma_r=UNBREAKABLE, damping_ratio=damping_ratio)
+            lattice.bond(int(i), int(j), paste, section=section)
         return lattice
 
     with single_thread():
@@ -1042,8 +1044,8 @@ def jittered_packing(n_side=20, spacing=1.6, jitter=0.02, size_range=(0.5, 1.5),
 
 def bonded_packing(dt, R_over_r, damping="explicit", mode="objective", n_side=20, seed=1,
                    speed=1e-3, damping_ratio=1.0, sigma_r=1e6):
-    """A :func:`jittered_packing` bonded by :meth:`Scene.bond_delaunay` (Delaunay pairs,
-    mirror rule, Voronoi sections / 2), with random velocities (normal, standard
+    """A :func:`jittered_packing` bonded by :func:`cdem.prep.network.bond_delaunay`
+    (Delaunay pairs, mirror rule, Voronoi sections / 2), with random velocities (normal, standard
     deviation ``speed``, also for the spins). ``sigma_r = 1e6``: nothing breaks,
     so a breakage cannot mask a blow-up. Returns the scene and the network stats."""
     pts, radii, density = jittered_packing(n_side, seed=seed)
@@ -1051,8 +1053,8 @@ def bonded_packing(dt, R_over_r, damping="explicit", mode="objective", n_side=20
     scene = Scene(dt=dt, bond_displacement=mode, bond_damping=damping)
     for b in range(len(pts)):
         scene.add_disc(radii[b], pts[b], velocity=vel[b, :2], omega=vel[b, 2], density=density)
-    stats = scene.bond_delaunay(section="voronoi", R_over_r=R_over_r, sigma_r=sigma_r,
-                                damping_ratio=damping_ratio)
+    stats = bond_delaunay(scene, CohesionParams(R_over_r=R_over_r, sigma_r=sigma_r,
+                                                damping_ratio=damping_ratio), section="voronoi")
     return scene, stats
 
 
@@ -1270,8 +1272,8 @@ def cluster_energy(mode, R_over_r, n_side=7, frac=0.5, n_samples=300, every=100,
         for b in range(len(pts)):
             v = vel[b] if with_velocity else np.zeros(3)
             scene.add_disc(radii[b], pts[b], velocity=v[:2], omega=v[2], density=density)
-        scene.bond_delaunay(section="voronoi", R_over_r=R_over_r, sigma_r=1e6, nu=nu,
-                            damping_ratio=0.0)
+        bond_delaunay(scene, CohesionParams(R_over_r=R_over_r, sigma_r=1e6, nu=nu,
+                                            damping_ratio=0.0), section="voronoi")
         return scene
 
     t0 = time.perf_counter()

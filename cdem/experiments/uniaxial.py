@@ -37,6 +37,7 @@ import numpy as np
 
 from cdem.analysis.band import LateralBand
 from cdem.engine import layout as coh
+from cdem.engine.laws.cohesion import break_displacements
 from cdem.errors import InstabilityError
 from cdem.prep.sample import PLATEN_THICKNESS
 
@@ -70,8 +71,9 @@ def _atomic_bytes(path: Path, data: bytes) -> None:
 
 def auto_limits(sample, spec) -> tuple[float, float, float]:
     """What ``solver.dt: auto`` reads off a sample: the springs' and the damping
-    treatment's predicted stable steps on the bonded sample, and the median tension
-    break displacement ``l0 sigma_r / E`` (``l0`` the bonded centres' distance)."""
+    treatment's predicted stable steps on the bonded sample, and the tension break
+    displacement of the median ``l0`` (the bonded centres' distance), the law's
+    :func:`cdem.engine.laws.cohesion.break_displacements`."""
     import warnings
 
     from cdem.prep.sample import scene_from_sample
@@ -87,7 +89,7 @@ def auto_limits(sample, spec) -> tuple[float, float, float]:
         ij = scene.bond_bodies
         pos = scene.positions
         l0 = float(np.median(np.hypot(*(pos[ij[:, 1]] - pos[ij[:, 0]]).T)))
-        return springs, damped, l0 * coh.sigma_r / coh.E
+        return springs, damped, break_displacements(coh.params, l0)[0]
     return springs, damped, math.inf
 
 

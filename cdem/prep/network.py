@@ -33,6 +33,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial import Delaunay, QhullError, Voronoi
 
+from cdem.engine.laws.cohesion import COHESION_PARAMETERS, CohesionParams
+
 __all__ = [
     "SECTION_RULES",
     "SLIVER_RULES",
@@ -525,7 +527,8 @@ def build_network(
         clipped Voronoi edge length / ``n_pts``) or ``"radius"`` (``S = 2 R / n_pts``).
     z : target mean coordination ``2 n_pairs / N``, or ``None``.
     R_over_r : cohesion-point radius over the smaller particle radius [-], ``>= 0``.
-    n_pts : cohesive interactions per pair (2 in 2D).
+    n_pts : cohesive interactions per pair (1 or 2 in 2D).
+    (Both checked as :data:`cdem.engine.laws.cohesion.COHESION_PARAMETERS` declares.)
     seed : seed of the random reduction.
     rule, max_bond_length_factor : hull-sliver rule, see :func:`drop_hull_slivers`.
     bulk_mask : (N,) bool for ``z_bulk``; default :func:`bulk_particles`.
@@ -541,10 +544,8 @@ def build_network(
         raise ValueError(f"section: must be one of {', '.join(SECTION_RULES)} (got {section!r})")
     if rule not in SLIVER_RULES:
         raise ValueError(f"rule: must be one of {', '.join(SLIVER_RULES)} (got {rule!r})")
-    if isinstance(n_pts, bool) or not isinstance(n_pts, (int, np.integer)) or n_pts < 1:
-        raise ValueError(f"n_pts: must be an integer >= 1 (got {n_pts!r})")
-    if not (math.isfinite(R_over_r) and R_over_r >= 0):
-        raise ValueError(f"R_over_r: must be >= 0 (got {R_over_r!r})")
+    R_over_r = COHESION_PARAMETERS["R_over_r"].check("R_over_r", R_over_r)
+    n_pts = COHESION_PARAMETERS["n_pts"].check("n_pts", n_pts)
     if section == "radius" and R_over_r == 0:
         raise ValueError("R_over_r: section radius needs R_over_r > 0, S = 2 R / n_pts (got 0)")
     b = _resolve_box(points, r, box)
@@ -598,6 +599,37 @@ def build_network(
         "box": b,
     }
     return Network(pairs=pairs, section=S, R=R, stats=stats)
+
+
+def bond_delaunay(scene, cohesion=None, *, bodies=None, section="voronoi", z=None, seed=0,
+                  box=None, rule="mirror", max_bond_length_factor=2.5, replace=False):
+    """Bond the Delaunay neighbours among ``bodies`` of ``scene`` (default: every body
+    with a free degree of freedom) with the constants ``cohesion`` (a
+    :class:`cdem.engine.laws.cohesion.CohesionParams`; default its defaults).
+
+    The network is :func:`build_network`'s: Delaunay pairs of the centres, hull slivers
+    dropped (``rule``), sections from the clipped Voronoi edges (``section="voronoi"``,
+    per interaction the edge length / ``n_pts``), ``2 min(r_i, r_j) / n_pts``
+    (``"diameter"``) or ``2 R / n_pts`` (``"radius"``), randomly reduced to mean
+    coordination ``z`` (seeded; ``None`` = full network). Returns the network's
+    statistics (counts, ``z``, ``z_bulk``, rules). A pair of the network bonded already
+    raises ``ValueError`` unless ``replace=True`` (see ``Scene.bond``).
+    """
+    cohesion = CohesionParams() if cohesion is None else cohesion
+    if bodies is None:
+        bodies = np.flatnonzero(~scene.driven.all(axis=1))
+    bodies = np.asarray(bodies, dtype=np.int64).reshape(-1)
+    if len(bodies) and (bodies.min() < 0 or bodies.max() >= scene.n_bodies):
+        raise ValueError(f"bodies: body indices must be in [0, {scene.n_bodies}) "
+                         f"(got {bodies.min()} to {bodies.max()})")
+    pos = scene.positions
+    radii = np.array([scene.equivalent_radius(int(b)) for b in bodies])
+    net = build_network(pos[bodies], radii, box=box, section=section, z=z,
+                        R_over_r=cohesion.R_over_r, n_pts=cohesion.n_pts, seed=seed,
+                        rule=rule, max_bond_length_factor=max_bond_length_factor)
+    scene.bond_pairs(bodies[net.pairs], cohesion,
+                     section=None if section == "radius" else net.section, replace=replace)
+    return net.stats
 
 
 # --- fabric ---------------------------------------------------------------------------------

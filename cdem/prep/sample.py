@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from cdem.engine.laws.cohesion import bond_parameters, bond_rows
+from cdem.engine.laws.cohesion import bond_rows
 from cdem.engine.layout import BOND_COLUMNS, KIND_DISC, KIND_POLYGON
 from cdem.geometry import box as box_vertices
 from cdem.geometry import polygon_properties
@@ -94,8 +94,7 @@ def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
     stats["z_requested"] = z_target
     stats["full_network"] = net is full
     i, j = net.pairs[:, 0], net.pairs[:, 1]
-    params = bond_parameters(cohesion.R_over_r, cohesion.E, cohesion.nu, cohesion.sigma_r,
-                             cohesion.damping_ratio, cohesion.sigma_r_t, cohesion.n_pts)
+    params = cohesion.params
     m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
     section = sections_used(cohesion, net.section, eq_radius[i], eq_radius[j])
     return {"pairs": net.pairs, "section": net.section, "R": net.R, "stats": stats,
@@ -123,8 +122,8 @@ def sample_contents(packed, spec) -> dict:
         i, j = pairs[:, 0], pairs[:, 1]
         pos, ang = grains["position"], grains["angle"]
         rows = bond_rows(pos[i], pos[j], ang[i], ang[j], eq_r[i], eq_r[j], net["m_eff"],
-                         net["section_used"], **net["params"])
-        inter = np.repeat(pairs, net["params"]["n_pts"], axis=0)
+                         net["section_used"], net["params"])
+        inter = np.repeat(pairs, net["params"].n_pts, axis=0)
         network = {"pairs": pairs, "section": net["section"], "R": net["R"],
                    "interactions": inter, "constants": rows, "columns": list(BOND_COLUMNS),
                    "stats": net["stats"]}
@@ -172,12 +171,9 @@ def scene_from_sample(sample, spec, **scene_options):
     from cdem.scene import Scene
     from cdem.spec import scene_options as options
 
-    c = spec.contact
     scene = Scene(**{**options(spec), **scene_options})
-    scene.set_friction("grain", "grain", c.mu_pp)
-    scene.set_friction("grain", "wall", c.mu_pw)
-    scene.set_restitution("grain", "grain", c.e_pp)
-    scene.set_restitution("grain", "wall", c.e_pw)
+    scene.set_contact("grain", "grain", spec.contact.grain_grain)
+    scene.set_contact("grain", "wall", spec.contact.grain_wall)
     d = sample.density
     for k in range(sample.n_particles):
         shape = sample.shape(k)
@@ -200,7 +196,5 @@ def scene_from_sample(sample, spec, **scene_options):
         radii = np.array([scene.equivalent_radius(k) for k in range(sample.n_particles)])
         i, j = sample.pairs[:, 0], sample.pairs[:, 1]
         section = sections_used(coh, sample.section, radii[i], radii[j])
-        scene.bond_pairs(sample.pairs, section=section, R_over_r=coh.R_over_r, E=coh.E,
-                         nu=coh.nu, sigma_r=coh.sigma_r, damping_ratio=coh.damping_ratio,
-                         sigma_r_t=coh.sigma_r_t, n_pts=coh.n_pts)
+        scene.bond_pairs(sample.pairs, coh.params, section=section)
     return scene, bottom, top

@@ -1,8 +1,11 @@
-"""Bad input to Scene.bond / bond_delaunay: ValueError naming the argument."""
+"""Bad input to Scene.bond / bond_delaunay and the bonds' parameters: ValueError naming
+the argument."""
 
 import pytest
 
 from cdem import Scene
+from cdem.engine.laws.cohesion import CohesionParams
+from cdem.prep.network import bond_delaunay
 
 
 def _pair():
@@ -18,16 +21,24 @@ def _pair():
     ({"E": -1.0}, r"^E: must be > 0"),
     ({"nu": 0.5}, r"^nu: must be in \(-1, 0.5\) \(got 0.5\)"),
     ({"nu": -1.0}, r"^nu: must be in \(-1, 0.5\)"),
+    ({"nu": float("nan")}, r"^nu: must be finite"),
     ({"sigma_r": 0.0}, r"^sigma_r: must be > 0"),
     ({"sigma_r_t": -1e-3}, r"^sigma_r_t: must be > 0"),
     ({"damping_ratio": -1.0}, r"^damping_ratio: must be >= 0"),
-    ({"section": 0.0}, r"^section: must be > 0"),
     ({"n_pts": 3}, r"^n_pts: must be 1 or 2 in 2D"),
+    ({"n_pts": 1.5}, r"^n_pts: must be 1 or 2 in 2D"),
 ])
-def test_bad_bond_parameters(kwargs, message):
-    scene, a, b = _pair()
+def test_bad_cohesion_parameters_are_refused_when_declared(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        scene.bond(a, b, **kwargs)
+        CohesionParams(**kwargs)
+
+
+def test_bad_section_or_parameters_add_nothing():
+    scene, a, b = _pair()
+    with pytest.raises(ValueError, match=r"^section: must be > 0"):
+        scene.bond(a, b, section=0.0)
+    with pytest.raises(ValueError, match=r"^cohesion: expected a CohesionParams"):
+        scene.bond(a, b, {"E": 1.0})
     assert scene.n_interactions == 0  # nothing half-added
 
 
@@ -45,11 +56,11 @@ def test_delaunay_coordination_out_of_range():
     for k in range(30):
         scene.add_disc(0.4, position=(k % 6, k // 6))
     with pytest.raises(ValueError, match=r"^z: must be between 0 and"):
-        scene.bond_delaunay(z=7.0)
+        bond_delaunay(scene, z=7.0)
     with pytest.raises(ValueError, match=r"^z: must be between 0 and"):
-        scene.bond_delaunay(z=-1.0)
+        bond_delaunay(scene, z=-1.0)
     assert scene.n_interactions == 0
-    stats = scene.bond_delaunay(z=3.0, seed=1)
+    stats = bond_delaunay(scene, z=3.0, seed=1)
     assert abs(stats["z"] - 3.0) <= 2.0 / 30
     assert scene.n_interactions == 2 * stats["n_after_reduction"]
 
@@ -59,7 +70,7 @@ def test_bonds_and_breakage_log_columns():
     scene = Scene(dt=0.01)
     a = scene.add_disc(0.5, position=(0.0, 0.0), driven=True)
     b = scene.add_disc(0.5, position=(1.2, 0.0), driven=True, velocity=(0.01, 0.0))
-    scene.bond(a, b, sigma_r=5e-3, damping_ratio=0.0)
+    scene.bond(a, b, CohesionParams(sigma_r=5e-3, damping_ratio=0.0))
     assert list(scene.bonds().columns) == ["body_i", "body_j", "point", "alive", "delta_n",
                                            "delta_t", "fn", "ft", "nx", "ny", "fx", "fy"]
     # Delta_n at q_m of step s: 0.01 * dt * (s + 1/2); threshold 1.2 * 5e-3 = 6e-3.
@@ -74,10 +85,11 @@ def test_blow_up_raises_runtime_error_with_step_and_body():
     """dt far beyond critical_dt: the run stops with a RuntimeError naming the step and
     a body, and the steps done are counted (no ValueError from the broad phase)."""
     scene = Scene(dt=0.4, bond_damping="explicit")
-    bodies = [scene.add_disc(0.5, position=(1.05 * k, 0.0), velocity=(0.0, 0.01 * k))
-              for k in range(3)]
-    scene.bond(bodies[0], bodies[1], sigma_r=1e300)  # unbreakable: breakage must not hide it
-    scene.bond(bodies[1], bodies[2], sigma_r=1e300)
+    discs = [scene.add_disc(0.5, position=(1.05 * k, 0.0), velocity=(0.0, 0.01 * k))
+             for k in range(3)]
+    unbreakable = CohesionParams(sigma_r=1e300)  # breakage must not hide the blow-up
+    scene.bond(discs[0], discs[1], unbreakable)
+    scene.bond(discs[1], discs[2], unbreakable)
     assert scene.dt > 1.3 * scene.critical_dt("explicit")
     with pytest.warns(RuntimeWarning, match=r"^dt = 0.4 exceeds the predicted critical step"):
         with pytest.raises(RuntimeError, match=r"^instability at step \d+ .*body \d+ has a non-"):
@@ -105,16 +117,16 @@ def test_a_pair_is_bonded_once_unless_replaced():
     scene, a, b = _pair()
     c = scene.add_disc(0.5, position=(0.6, 1.0))
     scene.bond(a, b)
-    scene.bond(b, c, n_pts=1)
+    scene.bond(b, c, CohesionParams(n_pts=1))
     for again in (lambda: scene.bond(b, a), lambda: scene.bond_pairs([[a, c], [a, b]]),
-                  lambda: scene.bond_delaunay()):
+                  lambda: bond_delaunay(scene)):
         with pytest.raises(ValueError, match=r"^pairs: bodies 0 and 1 are bonded already"):
             again()
         assert scene.n_interactions == 3  # nothing added
     with pytest.raises(ValueError, match=r"^pairs: a pair is listed twice"):
         scene.bond_pairs([[a, c], [c, a]])
     # replace: the pair's two interactions go, the later one moves down, new ones last
-    new = scene.bond(b, a, sigma_r=1e-2, n_pts=1, replace=True)
+    new = scene.bond(b, a, CohesionParams(sigma_r=1e-2, n_pts=1), replace=True)
     assert list(new) == [1]
     assert [tuple(p) for p in scene.bond_bodies] == [(b, c), (b, a)]
     scene.step(1)  # the network compiles and steps

@@ -14,7 +14,7 @@ import pytest
 from scipy.spatial import Delaunay
 
 from cdem.analysis.linear import LinearSample, stiffness, uniaxial_modulus
-from cdem.engine.laws.cohesion import _interaction, bond_rows, pack_bodies
+from cdem.engine.laws.cohesion import CohesionParams, _interaction, bond_rows, pack_bodies
 from cdem.engine.layout import AIX, AIY, KN, KT, L0, MODE_OBJECTIVE, MODE_PAPER, N0X, N0Y
 
 XI, XJ = np.array([0.1, -0.2]), np.array([1.25, 0.35])
@@ -24,8 +24,9 @@ RI, RJ = 0.5, 0.42
 
 def _rows(R_over_r):
     return bond_rows(XI[None], XJ[None], np.array([THI]), np.array([THJ]), np.array([RI]),
-                     np.array([RJ]), np.array([0.5]), np.array([min(RI, RJ)]), R_over_r, 1.0,
-                     0.25, 5e-3, 0.0, 2e-3, 2)
+                     np.array([RJ]), np.array([0.5]), np.array([min(RI, RJ)]),
+                     CohesionParams(R_over_r=R_over_r, E=1.0, nu=0.25, sigma_r=5e-3,
+                                    damping_ratio=0.0, sigma_r_t=2e-3, n_pts=2))
 
 
 def _forces(rows, q, mode):
@@ -92,8 +93,9 @@ def test_the_papers_law_leaves_rotations_out_of_the_network_modulus():
     r = np.full(len(pts), 0.45)
     rows = bond_rows(pts[pairs[:, 0]], pts[pairs[:, 1]], np.zeros(len(pairs)),
                      np.zeros(len(pairs)), r[pairs[:, 0]], r[pairs[:, 1]],
-                     np.full(len(pairs), 0.5), np.full(len(pairs), 0.45), 1.0, 1.0, 0.25, 5e-3, 1.0,
-                     2e-3, 2)
+                     np.full(len(pairs), 0.5), np.full(len(pairs), 0.45),
+                     CohesionParams(R_over_r=1.0, E=1.0, nu=0.25, sigma_r=5e-3, damping_ratio=1.0,
+                                    sigma_r_t=2e-3, n_pts=2))
     n0 = np.column_stack((rows[:, N0X], rows[:, N0Y]))
     sR = rows[:, AIX] * -n0[:, 1] + rows[:, AIY] * n0[:, 0]
     y = pts[:, 1]

@@ -12,11 +12,12 @@ import sys
 CODE = """
 import numpy as np
 from cdem import Scene
+from cdem.prep.network import bond_delaunay
 rng = np.random.default_rng(3)
 scene = Scene(dt=0.05)
 for k in range(60):
     scene.add_disc(rng.uniform(0.3, 0.6), (1.2 * (k % 8), 1.2 * (k // 8)))
-scene.bond_delaunay(section="voronoi")
+bond_delaunay(scene, section="voronoi")
 print(repr(scene.critical_dt("none")), repr(scene.critical_dt("explicit")))
 """
 

@@ -339,6 +339,7 @@ def test_cohesion_shear_strength_defaults_to_the_papers_choice():
             "cohesion.displacement: must be one of objective, paper (got 'lagrangian')",
         ),
         ("n_pts", 0, "cohesion.n_pts: must be >= 1 (got 0)"),
+        ("n_pts", 3, "cohesion.n_pts: must be <= 2 (got 3)"),
         ("max_bond_length_factor", 0, "cohesion.max_bond_length_factor: must be > 0 (got 0)"),
         (
             "sliver_rule",

@@ -37,10 +37,12 @@ current normal), filled on demand (:func:`interaction_state`) and at breakage;
 from ``bpk[n, 8]`` (x, y, cos and sin of half the angle, vx, vy, w), one cache
 line per body, packed once per step.
 """
+from dataclasses import dataclass, fields
+
 import numpy as np
 from numba import njit, prange
 
-from cdem.args import finite_scalar, positive
+from cdem.args import Bound
 from cdem.engine.layout import (
     AIX,
     AIY,
@@ -78,7 +80,6 @@ from cdem.engine.layout import (
     S_STEP,
     SB0,
 )
-from cdem.spec import paper_shear_strength
 
 
 @njit(cache=True, inline="always")
@@ -519,48 +520,107 @@ def cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
     return broke
 
 
-# --- the constants of an interaction (Python) ---------------------------------------------
+# --- the parameters and constants of an interaction (Python) -------------------------------
+
+# The seven parameters of a bond, each declared once (issue 25): CohesionParams checks them,
+# and the YAML's cohesion section (cdem.spec.CohesionSpec) takes its fields from here.
+COHESION_PARAMETERS = {
+    "E": Bound(1.0, "paste Young's modulus [E_mu]", gt=0),
+    "nu": Bound(0.25, "paste Poisson ratio [-]", gt=-1, lt=0.5),
+    "sigma_r": Bound(5e-3, "tensile strength sigma_r_n of the paste [E_mu]", gt=0),
+    "sigma_r_t": Bound(None, "shear strength of the paste [E_mu]; null: sigma_r / (2 (1 + nu))",
+                       gt=0, optional=True),
+    "R_over_r": Bound(1.0, "cohesion-point radius R over the smaller particle radius [-]",
+                      ge=0),
+    "damping_ratio": Bound(1.0, "fraction of critical damping [-]", ge=0),
+    "n_pts": Bound(2, "cohesive interactions per pair", ge=1, le=2, integer=True,
+                   rule="1 or 2 in 2D"),
+}
 
 
-def bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts) -> dict:
-    """Check the cohesion parameters; ``ValueError`` naming the first bad one."""
-    out = {"R_over_r": finite_scalar("R_over_r", R_over_r), "E": positive("E", E),
-           "nu": finite_scalar("nu", nu), "sigma_r": positive("sigma_r", sigma_r),
-           "damping_ratio": finite_scalar("damping_ratio", damping_ratio)}
-    if out["R_over_r"] < 0.0:
-        raise ValueError(f"R_over_r: must be >= 0 (got {R_over_r!r})")
-    if not -1.0 < out["nu"] < 0.5:
-        raise ValueError(f"nu: must be in (-1, 0.5) (got {nu!r})")
-    if out["damping_ratio"] < 0.0:
-        raise ValueError(f"damping_ratio: must be >= 0 (got {damping_ratio!r})")
-    out["sigma_r_t"] = (paper_shear_strength(out["sigma_r"], out["nu"]) if sigma_r_t is None
-                        else positive("sigma_r_t", sigma_r_t))
-    if int(n_pts) != n_pts or not 1 <= n_pts <= 2:
-        raise ValueError(f"n_pts: must be 1 or 2 in 2D (got {n_pts!r})")
-    out["n_pts"] = int(n_pts)
-    return out
+def paper_shear_strength(sigma_r: float, nu: float) -> float:
+    """The paper's shear strength ``sigma_r / (2 (1 + nu))`` [E_mu]: the tension and
+    shear thresholds are then both ``l0 sigma_r / E`` (docs/model.md section 5.6)."""
+    return sigma_r / (2.0 * (1.0 + nu))
 
 
-def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r,
-              damping_ratio, sigma_r_t, n_pts):
+@dataclass(frozen=True)
+class CohesionParams:
+    """The paste's constants of a bond (docs/model.md section 5), checked when made
+    (``ValueError`` naming the first bad one, :data:`COHESION_PARAMETERS`).
+
+    ``E`` Young's modulus, ``nu`` Poisson's ratio, ``sigma_r`` and ``sigma_r_t`` the
+    strengths in tension and in shear (None: :func:`paper_shear_strength`),
+    ``R_over_r`` the cohesion radius over the smaller equivalent radius,
+    ``damping_ratio`` the dashpots' share of critical damping, ``n_pts``
+    interactions per pair.
+    """
+
+    E: float = COHESION_PARAMETERS["E"].default
+    nu: float = COHESION_PARAMETERS["nu"].default
+    sigma_r: float = COHESION_PARAMETERS["sigma_r"].default
+    sigma_r_t: float | None = COHESION_PARAMETERS["sigma_r_t"].default
+    R_over_r: float = COHESION_PARAMETERS["R_over_r"].default
+    damping_ratio: float = COHESION_PARAMETERS["damping_ratio"].default
+    n_pts: int = COHESION_PARAMETERS["n_pts"].default
+
+    def __post_init__(self):
+        for f in fields(self):
+            checked = COHESION_PARAMETERS[f.name].check(f.name, getattr(self, f.name))
+            object.__setattr__(self, f.name, checked)
+
+    @property
+    def shear_strength(self) -> float:
+        """``sigma_r_t``, or the paper's ``sigma_r / (2 (1 + nu))`` when not given."""
+        if self.sigma_r_t is not None:
+            return self.sigma_r_t
+        return paper_shear_strength(self.sigma_r, self.nu)
+
+
+def break_displacements(params: CohesionParams, l0):
+    """The breakage thresholds of interactions of rest length ``l0`` (docs/model.md
+    section 5.6): ``(Delta_n_max, Delta_t_max) = (l0 sigma_r / E, 2 (1 + nu) l0 sigma_r_t
+    / E)``, the displacements at which the springs' forces reach the strengths times
+    the section."""
+    dn_max = l0 * params.sigma_r / params.E
+    dt_max = 2.0 * (1.0 + params.nu) * l0 * params.shear_strength / params.E
+    return dn_max, dt_max
+
+
+def interaction_constants(params: CohesionParams, l0, section, m_eff):
+    """The constants of interactions of rest length ``l0``, paste section ``section`` and
+    pair reduced mass ``m_eff`` (infinite: both bodies prescribed): ``(kn, kt, cn, ct,
+    Delta_n_max, Delta_t_max)`` (docs/model.md sections 5.3 and 5.6): ``kn = E S / l0``,
+    ``kt = kn / (2 (1 + nu))``, the dashpots ``damping_ratio 2 sqrt(k m_eff)`` (none on
+    two prescribed bodies: nothing can move), :func:`break_displacements`."""
+    kn = params.E * section / l0
+    kt = kn / (2.0 * (1.0 + params.nu))
+    finite = np.isfinite(m_eff)
+    m_fin = np.where(finite, m_eff, 0.0)
+    cn = np.where(finite, params.damping_ratio * 2.0 * np.sqrt(kn * m_fin), 0.0)
+    ct = np.where(finite, params.damping_ratio * 2.0 * np.sqrt(kt * m_fin), 0.0)
+    return (kn, kt, cn, ct, *break_displacements(params, l0))
+
+
+def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, params: CohesionParams):
     """Interaction rows (``n_pts`` per pair, pair-major; columns ``layout.BOND_COLUMNS``)
-    for pairs at (xi, thi), (xj, thj).
+    for pairs at (xi, thi), (xj, thj) with the constants of ``params``.
 
     ``xi, xj (p, 2)`` centres, ``ri, rj (p,)`` equivalent radii, ``m_eff (p,)``
     the pairs' reduced masses, ``section (p,)`` per interaction or ``None`` for
     ``2 R / n_pts``. docs/model.md section 5 gives every formula used.
     """
+    n_pts = params.n_pts
     d = xj - xi
     l0 = np.linalg.norm(d, axis=1)
     if np.any(l0 <= 0.0):
         raise ValueError("body_j: bonded bodies must have distinct centres")
     n0 = d / l0[:, None]
     t0 = np.column_stack((-n0[:, 1], n0[:, 0]))
-    big_r = R_over_r * np.minimum(ri, rj)
+    big_r = params.R_over_r * np.minimum(ri, rj)
     offsets = np.array([0.0]) if n_pts == 1 else np.array([1.0, -1.0])
     s_int = 2.0 * big_r / n_pts if section is None else section
-    kn = E * s_int / l0
-    kt = kn / (2.0 * (1.0 + nu))
+    kn, kt, cn, ct, dn_max, dt_max = interaction_constants(params, l0, s_int, m_eff)
     p = len(l0)
     rows = np.zeros((p * n_pts, N_BOND_FIELDS))
     for m, s in enumerate(offsets):
@@ -576,11 +636,51 @@ def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r
         r[:, SB0] = np.sin(0.5 * (thi + thj))
         r[:, L0] = l0
         r[:, KN], r[:, KT] = kn, kt
-        # Two prescribed bodies (infinite reduced mass) get no dashpot: nothing can move.
-        finite = np.isfinite(m_eff)
-        m_fin = np.where(finite, m_eff, 0.0)
-        r[:, CN] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kn * m_fin), 0.0)
-        r[:, CT] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kt * m_fin), 0.0)
-        r[:, DN_MAX] = l0 * sigma_r / E
-        r[:, DT_MAX] = 2.0 * (1.0 + nu) * l0 * sigma_r_t / E
+        r[:, CN], r[:, CT] = cn, ct
+        r[:, DN_MAX], r[:, DT_MAX] = dn_max, dt_max
     return rows
+
+
+def _world_offsets(ang, bb, bf):
+    """The offsets of every interaction's points rotated into the world frame."""
+    ci, si = np.cos(ang[bb[:, 0]]), np.sin(ang[bb[:, 0]])
+    cj, sj = np.cos(ang[bb[:, 1]]), np.sin(ang[bb[:, 1]])
+    ai = np.column_stack((ci * bf[:, AIX] - si * bf[:, AIY], si * bf[:, AIX] + ci * bf[:, AIY]))
+    aj = np.column_stack((cj * bf[:, AJX] - sj * bf[:, AJY], sj * bf[:, AJX] + cj * bf[:, AJY]))
+    return ai, aj
+
+
+def interaction_tangents(pos, ang, bb, bf, mode, columns=(KN, KT)):
+    """Each interaction's law linearised about the configuration ``(pos, ang)``: the
+    ``(nb, 6, 6)`` matrices ``J^T (a n n^T + b t t^T) J`` on its bodies' degrees of
+    freedom ``(x_i, y_i, theta_i, x_j, y_j, theta_j)``, with ``(a, b)`` the row columns
+    ``columns`` (``KN, KT``: the stiffness; ``CN, CT``: the dashpots); what
+    :func:`cdem.stability.critical_dt` assembles.
+
+    ``J`` maps small motions to the relative displacement of the two points,
+    ``dDelta = dx_j - dx_i + dtheta_j z x e_j - dtheta_i z x e_i``, with the lever ``e``
+    from each centre to its point in the paper's form, and to the midpoint of the two
+    points in the objective form (the frame turns with the mean rotation, docs/model.md
+    section 5.5). The frame is ``n = d / |d|`` (``n0`` where ``d = 0``) in both forms:
+    the paper's own, and the objective form's ``R(phi) n0`` wherever the pair is unsheared
+    (at bonding the two agree to rounding). Taking ``R(phi) n0`` in the objective form
+    would move the benchmark sample's predicted step by one unit in the last digit
+    (0.21978972256098747 -> ...742), and with it every ``solver.dt: auto`` step: left as
+    it was (docs/architecture.md, *One source of truth*).
+    """
+    nb = len(bb)
+    ai, aj = _world_offsets(ang, bb, bf)
+    d = pos[bb[:, 1]] + aj - pos[bb[:, 0]] - ai
+    ei, ej = (ai + 0.5 * d, aj - 0.5 * d) if mode == "objective" else (ai, aj)
+    dist = np.linalg.norm(d, axis=1)
+    nrm = np.where(dist[:, None] > 0, d / np.where(dist > 0, dist, 1.0)[:, None],
+                   bf[:, [N0X, N0Y]])
+    tan = np.column_stack((-nrm[:, 1], nrm[:, 0]))
+    jac = np.zeros((nb, 2, 6))
+    jac[:, :, 0:2] = -np.eye(2)
+    jac[:, :, 3:5] = np.eye(2)
+    jac[:, 0, 2], jac[:, 1, 2] = ei[:, 1], -ei[:, 0]      # -(z x e_i)
+    jac[:, 0, 5], jac[:, 1, 5] = -ej[:, 1], ej[:, 0]      # +(z x e_j)
+    loc = (bf[:, columns[0], None, None] * nrm[:, :, None] * nrm[:, None, :]
+           + bf[:, columns[1], None, None] * tan[:, :, None] * tan[:, None, :])
+    return np.einsum("kai,kab,kbj->kij", jac, loc, jac)

@@ -16,11 +16,15 @@ complementarity, and Coulomb's law ``|r_t| <= mu r_n``, sliding opposite to ``u_
 ``target`` (:func:`row_target`) carries the anticipated gap, the restitution and the
 overlap recovery. The local 2x2 problem is solved exactly by enumerating its cases
 (separation, sticking, sliding either way), as in Jean (1999). The rows are laid out
-as :mod:`cdem.engine.layout` says (``CONTACT_COLUMNS``).
+as :mod:`cdem.engine.layout` says (``CONTACT_COLUMNS``). The law's parameters are
+declared at the end (:class:`ContactParams`).
 """
+
+from dataclasses import dataclass, fields
 
 from numba import njit
 
+from cdem.args import Bound
 from cdem.engine.layout import (
     GAP,
     I11,
@@ -161,3 +165,37 @@ def relax(rn0, rt0, rn, rt, omega, mu):
     elif rt < -lim:
         rt = -lim
     return rn, rt
+
+
+# --- the parameters of the law (Python) ----------------------------------------------------
+
+# Declared once (issue 25): ContactParams and the Scene check them, and the YAML's contact
+# and solver sections (cdem.spec) take their fields from here.
+CONTACT_PARAMETERS = {
+    "mu": Bound(0.0, "Coulomb friction coefficient [-]", ge=0, what="friction"),
+    "e": Bound(0.0, "normal restitution (Newton) [-]", ge=0, le=1, what="restitution"),
+}
+# The overlap recovery of row_target (one setting for the whole scene).
+RECOVERY_PARAMETERS = {
+    "recovery_speed": Bound(
+        0.0, "cap on the speed at which overlaps are pushed apart [d/t0]; 0 = pure "
+        "Moreau-Jean: overlaps never grow but are not corrected", ge=0),
+    "recovery_rate": Bound(
+        0.2, "fraction of an overlap removed per step, bounded by recovery_speed [-]",
+        ge=0, le=1),
+}
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """The contact law's constants between two materials (docs/model.md section 4),
+    checked when made (:data:`CONTACT_PARAMETERS`): ``mu`` Coulomb's coefficient,
+    ``e`` Newton's normal restitution."""
+
+    mu: float = CONTACT_PARAMETERS["mu"].default
+    e: float = CONTACT_PARAMETERS["e"].default
+
+    def __post_init__(self):
+        for f in fields(self):
+            checked = CONTACT_PARAMETERS[f.name].check(f.name, getattr(self, f.name))
+            object.__setattr__(self, f.name, checked)
