@@ -18,7 +18,14 @@ from cdem.engine.detect.pairs import (
     skip_bound,
     wake_up,
 )
-from cdem.engine.laws.contact import local_coulomb_solve, local_velocity, relax
+from cdem.engine.laws.contact import (
+    coulomb_residual_row,
+    delassus_block,
+    delassus_inverse,
+    local_coulomb_solve,
+    local_velocity,
+    relax,
+)
 from cdem.engine.layout import (
     CLOCK,
     CLOCK_FLOOR,
@@ -57,9 +64,6 @@ from cdem.engine.layout import (
 )
 from cdem.engine.order import GS_BLOCK, group_block_order
 
-# W is treated as singular below this relative determinant (e.g. a body free to
-# rotate only, touched through its centre).
-SINGULAR_DET = 1e-12
 # The Coulomb residual sums its rows in this many fixed ranges (threads share them).
 RESIDUAL_PARTS = 2
 
@@ -69,45 +73,24 @@ def _delassus_row(cf, cb, k, invm):
     """The ``W`` columns of row ``k``, and their inverses (0 where undefined)."""
     i = cb[k, 0]
     j = cb[k, 1]
-    nx = cf[k, NX]
-    ny = cf[k, NY]
-    tx = -ny
-    ty = nx
-    mxi = invm[i, 0]
-    myi = invm[i, 1]
-    mri = invm[i, 2]
-    mxj = invm[j, 0]
-    myj = invm[j, 1]
-    mrj = invm[j, 2]
-    mx = mxi + mxj
-    my = myi + myj
-    cf[k, WNN] = mx * nx * nx + my * ny * ny + mri * cf[k, RIN] ** 2 + mrj * cf[k, RJN] ** 2
-    cf[k, WNT] = (mx * nx * tx + my * ny * ty + mri * cf[k, RIN] * cf[k, RIT]
-                  + mrj * cf[k, RJN] * cf[k, RJT])
-    cf[k, WTT] = mx * tx * tx + my * ty * ty + mri * cf[k, RIT] ** 2 + mrj * cf[k, RJT] ** 2
-    _delassus_inverse_row(cf, k)
+    wnn, wnt, wtt = delassus_block(cf[k, NX], cf[k, NY], cf[k, RIN], cf[k, RIT], cf[k, RJN],
+                                   cf[k, RJT], invm[i, 0], invm[i, 1], invm[i, 2],
+                                   invm[j, 0], invm[j, 1], invm[j, 2])
+    cf[k, WNN] = wnn
+    cf[k, WNT] = wnt
+    cf[k, WTT] = wtt
+    _store_inverses(cf, k, wnn, wnt, wtt)
 
 
 @njit(cache=True, inline="always")
-def _delassus_inverse_row(cf, k):
-    wnn = cf[k, WNN]
-    wnt = cf[k, WNT]
-    wtt = cf[k, WTT]
-    mu = cf[k, MU]
-    cf[k, IWNN] = 1.0 / wnn if wnn > 0.0 else 0.0
-    det = wnn * wtt - wnt * wnt
-    if det > SINGULAR_DET * wnn * wtt:
-        cf[k, I11] = wtt / det
-        cf[k, I12] = -wnt / det
-        cf[k, I22] = wnn / det
-    else:
-        cf[k, I11] = 0.0
-        cf[k, I12] = 0.0
-        cf[k, I22] = 0.0
-    sp = wnn + mu * wnt
-    sm = wnn - mu * wnt
-    cf[k, ISP] = 1.0 / sp if sp > 0.0 else 0.0
-    cf[k, ISM] = 1.0 / sm if sm > 0.0 else 0.0
+def _store_inverses(cf, k, wnn, wnt, wtt):
+    iwnn, i11, i12, i22, isp, ism = delassus_inverse(wnn, wnt, wtt, cf[k, MU])
+    cf[k, IWNN] = iwnn
+    cf[k, I11] = i11
+    cf[k, I12] = i12
+    cf[k, I22] = i22
+    cf[k, ISP] = isp
+    cf[k, ISM] = ism
 
 
 def _make_delassus(parallel):
@@ -132,7 +115,7 @@ def delassus_inverses(cf, nc, first=0):
     """``1 / W_nn``, ``W^-1`` and ``1 / (W_nn +- mu W_nt)`` of rows ``first .. nc`` (0 if
     undefined)."""
     for k in range(first, nc):
-        _delassus_inverse_row(cf, k)
+        _store_inverses(cf, k, cf[k, WNN], cf[k, WNT], cf[k, WTT])
 
 
 @njit(cache=True, inline="always")
@@ -278,25 +261,9 @@ def _residual_sums(cf, cb, k0, k1, vel):
         j = cb[k, 1]
         un, ut = local_velocity(vel, i, j, cf[k, NX], cf[k, NY], cf[k, RIN], cf[k, RIT],
                                  cf[k, RJN], cf[k, RJT])
-        mu = cf[k, MU]
         rn = cf[k, RN]
         rt = cf[k, RT]
-        rho = cf[k, IWNN]
-        zn = rn - rho * (un - cf[k, TARGET] + mu * abs(ut))
-        zt = rt - rho * ut
-        # Projection on the 2D cone |z_t| <= mu z_n.
-        if abs(zt) <= mu * zn:
-            pn = zn
-            pt = zt
-        elif mu * abs(zt) <= -zn or (mu == 0.0 and zn <= 0.0):
-            pn = 0.0
-            pt = 0.0
-        else:
-            s = 1.0 if zt > 0.0 else -1.0
-            proj = (zn + mu * s * zt) / (1.0 + mu * mu)
-            pn = proj
-            pt = mu * s * proj
-        sum_res2 += (rn - pn) ** 2 + (rt - pt) ** 2
+        sum_res2 += coulomb_residual_row(rn, rt, un - cf[k, TARGET], ut, cf[k, MU], cf[k, IWNN])
         sum_r2 += rn * rn + rt * rt
     return sum_res2, sum_r2
 

@@ -14,9 +14,13 @@ The impulse ``r_n n + r_t t`` acts on ``j`` and its opposite on ``i``.
 The law, at velocity level (docs/model.md section 4): ``u_n >= target`` with ``r_n >= 0`` and
 complementarity, and Coulomb's law ``|r_t| <= mu r_n``, sliding opposite to ``u_t``.
 ``target`` (:func:`row_target`) carries the anticipated gap, the restitution and the
-overlap recovery. The local 2x2 problem is solved exactly by enumerating its cases
-(separation, sticking, sliding either way), as in Jean (1999). The rows are laid out
-as :mod:`cdem.engine.layout` says (``CONTACT_COLUMNS``). The law's parameters are
+overlap recovery. The row's Delassus block and the inverses its local solve reads
+(:func:`delassus_block`, :func:`delassus_inverse`); the local 2x2 problem is solved
+exactly by enumerating its cases (separation, sticking, sliding either way), as in Jean
+(1999); the solver-independent residual (:func:`coulomb_residual_row`, the projection
+:func:`project_cone`). Every helper the solver's loops inline takes scalars, or one
+array read at fixed rows (docs/architecture.md, *What inlining costs*). The rows are laid
+out as :mod:`cdem.engine.layout` says (``CONTACT_COLUMNS``). The law's parameters are
 declared at the end (:class:`ContactParams`).
 """
 
@@ -48,6 +52,10 @@ from cdem.engine.layout import (
     WNT,
     WTT,
 )
+
+# W is treated as singular below this relative determinant (e.g. a body free to
+# rotate only, touched through its centre).
+SINGULAR_DET = 1e-12
 
 
 @njit(cache=True, inline="always")
@@ -165,6 +173,63 @@ def relax(rn0, rt0, rn, rt, omega, mu):
     elif rt < -lim:
         rt = -lim
     return rn, rt
+
+
+@njit(cache=True, inline="always")
+def delassus_block(nx, ny, rin, rit, rjn, rjt, mxi, myi, mri, mxj, myj, mrj):
+    """A row's Delassus block ``W = H^T M^-1 H``: ``(W_nn, W_nt, W_tt)`` from its normal,
+    its lever-arm moments and the two bodies' inverse masses per degree of freedom."""
+    tx = -ny
+    ty = nx
+    mx = mxi + mxj
+    my = myi + myj
+    wnn = mx * nx * nx + my * ny * ny + mri * rin ** 2 + mrj * rjn ** 2
+    wnt = mx * nx * tx + my * ny * ty + mri * rin * rit + mrj * rjn * rjt
+    wtt = mx * tx * tx + my * ty * ty + mri * rit ** 2 + mrj * rjt ** 2
+    return wnn, wnt, wtt
+
+
+@njit(cache=True, inline="always")
+def delassus_inverse(wnn, wnt, wtt, mu):
+    """What :func:`local_coulomb_solve` reads of ``W``: ``(1 / W_nn, W^-1_11, W^-1_12,
+    W^-1_22, 1 / (W_nn + mu W_nt), 1 / (W_nn - mu W_nt))``, 0 where undefined (``W``
+    singular below :data:`SINGULAR_DET` relative)."""
+    iwnn = 1.0 / wnn if wnn > 0.0 else 0.0
+    det = wnn * wtt - wnt * wnt
+    if det > SINGULAR_DET * wnn * wtt:
+        i11 = wtt / det
+        i12 = -wnt / det
+        i22 = wnn / det
+    else:
+        i11 = 0.0
+        i12 = 0.0
+        i22 = 0.0
+    sp = wnn + mu * wnt
+    sm = wnn - mu * wnt
+    isp = 1.0 / sp if sp > 0.0 else 0.0
+    ism = 1.0 / sm if sm > 0.0 else 0.0
+    return iwnn, i11, i12, i22, isp, ism
+
+
+@njit(cache=True, inline="always")
+def project_cone(zn, zt, mu):
+    """The projection of ``(z_n, z_t)`` on the friction cone ``|z_t| <= mu z_n``."""
+    if abs(zt) <= mu * zn:
+        return zn, zt
+    if mu * abs(zt) <= -zn or (mu == 0.0 and zn <= 0.0):
+        return 0.0, 0.0
+    s = 1.0 if zt > 0.0 else -1.0
+    proj = (zn + mu * s * zt) / (1.0 + mu * mu)
+    return proj, mu * s * proj
+
+
+@njit(cache=True, inline="always")
+def coulomb_residual_row(rn, rt, an, ut, mu, rho):
+    """A row's squared residual of the Coulomb law, solver-independent: the natural map
+    with De Saxce's modified velocity ``u~ = (u_n - target + mu |u_t|, u_t)`` (``an = u_n
+    - target``), ``|r - P_K(r - rho u~)|^2`` with ``rho = 1 / W_nn``."""
+    pn, pt = project_cone(rn - rho * (an + mu * abs(ut)), rt - rho * ut, mu)
+    return (rn - pn) ** 2 + (rt - pt) ** 2
 
 
 # --- the parameters of the law (Python) ----------------------------------------------------
