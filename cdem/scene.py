@@ -12,6 +12,13 @@ Example::
     floor = scene.add_polygon(box(10, 1), position=(0, -0.5), material="wall", driven=True)
     grain = scene.add_disc(0.5, position=(0, 2), material="grain")
     scene.step(1000)
+
+Where the state is (docs/architecture.md, *One source of truth*): the bodies and bonds
+are in a :class:`cdem.staging.Staging` until the engine is built (the first step, or the
+first read of the state), and in the engine's arrays (:attr:`Scene.engine`) from then
+on, never in both. The parameters (``fparams``, ``iparams``) and the material tables
+(``mu``, ``e``) are arrays of the scene that the engine is built with, not copies.
+Every setter writes where the state is, so it takes effect in the next step.
 """
 
 from __future__ import annotations
@@ -24,8 +31,9 @@ import numba
 import numpy as np
 
 from cdem.args import finite_scalar, finite_vector, nonnegative, positive
+from cdem.bondset import BondSet
 from cdem.engine import layout as L
-from cdem.engine.arrays import bond_arrays, empty_contacts, empty_pairs
+from cdem.engine.arrays import empty_contacts, empty_pairs
 from cdem.engine.laws.cohesion import (
     CohesionParams,
     bond_rows,
@@ -34,15 +42,11 @@ from cdem.engine.laws.cohesion import (
 )
 from cdem.engine.laws.contact import CONTACT_PARAMETERS, RECOVERY_PARAMETERS, ContactParams
 from cdem.engine.layout import (
-    ALIVE,
-    BROKEN_TENSION,
     GAP,
     KIND_DISC,
     KIND_POLYGON,
     MODE_OBJECTIVE,
     MODE_PAPER,
-    N_BOND_FIELDS,
-    N_BOND_OUT,
     NX,
     NY,
     PER_PAIR_FIELDS,
@@ -51,20 +55,12 @@ from cdem.engine.layout import (
     RN,
     RT,
     STAT_NAMES,
-    Bodies,
     Engine,
-    Shapes,
 )
 from cdem.engine.step import RUNAWAY, run_chunk
-from cdem.geometry import edge_normals, polygon_properties
+from cdem.geometry import polygon_properties
+from cdem.staging import Staging, area_of, build_bonds, motion_arrays
 
-# Default alert distance and Verlet skin, in mean equivalent diameters of the free bodies.
-DEFAULT_ALERT_FACTOR = 0.05
-DEFAULT_SKIN_FACTOR = 0.1
-# Bodies whose bounding radius exceeds this multiple of the median are kept out of the grid.
-LARGE_BODY_FACTOR = 4.0
-# Initial pair capacity per body; grown on overflow.
-PAIRS_PER_BODY = 4
 BOND_MODES = ("objective", "paper")
 DAMPING_TREATMENTS = ("auto", "explicit", "implicit")
 
@@ -101,75 +97,113 @@ class Scene:
                  seed=0, steps_per_chunk=1000, bond_displacement="objective",
                  bond_damping="auto", narrow_skip=True, watch_distance=None, relaxation=1.0,
                  sleeping_pairs=True):
-        self.dt = positive("dt", dt)
+        fp = np.zeros(L.N_FLOAT_PARAMS)
+        ip = np.zeros(L.N_INT_PARAMS, np.int64)
+        fp[L.P_DT] = positive("dt", dt)
         self.gravity = finite_vector("gravity", gravity, 2)
         theta = finite_scalar("theta", theta)
         if not 0.5 <= theta <= 1.0:
             raise ValueError(f"theta: must be in [0.5, 1] (got {theta!r})")
-        self.theta = theta
-        self.tol = positive("tol", tol)
+        fp[L.P_THETA] = theta
+        fp[L.P_TOL] = positive("tol", tol)
         if int(max_iter) != max_iter or max_iter < 1:
             raise ValueError(f"max_iter: must be an integer >= 1 (got {max_iter!r})")
-        self.max_iter = int(max_iter)
+        ip[L.I_MAX_ITER] = int(max_iter)
+        # The alert distance and skin asked for (None: from the bodies, at each build).
         self._alert = None if alert_distance is None else nonnegative(
             "alert_distance", alert_distance)
         self._skin = None if skin is None else positive("skin", skin)
-        self.recovery_speed = RECOVERY_PARAMETERS["recovery_speed"].check("recovery_speed",
-                                                                          recovery_speed)
-        self.recovery_rate = RECOVERY_PARAMETERS["recovery_rate"].check("recovery_rate",
-                                                                        recovery_rate)
+        fp[L.P_REC_SPEED] = RECOVERY_PARAMETERS["recovery_speed"].check("recovery_speed",
+                                                                        recovery_speed)
+        fp[L.P_REC_RATE] = RECOVERY_PARAMETERS["recovery_rate"].check("recovery_rate",
+                                                                      recovery_rate)
         if int(seed) != seed or seed < 0:
             raise ValueError(f"seed: must be an integer >= 0 (got {seed!r})")
-        self.seed = int(seed)
+        self.seed = int(seed)  # of the Gauss-Seidel order, drawn from at each build
         if int(steps_per_chunk) != steps_per_chunk or steps_per_chunk < 1:
             raise ValueError(f"steps_per_chunk: must be an integer >= 1 (got {steps_per_chunk!r})")
         self.steps_per_chunk = int(steps_per_chunk)
         if bond_displacement not in BOND_MODES:
             raise ValueError(f"bond_displacement: must be one of {', '.join(BOND_MODES)} "
                              f"(got {bond_displacement!r})")
-        self.bond_displacement = bond_displacement
+        ip[L.I_BOND_MODE] = MODE_OBJECTIVE if bond_displacement == "objective" else MODE_PAPER
         if bond_damping not in DAMPING_TREATMENTS:
             raise ValueError(f"bond_damping: must be one of {', '.join(DAMPING_TREATMENTS)} "
                              f"(got {bond_damping!r})")
-        self.bond_damping = bond_damping
-        self.narrow_skip = bool(narrow_skip)
-        self.sleeping_pairs = bool(sleeping_pairs)
-        self.watch_distance = (None if watch_distance is None
-                               else nonnegative("watch_distance", watch_distance))
+        self.bond_damping = bond_damping  # what is asked; bond_damping_used what is used
+        ip[L.I_NARROW_SKIP] = int(bool(narrow_skip))
+        ip[L.I_SLEEP] = int(bool(sleeping_pairs))
+        ip[L.I_LAZY_WORLD] = 1
+        fp[L.P_WATCH] = (0.0 if watch_distance is None
+                         else nonnegative("watch_distance", watch_distance))
         relaxation = finite_scalar("relaxation", relaxation)
         if not 0.0 < relaxation < 2.0:
             raise ValueError(f"relaxation: must be in (0, 2) (got {relaxation!r})")
-        self.relaxation = relaxation
-        self.bond_damping_used = None  # "explicit" or "implicit" once compiled with bonds
-        self._bonds_evaluated = False  # the cohesion pass's input (bpk) holds a step
-        self.time = 0.0
-        self.n_steps = 0
+        fp[L.P_RELAX] = relaxation
+        self._fparams, self._iparams = fp, ip
         self._materials: dict[str, int] = {}
-        self._friction: dict[tuple[int, int], float] = {}
-        self._restitution: dict[tuple[int, int], float] = {}
-        # Per-body records: static data and the initial state, until compiled.
-        self._kind: list[int] = []
-        self._shape: list[np.ndarray | float] = []
-        self._mass: list[float] = []
-        self._inertia: list[float] = []
-        self._material_of: list[int] = []
-        self._driven: list[np.ndarray] = []
-        self._force: list[np.ndarray] = []
-        self._pos: list[np.ndarray] = []
-        self._ang: list[float] = []
-        self._vel: list[np.ndarray] = []
-        self._bond_ij = np.zeros((0, 2), np.int64)   # cohesive interactions, until compiled
-        self._bond_rows = np.zeros((0, N_BOND_FIELDS))
-        self._bond_out = np.zeros((0, N_BOND_OUT))  # last state: Delta, F, normal
-        self._bonds_dirty = False
-        self._bond_state = np.zeros(0, np.int64)
-        self._bond_events = np.zeros((0, 3))
-        self._engine = None  # compiled state (layout.Engine), None when stale
+        self._mu = np.zeros((1, 1))  # friction and restitution per pair of materials
+        self._e = np.zeros((1, 1))
+        self._staged: Staging | None = Staging()  # the bodies until the engine is built
+        self._engine: Engine | None = None         # then the engine, and no staging
         self._step_stats = np.zeros((0, len(STAT_NAMES)))
         # Bodies whose reactions are summed at every step (track_reactions).
         self._tracked = np.zeros(0, np.int64)
         self._reaction_sum = np.zeros((0, 3))
         self._reaction_steps = 0
+
+    # -------------------------------------------------------------- parameters
+
+    dt = property(lambda self: float(self._fparams[L.P_DT]), doc="time step")
+    theta = property(lambda self: float(self._fparams[L.P_THETA]), doc="Moreau-Jean theta")
+    tol = property(lambda self: float(self._fparams[L.P_TOL]), doc="Gauss-Seidel tolerance")
+    relaxation = property(lambda self: float(self._fparams[L.P_RELAX]),
+                          doc="Gauss-Seidel relaxation")
+    recovery_speed = property(lambda self: float(self._fparams[L.P_REC_SPEED]),
+                              doc="overlap recovery: speed cap (set_recovery)")
+    recovery_rate = property(lambda self: float(self._fparams[L.P_REC_RATE]),
+                             doc="overlap recovery: share of the overlap per step")
+    watch_distance = property(
+        lambda self: float(self._fparams[L.P_WATCH]) or None,
+        doc="watch distance (set_watch_distance); None: off")
+    max_iter = property(lambda self: int(self._iparams[L.I_MAX_ITER]),
+                        doc="Gauss-Seidel sweeps per step, at most")
+    narrow_skip = property(lambda self: bool(self._iparams[L.I_NARROW_SKIP]))
+    sleeping_pairs = property(lambda self: bool(self._iparams[L.I_SLEEP]))
+    bond_displacement = property(
+        lambda self: BOND_MODES[int(self._iparams[L.I_BOND_MODE])],
+        doc="the cohesive interactions' relative displacement (docs/model.md section 5.4)")
+
+    @property
+    def alert_distance(self) -> float:
+        """The alert distance in use (the one given, else from the bodies)."""
+        return float(self._state().fparams[L.P_ALERT])
+
+    @property
+    def skin(self) -> float:
+        """The Verlet skin in use (the one given, else from the bodies)."""
+        return float(self._state().fparams[L.P_SKIN])
+
+    @property
+    def n_steps(self) -> int:
+        """Steps taken."""
+        if self._engine is None:
+            return self._staged.n_steps
+        return int(self._engine.istate[L.S_STEP])
+
+    @property
+    def time(self) -> float:
+        return self.n_steps * self.dt
+
+    @property
+    def bond_damping_used(self) -> str | None:
+        """``"explicit"`` or ``"implicit"``: the dashpots' treatment chosen at the last
+        step (``bond_damping``); None with no bonds, or before the first step after
+        bonds were added."""
+        if self._engine is None or not len(self._engine.bonds.bb):
+            return None
+        used = int(self._iparams[L.I_IMPLICIT_DAMPING])
+        return None if used == L.DAMPING_TO_CHOOSE else ("implicit" if used else "explicit")
 
     # ------------------------------------------------------------------ set-up
 
@@ -181,7 +215,13 @@ class Scene:
                 raise ValueError(f"material: unknown material {name!r} "
                                  f"(known: {sorted(self._materials)})")
             self._materials[name] = len(self._materials)
-            self._invalidate()
+            nm = len(self._materials)
+            if nm > len(self._mu):  # the tables grow; the engine is given the new ones
+                mu, e = np.zeros((nm, nm)), np.zeros((nm, nm))
+                mu[:nm - 1, :nm - 1], e[:nm - 1, :nm - 1] = self._mu, self._e
+                self._mu, self._e = mu, e
+                if self._engine is not None:
+                    self._engine = self._engine._replace(mu=mu, e=e)
         return self._materials[name]
 
     def set_contact(self, material_a: str, material_b: str, contact: ContactParams) -> None:
@@ -189,35 +229,32 @@ class Scene:
         if not isinstance(contact, ContactParams):
             raise ValueError(f"contact: expected a ContactParams (got {contact!r})")
         a, b = self._material_id(material_a), self._material_id(material_b)
-        self._friction[(min(a, b), max(a, b))] = contact.mu
-        self._restitution[(min(a, b), max(a, b))] = contact.e
-        self._refresh_tables()
+        self._mu[a, b] = self._mu[b, a] = contact.mu
+        self._e[a, b] = self._e[b, a] = contact.e
 
     def set_friction(self, material_a: str, material_b: str, mu: float) -> None:
         """Coulomb coefficient between two materials (symmetric; default 0)."""
         mu = CONTACT_PARAMETERS["mu"].check("mu", mu)
         a, b = self._material_id(material_a), self._material_id(material_b)
-        self._friction[(min(a, b), max(a, b))] = mu
-        self._refresh_tables()
+        self._mu[a, b] = self._mu[b, a] = mu
 
     def set_restitution(self, material_a: str, material_b: str, e: float) -> None:
         """Normal restitution (Newton) between two materials, in [0, 1] (default 0)."""
         e = CONTACT_PARAMETERS["e"].check("e", e)
         a, b = self._material_id(material_a), self._material_id(material_b)
-        self._restitution[(min(a, b), max(a, b))] = e
-        self._refresh_tables()
+        self._e[a, b] = self._e[b, a] = e
 
     def friction(self, material_a: str, material_b: str) -> float:
         """Coulomb coefficient between two known materials."""
         a = self._material_id(material_a, create=False)
         b = self._material_id(material_b, create=False)
-        return self._friction.get((min(a, b), max(a, b)), 0.0)
+        return float(self._mu[a, b])
 
     def restitution(self, material_a: str, material_b: str) -> float:
         """Normal restitution between two known materials."""
         a = self._material_id(material_a, create=False)
         b = self._material_id(material_b, create=False)
-        return self._restitution.get((min(a, b), max(a, b)), 0.0)
+        return float(self._e[a, b])
 
     def _add_body(self, kind, shape, area, polar, position, angle, velocity, omega, density,
                   material, driven):
@@ -233,19 +270,11 @@ class Scene:
             if flags.shape != (3,):
                 raise ValueError(f"driven: expected a bool or 3 bools (got {driven!r})")
         mat = self._material_id(material)
-        self._sync_from_arrays()
-        self._kind.append(kind)
-        self._shape.append(shape)
-        self._mass.append(density * area)
-        self._inertia.append(density * polar)
-        self._material_of.append(mat)
-        self._driven.append(flags)
-        self._force.append(np.zeros(3))
-        self._pos.append(pos)
-        self._ang.append(ang)
-        self._vel.append(np.array([vel[0], vel[1], om]))
-        self._invalidate()
-        return len(self._kind) - 1
+        if self._engine is not None:  # taken apart, built again at the next step
+            self._staged = Staging.of(self._engine, self._current_bonds())
+            self._engine = None
+        return self._staged.add(kind, shape, density * area, density * polar, mat, flags, pos,
+                                ang, np.array([vel[0], vel[1], om]))
 
     def add_polygon(self, vertices, position=(0.0, 0.0), angle=0.0, velocity=(0.0, 0.0),
                     omega=0.0, density=1.0, material="default", driven=False) -> int:
@@ -278,12 +307,19 @@ class Scene:
         """Body ``body``'s shape: its vertices ``(k, 2)`` in the body frame (about the
         centroid), or a disc's radius."""
         b = self._check_body(body)
-        shape = self._shape[b]
-        return shape if isinstance(shape, float) else shape.copy()
+        if self._engine is None:
+            shape = self._staged.shape[b]
+            return shape if isinstance(shape, float) else shape.copy()
+        bodies = self._engine.bodies
+        if bodies.kind[b] == KIND_DISC:
+            return float(bodies.radius[b])
+        first = bodies.vstart[b]
+        return self._engine.shapes.verts[first:first + bodies.vcount[b]].copy()
 
     def _check_body(self, body):
-        if not isinstance(body, (int, np.integer)) or not 0 <= body < len(self._kind):
-            raise ValueError(f"body: no body with index {body!r} (scene has {len(self._kind)})")
+        n = self.n_bodies
+        if not isinstance(body, (int, np.integer)) or not 0 <= body < n:
+            raise ValueError(f"body: no body with index {body!r} (scene has {n})")
         return int(body)
 
     def set_velocity(self, body, velocity, omega=0.0) -> None:
@@ -291,14 +327,13 @@ class Scene:
         b = self._check_body(body)
         v = finite_vector("velocity", velocity, 2)
         om = finite_scalar("omega", omega)
-        if self._engine is not None:
-            self._engine.bodies.vel[b] = (v[0], v[1], om)
-        self._vel[b] = np.array([v[0], v[1], om])
+        where = self._staged.vel if self._engine is None else self._engine.bodies.vel
+        where[b] = np.array([v[0], v[1], om])
 
     def set_velocities(self, velocities, omegas=None) -> None:
         """Set every body's velocity at once: ``velocities (n, 2)``, ``omegas (n,)``
         (default 0). Driven bodies take it as their prescribed motion."""
-        n = len(self._kind)
+        n = self.n_bodies
         v = np.asarray(velocities, dtype=float)
         om = np.zeros(n) if omegas is None else np.asarray(omegas, dtype=float)
         if v.shape != (n, 2) or om.shape != (n,):
@@ -307,234 +342,118 @@ class Scene:
         if not (np.all(np.isfinite(v)) and np.all(np.isfinite(om))):
             raise ValueError("velocities: must be finite (got NaN or infinity)")
         full = np.column_stack((v, om))
-        if self._engine is not None:
+        if self._engine is None:
+            self._staged.vel = [row.copy() for row in full]
+        else:
             self._engine.bodies.vel[:] = full
-        self._vel = [row.copy() for row in full]
 
     def freeze(self, bodies) -> None:
         """Stop ``bodies`` for good: zero velocity and prescribed (driven) from now on.
 
         For debris far from everything (a fragment that flew off a broken sample): it
         can no longer interact, and a frozen body no longer forces Verlet rebuilds.
-        The compiled state is changed in place (no recompilation)."""
-        for body in np.atleast_1d(bodies):
-            b = self._check_body(int(body))
-            self._driven[b] = np.array([True, True, True])
-            self._vel[b] = np.zeros(3)
-            if self._engine is None:
-                continue
-            bodies_state = self._engine.bodies
-            bodies_state.vel[b] = 0.0
-            bodies_state.invm[b] = 0.0
-            bodies_state.fext[b] = 0.0
-            bodies_state.is_fixed[b] = True  # no pair with another fixed body
-            self._engine.bonds.invm_eff[b] = 0.0  # the step's effective inverse mass
+        The engine's arrays are changed where they are (:func:`cdem.staging.motion_arrays`,
+        as the build derives them)."""
+        frozen = [self._check_body(int(b)) for b in np.atleast_1d(bodies)]
+        if self._engine is None:
+            for b in frozen:
+                self._staged.driven[b] = np.array([True, True, True])
+                self._staged.vel[b] = np.zeros(3)
+            return
+        state = self._engine.bodies
+        state.vel[frozen] = 0.0
+        driven = state.invm == 0.0
+        driven[frozen] = True
+        self._set_motion(driven)
+        # The step's effective inverse mass: a prescribed degree of freedom's is 0 (as
+        # effective_inverse_mass gives it), where implicit damping keeps its own copy.
+        self._engine.bonds.invm_eff[frozen] = 0.0
+
+    def _set_motion(self, driven=None) -> None:
+        """The engine's inverse masses, external forces and fixed bodies from its masses,
+        forces, the gravity and ``driven`` (default: as they are)."""
+        state = self._engine.bodies
+        driven = state.invm == 0.0 if driven is None else driven
+        invm, fext, is_fixed = motion_arrays(state.mass, driven, state.force, self.gravity)
+        state.invm[:] = invm
+        state.fext[:] = fext
+        state.is_fixed[:] = is_fixed
 
     def set_recovery(self, speed: float, rate: float | None = None) -> None:
         """Change the overlap recovery (``recovery_speed``, ``recovery_rate``) from the
         next step on; ``speed = 0`` is pure Moreau-Jean."""
-        self.recovery_speed = RECOVERY_PARAMETERS["recovery_speed"].check("recovery_speed",
-                                                                          speed)
+        self._fparams[L.P_REC_SPEED] = RECOVERY_PARAMETERS["recovery_speed"].check(
+            "recovery_speed", speed)
         if rate is not None:
-            self.recovery_rate = RECOVERY_PARAMETERS["recovery_rate"].check("recovery_rate",
-                                                                            rate)
-        if self._engine is not None:
-            self._engine.fparams[L.P_REC_SPEED] = self.recovery_speed
-            self._engine.fparams[L.P_REC_RATE] = self.recovery_rate
+            self._fparams[L.P_REC_RATE] = RECOVERY_PARAMETERS["recovery_rate"].check(
+                "recovery_rate", rate)
 
     def set_watch_distance(self, distance: float | None) -> None:
         """Change the watch distance (see the class) from the next step on; None: off."""
-        self.watch_distance = (None if distance is None
-                               else nonnegative("watch_distance", distance))
-        if self._engine is not None:
-            self._engine.fparams[L.P_WATCH] = self.watch_distance or 0.0
+        self._fparams[L.P_WATCH] = (0.0 if distance is None
+                                    else nonnegative("watch_distance", distance))
 
     def set_gravity(self, gravity) -> None:
         """Change the gravity vector (acceleration) from the next step on."""
         self.gravity = finite_vector("gravity", gravity, 2)
         if self._engine is not None:
-            self._refresh_external_force()
+            self._set_motion()
 
     def apply_force(self, body, force, torque=0.0) -> None:
         """Constant external force and torque on a body until changed."""
         b = self._check_body(body)
         f = finite_vector("force", force, 2)
         t = finite_scalar("torque", torque)
-        self._force[b] = np.array([f[0], f[1], t])
-        if self._engine is not None:
-            self._refresh_external_force()
-
-    # -------------------------------------------------------------- compiling
-
-    def _invalidate(self):
-        self._sync_from_arrays()
-        self._engine = None
-
-    def _sync_from_arrays(self):
-        """Copy the dynamic state back into the per-body lists before editing."""
         if self._engine is None:
-            return
-        pos, ang, vel = self._engine.bodies.pos, self._engine.bodies.ang, self._engine.bodies.vel
-        for b in range(pos.shape[0]):
-            self._pos[b] = pos[b].copy()
-            self._ang[b] = float(ang[b])
-            self._vel[b] = vel[b].copy()
-        self._sync_bonds()
+            self._staged.force[b] = np.array([f[0], f[1], t])
+        else:
+            self._engine.bodies.force[b] = (f[0], f[1], t)
+            self._set_motion()
 
-    def _sync_bonds(self):
-        if self._engine is None or self._engine.bonds is None or self._bonds_dirty:
-            return  # the lists hold the truth (not compiled, or bonds added since)
-        bonds = self._engine.bonds
-        if self._bonds_evaluated:
-            # The kernel keeps the last evaluation's input (bpk), not the interactions'
-            # state: recompute it, the same numbers as in that step.
-            mode = int(self._engine.iparams[L.I_BOND_MODE])
-            if mode == MODE_OBJECTIVE:
-                interaction_state_units(bonds.bpk, bonds.bb, bonds.unit_rows, bonds.units,
-                                        bonds.b_state, bonds.bout, 1.0)
-            else:
-                interaction_state(bonds.bpk, bonds.bb, bonds.bf, bonds.b_state, bonds.bout,
-                                  mode, 1.0)
-        self._bond_ij, self._bond_rows = bonds.bb.copy(), bonds.bf.copy()
-        self._bond_state, self._bond_events = bonds.b_state.copy(), bonds.b_event.copy()
-        self._bond_out = bonds.bout.copy()
+    # -------------------------------------------------------------- building
 
-    def _tables(self):
-        nm = max(len(self._materials), 1)
-        mu = np.zeros((nm, nm))
-        e = np.zeros((nm, nm))
-        for (a, b), val in self._friction.items():
-            mu[a, b] = mu[b, a] = val
-        for (a, b), val in self._restitution.items():
-            e[a, b] = e[b, a] = val
-        return mu, e
+    def _state(self) -> Engine:
+        """The engine, built from the staging first if it is not."""
+        if self._engine is None:
+            self._engine = self._staged.build(self._fparams, self._iparams, self._mu, self._e,
+                                              self.gravity, self._alert, self._skin, self.seed)
+            self._staged = None
+        return self._engine
 
-    def _refresh_tables(self):
-        if self._engine is not None:
-            mu, e = self._tables()
-            self._engine = self._engine._replace(mu=mu, e=e)
-
-    def _refresh_external_force(self):
-        bodies = self._engine.bodies
-        invm, fext = bodies.invm, bodies.fext
-        fext[:, :] = np.array(self._force).reshape(-1, 3)
-        fext[:, 0:2] += np.outer(self._mass, self.gravity)
-        fext[invm == 0.0] = 0.0
-
-    def _compile(self):
-        n = len(self._kind)
-        if n == 0:
-            raise ValueError("scene: add at least one body before stepping")
-        kind = np.array(self._kind, dtype=np.int64)
-        mass = np.array(self._mass)
-        inertia = np.array(self._inertia)
-        driven = np.array(self._driven).reshape(n, 3)
-        invm = np.column_stack((1.0 / mass, 1.0 / mass, 1.0 / inertia))
-        invm[driven] = 0.0
-        vcount = np.zeros(n, np.int64)
-        radius = np.zeros(n)
-        verts = []
-        for b in range(n):
-            if kind[b] == KIND_POLYGON:
-                v = self._shape[b]
-                vcount[b] = len(v)
-                radius[b] = np.hypot(v[:, 0], v[:, 1]).max()
-                verts.append(v)
-            else:
-                radius[b] = self._shape[b]
-        vstart = np.concatenate(([0], np.cumsum(vcount)[:-1])).astype(np.int64)
-        verts = np.concatenate(verts) if verts else np.zeros((1, 2))
-        normals = np.concatenate([edge_normals(self._shape[b]) for b in range(n)
-                                  if kind[b] == KIND_POLYGON]) if vcount.sum() else np.zeros((1, 2))
-        is_fixed = ~np.any(invm > 0, axis=1)
-        is_large = radius > LARGE_BODY_FACTOR * np.median(radius)
-        free = ~is_fixed
-        counted = np.flatnonzero(free) if np.any(free) else np.arange(n)
-        eq_diam = 2.0 * float(np.mean([math.sqrt(self._area(b) / math.pi) for b in counted]))
-        self.alert_distance = (self._alert if self._alert is not None
-                               else DEFAULT_ALERT_FACTOR * eq_diam)
-        skin = self._skin if self._skin is not None else DEFAULT_SKIN_FACTOR * eq_diam
-        self.skin = skin
-        bodies = Bodies(pos=np.array(self._pos).reshape(n, 2),
-                        ang=np.array(self._ang, dtype=float),
-                        vel=np.array(self._vel).reshape(n, 3), invm=invm,
-                        fext=np.zeros((n, 3)), radius=radius, kind=kind, vstart=vstart,
-                        vcount=vcount, material=np.array(self._material_of, dtype=np.int64),
-                        is_large=is_large, is_fixed=is_fixed, reaction=np.zeros((n, 3)))
-        shapes = Shapes(verts=verts, normals=normals, wverts=np.zeros_like(verts),
-                        wnormals=np.zeros_like(normals), wstamp=np.full(n, -1, np.int64))
-        cap = PAIRS_PER_BODY * n + 16
-        iparams = np.zeros(L.N_INT_PARAMS, np.int64)
-        iparams[L.I_MAX_ITER] = self.max_iter
-        iparams[L.I_NARROW_SKIP] = int(self.narrow_skip)
-        iparams[L.I_SLEEP] = int(self.sleeping_pairs)
-        iparams[L.I_LAZY_WORLD] = 1
-        iparams[L.I_BOND_MODE] = (MODE_OBJECTIVE if self.bond_displacement == "objective"
-                                       else MODE_PAPER)
-        istate = np.zeros(L.N_INT_STATE, np.int64)
-        istate[L.S_NPAIRS] = -1  # forces a first build
-        istate[L.S_RNG] = self.seed * 2654435761 + 12345
-        fparams = np.zeros(L.N_FLOAT_PARAMS)
-        fparams[L.P_DT] = self.dt
-        fparams[L.P_THETA] = self.theta
-        fparams[L.P_TOL] = self.tol
-        fparams[L.P_ALERT] = self.alert_distance
-        fparams[L.P_SKIN] = skin
-        fparams[L.P_REC_RATE] = self.recovery_rate
-        fparams[L.P_REC_SPEED] = self.recovery_speed
-        fparams[L.P_WATCH] = self.watch_distance or 0.0
-        fparams[L.P_RELAX] = self.relaxation
-        mu, e = self._tables()
-        self._engine = Engine(
-            bodies=bodies, shapes=shapes, pairs=empty_pairs(cap, n),
-            contacts=empty_contacts(2 * cap), bonds=None, mu=mu, e=e, fparams=fparams,
-            iparams=iparams, istate=istate, pos_m=np.zeros((n, 2)), ang_m=np.zeros(n))
-        self._refresh_external_force()
-        self._compile_bonds()
-
-    def _compile_bonds(self):
-        """(Re)build the cohesion tuple; choose the damping treatment for ``auto``
-        (explicit when ``dt`` is within its predicted limit); warn when ``dt``
-        exceeds the predicted limit of the treatment used."""
-        a = self._engine
-        invm = a.bodies.invm
-        implicit = False
-        self._bonds_dirty = False
-        if len(self._bond_ij):
-            limit = None
-            if self.bond_damping == "auto":
-                limit = self._critical_dt_arrays("explicit")
-                implicit = self.dt > limit
-            else:
-                implicit = self.bond_damping == "implicit"
-            self.bond_damping_used = "implicit" if implicit else "explicit"
-            if implicit or limit is None:
-                limit = self._critical_dt_arrays(self.bond_damping_used)
-            if self.dt > limit:
-                warnings.warn(f"dt = {self.dt:g} exceeds the predicted critical step "
-                              f"{limit:.3g} of the cohesive forces with {self.bond_damping_used}"
-                              " damping: the run is expected to blow up", RuntimeWarning,
-                              stacklevel=3)
-        bonds = bond_arrays(self._bond_ij, self._bond_rows, len(self._kind), invm, implicit,
-                            self._bond_state, self._bond_events, self._bond_out)
-        self._engine = a._replace(bonds=bonds)
+    def _ready(self) -> Engine:
+        """The engine, with the dashpots' treatment chosen (once after bonds are added):
+        ``auto`` takes explicit dashpots when ``dt`` is within their predicted limit and
+        implicit ones otherwise; a warning when ``dt`` exceeds the predicted limit of the
+        treatment used."""
+        a = self._state()
+        if a.iparams[L.I_IMPLICIT_DAMPING] != L.DAMPING_TO_CHOOSE:
+            return a
+        limit = None
+        if self.bond_damping == "auto":
+            limit = self._critical_dt_arrays("explicit")
+            implicit = self.dt > limit
+        else:
+            implicit = self.bond_damping == "implicit"
+        used = "implicit" if implicit else "explicit"
+        if implicit or limit is None:
+            limit = self._critical_dt_arrays(used)
+        if self.dt > limit:
+            warnings.warn(f"dt = {self.dt:g} exceeds the predicted critical step "
+                          f"{limit:.3g} of the cohesive forces with {used} damping: the run "
+                          "is expected to blow up", RuntimeWarning, stacklevel=3)
+        if implicit:  # each body's own dashpot joins its mass: an array of its own
+            self._engine = a = a._replace(bonds=a.bonds._replace(invm_eff=a.bodies.invm.copy()))
         a.iparams[L.I_IMPLICIT_DAMPING] = int(implicit)
         a.istate[L.S_DAMP_DIRTY] = int(implicit)
-        self._bonds_evaluated = False  # bpk holds no evaluation yet
+        return a
 
     def _critical_dt_arrays(self, damping):
         from cdem.stability import critical_dt
 
-        bodies = self._engine.bodies
-        free = bodies.invm > 0
-        return critical_dt(bodies.pos, bodies.ang, np.array(self._mass), np.array(self._inertia),
-                           free, self._bond_ij, self._bond_rows,
-                           self._bond_state == ALIVE, self.bond_displacement, damping)
-
-    def _area(self, b):
-        if self._kind[b] == KIND_DISC:
-            return math.pi * self._shape[b] ** 2
-        return polygon_properties(self._shape[b])[1]
+        a = self._state()
+        b, bonds = a.bodies, a.bonds
+        return critical_dt(b.pos, b.ang, b.mass[:, 0], b.mass[:, 2], b.invm > 0, bonds.bb,
+                           bonds.bf, bonds.b_state == L.ALIVE, self.bond_displacement, damping)
 
     def grow_pairs(self, needed: int) -> None:
         """Reallocate the pair and contact arrays for ``needed`` pairs (what a chunk
@@ -545,10 +464,9 @@ class Scene:
         rebuilt every step, so they start empty.
         """
         a = self._state()
-        n = len(self._kind)
         cap = int(needed * 1.5) + 16
         old = a.pairs
-        new = empty_pairs(cap, n)
+        new = empty_pairs(cap, self.n_bodies)
         n_old = max(int(a.istate[L.S_NPAIRS]), 0)
         for field in new._fields:
             src, dst = getattr(old, field), getattr(new, field)
@@ -569,23 +487,16 @@ class Scene:
         """
         if int(n_steps) != n_steps or n_steps < 0:
             raise ValueError(f"n_steps: must be an integer >= 0 (got {n_steps!r})")
-        if self._engine is None:
-            self._compile()
-        elif self._bonds_dirty:
-            self._compile_bonds()
+        self._ready()
         stats = np.zeros((int(n_steps), len(STAT_NAMES)))
-        self._engine.iparams[L.I_THREADS] = numba.get_num_threads()
+        self._iparams[L.I_THREADS] = numba.get_num_threads()
         done = 0
         while done < n_steps:
             chunk = min(self.steps_per_chunk, n_steps - done)
             got, status = run_chunk(chunk, self._engine, stats[done:done + chunk],
                                     self._tracked, self._reaction_sum)
             done += got
-            self.n_steps += got
             self._reaction_steps += got
-            if got:
-                self._bonds_evaluated = True
-            self.time = self.n_steps * self.dt
             if status == L.STATUS_PAIR_OVERFLOW:
                 self.grow_pairs(int(self._engine.istate[L.S_NEEDED]))
                 continue
@@ -609,12 +520,13 @@ class Scene:
         """Why this scene's compiled state (say, unpickled from a checkpoint of another
         cdem), or the given ``engine`` state, does not fit this engine's layout; None
         if it fits."""
-        if not hasattr(self, "_engine") or not hasattr(self, "_tracked"):
+        if not all(hasattr(self, k) for k in ("_engine", "_staged", "_fparams", "_tracked")):
             return "a scene of an earlier cdem"
         a = self._engine if engine is None else engine
         if a is None:
-            return None  # rebuilt from the scene's own description at the next step
+            return None  # built from the scene's own staging at the next step
         if (type(a) is not Engine or len(a.pairs) != len(L.PAIR_FIELDS)
+                or a.bodies.mass is None
                 or a.bonds is not None and len(a.bonds) != len(L.BOND_FIELDS)):
             return "state groups of another layout"
         expected = {"fparams": (L.N_FLOAT_PARAMS,), "iparams": (L.N_INT_PARAMS,),
@@ -626,20 +538,13 @@ class Scene:
                     f"({L.N_SKIP_FIELDS},)")
         return None
 
-    def _state(self) -> Engine:
-        if self._engine is None:
-            self._compile()
-        return self._engine
-
     @property
     def engine(self) -> Engine:
-        """The compiled state (:class:`cdem.engine.layout.Engine`), compiled on first
+        """The compiled state (:class:`cdem.engine.layout.Engine`), built on first
         access: for scripts and tests that call the kernels themselves. Its arrays are
-        the scene's own (writes change the scene); adding bodies or bonds, or changing
-        materials, replaces it."""
-        if self._bonds_dirty and self._engine is not None:
-            self._compile_bonds()
-        return self._state()
+        the scene's own (writes change the scene); adding bodies or bonds, or materials,
+        replaces it."""
+        return self._ready()
 
     @property
     def step_stats(self):
@@ -660,7 +565,9 @@ class Scene:
 
     @property
     def n_bodies(self) -> int:
-        return len(self._kind)
+        if self._engine is None:
+            return len(self._staged)
+        return len(self._engine.bodies.kind)
 
     @property
     def positions(self) -> np.ndarray:
@@ -682,11 +589,17 @@ class Scene:
 
     @property
     def masses(self) -> np.ndarray:
-        return np.array(self._mass)
+        return self._state().bodies.mass[:, 0].copy()
 
     @property
     def inertias(self) -> np.ndarray:
-        return np.array(self._inertia)
+        return self._state().bodies.mass[:, 2].copy()
+
+    @property
+    def driven(self) -> np.ndarray:
+        """``(n, 3)`` bools: which degrees of freedom (x, y, rotation) of each body are
+        prescribed."""
+        return self._state().bodies.invm == 0.0
 
     def reaction(self, body) -> np.ndarray:
         """(fx, fy, torque) exerted on ``body`` by contacts in the last step."""
@@ -720,10 +633,8 @@ class Scene:
 
     def kinetic_energy(self) -> float:
         """Kinetic energy of the free degrees of freedom."""
-        a = self._state()
-        invm, vel = a.bodies.invm, a.bodies.vel
-        m = np.column_stack((self._mass, self._mass, self._inertia))
-        return float(0.5 * np.sum(np.where(invm > 0, m * vel * vel, 0.0)))
+        b = self._state().bodies
+        return float(0.5 * np.sum(np.where(b.invm > 0, b.mass * b.vel * b.vel, 0.0)))
 
     def critical_dt(self, damping: str | None = None) -> float:
         """Predicted largest stable step of the cohesive forces (``math.inf`` without bonds).
@@ -732,20 +643,17 @@ class Scene:
         treatment this scene uses (see :mod:`cdem.stability` for the model).
         Contacts (non-smooth, implicit) impose no limit.
         """
-        self._state()
         if damping is None:
             damping = self.bond_damping_used or "explicit"
         if damping not in ("explicit", "implicit", "none"):
             raise ValueError(f"damping: must be explicit, implicit or none (got {damping!r})")
-        self._sync_bonds()
         return self._critical_dt_arrays(damping)
 
     # ------------------------------------------------------------------ bonds
 
     def equivalent_radius(self, body) -> float:
         """Radius of the disc of the same area, ``sqrt(A / pi)``."""
-        b = self._check_body(body)
-        return math.sqrt(self._area(b) / math.pi)
+        return math.sqrt(area_of(self.shape(body)) / math.pi)
 
     def bond(self, body_i, body_j, cohesion: CohesionParams | None = None, *, section=None,
              replace=False) -> np.ndarray:
@@ -780,13 +688,15 @@ class Scene:
         ``section`` is ``None`` (``2 R / n_pts``) or ``(p,)`` values of ``S`` per
         interaction. Returns the new interactions' indices (``n_pts`` per pair,
         pair-major). A pair listed twice, or bonded already, raises ``ValueError``
-        unless ``replace=True`` (see :meth:`bond`).
+        unless ``replace=True`` (see :meth:`bond`). The engine's bonds are rebuilt at
+        once (:func:`cdem.staging.build_bonds`); the dashpots' treatment is chosen at
+        the next step.
         """
         cohesion = CohesionParams() if cohesion is None else cohesion
         if not isinstance(cohesion, CohesionParams):
             raise ValueError(f"cohesion: expected a CohesionParams (got {cohesion!r})")
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-        n = len(self._kind)
+        n = self.n_bodies
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):
             raise ValueError(f"pairs: body indices must be in [0, {n}) "
                              f"(got {pairs.min()} to {pairs.max()})")
@@ -797,79 +707,70 @@ class Scene:
             if section.shape != (len(pairs),) or not np.all(section > 0):
                 raise ValueError(f"section: expected {len(pairs)} values > 0 "
                                  f"(got shape {section.shape})")
-        self._state()
-        self._sync_bonds()
-        pos, ang = self._engine.bodies.pos, self._engine.bodies.ang
+        a = self._state()
+        pos, ang = a.bodies.pos, a.bodies.ang
         i, j = pairs[:, 0], pairs[:, 1]
         radii = np.zeros(n)
         for b in np.unique(pairs):
             radii[b] = self.equivalent_radius(int(b))
         rows = bond_rows(pos[i], pos[j], ang[i], ang[j], radii[i], radii[j],
                          self._effective_mass(i, j), section, cohesion)
-        return self._append_bonds(pairs, cohesion.n_pts, rows, replace)
+        bonds = self._current_bonds().with_pairs(pairs, cohesion.n_pts, rows, n, replace)
+        self._engine = build_bonds(a, bonds)
+        return np.arange(len(bonds) - len(rows), len(bonds))
 
-    @property
-    def driven(self) -> np.ndarray:
-        """``(n, 3)`` bools: which degrees of freedom (x, y, rotation) of each body are
-        prescribed, a copy."""
-        return self._state().bodies.invm == 0.0
+    def unbond(self, pairs) -> int:
+        """Remove every interaction (intact or broken) of each pair of ``pairs`` (one pair
+        ``(i, j)`` or ``(p, 2)``), from the next step on; the later interactions move
+        down. Returns how many went."""
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        for b in pairs.ravel():
+            self._check_body(b)
+        a = self._state()
+        before = self._current_bonds()
+        bonds = before.without_pairs(pairs, self.n_bodies)
+        self._engine = build_bonds(a, bonds)
+        return len(before) - len(bonds)
 
     def _effective_mass(self, i, j):
-        mass = np.array(self._mass)
-        fixed = np.array([not np.any(~d) for d in self._driven])
+        b = self._state().bodies
+        mass, fixed = b.mass[:, 0], b.is_fixed
         mi = np.where(fixed[i], np.inf, mass[i])
         mj = np.where(fixed[j], np.inf, mass[j])
         with np.errstate(invalid="ignore"):
             return np.where(np.isinf(mi), mj, np.where(np.isinf(mj), mi, mi * mj / (mi + mj)))
 
-    def _pair_keys(self, ij):
-        """One integer per row of ``ij (k, 2)``, the same for ``(i, j)`` and ``(j, i)``."""
-        ij = np.asarray(ij, dtype=np.int64).reshape(-1, 2)
-        return ij.min(axis=1) * len(self._kind) + ij.max(axis=1)
-
-    def _append_bonds(self, pairs, n_pts, rows, replace=False):
-        """Add ``n_pts`` interactions (``rows``, pair-major) to each of ``pairs (p, 2)``."""
-        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-        new = self._pair_keys(pairs)
-        if len(np.unique(new)) != len(new):
-            raise ValueError("pairs: a pair is listed twice")
-        old = np.isin(self._pair_keys(self._bond_ij), new)
-        if old.any() and not replace:
-            i, j = self._bond_ij[np.flatnonzero(old)[0]]
-            raise ValueError(f"pairs: bodies {i} and {j} are bonded already ({int(old.sum())} "
-                             "interactions of the pairs given); replace=True rebonds them")
-        if old.any():  # replace: the pairs' interactions go, later ones move down
-            keep = ~old
-            self._bond_ij, self._bond_rows = self._bond_ij[keep], self._bond_rows[keep]
-            self._bond_out, self._bond_state = self._bond_out[keep], self._bond_state[keep]
-            self._bond_events = self._bond_events[keep]
-        ij = np.repeat(pairs, n_pts, axis=0)
-        first = len(self._bond_ij)
-        self._bond_ij = np.vstack((self._bond_ij, ij)).astype(np.int64)
-        self._bond_rows = np.vstack((self._bond_rows, rows))
-        out = np.zeros((len(ij), N_BOND_OUT))
-        out[:, L.NXC], out[:, L.NYC] = rows[:, L.N0X], rows[:, L.N0Y]
-        self._bond_out = np.vstack((self._bond_out, out))
-        self._bond_state = np.concatenate((self._bond_state, np.zeros(len(ij), np.int64)))
-        self._bond_events = np.vstack((self._bond_events, np.full((len(ij), 3), np.nan)))
-        self._bonds_dirty = True  # compiled (and checked against critical_dt) at the next step
-        return np.arange(first, len(self._bond_ij))
+    def _current_bonds(self) -> BondSet:
+        """The interactions where they are, their last states up to date: the engine's
+        kernel keeps the last evaluation's input (``bpk``), not the interactions' state,
+        which is recomputed from it (the same numbers as in that step) once a step has
+        been taken since the bonds were built."""
+        if self._engine is None:
+            return self._staged.bonds
+        a = self._engine
+        bonds = a.bonds
+        if len(bonds.bb) and a.istate[L.S_STEP] > a.istate[L.S_BONDS_BUILT]:
+            if a.iparams[L.I_BOND_MODE] == MODE_OBJECTIVE:
+                interaction_state_units(bonds.bpk, bonds.bb, bonds.unit_rows, bonds.units,
+                                        bonds.b_state, bonds.bout, 1.0)
+            else:
+                interaction_state(bonds.bpk, bonds.bb, bonds.bf, bonds.b_state, bonds.bout,
+                                  int(a.iparams[L.I_BOND_MODE]), 1.0)
+        return BondSet.of(bonds)
 
     @property
     def n_interactions(self) -> int:
-        return len(self._bond_ij)
+        return len(self._state().bonds.bb)
 
     @property
     def bond_bodies(self) -> np.ndarray:
         """``(nb, 2)`` the bodies ``i, j`` of each cohesive interaction, a copy."""
-        return self._bond_ij.copy()
+        return self._state().bonds.bb.copy()
 
     def bond_states(self) -> np.ndarray:
         """``(nb,)`` each interaction's state at the last step: ``layout.ALIVE``,
         ``BROKEN_TENSION`` or ``BROKEN_SHEAR``."""
-        if self._bonds_dirty or self._engine is None or self._engine.bonds is None:
-            return self._bond_state.copy()
-        return self._engine.bonds.b_state.copy()
+        return self._state().bonds.b_state.copy()
 
     def bonds(self):
         """DataFrame, one row per cohesive interaction (state at the last step).
@@ -878,40 +779,11 @@ class Scene:
         ``body_i`` to ``body_j``; ``fx, fy`` the force on ``body_j``; a broken
         interaction has ``alive = False`` and zero force.
         """
-        import pandas as pd
-
-        self._sync_bonds()
-        out, ij = self._bond_out, self._bond_ij
-        n_pts = np.zeros(len(ij), np.int64)
-        if len(ij):
-            same = np.concatenate(([False], np.all(ij[1:] == ij[:-1], axis=1)))
-            for k in range(1, len(ij)):
-                n_pts[k] = n_pts[k - 1] + 1 if same[k] else 0
-        return pd.DataFrame({
-            "body_i": ij[:, 0], "body_j": ij[:, 1], "point": n_pts,
-            "alive": self._bond_state == ALIVE,
-            "delta_n": out[:, L.DELTA_N], "delta_t": out[:, L.DELTA_T],
-            "fn": -out[:, L.FN], "ft": out[:, L.FT],
-            "nx": out[:, L.NXC], "ny": out[:, L.NYC],
-            "fx": out[:, L.FN] * out[:, L.NXC] - out[:, L.FT] * out[:, L.NYC],
-            "fy": out[:, L.FN] * out[:, L.NYC] + out[:, L.FT] * out[:, L.NXC],
-        })
+        return self._current_bonds().table()
 
     def breakages(self):
         """DataFrame of every breakage so far: step, time, pair, interaction, x, y, mode."""
-        import pandas as pd
-
-        self._sync_bonds()
-        broken = np.flatnonzero(self._bond_state != ALIVE)
-        ev = self._bond_events[broken]
-        order = np.lexsort((broken, ev[:, 0]))
-        broken, ev = broken[order], ev[order]
-        return pd.DataFrame({
-            "step": ev[:, 0].astype(np.int64), "time": ev[:, 0] * self.dt,
-            "body_i": self._bond_ij[broken, 0], "body_j": self._bond_ij[broken, 1],
-            "interaction": broken, "x": ev[:, 1], "y": ev[:, 2],
-            "mode": np.where(self._bond_state[broken] == BROKEN_TENSION, "tension", "shear"),
-        })
+        return self._current_bonds().breakages(self.dt)
 
     def contacts(self):
         """DataFrame of the active contact points (r_n > 0) of the last step.
@@ -941,4 +813,4 @@ class Scene:
 
     def bodies_of_material(self, material: str) -> np.ndarray:
         m = self._material_id(material, create=False)
-        return np.flatnonzero(np.array(self._material_of) == m)
+        return np.flatnonzero(self._state().bodies.material == m)

@@ -22,7 +22,9 @@ contact-row capacity, ``nb`` cohesive interactions):
   :data:`KIND_POLYGON`), ``vstart[n]``, ``vcount[n]`` the polygon's vertex rows,
   ``material[n]``, ``is_large[n]`` kept out of the cell grid, ``is_fixed[n]`` no free
   degree of freedom, ``reaction[n, 3]`` force and torque of the last step's contacts
-  and bonds.
+  and bonds; ``mass[n, 3]`` (mass, mass, polar inertia) and ``force[n, 3]`` the applied
+  force and torque without gravity, which no kernel reads (the scene derives ``invm``
+  and ``fext`` from them).
 - :class:`Shapes`: body-frame ``verts[m, 2]`` and outward edge ``normals[m, 2]``;
   ``wverts``, ``wnormals`` the same in the world frame at the predicted configuration,
   computed when the narrow phase needs them: ``wstamp[n]`` the step they are of.
@@ -49,7 +51,7 @@ from collections import namedtuple
 # --- state groups ------------------------------------------------------------------------
 
 BODY_FIELDS = ("pos", "ang", "vel", "invm", "fext", "radius", "kind", "vstart", "vcount",
-               "material", "is_large", "is_fixed", "reaction")
+               "material", "is_large", "is_fixed", "reaction", "mass", "force")
 SHAPE_FIELDS = ("verts", "normals", "wverts", "wnormals", "wstamp")
 PAIR_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos", "ref_ang",
                "pair_skip", "odometer", "prev_m", "watch", "watch_gap", "wake", "floor",
@@ -64,7 +66,9 @@ BOND_FIELDS = ("bb", "bf", "b_state", "b_event", "adj_start", "adj", "fcoh", "da
 ENGINE_FIELDS = ("bodies", "shapes", "pairs", "contacts", "bonds", "mu", "e", "fparams",
                  "iparams", "istate", "pos_m", "ang_m")
 
-Bodies = namedtuple("Bodies", BODY_FIELDS)
+# mass and force default to None so that a checkpoint of a cdem before them unpickles (and
+# is then refused by Scene.layout_problem).
+Bodies = namedtuple("Bodies", BODY_FIELDS, defaults=(None, None))
 Shapes = namedtuple("Shapes", SHAPE_FIELDS)
 Pairs = namedtuple("Pairs", PAIR_FIELDS)
 Contacts = namedtuple("Contacts", CONTACT_FIELDS)
@@ -92,13 +96,18 @@ N_FLOAT_PARAMS = 9
 (I_MAX_ITER, I_BOND_MODE, I_IMPLICIT_DAMPING, I_NARROW_SKIP, I_THREADS, I_SLEEP,
  I_LAZY_WORLD) = range(7)
 N_INT_PARAMS = 7
+# iparams[I_IMPLICIT_DAMPING]: 1 implicit, 0 explicit (or no bonds); DAMPING_TO_CHOOSE
+# after the bonds are built, until the scene chooses (before the next step).
+DAMPING_TO_CHOOSE = -1
 # istate: the counters and the step's bookkeeping. S_GROUPS .. S_GROUPS + 5: the step's
 # row groups for Gauss-Seidel (r1, r2, and the blocks of each group, see
-# solve.group_block_order); S_PAIR1, S_PAIR2: the pair groups (detect.pairs.group_pairs).
+# solve.group_block_order); S_PAIR1, S_PAIR2: the pair groups (detect.pairs.group_pairs);
+# S_BONDS_BUILT: the step at which the Bonds were built (the cohesion pass's input,
+# bonds.bpk, holds a step once S_STEP is past it).
 (S_NPAIRS, S_NCONTACTS, S_RNG, S_STEP, S_REBUILDS, S_NEEDED, S_BROKEN, S_DAMP_DIRTY,
  S_NARROW_TESTS, S_NWATCH, S_WATCH_ROWS, S_GROUPS, _S_G1, _S_G2, _S_G3, _S_G4, S_PAIR1,
- S_PAIR2) = range(18)
-N_INT_STATE = 18
+ S_PAIR2, S_BONDS_BUILT) = range(19)
+N_INT_STATE = 19
 
 # Per-step statistics (Scene.step_stats).
 STAT_NAMES = ("iterations", "change", "residual", "rows", "active", "pairs", "rebuilt",

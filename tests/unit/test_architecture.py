@@ -2,8 +2,8 @@
 
 - no import cycle among cdem's modules (imports inside functions count: a cycle hidden
   in a function is still a cycle of responsibilities);
-- no import upwards across the layers (``LAYERS``: sample preparation does not import
-  the analyses);
+- no import upwards across the layers (``LAYERS``: the engine imports neither the spec
+  nor the scene, the scene not sample preparation, sample preparation not the analyses);
 - no module imports another's private name (``from cdem.x import _y``, ``x._y``);
 - no module outside the Scene facade reads a private attribute of a Scene;
 - the engine's state groups are read by name, not by position, outside ``layout``;
@@ -77,7 +77,10 @@ def test_no_import_cycle():
 
 # (importer, imported): no module of the first package or module imports the second.
 LAYERS = (
-    ("cdem.prep", "cdem.analysis"),
+    ("cdem.engine", "cdem.spec"), ("cdem.engine", "cdem.scene"), ("cdem.engine", "cdem.prep"),
+    ("cdem.scene", "cdem.prep"), ("cdem.scene", "cdem.analysis"),
+    ("cdem.scene", "cdem.experiments"),
+    ("cdem.prep", "cdem.analysis"), ("cdem.prep", "cdem.experiments"),
 )
 
 
@@ -85,11 +88,18 @@ def _within(name, prefix):
     return name == prefix or name.startswith(prefix + ".")
 
 
+def _upward(graph):
+    return sorted(f"{m} imports {n}" for m, names in graph.items() for n in names
+                  for low, high in LAYERS if _within(m, low) and _within(n, high))
+
+
 def test_no_import_upwards_across_the_layers():
-    graph = _import_graph(_modules())
-    offenders = sorted(f"{m} imports {n}" for m, names in graph.items() for n in names
-                       for low, high in LAYERS if _within(m, low) and _within(n, high))
-    assert offenders == []
+    assert _upward(_import_graph(_modules())) == []
+
+
+def test_the_layer_check_finds_an_upward_import():
+    graph = {"cdem.scene": {"cdem.prep.network", "cdem.engine"}, "cdem.prep.network": set()}
+    assert _upward(graph) == ["cdem.scene imports cdem.prep.network"]
 
 
 def _private_imports(mods):
