@@ -34,12 +34,7 @@ from cdem.args import finite_scalar, finite_vector, nonnegative, positive
 from cdem.bondset import BondSet
 from cdem.engine import layout as L
 from cdem.engine.arrays import empty_contacts, empty_pairs
-from cdem.engine.laws.cohesion import (
-    CohesionParams,
-    bond_rows,
-    interaction_state,
-    interaction_state_units,
-)
+from cdem.engine.laws.cohesion import CohesionParams, bond_rows, interaction_state_of
 from cdem.engine.laws.contact import CONTACT_PARAMETERS, RECOVERY_PARAMETERS, ContactParams
 from cdem.engine.layout import (
     GAP,
@@ -57,7 +52,7 @@ from cdem.engine.layout import (
     STAT_NAMES,
     Engine,
 )
-from cdem.engine.step import RUNAWAY, run_chunk
+from cdem.engine.step import RUNAWAY, run_chunk_for
 from cdem.geometry import polygon_properties
 from cdem.staging import Staging, area_of, build_bonds, motion_arrays
 
@@ -489,12 +484,17 @@ class Scene:
             raise ValueError(f"n_steps: must be an integer >= 0 (got {n_steps!r})")
         self._ready()
         stats = np.zeros((int(n_steps), len(STAT_NAMES)))
-        self._iparams[L.I_THREADS] = numba.get_num_threads()
+        threads = numba.get_num_threads()
+        self._iparams[L.I_THREADS] = threads
+        # The variant of the compiled loop these parameters ask for: only its kernels
+        # compile (docs/architecture.md, *Compile time*).
+        chunk_kernel = run_chunk_for(threads > 1, self._fparams[L.P_RELAX] != 1.0,
+                                     self._iparams[L.I_BOND_MODE] == MODE_OBJECTIVE)
         done = 0
         while done < n_steps:
             chunk = min(self.steps_per_chunk, n_steps - done)
-            got, status = run_chunk(chunk, self._engine, stats[done:done + chunk],
-                                    self._tracked, self._reaction_sum)
+            got, status = chunk_kernel(chunk, self._engine, stats[done:done + chunk],
+                                       self._tracked, self._reaction_sum)
             done += got
             self._reaction_steps += got
             if status == L.STATUS_PAIR_OVERFLOW:
@@ -750,12 +750,8 @@ class Scene:
         a = self._engine
         bonds = a.bonds
         if len(bonds.bb) and a.istate[L.S_STEP] > a.istate[L.S_BONDS_BUILT]:
-            if a.iparams[L.I_BOND_MODE] == MODE_OBJECTIVE:
-                interaction_state_units(bonds.bpk, bonds.bb, bonds.unit_rows, bonds.units,
-                                        bonds.b_state, bonds.bout, 1.0)
-            else:
-                interaction_state(bonds.bpk, bonds.bb, bonds.bf, bonds.b_state, bonds.bout,
-                                  int(a.iparams[L.I_BOND_MODE]), 1.0)
+            interaction_state_of(bonds, int(a.iparams[L.I_BOND_MODE]),
+                                 numba.get_num_threads() > 1)
         return BondSet.of(bonds)
 
     @property

@@ -9,6 +9,8 @@ w)`` and per-degree-of-freedom inverse masses ``invm[n, 3]`` (0 for prescribed o
 the step's effective ones, ``Bonds.invm_eff``, with implicit damping).
 """
 
+import functools
+
 import numpy as np
 from numba import njit, prange
 
@@ -217,13 +219,14 @@ def _make_gauss_seidel(relaxed, parallel):
         nb12 = nb1 + groups[3]
         nb123 = nb12 + groups[4]
         sums = np.zeros((3, 2))
+        zero = np.int64(0)  # not a literal: each sweep compiles once
         change = 0.0
         it = 0
         while it < max_iter:
             it += 1
             for q in prange(2):
                 if q == 0:
-                    d, r = sweep(cf, cb, block_start, 0, nb1, r1, vel, invm, omega)
+                    d, r = sweep(cf, cb, block_start, zero, nb1, r1, vel, invm, omega)
                 else:
                     d, r = sweep(cf, cb, block_start, nb1, nb12, r2, vel, invm, omega)
                 sums[q, 0] = d
@@ -302,31 +305,53 @@ coulomb_residual = _make_coulomb_residual(False)
 coulomb_residual_parallel = _make_coulomb_residual(True)
 
 
-@njit(cache=True)
-def residual(cf, cb, nc, vel, iparams):
-    """:func:`coulomb_residual`, on the threads ``iparams[I_THREADS]`` says."""
-    if iparams[I_THREADS] > 1:
-        return coulomb_residual_parallel(cf, cb, nc, vel)
-    return coulomb_residual(cf, cb, nc, vel)
+@functools.cache
+def _make_residual(threaded):
+    """:func:`residual` for one thread or more (``threaded``, a constant: only its kernel
+    compiles), or None: as ``iparams[I_THREADS]`` says."""
+
+    @njit(cache=True)
+    def residual(cf, cb, nc, vel, iparams):
+        """:func:`coulomb_residual`, on the threads ``iparams[I_THREADS]`` says."""
+        par = iparams[I_THREADS] > 1 if threaded is None else threaded
+        if par:
+            return coulomb_residual_parallel(cf, cb, nc, vel)
+        return coulomb_residual(cf, cb, nc, vel)
+    return residual
 
 
-@njit(cache=True)
-def run_gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams, istate):
-    """Plain Gauss-Seidel, or the relaxed kernel when ``solver.relaxation`` is not 1, on
-    the row groups of ``istate`` (their first two at once with more than one thread)."""
-    omega = fparams[P_RELAX]
-    groups = istate[S_GROUPS:S_GROUPS + 5]
-    tol = fparams[P_TOL]
-    max_iter = iparams[I_MAX_ITER]
-    if iparams[I_THREADS] > 1:
-        if omega == 1.0:
-            return gauss_seidel_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
-                                         max_iter, 1.0)
-        return gauss_seidel_relaxed_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
-                                             max_iter, omega)
-    if omega == 1.0:
-        return gauss_seidel(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter, 1.0)
-    return gauss_seidel_relaxed(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter, omega)
+@functools.cache
+def _make_run_gauss_seidel(threaded, relaxed):
+    """:func:`run_gauss_seidel` for one thread or more and plain or relaxed sweeps, each a
+    constant (only the kernel they name compiles), or None: as ``iparams[I_THREADS]`` and
+    ``fparams[P_RELAX]`` say."""
+    plain_sweeps = None if relaxed is None else not relaxed  # a constant the branch reads
+
+    @njit(cache=True)
+    def run_gauss_seidel(cf, cb, nc, c_order, vel, invm, fparams, iparams, istate):
+        """Plain Gauss-Seidel, or the relaxed kernel when ``solver.relaxation`` is not 1, on
+        the row groups of ``istate`` (their first two at once with more than one thread)."""
+        omega = fparams[P_RELAX]
+        groups = istate[S_GROUPS:S_GROUPS + 5]
+        tol = fparams[P_TOL]
+        max_iter = iparams[I_MAX_ITER]
+        par = iparams[I_THREADS] > 1 if threaded is None else threaded
+        plain = omega == 1.0 if plain_sweeps is None else plain_sweeps
+        if par:
+            if plain:
+                return gauss_seidel_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
+                                             max_iter, 1.0)
+            return gauss_seidel_relaxed_parallel(cf, cb, nc, c_order, groups, vel, invm, tol,
+                                                 max_iter, omega)
+        if plain:
+            return gauss_seidel(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter, 1.0)
+        return gauss_seidel_relaxed(cf, cb, nc, c_order, groups, vel, invm, tol, max_iter,
+                                    omega)
+    return run_gauss_seidel
+
+
+residual = _make_residual(None)
+run_gauss_seidel = _make_run_gauss_seidel(None, None)
 
 
 def _make_free_velocity(parallel):
@@ -343,30 +368,42 @@ free_velocity = _make_free_velocity(False)
 free_velocity_parallel = _make_free_velocity(True)
 
 
-@njit(cache=True)
-def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
-    """Free velocity, warm start, Gauss-Seidel and the residual of one step.
+def _make_solve(threaded, relaxed, inline=False):
+    """:func:`solve` for one thread or more and plain or relaxed sweeps, each a constant
+    (only the kernels they name compile), or None: as ``iparams`` and ``fparams`` say.
+    ``inline``: for ``step.run_chunk``, which inlines it."""
+    run_gs = _make_run_gauss_seidel(threaded, relaxed)
+    res = _make_residual(threaded)
 
-    The mass matrix is the step's effective one (``bonds.invm_eff``: the body masses,
-    plus each body's own dashpot under implicit damping).
-    """
-    vel = bodies.vel
-    invm = bonds.invm_eff
-    cf = contacts.cf
-    cb = contacts.cb
-    nc = istate[S_NCONTACTS]
-    if iparams[I_THREADS] > 1:  # the parallel twins: the same numbers
-        free_velocity_parallel(vel, invm, bodies.fext, bonds.fcoh, fparams[P_DT])
-        delassus_parallel(cf, cb, nc, invm)
-    else:
-        free_velocity(vel, invm, bodies.fext, bonds.fcoh, fparams[P_DT])
-        delassus(cf, cb, nc, invm)
-    warm_start(cf, cb, nc, vel, invm)
-    iters, change = run_gauss_seidel(cf, cb, nc, contacts.c_order, vel, invm, fparams,
-                                     iparams, istate)
-    stats_row[0] = iters
-    stats_row[1] = change
-    stats_row[2] = residual(cf, cb, nc, vel, iparams)
+    @njit(cache=True, inline="always" if inline else "never")
+    def solve(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
+        """Free velocity, warm start, Gauss-Seidel and the residual of one step.
+
+        The mass matrix is the step's effective one (``bonds.invm_eff``: the body masses,
+        plus each body's own dashpot under implicit damping).
+        """
+        vel = bodies.vel
+        invm = bonds.invm_eff
+        cf = contacts.cf
+        cb = contacts.cb
+        nc = istate[S_NCONTACTS]
+        par = iparams[I_THREADS] > 1 if threaded is None else threaded
+        if par:  # the parallel twins: the same numbers
+            free_velocity_parallel(vel, invm, bodies.fext, bonds.fcoh, fparams[P_DT])
+            delassus_parallel(cf, cb, nc, invm)
+        else:
+            free_velocity(vel, invm, bodies.fext, bonds.fcoh, fparams[P_DT])
+            delassus(cf, cb, nc, invm, np.int64(0))
+        warm_start(cf, cb, nc, vel, invm)
+        iters, change = run_gs(cf, cb, nc, contacts.c_order, vel, invm, fparams, iparams,
+                               istate)
+        stats_row[0] = iters
+        stats_row[1] = change
+        stats_row[2] = res(cf, cb, nc, vel, iparams)
+    return solve
+
+
+solve = _make_solve(None, None)
 
 
 @njit(cache=True, inline="always")
@@ -429,82 +466,100 @@ def _wake_watched(bodies, pairs_state, e_table, fparams, istate, n_pairs):
                 merged[out] = p
                 gaps[out] = bound
                 out += 1
-    watch[:out] = merged[:out]
-    watch_gap[:out] = gaps[:out]
+    for k in range(out):  # a loop, not an array copy (no shape-error path to compile)
+        watch[k] = merged[k]
+        watch_gap[k] = gaps[k]
     istate[S_NWATCH] = out
     pairs_state.clock[CLOCK_FLOOR] = np.inf  # all in the list now
     return out
 
 
-@njit(cache=True)
-def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table, fparams,
-                 iparams, istate, pos_m, ang_m, stats_row):
-    """Check the watched pairs against the solved velocities; give rows to any
-    that could have closed in the step, and solve again until none can.
+def _make_settle_watch(threaded, relaxed, inline=False):
+    """:func:`settle_watch` for one thread or more and plain or relaxed sweeps, each a
+    constant (only the kernels they name compile), or None: as ``iparams`` and
+    ``fparams`` say. ``inline``: for ``step.run_chunk``, which inlines it."""
+    run_gs = _make_run_gauss_seidel(threaded, relaxed)
+    res = _make_residual(threaded)
 
-    A watched pair's rows would have a target ``-g / (theta h)`` with ``g`` at
-    least its watch gap. Its normal velocity is at most ``|v_i| + |v_j| +
-    |omega_i| (R_i + alert) + |omega_j| (R_j + alert)``; while ``theta h`` times
-    that is below the gap, the rows would carry no impulse, and the solution
-    without them solves the problem with them. The sleeping pairs (``detect.pairs``)
-    are checked at once: their watch gaps are at least their least floor less twice
-    the motion clock, and their speeds at most :func:`_grain_speed`; when that check
-    fails, they join the list (:func:`_wake_watched`). Returns the rows added.
-    """
-    nw = istate[S_NWATCH]
-    if nw == 0 and pairs_state.clock[CLOCK_FLOOR] == np.inf:
-        return 0
-    pairs = pairs_state.pairs
-    watch = pairs_state.watch
-    watch_gap = pairs_state.watch_gap
-    vel = bodies.vel
-    radius = bodies.radius
-    cf = contacts.cf
-    cb = contacts.cb
-    h = fparams[P_DT]
-    theta = fparams[P_THETA]
-    alert = fparams[P_ALERT]
-    invm_eff = bonds.invm_eff  # the step's effective inverse masses, as in solve
-    added = 0
-    while True:
-        least = pairs_state.clock[CLOCK_FLOOR]
-        if least < np.inf:
-            lower = least - 2.0 * pairs_state.clock[CLOCK]  # the sleeping pairs' least gap
-            speed = _grain_speed(vel, radius, bodies.is_large, alert)
-            if theta * h * speed * (1.0 + SLEEP_SPEED_MARGIN) >= lower:
-                nw = _wake_watched(bodies, pairs_state, e_table, fparams, istate,
-                                   istate[S_NPAIRS])
-        nc0 = istate[S_NCONTACTS]
-        nc = nc0
-        chosen = np.empty(0, np.int64)
-        n_chosen = 0
-        for w in range(nw):
-            if watch_gap[w] == np.inf:
-                continue  # already given its rows
-            p = watch[w]
-            speed = _pair_speed(vel, radius, alert, pairs[p, 0], pairs[p, 1])
-            if theta * h * speed * (1.0 + 1e-9) < watch_gap[w]:
-                continue
-            watch_gap[w] = np.inf
-            wake_up(pairs_state, p)
-            if n_chosen == 0:
-                chosen = np.empty(nw - w, np.int64)
-            chosen[n_chosen] = p
-            n_chosen += 1
-        if n_chosen > 0:  # their rows, as detection gives them (each pair in full)
-            nc = detect_range(0, n_chosen, nc0, 0, bodies, shapes, pairs_state, contacts,
-                              mu_table, e_table, fparams, pos_m, ang_m, istate[S_STEP], 0,
-                              0, 1, chosen)[0]
-        if nc == nc0:
-            return added
-        added += nc - nc0
-        istate[S_NCONTACTS] = nc
-        delassus(cf, cb, nc, invm_eff, nc0)  # the new rows start with no impulse
-        # The new rows join the third group (they may touch bodies of both halves).
-        group_block_order(contacts.c_order, istate[S_GROUPS], istate[S_GROUPS + 1], nc,
-                          istate)
-        iters, change = run_gauss_seidel(cf, cb, nc, contacts.c_order, vel, invm_eff,
-                                         fparams, iparams, istate)
-        stats_row[0] += iters
-        stats_row[1] = change
-        stats_row[2] = residual(cf, cb, nc, vel, iparams)
+    @njit(cache=True, inline="always" if inline else "never")
+    def settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu_table, e_table, fparams,
+                     iparams, istate, pos_m, ang_m, stats_row):
+        """Check the watched pairs against the solved velocities; give rows to any
+        that could have closed in the step, and solve again until none can.
+
+        A watched pair's rows would have a target ``-g / (theta h)`` with ``g`` at
+        least its watch gap. Its normal velocity is at most ``|v_i| + |v_j| +
+        |omega_i| (R_i + alert) + |omega_j| (R_j + alert)``; while ``theta h`` times
+        that is below the gap, the rows would carry no impulse, and the solution
+        without them solves the problem with them. The sleeping pairs (``detect.pairs``)
+        are checked at once: their watch gaps are at least their least floor less twice
+        the motion clock, and their speeds at most :func:`_grain_speed`; when that check
+        fails, they join the list (:func:`_wake_watched`). Returns the rows added.
+        """
+        nw = istate[S_NWATCH]
+        if nw == 0 and pairs_state.clock[CLOCK_FLOOR] == np.inf:
+            return 0
+        pairs = pairs_state.pairs
+        watch = pairs_state.watch
+        watch_gap = pairs_state.watch_gap
+        vel = bodies.vel
+        radius = bodies.radius
+        cf = contacts.cf
+        cb = contacts.cb
+        h = fparams[P_DT]
+        theta = fparams[P_THETA]
+        alert = fparams[P_ALERT]
+        invm_eff = bonds.invm_eff  # the step's effective inverse masses, as in solve
+        added = 0
+        while True:
+            least = pairs_state.clock[CLOCK_FLOOR]
+            if least < np.inf:
+                lower = least - 2.0 * pairs_state.clock[CLOCK]  # the sleeping pairs' least gap
+                speed = _grain_speed(vel, radius, bodies.is_large, alert)
+                if theta * h * speed * (1.0 + SLEEP_SPEED_MARGIN) >= lower:
+                    nw = _wake_watched(bodies, pairs_state, e_table, fparams, istate,
+                                       istate[S_NPAIRS])
+            nc0 = istate[S_NCONTACTS]
+            nc = nc0
+            chosen = np.empty(0, np.int64)
+            zero = np.int64(0)  # not literals: detect_range compiles once for the watch
+            n_chosen = zero
+            for w in range(nw):
+                if watch_gap[w] == np.inf:
+                    continue  # already given its rows
+                p = watch[w]
+                speed = _pair_speed(vel, radius, alert, pairs[p, 0], pairs[p, 1])
+                if theta * h * speed * (1.0 + 1e-9) < watch_gap[w]:
+                    continue
+                watch_gap[w] = np.inf
+                wake_up(pairs_state, p)
+                if n_chosen == 0:
+                    chosen = np.empty(nw - w, np.int64)
+                chosen[n_chosen] = p
+                n_chosen += 1
+            if n_chosen > 0:  # their rows, as detection gives them (each pair in full)
+                nc = detect_range(zero, n_chosen, nc0, zero, bodies, shapes, pairs_state,
+                                  contacts, mu_table, e_table, fparams, pos_m, ang_m,
+                                  istate[S_STEP], zero, zero, True, chosen)[0]
+            if nc == nc0:
+                return added
+            added += nc - nc0
+            istate[S_NCONTACTS] = nc
+            delassus(cf, cb, nc, invm_eff, nc0)  # the new rows start with no impulse
+            # The new rows join the third group (they may touch bodies of both halves).
+            group_block_order(contacts.c_order, istate[S_GROUPS], istate[S_GROUPS + 1], nc,
+                              istate)
+            iters, change = run_gs(cf, cb, nc, contacts.c_order, vel, invm_eff, fparams,
+                                   iparams, istate)
+            stats_row[0] += iters
+            stats_row[1] = change
+            stats_row[2] = res(cf, cb, nc, vel, iparams)
+    return settle_watch
+
+
+settle_watch = _make_settle_watch(None, None)
+# The variants a scene steps with (step.run_chunk_for): (threaded, relaxed).
+SOLVES = {(th, rel): _make_solve(th, rel, True) for th in (False, True)
+          for rel in (False, True)}
+SETTLE_WATCHES = {(th, rel): _make_settle_watch(th, rel, True) for th in (False, True)
+                  for rel in (False, True)}

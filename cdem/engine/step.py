@@ -25,8 +25,8 @@ Python sees the state only between chunks. The state is the named tuple
 import numpy as np
 from numba import njit
 
-from cdem.engine.detect import detect
-from cdem.engine.laws.cohesion import cohesion_step
+from cdem.engine.detect import DETECTS, detect
+from cdem.engine.laws.cohesion import COHESION_STEPS, cohesion_step
 from cdem.engine.layout import (
     I_LAZY_WORLD,
     I_NARROW_SKIP,
@@ -58,7 +58,7 @@ from cdem.engine.layout import (
     STATUS_NONFINITE,
     STATUS_OK,
 )
-from cdem.engine.solve import settle_watch, solve
+from cdem.engine.solve import SETTLE_WATCHES, SOLVES, settle_watch, solve
 
 # A state value beyond this magnitude counts as a blow-up (stops the run before the
 # broad phase meets overflowing coordinates).
@@ -95,7 +95,10 @@ def update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m):
         pos[b, 0] = pos_m[b, 0] + c * vel[b, 0]
         pos[b, 1] = pos_m[b, 1] + c * vel[b, 1]
         ang[b] = ang_m[b] + c * vel[b, 2]
-    reaction[:, :] = bonds.fcoh
+    fcoh = bonds.fcoh
+    for b in range(pos.shape[0]):  # a loop, not an array copy (no shape-error path to compile)
+        for d in range(3):
+            reaction[b, d] = fcoh[b, d]
     active = 0
     nc = istate[S_NCONTACTS]
     for k in range(nc):
@@ -135,78 +138,114 @@ def _finite(pos, ang, vel):
     return True
 
 
-@njit(cache=True)
-def run_chunk(n_steps, engine, stats, tracked, rsum):
-    """Run up to ``n_steps`` steps of the :class:`~cdem.engine.layout.Engine` state;
-    returns (steps done, status).
+def _make_run_chunk(threaded, relaxed, objective):
+    """:func:`run_chunk` for one thread or more (``threaded``), plain or relaxed
+    Gauss-Seidel (``relaxed``) and the objective or the paper's relative displacement
+    (``objective``), each a constant: only the kernels these name compile (a
+    single-threaded objective run compiles no parallel kernel, no relaxed sweep and no
+    paper-form pass). None: chosen at each step from ``iparams`` and ``fparams`` (every
+    kernel compiles)."""
+    if threaded is None or relaxed is None or objective is None:
+        cohesion, find = cohesion_step, detect
+        solve_step, settle = solve, settle_watch
+    else:
+        cohesion = COHESION_STEPS[threaded, objective]
+        find = DETECTS[threaded]
+        solve_step = SOLVES[threaded, relaxed]
+        settle = SETTLE_WATCHES[threaded, relaxed]
 
-    ``rsum[k]`` adds the reaction of body ``tracked[k]`` at every step done (for the
-    mean force on a platen over a recording interval; empty arrays track nothing).
+    @njit(cache=True)
+    def run_chunk(n_steps, engine, stats, tracked, rsum):
+        """Run up to ``n_steps`` steps of the :class:`~cdem.engine.layout.Engine` state;
+        returns (steps done, status).
 
-    Stops early with STATUS_PAIR_OVERFLOW (the step is not done; grow the pair
-    arrays and call again) or STATUS_NONFINITE (after the step whose state
-    became non-finite).
+        ``rsum[k]`` adds the reaction of body ``tracked[k]`` at every step done (for the
+        mean force on a platen over a recording interval; empty arrays track nothing).
 
-    ``stats[s]`` receives the step's iterations, relative impulse change,
-    Coulomb residual, contact rows, active contacts, candidate pairs, whether
-    the pair list was rebuilt and the interactions broken (``layout.STAT_NAMES``).
-    """
-    bodies = engine.bodies
-    shapes = engine.shapes
-    pairs_state = engine.pairs
-    contacts = engine.contacts
-    bonds = engine.bonds
-    fparams = engine.fparams
-    iparams = engine.iparams
-    istate = engine.istate
-    pos_m = engine.pos_m
-    ang_m = engine.ang_m
-    pos = bodies.pos
-    ang = bodies.ang
-    vel = bodies.vel
-    h = fparams[P_DT]
-    theta = fparams[P_THETA]
-    row = np.empty(3)
-    for s in range(n_steps):
-        predict(pos, ang, vel, h, theta, pos_m, ang_m)
-        rebuilds = istate[S_REBUILDS]
-        broke = cohesion_step(bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m, vel)
-        status = detect(bodies, shapes, pairs_state, contacts, engine.mu, engine.e, fparams,
-                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS],
-                        iparams[I_SLEEP], iparams[I_LAZY_WORLD])
-        if status != STATUS_OK:
-            return s, status
-        solve(bodies, contacts, bonds, fparams, iparams, istate, row)
-        istate[S_WATCH_ROWS] += settle_watch(bodies, shapes, pairs_state, contacts, bonds,
-                                             engine.mu, engine.e, fparams, iparams, istate,
-                                             pos_m, ang_m, row)
-        active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
-        istate[S_STEP] += 1
-        reaction = bodies.reaction
-        for k in range(tracked.shape[0]):
-            for d in range(3):
-                rsum[k, d] += reaction[tracked[k], d]
-        stats[s, ST_ITER] = row[0]
-        stats[s, ST_CHANGE] = row[1]
-        stats[s, ST_RESIDUAL] = row[2]
-        stats[s, ST_ROWS] = istate[S_NCONTACTS]
-        stats[s, ST_ACTIVE] = active
-        stats[s, ST_PAIRS] = istate[S_NPAIRS]
-        stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
-        stats[s, ST_BROKEN] = broke
-        if not _finite(pos, ang, vel):
-            return s + 1, STATUS_NONFINITE
-    return n_steps, STATUS_OK
+        Stops early with STATUS_PAIR_OVERFLOW (the step is not done; grow the pair
+        arrays and call again) or STATUS_NONFINITE (after the step whose state
+        became non-finite).
+
+        ``stats[s]`` receives the step's iterations, relative impulse change,
+        Coulomb residual, contact rows, active contacts, candidate pairs, whether
+        the pair list was rebuilt and the interactions broken (``layout.STAT_NAMES``).
+        """
+        bodies = engine.bodies
+        shapes = engine.shapes
+        pairs_state = engine.pairs
+        contacts = engine.contacts
+        bonds = engine.bonds
+        fparams = engine.fparams
+        iparams = engine.iparams
+        istate = engine.istate
+        pos_m = engine.pos_m
+        ang_m = engine.ang_m
+        pos = bodies.pos
+        ang = bodies.ang
+        vel = bodies.vel
+        h = fparams[P_DT]
+        theta = fparams[P_THETA]
+        row = np.empty(3)
+        for s in range(n_steps):
+            predict(pos, ang, vel, h, theta, pos_m, ang_m)
+            rebuilds = istate[S_REBUILDS]
+            broke = cohesion(bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            status = find(bodies, shapes, pairs_state, contacts, engine.mu, engine.e, fparams,
+                            istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS],
+                            iparams[I_SLEEP], iparams[I_LAZY_WORLD])
+            if status != STATUS_OK:
+                return s, status
+            solve_step(bodies, contacts, bonds, fparams, iparams, istate, row)
+            istate[S_WATCH_ROWS] += settle(bodies, shapes, pairs_state, contacts, bonds,
+                                                 engine.mu, engine.e, fparams, iparams, istate,
+                                                 pos_m, ang_m, row)
+            active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
+            istate[S_STEP] += 1
+            reaction = bodies.reaction
+            for k in range(tracked.shape[0]):
+                for d in range(3):
+                    rsum[k, d] += reaction[tracked[k], d]
+            stats[s, ST_ITER] = row[0]
+            stats[s, ST_CHANGE] = row[1]
+            stats[s, ST_RESIDUAL] = row[2]
+            stats[s, ST_ROWS] = istate[S_NCONTACTS]
+            stats[s, ST_ACTIVE] = active
+            stats[s, ST_PAIRS] = istate[S_NPAIRS]
+            stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+            stats[s, ST_BROKEN] = broke
+            if not _finite(pos, ang, vel):
+                return s + 1, STATUS_NONFINITE
+        return n_steps, STATUS_OK
+    return run_chunk
+
+
+run_chunk = _make_run_chunk(None, None, None)
+_RUN_CHUNKS = {}
+
+
+def run_chunk_for(threaded: bool, relaxed: bool, objective: bool):
+    """The :func:`run_chunk` variant of one thread or more, plain or relaxed sweeps and
+    the objective or the paper's form (``Scene.step`` takes the one its parameters
+    ask for)."""
+    key = (bool(threaded), bool(relaxed), bool(objective))
+    if key not in _RUN_CHUNKS:
+        _RUN_CHUNKS[key] = _make_run_chunk(*key)
+    return _RUN_CHUNKS[key]
 
 
 def kernels_state() -> str:
-    """Where :func:`run_chunk` stands in this process: ``"compiled"`` (compiled here,
+    """Where the :func:`run_chunk` a scene of this process steps with by default (the
+    threads set, plain sweeps, the objective form) stands: ``"compiled"`` (compiled here,
     the cache missing or stale), ``"loaded"`` (loaded from numba's cache), ``"cached"``
     (not called yet; the cache holds an index for it: the first call loads it, or
     recompiles it if the source changed) or ``"compile"`` (not called yet, no cache)."""
     from pathlib import Path
 
-    if run_chunk.signatures:
-        return "compiled" if run_chunk.stats.cache_misses else "loaded"
-    index = Path(run_chunk.stats.cache_path).glob(f"{__name__.rsplit('.', 1)[-1]}.run_chunk-*.nbi")
+    import numba
+
+    chunk = run_chunk_for(numba.get_num_threads() > 1, False, True)
+    if chunk.signatures:
+        return "compiled" if chunk.stats.cache_misses else "loaded"
+    module = __name__.rsplit(".", 1)[-1]
+    index = Path(chunk.stats.cache_path).glob(f"{module}._make_run_chunk.locals.run_chunk-*.nbi")
     return "cached" if any(index) else "compile"

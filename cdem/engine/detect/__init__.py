@@ -314,92 +314,103 @@ def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_tab
         floors[q] = least
 
 
-@njit(cache=True)
-def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
-           pos_m, ang_m, narrow_skip=1, threads=1, sleep=1, lazy_world=1):
-    """Broad and narrow phase at the predicted configuration; fills the contact rows
-    (``istate[S_NCONTACTS]``) in the Gauss-Seidel groups and block order.
+def _make_detect(threaded, inline=False):
+    """:func:`detect` for one thread or more (``threaded``, a constant: only the kernels
+    it names compile), or None: as its ``threads`` argument says. ``inline``: for
+    ``step.run_chunk``, which inlines it."""
 
-    The Verlet list is rebuilt when a body has moved more than half the skin since the
-    last build. The world geometry of every polygon is computed at a rebuild, and at a
-    step whose previous step made at least ``LAZY_WORLD_TESTS`` narrow tests per body;
-    otherwise the narrow phase computes that of the bodies it tests
-    (:func:`.pairs.refresh_world`). ``lazy_world`` 0 and 2 force either way (the same
-    numbers; only to check that). Returns STATUS_OK, or STATUS_PAIR_OVERFLOW
-    (with ``istate[S_NEEDED]``) before anything is changed when the pair arrays are too
-    small.
-    """
-    alert = fparams[P_ALERT]
-    skin = fparams[P_SKIN]
-    watch = pairs_state.watch
-    watch_gap = pairs_state.watch_gap
-    # One thread runs the serial twins: a parallel region costs its scheduling even then.
-    threaded = threads > 1
-    step = istate[S_STEP]
-    n_pairs = istate[S_NPAIRS]
-    rebuild = n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, pairs_state.ref_pos,
-                                                    pairs_state.ref_ang, bodies.radius) > skin
-    lazy = lazy_world == 2 or (lazy_world == 1 and pairs_state.clock[CLOCK_TESTS]
-                               < LAZY_WORLD_TESTS * pos_m.shape[0])
-    if rebuild or not lazy:
-        # A rebuild needs every polygon's world geometry; so does a step that tests
-        # many pairs, where asking per pair costs more than computing all.
-        if threaded:
-            world_geometry_parallel(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
-                                    shapes.verts, shapes.normals, shapes.wverts,
-                                    shapes.wnormals, shapes.wstamp, step)
-        else:
-            world_geometry(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
-                           shapes.verts, shapes.normals, shapes.wverts, shapes.wnormals,
-                           shapes.wstamp, step)
-    if rebuild:
-        status = rebuild_pairs(bodies, shapes, pairs_state, alert + skin, istate, pos_m,
-                               ang_m)
-        if status != STATUS_OK:
-            return status
+    @njit(cache=True, inline="always" if inline else "never")
+    def detect(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
+               pos_m, ang_m, narrow_skip=1, threads=1, sleep=1, lazy_world=1):
+        """Broad and narrow phase at the predicted configuration; fills the contact rows
+        (``istate[S_NCONTACTS]``) in the Gauss-Seidel groups and block order.
+
+        The Verlet list is rebuilt when a body has moved more than half the skin since the
+        last build. The world geometry of every polygon is computed at a rebuild, and at a
+        step whose previous step made at least ``LAZY_WORLD_TESTS`` narrow tests per body;
+        otherwise the narrow phase computes that of the bodies it tests
+        (:func:`.pairs.refresh_world`). ``lazy_world`` 0 and 2 force either way (the same
+        numbers; only to check that). Returns STATUS_OK, or STATUS_PAIR_OVERFLOW
+        (with ``istate[S_NEEDED]``) before anything is changed when the pair arrays are too
+        small.
+        """
+        alert = fparams[P_ALERT]
+        skin = fparams[P_SKIN]
+        watch = pairs_state.watch
+        watch_gap = pairs_state.watch_gap
+        # One thread runs the serial twins: a parallel region costs its scheduling even then.
+        par = threads > 1 if threaded is None else threaded
+        step = istate[S_STEP]
         n_pairs = istate[S_NPAIRS]
-    advance_odometers(pos_m, ang_m, pairs_state.odometer, pairs_state.prev_m,
-                      bodies.is_large, pairs_state.clock)
-    # The pair groups of group_pairs, their rows in the same groups (the Gauss-Seidel
-    # groups): the first two groups at once with more than one thread (the second's
-    # rows and watched pairs then moved down after the first's, so the rows are those
-    # of one serial loop, in the same order), then the third.
-    p1 = istate[S_PAIR1]
-    p2 = istate[S_PAIR2]
-    if threaded:
-        ends = np.empty((2, 3), np.int64)
-        floors = np.empty(2)
-        _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                      fparams, pos_m, ang_m, step, narrow_skip, sleep, lazy, ends, floors)
-        least = min(floors[0], floors[1])
-        r1 = ends[0, 0]
-        nw = ends[0, 1]
-        count = ends[1, 0] - 2 * p1
-        if count > 0 and r1 != 2 * p1:
-            move_rows(contacts, 2 * p1, r1, count)
-        r2 = r1 + count
-        for w in range(ends[1, 1] - p1):
-            watch[nw + w] = watch[p1 + w]
-            watch_gap[nw + w] = watch_gap[p1 + w]
-        nw += ends[1, 1] - p1
-        tests = ends[0, 2] + ends[1, 2]
-    else:
-        r1, nw, tests, least = detect_range(0, p1, 0, 0, bodies, shapes, pairs_state,
-                                            contacts, mu_table, e_table, fparams, pos_m,
-                                            ang_m, step, narrow_skip, sleep, lazy)
-        r2, nw, t2, f2 = detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
-                                      mu_table, e_table, fparams, pos_m, ang_m, step,
-                                      narrow_skip, sleep, lazy)
-        tests += t2
-        least = min(least, f2)
-    nc, nw, t3, f3 = detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
-                                  mu_table, e_table, fparams, pos_m, ang_m, step, narrow_skip,
-                                  sleep, lazy)
-    tests += t3
-    pairs_state.clock[CLOCK_FLOOR] = min(least, f3)
-    pairs_state.clock[CLOCK_TESTS] = tests
-    group_block_order(contacts.c_order, r1, r2, nc, istate)
-    istate[S_NCONTACTS] = nc
-    istate[S_NWATCH] = nw
-    istate[S_NARROW_TESTS] += tests
-    return STATUS_OK
+        rebuild = n_pairs < 0 or 2.0 * max_displacement(pos_m, ang_m, pairs_state.ref_pos,
+                                                        pairs_state.ref_ang, bodies.radius) > skin
+        lazy = lazy_world == 2 or (lazy_world == 1 and pairs_state.clock[CLOCK_TESTS]
+                                   < LAZY_WORLD_TESTS * pos_m.shape[0])
+        if rebuild or not lazy:
+            # A rebuild needs every polygon's world geometry; so does a step that tests
+            # many pairs, where asking per pair costs more than computing all.
+            if par:
+                world_geometry_parallel(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
+                                        shapes.verts, shapes.normals, shapes.wverts,
+                                        shapes.wnormals, shapes.wstamp, step)
+            else:
+                world_geometry(pos_m, ang_m, bodies.kind, bodies.vstart, bodies.vcount,
+                               shapes.verts, shapes.normals, shapes.wverts, shapes.wnormals,
+                               shapes.wstamp, step)
+        if rebuild:
+            status = rebuild_pairs(bodies, shapes, pairs_state, alert + skin, istate, pos_m,
+                                   ang_m)
+            if status != STATUS_OK:
+                return status
+            n_pairs = istate[S_NPAIRS]
+        advance_odometers(pos_m, ang_m, pairs_state.odometer, pairs_state.prev_m,
+                          bodies.is_large, pairs_state.clock)
+        # The pair groups of group_pairs, their rows in the same groups (the Gauss-Seidel
+        # groups): the first two groups at once with more than one thread (the second's
+        # rows and watched pairs then moved down after the first's, so the rows are those
+        # of one serial loop, in the same order), then the third.
+        p1 = istate[S_PAIR1]
+        p2 = istate[S_PAIR2]
+        if par:
+            ends = np.empty((2, 3), np.int64)
+            floors = np.empty(2)
+            _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                          fparams, pos_m, ang_m, step, narrow_skip, sleep, lazy, ends, floors)
+            least = min(floors[0], floors[1])
+            r1 = ends[0, 0]
+            nw = ends[0, 1]
+            count = ends[1, 0] - 2 * p1
+            if count > 0 and r1 != 2 * p1:
+                move_rows(contacts, 2 * p1, r1, count)
+            r2 = r1 + count
+            for w in range(ends[1, 1] - p1):
+                watch[nw + w] = watch[p1 + w]
+                watch_gap[nw + w] = watch_gap[p1 + w]
+            nw += ends[1, 1] - p1
+            tests = ends[0, 2] + ends[1, 2]
+        else:
+            zero = np.int64(0)  # not a literal: detect_range compiles once for every call
+            r1, nw, tests, least = detect_range(zero, p1, zero, zero, bodies, shapes, pairs_state,
+                                                contacts, mu_table, e_table, fparams, pos_m,
+                                                ang_m, step, narrow_skip, sleep, lazy)
+            r2, nw, t2, f2 = detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
+                                          mu_table, e_table, fparams, pos_m, ang_m, step,
+                                          narrow_skip, sleep, lazy)
+            tests += t2
+            least = min(least, f2)
+        nc, nw, t3, f3 = detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
+                                      mu_table, e_table, fparams, pos_m, ang_m, step, narrow_skip,
+                                      sleep, lazy)
+        tests += t3
+        pairs_state.clock[CLOCK_FLOOR] = min(least, f3)
+        pairs_state.clock[CLOCK_TESTS] = tests
+        group_block_order(contacts.c_order, r1, r2, nc, istate)
+        istate[S_NCONTACTS] = nc
+        istate[S_NWATCH] = nw
+        istate[S_NARROW_TESTS] += tests
+        return STATUS_OK
+    return detect
+
+
+detect = _make_detect(None)
+DETECTS = {threaded: _make_detect(threaded, True) for threaded in (False, True)}

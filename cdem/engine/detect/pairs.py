@@ -233,8 +233,12 @@ def rebuild_pairs(bodies, shapes, pairs_state, cutoff, istate, pos_m, ang_m):
     group_pairs(pos_m, bodies.invm, pairs, got, pair_ref, pair_npts, pair_feat, pair_r, istate)
     istate[S_NPAIRS] = got
     istate[S_REBUILDS] += 1
-    pairs_state.ref_pos[:, :] = pos_m
-    pairs_state.ref_ang[:] = ang_m
+    ref_pos = pairs_state.ref_pos
+    ref_ang = pairs_state.ref_ang
+    for b in range(pos_m.shape[0]):  # loops, not array copies (no shape-error path to compile)
+        ref_pos[b, 0] = pos_m[b, 0]
+        ref_pos[b, 1] = pos_m[b, 1]
+        ref_ang[b] = ang_m[b]
     pairs_state.pair_skip[:got, SKIP_SEP] = -np.inf
     pairs_state.pair_skip[:got, FULL_INCIDENT] = -1.0
     pairs_state.wake[:got] = -np.inf  # every pair of the new list is tested first

@@ -65,6 +65,7 @@ from cdem.engine.layout import (
     FT,
     I_BOND_MODE,
     I_IMPLICIT_DAMPING,
+    I_THREADS,
     KN,
     KT,
     L0,
@@ -117,68 +118,85 @@ def _objective_normal(chi, shi, chj, shj, rows, k):
     return _rot(cp, sp, rows[k, N0X], rows[k, N0Y])
 
 
-@njit(cache=True, parallel=True)
-def pack_bodies(pos, ang, vel, bpk):
-    """``bpk[b] = (x, y, cos(theta / 2), sin(theta / 2), vx, vy, w)``: one sincos a body."""
-    for b in prange(pos.shape[0]):
-        bpk[b, 0] = pos[b, 0]
-        bpk[b, 1] = pos[b, 1]
-        bpk[b, 2] = np.cos(0.5 * ang[b])
-        bpk[b, 3] = np.sin(0.5 * ang[b])
-        bpk[b, 4] = vel[b, 0]
-        bpk[b, 5] = vel[b, 1]
-        bpk[b, 6] = vel[b, 2]
+def _make_pack_bodies(parallel):
+    """The bodies' packing over the bodies, in parallel or not (the same numbers)."""
+
+    @njit(cache=True, parallel=parallel)
+    def pack_bodies(pos, ang, vel, bpk):
+        """``bpk[b] = (x, y, cos(theta / 2), sin(theta / 2), vx, vy, w)``: one sincos a body."""
+        for b in prange(pos.shape[0]):
+            bpk[b, 0] = pos[b, 0]
+            bpk[b, 1] = pos[b, 1]
+            bpk[b, 2] = np.cos(0.5 * ang[b])
+            bpk[b, 3] = np.sin(0.5 * ang[b])
+            bpk[b, 4] = vel[b, 0]
+            bpk[b, 5] = vel[b, 1]
+            bpk[b, 6] = vel[b, 2]
+    return pack_bodies
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, b_event):
-    """Forces and torques of every alive interaction at the packed configuration
-    ``bpk``, added straight into per-part body accumulators ``acc[part, body, 3]``.
+pack_bodies = _make_pack_bodies(False)
+pack_bodies_parallel = _make_pack_bodies(True)
 
-    The interactions are split into ``acc.shape[0]`` fixed parts (consecutive
-    ranges), run in parallel, each summing into its own accumulator; :func:`sum_parts`
-    then adds the parts in a fixed order, so the result does not depend on the
-    number of threads. The rotations ``R(theta)`` and ``R(phi)`` follow from the
-    half-angle cosines and sines by products (no trigonometry per interaction).
-    Interactions past a threshold break (``b_state``; ``b_event[k] = (step, x, y)``
-    at the midpoint; ``bout[k]`` keeps their state at breakage, with zero force) and
-    exert no force from this step on. The state of the alive ones is not stored
-    each step: :func:`interaction_state` recomputes it from ``bpk`` on demand.
-    ``damping_scale`` (0 or 1) switches the dashpots off or on. Returns the number
-    broken in this call.
 
-    Objective torques: the energy ``E = (1/2) Delta . K Delta`` with
-    ``Delta = R(-phi) d - l0 n0`` depends on ``theta_j`` through ``d`` (lever
-    ``R a_j``) and through ``phi`` (weight 1/2); ``dE/dphi = d x F_j``, so body
-    ``j`` gets ``(R a_j) x F_j - (1/2) d x F_j`` and body ``i`` gets
-    ``-(R a_i) x F_j - (1/2) d x F_j``. Forces and torques then sum to zero
-    about any point: momentum and angular momentum are conserved.
-    """
-    nb = bb.shape[0]
-    n_parts = acc.shape[0]
-    broke = 0
-    for part in prange(n_parts):
-        a = acc[part]
-        a[:, :] = 0.0
-        for k in range(part * nb // n_parts, (part + 1) * nb // n_parts):
-            if b_state[k] != ALIVE:
-                continue
-            i = bb[k, 0]
-            j = bb[k, 1]
-            dn, dt, nx, ny, fn, ft, fx, fy, tqi, tqj, mx, my = _interaction(
-                bpk, bf, k, i, j, mode, damping_scale)
-            if breaks(dn, dt, bf[k, DN_MAX], bf[k, DT_MAX]):
-                _record_breakage(k, dn, dt, bf[k, DN_MAX], nx, ny, bpk[i, 0] + mx,
-                                 bpk[i, 1] + my, step, b_state, b_event, bout)
-                broke += 1
-                continue
-            a[i, 0] -= fx
-            a[i, 1] -= fy
-            a[i, 2] += tqi
-            a[j, 0] += fx
-            a[j, 1] += fy
-            a[j, 2] += tqj
-    return broke
+def _make_cohesive_forces(parallel):
+    """The per-interaction pass, its fixed parts run in parallel or one after the other
+    (the same numbers: each part sums into its own accumulator)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, b_event):
+        """Forces and torques of every alive interaction at the packed configuration
+        ``bpk``, added straight into per-part body accumulators ``acc[part, body, 3]``.
+
+        The interactions are split into ``acc.shape[0]`` fixed parts (consecutive
+        ranges), run in parallel, each summing into its own accumulator; :func:`sum_parts`
+        then adds the parts in a fixed order, so the result does not depend on the
+        number of threads. The rotations ``R(theta)`` and ``R(phi)`` follow from the
+        half-angle cosines and sines by products (no trigonometry per interaction).
+        Interactions past a threshold break (``b_state``; ``b_event[k] = (step, x, y)``
+        at the midpoint; ``bout[k]`` keeps their state at breakage, with zero force) and
+        exert no force from this step on. The state of the alive ones is not stored
+        each step: :func:`interaction_state` recomputes it from ``bpk`` on demand.
+        ``damping_scale`` (0 or 1) switches the dashpots off or on. Returns the number
+        broken in this call.
+
+        Objective torques: the energy ``E = (1/2) Delta . K Delta`` with
+        ``Delta = R(-phi) d - l0 n0`` depends on ``theta_j`` through ``d`` (lever
+        ``R a_j``) and through ``phi`` (weight 1/2); ``dE/dphi = d x F_j``, so body
+        ``j`` gets ``(R a_j) x F_j - (1/2) d x F_j`` and body ``i`` gets
+        ``-(R a_i) x F_j - (1/2) d x F_j``. Forces and torques then sum to zero
+        about any point: momentum and angular momentum are conserved.
+        """
+        nb = bb.shape[0]
+        n_parts = acc.shape[0]
+        broke = 0
+        for part in prange(n_parts):
+            a = acc[part]
+            a[:, :] = 0.0
+            for k in range(part * nb // n_parts, (part + 1) * nb // n_parts):
+                if b_state[k] != ALIVE:
+                    continue
+                i = bb[k, 0]
+                j = bb[k, 1]
+                dn, dt, nx, ny, fn, ft, fx, fy, tqi, tqj, mx, my = _interaction(
+                    bpk, bf, k, i, j, mode, damping_scale)
+                if breaks(dn, dt, bf[k, DN_MAX], bf[k, DT_MAX]):
+                    _record_breakage(k, dn, dt, bf[k, DN_MAX], nx, ny, bpk[i, 0] + mx,
+                                     bpk[i, 1] + my, step, b_state, b_event, bout)
+                    broke += 1
+                    continue
+                a[i, 0] -= fx
+                a[i, 1] -= fy
+                a[i, 2] += tqi
+                a[j, 0] += fx
+                a[j, 1] += fy
+                a[j, 2] += tqj
+        return broke
+    return cohesive_forces
+
+
+cohesive_forces = _make_cohesive_forces(False)
+cohesive_forces_parallel = _make_cohesive_forces(True)
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
@@ -313,84 +331,101 @@ def _record_breakage(k, dn, dt, dn_max, nx, ny, x, y, step, b_state, b_event, bo
     bout[k, NYC] = ny
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def cohesive_forces_units(bpk, bb, bp, units, b_state, bout, acc, damping_scale, step, b_event):
-    """:func:`cohesive_forces` for the objective form, by units: ``units[q]`` = (first
-    interaction ``k``, count 1 or 2); a unit of 2 is an interaction and its mirror
-    (``k + 1``, the same bodies and constants, negated offsets), whose forces are summed
-    before they go to the bodies (one scatter per pair, not per interaction). Fixed
-    parts of units, summed in order by :func:`sum_parts`, as there."""
-    nu = units.shape[0]
-    n_parts = acc.shape[0]
-    broke = 0
-    for part in prange(n_parts):
-        a = acc[part]
-        a[:, :] = 0.0
-        for q in range(part * nu // n_parts, (part + 1) * nu // n_parts):
+def _make_cohesive_forces_units(parallel):
+    """The pass by units, its fixed parts run in parallel or one after the other (the
+    same numbers)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def cohesive_forces_units(bpk, bb, bp, units, b_state, bout, acc, damping_scale, step, b_event):
+        """:func:`cohesive_forces` for the objective form, by units: ``units[q]`` = (first
+        interaction ``k``, count 1 or 2); a unit of 2 is an interaction and its mirror
+        (``k + 1``, the same bodies and constants, negated offsets), whose forces are summed
+        before they go to the bodies (one scatter per pair, not per interaction). Fixed
+        parts of units, summed in order by :func:`sum_parts`, as there."""
+        nu = units.shape[0]
+        n_parts = acc.shape[0]
+        broke = 0
+        for part in prange(n_parts):
+            a = acc[part]
+            a[:, :] = 0.0
+            for q in range(part * nu // n_parts, (part + 1) * nu // n_parts):
+                k = units[q, 0]
+                i = bb[k, 0]
+                j = bb[k, 1]
+                common = _unit_common(bpk, bp, q, i, j, damping_scale)
+                kn = bp[q, KN]
+                kt = bp[q, KT]
+                cn = damping_scale * bp[q, CN]
+                ct = damping_scale * bp[q, CT]
+                dn_max = bp[q, DN_MAX]
+                dt_max = bp[q, DT_MAX]
+                # Both signs computed and weighted (0: broken, breaking, or no mirror):
+                # branch-free, 1.3x faster than a loop over the unit's interactions.
+                dn1, dt1, _, _, fx1, fy1, tqi1, tqj1, mx1, my1 = _unit_sign(common, 1.0, kn, kt,
+                                                                            cn, ct)
+                dn2, dt2, _, _, fx2, fy2, tqi2, tqj2, mx2, my2 = _unit_sign(common, -1.0, kn, kt,
+                                                                            cn, ct)
+                on1 = b_state[k] == ALIVE
+                on2 = units[q, 1] == 2 and b_state[k + 1] == ALIVE
+                break1 = on1 and breaks(dn1, dt1, dn_max, dt_max)
+                break2 = on2 and breaks(dn2, dt2, dn_max, dt_max)
+                w1 = 1.0 if on1 and not break1 else 0.0
+                w2 = 1.0 if on2 and not break2 else 0.0
+                fx = w1 * fx1 + w2 * fx2
+                fy = w1 * fy1 + w2 * fy2
+                a[i, 0] -= fx
+                a[i, 1] -= fy
+                a[i, 2] += w1 * tqi1 + w2 * tqi2
+                a[j, 0] += fx
+                a[j, 1] += fy
+                a[j, 2] += w1 * tqj1 + w2 * tqj2
+                if break1 or break2:
+                    x = bpk[i, 0]
+                    y = bpk[i, 1]
+                    if break1:
+                        _record_breakage(k, dn1, dt1, dn_max, common[0], common[1], x + mx1,
+                                         y + my1, step, b_state, b_event, bout)
+                        broke += 1
+                    if break2:
+                        _record_breakage(k + 1, dn2, dt2, dn_max, common[0], common[1], x + mx2,
+                                         y + my2, step, b_state, b_event, bout)
+                        broke += 1
+        return broke
+    return cohesive_forces_units
+
+
+cohesive_forces_units = _make_cohesive_forces_units(False)
+cohesive_forces_units_parallel = _make_cohesive_forces_units(True)
+
+
+def _make_interaction_state_units(parallel):
+    """The units' state, over the units in parallel or not (the same numbers)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def interaction_state_units(bpk, bb, bp, units, b_state, bout, damping_scale):
+        """:func:`interaction_state` for :func:`cohesive_forces_units` (the same
+        arithmetic)."""
+        for q in prange(units.shape[0]):
             k = units[q, 0]
-            i = bb[k, 0]
-            j = bb[k, 1]
-            common = _unit_common(bpk, bp, q, i, j, damping_scale)
-            kn = bp[q, KN]
-            kt = bp[q, KT]
-            cn = damping_scale * bp[q, CN]
-            ct = damping_scale * bp[q, CT]
-            dn_max = bp[q, DN_MAX]
-            dt_max = bp[q, DT_MAX]
-            # Both signs computed and weighted (0: broken, breaking, or no mirror):
-            # branch-free, 1.3x faster than a loop over the unit's interactions.
-            dn1, dt1, _, _, fx1, fy1, tqi1, tqj1, mx1, my1 = _unit_sign(common, 1.0, kn, kt,
-                                                                        cn, ct)
-            dn2, dt2, _, _, fx2, fy2, tqi2, tqj2, mx2, my2 = _unit_sign(common, -1.0, kn, kt,
-                                                                        cn, ct)
-            on1 = b_state[k] == ALIVE
-            on2 = units[q, 1] == 2 and b_state[k + 1] == ALIVE
-            break1 = on1 and breaks(dn1, dt1, dn_max, dt_max)
-            break2 = on2 and breaks(dn2, dt2, dn_max, dt_max)
-            w1 = 1.0 if on1 and not break1 else 0.0
-            w2 = 1.0 if on2 and not break2 else 0.0
-            fx = w1 * fx1 + w2 * fx2
-            fy = w1 * fy1 + w2 * fy2
-            a[i, 0] -= fx
-            a[i, 1] -= fy
-            a[i, 2] += w1 * tqi1 + w2 * tqi2
-            a[j, 0] += fx
-            a[j, 1] += fy
-            a[j, 2] += w1 * tqj1 + w2 * tqj2
-            if break1 or break2:
-                x = bpk[i, 0]
-                y = bpk[i, 1]
-                if break1:
-                    _record_breakage(k, dn1, dt1, dn_max, common[0], common[1], x + mx1,
-                                     y + my1, step, b_state, b_event, bout)
-                    broke += 1
-                if break2:
-                    _record_breakage(k + 1, dn2, dt2, dn_max, common[0], common[1], x + mx2,
-                                     y + my2, step, b_state, b_event, bout)
-                    broke += 1
-    return broke
+            common = _unit_common(bpk, bp, q, bb[k, 0], bb[k, 1], damping_scale)
+            for m in range(units[q, 1]):
+                km = k + m
+                if b_state[km] != ALIVE:
+                    continue
+                dn, dt, fn, ft, _, _, _, _, _, _ = _unit_sign(
+                    common, 1.0 - 2.0 * m, bp[q, KN], bp[q, KT], damping_scale * bp[q, CN],
+                    damping_scale * bp[q, CT])
+                bout[km, DELTA_N] = dn
+                bout[km, DELTA_T] = dt
+                bout[km, FN] = fn
+                bout[km, FT] = ft
+                bout[km, NXC] = common[0]
+                bout[km, NYC] = common[1]
+    return interaction_state_units
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def interaction_state_units(bpk, bb, bp, units, b_state, bout, damping_scale):
-    """:func:`interaction_state` for :func:`cohesive_forces_units` (the same
-    arithmetic)."""
-    for q in prange(units.shape[0]):
-        k = units[q, 0]
-        common = _unit_common(bpk, bp, q, bb[k, 0], bb[k, 1], damping_scale)
-        for m in range(units[q, 1]):
-            km = k + m
-            if b_state[km] != ALIVE:
-                continue
-            dn, dt, fn, ft, _, _, _, _, _, _ = _unit_sign(
-                common, 1.0 - 2.0 * m, bp[q, KN], bp[q, KT], damping_scale * bp[q, CN],
-                damping_scale * bp[q, CT])
-            bout[km, DELTA_N] = dn
-            bout[km, DELTA_T] = dt
-            bout[km, FN] = fn
-            bout[km, FT] = ft
-            bout[km, NXC] = common[0]
-            bout[km, NYC] = common[1]
+interaction_state_units = _make_interaction_state_units(False)
+interaction_state_units_parallel = _make_interaction_state_units(True)
 
 
 @njit(cache=True)
@@ -404,22 +439,30 @@ def sum_parts(acc, force):
             force[b, d] = s
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def interaction_state(bpk, bb, bf, b_state, bout, mode, damping_scale):
-    """``bout`` of every alive interaction at ``bpk`` (the last evaluation's input):
-    the same numbers :func:`cohesive_forces` computed there (the same inlined
-    arithmetic under the same fastmath flags, which inlining takes from the caller)."""
-    for k in prange(bb.shape[0]):
-        if b_state[k] != ALIVE:
-            continue
-        dn, dt, nx, ny, fn, ft, _, _, _, _, _, _ = _interaction(
-            bpk, bf, k, bb[k, 0], bb[k, 1], mode, damping_scale)
-        bout[k, DELTA_N] = dn
-        bout[k, DELTA_T] = dt
-        bout[k, FN] = fn
-        bout[k, FT] = ft
-        bout[k, NXC] = nx
-        bout[k, NYC] = ny
+def _make_interaction_state(parallel):
+    """The interactions' state, over the interactions in parallel or not (the same numbers)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def interaction_state(bpk, bb, bf, b_state, bout, mode, damping_scale):
+        """``bout`` of every alive interaction at ``bpk`` (the last evaluation's input):
+        the same numbers :func:`cohesive_forces` computed there (the same inlined
+        arithmetic under the same fastmath flags, which inlining takes from the caller)."""
+        for k in prange(bb.shape[0]):
+            if b_state[k] != ALIVE:
+                continue
+            dn, dt, nx, ny, fn, ft, _, _, _, _, _, _ = _interaction(
+                bpk, bf, k, bb[k, 0], bb[k, 1], mode, damping_scale)
+            bout[k, DELTA_N] = dn
+            bout[k, DELTA_T] = dt
+            bout[k, FN] = fn
+            bout[k, FT] = ft
+            bout[k, NXC] = nx
+            bout[k, NYC] = ny
+    return interaction_state
+
+
+interaction_state = _make_interaction_state(False)
+interaction_state_parallel = _make_interaction_state(True)
 
 
 @njit(cache=True, inline="always")
@@ -479,45 +522,88 @@ def drop_broken_damping(bb, bf, b_state, b_event, step, damp, invm, invm_eff, h)
                 invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
 
 
-@njit(cache=True)
-def cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
-    """The cohesive forces of one step at q_m with the velocities v_n, gathered per body
-    in ``bonds.fcoh``; breakage; the effective masses of implicit damping.
+def _make_cohesion_step(threaded, objective, inline=False):
+    """:func:`cohesion_step` for one thread or more (``threaded``) and one relative
+    displacement (``objective``), each a constant (only the kernels it names compile),
+    or None: chosen at each call from ``iparams`` (``I_THREADS``, ``I_BOND_MODE``).
+    ``inline``: for ``step.run_chunk``, which inlines it (no library of its own to
+    optimise and link again, docs/architecture.md, *Compile time*)."""
 
-    With implicit damping each body's own dashpot coefficient ``c`` enters the step's
-    effective mass ``m + h c`` (``bonds.invm_eff``), recomputed when an interaction
-    breaks (only its two bodies are updated). A scene without bonds returns at once.
-    Returns the number of interactions broken in this step.
-    """
-    bb = bonds.bb
-    bf = bonds.bf
-    b_state = bonds.b_state
-    b_event = bonds.b_event
-    damp = bonds.damp
-    invm_eff = bonds.invm_eff
-    if bb.shape[0] == 0:
-        return 0
-    pack_bodies(pos_m, ang_m, vel, bonds.bpk)
-    if iparams[I_BOND_MODE] == MODE_OBJECTIVE:  # by pairs of mirror interactions
-        broke = cohesive_forces_units(bonds.bpk, bb, bonds.unit_rows, bonds.units, b_state,
-                                      bonds.bout, bonds.acc, 1.0, istate[S_STEP], b_event)
+    @njit(cache=True, inline="always" if inline else "never")
+    def cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
+        """The cohesive forces of one step at q_m with the velocities v_n, gathered per body
+        in ``bonds.fcoh``; breakage; the effective masses of implicit damping.
+
+        With implicit damping each body's own dashpot coefficient ``c`` enters the step's
+        effective mass ``m + h c`` (``bonds.invm_eff``), recomputed when an interaction
+        breaks (only its two bodies are updated). A scene without bonds returns at once.
+        Returns the number of interactions broken in this step.
+        """
+        bb = bonds.bb
+        bf = bonds.bf
+        b_state = bonds.b_state
+        b_event = bonds.b_event
+        damp = bonds.damp
+        invm_eff = bonds.invm_eff
+        if bb.shape[0] == 0:
+            return 0
+        par = iparams[I_THREADS] > 1 if threaded is None else threaded
+        units = iparams[I_BOND_MODE] == MODE_OBJECTIVE if objective is None else objective
+        if par:
+            pack_bodies_parallel(pos_m, ang_m, vel, bonds.bpk)
+        else:
+            pack_bodies(pos_m, ang_m, vel, bonds.bpk)
+        if units:  # by pairs of mirror interactions
+            if par:
+                broke = cohesive_forces_units_parallel(
+                    bonds.bpk, bb, bonds.unit_rows, bonds.units, b_state, bonds.bout,
+                    bonds.acc, 1.0, istate[S_STEP], b_event)
+            else:
+                broke = cohesive_forces_units(bonds.bpk, bb, bonds.unit_rows, bonds.units,
+                                              b_state, bonds.bout, bonds.acc, 1.0,
+                                              istate[S_STEP], b_event)
+        elif par:
+            broke = cohesive_forces_parallel(bonds.bpk, bb, bf, b_state, bonds.bout,
+                                             bonds.acc, iparams[I_BOND_MODE], 1.0,
+                                             istate[S_STEP], b_event)
+        else:
+            broke = cohesive_forces(bonds.bpk, bb, bf, b_state, bonds.bout, bonds.acc,
+                                    iparams[I_BOND_MODE], 1.0, istate[S_STEP], b_event)
+        sum_parts(bonds.acc, bonds.fcoh)
+        if iparams[I_IMPLICIT_DAMPING] == 1:
+            h = fparams[P_DT]
+            if istate[S_DAMP_DIRTY] == 1:
+                own_damping(bonds.adj_start, bonds.adj, bf, b_state, damp)
+                for b in range(invm.shape[0]):
+                    for d in range(3):
+                        invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
+                istate[S_DAMP_DIRTY] = 0
+            elif broke > 0:
+                drop_broken_damping(bb, bf, b_state, b_event, istate[S_STEP], damp, invm,
+                                    invm_eff, h)
+        istate[S_BROKEN] += broke
+        return broke
+    return cohesion_step
+
+
+# Every kernel compiles on first use: a scene compiles the variant it steps with
+# (step.run_chunk_for), a script calling cohesion_step itself the general one.
+cohesion_step = _make_cohesion_step(None, None)
+COHESION_STEPS = {(threaded, objective): _make_cohesion_step(threaded, objective, True)
+                  for threaded in (False, True) for objective in (False, True)}
+
+
+def interaction_state_of(bonds, mode, threaded):
+    """``bonds.bout`` of every alive interaction from the last evaluation's input
+    (``bonds.bpk``), as the pass of the relative displacement ``mode`` computed it, on
+    one thread or more."""
+    if mode == MODE_OBJECTIVE:
+        kernel = interaction_state_units_parallel if threaded else interaction_state_units
+        kernel(bonds.bpk, bonds.bb, bonds.unit_rows, bonds.units, bonds.b_state, bonds.bout,
+               1.0)
     else:
-        broke = cohesive_forces(bonds.bpk, bb, bf, b_state, bonds.bout, bonds.acc,
-                                iparams[I_BOND_MODE], 1.0, istate[S_STEP], b_event)
-    sum_parts(bonds.acc, bonds.fcoh)
-    if iparams[I_IMPLICIT_DAMPING] == 1:
-        h = fparams[P_DT]
-        if istate[S_DAMP_DIRTY] == 1:
-            own_damping(bonds.adj_start, bonds.adj, bf, b_state, damp)
-            for b in range(invm.shape[0]):
-                for d in range(3):
-                    invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
-            istate[S_DAMP_DIRTY] = 0
-        elif broke > 0:
-            drop_broken_damping(bb, bf, b_state, b_event, istate[S_STEP], damp, invm,
-                                invm_eff, h)
-    istate[S_BROKEN] += broke
-    return broke
+        kernel = interaction_state_parallel if threaded else interaction_state
+        kernel(bonds.bpk, bonds.bb, bonds.bf, bonds.b_state, bonds.bout, mode, 1.0)
 
 
 # --- the parameters and constants of an interaction (Python) -------------------------------
