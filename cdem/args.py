@@ -4,7 +4,7 @@ value, as ``name: must be ... (got value)``."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -43,6 +43,13 @@ def nonnegative(name, value):
     if x < 0.0:
         raise ValueError(f"{name}: must be >= 0 (got {value!r})")
     return x
+
+
+def check_fields(params, declared) -> None:
+    """Check every field of the frozen dataclass ``params`` against its :class:`Bound` in
+    ``declared`` (name -> Bound), in field order, and store the checked value."""
+    for f in fields(params):
+        object.__setattr__(params, f.name, declared[f.name].check(f.name, getattr(params, f.name)))
 
 
 @dataclass(frozen=True)

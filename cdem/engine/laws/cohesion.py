@@ -37,12 +37,12 @@ current normal), filled on demand (:func:`interaction_state`) and at breakage;
 from ``bpk[n, 8]`` (x, y, cos and sin of half the angle, vx, vy, w), one cache
 line per body, packed once per step.
 """
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
 
-from cdem.args import Bound
+from cdem.args import Bound, check_fields
 from cdem.engine.layout import (
     AIX,
     AIY,
@@ -651,9 +651,7 @@ class CohesionParams:
     n_pts: int = COHESION_PARAMETERS["n_pts"].default
 
     def __post_init__(self):
-        for f in fields(self):
-            checked = COHESION_PARAMETERS[f.name].check(f.name, getattr(self, f.name))
-            object.__setattr__(self, f.name, checked)
+        check_fields(self, COHESION_PARAMETERS)
 
     @property
     def shear_strength(self) -> float:

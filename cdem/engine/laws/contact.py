@@ -24,11 +24,11 @@ out as :mod:`cdem.engine.layout` says (``CONTACT_COLUMNS``). The law's parameter
 declared at the end (:class:`ContactParams`).
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from numba import njit
 
-from cdem.args import Bound
+from cdem.args import Bound, check_fields
 from cdem.engine.layout import (
     GAP,
     I11,
@@ -261,6 +261,4 @@ class ContactParams:
     e: float = CONTACT_PARAMETERS["e"].default
 
     def __post_init__(self):
-        for f in fields(self):
-            checked = CONTACT_PARAMETERS[f.name].check(f.name, getattr(self, f.name))
-            object.__setattr__(self, f.name, checked)
+        check_fields(self, CONTACT_PARAMETERS)
