@@ -20,7 +20,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+)
 
 from cdem.engine.laws.cohesion import COHESION_PARAMETERS as _COHESION
 from cdem.engine.laws.cohesion import CohesionParams
@@ -28,6 +35,7 @@ from cdem.engine.laws.contact import CONTACT_PARAMETERS as _CONTACT
 from cdem.engine.laws.contact import RECOVERY_PARAMETERS as _RECOVERY
 from cdem.engine.laws.contact import ContactParams
 from cdem.errors import SpecError
+from cdem.units import Units, UnitsSpec, to_model_units
 
 __all__ = [
     "CohesionSpec",
@@ -44,6 +52,9 @@ __all__ = [
 ]
 
 
+# The error budget of solver.dt: auto when none is given [-].
+DEFAULT_ERROR_BUDGET = 0.01
+
 # strict: no silent str -> number or bool -> number coercion; int is still accepted as float.
 _MODEL_CONFIG = ConfigDict(extra="forbid", strict=True)
 
@@ -57,9 +68,11 @@ class SolverSpec(BaseModel):
         0.1, json_schema_extra={"allowed": "> 0, or auto"},
         description="time step [t0]; auto: the largest step whose error on E_M and the "
         "peak stress stays within error_budget (cdem.stability.auto_step; it sets tol too)")
-    error_budget: float = Field(
-        0.01, gt=0, le=0.1, allow_inf_nan=False,
-        description="with dt: auto, the relative error allowed on E_M and the peak stress [-]")
+    error_budget: float | None = Field(
+        None, gt=0, le=0.1, allow_inf_nan=False,
+        description="with dt: auto, the relative error allowed on E_M and the peak stress; "
+        f"null: {DEFAULT_ERROR_BUDGET} (refused beside a fixed dt, which it could not "
+        "change) [-]")
     theta: float = Field(0.5, ge=0.5, le=1, description="Moreau-Jean theta [-]")
     tol: float = Field(
         1.666e-4,
@@ -114,6 +127,16 @@ class SolverSpec(BaseModel):
             raise ValueError("must be > 0 or auto")
         return value
 
+    @field_validator("error_budget")
+    @classmethod
+    def _budget_with_auto(cls, value: float | None, info) -> float | None:
+        # A budget is what dt: auto meets; beside a fixed step it would be ignored.
+        dt = info.data.get("dt")
+        if value is not None and dt is not None and dt != "auto":
+            raise ValueError(f"takes effect only with solver.dt: auto (solver.dt is {dt}): "
+                             "set dt: auto or leave the budget out")
+        return value
+
 
 class ContactSpec(BaseModel):
     """Unilateral contact with Coulomb friction (docs/model.md section 4)."""
@@ -166,8 +189,10 @@ class CohesionSpec(BaseModel):
     )
     damping_ratio: float = _COHESION["damping_ratio"].field()
     displacement: Literal["objective", "paper"] = Field(
-        "objective",
-        description="relative displacement: co-rotational (objective) or the paper's",
+        "paper",
+        description="relative displacement: the paper's (Delta = d - l0 n0, the law its "
+        "results were computed with; the default since issue 24, docs/model-choices.md "
+        "section 2) or co-rotational (objective: a rigid rotation strains nothing)",
     )
     damping_treatment: Literal["auto", "explicit", "implicit"] = Field(
         "auto",
@@ -270,14 +295,17 @@ class PackingSpec(BaseModel):
     final_mix_steps: int | None = Field(
         3000, ge=1, description="steps of the final mixing phase; null: mix_steps")
     final_mix_travel: float = Field(
-        30.0, gt=0, allow_inf_nan=False,
+        75.0, gt=0, allow_inf_nan=False,
         description="distance the grains' random speed carries them in the final mixing "
-        "phase (long enough to homogenise the deposit's loose top; docs/packing.md) [d]")
+        "phase, at most final_mix_steps dt times the speed limit alert_distance / (2 dt) "
+        "(long enough to spread the deposit's loose top through the box; docs/packing.md) "
+        "[d]")
     press_layer: float = Field(
-        3.0, ge=0, allow_inf_nan=False,
+        1.0, ge=0, allow_inf_nan=False,
         description="the press: after the last mixing the platens alone close the box, "
         "sweeping a jammed layer this thick onto each, so the smoothing cuts a flat face "
-        "of many grains (travel press_layer (0.84 - phi) / phi each); 0: no press [d]")
+        "of many grains (travel press_layer (0.84 - phi) / phi each); 0: no press; 1 d "
+        "since issue 24: a thicker crust left the sample weak under it, docs/packing.md [d]")
 
     @field_validator("size_range")
     @classmethod
@@ -332,6 +360,15 @@ class ExperimentSpec(BaseModel):
     packing: PackingSpec | None = None
     cohesion: CohesionSpec | None = None
     compression: CompressionSpec | None = None
+    # The physical units the file was written in (a units section, cdem.units), not a
+    # field: the spec and its hash are those of the same config in model units.
+    _units: Units | None = PrivateAttr(default=None)
+
+    @property
+    def units(self) -> Units | None:
+        """The file's physical units (:class:`cdem.units.Units`), None for a config in
+        model units."""
+        return self._units
 
     @field_validator("name")
     @classmethod
@@ -399,7 +436,8 @@ def reference_markdown() -> str:
     def table(fields):
         out = ["| key | default | allowed | meaning |", "| --- | --- | --- | --- |"]
         for key, f in fields:
-            default = f.get_default(call_default_factory=True)
+            default = ("required" if f.is_required()
+                       else f.get_default(call_default_factory=True))
             default = "null" if default is None else str(default).lower() if isinstance(
                 default, bool) else default
             text = (f.description or "").replace("|", "/")
@@ -413,6 +451,12 @@ def reference_markdown() -> str:
         lines += [f"## `{name}`", "", doc + (" The section may be left out." if optional
                                               else ""), ""]
         lines += table(model.model_fields.items()) + [""]
+    lines += ["## `units`", "",
+              " ".join((UnitsSpec.__doc__ or "").split()) + " The section may be left out "
+              "(the file is then in model units); it is converted at load and is not part "
+              "of the resolved spec or its hash. The 2D sample reads as a slab one d thick "
+              "in plane stress (cdem/units.py).", ""]
+    lines += table(UnitsSpec.model_fields.items()) + [""]
     return "\n".join(lines)
 
 
@@ -676,13 +720,29 @@ def load_spec(
     if isinstance(overrides, str):  # one override, not an iterable of characters
         overrides = [overrides]
     problems = [p for p in (_apply_override(raw, o) for o in overrides) if p is not None]
+    units, unit_problems = _units_section(raw)
+    problems += unit_problems
     try:
         spec = ExperimentSpec.model_validate(raw)
     except ValidationError as error:
         problems.extend(error_line(e) for e in error.errors())
     if problems:
         raise SpecError(problems)
+    spec._units = units
     return spec
+
+
+def _units_section(raw: dict[str, Any]) -> tuple[Units | None, list[str]]:
+    """Remove the ``units`` section from ``raw`` and convert the config to model units
+    (:func:`cdem.units.to_model_units`); the units and the problems found."""
+    if "units" not in raw:
+        return None, []
+    section = raw.pop("units")
+    try:
+        model = UnitsSpec.model_validate({} if section is None else section)
+    except ValidationError as error:
+        return None, [error_line({**e, "loc": ("units", *e["loc"])}) for e in error.errors()]
+    return to_model_units(raw, model)
 
 
 # The packing's step when neither packing.dt nor a number for solver.dt is given.
@@ -768,8 +828,14 @@ def resolved_yaml(spec: ExperimentSpec) -> str:
 
 
 def config_hash(spec: ExperimentSpec) -> str:
-    """First 16 hex digits of the sha256 of the resolved spec's canonical JSON."""
-    canonical = json.dumps(
-        spec.model_dump(mode="json"), sort_keys=True, separators=(",", ":"), ensure_ascii=True
-    )
+    """First 16 hex digits of the sha256 of the resolved spec's canonical JSON.
+
+    An unset ``solver.error_budget`` hashes as its value :data:`DEFAULT_ERROR_BUDGET`, as
+    every spec did before the budget became optional: run ids stay those of earlier
+    sweeps, which ``--resume`` and ``cdem sweep --reuse`` then still find.
+    """
+    d = spec.model_dump(mode="json")
+    if d["solver"].get("error_budget") is None:
+        d["solver"]["error_budget"] = DEFAULT_ERROR_BUDGET
+    canonical = json.dumps(d, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
     return hashlib.sha256(canonical.encode("utf-8")).hexdigest()[:16]
