@@ -61,12 +61,12 @@ import numpy as np
 from cdem.errors import SpecError
 from cdem.spec import (
     ExperimentSpec,
-    _apply_override,
-    _show,
+    apply_override,
     config_hash,
     load_spec,
     packing_dt,
     read_yaml_mapping,
+    show_value,
 )
 from cdem.units import STRESS_KEYS, parse_stress
 
@@ -384,15 +384,15 @@ def _field(key: str):
 
     from pydantic import BaseModel
 
-    from cdem.sweep import _key_problem, _submodel
+    from cdem.sweep import key_problem, section_model
 
-    problem = _key_problem(key)
+    problem = key_problem(key)
     if problem:
         return None, problem
     model: type[BaseModel] = ExperimentSpec
     *parents, last = key.split(".")
     for part in parents:
-        model = _submodel(model.model_fields[part].annotation)
+        model = section_model(model.model_fields[part].annotation)
     f = model.model_fields[last]
     args = [a for a in (typing.get_args(f.annotation) or (f.annotation,)) if a is not type(None)]
     if float not in args:
@@ -424,7 +424,7 @@ def _free_key(text: str, spec: ExperimentSpec) -> tuple[FreeKey | None, str | No
         return None, f"--free {key}: {problem} (got {text!r})"
     start = _get(spec.model_dump(mode="json"), key)
     if not isinstance(start, (int, float)) or isinstance(start, bool):
-        return None, (f"--free {key}: no start value, the config gives {_show(start)}; set "
+        return None, (f"--free {key}: no start value, the config gives {show_value(start)}; set "
                       f"one with --set {key}=VALUE (got {text!r})")
     if key in STRESS_KEYS and spec.units is not None:
         start = _get(_raw_values(spec), key)
@@ -530,7 +530,7 @@ def make_plan(config: str | Path, targets: list[str], free: list[str] | None = N
     spec = load_spec(config, overrides)
     raw = read_yaml_mapping(config)
     for o in overrides:
-        _apply_override(raw, o)
+        apply_override(raw, o)
     problems = []
     for section in ("packing", "cohesion", "compression"):
         if getattr(spec, section) is None:
@@ -958,7 +958,7 @@ class DaskEvaluator:
 
         from distributed import as_completed
 
-        from cdem.sweep import _one_line, dask_client, submit_runs
+        from cdem.sweep import dask_client, one_line_message, submit_runs
 
         if self.client is None:
             self._stack = ExitStack()
@@ -971,7 +971,7 @@ class DaskEvaluator:
             try:
                 result = future.result()
             except Exception as err:  # noqa: BLE001 - a worker died twice
-                result = {"status": "failed", "error": _one_line(err)}
+                result = {"status": "failed", "error": one_line_message(err)}
             future.release()
             yield run, result
 
@@ -981,9 +981,9 @@ Evaluator = Callable[[list, Path], Iterator[tuple[Any, dict]]]
 
 def _summary_metrics(plan: Plan, values: dict[str, float], summary: dict) -> dict:
     """A run's summary, flattened, its stress metrics in the config's units."""
-    from cdem.sweep import _flatten
+    from cdem.sweep import flatten_summary
 
-    flat = _flatten(summary)
+    flat = flatten_summary(summary)
     factor = plan.stress_factor(values)
     for key in STRESS_METRICS:
         if isinstance(flat.get(key), (int, float)):
@@ -1016,7 +1016,7 @@ class _Table:
         self.rows[(point.index, k)] = row
 
     def write(self) -> None:
-        from cdem.sweep import _cell
+        from cdem.sweep import csv_cell
 
         rows = [self.rows[k] for k in sorted(self.rows)]
         columns: list[str] = []
@@ -1026,7 +1026,7 @@ class _Table:
         buf = io.StringIO(newline="")
         writer = csv.DictWriter(buf, columns, restval="")
         writer.writeheader()
-        writer.writerows({k: _cell(v) for k, v in r.items()} for r in rows)
+        writer.writerows({k: csv_cell(v) for k, v in r.items()} for r in rows)
         _write_atomic(self.path, buf.getvalue())
 
 

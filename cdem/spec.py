@@ -631,7 +631,7 @@ def error_line(error: Mapping[str, Any]) -> str:
 # --- loading --------------------------------------------------------------------------------
 
 
-def _apply_override(spec: dict[str, Any], override: str) -> str | None:
+def apply_override(spec: dict[str, Any], override: str) -> str | None:
     """Apply ``a.b.c=value`` to the nested mapping ``spec`` in place; the problem, if any."""
     key, sep, text = override.partition("=")
     key = key.strip()
@@ -719,7 +719,7 @@ def load_spec(
 
     if isinstance(overrides, str):  # one override, not an iterable of characters
         overrides = [overrides]
-    problems = [p for p in (_apply_override(raw, o) for o in overrides) if p is not None]
+    problems = [p for p in (apply_override(raw, o) for o in overrides) if p is not None]
     units, unit_problems = _units_section(raw)
     problems += unit_problems
     try:

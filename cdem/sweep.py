@@ -102,7 +102,7 @@ class Sweep:
 
 # -- loading and planning ---------------------------------------------------------------
 
-def _submodel(annotation) -> type[BaseModel] | None:
+def section_model(annotation) -> type[BaseModel] | None:
     """The model of a section field (``Model`` or ``Model | None``), else None."""
     for candidate in (annotation, *typing.get_args(annotation)):
         if isinstance(candidate, type) and issubclass(candidate, BaseModel):
@@ -110,12 +110,12 @@ def _submodel(annotation) -> type[BaseModel] | None:
     return None
 
 
-def _key_problem(key: str) -> str | None:
+def key_problem(key: str) -> str | None:
     model: type[BaseModel] | None = ExperimentSpec
     for part in key.split("."):
         if model is None or part not in model.model_fields:
             return "unknown key"
-        model = _submodel(model.model_fields[part].annotation)
+        model = section_model(model.model_fields[part].annotation)
     return None if model is None else "a section, not a key; give its keys"
 
 
@@ -127,7 +127,7 @@ def _linked(key: str) -> list[str]:
 
 def _grid_problem(key: str, values: list) -> str | None:
     keys = _linked(key)
-    problem = next((p for p in map(_key_problem, keys) if p), None)
+    problem = next((p for p in map(key_problem, keys) if p), None)
     if problem is None and len(set(keys)) < len(keys):
         problem = "a key linked to itself"
     problem = problem or ("empty list" if not values else None)
@@ -247,20 +247,20 @@ def _label(params: dict, seed: int) -> str:
 
 # -- the results table ------------------------------------------------------------------
 
-def _flatten(summary: dict, prefix: str = "") -> dict[str, Any]:
+def flatten_summary(summary: dict, prefix: str = "") -> dict[str, Any]:
     """Scalars of ``summary``; nested mappings and lists as ``key.sub`` / ``key.0``."""
     flat: dict[str, Any] = {}
     items = summary.items() if isinstance(summary, dict) else enumerate(summary)
     for key, value in items:
         name = f"{prefix}{key}"
         if isinstance(value, (dict, list)):
-            flat.update(_flatten(value, name + "."))
+            flat.update(flatten_summary(value, name + "."))
         else:
             flat[name] = value
     return flat
 
 
-def _cell(value: Any) -> str:
+def csv_cell(value: Any) -> str:
     if value is None:
         return ""
     if isinstance(value, (list, dict)):
@@ -300,7 +300,7 @@ class Results:
             self._rewrite()
 
     def append(self, row: dict[str, Any]) -> None:
-        row = {k: _cell(v) for k, v in row.items()}
+        row = {k: csv_cell(v) for k, v in row.items()}
         new = [c for c in row if c not in self.columns]
         self.rows.append(row)
         if new or self._dirty or not self.path.is_file():
@@ -329,7 +329,7 @@ def result_row(run: Run, keys: list[str], result: dict) -> dict[str, Any]:
     row: dict[str, Any] = {"run_id": run.run_id, "status": result["status"]}
     row.update({k: run.params[k] for k in keys})
     row["seed"] = run.seed
-    for key, value in _flatten(result.get("summary") or {}).items():
+    for key, value in flatten_summary(result.get("summary") or {}).items():
         row.setdefault(key, value)
     row["error"] = result.get("error", "")
     return row
@@ -337,7 +337,7 @@ def result_row(run: Run, keys: list[str], result: dict) -> dict[str, Any]:
 
 # -- tasks (run on the workers) ---------------------------------------------------------
 
-def _one_line(err: BaseException) -> str:
+def one_line_message(err: BaseException) -> str:
     """The message of a cdem error, ``Type: message`` of any other, on one line."""
     from cdem.errors import RunError
 
@@ -363,7 +363,7 @@ def pack_task(spec: dict, sample: str) -> dict:
         pack(load_spec(data=spec), out=tmp, quiet=True)
         os.replace(tmp / "sample.h5", target)
     except (RunError, SpecError) as err:
-        return {"ok": False, "error": f"packing: {_one_line(err)}"}
+        return {"ok": False, "error": f"packing: {one_line_message(err)}"}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return {"ok": True, "sample": sample}
@@ -392,7 +392,7 @@ def run_task(spec: dict, run_dir: str, packed: dict) -> dict:
         compress(load_spec(data=spec), out=out, sample=None if resume else
                  Path(packed["sample"]), resume=resume, quiet=True)
     except (RunError, SpecError) as err:
-        return {"status": "failed", "error": _one_line(err)}
+        return {"status": "failed", "error": one_line_message(err)}
     return {"status": "ok", "summary": _read_summary(out)}
 
 
@@ -426,7 +426,7 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[tuple[An
             else:
                 client = Client(scheduler, timeout="20s")
         except (OSError, ValueError, TypeError) as err:
-            raise SpecError([f"--scheduler: cannot connect ({_one_line(err)}) "
+            raise SpecError([f"--scheduler: cannot connect ({one_line_message(err)}) "
                              f"(got {scheduler!r})"]) from None
         with client:
             yield client, f"the scheduler at {client.scheduler.address}"
@@ -571,7 +571,7 @@ def _run_sweep(sweep: Sweep, out: Path, scheduler, workers, say) -> dict[str, in
             try:
                 result = future.result()
             except Exception as err:  # noqa: BLE001 - a worker died twice, an unexpected error
-                result = {"status": "failed", "error": _one_line(err)}
+                result = {"status": "failed", "error": one_line_message(err)}
             results.append(result_row(run, sweep.keys, result))
             future.release()
             finished += 1

@@ -59,7 +59,7 @@ from _git import commit
 
 from cdem import __version__
 from cdem.calibrate import DEFAULT_FREE, make_plan
-from cdem.spec import _apply_override, read_yaml_mapping
+from cdem.spec import apply_override, read_yaml_mapping
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs" / "calibration"
@@ -103,7 +103,7 @@ def cdem(*args, log: Path) -> tuple[int, str, float]:
 def base_data(config: Path, overrides: list[str]) -> dict:
     data = read_yaml_mapping(config)
     for o in overrides:
-        _apply_override(data, o)
+        apply_override(data, o)
     return data
 
 

@@ -411,12 +411,12 @@ def _run_row(run_dir: Path, row: dict, runs_commit: str, runs: dict, samples: di
     finished run in ``run_dir``; fills the caches ``runs`` (by run id: metrics, curve,
     breakages) and ``samples`` (by packing id)."""
     from cdem.io.sample import read_sample
-    from cdem.sweep import _flatten
+    from cdem.sweep import flatten_summary
 
     summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
     spec = _resolved_spec(run_dir)
     pid = _packing_id(spec, run_dir)
-    out = {k: v for k, v in _flatten(summary).items() if k not in row}
+    out = {k: v for k, v in flatten_summary(summary).items() if k not in row}
     out.update(runs_commit=runs_commit, packing_id=pid)
     out.update({k: _dotted(spec, k) for k in SPEC_KEYS if k not in row})
     rid = row["run_id"]

@@ -185,7 +185,7 @@ _sweep = _make_sweep(False)
 _sweep_relaxed = _make_sweep(True)
 
 
-def _make_gauss_seidel(relaxed, parallel, sweep=None):
+def make_gauss_seidel(relaxed, parallel, sweep=None):
     """The Gauss-Seidel kernel: relaxed or not, its two independent row groups in
     parallel or one after the other (the same numbers either way). ``sweep``: the pass
     over a range of row blocks (default the 2D one; ``solve3d`` passes its own, so both
@@ -251,10 +251,10 @@ def _make_gauss_seidel(relaxed, parallel, sweep=None):
 # Plain Gauss-Seidel (``omega`` ignored) and its relaxed variant, compiled apart so that
 # a plain solve carries no cost, nor any change of its arithmetic, for the option; each
 # with a parallel twin for CDEM_THREADS > 1.
-gauss_seidel = _make_gauss_seidel(False, False)
-gauss_seidel_relaxed = _make_gauss_seidel(True, False)
-gauss_seidel_parallel = _make_gauss_seidel(False, True)
-gauss_seidel_relaxed_parallel = _make_gauss_seidel(True, True)
+gauss_seidel = make_gauss_seidel(False, False)
+gauss_seidel_relaxed = make_gauss_seidel(True, False)
+gauss_seidel_parallel = make_gauss_seidel(False, True)
+gauss_seidel_relaxed_parallel = make_gauss_seidel(True, True)
 
 
 @njit(cache=True)
@@ -274,7 +274,7 @@ def _residual_sums(cf, cb, k0, k1, vel):
     return sum_res2, sum_r2
 
 
-def _make_coulomb_residual(parallel, residual_sums=None):
+def make_coulomb_residual(parallel, residual_sums=None):
     """The residual over ``RESIDUAL_PARTS`` fixed row ranges, summed in order: the same
     number on one thread or several. ``residual_sums``: the rows' sums (default the 2D
     :func:`_residual_sums`; ``solve3d`` passes its own)."""
@@ -307,8 +307,8 @@ def _make_coulomb_residual(parallel, residual_sums=None):
     return coulomb_residual
 
 
-coulomb_residual = _make_coulomb_residual(False)
-coulomb_residual_parallel = _make_coulomb_residual(True)
+coulomb_residual = make_coulomb_residual(False)
+coulomb_residual_parallel = make_coulomb_residual(True)
 
 
 @functools.cache

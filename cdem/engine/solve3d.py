@@ -35,7 +35,7 @@ from cdem.engine.layout import (
 )
 from cdem.engine.order import GS_BLOCK
 from cdem.engine.rigid3d import free_velocity3, free_velocity3_parallel, sym_apply
-from cdem.engine.solve import _make_coulomb_residual, _make_gauss_seidel
+from cdem.engine.solve import make_coulomb_residual, make_gauss_seidel
 
 
 @njit(cache=True, inline="always")
@@ -142,8 +142,8 @@ def sweep3(cf, cb, block_start, b_lo, b_hi, row_end, vel, invm, omega):
     return sum_dr2, sum_r2
 
 
-gauss_seidel3 = _make_gauss_seidel(False, False, sweep3)
-gauss_seidel3_parallel = _make_gauss_seidel(False, True, sweep3)
+gauss_seidel3 = make_gauss_seidel(False, False, sweep3)
+gauss_seidel3_parallel = make_gauss_seidel(False, True, sweep3)
 
 
 @njit(cache=True)
@@ -168,8 +168,8 @@ def _residual_sums3(cf, cb, k0, k1, vel):
     return sum_res2, sum_r2
 
 
-coulomb_residual3 = _make_coulomb_residual(False, _residual_sums3)
-coulomb_residual3_parallel = _make_coulomb_residual(True, _residual_sums3)
+coulomb_residual3 = make_coulomb_residual(False, _residual_sums3)
+coulomb_residual3_parallel = make_coulomb_residual(True, _residual_sums3)
 
 
 @njit(cache=True)
