@@ -34,7 +34,12 @@ from cdem.args import finite_scalar, finite_vector, nonnegative, positive
 from cdem.bondset import BondSet
 from cdem.engine import layout as L
 from cdem.engine.arrays import empty_contacts, empty_pairs
-from cdem.engine.laws.cohesion import CohesionParams, bond_rows, interaction_state_of
+from cdem.engine.laws.cohesion import (
+    COHESION_PARAMETERS,
+    CohesionParams,
+    bond_rows,
+    interaction_state_of,
+)
 from cdem.engine.laws.contact import CONTACT_PARAMETERS, RECOVERY_PARAMETERS, ContactParams
 from cdem.engine.layout import (
     GAP,
@@ -58,6 +63,24 @@ from cdem.staging import Staging, area_of, build_bonds, motion_arrays
 
 BOND_MODES = ("objective", "paper")
 DAMPING_TREATMENTS = ("auto", "explicit", "implicit")
+
+
+def _cohesion_of(cohesion, constants, method):
+    """The :class:`CohesionParams` of a bond call: ``cohesion`` (None: the defaults), or
+    made from the constants given one by one (``E=..., nu=...``: the keywords of
+    ``Scene.bond`` before issue 25), not both."""
+    unknown = sorted(set(constants) - set(COHESION_PARAMETERS))
+    if unknown:
+        raise TypeError(f"{method}() got an unexpected keyword argument {unknown[0]!r}")
+    if constants:
+        if cohesion is not None:
+            raise ValueError(f"cohesion: give a CohesionParams or its constants one by one "
+                             f"(got both: {sorted(constants)})")
+        return CohesionParams(**constants)
+    cohesion = CohesionParams() if cohesion is None else cohesion
+    if not isinstance(cohesion, CohesionParams):
+        raise ValueError(f"cohesion: expected a CohesionParams (got {cohesion!r})")
+    return cohesion
 
 
 class Scene:
@@ -656,9 +679,12 @@ class Scene:
         return math.sqrt(area_of(self.shape(body)) / math.pi)
 
     def bond(self, body_i, body_j, cohesion: CohesionParams | None = None, *, section=None,
-             replace=False) -> np.ndarray:
+             replace=False, **constants) -> np.ndarray:
         """Bond two bodies with ``cohesion.n_pts`` cohesive interactions (docs/model.md
-        section 5) of the constants ``cohesion`` (default ``CohesionParams()``).
+        section 5) of the constants ``cohesion`` (default ``CohesionParams()``). The
+        constants may also be given one by one, as before issue 25 (``E=..., nu=...``:
+        the fields of :class:`CohesionParams`, the others at their defaults), not beside
+        ``cohesion``.
 
         Cohesion points at ``+-R t0`` from both centres, ``R = R_over_r min(r_i,
         r_j)`` (``r`` the equivalent radius), ``t0`` the centre line turned by
@@ -677,13 +703,15 @@ class Scene:
             section = finite_scalar("section", section)
             if section <= 0.0:
                 raise ValueError(f"section: must be > 0 (got {section!r})")
+        cohesion = _cohesion_of(cohesion, constants, "bond")
         return self.bond_pairs([[i, j]], cohesion,
                                section=None if section is None else [section],
                                replace=replace)
 
     def bond_pairs(self, pairs, cohesion: CohesionParams | None = None, *, section=None,
-                   replace=False) -> np.ndarray:
-        """Bond many pairs at once: :meth:`bond` for each row of ``pairs (p, 2)``.
+                   replace=False, **constants) -> np.ndarray:
+        """Bond many pairs at once: :meth:`bond` for each row of ``pairs (p, 2)`` (the
+        constants as ``cohesion`` or one by one, as in :meth:`bond`).
 
         ``section`` is ``None`` (``2 R / n_pts``) or ``(p,)`` values of ``S`` per
         interaction. Returns the new interactions' indices (``n_pts`` per pair,
@@ -692,9 +720,7 @@ class Scene:
         once (:func:`cdem.staging.build_bonds`); the dashpots' treatment is chosen at
         the next step.
         """
-        cohesion = CohesionParams() if cohesion is None else cohesion
-        if not isinstance(cohesion, CohesionParams):
-            raise ValueError(f"cohesion: expected a CohesionParams (got {cohesion!r})")
+        cohesion = _cohesion_of(cohesion, constants, "bond_pairs")
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         n = self.n_bodies
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):

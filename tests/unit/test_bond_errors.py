@@ -131,3 +131,26 @@ def test_a_pair_is_bonded_once_unless_replaced():
     assert [tuple(p) for p in scene.bond_bodies] == [(b, c), (b, a)]
     scene.step(1)  # the network compiles and steps
     assert scene.bonds().alive.all()
+
+
+def test_the_constants_one_by_one_as_before_issue_25():
+    """``Scene.bond(i, j, E=..., ...)`` (the keywords of the scene before CohesionParams)
+    bonds as the CohesionParams of the same constants; not both, no unknown keyword, each
+    constant checked as CohesionParams checks it."""
+    by_params, a, b = _pair()
+    by_params.bond(a, b, CohesionParams(E=2.0, nu=0.2, sigma_r=1e-2, n_pts=1),
+                   section=0.5)
+    by_keywords, a, b = _pair()
+    by_keywords.bond(a, b, E=2.0, nu=0.2, sigma_r=1e-2, n_pts=1, section=0.5)
+    assert by_keywords.bonds().equals(by_params.bonds())
+    pairs, a, b = _pair()
+    pairs.bond_pairs([[a, b]], E=2.0, nu=0.2, sigma_r=1e-2, n_pts=1, section=[0.5])
+    assert pairs.bonds().equals(by_params.bonds())
+    scene, a, b = _pair()
+    with pytest.raises(ValueError, match=r"^cohesion: give a CohesionParams or its"):
+        scene.bond(a, b, CohesionParams(), E=2.0)
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'young'"):
+        scene.bond(a, b, young=2.0)
+    with pytest.raises(ValueError, match=r"^nu: must be in \(-1, 0.5\)"):
+        scene.bond_pairs([[a, b]], nu=0.5)
+    assert scene.n_interactions == 0
