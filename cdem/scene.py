@@ -187,7 +187,17 @@ class Scene:
     max_iter = property(lambda self: int(self._iparams[L.I_MAX_ITER]),
                         doc="Gauss-Seidel sweeps per step, at most")
     narrow_skip = property(lambda self: bool(self._iparams[L.I_NARROW_SKIP]))
-    sleeping_pairs = property(lambda self: bool(self._iparams[L.I_SLEEP]))
+
+    @property
+    def sleeping_pairs(self) -> bool:
+        """Whether pairs that cannot close sleep (``detect.pairs``; bit-identical results
+        either way). Settable, as the attribute it was: from the next step on."""
+        return bool(self._iparams[L.I_SLEEP])
+
+    @sleeping_pairs.setter
+    def sleeping_pairs(self, on) -> None:
+        self._iparams[L.I_SLEEP] = int(bool(on))
+
     bond_displacement = property(
         lambda self: BOND_MODES[int(self._iparams[L.I_BOND_MODE])],
         doc="the cohesive interactions' relative displacement (docs/model.md section 5.4)")
