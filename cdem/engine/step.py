@@ -138,6 +138,19 @@ def _finite(pos, ang, vel):
     return True
 
 
+# The kernels run_chunk's variants call, in tuples indexed by a variant's constants: a
+# variant captures integers, not the kernels (numba's cache key of a closure pickles what
+# it captures, and a kernel pickles with a uuid of its process: a variant capturing the
+# kernels would compile again in every process). Index 0: the general kernels.
+_COHESIONS = (cohesion_step, COHESION_STEPS[False, False], COHESION_STEPS[False, True],
+              COHESION_STEPS[True, False], COHESION_STEPS[True, True])
+_DETECTS = (detect, DETECTS[False], DETECTS[True])
+_SOLVES = (solve, SOLVES[False, False], SOLVES[False, True], SOLVES[True, False],
+           SOLVES[True, True])
+_SETTLES = (settle_watch, SETTLE_WATCHES[False, False], SETTLE_WATCHES[False, True],
+            SETTLE_WATCHES[True, False], SETTLE_WATCHES[True, True])
+
+
 def _make_run_chunk(threaded, relaxed, objective):
     """:func:`run_chunk` for one thread or more (``threaded``), plain or relaxed
     Gauss-Seidel (``relaxed``) and the objective or the paper's relative displacement
@@ -146,13 +159,11 @@ def _make_run_chunk(threaded, relaxed, objective):
     paper-form pass). None: chosen at each step from ``iparams`` and ``fparams`` (every
     kernel compiles)."""
     if threaded is None or relaxed is None or objective is None:
-        cohesion, find = cohesion_step, detect
-        solve_step, settle = solve, settle_watch
+        kc = kd = ks = 0
     else:
-        cohesion = COHESION_STEPS[threaded, objective]
-        find = DETECTS[threaded]
-        solve_step = SOLVES[threaded, relaxed]
-        settle = SETTLE_WATCHES[threaded, relaxed]
+        kc = 1 + 2 * int(threaded) + int(objective)
+        kd = 1 + int(threaded)
+        ks = 1 + 2 * int(threaded) + int(relaxed)
 
     @njit(cache=True)
     def run_chunk(n_steps, engine, stats, tracked, rsum):
@@ -189,14 +200,15 @@ def _make_run_chunk(threaded, relaxed, objective):
         for s in range(n_steps):
             predict(pos, ang, vel, h, theta, pos_m, ang_m)
             rebuilds = istate[S_REBUILDS]
-            broke = cohesion(bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m, vel)
-            status = find(bodies, shapes, pairs_state, contacts, engine.mu, engine.e, fparams,
-                            istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS],
-                            iparams[I_SLEEP], iparams[I_LAZY_WORLD])
+            broke = _COHESIONS[kc](bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m,
+                                   vel)
+            status = _DETECTS[kd](bodies, shapes, pairs_state, contacts, engine.mu, engine.e,
+                                  fparams, istate, pos_m, ang_m, iparams[I_NARROW_SKIP],
+                                  iparams[I_THREADS], iparams[I_SLEEP], iparams[I_LAZY_WORLD])
             if status != STATUS_OK:
                 return s, status
-            solve_step(bodies, contacts, bonds, fparams, iparams, istate, row)
-            istate[S_WATCH_ROWS] += settle(bodies, shapes, pairs_state, contacts, bonds,
+            _SOLVES[ks](bodies, contacts, bonds, fparams, iparams, istate, row)
+            istate[S_WATCH_ROWS] += _SETTLES[ks](bodies, shapes, pairs_state, contacts, bonds,
                                                  engine.mu, engine.e, fparams, iparams, istate,
                                                  pos_m, ang_m, row)
             active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
