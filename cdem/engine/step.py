@@ -138,17 +138,28 @@ def _finite(pos, ang, vel):
     return True
 
 
-# The kernels run_chunk's variants call, in tuples indexed by a variant's constants: a
-# variant captures integers, not the kernels (numba's cache key of a closure pickles what
-# it captures, and a kernel pickles with a uuid of its process: a variant capturing the
-# kernels would compile again in every process). Index 0: the general kernels.
-_COHESIONS = (cohesion_step, COHESION_STEPS[False, False], COHESION_STEPS[False, True],
-              COHESION_STEPS[True, False], COHESION_STEPS[True, True])
-_DETECTS = (detect, DETECTS[False], DETECTS[True])
-_SOLVES = (solve, SOLVES[False, False], SOLVES[False, True], SOLVES[True, False],
-           SOLVES[True, True])
-_SETTLES = (settle_watch, SETTLE_WATCHES[False, False], SETTLE_WATCHES[False, True],
-            SETTLE_WATCHES[True, False], SETTLE_WATCHES[True, True])
+# The kernels run_chunk's variants call, each a global name: a variant captures only
+# integers and picks its kernels in branches on them, which numba prunes before typing
+# (a variant compiles only the kernels it calls). Not the kernels themselves: numba keys
+# a closure's cache on what it captures, pickled, and a kernel pickles with a uuid of its
+# process, so a variant capturing kernels compiled again in every process. Not a tuple of
+# kernels indexed by the integer either: numba then calls them through first-class
+# function pointers, which its cache keeps from the process that compiled them (wrong
+# kernels called in the next process: a sweep's runs gave other numbers than main's).
+_COHESION_1 = COHESION_STEPS[False, False]
+_COHESION_2 = COHESION_STEPS[False, True]
+_COHESION_3 = COHESION_STEPS[True, False]
+_COHESION_4 = COHESION_STEPS[True, True]
+_DETECT_1 = DETECTS[False]
+_DETECT_2 = DETECTS[True]
+_SOLVE_1 = SOLVES[False, False]
+_SOLVE_2 = SOLVES[False, True]
+_SOLVE_3 = SOLVES[True, False]
+_SOLVE_4 = SOLVES[True, True]
+_SETTLE_1 = SETTLE_WATCHES[False, False]
+_SETTLE_2 = SETTLE_WATCHES[False, True]
+_SETTLE_3 = SETTLE_WATCHES[True, False]
+_SETTLE_4 = SETTLE_WATCHES[True, True]
 
 
 def _make_run_chunk(threaded, relaxed, objective):
@@ -200,17 +211,55 @@ def _make_run_chunk(threaded, relaxed, objective):
         for s in range(n_steps):
             predict(pos, ang, vel, h, theta, pos_m, ang_m)
             rebuilds = istate[S_REBUILDS]
-            broke = _COHESIONS[kc](bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m,
-                                   vel)
-            status = _DETECTS[kd](bodies, shapes, pairs_state, contacts, engine.mu, engine.e,
-                                  fparams, istate, pos_m, ang_m, iparams[I_NARROW_SKIP],
-                                  iparams[I_THREADS], iparams[I_SLEEP], iparams[I_LAZY_WORLD])
+            invm = bodies.invm
+            if kc == 1:
+                broke = _COHESION_1(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            elif kc == 2:
+                broke = _COHESION_2(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            elif kc == 3:
+                broke = _COHESION_3(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            elif kc == 4:
+                broke = _COHESION_4(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            else:
+                broke = cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            skip = iparams[I_NARROW_SKIP]
+            threads = iparams[I_THREADS]
+            sleep = iparams[I_SLEEP]
+            lazy = iparams[I_LAZY_WORLD]
+            mu = engine.mu
+            e = engine.e
+            if kd == 1:
+                status = _DETECT_1(bodies, shapes, pairs_state, contacts, mu, e, fparams, istate,
+                                   pos_m, ang_m, skip, threads, sleep, lazy)
+            elif kd == 2:
+                status = _DETECT_2(bodies, shapes, pairs_state, contacts, mu, e, fparams, istate,
+                                   pos_m, ang_m, skip, threads, sleep, lazy)
+            else:
+                status = detect(bodies, shapes, pairs_state, contacts, mu, e, fparams, istate,
+                                pos_m, ang_m, skip, threads, sleep, lazy)
             if status != STATUS_OK:
                 return s, status
-            _SOLVES[ks](bodies, contacts, bonds, fparams, iparams, istate, row)
-            istate[S_WATCH_ROWS] += _SETTLES[ks](bodies, shapes, pairs_state, contacts, bonds,
-                                                 engine.mu, engine.e, fparams, iparams, istate,
-                                                 pos_m, ang_m, row)
+            if ks == 1:
+                _SOLVE_1(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_1(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            elif ks == 2:
+                _SOLVE_2(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_2(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            elif ks == 3:
+                _SOLVE_3(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_3(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            elif ks == 4:
+                _SOLVE_4(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_4(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            else:
+                solve(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu, e,
+                                       fparams, iparams, istate, pos_m, ang_m, row)
+            istate[S_WATCH_ROWS] += watched
             active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
             istate[S_STEP] += 1
             reaction = bodies.reaction
