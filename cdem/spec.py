@@ -766,9 +766,14 @@ def scene_options(spec: ExperimentSpec, stage: str = "experiment") -> dict:
     ``stage="packing"``: the packing's own step (:func:`packing_dt`) and contact solve
     (``packing.tol``, ``packing.max_iter``), and the overlap recovery on at up to
     ``PACKING_RECOVERY_OVER_WALL_SPEED`` times the wall speed (the packing is geometry:
-    no force law is affected); the alert distance and skin are the caller's."""
+    no force law is affected), and the experiment's displacement form: no bond exists
+    while packing, so it changes no number, but the packing then steps with the compiled
+    loop the compression uses (one compilation for both, not two); the alert distance
+    and skin are the caller's."""
     s = spec.solver
-    common = {"theta": s.theta, "recovery_rate": s.recovery_rate, "seed": s.seed}
+    c = spec.cohesion
+    common = {"theta": s.theta, "recovery_rate": s.recovery_rate, "seed": s.seed,
+              "bond_displacement": c.displacement if c else "objective"}
     if stage == "packing":
         p = spec.packing
         return {**common, "dt": packing_dt(spec), "tol": p.tol, "max_iter": p.max_iter,
@@ -776,12 +781,10 @@ def scene_options(spec: ExperimentSpec, stage: str = "experiment") -> dict:
                                       PACKING_RECOVERY_OVER_WALL_SPEED * p.wall_speed)}
     if stage != "experiment":
         raise ValueError(f"stage: must be experiment or packing (got {stage!r})")
-    c = spec.cohesion
     return {**common, "dt": s.dt, "tol": s.tol, "max_iter": s.max_iter,
             "alert_distance": s.alert_distance, "recovery_speed": s.recovery_speed,
             "steps_per_chunk": s.steps_per_chunk, "watch_distance": s.watch_distance,
             "relaxation": s.relaxation,
-            "bond_displacement": c.displacement if c else "objective",
             "bond_damping": c.damping_treatment if c else "auto"}
 
 

@@ -543,10 +543,12 @@ def _make_settle_watch(threaded, relaxed, inline=False):
                     chosen = np.empty(nw - w, np.int64)
                 chosen[n_chosen] = p
                 n_chosen += 1
-            if n_chosen > 0:  # their rows, as detection gives them (each pair in full)
+            if n_chosen > 0:  # their rows, as detection gives them (each pair in full; lazy
+                # world geometry on, as a runtime bool: detect_range's argument types are
+                # detect's, so it compiles once)
                 nc = detect_range(zero, n_chosen, nc0, zero, bodies, shapes, pairs_state,
                                   contacts, mu_table, e_table, fparams, pos_m, ang_m,
-                                  istate[S_STEP], zero, zero, True, chosen)[0]
+                                  istate[S_STEP], zero, zero, n_chosen > 0, chosen)[0]
             if nc == nc0:
                 return added
             added += nc - nc0

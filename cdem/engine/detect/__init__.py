@@ -100,13 +100,15 @@ def row_limit(e, alert, fparams):
 
 @njit(cache=True)
 def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                 fparams, pos_m, ang_m, step, narrow_skip, sleep=1, lazy=1, chosen=None):
+                 fparams, pos_m, ang_m, step, narrow_skip, sleep, lazy, chosen):
     """The narrow phase of pairs ``p0 .. p1`` (see the module docstring): their rows from
     row ``nc`` and their watched pairs from slot ``nw``; with ``lazy``, the world
     geometry of the bodies it tests (else :func:`detect` computed all). Returns (row end,
     watch end, narrow tests, the least floor of the sleeping pairs).
 
-    With ``chosen`` (``solve.settle_watch``), the pairs ``chosen[p0:p1]`` instead, each
+    With a non-empty ``chosen`` (``solve.settle_watch``), the pairs ``chosen[p0:p1]``
+    instead (every caller passes the same argument types, an empty ``chosen`` for none:
+    the function compiles once), each
     tested by a full call and given its rows, with no sleep, skip or watch test
     (``narrow_skip`` and ``sleep`` then play no part), its skip data cleared
     (``pairs.forget_separation``: tested in full at the next step).
@@ -164,8 +166,9 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
     rec_speed = fparams[P_REC_SPEED]
     tests = 0
     least_floor = np.inf
+    by_choice = chosen.shape[0] > 0
     for k in range(p0, p1):
-        if chosen is None:
+        if not by_choice:
             p = k
             if wake[p] > clock:  # asleep: its bound is beyond its limit (pairs.fall_asleep)
                 if floor[p] < least_floor:
@@ -177,7 +180,7 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
         bj = pairs[p, 1]
         e = e_table[material[bi], material[bj]]
         limit = row_limit(e, alert, fparams)  # rows only for points within it
-        if chosen is None and narrow_skip:
+        if not by_choice and narrow_skip:
             bound = skip_bound(pair_skip, p, odometer, bi, bj,
                                rotation_lever(radius, bi, bj, alert, skin))
             if bound > limit:
@@ -211,7 +214,7 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
             scale = min(radius[bi], radius[bj])
             count = -1
             ref = pair_ref[p]
-            if chosen is None and narrow_skip and pair_skip[p, FULL_INCIDENT] >= 0.0:
+            if not by_choice and narrow_skip and pair_skip[p, FULL_INCIDENT] >= 0.0:
                 turned = odometer[bi, 1] + odometer[bj, 1] - pair_skip[p, FULL_TURN]
                 moved = (odometer[bi, 0] + odometer[bj, 0] - pair_skip[p, FULL_TRAVEL]
                          + rotation_lever(radius, bi, bj, alert, skin) * turned)
@@ -248,11 +251,11 @@ def detect_range(p0, p1, nc, nw, bodies, shapes, pairs_state, contacts, mu_table
                     pos_m[bi, 0], pos_m[bi, 1], radius[bi], pos_m[bj, 0], pos_m[bj, 1],
                     radius[bj], alert)
             g0 = low
-        if chosen is not None:
+        if by_choice:
             forget_separation(pair_skip, p)  # tested in the next step, in full
         elif narrow_skip:
             remember_separation(pair_skip, p, odometer, bi, bj, low)
-        if chosen is None and count > 0 and limit < alert:
+        if not by_choice and count > 0 and limit < alert:
             nearest = g0 if count == 1 else min(g0, g1)
             if nearest > limit:
                 watch[nw] = p
@@ -307,7 +310,7 @@ def _narrow_parts(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_tab
         nc, nw, tests, least = detect_range(p0, p1 if q == 0 else p2, 2 * p0, p0, bodies,
                                             shapes, pairs_state, contacts, mu_table, e_table,
                                             fparams, pos_m, ang_m, step, narrow_skip, sleep,
-                                            lazy)
+                                            lazy, np.empty(0, np.int64))
         ends[q, 0] = nc
         ends[q, 1] = nw
         ends[q, 2] = tests
@@ -371,6 +374,7 @@ def _make_detect(threaded, inline=False):
         # of one serial loop, in the same order), then the third.
         p1 = istate[S_PAIR1]
         p2 = istate[S_PAIR2]
+        none = np.empty(0, np.int64)  # no chosen pairs (detect_range)
         if par:
             ends = np.empty((2, 3), np.int64)
             floors = np.empty(2)
@@ -392,15 +396,15 @@ def _make_detect(threaded, inline=False):
             zero = np.int64(0)  # not a literal: detect_range compiles once for every call
             r1, nw, tests, least = detect_range(zero, p1, zero, zero, bodies, shapes, pairs_state,
                                                 contacts, mu_table, e_table, fparams, pos_m,
-                                                ang_m, step, narrow_skip, sleep, lazy)
+                                                ang_m, step, narrow_skip, sleep, lazy, none)
             r2, nw, t2, f2 = detect_range(p1, p2, r1, nw, bodies, shapes, pairs_state, contacts,
                                           mu_table, e_table, fparams, pos_m, ang_m, step,
-                                          narrow_skip, sleep, lazy)
+                                          narrow_skip, sleep, lazy, none)
             tests += t2
             least = min(least, f2)
         nc, nw, t3, f3 = detect_range(p2, n_pairs, r2, nw, bodies, shapes, pairs_state, contacts,
                                       mu_table, e_table, fparams, pos_m, ang_m, step, narrow_skip,
-                                      sleep, lazy)
+                                      sleep, lazy, none)
         tests += t3
         pairs_state.clock[CLOCK_FLOOR] = min(least, f3)
         pairs_state.clock[CLOCK_TESTS] = tests
