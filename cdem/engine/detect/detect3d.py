@@ -397,7 +397,8 @@ def detect3(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, i
             move_rows3(contacts, MAX_PATCH * p1, r1, count)
         r2 = r1 + count
     else:
-        r1 = detect_range3(0, p1, 0, bodies, shapes, pairs_state, contacts, mu_table,
+        zero = np.int64(0)  # not a literal: detect_range3 compiles once for every call
+        r1 = detect_range3(zero, p1, zero, bodies, shapes, pairs_state, contacts, mu_table,
                            e_table, fparams, pos_m, quat_m)[0]
         r2 = detect_range3(p1, p2, r1, bodies, shapes, pairs_state, contacts, mu_table,
                            e_table, fparams, pos_m, quat_m)[0]
