@@ -69,5 +69,7 @@ def test_cube_on_an_edge_falls_to_the_side_of_its_offset():
 @pytest.mark.slow
 def test_pile_of_2000_polyhedra_settles():
     """2000 random convex polyhedra (8-20 vertices) settle in a box, the deepest overlap
-    within h sqrt(2 g z_max)."""
+    within h sqrt(2 g z_max). About an hour on a 2-core machine (0.85 CPU-s a step once
+    the pile has formed, from step 1800 of 6000; 2026-12-24): `.ci/run` leaves it out,
+    run it by hand with `python -m pytest -m slow -k pile`."""
     assert_rows(c3.settling_pile())
