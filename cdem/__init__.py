@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-__all__ = ["Scene", "Scene3D", "__version__"]
+__all__ = ["CohesionParams", "ContactParams", "Scene", "Scene3D", "__version__"]
 
 
 def __getattr__(name):
@@ -11,6 +11,14 @@ def __getattr__(name):
         from cdem.scene import Scene
 
         return Scene
+    if name == "CohesionParams":
+        from cdem.engine.laws.cohesion import CohesionParams
+
+        return CohesionParams
+    if name == "ContactParams":
+        from cdem.engine.laws.contact import ContactParams
+
+        return ContactParams
     if name == "Scene3D":
         from cdem.scene3d import Scene3D
 

@@ -29,6 +29,11 @@ from pydantic import (
     field_validator,
 )
 
+from cdem.engine.laws.cohesion import COHESION_PARAMETERS as _COHESION
+from cdem.engine.laws.cohesion import CohesionParams
+from cdem.engine.laws.contact import CONTACT_PARAMETERS as _CONTACT
+from cdem.engine.laws.contact import RECOVERY_PARAMETERS as _RECOVERY
+from cdem.engine.laws.contact import ContactParams
 from cdem.errors import SpecError
 from cdem.units import Units, UnitsSpec, to_model_units
 
@@ -82,21 +87,8 @@ class SolverSpec(BaseModel):
         allow_inf_nan=False,
         description="gap below which a pair is a contact candidate [d]",
     )
-    recovery_speed: float = Field(
-        0.0,
-        ge=0,
-        allow_inf_nan=False,
-        description=(
-            "cap on the speed at which overlaps are pushed apart [d/t0]; "
-            "0 = pure Moreau-Jean: overlaps never grow but are not corrected"
-        ),
-    )
-    recovery_rate: float = Field(
-        0.2,
-        ge=0,
-        le=1,
-        description="fraction of an overlap removed per step, bounded by recovery_speed [-]",
-    )
+    recovery_speed: float = _RECOVERY["recovery_speed"].field()
+    recovery_rate: float = _RECOVERY["recovery_rate"].field()
     steps_per_chunk: int = Field(
         1000, ge=1, description="steps run in compiled code between Python callbacks"
     )
@@ -151,10 +143,20 @@ class ContactSpec(BaseModel):
 
     model_config = _MODEL_CONFIG
 
-    mu_pp: float = Field(0.3, ge=0, allow_inf_nan=False, description="particle/particle friction")
-    mu_pw: float = Field(0.5, ge=0, allow_inf_nan=False, description="particle/wall friction")
-    e_pp: float = Field(0.0, ge=0, le=1, description="particle/particle normal restitution")
-    e_pw: float = Field(0.0, ge=0, le=1, description="particle/wall normal restitution")
+    mu_pp: float = _CONTACT["mu"].field(0.3, "particle/particle friction")
+    mu_pw: float = _CONTACT["mu"].field(0.5, "particle/wall friction")
+    e_pp: float = _CONTACT["e"].field(0.0, "particle/particle normal restitution")
+    e_pw: float = _CONTACT["e"].field(0.0, "particle/wall normal restitution")
+
+    @property
+    def grain_grain(self) -> ContactParams:
+        """The law between two grains."""
+        return ContactParams(mu=self.mu_pp, e=self.e_pp)
+
+    @property
+    def grain_wall(self) -> ContactParams:
+        """The law between a grain and a wall or platen."""
+        return ContactParams(mu=self.mu_pw, e=self.e_pw)
 
 
 class CohesionSpec(BaseModel):
@@ -168,26 +170,11 @@ class CohesionSpec(BaseModel):
 
     model_config = _MODEL_CONFIG
 
-    E: float = Field(1.0, gt=0, allow_inf_nan=False, description="paste Young's modulus [E_mu]")
-    nu: float = Field(0.25, gt=-1, lt=0.5, description="paste Poisson ratio [-]")
-    sigma_r: float = Field(
-        5e-3,
-        gt=0,
-        allow_inf_nan=False,
-        description="tensile strength sigma_r_n of the paste [E_mu]",
-    )
-    sigma_r_t: float | None = Field(
-        None,
-        gt=0,
-        allow_inf_nan=False,
-        description="shear strength of the paste [E_mu]; null: sigma_r / (2 (1 + nu))",
-    )
-    R_over_r: float = Field(
-        1.0,
-        ge=0,
-        allow_inf_nan=False,
-        description="cohesion-point radius R over the smaller particle radius [-]",
-    )
+    E: float = _COHESION["E"].field()
+    nu: float = _COHESION["nu"].field()
+    sigma_r: float = _COHESION["sigma_r"].field()
+    sigma_r_t: float | None = _COHESION["sigma_r_t"].field()
+    R_over_r: float = _COHESION["R_over_r"].field()
     z: float | None = Field(
         None,
         ge=0,
@@ -200,9 +187,7 @@ class CohesionSpec(BaseModel):
         "independent of l0 and of R, the paper's phi and R/r studies, docs/packing.md), "
         "2 R / n_pts (radius; the same at R/r = 1), or the clipped Voronoi edge / n_pts",
     )
-    damping_ratio: float = Field(
-        1.0, ge=0, allow_inf_nan=False, description="fraction of critical damping [-]"
-    )
+    damping_ratio: float = _COHESION["damping_ratio"].field()
     displacement: Literal["objective", "paper"] = Field(
         "paper",
         description="relative displacement: the paper's (Delta = d - l0 n0, the law its "
@@ -214,7 +199,7 @@ class CohesionSpec(BaseModel):
         description="dashpots: explicit, implicit in each body's own coefficient, or auto "
         "(explicit within its predicted stable step, else implicit; docs/engine.md)",
     )
-    n_pts: int = Field(2, ge=1, description="cohesive interactions per pair")
+    n_pts: int = _COHESION["n_pts"].field()
     max_bond_length_factor: float = Field(
         2.5,
         gt=0,
@@ -237,17 +222,16 @@ class CohesionSpec(BaseModel):
         return value
 
     @property
+    def params(self) -> CohesionParams:
+        """The bonds' constants of this section, as the law takes them."""
+        return CohesionParams(E=self.E, nu=self.nu, sigma_r=self.sigma_r,
+                              sigma_r_t=self.sigma_r_t, R_over_r=self.R_over_r,
+                              damping_ratio=self.damping_ratio, n_pts=self.n_pts)
+
+    @property
     def shear_strength(self) -> float:
         """``sigma_r_t`` [E_mu], the paper's ``sigma_r / (2 (1 + nu))`` when not given."""
-        if self.sigma_r_t is not None:
-            return self.sigma_r_t
-        return paper_shear_strength(self.sigma_r, self.nu)
-
-
-def paper_shear_strength(sigma_r: float, nu: float) -> float:
-    """The paper's shear strength ``sigma_r / (2 (1 + nu))`` [E_mu]: the tension and
-    shear thresholds are then both ``l0 sigma_r / E`` (docs/model.md section 5.6)."""
-    return sigma_r / (2.0 * (1.0 + nu))
+        return self.params.shear_strength
 
 
 SHAPES = {"disc": 0, "triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
@@ -548,7 +532,7 @@ def _parse_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_SpecLoader)  # noqa: S506 - _SpecLoader is a SafeLoader
 
 
-def _show(value: Any, limit: int = 60) -> str:
+def show_value(value: Any, limit: int = 60) -> str:
     """A value as the user wrote it in YAML, shortened; the work is bounded by ``limit``
     whatever the value (a list of ten million items, or a YAML alias bomb, is not
     written out whole to be cut)."""
@@ -621,7 +605,7 @@ _BOUNDS = {
 }
 
 
-def _error_line(error: Mapping[str, Any]) -> str:
+def error_line(error: Mapping[str, Any]) -> str:
     """``path.to.key: message (got value)`` for one pydantic error."""
     # pydantic appends "[key]" to the loc of a dict key error; keep the key path only.
     loc = [str(part) for part in error["loc"] if part != "[key]"]
@@ -641,13 +625,13 @@ def _error_line(error: Mapping[str, Any]) -> str:
         message = error["msg"][:1].lower() + error["msg"][1:]
     if kind == "missing":
         return f"{where}: {message}"
-    return f"{where}: {message} (got {_show(error['input'])})"
+    return f"{where}: {message} (got {show_value(error['input'])})"
 
 
 # --- loading --------------------------------------------------------------------------------
 
 
-def _apply_override(spec: dict[str, Any], override: str) -> str | None:
+def apply_override(spec: dict[str, Any], override: str) -> str | None:
     """Apply ``a.b.c=value`` to the nested mapping ``spec`` in place; the problem, if any."""
     key, sep, text = override.partition("=")
     key = key.strip()
@@ -665,7 +649,7 @@ def _apply_override(spec: dict[str, Any], override: str) -> str | None:
             child = node[part] = {}
         elif not isinstance(child, dict):
             prefix = ".".join(parts[: depth + 1])
-            return f"--set {key}: {prefix} is not a mapping (got {_show(child)})"
+            return f"--set {key}: {prefix} is not a mapping (got {show_value(child)})"
         node = child
     node[parts[-1]] = value
     return None
@@ -675,7 +659,7 @@ def _as_mapping(raw: Any, source: str) -> dict[str, Any]:
     if raw is None:  # an empty file: all defaults
         return {}
     if not isinstance(raw, Mapping):
-        raise SpecError([f"{source}: top level must be a mapping (got {_show(raw)})"])
+        raise SpecError([f"{source}: top level must be a mapping (got {show_value(raw)})"])
     return dict(raw)
 
 
@@ -735,13 +719,13 @@ def load_spec(
 
     if isinstance(overrides, str):  # one override, not an iterable of characters
         overrides = [overrides]
-    problems = [p for p in (_apply_override(raw, o) for o in overrides) if p is not None]
+    problems = [p for p in (apply_override(raw, o) for o in overrides) if p is not None]
     units, unit_problems = _units_section(raw)
     problems += unit_problems
     try:
         spec = ExperimentSpec.model_validate(raw)
     except ValidationError as error:
-        problems.extend(_error_line(e) for e in error.errors())
+        problems.extend(error_line(e) for e in error.errors())
     if problems:
         raise SpecError(problems)
     spec._units = units
@@ -757,7 +741,7 @@ def _units_section(raw: dict[str, Any]) -> tuple[Units | None, list[str]]:
     try:
         model = UnitsSpec.model_validate({} if section is None else section)
     except ValidationError as error:
-        return None, [_error_line({**e, "loc": ("units", *e["loc"])}) for e in error.errors()]
+        return None, [error_line({**e, "loc": ("units", *e["loc"])}) for e in error.errors()]
     return to_model_units(raw, model)
 
 
@@ -782,9 +766,14 @@ def scene_options(spec: ExperimentSpec, stage: str = "experiment") -> dict:
     ``stage="packing"``: the packing's own step (:func:`packing_dt`) and contact solve
     (``packing.tol``, ``packing.max_iter``), and the overlap recovery on at up to
     ``PACKING_RECOVERY_OVER_WALL_SPEED`` times the wall speed (the packing is geometry:
-    no force law is affected); the alert distance and skin are the caller's."""
+    no force law is affected), and the experiment's displacement form: no bond exists
+    while packing, so it changes no number, but the packing then steps with the compiled
+    loop the compression uses (one compilation for both, not two); the alert distance
+    and skin are the caller's."""
     s = spec.solver
-    common = {"theta": s.theta, "recovery_rate": s.recovery_rate, "seed": s.seed}
+    c = spec.cohesion
+    common = {"theta": s.theta, "recovery_rate": s.recovery_rate, "seed": s.seed,
+              "bond_displacement": c.displacement if c else "objective"}
     if stage == "packing":
         p = spec.packing
         return {**common, "dt": packing_dt(spec), "tol": p.tol, "max_iter": p.max_iter,
@@ -792,12 +781,10 @@ def scene_options(spec: ExperimentSpec, stage: str = "experiment") -> dict:
                                       PACKING_RECOVERY_OVER_WALL_SPEED * p.wall_speed)}
     if stage != "experiment":
         raise ValueError(f"stage: must be experiment or packing (got {stage!r})")
-    c = spec.cohesion
     return {**common, "dt": s.dt, "tol": s.tol, "max_iter": s.max_iter,
             "alert_distance": s.alert_distance, "recovery_speed": s.recovery_speed,
             "steps_per_chunk": s.steps_per_chunk, "watch_distance": s.watch_distance,
             "relaxation": s.relaxation,
-            "bond_displacement": c.displacement if c else "objective",
             "bond_damping": c.damping_treatment if c else "auto"}
 
 

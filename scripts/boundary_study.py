@@ -78,7 +78,7 @@ def cut(src: Path, dst: Path, depth: float, keep: float) -> dict:
 
     from cdem.geometry import polygon_properties
     from cdem.io.sample import read_sample, write_sample
-    from cdem.prep.packing import Packed, _world, clip_below
+    from cdem.prep.packing import Packed, clip_below, world_outline
     from cdem.prep.sample import sample_contents
     from cdem.spec import load_spec
 
@@ -91,7 +91,7 @@ def cut(src: Path, dst: Path, depth: float, keep: float) -> dict:
     shapes, pos, ang = [], [], []
     for k in range(s.n_particles):
         shape = s.shape(k)
-        world = _world(shape, s.position[k], s.angle[k])
+        world = world_outline(shape, s.position[k], s.angle[k])
         if world[:, 1].max() <= hi and world[:, 1].min() >= lo:
             shapes.append(shape)
             pos.append(s.position[k])

@@ -25,8 +25,8 @@ Python sees the state only between chunks. The state is the named tuple
 import numpy as np
 from numba import njit
 
-from cdem.engine.detect import detect
-from cdem.engine.laws.cohesion import cohesion_step
+from cdem.engine.detect import DETECTS, detect
+from cdem.engine.laws.cohesion import COHESION_STEPS, cohesion_step
 from cdem.engine.layout import (
     I_LAZY_WORLD,
     I_NARROW_SKIP,
@@ -58,7 +58,7 @@ from cdem.engine.layout import (
     STATUS_NONFINITE,
     STATUS_OK,
 )
-from cdem.engine.solve import settle_watch, solve
+from cdem.engine.solve import SETTLE_WATCHES, SOLVES, settle_watch, solve
 
 # A state value beyond this magnitude counts as a blow-up (stops the run before the
 # broad phase meets overflowing coordinates).
@@ -95,7 +95,10 @@ def update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m):
         pos[b, 0] = pos_m[b, 0] + c * vel[b, 0]
         pos[b, 1] = pos_m[b, 1] + c * vel[b, 1]
         ang[b] = ang_m[b] + c * vel[b, 2]
-    reaction[:, :] = bonds.fcoh
+    fcoh = bonds.fcoh
+    for b in range(pos.shape[0]):  # a loop, not an array copy (no shape-error path to compile)
+        for d in range(3):
+            reaction[b, d] = fcoh[b, d]
     active = 0
     nc = istate[S_NCONTACTS]
     for k in range(nc):
@@ -135,78 +138,175 @@ def _finite(pos, ang, vel):
     return True
 
 
-@njit(cache=True)
-def run_chunk(n_steps, engine, stats, tracked, rsum):
-    """Run up to ``n_steps`` steps of the :class:`~cdem.engine.layout.Engine` state;
-    returns (steps done, status).
+# The kernels run_chunk's variants call, each a global name: a variant captures only
+# integers and picks its kernels in branches on them, which numba prunes before typing
+# (a variant compiles only the kernels it calls). Not the kernels themselves: numba keys
+# a closure's cache on what it captures, pickled, and a kernel pickles with a uuid of its
+# process, so a variant capturing kernels compiled again in every process. Not a tuple of
+# kernels indexed by the integer either: numba then calls them through first-class
+# function pointers, which its cache keeps from the process that compiled them (wrong
+# kernels called in the next process: a sweep's runs gave other numbers than main's).
+_COHESION_1 = COHESION_STEPS[False, False]
+_COHESION_2 = COHESION_STEPS[False, True]
+_COHESION_3 = COHESION_STEPS[True, False]
+_COHESION_4 = COHESION_STEPS[True, True]
+_DETECT_1 = DETECTS[False]
+_DETECT_2 = DETECTS[True]
+_SOLVE_1 = SOLVES[False, False]
+_SOLVE_2 = SOLVES[False, True]
+_SOLVE_3 = SOLVES[True, False]
+_SOLVE_4 = SOLVES[True, True]
+_SETTLE_1 = SETTLE_WATCHES[False, False]
+_SETTLE_2 = SETTLE_WATCHES[False, True]
+_SETTLE_3 = SETTLE_WATCHES[True, False]
+_SETTLE_4 = SETTLE_WATCHES[True, True]
 
-    ``rsum[k]`` adds the reaction of body ``tracked[k]`` at every step done (for the
-    mean force on a platen over a recording interval; empty arrays track nothing).
 
-    Stops early with STATUS_PAIR_OVERFLOW (the step is not done; grow the pair
-    arrays and call again) or STATUS_NONFINITE (after the step whose state
-    became non-finite).
+def _make_run_chunk(threaded, relaxed, objective):
+    """:func:`run_chunk` for one thread or more (``threaded``), plain or relaxed
+    Gauss-Seidel (``relaxed``) and the objective or the paper's relative displacement
+    (``objective``), each a constant: only the kernels these name compile (a
+    single-threaded objective run compiles no parallel kernel, no relaxed sweep and no
+    paper-form pass). None: chosen at each step from ``iparams`` and ``fparams`` (every
+    kernel compiles)."""
+    if threaded is None or relaxed is None or objective is None:
+        kc = kd = ks = 0
+    else:
+        kc = 1 + 2 * int(threaded) + int(objective)
+        kd = 1 + int(threaded)
+        ks = 1 + 2 * int(threaded) + int(relaxed)
 
-    ``stats[s]`` receives the step's iterations, relative impulse change,
-    Coulomb residual, contact rows, active contacts, candidate pairs, whether
-    the pair list was rebuilt and the interactions broken (``layout.STAT_NAMES``).
-    """
-    bodies = engine.bodies
-    shapes = engine.shapes
-    pairs_state = engine.pairs
-    contacts = engine.contacts
-    bonds = engine.bonds
-    fparams = engine.fparams
-    iparams = engine.iparams
-    istate = engine.istate
-    pos_m = engine.pos_m
-    ang_m = engine.ang_m
-    pos = bodies.pos
-    ang = bodies.ang
-    vel = bodies.vel
-    h = fparams[P_DT]
-    theta = fparams[P_THETA]
-    row = np.empty(3)
-    for s in range(n_steps):
-        predict(pos, ang, vel, h, theta, pos_m, ang_m)
-        rebuilds = istate[S_REBUILDS]
-        broke = cohesion_step(bonds, bodies.invm, fparams, iparams, istate, pos_m, ang_m, vel)
-        status = detect(bodies, shapes, pairs_state, contacts, engine.mu, engine.e, fparams,
-                        istate, pos_m, ang_m, iparams[I_NARROW_SKIP], iparams[I_THREADS],
-                        iparams[I_SLEEP], iparams[I_LAZY_WORLD])
-        if status != STATUS_OK:
-            return s, status
-        solve(bodies, contacts, bonds, fparams, iparams, istate, row)
-        istate[S_WATCH_ROWS] += settle_watch(bodies, shapes, pairs_state, contacts, bonds,
-                                             engine.mu, engine.e, fparams, iparams, istate,
-                                             pos_m, ang_m, row)
-        active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
-        istate[S_STEP] += 1
-        reaction = bodies.reaction
-        for k in range(tracked.shape[0]):
-            for d in range(3):
-                rsum[k, d] += reaction[tracked[k], d]
-        stats[s, ST_ITER] = row[0]
-        stats[s, ST_CHANGE] = row[1]
-        stats[s, ST_RESIDUAL] = row[2]
-        stats[s, ST_ROWS] = istate[S_NCONTACTS]
-        stats[s, ST_ACTIVE] = active
-        stats[s, ST_PAIRS] = istate[S_NPAIRS]
-        stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
-        stats[s, ST_BROKEN] = broke
-        if not _finite(pos, ang, vel):
-            return s + 1, STATUS_NONFINITE
-    return n_steps, STATUS_OK
+    @njit(cache=True)
+    def run_chunk(n_steps, engine, stats, tracked, rsum):
+        """Run up to ``n_steps`` steps of the :class:`~cdem.engine.layout.Engine` state;
+        returns (steps done, status).
+
+        ``rsum[k]`` adds the reaction of body ``tracked[k]`` at every step done (for the
+        mean force on a platen over a recording interval; empty arrays track nothing).
+
+        Stops early with STATUS_PAIR_OVERFLOW (the step is not done; grow the pair
+        arrays and call again) or STATUS_NONFINITE (after the step whose state
+        became non-finite).
+
+        ``stats[s]`` receives the step's iterations, relative impulse change,
+        Coulomb residual, contact rows, active contacts, candidate pairs, whether
+        the pair list was rebuilt and the interactions broken (``layout.STAT_NAMES``).
+        """
+        bodies = engine.bodies
+        shapes = engine.shapes
+        pairs_state = engine.pairs
+        contacts = engine.contacts
+        bonds = engine.bonds
+        fparams = engine.fparams
+        iparams = engine.iparams
+        istate = engine.istate
+        pos_m = engine.pos_m
+        ang_m = engine.ang_m
+        pos = bodies.pos
+        ang = bodies.ang
+        vel = bodies.vel
+        h = fparams[P_DT]
+        theta = fparams[P_THETA]
+        row = np.empty(3)
+        for s in range(n_steps):
+            predict(pos, ang, vel, h, theta, pos_m, ang_m)
+            rebuilds = istate[S_REBUILDS]
+            invm = bodies.invm
+            if kc == 1:
+                broke = _COHESION_1(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            elif kc == 2:
+                broke = _COHESION_2(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            elif kc == 3:
+                broke = _COHESION_3(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            elif kc == 4:
+                broke = _COHESION_4(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            else:
+                broke = cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel)
+            skip = iparams[I_NARROW_SKIP]
+            threads = iparams[I_THREADS]
+            sleep = iparams[I_SLEEP]
+            lazy = iparams[I_LAZY_WORLD]
+            mu = engine.mu
+            e = engine.e
+            if kd == 1:
+                status = _DETECT_1(bodies, shapes, pairs_state, contacts, mu, e, fparams, istate,
+                                   pos_m, ang_m, skip, threads, sleep, lazy)
+            elif kd == 2:
+                status = _DETECT_2(bodies, shapes, pairs_state, contacts, mu, e, fparams, istate,
+                                   pos_m, ang_m, skip, threads, sleep, lazy)
+            else:
+                status = detect(bodies, shapes, pairs_state, contacts, mu, e, fparams, istate,
+                                pos_m, ang_m, skip, threads, sleep, lazy)
+            if status != STATUS_OK:
+                return s, status
+            if ks == 1:
+                _SOLVE_1(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_1(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            elif ks == 2:
+                _SOLVE_2(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_2(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            elif ks == 3:
+                _SOLVE_3(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_3(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            elif ks == 4:
+                _SOLVE_4(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = _SETTLE_4(bodies, shapes, pairs_state, contacts, bonds, mu, e, fparams,
+                                    iparams, istate, pos_m, ang_m, row)
+            else:
+                solve(bodies, contacts, bonds, fparams, iparams, istate, row)
+                watched = settle_watch(bodies, shapes, pairs_state, contacts, bonds, mu, e,
+                                       fparams, iparams, istate, pos_m, ang_m, row)
+            istate[S_WATCH_ROWS] += watched
+            active = update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m)
+            istate[S_STEP] += 1
+            reaction = bodies.reaction
+            for k in range(tracked.shape[0]):
+                for d in range(3):
+                    rsum[k, d] += reaction[tracked[k], d]
+            stats[s, ST_ITER] = row[0]
+            stats[s, ST_CHANGE] = row[1]
+            stats[s, ST_RESIDUAL] = row[2]
+            stats[s, ST_ROWS] = istate[S_NCONTACTS]
+            stats[s, ST_ACTIVE] = active
+            stats[s, ST_PAIRS] = istate[S_NPAIRS]
+            stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+            stats[s, ST_BROKEN] = broke
+            if not _finite(pos, ang, vel):
+                return s + 1, STATUS_NONFINITE
+        return n_steps, STATUS_OK
+    return run_chunk
+
+
+run_chunk = _make_run_chunk(None, None, None)
+_RUN_CHUNKS = {}
+
+
+def run_chunk_for(threaded: bool, relaxed: bool, objective: bool):
+    """The :func:`run_chunk` variant of one thread or more, plain or relaxed sweeps and
+    the objective or the paper's form (``Scene.step`` takes the one its parameters
+    ask for)."""
+    key = (bool(threaded), bool(relaxed), bool(objective))
+    if key not in _RUN_CHUNKS:
+        _RUN_CHUNKS[key] = _make_run_chunk(*key)
+    return _RUN_CHUNKS[key]
 
 
 def kernels_state() -> str:
-    """Where :func:`run_chunk` stands in this process: ``"compiled"`` (compiled here,
+    """Where the :func:`run_chunk` a scene of this process steps with by default (the
+    threads set, plain sweeps, the objective form) stands: ``"compiled"`` (compiled here,
     the cache missing or stale), ``"loaded"`` (loaded from numba's cache), ``"cached"``
     (not called yet; the cache holds an index for it: the first call loads it, or
     recompiles it if the source changed) or ``"compile"`` (not called yet, no cache)."""
     from pathlib import Path
 
-    if run_chunk.signatures:
-        return "compiled" if run_chunk.stats.cache_misses else "loaded"
-    index = Path(run_chunk.stats.cache_path).glob(f"{__name__.rsplit('.', 1)[-1]}.run_chunk-*.nbi")
+    import numba
+
+    chunk = run_chunk_for(numba.get_num_threads() > 1, False, True)
+    if chunk.signatures:
+        return "compiled" if chunk.stats.cache_misses else "loaded"
+    module = __name__.rsplit(".", 1)[-1]
+    index = Path(chunk.stats.cache_path).glob(f"{module}._make_run_chunk.locals.run_chunk-*.nbi")
     return "cached" if any(index) else "compile"

@@ -37,10 +37,12 @@ current normal), filled on demand (:func:`interaction_state`) and at breakage;
 from ``bpk[n, 8]`` (x, y, cos and sin of half the angle, vx, vy, w), one cache
 line per body, packed once per step.
 """
+from dataclasses import dataclass
+
 import numpy as np
 from numba import njit, prange
 
-from cdem.args import finite_scalar, positive
+from cdem.args import Bound, check_fields
 from cdem.engine.layout import (
     AIX,
     AIY,
@@ -63,6 +65,7 @@ from cdem.engine.layout import (
     FT,
     I_BOND_MODE,
     I_IMPLICIT_DAMPING,
+    I_THREADS,
     KN,
     KT,
     L0,
@@ -78,7 +81,6 @@ from cdem.engine.layout import (
     S_STEP,
     SB0,
 )
-from cdem.spec import paper_shear_strength
 
 
 @njit(cache=True, inline="always")
@@ -116,68 +118,85 @@ def _objective_normal(chi, shi, chj, shj, rows, k):
     return _rot(cp, sp, rows[k, N0X], rows[k, N0Y])
 
 
-@njit(cache=True, parallel=True)
-def pack_bodies(pos, ang, vel, bpk):
-    """``bpk[b] = (x, y, cos(theta / 2), sin(theta / 2), vx, vy, w)``: one sincos a body."""
-    for b in prange(pos.shape[0]):
-        bpk[b, 0] = pos[b, 0]
-        bpk[b, 1] = pos[b, 1]
-        bpk[b, 2] = np.cos(0.5 * ang[b])
-        bpk[b, 3] = np.sin(0.5 * ang[b])
-        bpk[b, 4] = vel[b, 0]
-        bpk[b, 5] = vel[b, 1]
-        bpk[b, 6] = vel[b, 2]
+def _make_pack_bodies(parallel):
+    """The bodies' packing over the bodies, in parallel or not (the same numbers)."""
+
+    @njit(cache=True, parallel=parallel)
+    def pack_bodies(pos, ang, vel, bpk):
+        """``bpk[b] = (x, y, cos(theta / 2), sin(theta / 2), vx, vy, w)``: one sincos a body."""
+        for b in prange(pos.shape[0]):
+            bpk[b, 0] = pos[b, 0]
+            bpk[b, 1] = pos[b, 1]
+            bpk[b, 2] = np.cos(0.5 * ang[b])
+            bpk[b, 3] = np.sin(0.5 * ang[b])
+            bpk[b, 4] = vel[b, 0]
+            bpk[b, 5] = vel[b, 1]
+            bpk[b, 6] = vel[b, 2]
+    return pack_bodies
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, b_event):
-    """Forces and torques of every alive interaction at the packed configuration
-    ``bpk``, added straight into per-part body accumulators ``acc[part, body, 3]``.
+pack_bodies = _make_pack_bodies(False)
+pack_bodies_parallel = _make_pack_bodies(True)
 
-    The interactions are split into ``acc.shape[0]`` fixed parts (consecutive
-    ranges), run in parallel, each summing into its own accumulator; :func:`sum_parts`
-    then adds the parts in a fixed order, so the result does not depend on the
-    number of threads. The rotations ``R(theta)`` and ``R(phi)`` follow from the
-    half-angle cosines and sines by products (no trigonometry per interaction).
-    Interactions past a threshold break (``b_state``; ``b_event[k] = (step, x, y)``
-    at the midpoint; ``bout[k]`` keeps their state at breakage, with zero force) and
-    exert no force from this step on. The state of the alive ones is not stored
-    each step: :func:`interaction_state` recomputes it from ``bpk`` on demand.
-    ``damping_scale`` (0 or 1) switches the dashpots off or on. Returns the number
-    broken in this call.
 
-    Objective torques: the energy ``E = (1/2) Delta . K Delta`` with
-    ``Delta = R(-phi) d - l0 n0`` depends on ``theta_j`` through ``d`` (lever
-    ``R a_j``) and through ``phi`` (weight 1/2); ``dE/dphi = d x F_j``, so body
-    ``j`` gets ``(R a_j) x F_j - (1/2) d x F_j`` and body ``i`` gets
-    ``-(R a_i) x F_j - (1/2) d x F_j``. Forces and torques then sum to zero
-    about any point: momentum and angular momentum are conserved.
-    """
-    nb = bb.shape[0]
-    n_parts = acc.shape[0]
-    broke = 0
-    for part in prange(n_parts):
-        a = acc[part]
-        a[:, :] = 0.0
-        for k in range(part * nb // n_parts, (part + 1) * nb // n_parts):
-            if b_state[k] != ALIVE:
-                continue
-            i = bb[k, 0]
-            j = bb[k, 1]
-            dn, dt, nx, ny, fn, ft, fx, fy, tqi, tqj, mx, my = _interaction(
-                bpk, bf, k, i, j, mode, damping_scale)
-            if breaks(dn, dt, bf[k, DN_MAX], bf[k, DT_MAX]):
-                _record_breakage(k, dn, dt, bf[k, DN_MAX], nx, ny, bpk[i, 0] + mx,
-                                 bpk[i, 1] + my, step, b_state, b_event, bout)
-                broke += 1
-                continue
-            a[i, 0] -= fx
-            a[i, 1] -= fy
-            a[i, 2] += tqi
-            a[j, 0] += fx
-            a[j, 1] += fy
-            a[j, 2] += tqj
-    return broke
+def _make_cohesive_forces(parallel):
+    """The per-interaction pass, its fixed parts run in parallel or one after the other
+    (the same numbers: each part sums into its own accumulator)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, b_event):
+        """Forces and torques of every alive interaction at the packed configuration
+        ``bpk``, added straight into per-part body accumulators ``acc[part, body, 3]``.
+
+        The interactions are split into ``acc.shape[0]`` fixed parts (consecutive
+        ranges), run in parallel, each summing into its own accumulator; :func:`sum_parts`
+        then adds the parts in a fixed order, so the result does not depend on the
+        number of threads. The rotations ``R(theta)`` and ``R(phi)`` follow from the
+        half-angle cosines and sines by products (no trigonometry per interaction).
+        Interactions past a threshold break (``b_state``; ``b_event[k] = (step, x, y)``
+        at the midpoint; ``bout[k]`` keeps their state at breakage, with zero force) and
+        exert no force from this step on. The state of the alive ones is not stored
+        each step: :func:`interaction_state` recomputes it from ``bpk`` on demand.
+        ``damping_scale`` (0 or 1) switches the dashpots off or on. Returns the number
+        broken in this call.
+
+        Objective torques: the energy ``E = (1/2) Delta . K Delta`` with
+        ``Delta = R(-phi) d - l0 n0`` depends on ``theta_j`` through ``d`` (lever
+        ``R a_j``) and through ``phi`` (weight 1/2); ``dE/dphi = d x F_j``, so body
+        ``j`` gets ``(R a_j) x F_j - (1/2) d x F_j`` and body ``i`` gets
+        ``-(R a_i) x F_j - (1/2) d x F_j``. Forces and torques then sum to zero
+        about any point: momentum and angular momentum are conserved.
+        """
+        nb = bb.shape[0]
+        n_parts = acc.shape[0]
+        broke = 0
+        for part in prange(n_parts):
+            a = acc[part]
+            a[:, :] = 0.0
+            for k in range(part * nb // n_parts, (part + 1) * nb // n_parts):
+                if b_state[k] != ALIVE:
+                    continue
+                i = bb[k, 0]
+                j = bb[k, 1]
+                dn, dt, nx, ny, fn, ft, fx, fy, tqi, tqj, mx, my = _interaction(
+                    bpk, bf, k, i, j, mode, damping_scale)
+                if breaks(dn, dt, bf[k, DN_MAX], bf[k, DT_MAX]):
+                    _record_breakage(k, dn, dt, bf[k, DN_MAX], nx, ny, bpk[i, 0] + mx,
+                                     bpk[i, 1] + my, step, b_state, b_event, bout)
+                    broke += 1
+                    continue
+                a[i, 0] -= fx
+                a[i, 1] -= fy
+                a[i, 2] += tqi
+                a[j, 0] += fx
+                a[j, 1] += fy
+                a[j, 2] += tqj
+        return broke
+    return cohesive_forces
+
+
+cohesive_forces = _make_cohesive_forces(False)
+cohesive_forces_parallel = _make_cohesive_forces(True)
 
 
 @njit(cache=True, inline="always", fastmath={"contract"})
@@ -312,84 +331,101 @@ def _record_breakage(k, dn, dt, dn_max, nx, ny, x, y, step, b_state, b_event, bo
     bout[k, NYC] = ny
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def cohesive_forces_units(bpk, bb, bp, units, b_state, bout, acc, damping_scale, step, b_event):
-    """:func:`cohesive_forces` for the objective form, by units: ``units[q]`` = (first
-    interaction ``k``, count 1 or 2); a unit of 2 is an interaction and its mirror
-    (``k + 1``, the same bodies and constants, negated offsets), whose forces are summed
-    before they go to the bodies (one scatter per pair, not per interaction). Fixed
-    parts of units, summed in order by :func:`sum_parts`, as there."""
-    nu = units.shape[0]
-    n_parts = acc.shape[0]
-    broke = 0
-    for part in prange(n_parts):
-        a = acc[part]
-        a[:, :] = 0.0
-        for q in range(part * nu // n_parts, (part + 1) * nu // n_parts):
+def _make_cohesive_forces_units(parallel):
+    """The pass by units, its fixed parts run in parallel or one after the other (the
+    same numbers)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def cohesive_forces_units(bpk, bb, bp, units, b_state, bout, acc, damping_scale, step, b_event):
+        """:func:`cohesive_forces` for the objective form, by units: ``units[q]`` = (first
+        interaction ``k``, count 1 or 2); a unit of 2 is an interaction and its mirror
+        (``k + 1``, the same bodies and constants, negated offsets), whose forces are summed
+        before they go to the bodies (one scatter per pair, not per interaction). Fixed
+        parts of units, summed in order by :func:`sum_parts`, as there."""
+        nu = units.shape[0]
+        n_parts = acc.shape[0]
+        broke = 0
+        for part in prange(n_parts):
+            a = acc[part]
+            a[:, :] = 0.0
+            for q in range(part * nu // n_parts, (part + 1) * nu // n_parts):
+                k = units[q, 0]
+                i = bb[k, 0]
+                j = bb[k, 1]
+                common = _unit_common(bpk, bp, q, i, j, damping_scale)
+                kn = bp[q, KN]
+                kt = bp[q, KT]
+                cn = damping_scale * bp[q, CN]
+                ct = damping_scale * bp[q, CT]
+                dn_max = bp[q, DN_MAX]
+                dt_max = bp[q, DT_MAX]
+                # Both signs computed and weighted (0: broken, breaking, or no mirror):
+                # branch-free, 1.3x faster than a loop over the unit's interactions.
+                dn1, dt1, _, _, fx1, fy1, tqi1, tqj1, mx1, my1 = _unit_sign(common, 1.0, kn, kt,
+                                                                            cn, ct)
+                dn2, dt2, _, _, fx2, fy2, tqi2, tqj2, mx2, my2 = _unit_sign(common, -1.0, kn, kt,
+                                                                            cn, ct)
+                on1 = b_state[k] == ALIVE
+                on2 = units[q, 1] == 2 and b_state[k + 1] == ALIVE
+                break1 = on1 and breaks(dn1, dt1, dn_max, dt_max)
+                break2 = on2 and breaks(dn2, dt2, dn_max, dt_max)
+                w1 = 1.0 if on1 and not break1 else 0.0
+                w2 = 1.0 if on2 and not break2 else 0.0
+                fx = w1 * fx1 + w2 * fx2
+                fy = w1 * fy1 + w2 * fy2
+                a[i, 0] -= fx
+                a[i, 1] -= fy
+                a[i, 2] += w1 * tqi1 + w2 * tqi2
+                a[j, 0] += fx
+                a[j, 1] += fy
+                a[j, 2] += w1 * tqj1 + w2 * tqj2
+                if break1 or break2:
+                    x = bpk[i, 0]
+                    y = bpk[i, 1]
+                    if break1:
+                        _record_breakage(k, dn1, dt1, dn_max, common[0], common[1], x + mx1,
+                                         y + my1, step, b_state, b_event, bout)
+                        broke += 1
+                    if break2:
+                        _record_breakage(k + 1, dn2, dt2, dn_max, common[0], common[1], x + mx2,
+                                         y + my2, step, b_state, b_event, bout)
+                        broke += 1
+        return broke
+    return cohesive_forces_units
+
+
+cohesive_forces_units = _make_cohesive_forces_units(False)
+cohesive_forces_units_parallel = _make_cohesive_forces_units(True)
+
+
+def _make_interaction_state_units(parallel):
+    """The units' state, over the units in parallel or not (the same numbers)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def interaction_state_units(bpk, bb, bp, units, b_state, bout, damping_scale):
+        """:func:`interaction_state` for :func:`cohesive_forces_units` (the same
+        arithmetic)."""
+        for q in prange(units.shape[0]):
             k = units[q, 0]
-            i = bb[k, 0]
-            j = bb[k, 1]
-            common = _unit_common(bpk, bp, q, i, j, damping_scale)
-            kn = bp[q, KN]
-            kt = bp[q, KT]
-            cn = damping_scale * bp[q, CN]
-            ct = damping_scale * bp[q, CT]
-            dn_max = bp[q, DN_MAX]
-            dt_max = bp[q, DT_MAX]
-            # Both signs computed and weighted (0: broken, breaking, or no mirror):
-            # branch-free, 1.3x faster than a loop over the unit's interactions.
-            dn1, dt1, _, _, fx1, fy1, tqi1, tqj1, mx1, my1 = _unit_sign(common, 1.0, kn, kt,
-                                                                        cn, ct)
-            dn2, dt2, _, _, fx2, fy2, tqi2, tqj2, mx2, my2 = _unit_sign(common, -1.0, kn, kt,
-                                                                        cn, ct)
-            on1 = b_state[k] == ALIVE
-            on2 = units[q, 1] == 2 and b_state[k + 1] == ALIVE
-            break1 = on1 and breaks(dn1, dt1, dn_max, dt_max)
-            break2 = on2 and breaks(dn2, dt2, dn_max, dt_max)
-            w1 = 1.0 if on1 and not break1 else 0.0
-            w2 = 1.0 if on2 and not break2 else 0.0
-            fx = w1 * fx1 + w2 * fx2
-            fy = w1 * fy1 + w2 * fy2
-            a[i, 0] -= fx
-            a[i, 1] -= fy
-            a[i, 2] += w1 * tqi1 + w2 * tqi2
-            a[j, 0] += fx
-            a[j, 1] += fy
-            a[j, 2] += w1 * tqj1 + w2 * tqj2
-            if break1 or break2:
-                x = bpk[i, 0]
-                y = bpk[i, 1]
-                if break1:
-                    _record_breakage(k, dn1, dt1, dn_max, common[0], common[1], x + mx1,
-                                     y + my1, step, b_state, b_event, bout)
-                    broke += 1
-                if break2:
-                    _record_breakage(k + 1, dn2, dt2, dn_max, common[0], common[1], x + mx2,
-                                     y + my2, step, b_state, b_event, bout)
-                    broke += 1
-    return broke
+            common = _unit_common(bpk, bp, q, bb[k, 0], bb[k, 1], damping_scale)
+            for m in range(units[q, 1]):
+                km = k + m
+                if b_state[km] != ALIVE:
+                    continue
+                dn, dt, fn, ft, _, _, _, _, _, _ = _unit_sign(
+                    common, 1.0 - 2.0 * m, bp[q, KN], bp[q, KT], damping_scale * bp[q, CN],
+                    damping_scale * bp[q, CT])
+                bout[km, DELTA_N] = dn
+                bout[km, DELTA_T] = dt
+                bout[km, FN] = fn
+                bout[km, FT] = ft
+                bout[km, NXC] = common[0]
+                bout[km, NYC] = common[1]
+    return interaction_state_units
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def interaction_state_units(bpk, bb, bp, units, b_state, bout, damping_scale):
-    """:func:`interaction_state` for :func:`cohesive_forces_units` (the same
-    arithmetic)."""
-    for q in prange(units.shape[0]):
-        k = units[q, 0]
-        common = _unit_common(bpk, bp, q, bb[k, 0], bb[k, 1], damping_scale)
-        for m in range(units[q, 1]):
-            km = k + m
-            if b_state[km] != ALIVE:
-                continue
-            dn, dt, fn, ft, _, _, _, _, _, _ = _unit_sign(
-                common, 1.0 - 2.0 * m, bp[q, KN], bp[q, KT], damping_scale * bp[q, CN],
-                damping_scale * bp[q, CT])
-            bout[km, DELTA_N] = dn
-            bout[km, DELTA_T] = dt
-            bout[km, FN] = fn
-            bout[km, FT] = ft
-            bout[km, NXC] = common[0]
-            bout[km, NYC] = common[1]
+interaction_state_units = _make_interaction_state_units(False)
+interaction_state_units_parallel = _make_interaction_state_units(True)
 
 
 @njit(cache=True)
@@ -403,22 +439,30 @@ def sum_parts(acc, force):
             force[b, d] = s
 
 
-@njit(cache=True, parallel=True, fastmath={"contract"})
-def interaction_state(bpk, bb, bf, b_state, bout, mode, damping_scale):
-    """``bout`` of every alive interaction at ``bpk`` (the last evaluation's input):
-    the same numbers :func:`cohesive_forces` computed there (the same inlined
-    arithmetic under the same fastmath flags, which inlining takes from the caller)."""
-    for k in prange(bb.shape[0]):
-        if b_state[k] != ALIVE:
-            continue
-        dn, dt, nx, ny, fn, ft, _, _, _, _, _, _ = _interaction(
-            bpk, bf, k, bb[k, 0], bb[k, 1], mode, damping_scale)
-        bout[k, DELTA_N] = dn
-        bout[k, DELTA_T] = dt
-        bout[k, FN] = fn
-        bout[k, FT] = ft
-        bout[k, NXC] = nx
-        bout[k, NYC] = ny
+def _make_interaction_state(parallel):
+    """The interactions' state, over the interactions in parallel or not (the same numbers)."""
+
+    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    def interaction_state(bpk, bb, bf, b_state, bout, mode, damping_scale):
+        """``bout`` of every alive interaction at ``bpk`` (the last evaluation's input):
+        the same numbers :func:`cohesive_forces` computed there (the same inlined
+        arithmetic under the same fastmath flags, which inlining takes from the caller)."""
+        for k in prange(bb.shape[0]):
+            if b_state[k] != ALIVE:
+                continue
+            dn, dt, nx, ny, fn, ft, _, _, _, _, _, _ = _interaction(
+                bpk, bf, k, bb[k, 0], bb[k, 1], mode, damping_scale)
+            bout[k, DELTA_N] = dn
+            bout[k, DELTA_T] = dt
+            bout[k, FN] = fn
+            bout[k, FT] = ft
+            bout[k, NXC] = nx
+            bout[k, NYC] = ny
+    return interaction_state
+
+
+interaction_state = _make_interaction_state(False)
+interaction_state_parallel = _make_interaction_state(True)
 
 
 @njit(cache=True, inline="always")
@@ -478,89 +522,189 @@ def drop_broken_damping(bb, bf, b_state, b_event, step, damp, invm, invm_eff, h)
                 invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
 
 
-@njit(cache=True)
-def cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
-    """The cohesive forces of one step at q_m with the velocities v_n, gathered per body
-    in ``bonds.fcoh``; breakage; the effective masses of implicit damping.
+def _make_cohesion_step(threaded, objective, inline=False):
+    """:func:`cohesion_step` for one thread or more (``threaded``) and one relative
+    displacement (``objective``), each a constant (only the kernels it names compile),
+    or None: chosen at each call from ``iparams`` (``I_THREADS``, ``I_BOND_MODE``).
+    ``inline``: for ``step.run_chunk``, which inlines it (no library of its own to
+    optimise and link again, docs/architecture.md, *Compile time*)."""
 
-    With implicit damping each body's own dashpot coefficient ``c`` enters the step's
-    effective mass ``m + h c`` (``bonds.invm_eff``), recomputed when an interaction
-    breaks (only its two bodies are updated). A scene without bonds returns at once.
-    Returns the number of interactions broken in this step.
-    """
-    bb = bonds.bb
-    bf = bonds.bf
-    b_state = bonds.b_state
-    b_event = bonds.b_event
-    damp = bonds.damp
-    invm_eff = bonds.invm_eff
-    if bb.shape[0] == 0:
-        return 0
-    pack_bodies(pos_m, ang_m, vel, bonds.bpk)
-    if iparams[I_BOND_MODE] == MODE_OBJECTIVE:  # by pairs of mirror interactions
-        broke = cohesive_forces_units(bonds.bpk, bb, bonds.unit_rows, bonds.units, b_state,
-                                      bonds.bout, bonds.acc, 1.0, istate[S_STEP], b_event)
+    @njit(cache=True, inline="always" if inline else "never")
+    def cohesion_step(bonds, invm, fparams, iparams, istate, pos_m, ang_m, vel):
+        """The cohesive forces of one step at q_m with the velocities v_n, gathered per body
+        in ``bonds.fcoh``; breakage; the effective masses of implicit damping.
+
+        With implicit damping each body's own dashpot coefficient ``c`` enters the step's
+        effective mass ``m + h c`` (``bonds.invm_eff``), recomputed when an interaction
+        breaks (only its two bodies are updated). A scene without bonds returns at once.
+        Returns the number of interactions broken in this step.
+        """
+        bb = bonds.bb
+        bf = bonds.bf
+        b_state = bonds.b_state
+        b_event = bonds.b_event
+        damp = bonds.damp
+        invm_eff = bonds.invm_eff
+        if bb.shape[0] == 0:
+            return 0
+        par = iparams[I_THREADS] > 1 if threaded is None else threaded
+        units = iparams[I_BOND_MODE] == MODE_OBJECTIVE if objective is None else objective
+        if par:
+            pack_bodies_parallel(pos_m, ang_m, vel, bonds.bpk)
+        else:
+            pack_bodies(pos_m, ang_m, vel, bonds.bpk)
+        if units:  # by pairs of mirror interactions
+            if par:
+                broke = cohesive_forces_units_parallel(
+                    bonds.bpk, bb, bonds.unit_rows, bonds.units, b_state, bonds.bout,
+                    bonds.acc, 1.0, istate[S_STEP], b_event)
+            else:
+                broke = cohesive_forces_units(bonds.bpk, bb, bonds.unit_rows, bonds.units,
+                                              b_state, bonds.bout, bonds.acc, 1.0,
+                                              istate[S_STEP], b_event)
+        elif par:
+            broke = cohesive_forces_parallel(bonds.bpk, bb, bf, b_state, bonds.bout,
+                                             bonds.acc, iparams[I_BOND_MODE], 1.0,
+                                             istate[S_STEP], b_event)
+        else:
+            broke = cohesive_forces(bonds.bpk, bb, bf, b_state, bonds.bout, bonds.acc,
+                                    iparams[I_BOND_MODE], 1.0, istate[S_STEP], b_event)
+        sum_parts(bonds.acc, bonds.fcoh)
+        if iparams[I_IMPLICIT_DAMPING] == 1:
+            h = fparams[P_DT]
+            if istate[S_DAMP_DIRTY] == 1:
+                own_damping(bonds.adj_start, bonds.adj, bf, b_state, damp)
+                for b in range(invm.shape[0]):
+                    for d in range(3):
+                        invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
+                istate[S_DAMP_DIRTY] = 0
+            elif broke > 0:
+                drop_broken_damping(bb, bf, b_state, b_event, istate[S_STEP], damp, invm,
+                                    invm_eff, h)
+        istate[S_BROKEN] += broke
+        return broke
+    return cohesion_step
+
+
+# Every kernel compiles on first use: a scene compiles the variant it steps with
+# (step.run_chunk_for), a script calling cohesion_step itself the general one.
+cohesion_step = _make_cohesion_step(None, None)
+COHESION_STEPS = {(threaded, objective): _make_cohesion_step(threaded, objective, True)
+                  for threaded in (False, True) for objective in (False, True)}
+
+
+def interaction_state_of(bonds, mode, threaded):
+    """``bonds.bout`` of every alive interaction from the last evaluation's input
+    (``bonds.bpk``), as the pass of the relative displacement ``mode`` computed it, on
+    one thread or more."""
+    if mode == MODE_OBJECTIVE:
+        kernel = interaction_state_units_parallel if threaded else interaction_state_units
+        kernel(bonds.bpk, bonds.bb, bonds.unit_rows, bonds.units, bonds.b_state, bonds.bout,
+               1.0)
     else:
-        broke = cohesive_forces(bonds.bpk, bb, bf, b_state, bonds.bout, bonds.acc,
-                                iparams[I_BOND_MODE], 1.0, istate[S_STEP], b_event)
-    sum_parts(bonds.acc, bonds.fcoh)
-    if iparams[I_IMPLICIT_DAMPING] == 1:
-        h = fparams[P_DT]
-        if istate[S_DAMP_DIRTY] == 1:
-            own_damping(bonds.adj_start, bonds.adj, bf, b_state, damp)
-            for b in range(invm.shape[0]):
-                for d in range(3):
-                    invm_eff[b, d] = effective_inverse_mass(invm[b, d], damp[b, d], h)
-            istate[S_DAMP_DIRTY] = 0
-        elif broke > 0:
-            drop_broken_damping(bb, bf, b_state, b_event, istate[S_STEP], damp, invm,
-                                invm_eff, h)
-    istate[S_BROKEN] += broke
-    return broke
+        kernel = interaction_state_parallel if threaded else interaction_state
+        kernel(bonds.bpk, bonds.bb, bonds.bf, bonds.b_state, bonds.bout, mode, 1.0)
 
 
-# --- the constants of an interaction (Python) ---------------------------------------------
+# --- the parameters and constants of an interaction (Python) -------------------------------
+
+# The seven parameters of a bond, each declared once (issue 25): CohesionParams checks them,
+# and the YAML's cohesion section (cdem.spec.CohesionSpec) takes its fields from here.
+COHESION_PARAMETERS = {
+    "E": Bound(1.0, "paste Young's modulus [E_mu]", gt=0),
+    "nu": Bound(0.25, "paste Poisson ratio [-]", gt=-1, lt=0.5),
+    "sigma_r": Bound(5e-3, "tensile strength sigma_r_n of the paste [E_mu]", gt=0),
+    "sigma_r_t": Bound(None, "shear strength of the paste [E_mu]; null: sigma_r / (2 (1 + nu))",
+                       gt=0, optional=True),
+    "R_over_r": Bound(1.0, "cohesion-point radius R over the smaller particle radius [-]",
+                      ge=0),
+    "damping_ratio": Bound(1.0, "fraction of critical damping [-]", ge=0),
+    "n_pts": Bound(2, "cohesive interactions per pair", ge=1, le=2, integer=True,
+                   rule="1 or 2 in 2D"),
+}
 
 
-def bond_parameters(R_over_r, E, nu, sigma_r, damping_ratio, sigma_r_t, n_pts) -> dict:
-    """Check the cohesion parameters; ``ValueError`` naming the first bad one."""
-    out = {"R_over_r": finite_scalar("R_over_r", R_over_r), "E": positive("E", E),
-           "nu": finite_scalar("nu", nu), "sigma_r": positive("sigma_r", sigma_r),
-           "damping_ratio": finite_scalar("damping_ratio", damping_ratio)}
-    if out["R_over_r"] < 0.0:
-        raise ValueError(f"R_over_r: must be >= 0 (got {R_over_r!r})")
-    if not -1.0 < out["nu"] < 0.5:
-        raise ValueError(f"nu: must be in (-1, 0.5) (got {nu!r})")
-    if out["damping_ratio"] < 0.0:
-        raise ValueError(f"damping_ratio: must be >= 0 (got {damping_ratio!r})")
-    out["sigma_r_t"] = (paper_shear_strength(out["sigma_r"], out["nu"]) if sigma_r_t is None
-                        else positive("sigma_r_t", sigma_r_t))
-    if int(n_pts) != n_pts or not 1 <= n_pts <= 2:
-        raise ValueError(f"n_pts: must be 1 or 2 in 2D (got {n_pts!r})")
-    out["n_pts"] = int(n_pts)
-    return out
+def paper_shear_strength(sigma_r: float, nu: float) -> float:
+    """The paper's shear strength ``sigma_r / (2 (1 + nu))`` [E_mu]: the tension and
+    shear thresholds are then both ``l0 sigma_r / E`` (docs/model.md section 5.6)."""
+    return sigma_r / (2.0 * (1.0 + nu))
 
 
-def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r,
-              damping_ratio, sigma_r_t, n_pts):
+@dataclass(frozen=True)
+class CohesionParams:
+    """The paste's constants of a bond (docs/model.md section 5), checked when made
+    (``ValueError`` naming the first bad one, :data:`COHESION_PARAMETERS`).
+
+    ``E`` Young's modulus, ``nu`` Poisson's ratio, ``sigma_r`` and ``sigma_r_t`` the
+    strengths in tension and in shear (None: :func:`paper_shear_strength`),
+    ``R_over_r`` the cohesion radius over the smaller equivalent radius,
+    ``damping_ratio`` the dashpots' share of critical damping, ``n_pts``
+    interactions per pair.
+    """
+
+    E: float = COHESION_PARAMETERS["E"].default
+    nu: float = COHESION_PARAMETERS["nu"].default
+    sigma_r: float = COHESION_PARAMETERS["sigma_r"].default
+    sigma_r_t: float | None = COHESION_PARAMETERS["sigma_r_t"].default
+    R_over_r: float = COHESION_PARAMETERS["R_over_r"].default
+    damping_ratio: float = COHESION_PARAMETERS["damping_ratio"].default
+    n_pts: int = COHESION_PARAMETERS["n_pts"].default
+
+    def __post_init__(self):
+        check_fields(self, COHESION_PARAMETERS)
+
+    @property
+    def shear_strength(self) -> float:
+        """``sigma_r_t``, or the paper's ``sigma_r / (2 (1 + nu))`` when not given."""
+        if self.sigma_r_t is not None:
+            return self.sigma_r_t
+        return paper_shear_strength(self.sigma_r, self.nu)
+
+
+def break_displacements(params: CohesionParams, l0):
+    """The breakage thresholds of interactions of rest length ``l0`` (docs/model.md
+    section 5.6): ``(Delta_n_max, Delta_t_max) = (l0 sigma_r / E, 2 (1 + nu) l0 sigma_r_t
+    / E)``, the displacements at which the springs' forces reach the strengths times
+    the section."""
+    dn_max = l0 * params.sigma_r / params.E
+    dt_max = 2.0 * (1.0 + params.nu) * l0 * params.shear_strength / params.E
+    return dn_max, dt_max
+
+
+def interaction_constants(params: CohesionParams, l0, section, m_eff):
+    """The constants of interactions of rest length ``l0``, paste section ``section`` and
+    pair reduced mass ``m_eff`` (infinite: both bodies prescribed): ``(kn, kt, cn, ct,
+    Delta_n_max, Delta_t_max)`` (docs/model.md sections 5.3 and 5.6): ``kn = E S / l0``,
+    ``kt = kn / (2 (1 + nu))``, the dashpots ``damping_ratio 2 sqrt(k m_eff)`` (none on
+    two prescribed bodies: nothing can move), :func:`break_displacements`."""
+    kn = params.E * section / l0
+    kt = kn / (2.0 * (1.0 + params.nu))
+    finite = np.isfinite(m_eff)
+    m_fin = np.where(finite, m_eff, 0.0)
+    cn = np.where(finite, params.damping_ratio * 2.0 * np.sqrt(kn * m_fin), 0.0)
+    ct = np.where(finite, params.damping_ratio * 2.0 * np.sqrt(kt * m_fin), 0.0)
+    return (kn, kt, cn, ct, *break_displacements(params, l0))
+
+
+def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, params: CohesionParams):
     """Interaction rows (``n_pts`` per pair, pair-major; columns ``layout.BOND_COLUMNS``)
-    for pairs at (xi, thi), (xj, thj).
+    for pairs at (xi, thi), (xj, thj) with the constants of ``params``.
 
     ``xi, xj (p, 2)`` centres, ``ri, rj (p,)`` equivalent radii, ``m_eff (p,)``
     the pairs' reduced masses, ``section (p,)`` per interaction or ``None`` for
     ``2 R / n_pts``. docs/model.md section 5 gives every formula used.
     """
+    n_pts = params.n_pts
     d = xj - xi
     l0 = np.linalg.norm(d, axis=1)
     if np.any(l0 <= 0.0):
         raise ValueError("body_j: bonded bodies must have distinct centres")
     n0 = d / l0[:, None]
     t0 = np.column_stack((-n0[:, 1], n0[:, 0]))
-    big_r = R_over_r * np.minimum(ri, rj)
+    big_r = params.R_over_r * np.minimum(ri, rj)
     offsets = np.array([0.0]) if n_pts == 1 else np.array([1.0, -1.0])
     s_int = 2.0 * big_r / n_pts if section is None else section
-    kn = E * s_int / l0
-    kt = kn / (2.0 * (1.0 + nu))
+    kn, kt, cn, ct, dn_max, dt_max = interaction_constants(params, l0, s_int, m_eff)
     p = len(l0)
     rows = np.zeros((p * n_pts, N_BOND_FIELDS))
     for m, s in enumerate(offsets):
@@ -576,11 +720,51 @@ def bond_rows(xi, xj, thi, thj, ri, rj, m_eff, section, R_over_r, E, nu, sigma_r
         r[:, SB0] = np.sin(0.5 * (thi + thj))
         r[:, L0] = l0
         r[:, KN], r[:, KT] = kn, kt
-        # Two prescribed bodies (infinite reduced mass) get no dashpot: nothing can move.
-        finite = np.isfinite(m_eff)
-        m_fin = np.where(finite, m_eff, 0.0)
-        r[:, CN] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kn * m_fin), 0.0)
-        r[:, CT] = np.where(finite, damping_ratio * 2.0 * np.sqrt(kt * m_fin), 0.0)
-        r[:, DN_MAX] = l0 * sigma_r / E
-        r[:, DT_MAX] = 2.0 * (1.0 + nu) * l0 * sigma_r_t / E
+        r[:, CN], r[:, CT] = cn, ct
+        r[:, DN_MAX], r[:, DT_MAX] = dn_max, dt_max
     return rows
+
+
+def _world_offsets(ang, bb, bf):
+    """The offsets of every interaction's points rotated into the world frame."""
+    ci, si = np.cos(ang[bb[:, 0]]), np.sin(ang[bb[:, 0]])
+    cj, sj = np.cos(ang[bb[:, 1]]), np.sin(ang[bb[:, 1]])
+    ai = np.column_stack((ci * bf[:, AIX] - si * bf[:, AIY], si * bf[:, AIX] + ci * bf[:, AIY]))
+    aj = np.column_stack((cj * bf[:, AJX] - sj * bf[:, AJY], sj * bf[:, AJX] + cj * bf[:, AJY]))
+    return ai, aj
+
+
+def interaction_tangents(pos, ang, bb, bf, mode, columns=(KN, KT)):
+    """Each interaction's law linearised about the configuration ``(pos, ang)``: the
+    ``(nb, 6, 6)`` matrices ``J^T (a n n^T + b t t^T) J`` on its bodies' degrees of
+    freedom ``(x_i, y_i, theta_i, x_j, y_j, theta_j)``, with ``(a, b)`` the row columns
+    ``columns`` (``KN, KT``: the stiffness; ``CN, CT``: the dashpots); what
+    :func:`cdem.stability.critical_dt` assembles.
+
+    ``J`` maps small motions to the relative displacement of the two points,
+    ``dDelta = dx_j - dx_i + dtheta_j z x e_j - dtheta_i z x e_i``, with the lever ``e``
+    from each centre to its point in the paper's form, and to the midpoint of the two
+    points in the objective form (the frame turns with the mean rotation, docs/model.md
+    section 5.5). The frame is ``n = d / |d|`` (``n0`` where ``d = 0``) in both forms:
+    the paper's own, and the objective form's ``R(phi) n0`` wherever the pair is unsheared
+    (at bonding the two agree to rounding). Taking ``R(phi) n0`` in the objective form
+    would move the benchmark sample's predicted step by one unit in the last digit
+    (0.21978972256098747 -> ...742), and with it every ``solver.dt: auto`` step: left as
+    it was (docs/architecture.md, *One source of truth*).
+    """
+    nb = len(bb)
+    ai, aj = _world_offsets(ang, bb, bf)
+    d = pos[bb[:, 1]] + aj - pos[bb[:, 0]] - ai
+    ei, ej = (ai + 0.5 * d, aj - 0.5 * d) if mode == "objective" else (ai, aj)
+    dist = np.linalg.norm(d, axis=1)
+    nrm = np.where(dist[:, None] > 0, d / np.where(dist > 0, dist, 1.0)[:, None],
+                   bf[:, [N0X, N0Y]])
+    tan = np.column_stack((-nrm[:, 1], nrm[:, 0]))
+    jac = np.zeros((nb, 2, 6))
+    jac[:, :, 0:2] = -np.eye(2)
+    jac[:, :, 3:5] = np.eye(2)
+    jac[:, 0, 2], jac[:, 1, 2] = ei[:, 1], -ei[:, 0]      # -(z x e_i)
+    jac[:, 0, 5], jac[:, 1, 5] = -ej[:, 1], ej[:, 0]      # +(z x e_j)
+    loc = (bf[:, columns[0], None, None] * nrm[:, :, None] * nrm[:, None, :]
+           + bf[:, columns[1], None, None] * tan[:, :, None] * tan[:, None, :])
+    return np.einsum("kai,kab,kbj->kij", jac, loc, jac)
