@@ -51,7 +51,7 @@ from cdem.engine.layout import (
     Shapes3D,
 )
 from cdem.engine.step import RUNAWAY
-from cdem.engine.step3d import run_chunk3
+from cdem.engine.step3d import run_chunk3_for
 from cdem.geometry3d import (
     Polyhedron,
     matrix_to_quat,
@@ -449,7 +449,9 @@ class Scene3D:
             raise ValueError(f"n_steps: must be an integer >= 0 (got {n_steps!r})")
         self._state()
         stats = np.zeros((int(n_steps), len(STAT_NAMES)))
-        self._engine.iparams[L.I_THREADS] = numba.get_num_threads()
+        threads = numba.get_num_threads()
+        self._engine.iparams[L.I_THREADS] = threads
+        run_chunk3 = run_chunk3_for(threads > 1)  # one thread compiles no parallel kernel
         done = 0
         while done < n_steps:
             chunk = min(self.steps_per_chunk, n_steps - done)

@@ -172,34 +172,44 @@ coulomb_residual3 = make_coulomb_residual(False, _residual_sums3)
 coulomb_residual3_parallel = make_coulomb_residual(True, _residual_sums3)
 
 
-@njit(cache=True)
-def solve3(bodies, contacts, fparams, iparams, istate, stats_row):
-    """Free velocity, Delassus blocks, warm start, Gauss-Seidel and the residual of one
-    3D step (``bodies.iw`` holding the world inverse inertia at q_m)."""
-    vel = bodies.vel
-    invm = bodies.invm
-    cf = contacts.cf
-    cb = contacts.cb
-    nc = istate[S_NCONTACTS]
-    groups = istate[S_GROUPS:S_GROUPS + 5]
-    tol = fparams[P_TOL]
-    max_iter = iparams[I_MAX_ITER]
-    if iparams[I_THREADS] > 1:  # the parallel twins: the same numbers
-        free_velocity3_parallel(vel, bodies.quat, invm, bodies.inertia, bodies.iw,
-                                bodies.fext, fparams[P_DT])
-        delassus3_parallel(cf, cb, nc, invm, bodies.iw)
-        warm_start3(cf, cb, nc, vel, invm)
-        iters, change = gauss_seidel3_parallel(cf, cb, nc, contacts.c_order, groups, vel, invm,
-                                               tol, max_iter, 1.0)
-        res = coulomb_residual3_parallel(cf, cb, nc, vel)
-    else:
-        free_velocity3(vel, bodies.quat, invm, bodies.inertia, bodies.iw, bodies.fext,
-                       fparams[P_DT])
-        delassus3(cf, cb, nc, invm, bodies.iw)
-        warm_start3(cf, cb, nc, vel, invm)
-        iters, change = gauss_seidel3(cf, cb, nc, contacts.c_order, groups, vel, invm, tol,
-                                      max_iter, 1.0)
-        res = coulomb_residual3(cf, cb, nc, vel)
-    stats_row[0] = iters
-    stats_row[1] = change
-    stats_row[2] = res
+def _make_solve3(threaded):
+    """:func:`solve3` for one thread or more (``threaded``, a constant: only the twins it
+    names compile), or None: as ``iparams[I_THREADS]`` says."""
+    kt = 0 if threaded is None else 1 + int(threaded)
+
+    @njit(cache=True)
+    def solve3(bodies, contacts, fparams, iparams, istate, stats_row):
+        """Free velocity, Delassus blocks, warm start, Gauss-Seidel and the residual of one
+        3D step (``bodies.iw`` holding the world inverse inertia at q_m)."""
+        vel = bodies.vel
+        invm = bodies.invm
+        cf = contacts.cf
+        cb = contacts.cb
+        nc = istate[S_NCONTACTS]
+        groups = istate[S_GROUPS:S_GROUPS + 5]
+        tol = fparams[P_TOL]
+        max_iter = iparams[I_MAX_ITER]
+        if kt == 2 or (kt == 0 and iparams[I_THREADS] > 1):  # the parallel twins: same numbers
+            free_velocity3_parallel(vel, bodies.quat, invm, bodies.inertia, bodies.iw,
+                                    bodies.fext, fparams[P_DT])
+            delassus3_parallel(cf, cb, nc, invm, bodies.iw)
+            warm_start3(cf, cb, nc, vel, invm)
+            iters, change = gauss_seidel3_parallel(cf, cb, nc, contacts.c_order, groups, vel,
+                                                   invm, tol, max_iter, 1.0)
+            res = coulomb_residual3_parallel(cf, cb, nc, vel)
+        else:
+            free_velocity3(vel, bodies.quat, invm, bodies.inertia, bodies.iw, bodies.fext,
+                           fparams[P_DT])
+            delassus3(cf, cb, nc, invm, bodies.iw)
+            warm_start3(cf, cb, nc, vel, invm)
+            iters, change = gauss_seidel3(cf, cb, nc, contacts.c_order, groups, vel, invm, tol,
+                                          max_iter, 1.0)
+            res = coulomb_residual3(cf, cb, nc, vel)
+        stats_row[0] = iters
+        stats_row[1] = change
+        stats_row[2] = res
+    return solve3
+
+
+solve3 = _make_solve3(None)
+SOLVES3 = {threaded: _make_solve3(threaded) for threaded in (False, True)}

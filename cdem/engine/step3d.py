@@ -21,7 +21,7 @@ pairs, the watch distance and relaxation (``docs/engine.md``).
 import numpy as np
 from numba import njit
 
-from cdem.engine.detect.detect3d import detect3
+from cdem.engine.detect.detect3d import DETECTS3, detect3
 from cdem.engine.layout import (
     CI3,
     CJ3,
@@ -47,7 +47,7 @@ from cdem.engine.layout import (
     STATUS_OK,
 )
 from cdem.engine.rigid3d import advance3, predict3, world_inverse_inertia
-from cdem.engine.solve3d import solve3
+from cdem.engine.solve3d import SOLVES3, solve3
 from cdem.engine.step import RUNAWAY
 
 
@@ -107,41 +107,86 @@ def _finite3(pos, quat, vel):
     return True
 
 
-@njit(cache=True)
-def run_chunk3(n_steps, engine, stats, tracked, rsum):
-    """Run up to ``n_steps`` steps of the :class:`~cdem.engine.layout.Engine3D` state;
-    returns (steps done, status), as :func:`cdem.engine.step.run_chunk` (``rsum[k, 0:6]``
-    adds the reaction of body ``tracked[k]`` at every step)."""
-    bodies = engine.bodies
-    pos_m = engine.pos_m
-    quat_m = engine.quat_m
-    fparams = engine.fparams
-    iparams = engine.iparams
-    istate = engine.istate
-    h = fparams[P_DT]
-    theta = fparams[P_THETA]
-    row = np.empty(3)
-    for s in range(n_steps):
-        predict3(bodies.pos, bodies.quat, bodies.vel, h, theta, pos_m, quat_m)
-        world_inverse_inertia(quat_m, bodies.iinv, bodies.iw)
-        rebuilds = istate[S_REBUILDS]
-        status = detect3(bodies, engine.shapes, engine.pairs, engine.contacts, engine.mu,
-                         engine.e, fparams, istate, pos_m, quat_m, iparams[I_THREADS])
-        if status != STATUS_OK:
-            return s, status
-        solve3(bodies, engine.contacts, fparams, iparams, istate, row)
-        active = update3(bodies, engine.pairs, engine.contacts, fparams, istate, pos_m, quat_m)
-        istate[S_STEP] += 1
-        for k in range(tracked.shape[0]):
-            for d in range(6):
-                rsum[k, d] += bodies.reaction[tracked[k], d]
-        stats[s, ST_ITER] = row[0]
-        stats[s, ST_CHANGE] = row[1]
-        stats[s, ST_RESIDUAL] = row[2]
-        stats[s, ST_ROWS] = istate[S_NCONTACTS]
-        stats[s, ST_ACTIVE] = active
-        stats[s, ST_PAIRS] = istate[S_NPAIRS]
-        stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
-        if not _finite3(bodies.pos, bodies.quat, bodies.vel):
-            return s + 1, STATUS_NONFINITE
-    return n_steps, STATUS_OK
+_DETECT3_1 = DETECTS3[False]
+_DETECT3_2 = DETECTS3[True]
+_SOLVE3_1 = SOLVES3[False]
+_SOLVE3_2 = SOLVES3[True]
+
+
+def _make_run_chunk3(threaded):
+    """:func:`run_chunk3` for one thread or more (``threaded``, a constant: a
+    single-threaded scene compiles no parallel kernel), or None: as ``iparams[I_THREADS]``
+    says (every kernel compiles)."""
+    # An int, not the kernels: the closure's cells are part of numba's cache key, and a
+    # dispatcher pickles with a per-process id (the key would change with each process).
+    kt = 0 if threaded is None else 1 + int(threaded)
+
+    @njit(cache=True)
+    def run_chunk3(n_steps, engine, stats, tracked, rsum):
+        """Run up to ``n_steps`` steps of the :class:`~cdem.engine.layout.Engine3D` state;
+        returns (steps done, status), as :func:`cdem.engine.step.run_chunk` (``rsum[k, 0:6]``
+        adds the reaction of body ``tracked[k]`` at every step)."""
+        bodies = engine.bodies
+        pos_m = engine.pos_m
+        quat_m = engine.quat_m
+        fparams = engine.fparams
+        iparams = engine.iparams
+        istate = engine.istate
+        h = fparams[P_DT]
+        theta = fparams[P_THETA]
+        row = np.empty(3)
+        for s in range(n_steps):
+            predict3(bodies.pos, bodies.quat, bodies.vel, h, theta, pos_m, quat_m)
+            world_inverse_inertia(quat_m, bodies.iinv, bodies.iw)
+            rebuilds = istate[S_REBUILDS]
+            shapes = engine.shapes
+            pairs = engine.pairs
+            contacts = engine.contacts
+            mu = engine.mu
+            e = engine.e
+            if kt == 1:
+                status = _DETECT3_1(bodies, shapes, pairs, contacts, mu, e, fparams, istate,
+                                    pos_m, quat_m, 1)
+            elif kt == 2:
+                status = _DETECT3_2(bodies, shapes, pairs, contacts, mu, e, fparams, istate,
+                                    pos_m, quat_m, iparams[I_THREADS])
+            else:
+                status = detect3(bodies, shapes, pairs, contacts, mu, e, fparams, istate, pos_m,
+                                 quat_m, iparams[I_THREADS])
+            if status != STATUS_OK:
+                return s, status
+            if kt == 1:
+                _SOLVE3_1(bodies, contacts, fparams, iparams, istate, row)
+            elif kt == 2:
+                _SOLVE3_2(bodies, contacts, fparams, iparams, istate, row)
+            else:
+                solve3(bodies, contacts, fparams, iparams, istate, row)
+            active = update3(bodies, pairs, contacts, fparams, istate, pos_m, quat_m)
+            istate[S_STEP] += 1
+            for k in range(tracked.shape[0]):
+                for d in range(6):
+                    rsum[k, d] += bodies.reaction[tracked[k], d]
+            stats[s, ST_ITER] = row[0]
+            stats[s, ST_CHANGE] = row[1]
+            stats[s, ST_RESIDUAL] = row[2]
+            stats[s, ST_ROWS] = istate[S_NCONTACTS]
+            stats[s, ST_ACTIVE] = active
+            stats[s, ST_PAIRS] = istate[S_NPAIRS]
+            stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+            if not _finite3(bodies.pos, bodies.quat, bodies.vel):
+                return s + 1, STATUS_NONFINITE
+        return n_steps, STATUS_OK
+    return run_chunk3
+
+
+run_chunk3 = _make_run_chunk3(None)
+_RUN_CHUNKS3 = {}
+
+
+def run_chunk3_for(threaded: bool):
+    """The :func:`run_chunk3` variant of one thread or more (``Scene3D.step`` takes the one
+    of the threads set)."""
+    key = bool(threaded)
+    if key not in _RUN_CHUNKS3:
+        _RUN_CHUNKS3[key] = _make_run_chunk3(key)
+    return _RUN_CHUNKS3[key]

@@ -361,49 +361,61 @@ def move_rows3(contacts, src, dst, count):
         contacts.c_feat[b] = contacts.c_feat[a]
 
 
-@njit(cache=True)
-def detect3(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate, pos_m,
-            quat_m, threads=1):
-    """Broad and narrow phase at q_m; fills the contact rows (``istate[S_NCONTACTS]``) in
-    the Gauss-Seidel groups and block order. Returns STATUS_OK, or STATUS_PAIR_OVERFLOW
-    before anything is changed when the pair arrays are too small."""
-    alert = fparams[P_ALERT]
-    skin = fparams[P_SKIN]
-    if threads > 1:
-        world_geometry3_parallel(pos_m, quat_m, bodies.kind, bodies.vstart, bodies.vcount,
-                                 bodies.fstart, bodies.fcount, shapes.verts, shapes.fnormals,
-                                 shapes.wverts, shapes.wfnormals)
-    else:
-        world_geometry3(pos_m, quat_m, bodies.kind, bodies.vstart, bodies.vcount,
-                        bodies.fstart, bodies.fcount, shapes.verts, shapes.fnormals,
-                        shapes.wverts, shapes.wfnormals)
-    n_pairs = istate[S_NPAIRS]
-    if n_pairs < 0 or 2.0 * max_displacement3(pos_m, quat_m, pairs_state.ref_pos,
-                                              pairs_state.ref_quat, bodies.radius) > skin:
-        status = rebuild_pairs3(bodies, shapes, pairs_state, alert + skin, istate, pos_m,
-                                quat_m)
-        if status != STATUS_OK:
-            return status
+def _make_detect3(threaded):
+    """:func:`detect3` for one thread or more (``threaded``, a constant: only the kernels
+    it names compile, as ``detect._make_detect`` in 2D), or None: as its ``threads``
+    argument says."""
+    kt = 0 if threaded is None else 1 + int(threaded)
+
+    @njit(cache=True)
+    def detect3(bodies, shapes, pairs_state, contacts, mu_table, e_table, fparams, istate,
+                pos_m, quat_m, threads=1):
+        """Broad and narrow phase at q_m; fills the contact rows (``istate[S_NCONTACTS]``)
+        in the Gauss-Seidel groups and block order. Returns STATUS_OK, or
+        STATUS_PAIR_OVERFLOW before anything is changed when the pair arrays are too
+        small."""
+        alert = fparams[P_ALERT]
+        skin = fparams[P_SKIN]
+        if kt == 2 or (kt == 0 and threads > 1):
+            world_geometry3_parallel(pos_m, quat_m, bodies.kind, bodies.vstart, bodies.vcount,
+                                     bodies.fstart, bodies.fcount, shapes.verts,
+                                     shapes.fnormals, shapes.wverts, shapes.wfnormals)
+        else:
+            world_geometry3(pos_m, quat_m, bodies.kind, bodies.vstart, bodies.vcount,
+                            bodies.fstart, bodies.fcount, shapes.verts, shapes.fnormals,
+                            shapes.wverts, shapes.wfnormals)
         n_pairs = istate[S_NPAIRS]
-    p1 = istate[S_PAIR1]
-    p2 = istate[S_PAIR2]
-    if threads > 1:
-        ends = np.empty((2, 2), np.int64)
-        _narrow_parts3(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
-                       fparams, pos_m, quat_m, ends)
-        r1 = ends[0, 0]
-        count = ends[1, 0] - MAX_PATCH * p1
-        if count > 0 and r1 != MAX_PATCH * p1:
-            move_rows3(contacts, MAX_PATCH * p1, r1, count)
-        r2 = r1 + count
-    else:
+        if n_pairs < 0 or 2.0 * max_displacement3(pos_m, quat_m, pairs_state.ref_pos,
+                                                  pairs_state.ref_quat, bodies.radius) > skin:
+            status = rebuild_pairs3(bodies, shapes, pairs_state, alert + skin, istate, pos_m,
+                                    quat_m)
+            if status != STATUS_OK:
+                return status
+            n_pairs = istate[S_NPAIRS]
+        p1 = istate[S_PAIR1]
+        p2 = istate[S_PAIR2]
         zero = np.int64(0)  # not a literal: detect_range3 compiles once for every call
-        r1 = detect_range3(zero, p1, zero, bodies, shapes, pairs_state, contacts, mu_table,
+        if kt == 2 or (kt == 0 and threads > 1):
+            ends = np.empty((2, 2), np.int64)
+            _narrow_parts3(p1, p2, bodies, shapes, pairs_state, contacts, mu_table, e_table,
+                           fparams, pos_m, quat_m, ends)
+            r1 = ends[0, 0]
+            count = ends[1, 0] - MAX_PATCH * p1
+            if count > 0 and r1 != MAX_PATCH * p1:
+                move_rows3(contacts, MAX_PATCH * p1, r1, count)
+            r2 = r1 + count
+        else:
+            r1 = detect_range3(zero, p1, zero, bodies, shapes, pairs_state, contacts, mu_table,
+                               e_table, fparams, pos_m, quat_m)[0]
+            r2 = detect_range3(p1, p2, r1, bodies, shapes, pairs_state, contacts, mu_table,
+                               e_table, fparams, pos_m, quat_m)[0]
+        nc = detect_range3(p2, n_pairs, r2, bodies, shapes, pairs_state, contacts, mu_table,
                            e_table, fparams, pos_m, quat_m)[0]
-        r2 = detect_range3(p1, p2, r1, bodies, shapes, pairs_state, contacts, mu_table,
-                           e_table, fparams, pos_m, quat_m)[0]
-    nc = detect_range3(p2, n_pairs, r2, bodies, shapes, pairs_state, contacts, mu_table,
-                       e_table, fparams, pos_m, quat_m)[0]
-    group_block_order(contacts.c_order, r1, r2, nc, istate)
-    istate[S_NCONTACTS] = nc
-    return STATUS_OK
+        group_block_order(contacts.c_order, r1, r2, nc, istate)
+        istate[S_NCONTACTS] = nc
+        return STATUS_OK
+    return detect3
+
+
+detect3 = _make_detect3(None)
+DETECTS3 = {threaded: _make_detect3(threaded) for threaded in (False, True)}
