@@ -22,6 +22,10 @@ import pandas as pd
 import pytest
 import yaml
 
+# Twenty 40-grain compressions and a killed run: about 2.5 minutes, in the slow suite (CI runs
+# it); the calibration's logic is also in tests/unit/test_calibrate.py.
+pytestmark = pytest.mark.slow
+
 BASE = {"name": "tinycal", "seed": 1, "packing": {"n_particles": 40, "phi": 0.75},
         "cohesion": {}, "compression": {"velocity": 2.5e-4, "eps_max": 0.015,
                                         "stop_fraction": 0.3, "max_steps": 20000,

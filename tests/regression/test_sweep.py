@@ -124,6 +124,7 @@ def local(tmp_path_factory):
     return sweep, out, result
 
 
+@pytest.mark.slow  # a Dask scheduler and two worker processes
 def test_a_sweep_on_a_dask_scheduler_writes_every_run(external):
     sweep, out, result = external
     plan = load_sweep(sweep)
@@ -146,6 +147,7 @@ def test_a_sweep_on_a_dask_scheduler_writes_every_run(external):
     assert len(lines) == 4 and "running" in lines[0] and "s left" in lines[-1]
 
 
+@pytest.mark.slow  # a Dask scheduler and two worker processes
 def test_local_cluster_gives_the_same_numbers_as_the_scheduler(external, local):
     a, b = read_results(external[1]), read_results(local[1])
     assert metric_columns(a) == metric_columns(b)
@@ -153,6 +155,7 @@ def test_local_cluster_gives_the_same_numbers_as_the_scheduler(external, local):
     assert "local cluster of 2 workers" in local[2].stderr
 
 
+@pytest.mark.slow  # a Dask scheduler and two worker processes
 def test_a_failing_run_is_recorded_and_the_others_kept(scheduler, tmp_path):
     # 0.97 of the grains' own area cannot be reached (they jam near 0.84).
     sweep = write_sweep(tmp_path, "phi", grid={"packing.phi": [0.75, 0.97],
@@ -173,6 +176,7 @@ def test_a_failing_run_is_recorded_and_the_others_kept(scheduler, tmp_path):
     assert (out / "runs" / df.loc[0.75, "run_id"] / "summary.json").stat().st_mtime_ns == first
 
 
+@pytest.mark.slow  # a Dask scheduler and two worker processes
 def test_an_interrupted_sweep_finishes_only_the_missing_runs(scheduler, local, tmp_path):
     sweep_file, done, _ = local
     out = tmp_path / "out"
@@ -235,6 +239,7 @@ def test_bad_sweep_files_exit_2_naming_key_and_value(tmp_path, grid, extra, line
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow  # a Dask scheduler and two worker processes
 def test_sweep_figures(external, tmp_path):
     _, out, _ = external
     figure = make_figure(out, kind="sweep", x="cohesion.sigma_r", y="peak_stress",

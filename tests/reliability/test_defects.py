@@ -70,6 +70,7 @@ def wait_for(path: Path, timeout=120):
         time.sleep(0.05)
 
 
+@pytest.mark.slow  # processes started, killed and resumed
 def test_1_a_second_process_on_a_live_run_is_refused_and_the_run_is_intact(root, tmp_path):
     """Defect 1: --resume while the run is alive used to clear run.h5's flags under the
     writer and corrupt the run (61 rows, wrong E_M). Now the second process is refused
@@ -96,6 +97,7 @@ def test_1_a_second_process_on_a_live_run_is_refused_and_the_run_is_intact(root,
     assert (out / "stress_strain.csv").read_bytes() == (ref / "stress_strain.csv").read_bytes()
 
 
+@pytest.mark.slow  # processes started, killed and resumed
 def test_2_two_processes_started_at_once_one_owns_the_run(root, tmp_path):
     """Defect 2: two compress processes on one directory left run.h5 corrupt. Now one
     runs and the other is refused (exit 2), and run.h5 is whole."""
@@ -145,6 +147,7 @@ def test_4_resume_with_a_changed_key_is_one_line(root, tmp_path):
     assert tree(out) == before
 
 
+@pytest.mark.slow  # processes started, killed and resumed
 def test_5_a_run_killed_before_its_first_checkpoint_has_a_way_out(root, tmp_path):
     """Defect 5: neither --resume nor a plain rerun could go on. Now both messages name
     --restart, which starts the run again."""
@@ -237,6 +240,7 @@ def test_10_a_sample_without_its_pairs_is_refused(root, tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow  # processes started, killed and resumed
 def test_11_stale_temporaries_go_and_sweeps_complete_their_figures(root, tmp_path):
     """Defect 11: a killed checkpoint write left .checkpoint.pkl.<pid>.tmp for good; a
     sweep run killed between summary.json and its figure never got the figure."""
@@ -279,6 +283,7 @@ def test_11_a_sample_of_other_packing_settings_is_named(root, tmp_path):
     assert "packing.n_particles 40 (spec: 500)" in result.stderr
 
 
+@pytest.mark.slow  # processes started, killed and resumed
 def test_a_run_killed_after_its_last_checkpoint_and_snapshot_resumes(root, tmp_path):
     """Found by scripts/stress_concurrency.py: killed after the last step's checkpoint
     and final snapshot, but before its summary, a resume wrote that snapshot again and

@@ -135,6 +135,7 @@ def test_watch_gives_rows_to_a_fast_grain():
     assert watch_gap >= ref_gap - 1e-3, (watch_gap, ref_gap)
 
 
+@pytest.mark.slow  # compiles the threaded kernels
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two Numba threads")
 @pytest.mark.parametrize("watch", [None, 1e-3])
 def test_two_threads_give_the_rows_of_one(watch):

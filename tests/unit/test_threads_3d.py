@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+import pytest
 
 from validation.cases_3d import pile_scene
 
 
+@pytest.mark.slow  # compiles the threaded 3D kernels
 def test_two_threads_give_the_trajectories_of_one():
     """A 60-grain pile (polyhedra and their patches, planes) stepped until its grains
     touch, on one and on two threads: positions, orientations, velocities and the step
