@@ -1441,9 +1441,52 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
             "runs across the sample in a few elastic transits ends where it meets a platen "
             "or a side, so the top and bottom fifths differ, and one crack rarely follows a "
             "corner-to-corner diagonal. The stage-III pattern is that of a dynamic release "
-            "after the peak; what would make it the paper's (slower loading after the peak, "
-            "more damping of the release, confinement) is not yet tested.", ""]
+            "after the peak. Of what could make it the paper's, slower loading is measured "
+            "below; more damping of the release and confinement are not yet tested.", ""]
+        lines += _slower_loading_reading(data, b)
     return lines, vs
+
+
+def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:
+    """Does slower loading change the release? The strength study's runs below the
+    benchmark's sigma_r, loaded at the paper's V_c and again at V_c sigma_r / 5e-3
+    (strength-qs, the same packing): their diagonal concentration, top / bottom fifths
+    and the share of the post-peak breakage within FAST_STEPS of the peak. And the
+    platen's travel in those steps against its travel to the peak (the benchmark)."""
+    fast, slow = data.table("strength"), data.table("strength-qs")
+    if fast.empty or slow.empty:
+        return []
+    keys = ["cohesion.sigma_r", "packing_id", "seed"]
+    cols = ["compression.velocity", "diagonal_stop", "top_fifth_stop", "bottom_fifth_stop",
+            "post_peak_fast"]
+    m = fast[keys + cols].merge(slow[keys + cols], on=keys, suffixes=("", "_qs"))
+    m = m[m["compression.velocity_qs"] < m["compression.velocity"]].sort_values(keys[0])
+    if m.empty:
+        return []
+    rows = [[cell(r["cohesion.sigma_r"], "g"),
+             f"{r['compression.velocity'] / r['compression.velocity_qs']:.1f}",
+             f"{r.diagonal_stop:.2f} / {r.diagonal_stop_qs:.2f} x",
+             f"{r.top_fifth_stop:.1%} / {r.top_fifth_stop_qs:.1%}",
+             f"{r.bottom_fifth_stop:.1%} / {r.bottom_fifth_stop_qs:.1%}",
+             f"{r.post_peak_fast:.0%} / {r.post_peak_fast_qs:.0%}"] for _, r in m.iterrows()]
+    travel = (FAST_STEPS / b.peak_step).to_numpy()  # V dt cancels: the same V and dt
+    return [
+        "*Slower loading, measured.* The strength study loaded the same packing at the "
+        "paper's V_c and again at V_c sigma_r / 5e-3 (strength-qs), slower by the factor "
+        "below. Each cell gives the value at V_c, then the value when loaded slower:", "",
+        *md_table(["sigma_r", "slower by", "breakages on the diagonals", "top fifth",
+                   "bottom fifth", f"post-peak breakage within {FAST_STEPS:,} steps"], rows),
+        f"Loading up to {m['compression.velocity'].max() / m['compression.velocity_qs'].min():.0f}"
+        " times slower leaves the diagonal concentration where it was "
+        f"({m.diagonal_stop_qs.min():.2f}-{m.diagonal_stop_qs.max():.2f} x against "
+        f"{m.diagonal_stop.min():.2f}-{m.diagonal_stop.max():.2f} x) and the release as fast: "
+        f"{m.post_peak_fast_qs.min():.0%}-{m.post_peak_fast_qs.max():.0%} of the post-peak "
+        f"breakage still comes within {FAST_STEPS:,} steps of the peak. On the benchmark, "
+        f"the platen travels in those steps {travel.min():.1%}-{travel.max():.1%} of its "
+        "travel to the peak: the release runs on the elastic energy stored in the sample, "
+        "not on the platen's motion, so a slower platen after the peak cannot slow it. "
+        "Slower loading is ruled out as the cause of the crack pattern; the damping of "
+        "the release and confinement remain untested.", ""]
 
 
 def samples_section(data: Data) -> tuple[list[str], list[Verdict]]:
