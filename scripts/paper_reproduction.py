@@ -1485,8 +1485,9 @@ def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:
         f"the platen travels in those steps {travel.min():.1%}-{travel.max():.1%} of its "
         "travel to the peak: the release runs on the elastic energy stored in the sample, "
         "not on the platen's motion, so a slower platen after the peak cannot slow it. "
-        "Slower loading is ruled out as the cause of the crack pattern; the damping of "
-        "the release and confinement remain untested.", ""]
+        f"On this packing ({m.packing_id.nunique()} packing, seed "
+        f"{_join(sorted(m.seed.unique()))}), slower loading does not bring the paper's "
+        "pattern; the damping of the release and confinement remain untested.", ""]
 
 
 def samples_section(data: Data) -> tuple[list[str], list[Verdict]]:
