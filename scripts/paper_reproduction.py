@@ -98,7 +98,7 @@ LINEAR = ROOT / "docs" / "data" / "rotation" / "linear.csv"
 
 # The studies, in the report's order: the sweep configs/paper/<study>.yml, its table.
 STUDIES = ("benchmark-seeds", "rotation", "friction", "phi", "coordination", "strength",
-           "strength-qs", "rotation-contacts")
+           "strength-qs", "rotation-contacts", "benchmark-damping")
 # The resolved spec's keys every study table carries (a grid key is not repeated).
 SPEC_KEYS = ("cohesion.displacement", "cohesion.section", "packing.phi_basis",
              "cohesion.R_over_r", "cohesion.n_pts", "packing.phi", "packing.n_particles",
@@ -1444,7 +1444,56 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
             "after the peak. Of what could make it the paper's, slower loading is measured "
             "below; more damping of the release and confinement are not yet tested.", ""]
         lines += _slower_loading_reading(data, b)
+        lines += _damping_reading(data, b)
     return lines, vs
+
+
+def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
+    """Does more damping of the release change it? benchmark-damping: the benchmark's
+    packings of seeds 0 and 2 with the cohesive dashpots at ``cohesion.damping_ratio`` 4,
+    beside the same packings at the paper's 1 (benchmark-seeds)."""
+    damped = data.table("benchmark-damping")
+    if damped.empty:
+        return ["*More damping of the release:* `benchmark-damping.csv` has no run yet.", ""]
+    cols = ["seed", "packing_id", "peak_stress", "E_M", "drop_after_peak", "post_peak_fast",
+            "stress_fast_min", "diagonal_stop", "top_fifth_stop", "bottom_fifth_stop",
+            "shear_share", "n_breakages"]
+    m = b[cols].merge(damped[cols + ["cohesion.damping_ratio"]], on=["seed", "packing_id"],
+                      suffixes=("", "_damped")).sort_values("seed")
+    if m.empty:
+        return []
+
+    def pair(r, key, fmt):
+        return f"{format(r[key], fmt)} / {format(r[key + '_damped'], fmt)}"
+
+    rows = [[int(r.seed), cell(r["cohesion.damping_ratio"], "g"), pair(r, "peak_stress", ".5f"),
+             pair(r, "E_M", ".4f"), pair(r, "drop_after_peak", ".0%"),
+             pair(r, "post_peak_fast", ".0%"), pair(r, "stress_fast_min", ".0%"),
+             pair(r, "diagonal_stop", ".2f"),
+             f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%} -> "
+             f"{r.top_fifth_stop_damped:.1%} / {r.bottom_fifth_stop_damped:.1%}",
+             pair(r, "shear_share", ".0%"), pair(r, "n_breakages", "d")]
+            for _, r in m.iterrows()]
+    diag = m.diagonal_stop_damped
+    return [
+        "*More damping of the release, measured* (`benchmark-damping`, an experiment on the "
+        "cause, not the paper's model). The same packings with the cohesive dashpots at "
+        f"{_join(sorted(m['cohesion.damping_ratio'].unique()))} times the critical damping; "
+        "each cell gives the paper's damping (1), then the stronger one:", "",
+        *md_table(["seed", "damping ratio", "peak stress", "E_M", "drop after the peak",
+                   f"post-peak breakage within {FAST_STEPS:,} steps",
+                   "lowest stress in those steps", "breakages on the diagonals (x)",
+                   "top / bottom fifth", "broken in shear", "breakages"], rows),
+        f"Breakages on the diagonals with the stronger damping: "
+        f"{', '.join(f'{v:.2f}' for v in diag)} x (the paper's pattern needs "
+        f">= {DIAGONAL_MIN} x); the post-peak breakage within {FAST_STEPS:,} steps of the "
+        f"peak: {', '.join(f'{v:.0%}' for v in m.post_peak_fast_damped)} (at the paper's "
+        f"damping {', '.join(f'{v:.0%}' for v in m.post_peak_fast)}). "
+        + (f"The stronger damping brings the diagonals on every packing tried ({len(m)})."
+           if (diag >= DIAGONAL_MIN).all() else
+           f"The stronger damping leaves {int((diag < DIAGONAL_MIN).sum())} of the {len(m)} "
+           "packings below the diagonals' threshold: damping the release is not, alone, "
+           "what the paper's pattern needs."), ""]
 
 
 def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:
