@@ -1445,7 +1445,42 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
             "below; more damping of the release and confinement are not yet tested.", ""]
         lines += _slower_loading_reading(data, b)
         lines += _damping_reading(data, b)
+        lines += _pattern_spread_reading(data)
     return lines, vs
+
+
+def _pattern_spread_reading(data: Data) -> list[str]:
+    """The diagonal concentration over the rotation study's runs (the three benchmark
+    packings, both displacement laws, every R/r): how far the pattern moves with the law
+    and R/r on one packing."""
+    rot = data.table("rotation")
+    if rot.empty or "diagonal_stop" not in rot:
+        return []
+    rows = []
+    for law, g in rot.groupby("cohesion.displacement"):
+        d = g.diagonal_stop
+        rows.append([f"`{law}`", len(g), g.packing_id.nunique(),
+                     f"{d.min():.2f}-{d.max():.2f} x", f"{d.median():.2f} x",
+                     f"{int((d >= DIAGONAL_MIN).sum())} of {len(g)}"])
+    per = rot.groupby("packing_id").diagonal_stop
+    span = (per.max() - per.min())
+    gap = DIAGONAL_MIN - float(rot.diagonal_stop.median())
+    corr = rot.groupby("cohesion.displacement")[["cohesion.R_over_r", "diagonal_stop"]].apply(
+        lambda g: g["cohesion.R_over_r"].corr(g.diagonal_stop, method="spearman"))
+    return [
+        "*The pattern against the law and R/r* (the rotation study: the benchmark's three "
+        "packings, each law, every R/r; to strain 0.006 or the post-peak stop):", "",
+        *md_table(["law", "runs", "packings", "breakages on the diagonals", "median",
+                   f"at least {DIAGONAL_MIN} x"], rows),
+        "On one packing the diagonal concentration moves by "
+        f"{span.min():.2f}-{span.max():.2f} x between its runs, against a gap of "
+        f"{gap:.2f} x from the median run to the threshold; its rank correlation with R/r "
+        f"is {', '.join(f'{v:+.2f} ({k})' for k, v in corr.items())}. Where the one or two "
+        "cracks run moves more between runs of one packing than with the law, and neither "
+        "law brings the diagonals on every packing. The next suspects are the number of "
+        "cracks (the paper's sample may crack more often before it fails) and the measure "
+        "itself (a concentration on two corner-to-corner bands, blind to one inclined "
+        "crack).", ""]
 
 
 def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
