@@ -52,6 +52,9 @@ The tables (``docs/data/paper/``):
   ``n_third``, ``events_early``, ``events_late``, ``clustering_early``,
   ``clustering_late``, ``stage1_step`` the breakage sequence (its first and last thirds
   before the peak, grouped in events within ``EVENT_LINK`` mean grain diameters);
+  ``crack_angle_post``, ``crack_elongation_post`` the principal axis of the post-peak
+  breakages (degrees from the x axis, 0 across the loading axis) and its elongation
+  (``cdem.analysis.behaviour.crack_axis``);
   ``residual_stiffness`` (E_mu), ``residual_stress`` (over the peak), ``residual_rows``
   what the rows from the post-peak minimum carry; ``start_jump`` and ``transits_to_peak``
   the loading's dynamics; ``fabric_contacts``, ``fabric_bonds``, ``sample_n_contacts``,
@@ -121,8 +124,8 @@ RUN_COLUMNS = (
     "top_fifth_peak", "bottom_fifth_peak", "n_pre_peak", "n_third", "events_early",
     "events_late", "clustering_early", "clustering_late", "stage1_step",
     "residual_stiffness", "residual_stress", "residual_rows", "start_jump", "transits_to_peak",
-    "shear_share", "post_peak_fast", "stress_fast_min",
-    "fabric_contacts", "fabric_bonds", "sample_n_contacts", "z", "z_bulk")
+    "shear_share", "post_peak_fast", "stress_fast_min", "crack_angle_post",
+    "crack_elongation_post", "fabric_contacts", "fabric_bonds", "sample_n_contacts", "z", "z_bulk")
 # Curves and breakages: six significant digits (stresses to 1e-6 of their scale,
 # positions to 1e-4 d) keep the ~70 runs under ~20 MB gzipped.
 FLOAT_FORMAT = "%.6g"
@@ -136,6 +139,9 @@ NU_RANGE = (0.14, 0.21)
 MISMATCH_MAX = 0.02  # the platens' interval means, share of the peak (up to 90 % of it)
 CV_E_MAX, CV_PEAK_MAX = 0.05, 0.10
 SHARP_DROP = 0.5  # the stress falls by more than this share of the peak after it
+# A run's post-peak breakages lie along one line when their principal variances differ
+# by this factor (a 70 d crack 3 d wide: ~45; a round cloud: 1).
+CRACK_LINE = 5.0
 DIAGONAL_MIN = 1.5  # breakages on the diagonals at least this many times as dense
 PACK_MAX_S = 900.0  # a 5000-grain packing within 15 minutes
 # Issue 24's acceptance and the claims it lists.
@@ -319,6 +325,7 @@ def run_metrics(run_dir: Path, spec: dict, summary: dict, sample) -> tuple[dict,
     from cdem.analysis.behaviour import (
         EVENT_LINK,
         breakage_sequence,
+        crack_axis,
         diagonal_concentration,
         fifths,
         localisation,
@@ -342,6 +349,7 @@ def run_metrics(run_dir: Path, spec: dict, summary: dict, sample) -> tuple[dict,
         out[f"diagonal_{when}"] = diagonal_concentration(pts, box) if len(pts) else np.nan
         out[f"localisation_{when}"] = localisation(pts, box) if len(pts) else np.nan
         out[f"top_fifth_{when}"], out[f"bottom_fifth_{when}"] = fifths(pts, box)
+    out["crack_angle_post"], out["crack_elongation_post"] = crack_axis(xy[~at_peak])
     d_mean = float(2.0 * np.sqrt(np.mean(sample.area) / np.pi))  # equivalent diameter
     out.update(breakage_sequence(xy, brk.step.to_numpy(), peak_step, box,
                                  link=EVENT_LINK * d_mean))
@@ -1467,7 +1475,26 @@ def _pattern_spread_reading(data: Data) -> list[str]:
     gap = DIAGONAL_MIN - float(rot.diagonal_stop.median())
     corr = rot.groupby("cohesion.displacement")[["cohesion.R_over_r", "diagonal_stop"]].apply(
         lambda g: g["cohesion.R_over_r"].corr(g.diagonal_stop, method="spearman"))
-    return [
+    every = pd.concat([t for t in data.tables.values() if len(t)], ignore_index=True)
+    every = every.drop_duplicates("run_id")
+    axis_lines = []
+    if "crack_angle_post" in every:
+        every = every[every["packing.n_particles"] == rot["packing.n_particles"].iloc[0]]
+        line = every[every.crack_elongation_post >= CRACK_LINE]
+        if len(line):
+            diag = float(np.degrees(np.arctan(float((every.height / every.width).median()))))
+            axis_lines = [
+                "*Which way the cracks run* (the principal axis of each run's post-peak "
+                "breakages, every run of every table at this size): "
+                f"{len(line)} of {len(every)} runs break along one line (elongation >= "
+                f"{CRACK_LINE:g}); their axes lie {line.crack_angle_post.min():.0f}-"
+                f"{line.crack_angle_post.max():.0f} degrees from the horizontal, median "
+                f"{line.crack_angle_post.median():.0f}, and "
+                f"{(line.crack_angle_post <= 20).mean():.0%} within 20 degrees of it, where "
+                f"the sample's diagonals lie at {diag:.0f} degrees. The cracks run across "
+                "the loading axis, not along the diagonals. Why a band across the loading "
+                "axis breaks, and in shear, is the open question.", ""]
+    return axis_lines + [
         "*The pattern against the law and R/r* (the rotation study: the benchmark's three "
         "packings, each law, every R/r; to strain 0.006 or the post-peak stop):", "",
         *md_table(["law", "runs", "packings", "breakages on the diagonals", "median",

@@ -213,6 +213,23 @@ def diagonal_concentration(xy: np.ndarray, box, band: float = DIAGONAL_BAND) -> 
     return float(np.mean(_distance_to_diagonals(xy, box) <= half) / area)
 
 
+def crack_axis(xy: np.ndarray) -> tuple[float, float]:
+    """The principal axis of a cloud of breakage points: ``(angle, elongation)``, the
+    angle in degrees between the axis and the x axis (0: a crack across a vertical
+    loading axis, 90: along it) and the ratio of the larger to the smaller variance
+    about the mean (1: no direction; a single straight crack gives a large value, two
+    crossing cracks or a diffuse cloud a small one, where the angle means little).
+    ``(nan, nan)`` below three points."""
+    xy = np.asarray(xy, float)
+    if len(xy) < 3:
+        return float("nan"), float("nan")
+    c = xy - xy.mean(axis=0)
+    w, v = np.linalg.eigh(c.T @ c / len(c))
+    axis = v[:, 1]
+    angle = float(np.degrees(np.arctan2(abs(axis[1]), abs(axis[0]))))
+    return angle, float(w[1] / w[0]) if w[0] > 0 else float("inf")
+
+
 def localisation(xy: np.ndarray, box, cells=LOCAL_CELLS, top: float = LOCAL_TOP) -> float:
     """The share of the breakages in the densest ``top`` share of the cells of a
     ``cells`` (nx, ny) grid over ``box``: ``top`` when they are spread evenly, towards 1

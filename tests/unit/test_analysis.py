@@ -95,6 +95,29 @@ def test_fracture_measures_of_known_patterns():
     assert diagonal_concentration(crack, box) < 1.0
 
 
+def test_crack_axis_of_known_patterns():
+    from cdem.analysis.behaviour import crack_axis
+
+    rng = np.random.default_rng(5)
+    # a straight crack 30 degrees above the x axis, 0.1 wide: its angle to the sampling
+    # noise of 2000 points (the axis' error ~ spread / length / sqrt(n), far below 0.5 deg)
+    t = rng.uniform(-5, 5, 2000)
+    off = rng.normal(0, 0.1, 2000)
+    a = np.radians(30.0)
+    xy = np.column_stack((t * np.cos(a) - off * np.sin(a), t * np.sin(a) + off * np.cos(a)))
+    angle, elongation = crack_axis(xy + (3.0, 4.0))
+    assert angle == pytest.approx(30.0, abs=0.5)
+    # variance along / across: (10^2 / 12) / 0.1^2 = 833, to the sampling noise
+    assert elongation == pytest.approx(833.0, rel=0.1)
+    # mirrored (-30 degrees) is the same inclination to the loading axis
+    assert crack_axis(xy * (1.0, -1.0))[0] == pytest.approx(angle)
+    # the vertical and horizontal axes
+    assert crack_axis(xy[:, ::-1])[0] == pytest.approx(60.0, abs=0.5)
+    # a round cloud: no direction
+    assert crack_axis(rng.normal(0, 1, (20000, 2)))[1] == pytest.approx(1.0, abs=0.05)
+    assert np.isnan(crack_axis(np.zeros((2, 2)))[0])
+
+
 def test_secondary_amplitude_of_a_curve_with_a_second_peak():
     from cdem.analysis.behaviour import secondary_amplitude
 
