@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from cdem.engine.layout import SXX, SXY, SXZ, SYY, SYZ, SZZ
+from cdem.engine.twins import njit_twin
 
 
 @njit(cache=True, inline="always")
@@ -96,7 +97,7 @@ def world_inverse_inertia(quat_m, iinv, iw):
 def _make_free_velocity3(parallel):
     from numba import prange
 
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def free_velocity3(vel, quat, invm, inertia, iw, fext, h):
         """``v_free = v_n + h f / m``; ``omega_free = I(q_m)^-1 (I(q_n) omega_n + h
         torque)`` (the module docstring), ``iw`` being ``I(q_m)^-1``. A body with no

@@ -65,6 +65,7 @@ from cdem.engine.layout import (
     WTT,
 )
 from cdem.engine.order import GS_BLOCK, group_block_order
+from cdem.engine.twins import njit_twin
 
 # The Coulomb residual sums its rows in this many fixed ranges (threads share them).
 RESIDUAL_PARTS = 2
@@ -98,7 +99,7 @@ def _store_inverses(cf, k, wnn, wnt, wtt):
 def _make_delassus(parallel):
     """The Delassus fill over the rows, in parallel or not (rows are independent)."""
 
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def delassus(cf, cb, nc, invm, first=0):
         """Fill the ``W`` columns of rows ``first .. nc`` from the normals, lever arms
         and inverse masses, and ``1 / W_nn``, ``W^-1`` and ``1 / (W_nn +- mu W_nt)``
@@ -193,7 +194,7 @@ def make_gauss_seidel(relaxed, parallel, sweep=None):
     if sweep is None:
         sweep = _sweep_relaxed if relaxed else _sweep
 
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def gauss_seidel(cf, cb, nc, block_start, groups, vel, invm, tol, max_iter, omega):
         """Non-linear Gauss-Seidel sweeps until the relative impulse change < tol.
 
@@ -281,7 +282,7 @@ def make_coulomb_residual(parallel, residual_sums=None):
     if residual_sums is None:
         residual_sums = _residual_sums
 
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def coulomb_residual(cf, cb, nc, vel):
         """Solver-independent residual of the contact law at the final velocities.
 
@@ -361,7 +362,7 @@ run_gauss_seidel = _make_run_gauss_seidel(None, None)
 
 
 def _make_free_velocity(parallel):
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def free_velocity(vel, invm, fext, fcoh, h):
         """v_free = v_n + h M^-1 (F_ext + F_coh) (``invm`` is 0 on prescribed motions)."""
         for b in prange(vel.shape[0]):

@@ -36,6 +36,7 @@ from cdem.engine.layout import (
 from cdem.engine.order import GS_BLOCK
 from cdem.engine.rigid3d import free_velocity3, free_velocity3_parallel, sym_apply
 from cdem.engine.solve import make_coulomb_residual, make_gauss_seidel
+from cdem.engine.twins import njit_twin
 
 
 @njit(cache=True, inline="always")
@@ -83,7 +84,7 @@ def _delassus_row3(cf, cb, k, invm, iw):
 
 
 def _make_delassus3(parallel):
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def delassus3(cf, cb, nc, invm, iw, first=0):
         """Fill the ``KI3, KJ3, W3, WI3, IWNN3`` columns of rows ``first .. nc``."""
         for k in prange(first, nc):

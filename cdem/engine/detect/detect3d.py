@@ -54,10 +54,11 @@ from cdem.engine.layout import (
 )
 from cdem.engine.order import group_block_order
 from cdem.engine.rigid3d import quat_matrix
+from cdem.engine.twins import njit_twin
 
 
 def _make_world_geometry3(parallel):
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def world_geometry3(pos_m, quat_m, kind, vstart, vcount, fstart, fcount, verts, fnormals,
                         wverts, wfnormals):
         """World-frame vertices and face normals of every polyhedron at q_m."""

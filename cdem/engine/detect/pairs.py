@@ -48,6 +48,7 @@ from cdem.engine.layout import (
     STATUS_OK,
     STATUS_PAIR_OVERFLOW,
 )
+from cdem.engine.twins import njit_twin
 
 
 @njit(cache=True, inline="always")
@@ -329,7 +330,7 @@ def _make_world_geometry(parallel):
     pair list needs them), over the bodies in parallel or not (the same arithmetic
     either way)."""
 
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def world_geometry(pos_m, ang_m, kind, vstart, vcount, verts, normals, wverts, wnormals,
                        wstamp, step):
         for b in prange(pos_m.shape[0]):

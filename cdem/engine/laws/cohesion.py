@@ -81,6 +81,7 @@ from cdem.engine.layout import (
     S_STEP,
     SB0,
 )
+from cdem.engine.twins import njit_twin
 
 
 @njit(cache=True, inline="always")
@@ -121,7 +122,7 @@ def _objective_normal(chi, shi, chj, shj, rows, k):
 def _make_pack_bodies(parallel):
     """The bodies' packing over the bodies, in parallel or not (the same numbers)."""
 
-    @njit(cache=True, parallel=parallel)
+    @njit_twin(parallel)
     def pack_bodies(pos, ang, vel, bpk):
         """``bpk[b] = (x, y, cos(theta / 2), sin(theta / 2), vx, vy, w)``: one sincos a body."""
         for b in prange(pos.shape[0]):
@@ -143,7 +144,7 @@ def _make_cohesive_forces(parallel):
     """The per-interaction pass, its fixed parts run in parallel or one after the other
     (the same numbers: each part sums into its own accumulator)."""
 
-    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    @njit_twin(parallel, fastmath={"contract"})
     def cohesive_forces(bpk, bb, bf, b_state, bout, acc, mode, damping_scale, step, b_event):
         """Forces and torques of every alive interaction at the packed configuration
         ``bpk``, added straight into per-part body accumulators ``acc[part, body, 3]``.
@@ -335,7 +336,7 @@ def _make_cohesive_forces_units(parallel):
     """The pass by units, its fixed parts run in parallel or one after the other (the
     same numbers)."""
 
-    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    @njit_twin(parallel, fastmath={"contract"})
     def cohesive_forces_units(bpk, bb, bp, units, b_state, bout, acc, damping_scale, step, b_event):
         """:func:`cohesive_forces` for the objective form, by units: ``units[q]`` = (first
         interaction ``k``, count 1 or 2); a unit of 2 is an interaction and its mirror
@@ -401,7 +402,7 @@ cohesive_forces_units_parallel = _make_cohesive_forces_units(True)
 def _make_interaction_state_units(parallel):
     """The units' state, over the units in parallel or not (the same numbers)."""
 
-    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    @njit_twin(parallel, fastmath={"contract"})
     def interaction_state_units(bpk, bb, bp, units, b_state, bout, damping_scale):
         """:func:`interaction_state` for :func:`cohesive_forces_units` (the same
         arithmetic)."""
@@ -442,7 +443,7 @@ def sum_parts(acc, force):
 def _make_interaction_state(parallel):
     """The interactions' state, over the interactions in parallel or not (the same numbers)."""
 
-    @njit(cache=True, parallel=parallel, fastmath={"contract"})
+    @njit_twin(parallel, fastmath={"contract"})
     def interaction_state(bpk, bb, bf, b_state, bout, mode, damping_scale):
         """``bout`` of every alive interaction at ``bpk`` (the last evaluation's input):
         the same numbers :func:`cohesive_forces` computed there (the same inlined
