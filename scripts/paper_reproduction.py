@@ -1449,8 +1449,9 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
             "runs across the sample in a few elastic transits ends where it meets a platen "
             "or a side, so the top and bottom fifths differ, and one crack rarely follows a "
             "corner-to-corner diagonal. The stage-III pattern is that of a dynamic release "
-            "after the peak. Of what could make it the paper's, slower loading is measured "
-            "below; more damping of the release and confinement are not yet tested.", ""]
+            "after the peak. Of what could make it the paper's, slower loading and more "
+            "damping of the release are measured below (where their tables have runs); "
+            "confinement is not yet tested.", ""]
         lines += _slower_loading_reading(data, b)
         lines += _damping_reading(data, b)
         lines += _pattern_spread_reading(data)
@@ -1473,6 +1474,8 @@ def _pattern_spread_reading(data: Data) -> list[str]:
     per = rot.groupby("packing_id").diagonal_stop
     span = (per.max() - per.min())
     gap = DIAGONAL_MIN - float(rot.diagonal_stop.median())
+    law_hits = ", ".join(f"{int((g.diagonal_stop >= DIAGONAL_MIN).sum())} of {len(g)} ({k})"
+                         for k, g in rot.groupby("cohesion.displacement"))
     corr = rot.groupby("cohesion.displacement")[["cohesion.R_over_r", "diagonal_stop"]].apply(
         lambda g: g["cohesion.R_over_r"].corr(g.diagonal_stop, method="spearman"))
     every = pd.concat([t for t in data.tables.values() if len(t)], ignore_index=True)
@@ -1491,20 +1494,28 @@ def _pattern_spread_reading(data: Data) -> list[str]:
                 f"{line.crack_angle_post.max():.0f} degrees from the horizontal, median "
                 f"{line.crack_angle_post.median():.0f}, and "
                 f"{(line.crack_angle_post <= 20).mean():.0%} within 20 degrees of it, where "
-                f"the sample's diagonals lie at {diag:.0f} degrees. The cracks run across "
-                "the loading axis, not along the diagonals. Why a band across the loading "
-                "axis breaks, and in shear, is the open question.", ""]
+                f"the sample's diagonals lie at {diag:.0f} degrees "
+                f"({int(((line.crack_angle_post - diag).abs() <= 10).sum())} within 10 "
+                "degrees of them). A crack pair crossing in an X, the paper's pattern, has "
+                "no single axis (a low elongation) and is not in this count. Why a band "
+                "across the loading axis breaks, and in shear "
+                f"({every.shear_share.min():.0%}-{every.shear_share.max():.0%} of the "
+                "breakages), is the open question.", ""]
     return axis_lines + [
-        "*The pattern against the law and R/r* (the rotation study: the benchmark's three "
-        "packings, each law, every R/r; to strain 0.006 or the post-peak stop):", "",
+        f"*The pattern against the law and R/r* (the rotation study: {rot.packing_id.nunique()}"
+        " packings, each law, every R/r; "
+        f"{int((rot.stop_reason == 'eps_max').sum())} runs to strain 0.006, "
+        f"{int((rot.stop_reason != 'eps_max').sum())} to the post-peak stop, with "
+        f"{rot[rot.stop_reason == 'eps_max'].n_breakages.median():.0f} and "
+        f"{rot[rot.stop_reason != 'eps_max'].n_breakages.median():.0f} breakages (medians): "
+        "the two stops mix in what follows):", "",
         *md_table(["law", "runs", "packings", "breakages on the diagonals", "median",
                    f"at least {DIAGONAL_MIN} x"], rows),
         "On one packing the diagonal concentration moves by "
         f"{span.min():.2f}-{span.max():.2f} x between its runs, against a gap of "
-        f"{gap:.2f} x from the median run to the threshold; its rank correlation with R/r "
-        f"is {', '.join(f'{v:+.2f} ({k})' for k, v in corr.items())}. Where the one or two "
-        "cracks run moves more between runs of one packing than with the law, and neither "
-        "law brings the diagonals on every packing. The next suspects are the number of "
+        f"{gap:+.2f} x from the median run up to the threshold; its rank correlation with "
+        f"R/r is {', '.join(f'{v:+.2f} ({k})' for k, v in corr.items())}; runs at "
+        f"{DIAGONAL_MIN} x or more: {law_hits}. The next suspects are the number of "
         "cracks (the paper's sample may crack more often before it fails) and the measure "
         "itself (a concentration on two corner-to-corner bands, blind to one inclined "
         "crack).", ""]
@@ -1534,7 +1545,7 @@ def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
              pair(r, "diagonal_stop", ".2f"),
              f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%} -> "
              f"{r.top_fifth_stop_damped:.1%} / {r.bottom_fifth_stop_damped:.1%}",
-             pair(r, "shear_share", ".0%"), pair(r, "n_breakages", "d")]
+             pair(r, "shear_share", ".0%"), pair(r, "n_breakages", ".0f")]
             for _, r in m.iterrows()]
     diag = m.diagonal_stop_damped
     return [
@@ -1581,24 +1592,26 @@ def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:
              f"{r.bottom_fifth_stop:.1%} / {r.bottom_fifth_stop_qs:.1%}",
              f"{r.post_peak_fast:.0%} / {r.post_peak_fast_qs:.0%}"] for _, r in m.iterrows()]
     travel = (FAST_STEPS / b.peak_step).to_numpy()  # V dt cancels: the same V and dt
+    ratio = m["compression.velocity"] / m["compression.velocity_qs"]
+    dd = m.diagonal_stop_qs - m.diagonal_stop
     return [
         "*Slower loading, measured.* The strength study loaded the same packing at the "
         "paper's V_c and again at V_c sigma_r / 5e-3 (strength-qs), slower by the factor "
         "below. Each cell gives the value at V_c, then the value when loaded slower:", "",
         *md_table(["sigma_r", "slower by", "breakages on the diagonals", "top fifth",
                    "bottom fifth", f"post-peak breakage within {FAST_STEPS:,} steps"], rows),
-        f"Loading up to {m['compression.velocity'].max() / m['compression.velocity_qs'].min():.0f}"
-        " times slower leaves the diagonal concentration where it was "
-        f"({m.diagonal_stop_qs.min():.2f}-{m.diagonal_stop_qs.max():.2f} x against "
-        f"{m.diagonal_stop.min():.2f}-{m.diagonal_stop.max():.2f} x) and the release as fast: "
-        f"{m.post_peak_fast_qs.min():.0%}-{m.post_peak_fast_qs.max():.0%} of the post-peak "
-        f"breakage still comes within {FAST_STEPS:,} steps of the peak. On the benchmark, "
+        f"Loaded {ratio.min():.1f}-{ratio.max():.0f} times slower, the diagonal concentration "
+        f"changes by {dd.min():+.2f} to {dd.max():+.2f} x (it is "
+        f"{m.diagonal_stop_qs.min():.2f}-{m.diagonal_stop_qs.max():.2f} x; "
+        f"{int((m.diagonal_stop_qs >= DIAGONAL_MIN).sum())} of {len(m)} runs at "
+        f"{DIAGONAL_MIN} x or more, against {int((m.diagonal_stop >= DIAGONAL_MIN).sum())} at "
+        f"V_c), and {m.post_peak_fast_qs.min():.0%}-{m.post_peak_fast_qs.max():.0%} of the "
+        f"post-peak breakage still comes within {FAST_STEPS:,} steps of the peak (at V_c "
+        f"{m.post_peak_fast.min():.0%}-{m.post_peak_fast.max():.0%}). On the benchmark, "
         f"the platen travels in those steps {travel.min():.1%}-{travel.max():.1%} of its "
-        "travel to the peak: the release runs on the elastic energy stored in the sample, "
-        "not on the platen's motion, so a slower platen after the peak cannot slow it. "
-        f"On this packing ({m.packing_id.nunique()} packing, seed "
-        f"{_join(sorted(m.seed.unique()))}), slower loading does not bring the paper's "
-        "pattern; the damping of the release and confinement remain untested.", ""]
+        "travel to the peak (at constant speed from the first step): the release runs on "
+        "the elastic energy stored in the sample, not on the platen's motion. "
+        f"{m.packing_id.nunique()} packing(s) (seed {_join(sorted(m.seed.unique()))}).", ""]
 
 
 def samples_section(data: Data) -> tuple[list[str], list[Verdict]]:

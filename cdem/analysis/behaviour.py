@@ -219,12 +219,14 @@ def crack_axis(xy: np.ndarray) -> tuple[float, float]:
     loading axis, 90: along it) and the ratio of the larger to the smaller variance
     about the mean (1: no direction; a single straight crack gives a large value, two
     crossing cracks or a diffuse cloud a small one, where the angle means little).
-    ``(nan, nan)`` below three points."""
+    ``(nan, nan)`` below three points, for coincident points or a non-finite one."""
     xy = np.asarray(xy, float)
-    if len(xy) < 3:
+    if len(xy) < 3 or not np.isfinite(xy).all():
         return float("nan"), float("nan")
     c = xy - xy.mean(axis=0)
     w, v = np.linalg.eigh(c.T @ c / len(c))
+    if not w[1] > 0:  # the points coincide: no axis
+        return float("nan"), float("nan")
     axis = v[:, 1]
     angle = float(np.degrees(np.arctan2(abs(axis[1]), abs(axis[0]))))
     return angle, float(w[1] / w[0]) if w[0] > 0 else float("inf")

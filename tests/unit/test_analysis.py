@@ -100,22 +100,29 @@ def test_crack_axis_of_known_patterns():
 
     rng = np.random.default_rng(5)
     # a straight crack 30 degrees above the x axis, 0.1 wide: its angle to the sampling
-    # noise of 2000 points (the axis' error ~ spread / length / sqrt(n), far below 0.5 deg)
+    # noise of 2000 points (the axis' standard error ~0.04 deg, far below 0.5 deg)
     t = rng.uniform(-5, 5, 2000)
     off = rng.normal(0, 0.1, 2000)
     a = np.radians(30.0)
     xy = np.column_stack((t * np.cos(a) - off * np.sin(a), t * np.sin(a) + off * np.cos(a)))
     angle, elongation = crack_axis(xy + (3.0, 4.0))
     assert angle == pytest.approx(30.0, abs=0.5)
-    # variance along / across: (10^2 / 12) / 0.1^2 = 833, to the sampling noise
+    # variance along / across: (10^2 / 12) / 0.1^2 = 833; the ratio's sampling error is
+    # about 4 % at 2000 points (10 % is 2.6 of it; the seed is fixed)
     assert elongation == pytest.approx(833.0, rel=0.1)
     # mirrored (-30 degrees) is the same inclination to the loading axis
     assert crack_axis(xy * (1.0, -1.0))[0] == pytest.approx(angle)
-    # the vertical and horizontal axes
+    # x and y swapped: 60 degrees
     assert crack_axis(xy[:, ::-1])[0] == pytest.approx(60.0, abs=0.5)
-    # a round cloud: no direction
+    # a round cloud: no direction (the ratio's sampling error at 20 000 points is ~1.4 %,
+    # 0.05 is over 3.5 of it)
     assert crack_axis(rng.normal(0, 1, (20000, 2)))[1] == pytest.approx(1.0, abs=0.05)
+    # no axis: too few, coincident or non-finite points
     assert np.isnan(crack_axis(np.zeros((2, 2)))[0])
+    assert all(np.isnan(crack_axis(np.ones((5, 2)))))
+    bad = xy.copy()
+    bad[0, 0] = np.nan
+    assert all(np.isnan(crack_axis(bad)))
 
 
 def test_secondary_amplitude_of_a_curve_with_a_second_peak():
