@@ -128,6 +128,22 @@ def update(bodies, pairs_state, contacts, bonds, fparams, istate, pos_m, ang_m):
     return active
 
 
+@njit(cache=True, inline="always")
+def record_step(stats, s, row, istate, active, rebuilds, broke):
+    """Row ``s`` of a chunk's statistics (``layout.STAT_NAMES``): the solver's row (sweeps,
+    relative change, residual), the contact rows, the active contacts, the candidate
+    pairs, whether the pair list was rebuilt (``rebuilds``: the count before the step)
+    and the interactions broken. The 2D and 3D loops share it."""
+    stats[s, ST_ITER] = row[0]
+    stats[s, ST_CHANGE] = row[1]
+    stats[s, ST_RESIDUAL] = row[2]
+    stats[s, ST_ROWS] = istate[S_NCONTACTS]
+    stats[s, ST_ACTIVE] = active
+    stats[s, ST_PAIRS] = istate[S_NPAIRS]
+    stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+    stats[s, ST_BROKEN] = broke
+
+
 @njit(cache=True)
 def _finite(pos, ang, vel):
     """False once any state value is non-finite or beyond ``RUNAWAY`` (a blow-up)."""
@@ -266,14 +282,7 @@ def _make_run_chunk(threaded, relaxed, objective):
             for k in range(tracked.shape[0]):
                 for d in range(3):
                     rsum[k, d] += reaction[tracked[k], d]
-            stats[s, ST_ITER] = row[0]
-            stats[s, ST_CHANGE] = row[1]
-            stats[s, ST_RESIDUAL] = row[2]
-            stats[s, ST_ROWS] = istate[S_NCONTACTS]
-            stats[s, ST_ACTIVE] = active
-            stats[s, ST_PAIRS] = istate[S_NPAIRS]
-            stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
-            stats[s, ST_BROKEN] = broke
+            record_step(stats, s, row, istate, active, rebuilds, broke)
             if not _finite(pos, ang, vel):
                 return s + 1, STATUS_NONFINITE
         return n_steps, STATUS_OK

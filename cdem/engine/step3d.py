@@ -33,22 +33,14 @@ from cdem.engine.layout import (
     R23,
     RN3,
     S_NCONTACTS,
-    S_NPAIRS,
     S_REBUILDS,
     S_STEP,
-    ST_ACTIVE,
-    ST_CHANGE,
-    ST_ITER,
-    ST_PAIRS,
-    ST_REBUILT,
-    ST_RESIDUAL,
-    ST_ROWS,
     STATUS_NONFINITE,
     STATUS_OK,
 )
 from cdem.engine.rigid3d import advance3, predict3, world_inverse_inertia
 from cdem.engine.solve3d import SOLVES3, solve3
-from cdem.engine.step import RUNAWAY
+from cdem.engine.step import RUNAWAY, record_step
 
 
 @njit(cache=True)
@@ -166,13 +158,7 @@ def _make_run_chunk3(threaded):
             for k in range(tracked.shape[0]):
                 for d in range(6):
                     rsum[k, d] += bodies.reaction[tracked[k], d]
-            stats[s, ST_ITER] = row[0]
-            stats[s, ST_CHANGE] = row[1]
-            stats[s, ST_RESIDUAL] = row[2]
-            stats[s, ST_ROWS] = istate[S_NCONTACTS]
-            stats[s, ST_ACTIVE] = active
-            stats[s, ST_PAIRS] = istate[S_NPAIRS]
-            stats[s, ST_REBUILT] = istate[S_REBUILDS] - rebuilds
+            record_step(stats, s, row, istate, active, rebuilds, 0)  # no bonds in 3D yet
             if not _finite3(bodies.pos, bodies.quat, bodies.vel):
                 return s + 1, STATUS_NONFINITE
         return n_steps, STATUS_OK
