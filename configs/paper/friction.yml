@@ -14,7 +14,8 @@
 # paper's Fig. 7). The grid lists the points by priority; `cdem sweep` runs them in its own
 # order (grouped by packing). On 2026-12-24 they ran one point at a time, by priority, as
 # one-point sweeps into the same directory (the same run ids); 17 of the 24 finished that
-# day, the other 7 the next session (all 24, from the same commit).
+# day, the other 7 the next session (all 24, from the same commit). mu 0.7 at phi 0.6 (the
+# last line) was added on 2026-12-24 (three runs, from the same commit 4a84c7d).
 #   cdem sweep configs/paper/friction.yml -o runs/paper/friction --workers 1 \
 #       --reuse runs/paper/benchmark-seeds
 name: paper-friction
@@ -29,6 +30,7 @@ grid:
     - [0.84, 0.7, 0.3]
     - [0.70, 0.7, 0.3]
     - [0.84, 0.0, 0.0]
+    - [0.60, 0.7, 0.3]
   seed: [0, 1, 2]
   compression.eps_max: [0.006]
 replicates: 1
