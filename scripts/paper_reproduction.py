@@ -54,7 +54,12 @@ The tables (``docs/data/paper/``):
   before the peak, grouped in events within ``EVENT_LINK`` mean grain diameters);
   ``crack_angle_post``, ``crack_elongation_post`` the principal axis of the post-peak
   breakages (degrees from the x axis, 0 across the loading axis) and its elongation
-  (``cdem.analysis.behaviour.crack_axis``);
+  (``cdem.analysis.behaviour.crack_axis``); ``band_area_strain``, ``band_shear``,
+  ``band_triangles``, ``sample_area_strain``, ``band_from_step``, ``band_to_step`` how
+  the crack deforms: the area strain and median shear strain of the grain-centre
+  triangles that the post-peak broken pairs border, and the interior's area strain,
+  from the last snapshot before the peak to the stop
+  (``cdem.analysis.behaviour.post_peak_band``; below 0 the band compacts);
   ``residual_stiffness`` (E_mu), ``residual_stress`` (over the peak), ``residual_rows``
   what the rows from the post-peak minimum carry; ``start_jump`` and ``transits_to_peak``
   the loading's dynamics; ``fabric_contacts``, ``fabric_bonds``, ``sample_n_contacts``,
@@ -101,7 +106,7 @@ LINEAR = ROOT / "docs" / "data" / "rotation" / "linear.csv"
 
 # The studies, in the report's order: the sweep configs/paper/<study>.yml, its table.
 STUDIES = ("benchmark-seeds", "rotation", "friction", "phi", "coordination", "strength",
-           "strength-qs", "rotation-contacts", "benchmark-damping")
+           "strength-qs", "rotation-contacts", "benchmark-damping", "benchmark-dense")
 # The resolved spec's keys every study table carries (a grid key is not repeated).
 SPEC_KEYS = ("cohesion.displacement", "cohesion.section", "packing.phi_basis",
              "cohesion.R_over_r", "cohesion.n_pts", "packing.phi", "packing.n_particles",
@@ -125,7 +130,9 @@ RUN_COLUMNS = (
     "events_late", "clustering_early", "clustering_late", "stage1_step",
     "residual_stiffness", "residual_stress", "residual_rows", "start_jump", "transits_to_peak",
     "shear_share", "post_peak_fast", "stress_fast_min", "crack_angle_post",
-    "crack_elongation_post", "fabric_contacts", "fabric_bonds", "sample_n_contacts", "z", "z_bulk")
+    "crack_elongation_post", "band_area_strain", "band_shear", "band_triangles",
+    "sample_area_strain", "band_from_step", "band_to_step", "fabric_contacts", "fabric_bonds",
+    "sample_n_contacts", "z", "z_bulk")
 # Curves and breakages: six significant digits (stresses to 1e-6 of their scale,
 # positions to 1e-4 d) keep the ~70 runs under ~20 MB gzipped.
 FLOAT_FORMAT = "%.6g"
@@ -330,6 +337,7 @@ def run_metrics(run_dir: Path, spec: dict, summary: dict, sample) -> tuple[dict,
         fifths,
         localisation,
         mismatch_up_to,
+        post_peak_band,
         residual_stiffness,
         run_behaviour,
     )
@@ -351,6 +359,7 @@ def run_metrics(run_dir: Path, spec: dict, summary: dict, sample) -> tuple[dict,
         out[f"top_fifth_{when}"], out[f"bottom_fifth_{when}"] = fifths(pts, box)
     out["crack_angle_post"], out["crack_elongation_post"] = crack_axis(xy[~at_peak])
     d_mean = float(2.0 * np.sqrt(np.mean(sample.area) / np.pi))  # equivalent diameter
+    out.update(post_peak_band(run_dir, peak_step, d_mean))
     out.update(breakage_sequence(xy, brk.step.to_numpy(), peak_step, box,
                                  link=EVENT_LINK * d_mean))
     m = mismatch_up_to(table)
@@ -1455,6 +1464,7 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
         lines += _slower_loading_reading(data, b)
         lines += _damping_reading(data, b)
         lines += _pattern_spread_reading(data)
+        lines += _band_reading(data, b)
     return lines, vs
 
 
@@ -1497,10 +1507,10 @@ def _pattern_spread_reading(data: Data) -> list[str]:
                 f"the sample's diagonals lie at {diag:.0f} degrees "
                 f"({int(((line.crack_angle_post - diag).abs() <= 10).sum())} within 10 "
                 "degrees of them). A crack pair crossing in an X, the paper's pattern, has "
-                "no single axis (a low elongation) and is not in this count. Why a band "
-                "across the loading axis breaks, and in shear "
+                "no single axis (a low elongation) and is not in this count. How a band "
+                "across the loading axis deforms, while its bonds break in shear "
                 f"({every.shear_share.min():.0%}-{every.shear_share.max():.0%} of the "
-                "breakages), is the open question.", ""]
+                "breakages), is measured below (*How the main crack deforms*).", ""]
     return axis_lines + [
         f"*The pattern against the law and R/r* (the rotation study: {rot.packing_id.nunique()}"
         " packings, each law, every R/r; "
@@ -1519,6 +1529,73 @@ def _pattern_spread_reading(data: Data) -> list[str]:
         "cracks (the paper's sample may crack more often before it fails) and the measure "
         "itself (a concentration on two corner-to-corner bands, blind to one inclined "
         "crack).", ""]
+
+
+def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
+    """Does the main crack compact or dilate? The area strain of the grain-centre
+    triangles that the post-peak broken pairs border (``band_area_strain``), on the
+    benchmark's packings, over every run at its size, and on the denser packings of
+    benchmark-dense (an experiment on the cause)."""
+    if "band_area_strain" not in b or b.band_area_strain.isna().all():
+        return []
+    rows = [[int(r.seed), f"{r.band_from_step:,.0f}-{r.band_to_step:,.0f}",
+             f"{int(r.band_triangles)}", f"{r.band_area_strain:+.2%}", f"{r.band_shear:.3f}",
+             f"{r.sample_area_strain:+.2%}", f"{r.crack_angle_post:.0f}"]
+            for _, r in b.sort_values("seed").iterrows()]
+    every = pd.concat([t for t in data.tables.values() if len(t)], ignore_index=True)
+    every = every.drop_duplicates("run_id")
+    every = every[(every["packing.n_particles"] == b["packing.n_particles"].iloc[0])
+                  & every.band_area_strain.notna()]
+    dense = data.table("benchmark-dense")
+    porous = every[~every.run_id.isin(dense.run_id)] if len(dense) else every
+    lines = [
+        "*How the main crack deforms* (`cdem.analysis.behaviour.post_peak_band`: the "
+        "Delaunay triangles of the grain centres at the last snapshot before the peak that a "
+        "pair broken after the peak borders, away from the free sides; their summed area's "
+        "strain to the stop, below 0 when the band compacts, and their median shear strain; "
+        "beside them, the whole interior's area strain):", "",
+        *md_table(["seed", "steps", "triangles", "band area strain", "band shear",
+                   "interior area strain", "crack axis (deg)"], rows),
+        f"Over every run at this size on the disc reading ({len(porous)} runs): the band's "
+        f"area strain {porous.band_area_strain.min():+.1%} to "
+        f"{porous.band_area_strain.max():+.1%} (median "
+        f"{porous.band_area_strain.median():+.1%}), "
+        f"{int((porous.band_area_strain < 0).sum())} of {len(porous)} compacting. "
+        + (("The crack is a band of collapsing pores: its bonds break in shear, its grains "
+            "close into the pore space (the grains fill "
+            f"{porous.phi.median():.3f} of the area), and the sample's two blocks close "
+            "onto it as they unload, rather than slide along it. A band that compacts forms "
+            "across the largest compression, which is the crack direction measured above; "
+            "a shear band, the paper's diagonal planes, dilates, which needs less pore "
+            "space to collapse into.")
+           if (porous.band_area_strain < 0).mean() > 0.5 else
+           "Most bands do not compact: pore collapse does not explain the crack direction."),
+        ""]
+    if dense.empty:
+        return lines + ["*Denser packings* (`benchmark-dense`): no run yet.", ""]
+    d = dense.sort_values("seed")
+    rows = [[int(r.seed), f"{r.phi:.3f}", f"{r.touching_start:.2%}", f"{r.E_M:.4f}",
+             f"{r.peak_stress:.5f}", f"{r.band_area_strain:+.2%}", f"{r.band_shear:.3f}",
+             f"{r.diagonal_stop:.2f} x", f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%}",
+             f"{r.crack_angle_post:.0f} ({r.crack_elongation_post:.1f})"]
+            for _, r in d.iterrows()]
+    hits = int((d.diagonal_stop >= DIAGONAL_MIN).sum())
+    return lines + [
+        "*Denser packings, measured* (`benchmark-dense`, an experiment on the cause, not the "
+        f"paper's model): the benchmark on packings of grain area fraction "
+        f"{_join(sorted(d['packing.phi'].unique()))} (`phi_basis: grain`), seeds "
+        f"{_join(sorted(d.seed.unique()))}:", "",
+        *md_table(["seed", "grains' area fraction", "touching at the start", "E_M",
+                   "peak stress", "band area strain", "band shear",
+                   "breakages on the diagonals", "top / bottom fifth",
+                   "crack axis (deg; elongation)"], rows),
+        f"On the denser packings the band's area strain is "
+        f"{_join(f'{v:+.1%}' for v in d.band_area_strain)} (on the disc reading's median "
+        f"{porous.band_area_strain.median():+.1%}), the diagonals hold "
+        f"{_join(f'{v:.2f}' for v in d.diagonal_stop)} x ({hits} of {len(d)} at "
+        f"{DIAGONAL_MIN} x or more), and the touching pairs at the start are "
+        f"{_join(f'{v:.1%}' for v in d.touching_start)} of the interactions (the paper: "
+        "about 2 %).", ""]
 
 
 def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:

@@ -18,7 +18,9 @@ benchmark, as numbers:
   events: :func:`breakage_events`, :func:`event_clustering`);
 - the platens' quasi-static check up to 90 % of the peak (:func:`mismatch_up_to`) and
   the residual stiffness after the peak (:func:`residual_stiffness`);
-- the anisotropy that isotropic normals show by chance (:func:`random_fabric`).
+- the anisotropy that isotropic normals show by chance (:func:`random_fabric`);
+- how the post-peak crack deforms: the area and shear strain of the grain-centre
+  triangles that the broken pairs border (:func:`band_strain`, :func:`post_peak_band`).
 
 Scripts (``scripts/bench_compress.py``, ``scripts/paper_reproduction.py``) use it;
 nothing in a run calls it.
@@ -230,6 +232,96 @@ def crack_axis(xy: np.ndarray) -> tuple[float, float]:
     axis = v[:, 1]
     angle = float(np.degrees(np.arctan2(abs(axis[1]), abs(axis[0]))))
     return angle, float(w[1] / w[0]) if w[0] > 0 else float("inf")
+
+
+def triangle_strains(p0: np.ndarray, p1: np.ndarray, tri: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per triangle ``tri`` (k, 3) of grain centres: its area at ``p0``, its area strain
+    ``A1 / A0 - 1`` and its largest engineering shear strain ``gamma = 2 sqrt(((e_xx -
+    e_yy) / 2)^2 + e_xy^2)`` of the symmetric part of ``F - I`` from ``p0`` to ``p1``
+    (``F`` maps the triangle's two edges; a rigid translation gives 0, 0)."""
+    e0 = np.stack((p0[tri[:, 1]] - p0[tri[:, 0]], p0[tri[:, 2]] - p0[tri[:, 0]]), axis=2)
+    e1 = np.stack((p1[tri[:, 1]] - p1[tri[:, 0]], p1[tri[:, 2]] - p1[tri[:, 0]]), axis=2)
+    det0 = np.linalg.det(e0)
+    area0 = 0.5 * np.abs(det0)
+    strain = np.linalg.det(e1) / det0 - 1.0
+    f = e1 @ np.linalg.inv(e0)
+    exx, eyy = f[:, 0, 0] - 1.0, f[:, 1, 1] - 1.0
+    exy = 0.5 * (f[:, 0, 1] + f[:, 1, 0])
+    gamma = 2.0 * np.sqrt((0.5 * (exx - eyy)) ** 2 + exy ** 2)
+    return area0, strain, gamma
+
+
+def band_strain(p0: np.ndarray, p1: np.ndarray, broken: np.ndarray,
+                keep: np.ndarray | None = None) -> dict:
+    """How the crack deforms: over the Delaunay triangles of the grain centres ``p0``
+    that have a ``broken`` pair (``(k, 2)`` grain indices) as an edge, their summed
+    area's strain from ``p0`` to ``p1`` (``band_area_strain``: below 0 the band
+    compacts, above 0 it dilates) and their median shear strain (``band_shear``); the
+    same for every triangle (``sample_area_strain``, ``sample_shear``) and the count
+    (``band_triangles``). Only the triangles whose three grains are in ``keep`` (a
+    boolean per grain; all by default) count. A shear band in a dense material
+    dilates; a band of collapsing pores (a compaction band) closes. nan without a
+    broken pair among the triangles' edges."""
+    from scipy.spatial import Delaunay
+
+    p0 = np.asarray(p0, float)
+    p1 = np.asarray(p1, float)
+    tri = Delaunay(p0).simplices
+    if keep is not None:
+        tri = tri[np.all(np.asarray(keep, bool)[tri], axis=1)]
+    area0, strain, gamma = triangle_strains(p0, p1, tri)
+    n = len(p0)
+    out = {"sample_area_strain": float(np.sum(area0 * (1.0 + strain)) / np.sum(area0) - 1.0),
+           "sample_shear": float(np.median(gamma)),
+           "band_area_strain": float("nan"), "band_shear": float("nan"),
+           "band_triangles": 0}
+    broken = np.asarray(broken, np.int64).reshape(-1, 2)
+    if len(broken) == 0:
+        return out
+    keys = np.unique(np.minimum(broken[:, 0], broken[:, 1]) * n
+                     + np.maximum(broken[:, 0], broken[:, 1]))
+    hit = np.zeros(len(tri), bool)
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        e = np.minimum(tri[:, a], tri[:, b]) * n + np.maximum(tri[:, a], tri[:, b])
+        hit |= np.isin(e, keys)
+    if hit.any():
+        a0 = area0[hit]
+        out.update(band_area_strain=float(np.sum(a0 * (1.0 + strain[hit])) / np.sum(a0) - 1.0),
+                   band_shear=float(np.median(gamma[hit])), band_triangles=int(hit.sum()))
+    return out
+
+
+# The band's triangles leave out grains within this many mean diameters of the sample's
+# free sides at the last snapshot before the peak: after the peak, grains spall off the
+# sides, and the triangles that join them to the sample stretch without measure (on the
+# benchmark their area grows by 36-61 % in all, where the interior's shrinks by 3-4 %).
+BAND_SIDE_MARGIN = 3.0
+
+
+def post_peak_band(run_dir: Path, peak_step: int, d_mean: float = 1.0) -> dict:
+    """:func:`band_strain` of a run's post-peak breakages, from the last snapshot at or
+    before ``peak_step`` to the last one (``band_from_step``, ``band_to_step``), on the
+    grains at least :data:`BAND_SIDE_MARGIN` ``d_mean`` from the free sides."""
+    import h5py
+
+    with h5py.File(Path(run_dir) / "run.h5", "r") as f:
+        g = f["particles/grains/position"]
+        steps = g["step"][()]
+        before = np.flatnonzero(steps <= peak_step)
+        if len(before) == 0 or before[-1] == len(steps) - 1:
+            return {}
+        k0, k1 = int(before[-1]), len(steps) - 1
+        p0, p1 = g["value"][k0], g["value"][k1]
+        b = f["breakages"]
+        after = b["step"][()] > peak_step
+        broken = np.column_stack((b["body_i"][()][after], b["body_j"][()][after]))
+    x = p0[:, 0]
+    margin = BAND_SIDE_MARGIN * d_mean
+    keep = (x >= x.min() + margin) & (x <= x.max() - margin)
+    out = band_strain(p0, p1, broken, keep)
+    out.update(band_from_step=int(steps[k0]), band_to_step=int(steps[k1]))
+    return out
 
 
 def localisation(xy: np.ndarray, box, cells=LOCAL_CELLS, top: float = LOCAL_TOP) -> float:

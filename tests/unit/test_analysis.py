@@ -132,3 +132,57 @@ def test_secondary_amplitude_of_a_curve_with_a_second_peak():
     peak = int(np.argmax(s))
     assert secondary_amplitude(s, peak, 4.0) == pytest.approx(0.5)  # 1 -> 3 of a peak of 4
     assert secondary_amplitude(np.array([0, 4, 3, 2, 1, 0], float), 1, 4.0) == 0.0
+
+
+def _lattice(nx=30, ny=20):
+    """A triangular lattice of unit spacing (rows sqrt(3)/2 apart) and its nearest pairs."""
+    import numpy as np
+
+    h = np.sqrt(3.0) / 2.0
+    pts = np.array([(i + 0.5 * (j % 2), j * h) for j in range(ny) for i in range(nx)], float)
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    i, j = np.nonzero(np.triu(np.abs(d - 1.0) < 1e-9, 1))
+    return pts, np.column_stack((i, j)), h
+
+
+def test_band_strain_reads_a_compacting_and_a_shearing_band():
+    from cdem.analysis.behaviour import band_strain
+
+    pts, pairs, h = _lattice()
+    y = pts[:, 1]
+    # a band between rows 8 and 11 (three rows of triangles); its pairs, but for those
+    # along its two edges (whose outer triangles would border them), are the "broken"
+    # ones. Inside it the lattice is strained by c; outside it moves rigidly. Every
+    # triangle with a broken edge lies in the band, so the expected values are exact
+    # (to rounding: 1e-12).
+    lo, hi = 8 * h, 11 * h
+    ya, yb = y[pairs[:, 0]], y[pairs[:, 1]]
+    within = (np.minimum(ya, yb) >= lo - 1e-9) & (np.maximum(ya, yb) <= hi + 1e-9)
+    on_edge = (np.abs(ya - yb) < 1e-9) & ((np.abs(ya - lo) < 1e-9) | (np.abs(ya - hi) < 1e-9))
+    # away from the lattice's ragged left and right ends, where Delaunay joins rows two
+    # apart
+    xa, xb = pts[pairs[:, 0], 0], pts[pairs[:, 1], 0]
+    away = (np.minimum(xa, xb) >= 2.0) & (np.maximum(xa, xb) <= 27.0)
+    broken = pairs[within & ~on_edge & away]
+    rel = np.clip(y - lo, 0.0, hi - lo)
+    c = 0.03
+    compact = pts.copy()
+    compact[:, 1] -= c * rel  # uniaxial compaction of the band: area strain -c, shear c
+    out = band_strain(pts, compact, broken)
+    assert out["band_area_strain"] == pytest.approx(-c, abs=1e-12)
+    assert out["band_shear"] == pytest.approx(c, abs=1e-12)
+    s = 0.05
+    sheared = pts.copy()
+    sheared[:, 0] += s * rel  # simple shear of the band: no area change, shear s
+    out = band_strain(pts, sheared, broken)
+    assert out["band_area_strain"] == pytest.approx(0.0, abs=1e-12)
+    assert out["band_shear"] == pytest.approx(s, abs=1e-12)
+    # a rigid rotation of 1e-3 rad strains nothing (the shear is second order: 1e-6)
+    a = 1e-3
+    rot = pts @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
+    out = band_strain(pts, rot, broken)
+    assert abs(out["band_area_strain"]) < 1e-12 and out["band_shear"] < 2e-6
+    # no broken pair: the band is undefined, the sample's strain is still read
+    out = band_strain(pts, compact, np.zeros((0, 2), int))
+    assert np.isnan(out["band_area_strain"]) and out["band_triangles"] == 0
+    assert out["sample_area_strain"] < 0
