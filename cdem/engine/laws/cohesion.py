@@ -647,13 +647,15 @@ def _make_cohesion_step(threaded, objective, inline=False):
                 broke = cohesive_forces_units(bonds.bpk, bb, bonds.unit_rows, bonds.units,
                                               b_state, bonds.bout, bonds.acc, 1.0,
                                               istate[S_STEP], b_event)
-        elif par:  # the paper's form, by mirror pairs (cohesive_forces' numbers)
+        else:
+            # The paper's form, by mirror pairs (cohesive_forces' numbers). Its parallel
+            # twin on one thread as well: on the benchmark's state the serial twin's code
+            # takes 0.93-1.00 ms where the parallel one on one thread takes 0.42-0.45 ms,
+            # the same numbers bit for bit (the parts are fixed), and about 1.4 us more
+            # to start on a two-interaction scene (scripts/bench_paper_pass.py).
             broke = cohesive_forces_paper_parallel(bonds.bpk, bb, bf, bonds.units, b_state,
                                                    bonds.bout, bonds.acc, 1.0, istate[S_STEP],
                                                    b_event)
-        else:
-            broke = cohesive_forces_paper(bonds.bpk, bb, bf, bonds.units, b_state, bonds.bout,
-                                          bonds.acc, 1.0, istate[S_STEP], b_event)
         sum_parts(bonds.acc, bonds.fcoh)
         if iparams[I_IMPLICIT_DAMPING] == 1:
             h = fparams[P_DT]
