@@ -1,14 +1,12 @@
-"""The paper law's cohesion force pass: per interaction against by mirror pairs.
+"""The paper law's cohesion force pass: its serial twin against its parallel twin.
 
 Loads a packed sample, steps it ``--warmup`` steps under the compression's platen (the
-state of a loading run), then times the force kernels alone on that state, alternating
-call by call so that both see the same machine: ``cohesive_forces`` (every interaction
-rotates its own offsets; the reference) and ``cohesive_forces_paper`` (the pass
-``cohesion_step`` runs: one rotation per bonded pair, the mirror's offsets negated), on
-one thread (the serial twins and the parallel twins on one thread) and on two (the
-parallel twins). All compute the same numbers bit for bit
-(``tests/unit/test_cohesion_kernel.py``). Printed: the median over ``--repeats`` calls
-of each, in ms and ns per interaction.
+state of a loading run), then times the force kernel alone on that state, the twins
+alternating call by call so that both see the same machine: ``cohesive_forces`` (the
+serial twin) and ``cohesive_forces_parallel`` (the one ``cohesion_step`` runs, on one
+thread too), on one thread and the parallel twin on two. They compute the same numbers
+bit for bit (fixed parts, each summed in order). Printed: the median over
+``--repeats`` calls of each, in ms and ns per interaction.
 
     python scripts/bench_paper_pass.py --sample runs/benchmark/sample.h5 [--repeats 400]
 """
@@ -50,12 +48,9 @@ def main():
     n_alive = int(np.sum(b.b_state == C.ALIVE))
     step = 0
     mode = scene.engine.iparams[C.I_BOND_MODE]
-    old_args = (b.bpk, b.bb, b.bf)
-    kernels = [  # (name, kernel, pass by pairs)
-        ("per interaction, serial twin", C.cohesive_forces, False),
-        ("per interaction, parallel twin", C.cohesive_forces_parallel, False),
-        ("by pairs, serial twin", C.cohesive_forces_paper, True),
-        ("by pairs, parallel twin (cohesion_step's)", C.cohesive_forces_paper_parallel, True),
+    kernels = [
+        ("serial twin", C.cohesive_forces),
+        ("parallel twin (cohesion_step's)", C.cohesive_forces_parallel),
     ]
     print(f"cdem at {commit()}; sample {args.sample}; {b.bb.shape[0]} interactions "
           f"({n_alive} alive) after {args.warmup} steps; median of {args.repeats} calls "
@@ -69,14 +64,11 @@ def main():
         bout = b.bout.copy()
         acc = b.acc.copy()
         runs = [k for k in kernels if threads == 1 or "parallel" in k[0]]
-        times = {name: [] for name, _, _ in runs}
+        times = {name: [] for name, _ in runs}
         for r in range(args.repeats + 5):
-            for name, kernel, pairs in runs:
+            for name, kernel in runs:
                 t0 = time.perf_counter()
-                if pairs:
-                    kernel(*old_args, b.units, state, bout, acc, 1.0, step, event)
-                else:
-                    kernel(*old_args, state, bout, acc, mode, 1.0, step, event)
+                kernel(b.bpk, b.bb, b.bf, state, bout, acc, mode, 1.0, step, event)
                 if r >= 5:  # the first calls compile and warm the caches
                     times[name].append(time.perf_counter() - t0)
         for name, ts in times.items():

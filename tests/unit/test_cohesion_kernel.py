@@ -100,6 +100,29 @@ def test_body_sums_match_python_and_not_the_thread_count(mode):
         np.testing.assert_array_equal(f1, f2)
 
 
+@pytest.mark.parametrize("mode", [L.MODE_OBJECTIVE, L.MODE_PAPER])
+def test_parallel_twin_on_any_thread_count_is_the_serial_twin_bit_for_bit(mode):
+    """cohesion_step runs the paper form's parallel twin on one thread too (its serial
+    twin compiles to slower code): both twins sum the same fixed parts in the same order,
+    so every thread count gives the serial twin's forces and states exactly."""
+    serial = _random_bonds(3)
+    broke, ref = _run(serial, mode, 1)
+    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+        b = _random_bonds(3)
+        old = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            got = coh.cohesive_forces_parallel(b.bpk, b.bb, b.bf, b.b_state, b.bout, b.acc,
+                                               mode, 1.0, 7, b.b_event)
+        finally:
+            numba.set_num_threads(old)
+        coh.sum_parts(b.acc, b.fcoh)
+        assert got == broke
+        np.testing.assert_array_equal(b.fcoh, ref)
+        np.testing.assert_array_equal(b.bout, serial.bout)
+        np.testing.assert_array_equal(b.b_state, serial.b_state)
+
+
 def test_breakage_removes_the_force_and_keeps_the_state_at_breakage():
     bonds = _random_bonds(4)
     bb, bf, b_state, b_event = bonds.bb, bonds.bf, bonds.b_state, bonds.b_event
@@ -171,56 +194,3 @@ def test_mirror_units_match_python_breakage_and_threads():
         fresh = _random_bonds(5, mirrored=True)
         _, g2 = _run(fresh, L.MODE_OBJECTIVE, 2, units=True)
         np.testing.assert_array_equal(g1, g2)
-
-
-@pytest.mark.parametrize("seed", [5, 6])
-def test_paper_pass_by_pairs_is_the_per_interaction_pass_bit_for_bit(seed):
-    """The paper's form runs by mirror pairs (cohesive_forces_paper, one rotation of the
-    offsets per pair): the per-interaction pass's forces, broken interactions, events
-    and states at breakage, bit for bit (the same arithmetic on each interaction, the
-    same parts and order; no tolerance), on 1 and 2 threads, with units cut by the
-    parts' ends and interactions breaking in both halves of a pair."""
-    def fresh():
-        bonds = _random_bonds(seed, nb=997, mirrored=True)
-        state = np.zeros((len(bonds.bb), L.N_BOND_OUT))
-        coh.interaction_state(bonds.bpk, bonds.bb, bonds.bf, bonds.b_state, state,
-                              L.MODE_PAPER, 1.0)
-        # thresholds per unit (a pair's two interactions share their constants, as the
-        # engine keeps them): every 7th unit past the tension threshold of both halves,
-        # every 7th (shifted) past the shear threshold of one or both
-        units = bonds.units
-        for n, (k, count) in enumerate(units):
-            ks = [k] if count == 1 else [k, k + 1]
-            if n % 7 == 0:
-                bonds.bf[ks, L.DN_MAX] = state[ks, L.DELTA_N].min() - 1.0
-            elif n % 7 == 3:
-                bonds.bf[ks, L.DT_MAX] = np.abs(state[ks[-1], L.DELTA_T]) * 0.999
-        bonds.b_state[3] = L.BROKEN_SHEAR  # an interaction broken before
-        return bonds
-
-    ref = fresh()
-    broke_ref, f_ref = _run(ref, L.MODE_PAPER, 1)
-    units = ref.units
-    n_parts = ref.acc.shape[0]
-    cuts = [p * len(ref.bb) // n_parts for p in range(1, n_parts)]
-    second = set((units[units[:, 1] == 2, 0] + 1).tolist())
-    assert any(c in second for c in cuts), "no unit cut by a part's end: the test misses it"
-    for threads in (1, 2):
-        if threads > numba.config.NUMBA_NUM_THREADS:
-            continue
-        b = fresh()
-        old = numba.get_num_threads()
-        numba.set_num_threads(threads)
-        try:
-            kernel = (coh.cohesive_forces_paper_parallel if threads > 1
-                      else coh.cohesive_forces_paper)
-            broke = kernel(b.bpk, b.bb, b.bf, b.units, b.b_state, b.bout, b.acc, 1.0, 7,
-                           b.b_event)
-        finally:
-            numba.set_num_threads(old)
-        coh.sum_parts(b.acc, b.fcoh)
-        assert broke == broke_ref > 100
-        np.testing.assert_array_equal(b.fcoh, f_ref)
-        np.testing.assert_array_equal(b.b_state, ref.b_state)
-        np.testing.assert_array_equal(b.b_event, ref.b_event)
-        np.testing.assert_array_equal(b.bout, ref.bout)

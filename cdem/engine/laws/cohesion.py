@@ -277,13 +277,6 @@ def _interaction(bpk, bf, k, i, j, mode, damping_scale):
             damping_scale * bf[k, CT])
         return dn, dt, common[0], common[1], fn, ft, fx, fy, tqi, tqj, mx, my
     _, _, _, _, aix, aiy, ajx, ajy = _rotated_offsets(bpk, bf, k, i, j)
-    return _paper_interaction(bpk, bf, k, i, j, aix, aiy, ajx, ajy, damping_scale)
-
-
-@njit(cache=True, inline="always", fastmath={"contract"})
-def _paper_interaction(bpk, bf, k, i, j, aix, aiy, ajx, ajy, damping_scale):
-    """The paper's form of :func:`_interaction` from the offsets ``a_i``, ``a_j`` already
-    rotated into the world frame (row ``k``'s constants)."""
     dx = bpk[j, 0] + ajx - bpk[i, 0] - aix
     dy = bpk[j, 1] + ajy - bpk[i, 1] - aiy
     # Relative velocity of the points: v + w x a, with w x a = w (-a_y, a_x).
@@ -314,81 +307,6 @@ def _paper_interaction(bpk, bf, k, i, j, aix, aiy, ajx, ajy, damping_scale):
     tqi = -(aix * fy - aiy * fx)
     return (delta_n, delta_t, nx, ny, fn, ft, fx, fy, tqi, tqj, aix + 0.5 * dx,
             aiy + 0.5 * dy)
-
-
-@njit(cache=True, inline="always", fastmath={"contract"})
-def _paper_one(bpk, bb, bf, b_state, bout, a, k, kc, i, j, aix, aiy, ajx, ajy,
-               damping_scale, step, b_event):
-    """Interaction ``k`` with its rotated offsets and the constants of row ``kc`` (``k``,
-    or the unit's first for a mirror: the same values): break it, or add its force to
-    ``a``; 1 if it broke."""
-    if b_state[k] != ALIVE:
-        return 0
-    dn, dt, nx, ny, fn, ft, fx, fy, tqi, tqj, mx, my = _paper_interaction(
-        bpk, bf, kc, i, j, aix, aiy, ajx, ajy, damping_scale)
-    if breaks(dn, dt, bf[kc, DN_MAX], bf[kc, DT_MAX]):
-        _record_breakage(k, dn, dt, bf[kc, DN_MAX], nx, ny, bpk[i, 0] + mx, bpk[i, 1] + my,
-                         step, b_state, b_event, bout)
-        return 1
-    a[i, 0] -= fx
-    a[i, 1] -= fy
-    a[i, 2] += tqi
-    a[j, 0] += fx
-    a[j, 1] += fy
-    a[j, 2] += tqj
-    return 0
-
-
-def _make_cohesive_forces_paper(parallel):
-    """The paper's form by mirror pairs, its fixed parts run in parallel or not (the
-    same numbers)."""
-
-    @njit_twin(parallel, fastmath={"contract"})
-    def cohesive_forces_paper(bpk, bb, bf, units, b_state, bout, acc, damping_scale, step,
-                              b_event):
-        """:func:`cohesive_forces` for the paper's form, the same numbers bit for bit,
-        rotating each pair's offsets once: the mirror of a unit (``units``, as
-        :func:`cohesive_forces_units`) has the negated offsets, so its rotated offsets
-        are the exact negatives of the first's (rounding is symmetric). The parts are the
-        per-interaction pass's ranges of interactions, each visited in order, so every
-        force goes to the same accumulator in the same order; a unit cut by a part's
-        end has its two halves in the two parts."""
-        nb = bb.shape[0]
-        nu = units.shape[0]
-        n_parts = acc.shape[0]
-        broke = 0
-        for part in prange(n_parts):
-            a = acc[part]
-            a[:, :] = 0.0
-            lo = part * nb // n_parts
-            hi = (part + 1) * nb // n_parts
-            if lo >= hi:
-                continue
-            q = np.searchsorted(units[:, 0], lo)
-            if q > 0 and units[q - 1, 1] == 2 and units[q - 1, 0] == lo - 1:
-                # the mirror half of a unit that the previous part starts
-                i = bb[lo, 0]
-                j = bb[lo, 1]
-                _, _, _, _, aix, aiy, ajx, ajy = _rotated_offsets(bpk, bf, lo, i, j)
-                broke += _paper_one(bpk, bb, bf, b_state, bout, a, lo, lo, i, j, aix, aiy,
-                                    ajx, ajy, damping_scale, step, b_event)
-            while q < nu and units[q, 0] < hi:
-                k = units[q, 0]
-                i = bb[k, 0]
-                j = bb[k, 1]
-                _, _, _, _, aix, aiy, ajx, ajy = _rotated_offsets(bpk, bf, k, i, j)
-                broke += _paper_one(bpk, bb, bf, b_state, bout, a, k, k, i, j, aix, aiy, ajx,
-                                    ajy, damping_scale, step, b_event)
-                if units[q, 1] == 2 and k + 1 < hi:
-                    # 0 - a, not -a: a negation the compiler could fold into the
-                    # torques' products and contract them otherwise than for a row of
-                    # its own (the same value, a different rounding)
-                    broke += _paper_one(bpk, bb, bf, b_state, bout, a, k + 1, k, i, j,
-                                        0.0 - aix, 0.0 - aiy, 0.0 - ajx, 0.0 - ajy,
-                                        damping_scale, step, b_event)
-                q += 1
-        return broke
-    return cohesive_forces_paper
 
 
 @njit(cache=True, inline="always")
@@ -479,8 +397,6 @@ def _make_cohesive_forces_units(parallel):
 
 cohesive_forces_units = _make_cohesive_forces_units(False)
 cohesive_forces_units_parallel = _make_cohesive_forces_units(True)
-cohesive_forces_paper = _make_cohesive_forces_paper(False)
-cohesive_forces_paper_parallel = _make_cohesive_forces_paper(True)
 
 
 def _make_interaction_state_units(parallel):
@@ -648,14 +564,14 @@ def _make_cohesion_step(threaded, objective, inline=False):
                                               b_state, bonds.bout, bonds.acc, 1.0,
                                               istate[S_STEP], b_event)
         else:
-            # The paper's form, by mirror pairs (cohesive_forces' numbers). Its parallel
-            # twin on one thread as well: on the benchmark's state the serial twin's code
-            # takes 0.93-1.00 ms where the parallel one on one thread takes 0.42-0.45 ms,
-            # the same numbers bit for bit (the parts are fixed), and about 1.4 us more
-            # to start on a two-interaction scene (scripts/bench_paper_pass.py).
-            broke = cohesive_forces_paper_parallel(bonds.bpk, bb, bf, bonds.units, b_state,
-                                                   bonds.bout, bonds.acc, 1.0, istate[S_STEP],
-                                                   b_event)
+            # The paper's form: the parallel twin on one thread as well. On the
+            # benchmark's state the serial twin's code takes 2.2 times as long (1.13
+            # against 0.52 ms, scripts/bench_paper_pass.py) for the same numbers bit for
+            # bit (the parts are fixed), and the parallel one costs about 1.4 us more to
+            # start on a two-interaction scene.
+            broke = cohesive_forces_parallel(bonds.bpk, bb, bf, b_state, bonds.bout,
+                                             bonds.acc, iparams[I_BOND_MODE], 1.0,
+                                             istate[S_STEP], b_event)
         sum_parts(bonds.acc, bonds.fcoh)
         if iparams[I_IMPLICIT_DAMPING] == 1:
             h = fparams[P_DT]
