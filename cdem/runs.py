@@ -286,7 +286,12 @@ def _copy_atomic(source: Path, target: Path) -> None:
 def _check_voronoi_sections(sample, spec) -> None:
     """``section: voronoi`` reads the sample's stored sections, which are Voronoi ones
     only when the sample was packed with ``voronoi`` (``radius`` and ``diameter``
-    rebuild theirs from the radii)."""
+    rebuild theirs from the radii); ``edge`` reads a voronoi rock's stored edges."""
+    if spec.cohesion is not None and spec.cohesion.section == "edge":
+        if sample.edge is None:
+            raise SpecError(["cohesion.section: edge needs a voronoi rock, whose cells' "
+                             "shared edges it stores (got a sample without them)"])
+        return
     if spec.cohesion is None or spec.cohesion.section != "voronoi":
         return
     try:

@@ -14,13 +14,22 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import math
 import re
 from collections.abc import Hashable, Iterable, Mapping
 from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from cdem.errors import SpecError
 
@@ -186,11 +195,13 @@ class CohesionSpec(BaseModel):
         allow_inf_nan=False,
         description="target mean coordination 2 n_pairs / N [-]; null: the full network",
     )
-    section: Literal["diameter", "voronoi", "radius"] = Field(
+    section: Literal["diameter", "voronoi", "radius", "edge"] = Field(
         "diameter", validate_default=True,
         description="paste section per interaction: 2 min(r_i, r_j) / n_pts (diameter: "
         "independent of l0 and of R, the paper's phi and R/r studies, docs/packing.md), "
-        "2 R / n_pts (radius; the same at R/r = 1), or the clipped Voronoi edge / n_pts",
+        "2 R / n_pts (radius; the same at R/r = 1), the clipped Voronoi edge of the "
+        "centres / n_pts (voronoi), or a voronoi rock's shared cell edge / n_pts (edge; "
+        "the default with packing.shape voronoi)",
     )
     damping_ratio: float = Field(
         1.0, ge=0, allow_inf_nan=False, description="fraction of critical damping [-]"
@@ -243,34 +254,117 @@ def paper_shear_strength(sigma_r: float, nu: float) -> float:
 
 
 SHAPES = {"disc": 0, "triangle": 3, "square": 4, "pentagon": 5, "hexagon": 6}
+# Shapes a mixture's entries may take (every deposited shape).
+MIXABLE = ("disc", "triangle", "square", "pentagon", "hexagon", "polygon", "random_convex")
+# Highest grain fraction [-] of a deposited sample (cdem.prep.packing.PHI_REACH), and the
+# range of a voronoi rock's (cdem.prep.tessellation.PHI_RANGE): written here too so that
+# the spec refuses a target beyond them before anything runs (a test keeps them equal).
+PHI_REACH = 0.90
+VORONOI_PHI_RANGE = (0.5, 0.995)
+# Keys added to the packing section after the run ids of the paper's studies were made:
+# left at their default (None), they are out of config_hash and packing_key, so those ids
+# and the samples they name stay the same.
+NEW_PACKING_KEYS = ("elongation", "mixture", "cell_gap")
+
+
+def _refuse(model: str, loc: tuple, message: str, value: Any) -> ValidationError:
+    """A one-line error at ``loc`` inside the model, for the checks that read several
+    keys (model validators); :func:`_error_line` prints ``loc: message (got value)``."""
+    return ValidationError.from_exception_data(model, [InitErrorDetails(
+        type=PydanticCustomError("value_error", message), loc=loc, input=value)])
+
+
+def _elongation_problem(value) -> str | None:
+    """What is wrong with an elongation (a number >= 1, or [min, max] with 1 <= min <=
+    max), or None."""
+    if isinstance(value, list):
+        if len(value) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                      for v in value):
+            return "must be a number >= 1 or a range [min, max]"
+        lo, hi = value
+        if not (1.0 <= lo <= hi < float("inf")):
+            return "must be a range [min, max] with 1 <= min <= max, finite (the long axis " \
+                   "over the short)"
+        return None
+    if not (1.0 <= value < float("inf")):
+        return "must be >= 1 and finite (the long axis over the short)"
+    return None
+
+
+class MixtureEntry(BaseModel):
+    """One shape of a mixture (``packing.mixture``): its share of the grains by number,
+    and the keys its shape takes."""
+
+    model_config = _MODEL_CONFIG
+
+    shape: Literal["disc", "triangle", "square", "pentagon", "hexagon", "polygon",
+                   "random_convex"] = Field(description="grain shape")
+    fraction: float = Field(gt=0, le=1, description="share of the grains, by number [-]")
+    n_vertices: int | None = Field(None, ge=3, description="with polygon or random_convex")
+    elongation: float | list[float] | None = Field(
+        None, description="with random_convex: as packing.elongation")
+
+    @model_validator(mode="after")
+    def _keys_of_its_shape(self):
+        _shape_keys(self, "MixtureEntry", ())
+        return self
+
+
+def _shape_keys(m, model: str, where: tuple) -> None:
+    """n_vertices and elongation against the shape (a packing section or a mixture
+    entry ``m``)."""
+    if m.shape in ("polygon", "random_convex") and m.n_vertices is None:
+        raise _refuse(model, (*where, "n_vertices"), f"required when shape is {m.shape}",
+                      None)
+    if m.n_vertices is not None and m.shape not in ("polygon", "random_convex"):
+        raise _refuse(model, (*where, "n_vertices"), "only with shape polygon or "
+                      "random_convex (a named shape has its own count)", m.n_vertices)
+    if m.elongation is not None:
+        if m.shape != "random_convex":
+            raise _refuse(model, (*where, "elongation"), "only with shape random_convex",
+                          m.elongation)
+        problem = _elongation_problem(m.elongation)
+        if problem:
+            raise _refuse(model, (*where, "elongation"), problem, m.elongation)
 
 
 class PackingSpec(BaseModel):
     """Sample preparation (docs/model.md section 7), ``cdem pack``.
 
-    ``shape`` is a name of :data:`SHAPES` or ``polygon`` with ``n_vertices``;
-    diameters (of the discs the polygons are inscribed in) are uniform in
-    ``size_range`` [d].
+    ``shape`` is a name of :data:`SHAPES`, ``polygon`` (regular, ``n_vertices``),
+    ``random_convex`` (``n_vertices``, ``elongation``), ``mixture`` (``mixture``: a list
+    of shapes with fractions) or ``voronoi`` (a shrunk Laguerre tessellation, built in
+    its box: docs/model.md section 7.2); diameters (of the discs the grains are drawn
+    in) are uniform in ``size_range`` [d].
     """
 
     model_config = _MODEL_CONFIG
 
     n_particles: int = Field(500, ge=2, description="number of grains")
-    shape: Literal["disc", "triangle", "square", "pentagon", "hexagon", "polygon"] = Field(
-        "pentagon", description="grain shape; polygon: regular with n_vertices")
-    n_vertices: int | None = Field(None, ge=3, description="vertices when shape is polygon")
+    shape: Literal["disc", "triangle", "square", "pentagon", "hexagon", "polygon",
+                   "random_convex", "mixture", "voronoi"] = Field(
+        "pentagon", description="grain shape; polygon: regular with n_vertices; "
+        "random_convex: a seeded random convex polygon of n_vertices vertices and "
+        "elongation; mixture: the shapes of mixture; voronoi: the cells of a Laguerre "
+        "tessellation of the box shrunk by a gap (docs/packing.md, Grain shapes)")
+    n_vertices: int | None = Field(
+        None, ge=3, description="vertices when shape is polygon or random_convex")
     size_range: list[float] = Field(
         [0.5, 1.5],
         description="disc diameters, uniform in [min, max] x D; D makes the grains' mean "
-        "equivalent diameter 1 [-]")
-    orientation: Literal["same", "random"] = Field("same", description="polygon orientations")
-    phi: float = Field(0.84, gt=0, lt=1, description="target solid fraction, on the basis "
-                       "phi_basis names (docs/model.md section 7.1) [-]")
+        "equivalent diameter 1 (the circumscribed discs of the grains; a voronoi rock's "
+        "generator discs, its cells' sizes) [-]")
+    orientation: Literal["same", "random", "aligned"] = Field(
+        "same", description="grain orientations: same (all at pi/2), random, or aligned "
+        "(random_convex: the long axes horizontal, across the load)")
+    phi: float | None = Field(0.84, gt=0, lt=1, description="target solid fraction, on the "
+                              "basis phi_basis names (docs/model.md section 7.1); null only "
+                              "for a voronoi rock whose cell_gap sets it [-]")
     phi_basis: Literal["grain", "disc"] = Field(
         "disc", description="area phi counts: disc (the deposited discs' area, the polygons' "
-        "circumscribed discs: grain phi = phi x the inscribed polygon's area ratio; the "
+        "circumscribed discs: grain phi = phi x the grains' share of their discs; the "
         "reading that reproduces the paper, docs/packing.md) or grain (the grains' area "
-        "over the box's)")
+        "over the box's; a voronoi rock's only basis, its default)")
     aspect_ratio: float = Field(1.2, gt=0, allow_inf_nan=False, description="H / W [-]")
     wall_speed: float = Field(5e-3, gt=0, allow_inf_nan=False, description="V [d / t0]")
     mix_every: int = Field(2000, ge=1, description="compression steps between mixings")
@@ -314,6 +408,23 @@ class PackingSpec(BaseModel):
         "sweeping a jammed layer this thick onto each, so the smoothing cuts a flat face "
         "of many grains (travel press_layer (0.84 - phi) / phi each); 0: no press; 1 d "
         "since issue 24: a thicker crust left the sample weak under it, docs/packing.md [d]")
+    elongation: float | list[float] | None = Field(
+        None, json_schema_extra={"allowed": ">= 1, or [min, max] with 1 <= min <= max, or "
+                                 "null"},
+        description="random_convex: the grains' elongation, the aspect ratio of each "
+        "grain's equivalent inertia ellipse, a number or uniform in [min, max]; null: 1 "
+        "[-]")
+    mixture: list[MixtureEntry] | None = Field(
+        None, json_schema_extra={"allowed": "a list of {shape, fraction, n_vertices, "
+                                 "elongation}, or null"},
+        description="with shape mixture: the shapes (any but mixture and voronoi), each "
+        "with its fraction of the grains by number (> 0, summing to 1) and its "
+        "n_vertices (polygon, random_convex) and elongation (random_convex); the grains are "
+        "deposited themselves")
+    cell_gap: float | None = Field(
+        None, gt=0, allow_inf_nan=False,
+        description="voronoi: the gap between neighbouring cells [d] (each shared edge "
+        "moves inward by half of it), which sets phi; null: the gap that gives phi")
 
     @field_validator("size_range")
     @classmethod
@@ -322,12 +433,70 @@ class PackingSpec(BaseModel):
             raise ValueError("must be two increasing finite sizes > 0")
         return value
 
-    @field_validator("n_vertices")
+    @model_validator(mode="before")
     @classmethod
-    def _vertices_for_polygon(cls, value: int | None, info) -> int | None:
-        if value is not None and info.data.get("shape") not in (None, "polygon"):
-            raise ValueError("only with shape: polygon")
-        return value
+    def _voronoi_defaults(cls, data: Any) -> Any:
+        # A voronoi rock has no disc basis, and its cell_gap (when given) sets phi: the
+        # defaults follow (phi_basis grain; phi null), so the resolved spec says so.
+        if isinstance(data, Mapping) and data.get("shape") == "voronoi":
+            data = dict(data)
+            data.setdefault("phi_basis", "grain")
+            if data.get("cell_gap") is not None and "phi" not in data:
+                data["phi"] = None
+        return data
+
+    @model_validator(mode="after")
+    def _keys_of_the_shape(self):
+        name = "PackingSpec"
+        if self.shape != "mixture":
+            _shape_keys(self, name, ())
+        if self.shape == "mixture":
+            if self.mixture is None:
+                raise _refuse(name, ("mixture",), "required when shape is mixture", None)
+            for key in ("n_vertices", "elongation"):
+                if getattr(self, key) is not None:
+                    raise _refuse(name, (key,), "set per entry of packing.mixture",
+                                  getattr(self, key))
+            total = sum(e.fraction for e in self.mixture)
+            if abs(total - 1.0) > 1e-9:
+                raise _refuse(name, ("mixture",), f"the fractions must sum to 1 (they sum "
+                              f"to {total:.6g})", [e.fraction for e in self.mixture])
+        elif self.mixture is not None:
+            raise _refuse(name, ("mixture",), "only with shape mixture", "[...]")
+        if self.cell_gap is not None and self.shape != "voronoi":
+            raise _refuse(name, ("cell_gap",), "only with shape voronoi", self.cell_gap)
+        if self.orientation == "aligned" and not (self.shape == "random_convex" or (
+                self.shape == "mixture" and any(e.shape == "random_convex"
+                                                for e in self.mixture))):
+            raise _refuse(name, ("orientation",), "aligned turns the long axes of elongated "
+                          "grains: needs shape random_convex (or a mixture with it)",
+                          self.orientation)
+        if self.shape == "voronoi":
+            if self.phi_basis == "disc":
+                raise _refuse(name, ("phi_basis",), "a voronoi rock's cells were never "
+                              "discs: its phi counts the grains (grain)", "disc")
+            if self.phi is not None and self.cell_gap is not None:
+                raise _refuse(name, ("cell_gap",), "sets the solid fraction itself: give "
+                              "packing.cell_gap or packing.phi, not both", self.cell_gap)
+            lo, hi = VORONOI_PHI_RANGE
+            if self.phi is not None and not lo <= self.phi <= hi:
+                raise _refuse(name, ("phi",), f"beyond a voronoi rock's reach: must be "
+                              f"between {lo} and {hi}", self.phi)
+        elif self.phi is None:
+            raise _refuse(name, ("phi",), "must be a number (null only for a voronoi rock "
+                          "whose cell_gap sets it)", None)
+        elif self.shape in SHAPES or self.shape == "polygon":
+            nv = SHAPES.get(self.shape, self.n_vertices)
+            share = 1.0 if nv == 0 else nv * math.sin(2.0 * math.pi / nv) / (2.0 * math.pi)
+            grain = self.phi * share if self.phi_basis == "disc" else self.phi
+            if grain > PHI_REACH:
+                raise _refuse(name, ("phi",), f"a grain fraction of {grain:.4f} is beyond the "
+                              f"reach of deposited grains ({PHI_REACH}; denser: shape "
+                              "voronoi)", self.phi)
+        elif self.phi_basis == "grain" and self.phi > PHI_REACH:
+            raise _refuse(name, ("phi",), f"beyond the reach of deposited grains "
+                          f"({PHI_REACH}; denser: shape voronoi)", self.phi)
+        return self
 
 
 class CompressionSpec(BaseModel):
@@ -383,6 +552,31 @@ class ExperimentSpec(BaseModel):
     def _empty_section_means_defaults(cls, section: Any) -> Any:
         # A YAML section whose keys are all commented out loads as null.
         return {} if section is None else section
+
+    @model_validator(mode="before")
+    @classmethod
+    def _edge_section_for_voronoi(cls, data: Any) -> Any:
+        # A voronoi rock's natural paste section is its cells' shared edge (edge).
+        if isinstance(data, Mapping):
+            packing, cohesion = data.get("packing"), data.get("cohesion")
+            if (isinstance(packing, Mapping) and packing.get("shape") == "voronoi"
+                    and isinstance(cohesion, Mapping) and "section" not in cohesion):
+                data = {**data, "cohesion": {**cohesion, "section": "edge"}}
+        return data
+
+    @model_validator(mode="after")
+    def _section_of_the_shape(self):
+        if self.cohesion is None or self.packing is None:
+            return self  # (a given sample is checked against its own: cdem.runs)
+        voronoi = self.packing.shape == "voronoi"
+        if self.cohesion.section == "edge" and not voronoi:
+            raise _refuse("ExperimentSpec", ("cohesion", "section"), "edge is the shared "
+                          "edge of a voronoi rock's cells: needs packing.shape voronoi", "edge")
+        if self.cohesion.section == "voronoi" and voronoi:
+            raise _refuse("ExperimentSpec", ("cohesion", "section"), "voronoi is the Voronoi "
+                          "edge of a deposited sample's centres; a voronoi rock's cells "
+                          "share theirs: edge", "voronoi")
+        return self
 
 
 # --- reference ------------------------------------------------------------------------------
@@ -780,7 +974,7 @@ def packing_key(spec: ExperimentSpec) -> dict:
     cohesion keys that shape the network (not the bond constants, which
     ``cdem compress`` rebuilds from its own spec).
     """
-    d = spec.model_dump(mode="json")
+    d = _dump_for_ids(spec)
     cohesion = d.get("cohesion")
     solver = {k: d["solver"][k] for k in PACKING_SOLVER_KEYS}
     packing = d.get("packing")
@@ -795,7 +989,29 @@ def packing_key(spec: ExperimentSpec) -> dict:
         # empty dual edge); the key keeps radius's name, so samples packed before the
         # diameter rule existed are shared.
         network["section"] = "radius"
+    if packing is not None and packing["shape"] == "voronoi":
+        # A voronoi rock is built without dynamics (no solver setting changes it), and
+        # its network is its cells' adjacency whatever the section rule (the sample
+        # stores the shared edges for edge): one sample serves every rule.
+        solver = None
+        if network is not None:
+            network["section"] = "tessellation"
+            network.pop("sliver_rule", None)
+            network.pop("max_bond_length_factor", None)
     return {"packing": packing, "seed": d["seed"], "solver": solver, "network": network}
+
+
+def _dump_for_ids(spec: ExperimentSpec) -> dict:
+    """The spec as JSON data for its ids (:func:`config_hash`, :func:`packing_key`):
+    the packing keys of :data:`NEW_PACKING_KEYS` are left out at their default (None),
+    so every spec written before they existed keeps its ids."""
+    d = spec.model_dump(mode="json")
+    packing = d.get("packing")
+    if packing is not None:
+        for key in NEW_PACKING_KEYS:
+            if packing.get(key) is None:
+                packing.pop(key, None)
+    return d
 
 
 def resolved_yaml(spec: ExperimentSpec) -> str:
@@ -807,10 +1023,11 @@ def config_hash(spec: ExperimentSpec) -> str:
     """First 16 hex digits of the sha256 of the resolved spec's canonical JSON.
 
     An unset ``solver.error_budget`` hashes as its value :data:`DEFAULT_ERROR_BUDGET`, as
-    every spec did before the budget became optional: run ids stay those of earlier
-    sweeps, which ``--resume`` and ``cdem sweep --reuse`` then still find.
+    every spec did before the budget became optional, and the packing keys of
+    :data:`NEW_PACKING_KEYS` at their default are left out: run ids stay those of
+    earlier sweeps, which ``--resume`` and ``cdem sweep --reuse`` then still find.
     """
-    d = spec.model_dump(mode="json")
+    d = _dump_for_ids(spec)
     if d["solver"].get("error_budget") is None:
         d["solver"]["error_budget"] = DEFAULT_ERROR_BUDGET
     canonical = json.dumps(d, sort_keys=True, separators=(",", ":"), ensure_ascii=True)

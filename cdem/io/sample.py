@@ -17,7 +17,9 @@ Layout (format ``cdem-sample``, :data:`SCHEMA_VERSION`; lengths in d, masses in 
 - ``/box``: ``faces`` = ``[x_min, y_min, x_max, y_max]``: the removed lateral walls
   and the platens' faces; attribute ``platen_thickness``;
 - ``/network``: ``pairs (p, 2)``, ``section (p,)`` (paste section S per interaction,
-  ``nan`` for the ``radius`` rule), ``R (p,)``; ``interactions (nb, 2)`` and
+  ``nan`` for the ``radius`` rule), ``R (p,)``; a voronoi rock's ``edge (p,)`` (its
+  cells' shared edge over ``n_pts``, the section of the ``edge`` rule, stored whatever
+  the rule); ``interactions (nb, 2)`` and
   ``constants (nb, k)`` (columns ``cdem.engine.layout.BOND_COLUMNS``, their names in
   the attribute ``columns``) as built from the spec's ``cohesion`` section; the
   network's statistics as attributes;
@@ -25,7 +27,12 @@ Layout (format ``cdem-sample``, :data:`SCHEMA_VERSION`; lengths in d, masses in 
   the end of compression;
 - ``/statistics``: ``contact_histogram``, ``bond_histogram`` (counts over
   :data:`ORIENTATION_BINS` bins of [0, pi)), ``orientation_edges``; the phases'
-  wall times and steps as attributes ``<phase>_wall_time_s``, ``<phase>_steps``.
+  wall times and steps as attributes ``<phase>_wall_time_s``, ``<phase>_steps``;
+- ``/shape`` (samples written since issue 30): per grain ``inscribed_radius``,
+  ``circumradius``, ``disc_fraction`` (area over the circumscribed disc about the
+  centroid) and ``elongation`` (:mod:`cdem.prep.shapes`); attributes ``shape``,
+  ``n_vertices``, ``disc_share``, ``inscribed_radius_mean``, ``elongation_mean``,
+  ``elongation_max``, ``equivalent_diameter_mean`` (and a voronoi rock's ``cell_gap``).
 
 Written to a temporary file beside the target and renamed, so a sample either exists
 whole or not at all.
@@ -76,6 +83,8 @@ class Sample:
     network_stats: dict
     contacts: np.ndarray
     statistics: dict
+    edge: np.ndarray | None = None
+    shape_info: dict | None = None
 
     @property
     def n_particles(self) -> int:
@@ -107,7 +116,7 @@ def _attr(value):
     return value
 
 
-def phi_bases(phi_grain: float, packing) -> dict:
+def phi_bases(phi_grain: float, packing, disc_share: float | None = None) -> dict:
     """The solid fraction on both bases (docs/model.md section 7.1), from the grains' area
     fraction ``phi_grain`` and the ``packing`` section the sample was packed with (any
     object with ``shape``, ``n_vertices`` and ``phi_basis``).
@@ -115,12 +124,15 @@ def phi_bases(phi_grain: float, packing) -> dict:
     ``phi_disc`` counts the deposited discs: each regular polygon fills the share
     :func:`cdem.prep.packing.inscribed_area_ratio` of its disc, the ratio by which the
     packing turns a disc target into its grain target (``grain_phi``), so ``phi_disc =
-    phi_grain / ratio`` (equal for discs). Returns ``phi_grain``, ``phi_disc``,
-    ``phi_basis``.
+    phi_grain / ratio`` (equal for discs). Grains drawn one by one (``random_convex``, a
+    ``mixture``) give their own ratio, ``disc_share`` (their area over their
+    circumscribed discs'); a voronoi rock has no disc basis (``disc_share`` nan:
+    ``phi_disc`` nan). Returns ``phi_grain``, ``phi_disc``, ``phi_basis``.
     """
     from cdem.prep.packing import inscribed_area_ratio, vertex_count
 
-    ratio = inscribed_area_ratio(vertex_count(packing))
+    ratio = inscribed_area_ratio(vertex_count(packing)) if disc_share is None else float(
+        disc_share)
     return {"phi_grain": float(phi_grain), "phi_disc": float(phi_grain) / ratio,
             "phi_basis": str(packing.phi_basis)}
 
@@ -160,13 +172,14 @@ def phi_label(bases: dict, digits: int = 4) -> str:
     basis = bases["phi_basis"]
     other = "grain" if basis == "disc" else "disc"
     value, beside = bases[f"phi_{basis}"], bases[f"phi_{other}"]
-    if value is None or beside is None:  # an old sample whose packing is not known
+    if value is None or beside is None or beside != beside:
+        # an old sample whose packing is not known, or a voronoi rock (no disc basis)
         return f"{bases['phi_grain']:.{digits}f} (grain)"
     return f"{value:.{digits}f} ({basis}; {other} {beside:.{digits}f})"
 
 
 def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, network: dict | None,
-                 contacts: np.ndarray, statistics: dict) -> Path:
+                 contacts: np.ndarray, statistics: dict, shape: dict | None = None) -> Path:
     """Write ``sample.h5`` atomically (see the module docstring for the layout)."""
     import h5py
 
@@ -191,6 +204,8 @@ def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, networ
             if network is not None:
                 for key in ("pairs", "section", "R", "interactions", "constants"):
                     net.create_dataset(key, data=network[key])
+                if network.get("edge") is not None:
+                    net.create_dataset("edge", data=network["edge"])
                 net["constants"].attrs["columns"] = json.dumps(network["columns"])
                 for key, value in network["stats"].items():
                     net.attrs[key] = _attr(value)
@@ -204,6 +219,12 @@ def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, networ
                     s.create_dataset(key, data=value)
                 else:
                     s.attrs[key] = _attr(value)
+            if shape is not None:
+                g = f.create_group("shape")
+                for key, value in shape["datasets"].items():
+                    g.create_dataset(key, data=value)
+                for key, value in shape["attrs"].items():
+                    g.attrs[key] = _attr(value)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -246,6 +267,8 @@ def sample_problem(sample: Sample, with_cohesion: bool = True) -> str | None:
         return "damaged: /network/pairs names grains that are not there"
     if len(sample.section) != len(sample.pairs):
         return "damaged: /network/section and pairs differ in length"
+    if sample.edge is not None and len(sample.edge) != len(sample.pairs):
+        return "damaged: /network/edge and pairs differ in length"
     return None
 
 
@@ -289,6 +312,9 @@ def read_sample(path) -> Sample:
                                           ("body_i", "body_j", "nx", "ny")]),
                 statistics={**{k: v[()] for k, v in f["statistics"].items()},
                             **dict(f["statistics"].attrs)},
+                edge=net["edge"][()] if has_net and "edge" in net else None,
+                shape_info=({**{k: v[()] for k, v in f["shape"].items()},
+                             **dict(f["shape"].attrs)} if "shape" in f else None),
             )
         except KeyError as err:
             raise SampleFileError(f"sample: damaged cdem sample, missing {err} "

@@ -54,7 +54,7 @@ __all__ = [
 ]
 
 SLIVER_RULES = ("mirror", "length", "none")
-SECTION_RULES = ("diameter", "voronoi", "radius")
+SECTION_RULES = ("diameter", "voronoi", "radius", "edge")
 
 # Bulk particles: farther than this from every side of the box [mean diameters].
 BULK_MARGIN = 2.0
@@ -481,12 +481,16 @@ class Network:
         ``n_full`` and ``z_full`` (before reduction), ``z_target``,
         ``n_after_reduction``, ``z``, ``z_bulk``, ``n_bulk``, ``section``,
         ``n_pts``, ``R_over_r``, ``seed``, ``box``.
+    edge : (n_pairs,) float, a tessellation's shared edge of each pair over ``n_pts``
+        (the section ``edge`` takes) [d], whatever the section rule; ``None`` without
+        an adjacency.
     """
 
     pairs: np.ndarray
     section: np.ndarray
     R: np.ndarray
     stats: dict[str, Any] = field(default_factory=dict)
+    edge: np.ndarray | None = None
 
     @property
     def n_pairs(self) -> int:
@@ -506,6 +510,7 @@ def build_network(
     rule: str = "mirror",
     max_bond_length_factor: float = 2.5,
     bulk_mask: Any = None,
+    adjacency: Any = None,
 ) -> Network:
     """The cohesive network of a packed sample (docs/model.md sections 5.2 and 6).
 
@@ -515,6 +520,14 @@ def build_network(
     network). Sections are those of the full tessellation: removing a pair does
     not widen its neighbours' paste.
 
+    With ``adjacency = (pairs, edge)`` (a voronoi rock: its cells' neighbours, ``i < j``
+    and sorted, and their shared edges' lengths [d]) those pairs replace the Delaunay
+    ones and no sliver rule applies (``sliver_rule`` is recorded as ``tessellation``);
+    pairs whose edge is empty (shorter than :data:`ZERO_SECTION` of a mean diameter: a
+    round-off remnant of four cells meeting at a point) are dropped and counted as
+    ``n_zero_section``, whatever the section rule, so every rule bonds the same pairs.
+    ``section="edge"`` (only with ``adjacency``) takes ``S = edge / n_pts``.
+
     Parameters
     ----------
     centres : (N, 2) particle centres [d].
@@ -522,7 +535,8 @@ def build_network(
     box : ``(xmin, ymin, xmax, ymax)`` [d], the sample's bounding box, every centre
         strictly inside; default :func:`default_box`.
     section : ``"diameter"`` (``S = 2 min(r_i, r_j) / n_pts``), ``"voronoi"`` (``S`` =
-        clipped Voronoi edge length / ``n_pts``) or ``"radius"`` (``S = 2 R / n_pts``).
+        clipped Voronoi edge length / ``n_pts``), ``"radius"`` (``S = 2 R / n_pts``) or
+        ``"edge"`` (``S`` = the tessellation's shared edge / ``n_pts``, with ``adjacency``).
     z : target mean coordination ``2 n_pairs / N``, or ``None``.
     R_over_r : cohesion-point radius over the smaller particle radius [-], ``>= 0``.
     n_pts : cohesive interactions per pair (2 in 2D).
@@ -549,9 +563,26 @@ def build_network(
         raise ValueError("R_over_r: section radius needs R_over_r > 0, S = 2 R / n_pts (got 0)")
     b = _resolve_box(points, r, box)
 
-    all_pairs = delaunay_pairs(points)
-    pairs, dropped = drop_hull_slivers(points, all_pairs, r, b, rule, max_bond_length_factor)
     n_zero = 0
+    if adjacency is not None:
+        all_pairs = _as_pairs(adjacency[0], n)
+        length = np.asarray(adjacency[1], dtype=float).reshape(-1)
+        if len(length) != len(all_pairs):
+            raise ValueError(f"adjacency: {len(all_pairs)} pairs and {len(length)} edges")
+        if section == "voronoi":
+            raise ValueError("section: voronoi is a deposited sample's; a tessellation's "
+                             "is edge (got 'voronoi')")
+        rule, dropped = "tessellation", DroppedPairs(rule="tessellation",
+                                                     pairs=np.empty((0, 2), np.int64))
+        nonzero = length > ZERO_SECTION * 2.0 * r.mean()
+        n_zero = int((~nonzero).sum())
+        pairs, length = all_pairs[nonzero], length[nonzero]
+    else:
+        if section == "edge":
+            raise ValueError("section: edge needs a tessellation's adjacency (a voronoi rock)")
+        all_pairs = delaunay_pairs(points)
+        pairs, dropped = drop_hull_slivers(points, all_pairs, r, b, rule,
+                                           max_bond_length_factor)
     if section == "voronoi":
         length = voronoi_sections(points, pairs, b)
         nonzero = length > ZERO_SECTION * 2.0 * r.mean()
@@ -563,12 +594,12 @@ def build_network(
         reduced = reduce_to_coordination(pairs, n, z, seed)
         kept = np.isin(_pair_keys(pairs, n), _pair_keys(reduced, n))
         pairs = pairs[kept]
-        if section == "voronoi":
+        if section == "voronoi" or adjacency is not None:
             length = length[kept]
 
     r_min = np.minimum(r[pairs[:, 0]], r[pairs[:, 1]])
     R = R_over_r * r_min
-    if section == "voronoi":
+    if section in ("voronoi", "edge"):
         S = length / n_pts
     elif section == "diameter":
         S = diameter_sections(r_min, n_pts)
@@ -597,7 +628,8 @@ def build_network(
         "seed": seed,
         "box": b,
     }
-    return Network(pairs=pairs, section=S, R=R, stats=stats)
+    edge = length / n_pts if adjacency is not None else None
+    return Network(pairs=pairs, section=S, R=R, stats=stats, edge=edge)
 
 
 # --- fabric ---------------------------------------------------------------------------------

@@ -96,7 +96,12 @@ class Packed:
     x_max, y_max)``: lateral walls and the platens' faces after smoothing;
     ``contacts`` (k, 4) = ``body_i, body_j, nx, ny`` of the force-bearing grain
     contacts at the end of compression; ``phases`` wall time [s] and steps per
-    phase; ``info`` what the protocol did (deposit phi, clipped grains...).
+    phase; ``info`` what the protocol did (deposit phi, clipped grains...);
+    ``disc_share`` the grains' area over their circumscribed discs' before the smoothing
+    (the disc basis's ratio, docs/model.md section 7.1; ``None``: the regular shape's
+    :func:`inscribed_area_ratio`, ``nan``: no disc basis, a voronoi rock);
+    ``adjacency`` ``(pairs (p, 2), edge (p,))`` of a tessellation (a voronoi rock's
+    neighbours and their shared edges' lengths [d]), ``None`` for a packing.
     """
 
     shapes: list
@@ -107,6 +112,8 @@ class Packed:
     contacts: np.ndarray
     phases: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    disc_share: float | None = None
+    adjacency: tuple | None = None
 
     @property
     def areas(self) -> np.ndarray:
@@ -137,6 +144,9 @@ def vertex_count(packing) -> int:
         if packing.n_vertices is None:
             raise ValueError("packing.n_vertices: required when shape is polygon (got None)")
         return int(packing.n_vertices)
+    if packing.shape not in SHAPE_VERTICES:
+        raise ValueError(f"packing.shape: {packing.shape} grains have no one vertex count "
+                         "(their disc share is the sample's, Packed.disc_share)")
     return SHAPE_VERTICES[packing.shape]
 
 
@@ -212,10 +222,13 @@ def _grain_velocities(scene, n_grains, v_grains, om_grains):
     scene.set_velocities(v, om)
 
 
-def _rows(diameters, width, rng):
+def _rows(diameters, width, rng, heights=None):
     """Discs side by side in rows across ``width`` (random gaps), rows stacked at
-    the height of their largest disc: centres and the column's height."""
+    the height of their largest disc: centres and the column's height. With
+    ``heights``, ``diameters`` are the widths of boxes of those heights (the grains'
+    bounding boxes; the centres returned are the boxes')."""
     n = len(diameters)
+    heights = diameters if heights is None else heights
     centres = np.zeros((n, 2))
     k, y = 0, 0.0
     while k < n:
@@ -230,11 +243,33 @@ def _rows(diameters, width, rng):
         spare = (width - d.sum()) / len(row)  # spread the slack between the discs
         left = np.concatenate(([0.0], np.cumsum(d + spare)[:-1])) + 0.5 * spare
         centres[row, 0] = left + 0.5 * d
-        h = d.max()
-        centres[row, 1] = y + 0.5 * h + rng.uniform(-0.5, 0.5, len(row)) * (h - d)
+        hk = heights[row]
+        h = hk.max()
+        centres[row, 1] = y + 0.5 * h + rng.uniform(-0.5, 0.5, len(row)) * (h - hk)
         y += 1.01 * h
         k += len(row)
     return centres, y
+
+
+def _fall(scene, n, height, g, dt, progress) -> int:
+    """Steps of a deposit's fall until its grains (bodies ``0..n-1``) are at rest
+    (:data:`REST_SPEED`), at most :data:`DEPOSIT_MAX_FALL_TIMES` free-fall times of a
+    column ``height`` tall under ``g``."""
+    v_max = DEPOSIT_TRAVEL_PER_STEP / dt
+    fall_steps = math.sqrt(2.0 * height / g) / dt
+    max_steps = int(DEPOSIT_MAX_FALL_TIMES * fall_steps) + CHECK_EVERY
+    steps = 0
+    mass = float(np.sum(scene.masses[:n]))
+    progress.start("deposit", max_steps)
+    while steps < max_steps:
+        scene.step(CHECK_EVERY)
+        steps += CHECK_EVERY
+        v_rms = math.sqrt(2.0 * scene.kinetic_energy() / mass)
+        progress.update(steps, f"v_rms/v_max {v_rms / v_max:.1e}")
+        if steps > fall_steps and v_rms < REST_SPEED * v_max:
+            break
+    progress.done()
+    return steps
 
 
 def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, int]:
@@ -251,22 +286,47 @@ def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, i
     for k in range(n):
         scene.add_disc(0.5 * diameters[k], centres[k], material="grain")
     _Walls(scene, 0.0, 0.0, width, height + diameters.max())
-    fall_steps = math.sqrt(2.0 * height / g) / solver.dt
-    max_steps = int(DEPOSIT_MAX_FALL_TIMES * fall_steps) + CHECK_EVERY
-    steps = 0
-    mass = float(np.sum(scene.masses[:n]))
-    progress.start("deposit", max_steps)
-    while steps < max_steps:
-        scene.step(CHECK_EVERY)
-        steps += CHECK_EVERY
-        v_rms = math.sqrt(2.0 * scene.kinetic_energy() / mass)
-        progress.update(steps, f"v_rms/v_max {v_rms / v_max:.1e}")
-        if steps > fall_steps and v_rms < REST_SPEED * v_max:
-            break
-    progress.done()
+    steps = _fall(scene, n, height, g, solver.dt, progress)
     pos = scene.positions[:n]
     top = float((pos[:, 1] + 0.5 * diameters).max())
     return pos, top, steps
+
+
+def _extent(shape, angle):
+    """``(x_min, y_min, x_max, y_max)`` of a grain about its centroid at ``angle``."""
+    if isinstance(shape, float):
+        return np.array([-shape, -shape, shape, shape])
+    w = _world(shape, np.zeros(2), angle)
+    return np.array([w[:, 0].min(), w[:, 1].min(), w[:, 0].max(), w[:, 1].max()])
+
+
+def deposit_grains(shapes, angles, width, spec, rng, progress):
+    """The grains themselves (polygons at ``angles``, or discs) fall under gravity into
+    a box ``width`` wide, from rows of their bounding boxes (:func:`_rows`): the deposit
+    of the shapes that are not regular polygons (docs/packing.md, *Grain shapes*).
+    Returns their centroids, angles, the deposit's top and the steps taken."""
+    solver = spec.solver
+    n = len(shapes)
+    ext = np.array([_extent(s, a) for s, a in zip(shapes, angles, strict=True)])
+    size = ext[:, 2:] - ext[:, :2]
+    boxes, height = _rows(size[:, 0], width, rng, heights=size[:, 1])
+    centres = boxes - 0.5 * (ext[:, :2] + ext[:, 2:])  # centroid = box centre - its offset
+    v_max = DEPOSIT_TRAVEL_PER_STEP / solver.dt
+    g = v_max * v_max / (2.0 * height)
+    scene = _scene(spec, (0.0, -g), DEPOSIT_ALERT)
+    scene.set_friction("grain", "grain", spec.packing.deposit_mu_pp)
+    scene.set_friction("grain", "wall", spec.packing.deposit_mu_pw)
+    for k in range(n):
+        if isinstance(shapes[k], float):
+            scene.add_disc(shapes[k], centres[k], material="grain")
+        else:
+            scene.add_polygon(shapes[k], centres[k], angle=angles[k], material="grain")
+    _Walls(scene, 0.0, 0.0, width, height + size.max())
+    steps = _fall(scene, n, height, g, solver.dt, progress)
+    pos, ang = scene.positions[:n], scene.angles[:n]
+    top = float(max(_extent(s, a)[3] + y for s, a, y in zip(shapes, ang, pos[:, 1],
+                                                              strict=True)))
+    return pos, ang, top, steps
 
 
 def _target_box(area, phi, aspect, cut_area_per_width, smooth, x_mid, y_mid):
@@ -300,11 +360,12 @@ def clip_below(world, line_y):
         if p_in != q_in:
             s = (line_y - p[1]) / (q[1] - p[1])
             out.append(np.array([p[0] + s * (q[0] - p[0]), line_y]))
-    return _clean(np.array(out))
+    return clean_polygon(np.array(out))
 
 
-def _clean(poly, tol=1e-7):
-    """Drop repeated and collinear vertices (a cut passing near a vertex)."""
+def clean_polygon(poly, tol=1e-7):
+    """Drop repeated and collinear vertices (a cut passing near a vertex): a vertex
+    within ``tol`` of the one before it, or whose turn is at most ``tol^2``."""
     changed = True
     while changed and len(poly) > 3:
         changed = False
@@ -445,7 +506,11 @@ def grain_phi(p) -> float:
 
 
 def pack_sample(spec, progress=None, clock=None) -> Packed:
-    """Run the protocol for ``spec`` (an :class:`cdem.spec.ExperimentSpec`)."""
+    """Run the protocol for ``spec`` (an :class:`cdem.spec.ExperimentSpec`); a voronoi
+    rock is built in its box instead (:func:`voronoi_sample`).
+
+    Raises :class:`PackingError` on a stall, :class:`cdem.errors.SpecError` for grains
+    that cannot be built (their one line)."""
     import time
 
     from cdem.progress import Progress
@@ -457,26 +522,46 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
         update={"solver": spec.solver.model_copy(update={"dt": packing_dt(spec)})})
     p, solver = spec.packing, spec.solver
     rng = np.random.default_rng(spec.seed)
+    if p.shape == "voronoi":
+        return voronoi_sample(spec, rng, clock)
     n = p.n_particles
-    nv = vertex_count(p)
-    diam = disc_diameters(n, p.size_range, nv, rng)
-    ratio = inscribed_area_ratio(nv)
-    area = float(ratio * np.pi / 4.0 * np.sum(diam * diam))
+    irregular = p.shape in DEPOSITED_GRAINS
+    disc_share = None
+    if irregular:
+        # Shapes that are not one regular polygon: drawn now, deposited themselves.
+        shapes, angles, diam = irregular_grains(p, n, rng)
+        area = float(sum(shape_area(s) for s in shapes))
+        ratio = disc_share = area / float(np.pi / 4.0 * np.sum(diam * diam))
+        phi = p.phi * ratio if p.phi_basis == "disc" else p.phi
+        check_reach(p, phi)
+    else:
+        nv = vertex_count(p)
+        diam = disc_diameters(n, p.size_range, nv, rng)
+        ratio = inscribed_area_ratio(nv)
+        area = float(ratio * np.pi / 4.0 * np.sum(diam * diam))
+        phi = grain_phi(p)
     smooth_depth = p.smooth_depth
     phases, info = {}, {}
 
     # 1. deposit, in a box sized so the compression is about as wide as it is tall.
-    phi = grain_phi(p)
     w_final = math.sqrt(area / (phi * p.aspect_ratio))
-    width = w_final * math.sqrt(max(phi / (DISC_DEPOSIT_PHI * ratio), 1.0))
     t0 = clock()
-    centres, top, steps = deposit(diam, width, spec, rng, progress)
+    if irregular:
+        width = w_final * math.sqrt(max(phi / GRAIN_DEPOSIT_PHI, 1.0))
+        centres, angles, top, steps = deposit_grains(shapes, angles, width, spec, rng,
+                                                     progress)
+        info["deposit_phi"] = float(area / (width * top))
+    else:
+        width = w_final * math.sqrt(max(phi / (DISC_DEPOSIT_PHI * ratio), 1.0))
+        centres, top, steps = deposit(diam, width, spec, rng, progress)
+        info["deposit_phi"] = float(np.pi / 4.0 * np.sum(diam * diam) / (width * top))
     phases["deposit"] = {"wall_time_s": clock() - t0, "steps": steps}
-    info["deposit_phi"] = float(np.pi / 4.0 * np.sum(diam * diam) / (width * top))
 
-    # 2. replace the discs by inscribed polygons.
+    # 2. replace the discs by inscribed polygons (deposited grains stay as they are).
     t0 = clock()
-    if nv == 0:
+    if irregular:
+        pass
+    elif nv == 0:
         shapes = [float(0.5 * d) for d in diam]
         angles = np.zeros(n)
     else:
@@ -503,7 +588,7 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     scene.set_friction("grain", "grain", p.friction)
     scene.set_friction("grain", "wall", p.friction)
     for k in range(n):
-        if nv == 0:
+        if isinstance(shapes[k], float):
             scene.add_disc(shapes[k], centres[k], material="grain", density=density)
         else:
             scene.add_polygon(shapes[k], centres[k], angle=angles[k], material="grain",
@@ -513,7 +598,7 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
 
     # 3. compress with mixing phases.
     t0 = clock()
-    stats = _compress(scene, walls, n, area, spec, rng, progress, start)
+    stats = _compress(scene, walls, n, area, spec, rng, progress, start, phi)
     phases["compress"] = {"wall_time_s": clock() - t0, "steps": stats.pop("steps"),
                           "mix_steps": stats.pop("mix_steps")}
     info.update(stats)
@@ -525,7 +610,7 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     lo, hi = grain_extent(shapes, pos, ang, faces)
     if (faces[3] - hi) + (lo - faces[1]) > LOOSE_GAP:
         pos, faces, info["loose_dilation"] = _fit_loose(shapes, pos, ang, faces, area,
-                                                        grain_phi(p), smooth_depth)
+                                                        phi, smooth_depth)
     contacts = scene.contacts()
     grain = (contacts.body_i < n) & (contacts.body_j < n)
     contacts = contacts[grain][["body_i", "body_j", "nx", "ny"]].to_numpy()
@@ -538,7 +623,92 @@ def pack_sample(spec, progress=None, clock=None) -> Packed:
     phases["smooth"] = {"wall_time_s": clock() - t0, "steps": 0}
     box = (float(faces[0]), float(y_lo), float(faces[2]), float(y_hi))
     return Packed(shapes=new_shapes, positions=new_pos, angles=ang, density=density,
-                  box=box, contacts=contacts, phases=phases, info=info)
+                  box=box, contacts=contacts, phases=phases, info=info, disc_share=disc_share)
+
+
+# Shapes whose grains are drawn one by one and deposited themselves (pack_sample).
+DEPOSITED_GRAINS = ("random_convex", "mixture")
+# Expected solid fraction of a frictional deposit of such grains (only sizes the first
+# box; a denser deposit opens the box, pack_sample).
+GRAIN_DEPOSIT_PHI = 0.7
+# Highest grain phi [-] a deposited sample is packed to: above the jamming point of every
+# random packing of convex grains this protocol was run on (regular pentagons 0.84);
+# denser rocks are tessellations (shape: voronoi).
+PHI_REACH = 0.90
+
+
+def check_reach(p, phi_grain) -> None:
+    """Refuse (:class:`cdem.errors.SpecError`, one line) a grain fraction beyond the
+    deposited shapes' reach :data:`PHI_REACH` (the spec checks the regular shapes; this
+    is for those whose disc share is known only once drawn)."""
+    from cdem.errors import SpecError
+
+    if phi_grain > PHI_REACH:
+        raise SpecError([f"packing.phi: a grain fraction of {phi_grain:.4f} is beyond the "
+                         f"reach of deposited grains ({PHI_REACH}; denser: shape voronoi) "
+                         f"(got {p.phi})"])
+
+
+def irregular_grains(p, n, rng):
+    """The grains of a ``random_convex`` or ``mixture`` packing, their angles and their
+    circumscribed discs' diameters: diameters uniform in ``size_range`` x D, each grain's
+    template drawn (:func:`cdem.prep.shapes.templates_for`) and scaled into its disc, D
+    such that the grains' mean equivalent diameter is exactly 1 (docs/model.md section
+    1), and the orientation (``same``: pi/2; ``random``: uniform over the shape's
+    period; ``aligned``: 0, the elongated grains' long axes horizontal and the regular
+    ones at pi/2)."""
+    from cdem.prep.shapes import templates_for
+
+    lo, hi = p.size_range
+    d = rng.uniform(lo, hi, n)
+    t = templates_for(p, n, rng)
+    d = d / np.mean(d * np.sqrt(t.disc_share))
+    shapes = [float(0.5 * d[k]) if v is None else v * (0.5 * d[k])
+              for k, v in enumerate(t.templates)]
+    if p.orientation == "random":
+        angles = rng.uniform(0.0, t.turn)
+    elif p.orientation == "aligned":
+        elongated = t.turn == 2.0 * math.pi
+        angles = np.where(elongated, 0.0, 0.5 * math.pi)
+    else:
+        angles = np.full(n, 0.5 * math.pi)
+    return shapes, np.asarray(angles, float), d
+
+
+def voronoi_sample(spec, rng, clock) -> Packed:
+    """A voronoi rock (:mod:`cdem.prep.tessellation`) as a packed sample: the shrunk
+    cells about their centroids, angle 0, mean mass 1, the box's faces the platens
+    (the cells on them are flat by construction), no contacts, and the tessellation's
+    adjacency for the network. Raises :class:`cdem.errors.SpecError` when the gap
+    empties a cell."""
+    from cdem.errors import SpecError
+    from cdem.prep.tessellation import RSA_FILL, TessellationError, voronoi_rock
+
+    p = spec.packing
+    t0 = clock()
+    try:
+        rock = voronoi_rock(p, rng)
+    except TessellationError as err:
+        raise SpecError([str(err)]) from None
+    shapes, positions = [], []
+    for v in rock["shapes"]:
+        local, _, centroid, _ = polygon_properties(v)
+        shapes.append(local)
+        positions.append(centroid)
+    n = len(shapes)
+    area = float(sum(shape_area(s) for s in shapes))
+    w, h = rock["box"]
+    bottom = sum(bool(v[:, 1].min() <= CLIP_TOL * h) for v in rock["shapes"])
+    top = sum(bool(v[:, 1].max() >= h * (1.0 - CLIP_TOL)) for v in rock["shapes"])
+    tess = rock["tessellation"]
+    info = {"cell_gap": float(rock["gap"]), "tessellation_scale": float(rock["scale"]),
+            "rsa_fill": RSA_FILL, "n_clipped": 0, "area_cut": 0.0, "max_overlap": 0.0,
+            "final_overlap": 0.0, "n_bottom_platen": int(bottom), "n_top_platen": int(top)}
+    phases = {"tessellate": {"wall_time_s": clock() - t0, "steps": 0}}
+    return Packed(shapes=shapes, positions=np.array(positions), angles=np.zeros(n),
+                  density=n / area, box=(0.0, 0.0, float(w), float(h)),
+                  contacts=np.zeros((0, 4)), phases=phases, info=info,
+                  disc_share=math.nan, adjacency=(tess.pairs, tess.edge * rock["scale"]))
 
 
 def _cut_per_width(scene, n, walls, depth):
@@ -550,11 +720,10 @@ def _cut_per_width(scene, n, walls, depth):
     return cut / (faces[2] - faces[0])
 
 
-def _compress(scene, walls, n, area, spec, rng, progress, start):
-    """Drive the walls to the target box; returns statistics. Raises
-    :class:`PackingError` on a stall."""
+def _compress(scene, walls, n, area, spec, rng, progress, start, phi_target):
+    """Drive the walls to the box of the grain fraction ``phi_target``; returns
+    statistics. Raises :class:`PackingError` on a stall."""
     p, solver = spec.packing, spec.solver
-    phi_target = grain_phi(p)
     dt = solver.dt
     # The box shrinks about its centre: each wall travels half its side's change.
     x_mid, y_mid = 0.5 * (start[0] + start[2]), 0.5 * (start[1] + start[3])

@@ -57,14 +57,20 @@ def grain_arrays(shapes, positions, angles, density) -> dict:
             "equivalent_radius": np.sqrt(area / math.pi), "density": float(density)}
 
 
-def sections_used(cohesion, stored, r_i, r_j):
+def sections_used(cohesion, stored, r_i, r_j, edge=None):
     """The paste section per pair that :func:`bond_rows` takes for the spec's rule.
 
-    ``voronoi``: the sample's stored sections; ``diameter``: ``2 min(r_i, r_j) /
-    n_pts`` (:func:`cdem.prep.network.diameter_sections`); ``radius``: ``None``, which
+    ``voronoi``: the sample's stored sections; ``edge``: a voronoi rock's stored shared
+    edges over ``n_pts`` (``edge``); ``diameter``: ``2 min(r_i, r_j) / n_pts``
+    (:func:`cdem.prep.network.diameter_sections`); ``radius``: ``None``, which
     :func:`bond_rows` reads as ``2 R / n_pts``. ``r_i, r_j`` are the pairs' equivalent
     radii.
     """
+    if cohesion.section == "edge":
+        if edge is None:
+            raise ValueError("cohesion.section: edge needs a voronoi rock's shared edges, "
+                             "which this sample does not store")
+        return edge
     if cohesion.section == "voronoi":
         return stored
     if cohesion.section == "diameter":
@@ -72,8 +78,10 @@ def sections_used(cohesion, stored, r_i, r_j):
     return None
 
 
-def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
-    """The cohesive network of the spec's ``cohesion`` section and its constants.
+def network_for(positions, eq_radius, mass, box, cohesion, seed, adjacency=None) -> dict:
+    """The cohesive network of the spec's ``cohesion`` section and its constants
+    (``adjacency``: a voronoi rock's neighbours and shared edges, which replace the
+    Delaunay pairs, :func:`cdem.prep.network.build_network`).
 
     A target ``z`` at or above the full network's coordination gives the full
     network (``z: 6`` is the paper's name for it; a real Delaunay network of a
@@ -82,14 +90,16 @@ def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
     full = build_network(positions, eq_radius, box=box, section=cohesion.section, z=None,
                          R_over_r=cohesion.R_over_r, n_pts=cohesion.n_pts, seed=seed,
                          rule=cohesion.sliver_rule,
-                         max_bond_length_factor=cohesion.max_bond_length_factor)
+                         max_bond_length_factor=cohesion.max_bond_length_factor,
+                         adjacency=adjacency)
     z_target = cohesion.z
     net = full
     if z_target is not None and z_target < full.stats["z_full"]:
         net = build_network(positions, eq_radius, box=box, section=cohesion.section,
                             z=z_target, R_over_r=cohesion.R_over_r, n_pts=cohesion.n_pts,
                             seed=seed, rule=cohesion.sliver_rule,
-                            max_bond_length_factor=cohesion.max_bond_length_factor)
+                            max_bond_length_factor=cohesion.max_bond_length_factor,
+                            adjacency=adjacency)
     stats = dict(net.stats)
     stats["z_requested"] = z_target
     stats["full_network"] = net is full
@@ -97,9 +107,9 @@ def network_for(positions, eq_radius, mass, box, cohesion, seed) -> dict:
     params = bond_parameters(cohesion.R_over_r, cohesion.E, cohesion.nu, cohesion.sigma_r,
                              cohesion.damping_ratio, cohesion.sigma_r_t, cohesion.n_pts)
     m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
-    section = sections_used(cohesion, net.section, eq_radius[i], eq_radius[j])
+    section = sections_used(cohesion, net.section, eq_radius[i], eq_radius[j], net.edge)
     return {"pairs": net.pairs, "section": net.section, "R": net.R, "stats": stats,
-            "params": params, "m_eff": m_eff, "section_used": section}
+            "params": params, "m_eff": m_eff, "section_used": section, "edge": net.edge}
 
 
 def sample_contents(packed, spec) -> dict:
@@ -109,7 +119,7 @@ def sample_contents(packed, spec) -> dict:
     eq_r = grains["equivalent_radius"]
     x0, y0, x1, y1 = packed.box
     # phi: the grains' fraction, as always; both bases beside it (docs/model.md 7.1)
-    stats_attrs = {"phi": packed.phi, **phi_bases(packed.phi, spec.packing),
+    stats_attrs = {"phi": packed.phi, **phi_bases(packed.phi, spec.packing, packed.disc_share),
                    "aspect_ratio": packed.aspect_ratio, "n_particles": n,
                    "width": x1 - x0, "height": y1 - y0}
     network = None
@@ -118,7 +128,8 @@ def sample_contents(packed, spec) -> dict:
     bond_normals = None
     if spec.cohesion is not None:
         c = spec.cohesion
-        net = network_for(packed.positions, eq_r, grains["mass"], packed.box, c, spec.seed)
+        net = network_for(packed.positions, eq_r, grains["mass"], packed.box, c, spec.seed,
+                          packed.adjacency)
         pairs = net["pairs"]
         i, j = pairs[:, 0], pairs[:, 1]
         pos, ang = grains["position"], grains["angle"]
@@ -128,6 +139,8 @@ def sample_contents(packed, spec) -> dict:
         network = {"pairs": pairs, "section": net["section"], "R": net["R"],
                    "interactions": inter, "constants": rows, "columns": list(BOND_COLUMNS),
                    "stats": net["stats"]}
+        if net["edge"] is not None:  # a voronoi rock's shared edges, for the edge rule
+            network["edge"] = net["edge"]
         z, z_bulk = net["stats"]["z"], net["stats"]["z_bulk"]
         n_pairs, n_inter = len(pairs), len(inter)
         if len(pairs):
@@ -159,7 +172,29 @@ def sample_contents(packed, spec) -> dict:
                         "n_contact_pairs": contact_pairs, "fabric_contacts": fabric_c,
                         "fabric_bonds": fabric_b})
     return {"attrs": stats_attrs, "grains": grains, "box": np.array(packed.box),
-            "network": network, "contacts": contacts, "statistics": statistics}
+            "network": network, "contacts": contacts, "statistics": statistics,
+            "shape": shape_contents(packed, spec.packing)}
+
+
+def shape_contents(packed, packing) -> dict:
+    """The ``/shape`` group of a sample: per grain the inscribed and circumscribed
+    radius, the share of its circumscribed disc and the elongation
+    (:func:`cdem.prep.shapes.grain_measures`), and as attributes the shape's name and
+    the means (the disc share over all grains' areas: the disc basis's ratio)."""
+    from cdem.prep.shapes import grain_measures
+
+    m = grain_measures(packed.shapes)
+    area = packed.areas
+    disc = np.pi * m["circumradius"] ** 2
+    attrs = {"shape": str(packing.shape), "n_vertices": packing.n_vertices,
+             "disc_share": float(area.sum() / disc.sum()),
+             "inscribed_radius_mean": float(m["inscribed_radius"].mean()),
+             "elongation_mean": float(m["elongation"].mean()),
+             "elongation_max": float(m["elongation"].max()),
+             "equivalent_diameter_mean": float(np.mean(np.sqrt(4.0 * area / np.pi)))}
+    if "cell_gap" in packed.info:
+        attrs["cell_gap"] = float(packed.info["cell_gap"])
+    return {"datasets": m, "attrs": attrs}
 
 
 def scene_from_sample(sample, spec, **scene_options):
@@ -199,7 +234,7 @@ def scene_from_sample(sample, spec, **scene_options):
         coh = spec.cohesion
         radii = np.array([scene.equivalent_radius(k) for k in range(sample.n_particles)])
         i, j = sample.pairs[:, 0], sample.pairs[:, 1]
-        section = sections_used(coh, sample.section, radii[i], radii[j])
+        section = sections_used(coh, sample.section, radii[i], radii[j], sample.edge)
         scene.bond_pairs(sample.pairs, section=section, R_over_r=coh.R_over_r, E=coh.E,
                          nu=coh.nu, sigma_r=coh.sigma_r, damping_ratio=coh.damping_ratio,
                          sigma_r_t=coh.sigma_r_t, n_pts=coh.n_pts)

@@ -400,7 +400,8 @@ def test_build_network_on_a_square_lattice():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"section": "area"}, r"section: must be one of diameter, voronoi, radius \(got 'area'\)"),
+        ({"section": "area"},
+         r"section: must be one of diameter, voronoi, radius, edge \(got 'area'\)"),
         ({"rule": "hull"}, r"rule: must be one of mirror, length, none \(got 'hull'\)"),
         ({"n_pts": 0}, r"n_pts: must be an integer >= 1 \(got 0\)"),
         ({"R_over_r": -1.0}, r"R_over_r: must be >= 0 \(got -1.0\)"),

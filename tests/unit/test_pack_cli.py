@@ -63,12 +63,12 @@ def test_unwritable_output_exits_2(tmp_path):
 
 def test_unreachable_phi_stops_with_the_phi_reached_and_writes_nothing(tmp_path):
     # Frictionless pentagons under this protocol jam near 0.83-0.85 of their own area:
-    # 0.97 cannot be reached.
+    # 0.89 cannot be reached (above 0.90 the spec refuses the target at once, exit 2).
     config = tmp_path / "c.yaml"
     config.write_text(BASE, encoding="utf-8")
     out = tmp_path / "out"
     result = runner.invoke(app, ["pack", str(config), "-o", str(out), "--set",
-                                 "packing.phi=0.97", "--set", "packing.phi_basis=grain",
+                                 "packing.phi=0.89", "--set", "packing.phi_basis=grain",
                                  "--quiet"])
     assert result.exit_code == 1
     assert "compression stalled at phi = 0.8" in result.stderr

@@ -331,7 +331,7 @@ def test_cohesion_shear_strength_defaults_to_the_papers_choice():
         ("sigma_r_t", 0.0, "cohesion.sigma_r_t: must be > 0 (got 0.0)"),
         ("z", -1, "cohesion.z: must be >= 0 (got -1)"),
         ("section", "area",
-         "cohesion.section: must be one of diameter, voronoi, radius (got 'area')"),
+         "cohesion.section: must be one of diameter, voronoi, radius, edge (got 'area')"),
         ("damping_ratio", -0.1, "cohesion.damping_ratio: must be >= 0 (got -0.1)"),
         (
             "displacement",
@@ -410,8 +410,8 @@ def test_cohesion_resolves_into_the_yaml_and_the_hash():
     ("packing.size_range", "[1.5, 0.5]",
      "packing.size_range: must be two increasing finite sizes > 0 (got [1.5, 0.5])"),
     ("packing.shape", "circle",
-     "packing.shape: must be one of disc, triangle, square, pentagon, hexagon, polygon "
-     "(got 'circle')"),
+     "packing.shape: must be one of disc, triangle, square, pentagon, hexagon, polygon, "
+     "random_convex, mixture, voronoi (got 'circle')"),
     ("compression.eps_max", "0", "compression.eps_max: must be > 0 (got 0)"),
     ("compression.record_every", "0", "compression.record_every: must be >= 1 (got 0)"),
 ])
