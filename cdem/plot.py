@@ -402,10 +402,25 @@ def _sample_figure(src: _Source) -> Figure:
     _frame(ax, s.box)
     a = s.attrs
     phi = phi_label(sample_phi(s), digits=3) if "phi" in a else "n/a"
-    ax.set_title(f"N = {s.n_particles}, phi = {phi}, "
+    ax.set_title(f"N = {s.n_particles}{_shape_label(s)}, phi = {phi}, "
                  f"z = {_fmt(float(a.get('z', np.nan)), '.2f')}")
     fig.legend(handles=handles, loc="outside lower center", ncols=1, fontsize="small")
     return fig
+
+
+def _shape_label(sample) -> str:
+    """`` pentagon``, `` random_convex (7)``, `` voronoi (gap 0.026 d)``: the grains'
+    shape from the sample's ``/shape`` group (empty for a sample written before it)."""
+    info = sample.shape_info
+    if not info:
+        return ""
+    shape = str(info.get("shape", ""))
+    nv = info.get("n_vertices")
+    if shape in ("polygon", "random_convex") and not isinstance(nv, (str, bytes)):
+        shape += f" ({int(nv)})"
+    if "cell_gap" in info:
+        shape += f" (gap {float(info['cell_gap']):.3g} d)"
+    return f" {shape}"
 
 
 @dataclass

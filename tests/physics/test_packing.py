@@ -172,3 +172,45 @@ def test_the_press_puts_a_flat_face_of_many_grains_on_each_platen_of_a_loose_sam
     assert abs(s.attrs["phi"] - 0.757 * phi) <= 0.002
     assert abs(s.attrs["aspect_ratio"] / 1.2 - 1.0) <= 0.01
     assert float(s.statistics["press_travel"]) > 0.0
+
+
+# -- grains that are not one regular polygon (issue 30; docs/model.md section 7.2) ---------
+
+
+def test_random_convex_grains_reach_their_targets_and_keep_their_elongation(tmp_path):
+    """Random convex grains, deposited as themselves: phi and H/W on target (the same
+    geometric landing as pentagons, so the same tolerances), no overlap beyond the
+    jam threshold (0.02 d), the grains' elongation the drawn one (exact by construction,
+    so to round-off) but for the grains the smoothing cut, and the same seed the same
+    sample bit for bit."""
+    kw = {"n_particles": 40, "shape": "random_convex", "n_vertices": 6,
+          "elongation": [1.0, 2.0], "orientation": "aligned", "phi": 0.72, "seed": 5}
+    s = _pack(tmp_path, "rc", **kw)
+    assert abs(s.attrs["phi"] - 0.72) <= 0.002
+    assert abs(s.attrs["aspect_ratio"] / 1.2 - 1.0) <= 0.01
+    assert s.statistics["final_overlap"] < 0.02
+    info = s.shape_info
+    cut = np.zeros(s.n_particles, bool)
+    y0, y1 = s.box[1], s.box[3]
+    for k in range(s.n_particles):
+        w = s.world_vertices(k)[:, 1]
+        cut[k] = w.min() <= y0 + 1e-9 or w.max() >= y1 - 1e-9
+    e = info["elongation"][~cut]
+    assert e.min() >= 1.0 - 1e-9 and e.max() <= 2.0 + 1e-9
+    assert info["circumradius"][~cut].min() > 0 and (s.vcount[~cut] == 6).all()
+    # the disc basis counts the discs the hulls were drawn in: more than the grains
+    assert s.attrs["phi_disc"] > s.attrs["phi_grain"] == s.attrs["phi"]
+    again = _pack(tmp_path, "rc2", **kw)
+    for field in ("position", "angle", "vertices", "pairs"):
+        assert np.array_equal(getattr(again, field), getattr(s, field)), field
+
+
+def test_a_mixture_reaches_its_disc_phi_with_each_shape_its_share(tmp_path):
+    """A mixture on the disc basis: the grains' phi is the target times the drawn
+    grains' share of their discs, so phi_disc lands on the target as for pentagons."""
+    s = _pack(tmp_path, "mix", n_particles=60, shape="mixture", phi=0.8, phi_basis="disc",
+              mixture=[{"shape": "pentagon", "fraction": 0.5},
+                       {"shape": "disc", "fraction": 0.5}])
+    assert abs(s.attrs["phi_disc"] - 0.8) <= 0.002
+    # 30 discs (a clipped one becomes a polygon of many vertices) and 30 pentagons
+    assert int((s.vcount == 0).sum() + (s.vcount >= 20).sum()) == 30
