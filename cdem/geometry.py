@@ -67,3 +67,20 @@ def box(width: float, height: float) -> np.ndarray:
     """Counter-clockwise vertices of a ``width x height`` rectangle about the origin."""
     hw, hh = 0.5 * width, 0.5 * height
     return np.array([[-hw, -hh], [hw, -hh], [hw, hh], [-hw, hh]])
+
+
+def clean_polygon(poly, tol=1e-7):
+    """Drop repeated and collinear vertices (a cut passing near a vertex): a vertex
+    within ``tol`` of the one before it, or whose turn is at most ``tol^2``."""
+    changed = True
+    while changed and len(poly) > 3:
+        changed = False
+        k = len(poly)
+        for a in range(k):
+            p, q, r = poly[a - 1], poly[a], poly[(a + 1) % k]
+            turn = (q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0])
+            if np.hypot(*(q - p)) < tol or turn <= tol * tol:
+                poly = np.delete(poly, a, axis=0)
+                changed = True
+                break
+    return poly

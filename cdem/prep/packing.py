@@ -32,7 +32,7 @@ import numpy as np
 
 from cdem.errors import PackingError
 from cdem.geometry import box as box_vertices
-from cdem.geometry import polygon_properties, regular_polygon
+from cdem.geometry import clean_polygon, polygon_properties, regular_polygon
 from cdem.spec import packing_dt
 
 # Largest travel of a falling disc per step, in mean diameters: sets gravity so the
@@ -361,23 +361,6 @@ def clip_below(world, line_y):
             s = (line_y - p[1]) / (q[1] - p[1])
             out.append(np.array([p[0] + s * (q[0] - p[0]), line_y]))
     return clean_polygon(np.array(out))
-
-
-def clean_polygon(poly, tol=1e-7):
-    """Drop repeated and collinear vertices (a cut passing near a vertex): a vertex
-    within ``tol`` of the one before it, or whose turn is at most ``tol^2``."""
-    changed = True
-    while changed and len(poly) > 3:
-        changed = False
-        k = len(poly)
-        for a in range(k):
-            p, q, r = poly[a - 1], poly[a], poly[(a + 1) % k]
-            turn = (q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0])
-            if np.hypot(*(q - p)) < tol or turn <= tol * tol:
-                poly = np.delete(poly, a, axis=0)
-                changed = True
-                break
-    return poly
 
 
 def world_outline(shape, pos, ang):

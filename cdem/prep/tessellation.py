@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.spatial import ConvexHull
 
-from cdem.geometry import polygon_properties
+from cdem.geometry import clean_polygon, polygon_properties
 
 __all__ = [
     "RSA_FILL",
@@ -222,8 +222,6 @@ def shrink(tess: Tessellation, gamma: float) -> list:
     """The cells with every shared edge moved inward by ``gamma / 2`` (tessellation
     units), cleaned (vertices within :data:`MERGE_TOL` merged): a list of ``(k, 2)``
     arrays, or ``None`` for a cell the gap empties."""
-    from cdem.prep.packing import clean_polygon
-
     mean_area = tess.box[0] * tess.box[1] / len(tess.planes)
     out = []
     for poly, _ in tess.cells(0.5 * gamma):
