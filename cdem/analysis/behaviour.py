@@ -270,6 +270,10 @@ def band_strain(p0: np.ndarray, p1: np.ndarray, broken: np.ndarray,
     tri = Delaunay(p0).simplices
     if keep is not None:
         tri = tri[np.all(np.asarray(keep, bool)[tri], axis=1)]
+    if len(tri) == 0:  # a sample narrower than the side margins: nothing to measure
+        return {"sample_area_strain": float("nan"), "sample_shear": float("nan"),
+                "band_area_strain": float("nan"), "band_shear": float("nan"),
+                "band_triangles": 0}
     area0, strain, gamma = triangle_strains(p0, p1, tri)
     n = len(p0)
     out = {"sample_area_strain": float(np.sum(area0 * (1.0 + strain)) / np.sum(area0) - 1.0),
@@ -295,7 +299,7 @@ def band_strain(p0: np.ndarray, p1: np.ndarray, broken: np.ndarray,
 # The band's triangles leave out grains within this many mean diameters of the sample's
 # free sides at the last snapshot before the peak: after the peak, grains spall off the
 # sides, and the triangles that join them to the sample stretch without measure (on the
-# benchmark their area grows by 36-61 % in all, where the interior's shrinks by 3-4 %).
+# benchmark the band's area grew by 36-61 % with them, and shrinks by 3-4 % without).
 BAND_SIDE_MARGIN = 3.0
 
 

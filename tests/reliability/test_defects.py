@@ -113,7 +113,9 @@ def test_2_two_processes_started_at_once_one_owns_the_run(root, tmp_path):
 
 def test_3_an_alias_bomb_is_refused_at_once(tmp_path):
     """Defect 3: 468 bytes of YAML aliases under ``name`` grew past 2 GB. Now one line,
-    well under 2 s and 200 MB, nothing written."""
+    under 200 MB and 5 CPU-s (the interpreter's start and cdem's imports take about 1-2;
+    the expanded bomb took minutes and gigabytes), nothing written. CPU time, not wall
+    time: the check must not depend on what else the machine runs."""
     levels = ["a: &a [" + ", ".join(['"lol"'] * 9) + "]"]
     for k in range(1, 9):
         prev, name = chr(ord("a") + k - 1), chr(ord("a") + k)
@@ -121,16 +123,16 @@ def test_3_an_alias_bomb_is_refused_at_once(tmp_path):
     config = tmp_path / "bomb.yaml"
     config.write_text("\n".join(levels) + "\nname: *i\n", encoding="utf-8")
     before = tree(tmp_path)
-    code = ("import resource, subprocess, sys, time; t = time.time(); "
+    code = ("import resource, subprocess, sys; "
             "r = subprocess.run([sys.executable, '-m', 'cdem.cli', 'pack', sys.argv[1], "
             "'-o', sys.argv[2]], capture_output=True, text=True); "
-            "print(r.returncode, time.time() - t, "
-            "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); "
+            "u = resource.getrusage(resource.RUSAGE_CHILDREN); "
+            "print(r.returncode, u.ru_utime + u.ru_stime, u.ru_maxrss); "
             "sys.stderr.write(r.stderr)")
     result = subprocess.run([sys.executable, "-c", code, str(config), str(tmp_path / "out")],
                             capture_output=True, text=True, timeout=60)
-    status, seconds, kilobytes = result.stdout.split()
-    assert status == "2" and float(seconds) < 2.0 and int(kilobytes) < 200_000, result.stdout
+    status, cpu_seconds, kilobytes = result.stdout.split()
+    assert status == "2" and float(cpu_seconds) < 5.0 and int(kilobytes) < 200_000, result.stdout
     assert "aliases" in one_line(result)
     assert tree(tmp_path) == before
 

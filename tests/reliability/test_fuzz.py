@@ -93,14 +93,14 @@ def _check(tmp_path, text, overrides):
     config = tmp_path / "fuzz.yaml"
     config.write_text(text, encoding="utf-8")
     tracemalloc.start()
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: the bound must not read the machine's load
     try:
         load_spec(config, overrides)
         refused = None
     except SpecError as err:
         refused = err
     finally:
-        seconds = time.perf_counter() - t0
+        seconds = time.process_time() - t0
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
     assert seconds < 2.0, seconds
