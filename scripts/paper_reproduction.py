@@ -1560,14 +1560,16 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
         f"area strain {porous.band_area_strain.min():+.1%} to "
         f"{porous.band_area_strain.max():+.1%} (median "
         f"{porous.band_area_strain.median():+.1%}), "
-        f"{int((porous.band_area_strain < 0).sum())} of {len(porous)} compacting. "
-        + (("The crack is a band of collapsing pores: its bonds break in shear, its grains "
-            "close into the pore space (the grains fill "
-            f"{porous.phi.median():.3f} of the area), and the sample's two blocks close "
-            "onto it as they unload, rather than slide along it. A band that compacts forms "
-            "across the largest compression, which is the crack direction measured above; "
-            "a shear band, the paper's diagonal planes, dilates, which needs less pore "
-            "space to collapse into.")
+        f"{int((porous.band_area_strain < 0).sum())} of {len(porous)} compacting, its "
+        f"triangles' median shear strain {porous.band_shear.min():.3f}-"
+        f"{porous.band_shear.max():.3f}; the whole interior's area strain "
+        f"{porous.sample_area_strain.min():+.2%} to {porous.sample_area_strain.max():+.2%}. "
+        + ("On these packings the main crack is a band that compacts while it shears: its "
+           "bonds break in shear and its grains close into the pore space (they fill "
+           f"{porous.phi.median():.3f} of the area), where a shear band in a dense material "
+           "dilates. A band of collapsing pores forms across the largest compression, the "
+           "crack direction measured above; the denser packings below test whether that "
+           "is what turns it."
            if (porous.band_area_strain < 0).mean() > 0.5 else
            "Most bands do not compact: pore collapse does not explain the crack direction."),
         ""]
@@ -1580,6 +1582,24 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
              f"{r.crack_angle_post:.0f} ({r.crack_elongation_post:.1f})"]
             for _, r in d.iterrows()]
     hits = int((d.diagonal_stop >= DIAGONAL_MIN).sum())
+    dilate = int((d.band_area_strain > 0).sum())
+    across = int((d.crack_angle_post <= 20).sum())
+    if dilate == len(d) and across == len(d):
+        verdict = (
+            "Pore collapse does not set the crack's direction: on the denser packings every "
+            "band dilates, as a shear band in a dense material does, and the cracks still "
+            "run across the loading axis (every axis within 20 degrees of the horizontal), "
+            f"with {hits} of {len(d)} packings at {DIAGONAL_MIN} x on the diagonals. What "
+            "turns the crack is common to both packings; of what they share, the unconfined "
+            "sides, the platens' friction and the sudden release of the stored elastic "
+            "energy after the peak are not yet varied one by one.")
+    elif hits == len(d):
+        verdict = ("On the denser packings the diagonals hold on every packing: the pore "
+                   "space is what the paper's pattern needs.")
+    else:
+        verdict = (f"On the denser packings {dilate} of {len(d)} bands dilate and {across} "
+                   f"of {len(d)} cracks run within 20 degrees of the horizontal: no single "
+                   "verdict on pore collapse.")
     return lines + [
         "*Denser packings, measured* (`benchmark-dense`, an experiment on the cause, not the "
         f"paper's model): the benchmark on packings of grain area fraction "
@@ -1593,9 +1613,10 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
         f"{_join(f'{v:+.1%}' for v in d.band_area_strain)} (on the disc reading's median "
         f"{porous.band_area_strain.median():+.1%}), the diagonals hold "
         f"{_join(f'{v:.2f}' for v in d.diagonal_stop)} x ({hits} of {len(d)} at "
-        f"{DIAGONAL_MIN} x or more), and the touching pairs at the start are "
-        f"{_join(f'{v:.1%}' for v in d.touching_start)} of the interactions (the paper: "
-        "about 2 %).", ""]
+        f"{DIAGONAL_MIN} x or more), the crack axes lie "
+        f"{_join(f'{v:.0f}' for v in d.crack_angle_post)} degrees from the horizontal, and "
+        f"the touching pairs at the start are {_join(f'{v:.1%}' for v in d.touching_start)} "
+        "of the interactions (the paper: about 2 %). " + verdict, ""]
 
 
 def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
