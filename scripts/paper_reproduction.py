@@ -106,7 +106,8 @@ LINEAR = ROOT / "docs" / "data" / "rotation" / "linear.csv"
 
 # The studies, in the report's order: the sweep configs/paper/<study>.yml, its table.
 STUDIES = ("benchmark-seeds", "rotation", "friction", "phi", "coordination", "strength",
-           "strength-qs", "rotation-contacts", "benchmark-damping", "benchmark-dense")
+           "strength-qs", "rotation-contacts", "benchmark-damping", "benchmark-dense",
+           "benchmark-platens")
 # The resolved spec's keys every study table carries (a grid key is not repeated).
 SPEC_KEYS = ("cohesion.displacement", "cohesion.section", "packing.phi_basis",
              "cohesion.R_over_r", "cohesion.n_pts", "packing.phi", "packing.n_particles",
@@ -1463,6 +1464,7 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
             "confinement is not yet tested.", ""]
         lines += _slower_loading_reading(data, b)
         lines += _damping_reading(data, b)
+        lines += _platens_reading(data, b)
         lines += _pattern_spread_reading(data)
         lines += _band_reading(data, b)
     return lines, vs
@@ -1665,6 +1667,49 @@ def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
            f"The stronger damping leaves {int((diag < DIAGONAL_MIN).sum())} of the {len(m)} "
            "packings below the diagonals' threshold: damping the release is not, alone, "
            "what the paper's pattern needs."), ""]
+
+
+def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
+    """Do the platens' friction turn the crack? benchmark-platens: the benchmark's
+    packings with frictionless platens (``contact.mu_pw`` 0), beside the same packings
+    at the benchmark's 0.5 (benchmark-seeds)."""
+    free = data.table("benchmark-platens")
+    if free.empty:
+        return ["*Frictionless platens:* `benchmark-platens.csv` has no run yet.", ""]
+    cols = ["seed", "packing_id", "peak_stress", "E_M", "diagonal_stop", "top_fifth_stop",
+            "bottom_fifth_stop", "crack_angle_post", "crack_elongation_post", "nu_M"]
+    m = b[cols].merge(free[cols + ["contact.mu_pw"]], on=["seed", "packing_id"],
+                      suffixes=("", "_free")).sort_values("seed")
+    if m.empty:
+        return []
+
+    def pair(r, key, fmt):
+        return f"{format(r[key], fmt)} / {format(r[key + '_free'], fmt)}"
+
+    rows = [[int(r.seed), pair(r, "peak_stress", ".5f"), pair(r, "E_M", ".4f"),
+             pair(r, "nu_M", ".3f"), pair(r, "diagonal_stop", ".2f"),
+             f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%} -> "
+             f"{r.top_fifth_stop_free:.1%} / {r.bottom_fifth_stop_free:.1%}",
+             f"{r.crack_angle_post:.0f} ({r.crack_elongation_post:.1f}) -> "
+             f"{r.crack_angle_post_free:.0f} ({r.crack_elongation_post_free:.1f})"]
+            for _, r in m.iterrows()]
+    diag = m.diagonal_stop_free
+    hits = int((diag >= DIAGONAL_MIN).sum())
+    return [
+        "*Frictionless platens, measured* (`benchmark-platens`, an experiment on the cause, "
+        "not the paper's model). The same packings with the platens' friction `mu_pw` "
+        f"{_join(sorted(m['contact.mu_pw'].unique()))} instead of 0.5; each cell gives the "
+        "benchmark's, then the frictionless one:", "",
+        *md_table(["seed", "peak stress", "E_M", "nu_M", "breakages on the diagonals (x)",
+                   "top / bottom fifth", "crack axis (deg; elongation)"], rows),
+        f"Breakages on the diagonals on frictionless platens: "
+        f"{_join(f'{v:.2f}' for v in diag)} x ({hits} of {len(m)} at {DIAGONAL_MIN} x or "
+        "more). "
+        + ("Freeing the platens brings the paper's pattern on every packing tried."
+           if hits == len(m) else
+           f"Freeing the platens leaves {len(m) - hits} of the {len(m)} packings below the "
+           "diagonals' threshold: the platens' friction is not, alone, what turns the "
+           "crack."), ""]
 
 
 def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:

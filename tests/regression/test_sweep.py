@@ -157,8 +157,9 @@ def test_local_cluster_gives_the_same_numbers_as_the_scheduler(external, local):
 
 @pytest.mark.slow  # a Dask scheduler and two worker processes
 def test_a_failing_run_is_recorded_and_the_others_kept(scheduler, tmp_path):
-    # 0.97 of the grains' own area cannot be reached (they jam near 0.84).
-    sweep = write_sweep(tmp_path, "phi", grid={"packing.phi": [0.75, 0.97],
+    # 0.89 of the grains' own area passes the spec's check (deposited grains up to 0.90)
+    # but cannot be reached (pentagons jam near 0.84): the packing fails in the run.
+    sweep = write_sweep(tmp_path, "phi", grid={"packing.phi": [0.75, 0.89],
                                                "packing.phi_basis": ["grain"]})
     out = tmp_path / "out"
     result = cdem_sweep(sweep, "-o", out, "-q", scheduler_env=scheduler)  # from the env
@@ -166,8 +167,8 @@ def test_a_failing_run_is_recorded_and_the_others_kept(scheduler, tmp_path):
     assert "1 of 2 runs failed" in result.stderr
     df = pd.read_csv(out / "results.csv").set_index("packing.phi")
     assert df.loc[0.75, "status"] == "ok" and df.loc[0.75, "E_M"] > 0
-    assert df.loc[0.97, "status"] == "failed"
-    assert df.loc[0.97, "error"].startswith("packing: packing.phi: compression stalled")
+    assert df.loc[0.89, "status"] == "failed"
+    assert df.loc[0.89, "error"].startswith("packing: packing.phi: compression stalled")
     first = (out / "runs" / df.loc[0.75, "run_id"] / "summary.json").stat().st_mtime_ns
     again = cdem_sweep(sweep, "-o", out, scheduler_env=scheduler)  # retries the failed one
     assert again.returncode == 1 and "1 done already, 1 to run" in again.stderr
