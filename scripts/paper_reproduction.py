@@ -1544,12 +1544,14 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
              f"{int(r.band_triangles)}", f"{r.band_area_strain:+.2%}", f"{r.band_shear:.3f}",
              f"{r.sample_area_strain:+.2%}", f"{r.crack_angle_post:.0f}"]
             for _, r in b.sort_values("seed").iterrows()]
-    every = pd.concat([t for t in data.tables.values() if len(t)], ignore_index=True)
-    every = every.drop_duplicates("run_id")
-    every = every[(every["packing.n_particles"] == b["packing.n_particles"].iloc[0])
-                  & every.band_area_strain.notna()]
     dense = data.table("benchmark-dense")
-    porous = every[~every.run_id.isin(dense.run_id)] if len(dense) else every
+    exp_rows = []
+    for study in ("benchmark-damping", "benchmark-platens"):
+        t = data.table(study)
+        if len(t) and "band_area_strain" in t:
+            vals = t.sort_values("seed").band_area_strain
+            exp_rows.append(f"`{study}` {_join(f'{v:+.1%}' for v in vals)}")
+    compact = int((b.band_area_strain < 0).sum())
     lines = [
         "*How the main crack deforms* (`cdem.analysis.behaviour.post_peak_band`: the "
         "Delaunay triangles of the grain centres at the last snapshot before the peak that a "
@@ -1558,22 +1560,22 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
         "beside them, the whole interior's area strain):", "",
         *md_table(["seed", "steps", "triangles", "band area strain", "band shear",
                    "interior area strain", "crack axis (deg)"], rows),
-        f"Over every run at this size on the disc reading ({len(porous)} runs): the band's "
-        f"area strain {porous.band_area_strain.min():+.1%} to "
-        f"{porous.band_area_strain.max():+.1%} (median "
-        f"{porous.band_area_strain.median():+.1%}), "
-        f"{int((porous.band_area_strain < 0).sum())} of {len(porous)} compacting, its "
-        f"triangles' median shear strain {porous.band_shear.min():.3f}-"
-        f"{porous.band_shear.max():.3f}; the whole interior's area strain "
-        f"{porous.sample_area_strain.min():+.2%} to {porous.sample_area_strain.max():+.2%}. "
-        + ("On these packings the main crack is a band that compacts while it shears: its "
-           "bonds break in shear and its grains close into the pore space (they fill "
-           f"{porous.phi.median():.3f} of the area), where a shear band in a dense material "
-           "dilates. A band of collapsing pores forms across the largest compression, the "
-           "crack direction measured above; the denser packings below test whether that "
-           "is what turns it."
-           if (porous.band_area_strain < 0).mean() > 0.5 else
-           "Most bands do not compact: pore collapse does not explain the crack direction."),
+        f"On the benchmark's {len(b)} packings the band's area strain is "
+        f"{b.band_area_strain.min():+.1%} to {b.band_area_strain.max():+.1%} ({compact} of "
+        f"{len(b)} compacting), its triangles' median shear strain "
+        f"{b.band_shear.min():.3f}-{b.band_shear.max():.3f}, with "
+        f"{b.shear_share.min():.0%}-{b.shear_share.max():.0%} of the breakages in shear; the "
+        f"whole interior's area strain {b.sample_area_strain.min():+.2%} to "
+        f"{b.sample_area_strain.max():+.2%}"
+        + (f"; on the same packings in the experiments above: {'; '.join(exp_rows)}"
+           if exp_rows else "") + ". "
+        + (("On the benchmark's set-up the main crack is a band that compacts while it "
+            f"shears: its grains close into the pore space (they fill {b.phi.median():.3f} of "
+            "the area), where a shear band in a dense material dilates. The denser packings "
+            "below test whether the pore space is what turns it across the load.")
+           if compact == len(b) else
+           f"{len(b) - compact} of the {len(b)} bands do not compact: pore collapse is not "
+           "the crack's common mechanism."),
         ""]
     if dense.empty:
         return lines + ["*Denser packings* (`benchmark-dense`): no run yet.", ""]
@@ -1592,9 +1594,7 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
             "band dilates, as a shear band in a dense material does, and the cracks still "
             "run across the loading axis (every axis within 20 degrees of the horizontal), "
             f"with {hits} of {len(d)} packings at {DIAGONAL_MIN} x on the diagonals. What "
-            "turns the crack is common to both packings; of what they share, the unconfined "
-            "sides, the platens' friction and the sudden release of the stored elastic "
-            "energy after the peak are not yet varied one by one.")
+            "turns the crack is common to both packings.")
     elif hits == len(d):
         verdict = ("On the denser packings the diagonals hold on every packing: the pore "
                    "space is what the paper's pattern needs.")
@@ -1612,8 +1612,9 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
                    "breakages on the diagonals", "top / bottom fifth",
                    "crack axis (deg; elongation)"], rows),
         f"On the denser packings the band's area strain is "
-        f"{_join(f'{v:+.1%}' for v in d.band_area_strain)} (on the disc reading's median "
-        f"{porous.band_area_strain.median():+.1%}), the diagonals hold "
+        f"{_join(f'{v:+.1%}' for v in d.band_area_strain)} (on the benchmark's packings "
+        f"{_join(f'{v:+.1%}' for v in b.sort_values('seed').band_area_strain)}), the "
+        "diagonals hold "
         f"{_join(f'{v:.2f}' for v in d.diagonal_stop)} x ({hits} of {len(d)} at "
         f"{DIAGONAL_MIN} x or more), the crack axes lie "
         f"{_join(f'{v:.0f}' for v in d.crack_angle_post)} degrees from the horizontal, and "
@@ -1695,6 +1696,8 @@ def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
             for _, r in m.iterrows()]
     diag = m.diagonal_stop_free
     hits = int((diag >= DIAGONAL_MIN).sum())
+    base_hits = int((m.diagonal_stop >= DIAGONAL_MIN).sum())
+    change = diag.to_numpy() - m.diagonal_stop.to_numpy()
     return [
         "*Frictionless platens, measured* (`benchmark-platens`, an experiment on the cause, "
         "not the paper's model). The same packings with the platens' friction `mu_pw` "
@@ -1704,12 +1707,13 @@ def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
                    "top / bottom fifth", "crack axis (deg; elongation)"], rows),
         f"Breakages on the diagonals on frictionless platens: "
         f"{_join(f'{v:.2f}' for v in diag)} x ({hits} of {len(m)} at {DIAGONAL_MIN} x or "
-        "more). "
+        f"more, against {base_hits} of {len(m)} with the benchmark's friction; a change of "
+        f"{_join(f'{v:+.2f}' for v in change)} x). "
         + ("Freeing the platens brings the paper's pattern on every packing tried."
            if hits == len(m) else
-           f"Freeing the platens leaves {len(m) - hits} of the {len(m)} packings below the "
-           "diagonals' threshold: the platens' friction is not, alone, what turns the "
-           "crack."), ""]
+           f"Freeing the platens does not bring the paper's pattern ({hits} of {len(m)} "
+           f"packings at the threshold, {base_hits} before): the platens' friction is not, "
+           "alone, what turns the crack."), ""]
 
 
 def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:

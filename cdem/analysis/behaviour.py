@@ -299,7 +299,8 @@ def band_strain(p0: np.ndarray, p1: np.ndarray, broken: np.ndarray,
 # The band's triangles leave out grains within this many mean diameters of the sample's
 # free sides at the last snapshot before the peak: after the peak, grains spall off the
 # sides, and the triangles that join them to the sample stretch without measure (on the
-# benchmark the band's area grew by 36-61 % with them, and shrinks by 3-4 % without).
+# benchmark the band's area grew by 36-61 % with them in a check outside the tables, and
+# shrinks by 3-4 % without).
 BAND_SIDE_MARGIN = 3.0
 
 

@@ -177,11 +177,15 @@ def test_band_strain_reads_a_compacting_and_a_shearing_band():
     out = band_strain(pts, sheared, broken)
     assert out["band_area_strain"] == pytest.approx(0.0, abs=1e-12)
     assert out["band_shear"] == pytest.approx(s, abs=1e-12)
-    # a rigid rotation of 1e-3 rad strains nothing (the shear is second order: 1e-6)
+    # a rigid rotation of 1e-3 rad strains nothing: the symmetric part of R - I is
+    # (cos a - 1) I, isotropic, so no shear, and det R = 1 (rounding only)
     a = 1e-3
     rot = pts @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
     out = band_strain(pts, rot, broken)
-    assert abs(out["band_area_strain"]) < 1e-12 and out["band_shear"] < 2e-6
+    assert abs(out["band_area_strain"]) < 1e-12 and out["band_shear"] < 1e-12
+    # the broken pairs' order within a pair does not matter
+    again = band_strain(pts, compact, broken[:, ::-1])
+    assert again == band_strain(pts, compact, broken)
     # no broken pair: the band is undefined, the sample's strain is still read
     out = band_strain(pts, compact, np.zeros((0, 2), int))
     assert np.isnan(out["band_area_strain"]) and out["band_triangles"] == 0

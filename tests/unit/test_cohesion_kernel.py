@@ -104,11 +104,18 @@ def test_body_sums_match_python_and_not_the_thread_count(mode):
 def test_parallel_twin_on_any_thread_count_is_the_serial_twin_bit_for_bit(mode):
     """cohesion_step runs the paper form's parallel twin on one thread too (its serial
     twin compiles to slower code): both twins sum the same fixed parts in the same order,
-    so every thread count gives the serial twin's forces and states exactly."""
-    serial = _random_bonds(3)
-    broke, ref = _run(serial, mode, 1)
-    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+    so every thread count gives the serial twin's forces, breakages, states and events
+    exactly (one interaction in 7 breaks)."""
+    def bonds():
         b = _random_bonds(3)
+        b.bf[::7, L.DT_MAX] = 0.0  # every 7th breaks in shear (its |Delta_t| > 0)
+        return b
+
+    serial = bonds()
+    broke, ref = _run(serial, mode, 1)
+    assert broke > 30
+    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+        b = bonds()
         old = numba.get_num_threads()
         numba.set_num_threads(threads)
         try:
@@ -121,6 +128,7 @@ def test_parallel_twin_on_any_thread_count_is_the_serial_twin_bit_for_bit(mode):
         np.testing.assert_array_equal(b.fcoh, ref)
         np.testing.assert_array_equal(b.bout, serial.bout)
         np.testing.assert_array_equal(b.b_state, serial.b_state)
+        np.testing.assert_array_equal(b.b_event, serial.b_event)
 
 
 def test_breakage_removes_the_force_and_keeps_the_state_at_breakage():

@@ -565,8 +565,8 @@ def _make_cohesion_step(threaded, objective, inline=False):
                                               istate[S_STEP], b_event)
         else:
             # The paper's form: the parallel twin on one thread as well. On the
-            # benchmark's state the serial twin's code takes 2.2 times as long (1.13
-            # against 0.52 ms, scripts/bench_paper_pass.py) for the same numbers bit for
+            # benchmark's state the serial twin's code takes 2.2 times as long (1.10
+            # against 0.48 ms, scripts/bench_paper_pass.py) for the same numbers bit for
             # bit (the parts are fixed), and the parallel one costs about 1.4 us more to
             # start on a two-interaction scene.
             broke = cohesive_forces_parallel(bonds.bpk, bb, bf, b_state, bonds.bout,
