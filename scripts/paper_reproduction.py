@@ -1622,6 +1622,19 @@ def _band_reading(data: Data, b: pd.DataFrame) -> list[str]:
         "of the interactions (the paper: about 2 %). " + verdict, ""]
 
 
+def _beside(b: pd.DataFrame, t: pd.DataFrame, cols: list[str], key: str,
+            suffix: str) -> pd.DataFrame:
+    """The benchmark's runs ``b`` beside an experiment's ``t`` on the same packings: the
+    columns ``cols``, the experiment's with ``suffix``, and its grid ``key``."""
+    return b[cols].merge(t[cols + [key]], on=["seed", "packing_id"],
+                         suffixes=("", suffix)).sort_values("seed")
+
+
+def _pair_cell(r, key: str, fmt: str, suffix: str) -> str:
+    """``benchmark / experiment`` of column ``key`` in a row of :func:`_beside`."""
+    return f"{format(r[key], fmt)} / {format(r[key + suffix], fmt)}"
+
+
 def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
     """Does more damping of the release change it? benchmark-damping: the benchmark's
     packings of seeds 0 and 2 with the cohesive dashpots at ``cohesion.damping_ratio`` 4,
@@ -1632,13 +1645,12 @@ def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
     cols = ["seed", "packing_id", "peak_stress", "E_M", "drop_after_peak", "post_peak_fast",
             "stress_fast_min", "diagonal_stop", "top_fifth_stop", "bottom_fifth_stop",
             "shear_share", "n_breakages"]
-    m = b[cols].merge(damped[cols + ["cohesion.damping_ratio"]], on=["seed", "packing_id"],
-                      suffixes=("", "_damped")).sort_values("seed")
+    m = _beside(b, damped, cols, "cohesion.damping_ratio", "_damped")
     if m.empty:
         return []
 
     def pair(r, key, fmt):
-        return f"{format(r[key], fmt)} / {format(r[key + '_damped'], fmt)}"
+        return _pair_cell(r, key, fmt, "_damped")
 
     rows = [[int(r.seed), cell(r["cohesion.damping_ratio"], "g"), pair(r, "peak_stress", ".5f"),
              pair(r, "E_M", ".4f"), pair(r, "drop_after_peak", ".0%"),
@@ -1679,13 +1691,12 @@ def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
         return ["*Frictionless platens:* `benchmark-platens.csv` has no run yet.", ""]
     cols = ["seed", "packing_id", "peak_stress", "E_M", "diagonal_stop", "top_fifth_stop",
             "bottom_fifth_stop", "crack_angle_post", "crack_elongation_post", "nu_M"]
-    m = b[cols].merge(free[cols + ["contact.mu_pw"]], on=["seed", "packing_id"],
-                      suffixes=("", "_free")).sort_values("seed")
+    m = _beside(b, free, cols, "contact.mu_pw", "_free")
     if m.empty:
         return []
 
     def pair(r, key, fmt):
-        return f"{format(r[key], fmt)} / {format(r[key + '_free'], fmt)}"
+        return _pair_cell(r, key, fmt, "_free")
 
     rows = [[int(r.seed), pair(r, "peak_stress", ".5f"), pair(r, "E_M", ".4f"),
              pair(r, "nu_M", ".3f"), pair(r, "diagonal_stop", ".2f"),

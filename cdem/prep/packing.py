@@ -272,17 +272,24 @@ def _fall(scene, n, height, g, dt, progress) -> int:
     return steps
 
 
+def _deposit_scene(spec, height):
+    """The deposit's scene and gravity: ``g`` such that a grain falling ``height`` moves
+    at most DEPOSIT_TRAVEL_PER_STEP a step, with the deposit's frictions."""
+    v_max = DEPOSIT_TRAVEL_PER_STEP / spec.solver.dt
+    g = v_max * v_max / (2.0 * height)
+    scene = _scene(spec, (0.0, -g), DEPOSIT_ALERT)
+    scene.set_friction("grain", "grain", spec.packing.deposit_mu_pp)
+    scene.set_friction("grain", "wall", spec.packing.deposit_mu_pw)
+    return scene, g
+
+
 def deposit(diameters, width, spec, rng, progress) -> tuple[np.ndarray, float, int]:
     """Discs fall under gravity into a box ``width`` wide; returns their centres,
     the height of the deposit's top and the steps taken."""
     solver = spec.solver
     n = len(diameters)
     centres, height = _rows(diameters, width, rng)
-    v_max = DEPOSIT_TRAVEL_PER_STEP / solver.dt
-    g = v_max * v_max / (2.0 * height)
-    scene = _scene(spec, (0.0, -g), DEPOSIT_ALERT)
-    scene.set_friction("grain", "grain", spec.packing.deposit_mu_pp)
-    scene.set_friction("grain", "wall", spec.packing.deposit_mu_pw)
+    scene, g = _deposit_scene(spec, height)
     for k in range(n):
         scene.add_disc(0.5 * diameters[k], centres[k], material="grain")
     _Walls(scene, 0.0, 0.0, width, height + diameters.max())
@@ -311,11 +318,7 @@ def deposit_grains(shapes, angles, width, spec, rng, progress):
     size = ext[:, 2:] - ext[:, :2]
     boxes, height = _rows(size[:, 0], width, rng, heights=size[:, 1])
     centres = boxes - 0.5 * (ext[:, :2] + ext[:, 2:])  # centroid = box centre - its offset
-    v_max = DEPOSIT_TRAVEL_PER_STEP / solver.dt
-    g = v_max * v_max / (2.0 * height)
-    scene = _scene(spec, (0.0, -g), DEPOSIT_ALERT)
-    scene.set_friction("grain", "grain", spec.packing.deposit_mu_pp)
-    scene.set_friction("grain", "wall", spec.packing.deposit_mu_pw)
+    scene, g = _deposit_scene(spec, height)
     for k in range(n):
         if isinstance(shapes[k], float):
             scene.add_disc(shapes[k], centres[k], material="grain")
