@@ -51,8 +51,18 @@ for _ in range(repeats):
     t = time.perf_counter()
     scene.step(steps)
     times.append(time.perf_counter() - t)
-print(json.dumps({"times": times, "rss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
-                  "interactions": scene.n_interactions}))
+rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+phases = None
+if int(sys.argv[7]):  # the phase split of the next steps (bench_compress's timed loop)
+    sys.path.insert(0, sys.argv[8])
+    from bench_compress import _timed_steps
+    spent = np.zeros(5)
+    _timed_steps(1, scene.engine, spent)
+    spent[:] = 0.0
+    _timed_steps(steps, scene.engine, spent)
+    phases = list(1e3 * spent / steps)
+print(json.dumps({"times": times, "rss_kb": rss, "interactions": scene.n_interactions,
+                  "phases": phases}))
 """
 
 
@@ -74,15 +84,21 @@ def pack(n: int, work: Path) -> dict:
     return data
 
 
-def compress(n: int, work: Path, threads: int, warmup: int, steps: int, repeats: int) -> dict:
+PHASES = ("predict", "cohesion", "detection", "contact solve", "update")
+
+
+def compress(n: int, work: Path, threads: int, warmup: int, steps: int, repeats: int,
+             phases: bool = False) -> dict:
     env = {**os.environ, "CDEM_THREADS": str(threads)}
     cmd = [sys.executable, "-c", CHILD, str(CONFIG), str(work / str(n) / "sample.h5"), str(n),
-           str(warmup), str(steps), str(repeats)]
+           str(warmup), str(steps), str(repeats), str(int(phases)),
+           str(Path(__file__).resolve().parent)]
     res = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
     data = json.loads(res.stdout.strip().splitlines()[-1])
     ms = 1e3 * float(np.median(data["times"])) / steps
     return {"ms_per_step": ms, "ns_per_grain_step": 1e6 * ms / n, "rss_kb": data["rss_kb"],
-            "interactions": data["interactions"], "times": data["times"]}
+            "interactions": data["interactions"], "times": data["times"],
+            "phases": data["phases"]}
 
 
 def main():
@@ -111,7 +127,8 @@ def main():
     for n in args.sizes:
         for k in range(args.rounds):
             for t in args.threads:
-                r = compress(n, args.work, t, args.warmup, args.steps, args.repeats)
+                r = compress(n, args.work, t, args.warmup, args.steps, args.repeats,
+                             phases=t == 1)
                 rounds.setdefault((n, t), []).append(r)
                 print(f"compress {n} x{t} (round {k + 1}): {r['ms_per_step']:.3f} ms/step, "
                       f"{r['ns_per_grain_step']:.0f} ns/grain-step, "
@@ -123,7 +140,9 @@ def main():
                               [r["ns_per_grain_step"] for r in rs])),
                           "rss_kb": max(r["rss_kb"] for r in rs),
                           "interactions": rs[0]["interactions"],
-                          "all_ms": [r["ms_per_step"] for r in rs]}
+                          "all_ms": [r["ms_per_step"] for r in rs],
+                          "phases": (np.median([r["phases"] for r in rs], axis=0)
+                                     if rs[0]["phases"] is not None else None)}
     if args.out is None:
         return
     base = min(args.sizes)
@@ -164,6 +183,21 @@ def main():
             + ", ".join(f"{a / b:.2f}" for a, b in zip(runs[n, one]["all_ms"],
                                                         runs[n, two]["all_ms"])) + ")"
             for n in args.sizes) + "."]
+    one = args.threads[0]
+    if runs[base, one]["phases"] is not None:
+        lines += ["", f"Phase split on {one} thread (ms a step, timed inside compiled code over "
+                  f"the {args.steps} steps after the timed chunks, the median over the "
+                  "rounds; `scripts/bench_compress.py`'s loop) and each phase's cost per "
+                  f"grain-step against N = {base}:", "",
+                  "| N | " + " | ".join(PHASES) + " | " + " | ".join(
+                      f"{p} vs {base}" for p in PHASES) + " |",
+                  "|---|" + "---|" * (2 * len(PHASES))]
+        pb = np.asarray(runs[base, one]["phases"])
+        for n in args.sizes:
+            ph = np.asarray(runs[n, one]["phases"])
+            rel = (ph / n) / (pb / base)
+            lines.append(f"| {n} | " + " | ".join(f"{v:.3f}" for v in ph) + " | "
+                         + " | ".join(f"{v:.2f}" for v in rel) + " |")
     args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {args.out}")
 
