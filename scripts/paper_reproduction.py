@@ -107,7 +107,7 @@ LINEAR = ROOT / "docs" / "data" / "rotation" / "linear.csv"
 # The studies, in the report's order: the sweep configs/paper/<study>.yml, its table.
 STUDIES = ("benchmark-seeds", "rotation", "friction", "phi", "coordination", "strength",
            "strength-qs", "rotation-contacts", "benchmark-damping", "benchmark-dense",
-           "benchmark-platens")
+           "benchmark-platens", "benchmark-long")
 # The resolved spec's keys every study table carries (a grid key is not repeated).
 SPEC_KEYS = ("cohesion.displacement", "cohesion.section", "packing.phi_basis",
              "cohesion.R_over_r", "cohesion.n_pts", "packing.phi", "packing.n_particles",
@@ -1465,6 +1465,7 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
         lines += _slower_loading_reading(data, b)
         lines += _damping_reading(data, b)
         lines += _platens_reading(data, b)
+        lines += _long_reading(data, b)
         lines += _pattern_spread_reading(data)
         lines += _band_reading(data, b)
     return lines, vs
@@ -1725,6 +1726,61 @@ def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
            f"Freeing the platens does not bring the paper's pattern ({hits} of {len(m)} "
            f"packings at the threshold, {base_hits} before): the platens' friction is not, "
            "alone, what turns the crack."), ""]
+
+
+# The strains at which benchmark-long reads the pattern (benchmark-seeds' stop first).
+LONG_STRAINS = (0.006, 0.008, 0.010, 0.012)
+
+
+def _long_reading(data: Data, b: pd.DataFrame) -> list[str]:
+    """Does the pattern become the paper's as the compression goes on? benchmark-long:
+    the benchmark's packings to strain 0.012; the diagonal concentration and the top and
+    bottom fifths of every breakage up to each of LONG_STRAINS, from the breakage
+    tables."""
+    from cdem.analysis.behaviour import diagonal_concentration, fifths
+
+    long = data.table("benchmark-long")
+    if long.empty:
+        return ["*Longer compressions:* `benchmark-long.csv` has no run yet.", ""]
+    rows, at = [], {e: [] for e in LONG_STRAINS}
+    for _, r in long.sort_values("seed").iterrows():
+        brk = data.breakages.get(r.run_id)
+        if brk is None or brk.empty:
+            continue
+        box = box_of(data, r.packing_id)
+        cells = [int(r.seed)]
+        last = float(data.curves[r.run_id].strain.max()) if r.run_id in data.curves else np.nan
+        for e in LONG_STRAINS:
+            if e > last + 1e-9:
+                cells.append("not reached")
+                continue
+            pts = brk.loc[brk.strain <= e, ["x", "y"]].to_numpy(float)
+            d = diagonal_concentration(pts, box) if len(pts) else np.nan
+            top, bottom = fifths(pts, box)
+            at[e].append(d)
+            cells.append(f"{d:.2f} x; {top:.0%} / {bottom:.0%} ({len(pts)})")
+        rows.append(cells)
+    if not rows:
+        return []
+    means = {e: (float(np.mean(v)), len(v)) for e, v in at.items() if v}
+    hits = {e: int(sum(x >= DIAGONAL_MIN for x in v)) for e, v in at.items() if v}
+    last_e = max(means)
+    verdict = (f"At strain {last_e:g} {hits[last_e]} of {means[last_e][1]} packings have "
+               f"their breakages at {DIAGONAL_MIN} x or more on the diagonals, against "
+               f"{hits.get(LONG_STRAINS[0], 0)} at {LONG_STRAINS[0]:g}.")
+    trend = ", ".join(f"{e:g}: {m:.2f} x" for e, (m, _) in means.items())
+    return [
+        "*Longer compressions, measured* (`benchmark-long`, an experiment on the reading, "
+        "not the benchmark's stop). The paper's stage III comes after \"several minor "
+        "peaks\", at a strain it does not give; benchmark-seeds stops at 0.006. The same "
+        "packings compressed on to 0.012 (identical runs up to 0.006): each cell is the "
+        "breakages' concentration on the diagonals, their shares in the top / bottom "
+        "fifths and their number, counting every breakage up to that strain:", "",
+        *md_table(["seed", *[f"up to strain {e:g}" for e in LONG_STRAINS]], rows),
+        f"Mean diagonal concentration by strain: {trend}. {verdict} "
+        + ("The later cracks bring the paper's pattern on every packing."
+           if hits[last_e] == means[last_e][1] else
+           "Compressing further does not bring the paper's pattern on every packing."), ""]
 
 
 def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:
