@@ -1,0 +1,299 @@
+"""docs/shapes.md: every grain shape of ``cdem pack`` packed and compressed (issue 30).
+
+Two measuring steps, each resumable (a finished pack or compression is read back), and
+the report, written from the committed tables alone:
+
+    python scripts/shapes_study.py --pack --work runs/shapes       # acceptance 1: 5000 grains
+    python scripts/shapes_study.py --compress --work runs/shapes   # acceptance 2: 2000 grains
+    python scripts/shapes_study.py                                  # docs/shapes.md from the tables
+
+1. ``--pack``: each shape of :data:`SHAPES` packed at ``--n-pack`` grains (default 5000),
+   one ``cdem pack`` after the other on the benchmark's config
+   (``configs/paper/benchmark.yaml``) with the shape's keys: the wall time of the whole
+   command (the acceptance: at most 15 minutes; run it on the idle machine), the solid
+   fraction on the shape's basis against its target (within 0.003), H/W against 1.2
+   (within 2 %), the bulk coordination against the full network's 6 (within 0.05; the
+   grains farther than 2 d from every side), and the deepest overlap of the finished
+   sample against the packing's jam limit (``cdem.prep.packing.STALL_OVERLAP``, 0.02 d).
+   Row per shape in ``docs/data/shapes/packs.csv``.
+2. ``--compress``: each shape packed at ``--n-compress`` grains (default 2000) and
+   compressed with the benchmark's material and loading (``cdem compress``, the
+   post-peak stop): R^2 of the linear part (at least 0.995), a brittle peak (the stress
+   falls by at least half the peak after it), the platens' interval means within 2 % up
+   to 90 % of the peak (``cdem.analysis.behaviour.mismatch_up_to``); E_M, nu_M and the
+   peak beside them. Row per shape in ``docs/data/shapes/compress.csv``, and the grains
+   drawn (``cdem plot SAMPLE --kind sample``) into ``docs/figures/shapes/``.
+
+The report says which rows hold and which miss, with the thresholds above named in this
+script; none is tuned to pass.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _git import commit  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / "configs" / "paper" / "benchmark.yaml"
+DATA = ROOT / "docs" / "data" / "shapes"
+FIGURES = ROOT / "docs" / "figures" / "shapes"
+REPORT = ROOT / "docs" / "shapes.md"
+
+# name, the packing (and cohesion) keys over the benchmark's config, what it shows.
+SHAPES = (
+    ("pentagon", {}, "the benchmark's own (phi 0.84 on the disc basis)"),
+    ("disc", {"packing.shape": "disc", "packing.phi_basis": "grain", "packing.phi": 0.84},
+     "discs at the benchmark's phi"),
+    ("hexagon", {"packing.shape": "polygon", "packing.n_vertices": 6,
+                 "packing.phi_basis": "grain", "packing.phi": 0.75},
+     "regular hexagons (polygon, n_vertices 6)"),
+    ("random_convex", {"packing.shape": "random_convex", "packing.n_vertices": 8,
+                       "packing.elongation": [1.0, 2.0], "packing.orientation": "random",
+                       "packing.phi_basis": "grain", "packing.phi": 0.75},
+     "random convex octagons, elongation uniform in 1-2, random orientations"),
+    ("mixture", {"packing.shape": "mixture", "packing.phi_basis": "grain",
+                 "packing.phi": 0.75,
+                 "packing.mixture": [{"shape": "pentagon", "fraction": 0.5},
+                                     {"shape": "random_convex", "fraction": 0.5,
+                                      "n_vertices": 6, "elongation": 1.5}]},
+     "half pentagons, half random convex hexagons of elongation 1.5"),
+    ("voronoi-0.95", {"packing.shape": "voronoi", "packing.phi_basis": "grain",
+                      "packing.phi": 0.95, "cohesion.section": "edge"},
+     "a Voronoi rock at grain phi 0.95, sections the shared edges"),
+    ("voronoi-0.98", {"packing.shape": "voronoi", "packing.phi_basis": "grain",
+                      "packing.phi": 0.98, "cohesion.section": "edge"},
+     "a Voronoi rock at grain phi 0.98, sections the shared edges"),
+)
+
+# Acceptance thresholds (issue 30).
+PACK_MINUTES = 15.0
+PHI_TOL = 0.003
+ASPECT_TOL = 0.02  # relative
+Z_TARGET, Z_TOL = 6.0, 0.05
+R2_MIN = 0.995
+BRITTLE_DROP = 0.5  # the stress falls by at least this share of the peak after it
+MISMATCH_MAX = 0.02
+
+
+def shape_config(work: Path, name: str, keys: dict, n: int, extra: dict | None = None) -> Path:
+    """The benchmark's config with the shape's keys and ``n`` grains, written to
+    ``work/<name>.yaml``."""
+    from cdem.spec import read_yaml_mapping
+
+    raw = read_yaml_mapping(CONFIG)
+    for k, v in {**keys, "packing.n_particles": n, **(extra or {})}.items():
+        *path, last = k.split(".")
+        node = raw
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = v
+    raw["name"] = f"shapes-{name}"
+    path = work / f"{name}-{n}.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def run(cmd: list[str]) -> float:
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True)
+    return time.perf_counter() - t
+
+
+def pack_one(work: Path, name: str, keys: dict, n: int) -> dict:
+    from cdem.io.sample import read_sample
+    from cdem.prep.packing import STALL_OVERLAP
+
+    out = work / f"{name}-{n}"
+    record = out / "pack.json"
+    if record.is_file():
+        return json.loads(record.read_text())
+    cfg = shape_config(work, name, keys, n)
+    if out.exists():
+        shutil.rmtree(out)
+    wall = run([sys.executable, "-m", "cdem.cli", "pack", str(cfg), "-o", str(out), "-q"])
+    s = read_sample(out / "sample.h5")
+    a, st = s.attrs, s.statistics
+    target_phi = keys.get("packing.phi", 0.84)
+    target_ar = keys.get("packing.aspect_ratio", 1.2)
+    row = {"shape": name, "n": int(a["n_particles"]), "wall_s": wall,
+           "phi_basis": str(a["phi_basis"]), "phi_target": float(target_phi),
+           "phi": float(a["phi"]), "phi_grain": float(a["phi_grain"]),
+           "aspect_ratio": float(a["aspect_ratio"]), "aspect_target": float(target_ar),
+           "z": float(a["z"]), "z_bulk": float(a["z_bulk"]),
+           "n_interactions": int(a["n_interactions"]),
+           "final_overlap": float(st.get("final_overlap", np.nan)),
+           "overlap_limit": STALL_OVERLAP, "when": time.strftime("%Y-%m-%d %H:%M")}
+    record.write_text(json.dumps(row, indent=1))
+    return row
+
+
+def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
+    from cdem.analysis.behaviour import curve_behaviour, mismatch_up_to
+
+    sample = work / f"{name}-{n}"
+    pack_one(work, name, keys, n)
+    out = work / f"{name}-{n}-run"
+    record = out / "reading.json"
+    if record.is_file():
+        return json.loads(record.read_text())
+    cfg = work / f"{name}-{n}.yaml"
+    if out.exists():
+        shutil.rmtree(out)
+    wall = run([sys.executable, "-m", "cdem.cli", "compress", str(cfg), "--sample",
+                str(sample / "sample.h5"), "-o", str(out), "-q"])
+    summary = json.loads((out / "summary.json").read_text())
+    table = pd.read_csv(out / "stress_strain.csv")
+    b = curve_behaviour(table)
+    m = mismatch_up_to(table)
+    row = {"shape": name, "n": n, "wall_s": wall, "steps": summary["steps"],
+           "stop_reason": summary["stop_reason"], "E_M": summary.get("E_M"),
+           "E_M_r2": summary.get("E_M_r2"), "nu_M": summary.get("nu_M"),
+           "peak_stress": summary.get("peak_stress"), "peak_strain": summary.get("peak_strain"),
+           "drop_after_peak": b["drop_after_peak"],
+           "final_stress_over_peak": b["final_stress_over_peak"],
+           "mismatch_to_90": m["mismatch"], "phi_grain": summary.get("phi_grain"),
+           "final_broken_fraction": summary.get("final_broken_fraction")}
+    record.write_text(json.dumps(row, indent=1))
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    subprocess.run([sys.executable, "-m", "cdem.cli", "plot", str(out), "--kind", "broken-map",
+                    "-o", str(FIGURES / f"{name}-broken.png")], check=True)
+    subprocess.run([sys.executable, "-m", "cdem.cli", "plot", str(sample / "sample.h5"),
+                    "--kind", "sample", "-o", str(FIGURES / f"{name}-sample.png")], check=True)
+    return row
+
+
+def md_table(head: list[str], rows: list[list]) -> list[str]:
+    return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
+            *("| " + " | ".join(str(c) for c in r) + " |" for r in rows), ""]
+
+
+def yes(ok: bool) -> str:
+    return "yes" if ok else "**no**"
+
+
+def report() -> None:
+    packs = pd.read_csv(DATA / "packs.csv") if (DATA / "packs.csv").is_file() else None
+    comp = pd.read_csv(DATA / "compress.csv") if (DATA / "compress.csv").is_file() else None
+    meta = json.loads((DATA / "meta.json").read_text()) if (DATA / "meta.json").is_file() else {}
+    what = {name: text for name, _, text in SHAPES}
+    lines = ["# Grain shapes", "",
+             f"Generated by `python scripts/shapes_study.py` at commit {commit()} from "
+             "`docs/data/shapes/` (the measuring steps' commits and dates below). Every shape "
+             "goes through the benchmark's config (`configs/paper/benchmark.yaml`: 5000 grains, "
+             "H/W 1.2, the full network, the paper's law) with the keys of "
+             "`scripts/shapes_study.py`'s SHAPES; thresholds are issue 30's, named there.", ""]
+    lines += ["| shape | what |", "|---|---|",
+              *(f"| {n} | {t} |" for n, t in what.items()), ""]
+    if packs is None:
+        lines += ["## Packing", "", "Not measured yet (`--pack`).", ""]
+    else:
+        m = meta.get("pack", {})
+        lines += ["## Packing (acceptance 1)", "",
+                  f"`python scripts/shapes_study.py --pack` at commit {m.get('commit', '?')}, "
+                  f"{m.get('when', '?')}; meanwhile: {m.get('note', '?')}. One `cdem pack` "
+                  "after the other, each its whole command's wall time.", ""]
+        rows = []
+        for _, r in packs.iterrows():
+            ok = [r.wall_s <= 60 * PACK_MINUTES, abs(r.phi - r.phi_target) <= PHI_TOL,
+                  abs(r.aspect_ratio / r.aspect_target - 1) <= ASPECT_TOL,
+                  abs(r.z_bulk - Z_TARGET) <= Z_TOL, r.final_overlap <= r.overlap_limit]
+            rows.append([r["shape"], r.n, f"{r.wall_s / 60:.1f}", f"{r.phi:.4f} ({r.phi_basis}; "
+                         f"target {r.phi_target:g})", f"{r.phi_grain:.4f}",
+                         f"{r.aspect_ratio:.4f}", f"{r.z_bulk:.3f}", f"{r.final_overlap:.1e}",
+                         "all" if all(ok) else ", ".join(
+                             k for k, o in zip(("time", "phi", "H/W", "z", "overlap"), ok)
+                             if not o) + " miss"])
+        lines += md_table(["shape", "grains", "wall (min)", "phi", "grain phi", "H/W",
+                           "bulk z", "deepest overlap (d)", "within the limits"], rows)
+        lines += [f"Limits: {PACK_MINUTES:g} minutes, phi within {PHI_TOL} of its target on "
+                  f"its basis, H/W within {ASPECT_TOL:.0%} of 1.2, bulk z within {Z_TOL} of "
+                  f"{Z_TARGET:g} (the full network), the deepest overlap at most the packing's "
+                  "jam limit (0.02 d).", ""]
+    if comp is None:
+        lines += ["## Compression", "", "Not measured yet (`--compress`).", ""]
+    else:
+        m = meta.get("compress", {})
+        lines += ["## Compression at 2000 grains (acceptance 2)", "",
+                  f"`python scripts/shapes_study.py --compress` at commit "
+                  f"{m.get('commit', '?')}, {m.get('when', '?')}; meanwhile: "
+                  f"{m.get('note', '?')}. The benchmark's material and loading "
+                  "(V_c 2e-5, dt 0.1, the post-peak stop).", ""]
+        rows = []
+        for _, r in comp.iterrows():
+            ok = [r.E_M_r2 >= R2_MIN, r.drop_after_peak >= BRITTLE_DROP,
+                  r.mismatch_to_90 <= MISMATCH_MAX]
+            rows.append([r["shape"], f"{r.phi_grain:.3f}", f"{r.E_M:.4f}", f"{r.E_M_r2:.5f}",
+                         f"{r.nu_M:.3f}", f"{r.peak_stress:.5f}", f"{r.drop_after_peak:.0%}",
+                         f"{r.mismatch_to_90:.2%}", f"{r.steps:,} ({r.stop_reason})",
+                         "all" if all(ok) else ", ".join(
+                             k for k, o in zip(("R^2", "brittle", "platens"), ok)
+                             if not o) + " miss"])
+        lines += md_table(["shape", "grain phi", "E_M", "R^2", "nu_M", "peak", "drop after "
+                           "the peak", "platens up to 90 %", "steps", "within the limits"],
+                          rows)
+        lines += [f"Limits: R^2 at least {R2_MIN}, the stress falling by at least "
+                  f"{BRITTLE_DROP:.0%} of the peak after it, the platens' interval means "
+                  f"within {MISMATCH_MAX:.0%} of the peak up to 90 % of it.", ""]
+        for _, r in comp.iterrows():
+            name = r["shape"]
+            lines += [f"![{name}: the grains](figures/shapes/{name}-sample.png) "
+                      f"![{name}: breakages](figures/shapes/{name}-broken.png)", ""]
+    lines += ["## Not measured yet", "",
+              "The shape study of issue 30 (regular n-gons 3-12, random convex, elongation "
+              "1-3 at a fixed phi and z; Voronoi rocks at phi 0.85-0.98; 2000 grains, three "
+              "packings each) has no runs yet.", ""]
+    REPORT.write_text("\n".join(lines), encoding="utf-8")
+    print(f"wrote {REPORT}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pack", action="store_true")
+    ap.add_argument("--compress", action="store_true")
+    ap.add_argument("--work", type=Path, default=ROOT / "runs" / "shapes")
+    ap.add_argument("--n-pack", type=int, default=5000)
+    ap.add_argument("--n-compress", type=int, default=2000)
+    ap.add_argument("--only", nargs="+", help="these shapes only")
+    ap.add_argument("--note", default="nothing else ran")
+    args = ap.parse_args()
+    shapes = [s for s in SHAPES if not args.only or s[0] in args.only]
+    args.work.mkdir(parents=True, exist_ok=True)
+    DATA.mkdir(parents=True, exist_ok=True)
+    meta_path = DATA / "meta.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+    for step, n, fn, table in (("pack", args.n_pack, pack_one, "packs.csv"),
+                               ("compress", args.n_compress, compress_one, "compress.csv")):
+        if not getattr(args, step):
+            continue
+        rows = []
+        for name, keys, _ in shapes:
+            r = fn(args.work, name, keys, n)
+            print(json.dumps(r), flush=True)
+            rows.append(r)
+        new = pd.DataFrame(rows)
+        if (DATA / table).is_file():  # keep the rows of the shapes not run now (--only)
+            old = pd.read_csv(DATA / table)
+            new = pd.concat([old[~old["shape"].isin(new["shape"])], new], ignore_index=True)
+        order = {name: i for i, (name, _, _) in enumerate(SHAPES)}
+        new = new.sort_values("shape", key=lambda c: c.map(order)).reset_index(drop=True)
+        new.to_csv(DATA / table, index=False)
+        meta[step] = {"commit": commit(), "when": time.strftime("%Y-%m-%d %H:%M"),
+                      "note": args.note}
+        meta_path.write_text(json.dumps(meta, indent=1))
+    report()
+
+
+if __name__ == "__main__":
+    main()
