@@ -181,7 +181,7 @@ def main():
                   "one-thread over two-thread ms in the same round): " + "; ".join(
             f"N = {n}: {runs[n, one]['ms_per_step'] / runs[n, two]['ms_per_step']:.2f}x ("
             + ", ".join(f"{a / b:.2f}" for a, b in zip(runs[n, one]["all_ms"],
-                                                        runs[n, two]["all_ms"])) + ")"
+                                                        runs[n, two]["all_ms"], strict=True)) + ")"
             for n in args.sizes) + "."]
     one = args.threads[0]
     if runs[base, one]["phases"] is not None:

@@ -213,7 +213,8 @@ def report() -> None:
                          f"target {r.phi_target:g})", f"{r.phi_grain:.4f}",
                          f"{r.aspect_ratio:.4f}", f"{r.z_bulk:.3f}", f"{r.final_overlap:.1e}",
                          "all" if all(ok) else ", ".join(
-                             k for k, o in zip(("time", "phi", "H/W", "z", "overlap"), ok)
+                             k for k, o in zip(("time", "phi", "H/W", "z", "overlap"), ok,
+                                              strict=True)
                              if not o) + " miss"])
         lines += md_table(["shape", "grains", "wall (min)", "phi", "grain phi", "H/W",
                            "bulk z", "deepest overlap (d)", "within the limits"], rows)
@@ -238,7 +239,7 @@ def report() -> None:
                          f"{r.nu_M:.3f}", f"{r.peak_stress:.5f}", f"{r.drop_after_peak:.0%}",
                          f"{r.mismatch_to_90:.2%}", f"{r.steps:,} ({r.stop_reason})",
                          "all" if all(ok) else ", ".join(
-                             k for k, o in zip(("R^2", "brittle", "platens"), ok)
+                             k for k, o in zip(("R^2", "brittle", "platens"), ok, strict=True)
                              if not o) + " miss"])
         lines += md_table(["shape", "grain phi", "E_M", "R^2", "nu_M", "peak", "drop after "
                            "the peak", "platens up to 90 %", "steps", "within the limits"],
