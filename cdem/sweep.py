@@ -351,9 +351,11 @@ def one_line_message(err: BaseException) -> str:
 
 def pack_task(spec: dict, sample: str) -> dict:
     """Pack ``spec`` into ``sample`` (skipped when it exists); ``{"ok", "sample"|"error"}``."""
+    from cdem.engine import use_configured_threads
     from cdem.errors import RunError
     from cdem.runs import pack
 
+    use_configured_threads()  # a Dask worker thread: CDEM_THREADS, not Numba's default
     target = Path(sample)
     if target.is_file():
         return {"ok": True, "sample": sample}
@@ -375,10 +377,12 @@ def run_task(spec: dict, run_dir: str, packed: dict) -> dict:
     A finished run in ``run_dir`` is read back; a half-finished one is resumed from
     its checkpoint, or started again when it has none.
     """
+    from cdem.engine import use_configured_threads
     from cdem.errors import RunError
     from cdem.experiments.uniaxial import CHECKPOINT
     from cdem.runs import compress
 
+    use_configured_threads()  # a Dask worker thread: CDEM_THREADS, not Numba's default
     if not packed["ok"]:
         return {"status": "failed", "error": packed["error"]}
     out = Path(run_dir)

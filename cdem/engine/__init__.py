@@ -72,6 +72,33 @@ THREADS_ENV = "CDEM_THREADS"
 LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 
+def configured_threads() -> int:
+    """The threads CDEM_THREADS asks for (1 when unset or not an integer), at most
+    Numba's pool (NUMBA_NUM_THREADS, by default the cores)."""
+    import numba
+
+    try:
+        n = int(os.environ.get(THREADS_ENV, "1"))
+    except ValueError:
+        n = 1
+    return max(1, min(n, numba.config.NUMBA_NUM_THREADS))
+
+
+def use_configured_threads() -> None:
+    """Give the calling thread the CDEM_THREADS count. Numba's count is per thread: a
+    thread other than the one that imported cdem starts at NUMBA_NUM_THREADS whatever
+    CDEM_THREADS says, and ``Scene.step`` steps with the calling thread's count. A sweep's
+    and a calibration's tasks run in Dask's worker threads, so each task calls this
+    first: without it every run of a two-worker sweep stepped on two threads, four
+    threads on two cores (found 2026-12-24: 65 instead of about 480 steps a second per
+    worker on the benchmark)."""
+    import numba
+
+    n = configured_threads()
+    if numba.get_num_threads() != n:
+        numba.set_num_threads(n)
+
+
 def _set_threads() -> None:
     import numba
 
@@ -79,12 +106,7 @@ def _set_threads() -> None:
         # through the environment: Numba re-reads its config from it when it compiles
         os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = " ".join(LAYER_PRIORITY)
         numba.config.THREADING_LAYER_PRIORITY = list(LAYER_PRIORITY)
-    wanted = os.environ.get(THREADS_ENV, "1")
-    try:
-        n = int(wanted)
-    except ValueError:
-        n = 1
-    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
+    use_configured_threads()
 
 
 _set_threads()
