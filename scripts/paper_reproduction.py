@@ -605,7 +605,7 @@ def load(data: Path = DATA, linear: Path | None = LINEAR) -> Data:
         if path.is_file():
             t = read_csv(path)
             failed[study] = int((t.status != "ok").sum())
-            tables[study] = t[t.status == "ok"].reset_index(drop=True)
+            tables[study] = t[t.status == "ok"].reset_index(drop=True).copy()  # one block
     manifest = {}
     if (data / "studies.csv").is_file():
         manifest = read_csv(data / "studies.csv").set_index("study").to_dict("index")
@@ -1465,7 +1465,7 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
         lines += _slower_loading_reading(data, b)
         lines += _damping_reading(data, b)
         lines += _platens_reading(data, b)
-        lines += _long_reading(data, b)
+        lines += _long_reading(data, b, figures)
         lines += _pattern_spread_reading(data)
         lines += _band_reading(data, b)
     return lines, vs
@@ -1732,7 +1732,29 @@ def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
 LONG_STRAINS = (0.006, 0.008, 0.010, 0.012)
 
 
-def _long_reading(data: Data, b: pd.DataFrame) -> list[str]:
+def fig_long(data: Data, long: pd.DataFrame, path: Path) -> None:
+    """benchmark-long's breakage maps: a row per seed, a map up to each of LONG_STRAINS
+    (the breakages since the previous one in red)."""
+    long = long.sort_values("seed")
+    fig, axes = new_figure(long, len(long), len(LONG_STRAINS),
+                           size=(3.2 * len(LONG_STRAINS), 3.6 * len(long) + 0.6),
+                           title="The benchmark compressed on (benchmark-long): the breakages "
+                           "up to each strain, those since the previous one in red")
+    for k, (_, r) in enumerate(long.iterrows()):
+        c = data.curves.get(r.run_id)
+        prev = None
+        for j, e in enumerate(LONG_STRAINS):
+            ax = axes[k, j]
+            if c is None or c.strain.max() < e - 1e-9:
+                ax.set_axis_off()
+                continue
+            step = int(c.step[c.strain <= e].max())
+            breakage_map(ax, data, r, step, prev, title=f"seed {int(r.seed)}, strain {e:g}: ")
+            prev = step
+    save(fig, path)
+
+
+def _long_reading(data: Data, b: pd.DataFrame, figures: Path | None = None) -> list[str]:
     """Does the pattern become the paper's as the compression goes on? benchmark-long:
     the benchmark's packings to strain 0.012; the diagonal concentration and the top and
     bottom fifths of every breakage up to each of LONG_STRAINS, from the breakage
@@ -1765,6 +1787,8 @@ def _long_reading(data: Data, b: pd.DataFrame) -> list[str]:
     means = {e: (float(np.mean(v)), len(v)) for e, v in at.items() if v}
     hits = {e: int(sum(x >= DIAGONAL_MIN for x in v)) for e, v in at.items() if v}
     last_e = max(means)
+    if figures is not None:
+        fig_long(data, long, figures / "benchmark-long.png")
     verdict = (f"At strain {last_e:g} {hits[last_e]} of {means[last_e][1]} packings have "
                f"their breakages at {DIAGONAL_MIN} x or more on the diagonals, against "
                f"{hits.get(LONG_STRAINS[0], 0)} at {LONG_STRAINS[0]:g}.")
@@ -1780,7 +1804,9 @@ def _long_reading(data: Data, b: pd.DataFrame) -> list[str]:
         f"Mean diagonal concentration by strain: {trend}. {verdict} "
         + ("The later cracks bring the paper's pattern on every packing."
            if hits[last_e] == means[last_e][1] else
-           "Compressing further does not bring the paper's pattern on every packing."), ""]
+           "Compressing further does not bring the paper's pattern on every packing."), "",
+        *([image("benchmark-long.png", "benchmark compressed on: breakages by strain"), ""]
+          if figures is not None else [])]
 
 
 def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:
