@@ -1,7 +1,7 @@
 """docs/auto-calibration.md: the time step's error on E_M and the peak stress against
 the step over the springs' own stable limit, for ``solver.dt: auto`` (issue 18).
 
-Reads a finished dt sweep (``configs/paper/first-pass/size1000-dt.yml``: one sample,
+Reads a finished dt sweep (``configs/paper/size1000/dt.yml``: one sample,
 ``solver.dt`` from 0.0125 up, to the post-peak stop). The reference is the smallest
 step. For each other step: ``ratio = dt / springs_dt`` (``springs_dt``: the undamped
 springs' predicted limit ``2 / w_max`` on that sample, ``Scene.critical_dt("none")``)
@@ -10,9 +10,14 @@ reference. Those rows are ``cdem.stability.AUTO_CALIBRATION``; the report shows 
 the tuple to paste, and what ``auto_step`` then picks for a few budgets on this sample
 and on a second one (``--sample``: e.g. the benchmark's).
 
-    cdem sweep configs/paper/first-pass/size1000-dt.yml -o runs/size1000/dt
-    python scripts/auto_calibration.py --sweep configs/paper/first-pass/size1000-dt.yml \
+    cdem sweep configs/paper/size1000/dt.yml -o runs/size1000/dt
+    python scripts/auto_calibration.py --sweep configs/paper/size1000/dt.yml \
         --runs runs/size1000/dt --sample runs/paper/bench-s1/samples/ID/sample.h5
+
+docs/auto-calibration.md (and AUTO_CALIBRATION) were made at c7948d4 from the same sweep
+under its old name, ``configs/paper/first-pass/size1000-dt.yml``, on the defaults of then
+(the objective law, the 3 d press); that config was removed in 4a84c7d with the first-pass
+runs. ``configs/paper/size1000/dt.yml`` is that sweep on the current defaults, not run yet.
 """
 
 from __future__ import annotations
