@@ -107,7 +107,7 @@ LINEAR = ROOT / "docs" / "data" / "rotation" / "linear.csv"
 # The studies, in the report's order: the sweep configs/paper/<study>.yml, its table.
 STUDIES = ("benchmark-seeds", "rotation", "friction", "phi", "coordination", "strength",
            "strength-qs", "rotation-contacts", "benchmark-damping", "benchmark-dense",
-           "benchmark-platens", "benchmark-long")
+           "benchmark-platens", "benchmark-long", "benchmark-orientation")
 # The resolved spec's keys every study table carries (a grid key is not repeated).
 SPEC_KEYS = ("cohesion.displacement", "cohesion.section", "packing.phi_basis",
              "cohesion.R_over_r", "cohesion.n_pts", "packing.phi", "packing.n_particles",
@@ -1466,6 +1466,7 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
         lines += _damping_reading(data, b)
         lines += _platens_reading(data, b)
         lines += _long_reading(data, b, figures)
+        lines += _orientation_reading(data, b)
         lines += _pattern_spread_reading(data)
         lines += _band_reading(data, b)
     return lines, vs
@@ -1807,6 +1808,52 @@ def _long_reading(data: Data, b: pd.DataFrame, figures: Path | None = None) -> l
            "Compressing further does not bring the paper's pattern on every packing."), "",
         *([image("benchmark-long.png", "benchmark compressed on: breakages by strain"), ""]
           if figures is not None else [])]
+
+
+def _orientation_reading(data: Data, b: pd.DataFrame) -> list[str]:
+    """Do the grains' common orientation turn the crack? benchmark-orientation: the
+    benchmark with random grain orientations on seeds 0-2 (new packings, so beside the
+    benchmark's run of the same seed, not of the same packing)."""
+    rnd = data.table("benchmark-orientation")
+    if rnd.empty:
+        return ["*Random grain orientations:* `benchmark-orientation.csv` has no run yet.", ""]
+    cols = ["seed", "peak_stress", "E_M", "nu_M", "diagonal_stop", "top_fifth_stop",
+            "bottom_fifth_stop", "crack_angle_post", "crack_elongation_post"]
+    m = b[cols].merge(rnd[cols], on="seed", suffixes=("", "_rnd")).sort_values("seed")
+    if m.empty:
+        return []
+
+    def pair(r, key, fmt):
+        return _pair_cell(r, key, fmt, "_rnd")
+
+    rows = [[int(r.seed), pair(r, "peak_stress", ".5f"), pair(r, "E_M", ".4f"),
+             pair(r, "nu_M", ".3f"), pair(r, "diagonal_stop", ".2f"),
+             f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%} -> "
+             f"{r.top_fifth_stop_rnd:.1%} / {r.bottom_fifth_stop_rnd:.1%}",
+             f"{r.crack_angle_post:.0f} ({r.crack_elongation_post:.1f}) -> "
+             f"{r.crack_angle_post_rnd:.0f} ({r.crack_elongation_post_rnd:.1f})"]
+            for _, r in m.iterrows()]
+    diag = m.diagonal_stop_rnd
+    hits = int((diag >= DIAGONAL_MIN).sum())
+    fr = [fifths_ratio(t, bt) for t, bt in zip(m.top_fifth_stop_rnd, m.bottom_fifth_stop_rnd,
+                                               strict=True)]
+    even = int(sum(f <= FIFTHS_MAX for f in fr))
+    return [
+        "*Random grain orientations, measured* (`benchmark-orientation`, an experiment on the "
+        "cause, not the paper's model). The benchmark's pentagons all stand at pi/2 (a vertex "
+        "up, a flat face down); the paper's share one \"arbitrary\" orientation. The same "
+        "config with random orientations (new packings of the same seeds); each cell gives "
+        "the benchmark's run of that seed, then the random one:", "",
+        *md_table(["seed", "peak stress", "E_M", "nu_M", "breakages on the diagonals (x)",
+                   "top / bottom fifth", "crack axis (deg; elongation)"], rows),
+        f"Breakages on the diagonals with random orientations: "
+        f"{_join(f'{v:.2f}' for v in diag)} x ({hits} of {len(m)} at {DIAGONAL_MIN} x or "
+        f"more); top and bottom fifths within {FIFTHS_MAX} x of each other on {even} of "
+        f"{len(m)}. "
+        + ("Random orientations bring the paper's pattern on every packing tried."
+           if hits == len(m) and even == len(m) else
+           "Random orientations do not bring the paper's pattern on every packing: the "
+           "common orientation is not, alone, what turns the crack."), ""]
 
 
 def _slower_loading_reading(data: Data, b: pd.DataFrame) -> list[str]:
