@@ -171,7 +171,20 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
                     "-o", str(FIGURES / f"{name}-broken.png")], check=True)
     subprocess.run([sys.executable, "-m", "cdem.cli", "plot", str(sample / "sample.h5"),
                     "--kind", "sample", "-o", str(FIGURES / f"{name}-sample.png")], check=True)
+    for kind in ("broken", "sample"):
+        shrink(FIGURES / f"{name}-{kind}.png")
     return row
+
+
+def shrink(path: Path, width: int = 1400, colours: int = 64) -> None:
+    """The figure at most ``width`` pixels wide in ``colours`` colours (cdem plot's full
+    resolution is about 1.8 MB a figure; this keeps the committed ones near 0.2 MB)."""
+    from PIL import Image
+
+    im = Image.open(path).convert("RGB")
+    if im.width > width:
+        im = im.resize((width, round(im.height * width / im.width)), Image.LANCZOS)
+    im.quantize(colours).save(path, optimize=True)
 
 
 def md_table(head: list[str], rows: list[list]) -> list[str]:
@@ -247,6 +260,24 @@ def report() -> None:
         lines += [f"Limits: R^2 at least {R2_MIN}, the stress falling by at least "
                   f"{BRITTLE_DROP:.0%} of the peak after it, the platens' interval means "
                   f"within {MISMATCH_MAX:.0%} of the peak up to 90 % of it.", ""]
+        ductile = comp[comp.drop_after_peak < BRITTLE_DROP]
+        if len(ductile):
+            lines += [f"Not brittle: {', '.join(ductile['shape'])} (the stress falls by "
+                      + ", ".join(f"{v:.0%}" for v in ductile.drop_after_peak)
+                      + " of the peak, then holds: after the bonds break, the cells still "
+                      "touch along their faces and carry the load by friction; the runs end at "
+                      "eps_max with "
+                      + ", ".join(f"{v:.0%}" for v in ductile.final_stress_over_peak)
+                      + " of the peak).", ""]
+        wild = comp[comp.nu_M > 0.5]
+        if len(wild):
+            lines += [f"nu_M above 0.5: {', '.join(wild['shape'])} "
+                      f"({', '.join(f'{v:.2f}' for v in wild.nu_M)}): at grain phi "
+                      f"{', '.join(f'{v:.2f}' for v in wild.phi_grain)} the grains are jammed, "
+                      "touching their neighbours, so the rigid contacts carry the load and the "
+                      "sample widens by the grains sliding over each other (E_M "
+                      f"{', '.join(f'{v:.1f}' for v in wild.E_M)}, against about 1 for the "
+                      "bonded shapes with gaps).", ""]
         for _, r in comp.iterrows():
             name = r["shape"]
             lines += [f"![{name}: the grains](figures/shapes/{name}-sample.png) "
