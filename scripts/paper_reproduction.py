@@ -1469,6 +1469,7 @@ def benchmark_section(data: Data, figures: Path) -> tuple[list[str], list[Verdic
         lines += _orientation_reading(data, b)
         lines += _pattern_spread_reading(data)
         lines += _band_reading(data, b)
+        lines += _local_direction_reading(data)
     return lines, vs
 
 
@@ -1808,6 +1809,59 @@ def _long_reading(data: Data, b: pd.DataFrame, figures: Path | None = None) -> l
            "Compressing further does not bring the paper's pattern on every packing."), "",
         *([image("benchmark-long.png", "benchmark compressed on: breakages by strain"), ""]
           if figures is not None else [])]
+
+
+# The studies whose post-peak cracks the local-direction reading measures.
+DIRECTION_STUDIES = ("benchmark-seeds", "benchmark-long", "benchmark-damping",
+                     "benchmark-dense", "benchmark-platens", "benchmark-orientation")
+
+
+def _local_direction_reading(data: Data) -> list[str]:
+    """Which way the cracks run where they run: the local direction of the post-peak
+    breakages (``cdem.analysis.behaviour.local_axes``: the principal axis of each
+    breakage's LOCAL_K nearest ones, where they lie along a line) and the share of it
+    inclined 30-70 degrees from the horizontal, per run of the benchmark and its
+    experiments, from the breakage tables."""
+    from cdem.analysis.behaviour import INCLINED, LOCAL_K, inclined_share, local_axes
+
+    rows, shares = [], []
+    for study in DIRECTION_STUDIES:
+        for _, r in data.table(study).sort_values("seed").iterrows():
+            brk = data.breakages.get(r.run_id)
+            if brk is None or brk.empty:
+                continue
+            post = brk[brk.step > r.peak_step]
+            a = local_axes(post[["x", "y"]].to_numpy(float))
+            if not len(a):
+                continue
+            share = inclined_share(a)
+            if study == "benchmark-seeds":
+                shares.append(share)
+            rows.append([study, int(r.seed), len(post), len(a), f"{np.median(a):.0f}",
+                         f"{share:.2f}", f"{r.crack_angle_post:.0f}",
+                         f"{r.diagonal_stop:.2f}"])
+    if not rows:
+        return []
+    lo, hi = INCLINED
+    return [
+        "*Which way the cracks run where they run* (`cdem.analysis.behaviour.local_axes`: "
+        f"the principal axis of each post-peak breakage's {LOCAL_K} nearest ones, where they "
+        "lie along a line, a stretch of a band longer than it is thick). The whole crack's "
+        "axis and the diagonal bands see where the breakage lies; this sees the direction "
+        f"of each stretch. The share of the local directions {lo:g}-{hi:g} degrees from the "
+        "horizontal is 0.44 for directions spread evenly:", "",
+        *md_table(["study", "seed", "post-peak breakages", "line-like", "median local "
+                   "direction (deg)", f"share {lo:g}-{hi:g} deg", "whole crack's axis (deg)",
+                   "on the diagonals (x)"], rows),
+        f"On the benchmark the share is {_join(f'{v:.2f}' for v in shares)} against 0.44 "
+        "for an even spread: "
+        + ("on every seed more of the cracks' stretches are inclined than an even spread "
+           "would give, while the whole crack's axis lies near the horizontal. The cracks "
+           "are inclined shear bands that change direction across the sample (a zigzag, a "
+           "V), not one band across the load; they do not run corner to corner, which is "
+           "what the diagonal concentration and the fifths measure."
+           if shares and min(shares) > 0.44 else
+           "not every seed's cracks are more inclined than an even spread."), ""]
 
 
 def _orientation_reading(data: Data, b: pd.DataFrame) -> list[str]:

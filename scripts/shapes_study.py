@@ -147,7 +147,11 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
     out = work / f"{name}-{n}-run"
     record = out / "reading.json"
     if record.is_file():
-        return json.loads(record.read_text())
+        row = json.loads(record.read_text())
+        if "inclined_share_post" not in row:  # a reading from before the direction columns
+            row.update(crack_direction(out, row))
+            record.write_text(json.dumps(row, indent=1))
+        return row
     cfg = work / f"{name}-{n}.yaml"
     if out.exists():
         shutil.rmtree(out)
@@ -165,6 +169,7 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
            "final_stress_over_peak": b["final_stress_over_peak"],
            "mismatch_to_90": m["mismatch"], "phi_grain": summary.get("phi_grain"),
            "final_broken_fraction": summary.get("final_broken_fraction")}
+    row.update(crack_direction(out, row))
     record.write_text(json.dumps(row, indent=1))
     FIGURES.mkdir(parents=True, exist_ok=True)
     subprocess.run([sys.executable, "-m", "cdem.cli", "plot", str(out), "--kind", "broken-map",
@@ -174,6 +179,25 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
     for kind in ("broken", "sample"):
         shrink(FIGURES / f"{name}-{kind}.png")
     return row
+
+
+def crack_direction(run: Path, row: dict) -> dict:
+    """The post-peak breakages' local direction (``cdem.analysis.behaviour.local_axes``):
+    the median angle from the horizontal and the share inclined 30-70 degrees (0.44 for an
+    even spread), and the whole crack's axis (``crack_axis``)."""
+    import h5py
+
+    from cdem.analysis.behaviour import crack_axis, inclined_share, local_axes
+
+    summary = json.loads((run / "summary.json").read_text())
+    with h5py.File(run / "run.h5", "r") as f:
+        b = f["breakages"]
+        xy = np.column_stack((b["x"][()], b["y"][()]))
+        post = xy[b["step"][()] > summary["peak_step"]]
+    a = local_axes(post)
+    return {"local_direction_post": float(np.median(a)) if len(a) else None,
+            "inclined_share_post": inclined_share(a),
+            "crack_angle_post": crack_axis(post)[0]}
 
 
 def shrink(path: Path, width: int = 1400, colours: int = 64) -> None:
@@ -257,6 +281,17 @@ def report() -> None:
         lines += md_table(["shape", "grain phi", "E_M", "R^2", "nu_M", "peak", "drop after "
                            "the peak", "platens up to 90 %", "steps", "within the limits"],
                           rows)
+        if "inclined_share_post" in comp:
+            lines += ["Which way the cracks run (the post-peak breakages; "
+                      "`cdem.analysis.behaviour.local_axes`, as in "
+                      "docs/paper-reproduction.md: the share of the local directions 30-70 "
+                      "degrees from the horizontal, 0.44 for an even spread, and the whole "
+                      "crack's principal axis):", "",
+                      *md_table(["shape", "median local direction (deg)",
+                                 "share 30-70 deg", "whole crack's axis (deg)"],
+                                [[r["shape"], f"{r.local_direction_post:.0f}",
+                                  f"{r.inclined_share_post:.2f}",
+                                  f"{r.crack_angle_post:.0f}"] for _, r in comp.iterrows()])]
         lines += [f"Limits: R^2 at least {R2_MIN}, the stress falling by at least "
                   f"{BRITTLE_DROP:.0%} of the peak after it, the platens' interval means "
                   f"within {MISMATCH_MAX:.0%} of the peak up to 90 % of it.", ""]
@@ -310,6 +345,10 @@ def main():
         if not getattr(args, step):
             continue
         rows = []
+        record = "pack.json" if step == "pack" else "reading.json"
+        suffix = "" if step == "pack" else "-run"
+        fresh = any(not (args.work / f"{name}-{n}{suffix}" / record).is_file()
+                    for name, _, _ in shapes)
         for name, keys, _ in shapes:
             r = fn(args.work, name, keys, n)
             print(json.dumps(r), flush=True)
@@ -321,8 +360,9 @@ def main():
         order = {name: i for i, (name, _, _) in enumerate(SHAPES)}
         new = new.sort_values("shape", key=lambda c: c.map(order)).reset_index(drop=True)
         new.to_csv(DATA / table, index=False)
-        meta[step] = {"commit": commit(), "when": time.strftime("%Y-%m-%d %H:%M"),
-                      "note": args.note}
+        if fresh or step not in meta:  # a re-reading of finished runs keeps their record
+            meta[step] = {"commit": commit(), "when": time.strftime("%Y-%m-%d %H:%M"),
+                          "note": args.note}
         meta_path.write_text(json.dumps(meta, indent=1))
     report()
 

@@ -428,6 +428,49 @@ def breakage_sequence(xy: np.ndarray, steps: np.ndarray, peak_step: int, box, li
     return out
 
 
+# Local crack direction (issue 24): each breakage's k nearest breakages (itself included)
+# give a local axis where they lie along a line (principal variances at least
+# LOCAL_LINE apart); a band is inclined when its axis lies INCLINED degrees from the
+# horizontal (the box's diagonals lie at about 50, shear bands in compression at 45-65).
+# 40 breakages span a stretch of a band longer than it is thick (a 5000-grain crack holds
+# 1000-2500): 12 stay inside its thickness and see the broken bonds' own directions
+# (inclined about 60 degrees in every run, shear breakage), not the band's.
+LOCAL_K = 40
+LOCAL_LINE = 3.0
+INCLINED = (30.0, 70.0)
+
+
+def local_axes(xy: np.ndarray, k: int = LOCAL_K, line: float = LOCAL_LINE) -> np.ndarray:
+    """The local crack direction at each breakage: the principal axis angle (degrees from
+    the x axis, 0-90) of its ``k`` nearest breakages, for the points whose neighbourhood
+    is line-like (elongation at least ``line``); the others are left out. Sees the
+    direction of every crack where it runs, whatever its position, which the diagonal
+    concentration (a fixed pair of corner-to-corner bands) does not."""
+    from scipy.spatial import cKDTree
+
+    xy = np.asarray(xy, float)
+    if len(xy) < k:
+        return np.empty(0)
+    _, nb = cKDTree(xy).query(xy, k=k)
+    out = []
+    for idx in nb:
+        angle, elongation = crack_axis(xy[idx])
+        if np.isfinite(angle) and elongation >= line:
+            out.append(angle)
+    return np.asarray(out)
+
+
+def inclined_share(angles: np.ndarray, band: tuple[float, float] = INCLINED) -> float:
+    """The share of local crack directions within ``band`` degrees of the horizontal
+    (nan without any): 0.5 for directions spread evenly over 0-90 with the default
+    band (40 / 90), about 1 for shear bands at 45-65 degrees, near 0 for cracks across
+    the load."""
+    angles = np.asarray(angles, float)
+    if len(angles) == 0:
+        return float("nan")
+    return float(np.mean((angles >= band[0]) & (angles <= band[1])))
+
+
 # The top and bottom fifths of the sample's height (issue 24: breakage gathering at one
 # platen instead of the paper's diagonal bands).
 FIFTH = 0.2

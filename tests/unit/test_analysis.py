@@ -190,3 +190,26 @@ def test_band_strain_reads_a_compacting_and_a_shearing_band():
     out = band_strain(pts, compact, np.zeros((0, 2), int))
     assert np.isnan(out["band_area_strain"]) and out["band_triangles"] == 0
     assert out["sample_area_strain"] < 0
+
+
+def test_local_axes_see_each_crack_direction():
+    """Two straight cracks of known directions, placed off the box's diagonals: the local
+    axes give each one's angle (reference: the construction), and the inclined share
+    counts the 55-degree crack and not the 10-degree one."""
+    from cdem.analysis.behaviour import inclined_share, local_axes
+
+    t = np.linspace(0.0, 20.0, 200)
+    steep = np.column_stack((5.0 + t * np.cos(np.radians(55.0)), t * np.sin(np.radians(55.0))))
+    flat = np.column_stack((40.0 + t * np.cos(np.radians(10.0)),
+                            60.0 + t * np.sin(np.radians(10.0))))
+    a = local_axes(steep)
+    assert len(a) == len(steep) and np.allclose(a, 55.0, atol=1e-6)
+    b = local_axes(flat)
+    assert np.allclose(b, 10.0, atol=1e-6)
+    both = local_axes(np.vstack((steep, flat)))
+    assert inclined_share(both) == 0.5  # the two cracks, 200 points each
+    # a diffuse cloud has few line-like neighbourhoods (40 uniform points rarely reach an
+    # elongation of 3)
+    rng = np.random.default_rng(0)
+    assert len(local_axes(rng.uniform(0, 50, (300, 2)))) < 0.2 * 300
+    assert np.isnan(inclined_share(np.empty(0)))
