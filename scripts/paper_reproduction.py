@@ -1791,8 +1791,8 @@ def _long_reading(data: Data, b: pd.DataFrame, figures: Path | None = None) -> l
     last_e = max(means)
     if figures is not None:
         fig_long(data, long, figures / "benchmark-long.png")
-    verdict = (f"At strain {last_e:g} {hits[last_e]} of {means[last_e][1]} packings have "
-               f"their breakages at {DIAGONAL_MIN} x or more on the diagonals, against "
+    verdict = (f"Packings with their breakages at {DIAGONAL_MIN} x or more on the diagonals: "
+               f"{hits[last_e]} of {means[last_e][1]} at strain {last_e:g}, "
                f"{hits.get(LONG_STRAINS[0], 0)} at {LONG_STRAINS[0]:g}.")
     trend = ", ".join(f"{e:g}: {m:.2f} x" for e, (m, _) in means.items())
     return [
@@ -1824,7 +1824,7 @@ def _local_direction_reading(data: Data) -> list[str]:
     experiments, from the breakage tables."""
     from cdem.analysis.behaviour import INCLINED, LOCAL_K, inclined_share, local_axes
 
-    rows, shares = [], []
+    rows, shares, axes = [], [], []
     for study in DIRECTION_STUDIES:
         for _, r in data.table(study).sort_values("seed").iterrows():
             brk = data.breakages.get(r.run_id)
@@ -1837,6 +1837,7 @@ def _local_direction_reading(data: Data) -> list[str]:
             share = inclined_share(a)
             if study == "benchmark-seeds":
                 shares.append(share)
+                axes.append(r.crack_angle_post)
             rows.append([study, int(r.seed), len(post), len(a), f"{np.median(a):.0f}",
                          f"{share:.2f}", f"{r.crack_angle_post:.0f}",
                          f"{r.diagonal_stop:.2f}"])
@@ -1856,7 +1857,8 @@ def _local_direction_reading(data: Data) -> list[str]:
         f"On the benchmark the share is {_join(f'{v:.2f}' for v in shares)} against 0.44 "
         "for an even spread: "
         + ("on every seed more of the cracks' stretches are inclined than an even spread "
-           "would give, while the whole crack's axis lies near the horizontal. The cracks "
+           f"would give, while the whole crack's axis lies {min(axes):.0f}-{max(axes):.0f} "
+           "degrees from the horizontal. The cracks "
            "are inclined shear bands that change direction across the sample (a zigzag, a "
            "V), not one band across the load; they do not run corner to corner, which is "
            "what the diagonal concentration and the fifths measure."
