@@ -118,7 +118,11 @@ def pack_one(work: Path, name: str, keys: dict, n: int) -> dict:
     out = work / f"{name}-{n}"
     record = out / "pack.json"
     if record.is_file():
-        return json.loads(record.read_text())
+        row = json.loads(record.read_text())
+        if "phi_on_basis" not in row:  # a record from before the column
+            row["phi_on_basis"] = phi_on_basis(read_sample(out / "sample.h5").attrs)
+            record.write_text(json.dumps(row, indent=1))
+        return row
     cfg = shape_config(work, name, keys, n)
     if out.exists():
         shutil.rmtree(out)
@@ -129,7 +133,7 @@ def pack_one(work: Path, name: str, keys: dict, n: int) -> dict:
     target_ar = keys.get("packing.aspect_ratio", 1.2)
     row = {"shape": name, "n": int(a["n_particles"]), "wall_s": wall,
            "phi_basis": str(a["phi_basis"]), "phi_target": float(target_phi),
-           "phi": float(a["phi"]), "phi_grain": float(a["phi_grain"]),
+           "phi_on_basis": phi_on_basis(a), "phi_grain": float(a["phi_grain"]),
            "aspect_ratio": float(a["aspect_ratio"]), "aspect_target": float(target_ar),
            "z": float(a["z"]), "z_bulk": float(a["z_bulk"]),
            "n_interactions": int(a["n_interactions"]),
@@ -137,6 +141,14 @@ def pack_one(work: Path, name: str, keys: dict, n: int) -> dict:
            "overlap_limit": STALL_OVERLAP, "when": time.strftime("%Y-%m-%d %H:%M")}
     record.write_text(json.dumps(row, indent=1))
     return row
+
+
+def phi_on_basis(attrs) -> float:
+    """The sample's solid fraction on the basis it was packed to (``phi_disc`` on the
+    disc basis, the grains' area fraction otherwise; the sample's ``phi`` attribute is
+    the grains' in either case)."""
+    basis = str(attrs["phi_basis"])
+    return float(attrs["phi_disc"] if basis == "disc" else attrs["phi_grain"])
 
 
 def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
@@ -243,10 +255,11 @@ def report() -> None:
                   "after the other, each its whole command's wall time.", ""]
         rows = []
         for _, r in packs.iterrows():
-            ok = [r.wall_s <= 60 * PACK_MINUTES, abs(r.phi - r.phi_target) <= PHI_TOL,
+            ok = [r.wall_s <= 60 * PACK_MINUTES, abs(r.phi_on_basis - r.phi_target) <= PHI_TOL,
                   abs(r.aspect_ratio / r.aspect_target - 1) <= ASPECT_TOL,
                   abs(r.z_bulk - Z_TARGET) <= Z_TOL, r.final_overlap <= r.overlap_limit]
-            rows.append([r["shape"], r.n, f"{r.wall_s / 60:.1f}", f"{r.phi:.4f} ({r.phi_basis}; "
+            rows.append([r["shape"], r.n, f"{r.wall_s / 60:.1f}",
+                         f"{r.phi_on_basis:.4f} ({r.phi_basis}; "
                          f"target {r.phi_target:g})", f"{r.phi_grain:.4f}",
                          f"{r.aspect_ratio:.4f}", f"{r.z_bulk:.3f}", f"{r.final_overlap:.1e}",
                          "all" if all(ok) else ", ".join(
