@@ -162,7 +162,9 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
         row = json.loads(record.read_text())
         if "inclined_share_post" not in row:  # a reading from before the direction columns
             row.update(crack_direction(out, row))
-            record.write_text(json.dumps(row, indent=1))
+        if "mismatch_stress_over_peak" not in row:  # ... or the mismatch's place
+            row.update(mismatch_place(out))
+        record.write_text(json.dumps(row, indent=1))
         return row
     cfg = work / f"{name}-{n}.yaml"
     if out.exists():
@@ -182,6 +184,7 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
            "mismatch_to_90": m["mismatch"], "phi_grain": summary.get("phi_grain"),
            "final_broken_fraction": summary.get("final_broken_fraction")}
     row.update(crack_direction(out, row))
+    row.update(mismatch_place(out))
     record.write_text(json.dumps(row, indent=1))
     FIGURES.mkdir(parents=True, exist_ok=True)
     subprocess.run([sys.executable, "-m", "cdem.cli", "plot", str(out), "--kind", "broken-map",
@@ -191,6 +194,20 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
     for kind in ("broken", "sample"):
         shrink(FIGURES / f"{name}-{kind}.png")
     return row
+
+
+def mismatch_place(run: Path) -> dict:
+    """Where the platens' largest interval-mean mismatch up to 90 % of the peak lies: its
+    stress over the peak and the broken share of the interactions then."""
+    from cdem.analysis.behaviour import mismatch_up_to
+
+    table = pd.read_csv(run / "stress_strain.csv")
+    m = mismatch_up_to(table)
+    if m["step"] is None:
+        return {"mismatch_stress_over_peak": None, "broken_at_mismatch": None}
+    at = table[table.step == m["step"]]
+    return {"mismatch_stress_over_peak": m["stress_over_peak"],
+            "broken_at_mismatch": float(at.broken_fraction.iloc[0])}
 
 
 def crack_direction(run: Path, row: dict) -> dict:
@@ -308,6 +325,20 @@ def report() -> None:
         lines += [f"Limits: R^2 at least {R2_MIN}, the stress falling by at least "
                   f"{BRITTLE_DROP:.0%} of the peak after it, the platens' interval means "
                   f"within {MISMATCH_MAX:.0%} of the peak up to 90 % of it.", ""]
+        off = comp[comp.mismatch_to_90 > MISMATCH_MAX]
+        if len(off) and "mismatch_stress_over_peak" in comp:
+            lines += [f"Platens apart by more than {MISMATCH_MAX:.0%}: "
+                      + ", ".join(f"{r['shape']} ({r.mismatch_to_90:.1%} at "
+                                  f"{r.mismatch_stress_over_peak:.0%} of the peak, "
+                                  f"{r.broken_at_mismatch:.1%} of the interactions broken)"
+                                  for _, r in off.iterrows())
+                      + ". The largest mismatch comes late in the loading, after breakage "
+                      "has begun, not in the start-up transient; a likely cause, not checked "
+                      "here, is the breakages' released energy reaching one platen before "
+                      "the other. On the shapes within the limit it is "
+                      + ", ".join(f"{r['shape']} {r.mismatch_to_90:.1%}"
+                                  for _, r in comp[comp.mismatch_to_90 <= MISMATCH_MAX]
+                                  .iterrows()) + ".", ""]
         ductile = comp[comp.drop_after_peak < BRITTLE_DROP]
         if len(ductile):
             lines += [f"Not brittle: {', '.join(ductile['shape'])} (the stress falls by "
