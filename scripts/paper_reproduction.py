@@ -1805,7 +1805,7 @@ def _long_reading(data: Data, b: pd.DataFrame, figures: Path | None = None) -> l
         *md_table(["seed", *[f"up to strain {e:g}" for e in LONG_STRAINS]], rows),
         f"Mean diagonal concentration by strain: {trend}. {verdict} "
         + ("The later cracks bring the paper's pattern on every packing."
-           if hits[last_e] == means[last_e][1] else
+           if hits[last_e] == means[last_e][1] == len(rows) else
            "Compressing further does not bring the paper's pattern on every packing."), "",
         *([image("benchmark-long.png", "benchmark compressed on: breakages by strain"), ""]
           if figures is not None else [])]
@@ -1824,7 +1824,9 @@ def _local_direction_reading(data: Data) -> list[str]:
     experiments, from the breakage tables."""
     from cdem.analysis.behaviour import INCLINED, LOCAL_K, inclined_share, local_axes
 
-    rows, shares, axes = [], [], []
+    lo, hi = INCLINED
+    even = (hi - lo) / 90.0  # directions spread evenly over 0-90 degrees
+    rows, shares, diag = [], {}, {}
     for study in DIRECTION_STUDIES:
         for _, r in data.table(study).sort_values("seed").iterrows():
             brk = data.breakages.get(r.run_id)
@@ -1835,35 +1837,35 @@ def _local_direction_reading(data: Data) -> list[str]:
             if not len(a):
                 continue
             share = inclined_share(a)
-            if study == "benchmark-seeds":
-                shares.append(share)
-                axes.append(r.crack_angle_post)
+            shares.setdefault(study, []).append(share)
+            diag.setdefault(study, []).append(r.diagonal_stop)
             rows.append([study, int(r.seed), len(post), len(a), f"{np.median(a):.0f}",
                          f"{share:.2f}", f"{r.crack_angle_post:.0f}",
                          f"{r.diagonal_stop:.2f}"])
     if not rows:
         return []
-    lo, hi = INCLINED
-    return [
+    bench = shares.get("benchmark-seeds", [])
+    every = [v for vs in shares.values() for v in vs]
+    out = [
         "*Which way the cracks run where they run* (`cdem.analysis.behaviour.local_axes`: "
         f"the principal axis of each post-peak breakage's {LOCAL_K} nearest ones, where they "
         "lie along a line, a stretch of a band longer than it is thick). The whole crack's "
         "axis and the diagonal bands see where the breakage lies; this sees the direction "
         f"of each stretch. The share of the local directions {lo:g}-{hi:g} degrees from the "
-        "horizontal is 0.44 for directions spread evenly:", "",
+        f"horizontal would be {even:.2f} for directions spread evenly:", "",
         *md_table(["study", "seed", "post-peak breakages", "line-like", "median local "
                    "direction (deg)", f"share {lo:g}-{hi:g} deg", "whole crack's axis (deg)",
-                   "on the diagonals (x)"], rows),
-        f"On the benchmark the share is {_join(f'{v:.2f}' for v in shares)} against 0.44 "
-        "for an even spread: "
-        + ("on every seed more of the cracks' stretches are inclined than an even spread "
-           f"would give, while the whole crack's axis lies {min(axes):.0f}-{max(axes):.0f} "
-           "degrees from the horizontal. The cracks "
-           "are inclined shear bands that change direction across the sample (a zigzag, a "
-           "V), not one band across the load; they do not run corner to corner, which is "
-           "what the diagonal concentration and the fifths measure."
-           if shares and min(shares) > 0.44 else
-           "not every seed's cracks are more inclined than an even spread."), ""]
+                   "on the diagonals (x)"], rows)]
+    if bench:
+        out += [f"On the benchmark the share is {_join(f'{v:.2f}' for v in bench)} against "
+                f"{even:.2f} for an even spread, and {min(every):.2f}-{max(every):.2f} over "
+                f"every run above ({sum(v > even for v in every)} of {len(every)} above "
+                f"{even:.2f}). The stretches lean to the inclined, but the neighbourhoods "
+                "overlap, so the runs' shares are not independent samples, and an even "
+                "spread of directions is not a measured baseline for this geometry: the "
+                "reading does not show the cracks to be the paper's inclined planes, nor "
+                "rule it out.", ""]
+    return out
 
 
 def _orientation_reading(data: Data, b: pd.DataFrame) -> list[str]:

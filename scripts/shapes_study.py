@@ -83,7 +83,10 @@ PHI_TOL = 0.003
 ASPECT_TOL = 0.02  # relative
 Z_TARGET, Z_TOL = 6.0, 0.05
 R2_MIN = 0.995
-BRITTLE_DROP = 0.5  # the stress falls by at least this share of the peak after it
+BRITTLE_DROP = 0.5  # the stress falls by at least this share of the peak ...
+BRITTLE_STEPS = 2000  # ... within this many steps after it (paper_reproduction's FAST_STEPS:
+# the benchmark's release; a drop by the end of the run would pass by construction, the
+# post-peak stop firing at 30 % of the peak)
 MISMATCH_MAX = 0.02
 
 
@@ -164,6 +167,8 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
             row.update(crack_direction(out, row))
         if "mismatch_stress_over_peak" not in row:  # ... or the mismatch's place
             row.update(mismatch_place(out))
+        if "steps_to_half" not in row:  # ... or the drop's speed
+            row.update(drop_fast(out))
         record.write_text(json.dumps(row, indent=1))
         return row
     cfg = work / f"{name}-{n}.yaml"
@@ -185,6 +190,7 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
            "final_broken_fraction": summary.get("final_broken_fraction")}
     row.update(crack_direction(out, row))
     row.update(mismatch_place(out))
+    row.update(drop_fast(out))
     record.write_text(json.dumps(row, indent=1))
     FIGURES.mkdir(parents=True, exist_ok=True)
     subprocess.run([sys.executable, "-m", "cdem.cli", "plot", str(out), "--kind", "broken-map",
@@ -194,6 +200,17 @@ def compress_one(work: Path, name: str, keys: dict, n: int) -> dict:
     for kind in ("broken", "sample"):
         shrink(FIGURES / f"{name}-{kind}.png")
     return row
+
+
+def drop_fast(run: Path) -> dict:
+    """The stress's fall within BRITTLE_STEPS steps after the peak, over the peak."""
+    table = pd.read_csv(run / "stress_strain.csv")
+    k = int(table.stress_top.idxmax())
+    peak = float(table.stress_top[k])
+    after = table[(table.step >= table.step[k]) & (table.step <= table.step[k] + BRITTLE_STEPS)]
+    rest = table[(table.step >= table.step[k]) & (table.stress_top <= 0.5 * peak)]
+    return {"drop_fast": float((peak - after.stress_top.min()) / peak),
+            "steps_to_half": int(rest.step.iloc[0] - table.step[k]) if len(rest) else None}
 
 
 def mismatch_place(run: Path) -> dict:
@@ -300,17 +317,20 @@ def report() -> None:
                   "(V_c 2e-5, dt 0.1, the post-peak stop).", ""]
         rows = []
         for _, r in comp.iterrows():
-            ok = [r.E_M_r2 >= R2_MIN, r.drop_after_peak >= BRITTLE_DROP,
+            ok = [r.E_M_r2 >= R2_MIN, r.drop_fast >= BRITTLE_DROP,
                   r.mismatch_to_90 <= MISMATCH_MAX]
             rows.append([r["shape"], f"{r.phi_grain:.3f}", f"{r.E_M:.4f}", f"{r.E_M_r2:.5f}",
-                         f"{r.nu_M:.3f}", f"{r.peak_stress:.5f}", f"{r.drop_after_peak:.0%}",
+                         f"{r.nu_M:.3f}", f"{r.peak_stress:.5f}",
+                         f"{r.drop_fast:.0%} / {r.drop_after_peak:.0%}",
+                         "never" if pd.isna(r.steps_to_half) else f"{int(r.steps_to_half):,}",
                          f"{r.mismatch_to_90:.2%}", f"{r.steps:,} ({r.stop_reason})",
                          "all" if all(ok) else ", ".join(
                              k for k, o in zip(("R^2", "brittle", "platens"), ok, strict=True)
                              if not o) + " miss"])
-        lines += md_table(["shape", "grain phi", "E_M", "R^2", "nu_M", "peak", "drop after "
-                           "the peak", "platens up to 90 %", "steps", "within the limits"],
-                          rows)
+        lines += md_table(["shape", "grain phi", "E_M", "R^2", "nu_M", "peak", "drop within "
+                           f"{BRITTLE_STEPS:,} steps / by the end",
+                           "steps from the peak to half of it", "platens up to 90 %",
+                           "steps", "within the limits"], rows)
         if "inclined_share_post" in comp:
             lines += ["Which way the cracks run (the post-peak breakages; "
                       "`cdem.analysis.behaviour.local_axes`, as in "
@@ -323,8 +343,10 @@ def report() -> None:
                                   f"{r.inclined_share_post:.2f}",
                                   f"{r.crack_angle_post:.0f}"] for _, r in comp.iterrows()])]
         lines += [f"Limits: R^2 at least {R2_MIN}, the stress falling by at least "
-                  f"{BRITTLE_DROP:.0%} of the peak after it, the platens' interval means "
-                  f"within {MISMATCH_MAX:.0%} of the peak up to 90 % of it.", ""]
+                  f"{BRITTLE_DROP:.0%} of the peak within {BRITTLE_STEPS:,} steps after it "
+                  "(by the end of the run it passes by construction: the post-peak stop "
+                  "fires at 30 % of the peak), the platens' interval means within "
+                  f"{MISMATCH_MAX:.0%} of the peak up to 90 % of it.", ""]
         off = comp[comp.mismatch_to_90 > MISMATCH_MAX]
         if len(off) and "mismatch_stress_over_peak" in comp:
             lines += [f"Platens apart by more than {MISMATCH_MAX:.0%}: "
@@ -332,31 +354,36 @@ def report() -> None:
                                   f"{r.mismatch_stress_over_peak:.0%} of the peak, "
                                   f"{r.broken_at_mismatch:.1%} of the interactions broken)"
                                   for _, r in off.iterrows())
-                      + ". The largest mismatch comes late in the loading, after breakage "
-                      "has begun, not in the start-up transient; a likely cause, not checked "
-                      "here, is the breakages' released energy reaching one platen before "
-                      "the other. On the shapes within the limit it is "
+                      + (". On each, the largest mismatch comes after breakage has begun, "
+                         "at 75 % of the peak or more, not in the start-up transient; a "
+                         "likely cause, not checked here, is the breakages' released energy "
+                         "reaching one platen before the other"
+                         if ((off.broken_at_mismatch > 0)
+                             & (off.mismatch_stress_over_peak >= 0.75)).all() else "")
+                      + ". On the shapes within the limit it is "
                       + ", ".join(f"{r['shape']} {r.mismatch_to_90:.1%}"
                                   for _, r in comp[comp.mismatch_to_90 <= MISMATCH_MAX]
                                   .iterrows()) + ".", ""]
-        ductile = comp[comp.drop_after_peak < BRITTLE_DROP]
+        ductile = comp[comp.drop_fast < BRITTLE_DROP]
         if len(ductile):
-            lines += [f"Not brittle: {', '.join(ductile['shape'])} (the stress falls by "
-                      + ", ".join(f"{v:.0%}" for v in ductile.drop_after_peak)
-                      + " of the peak, then holds: after the bonds break, the cells still "
-                      "touch along their faces and carry the load by friction; the runs end at "
-                      "eps_max with "
-                      + ", ".join(f"{v:.0%}" for v in ductile.final_stress_over_peak)
-                      + " of the peak).", ""]
+            lines += ["Not brittle: " + "; ".join(
+                f"{r['shape']} (falls by {r.drop_fast:.0%} within {BRITTLE_STEPS:,} steps, "
+                f"{r.drop_after_peak:.0%} by the end; stops at {r.stop_reason} with "
+                f"{r.final_stress_over_peak:.0%} of the peak)" for _, r in ductile.iterrows())
+                + ". Why they hold the load after the peak is not measured here (a guess: "
+                "grains that touch their neighbours carry it by friction once the bonds "
+                "break).", ""]
         wild = comp[comp.nu_M > 0.5]
         if len(wild):
+            rest = comp[comp.nu_M <= 0.5]
             lines += [f"nu_M above 0.5: {', '.join(wild['shape'])} "
-                      f"({', '.join(f'{v:.2f}' for v in wild.nu_M)}): at grain phi "
-                      f"{', '.join(f'{v:.2f}' for v in wild.phi_grain)} the grains are jammed, "
-                      "touching their neighbours, so the rigid contacts carry the load and the "
-                      "sample widens by the grains sliding over each other (E_M "
-                      f"{', '.join(f'{v:.1f}' for v in wild.E_M)}, against about 1 for the "
-                      "bonded shapes with gaps).", ""]
+                      f"({', '.join(f'{v:.2f}' for v in wild.nu_M)}), with E_M "
+                      f"{', '.join(f'{v:.1f}' for v in wild.E_M)} against "
+                      f"{rest.E_M.min():.2f}-{rest.E_M.max():.2f} for the other shapes, at "
+                      f"grain phi {', '.join(f'{v:.2f}' for v in wild.phi_grain)}. Not "
+                      "measured here: a guess is that the grains touch their neighbours "
+                      "there, so rigid contacts carry the load and the sample widens as the "
+                      "grains slide over each other.", ""]
         for _, r in comp.iterrows():
             name = r["shape"]
             lines += [f"![{name}: the grains](figures/shapes/{name}-sample.png) "

@@ -462,7 +462,7 @@ def local_axes(xy: np.ndarray, k: int = LOCAL_K, line: float = LOCAL_LINE) -> np
 
 def inclined_share(angles: np.ndarray, band: tuple[float, float] = INCLINED) -> float:
     """The share of local crack directions within ``band`` degrees of the horizontal
-    (nan without any): 0.5 for directions spread evenly over 0-90 with the default
+    (nan without any): 0.44 for directions spread evenly over 0-90 with the default
     band (40 / 90), about 1 for shear bands at 45-65 degrees, near 0 for cracks across
     the load."""
     angles = np.asarray(angles, float)
