@@ -58,6 +58,7 @@ sample = read_sample(sample_path)
 scene, bottom, top = scene_from_sample(sample, spec)
 scene.set_velocity(top, (0.0, -spec.compression.velocity))
 e = scene.engine
+scene.step(max(warmup, 1))  # sets iparams[I_THREADS] from the thread's count
 threaded = bool(e.iparams[L.I_THREADS] > 1)
 objective = bool(e.iparams[L.I_BOND_MODE] == MODE_OBJECTIVE)
 pass_ = COHESION_STEPS[threaded, objective]
@@ -69,7 +70,6 @@ def passes(n, bonds, invm, fp, ip, ist, pos_m, ang_m, vel):
         broke += pass_(bonds, invm, fp, ip, ist, pos_m, ang_m, vel)
     return broke
 
-scene.step(max(warmup, 1))
 b = e.bodies
 passes(1, e.bonds, b.invm, e.fparams, e.iparams, e.istate, e.pos_m, e.ang_m, b.vel)
 step_s, pass_s, broke = [], [], 0
@@ -114,6 +114,8 @@ def main():
             step = 1e3 * np.array(d["step_s"])
             pas = 1e3 * np.array(d["pass_s"])
             ratio = step / pas
+            if d["threaded"] != (t > 1):
+                raise RuntimeError(f"the child stepped threaded={d['threaded']} at {t} threads")
             rows.append((d["n_grains"], d["n_interactions"], t, float(np.median(step)),
                          float(np.median(pas)), float(np.median(ratio)), float(ratio.min()),
                          float(ratio.max()), d["broke_in_passes"]))
