@@ -24,6 +24,12 @@ the report, written from the committed tables alone:
    peak beside them. Row per shape in ``docs/data/shapes/compress.csv``, and the grains
    drawn (``cdem plot SAMPLE --kind sample``) into ``docs/figures/shapes/``.
 
+3. ``--collect RUNS``: the study sweeps of ``configs/shapes/`` (:data:`STUDIES`, run with
+   ``cdem sweep configs/shapes/<study>.yml -o RUNS/shapes/<study> --workers 2``) into
+   ``docs/data/shapes/<study>.csv``, a row per run (its grid value, seed, status and
+   metrics, the runs' commit from ``RUNS/commit.txt``); the report gives each value's mean
+   and spread over the packings, a figure, and the computed verdicts of :data:`STUDIES`.
+
 The report says which rows hold and which miss, with the thresholds above named in this
 script; none is tuned to pass.
 """
@@ -76,6 +82,17 @@ SHAPES = (
                       "packing.phi": 0.98, "cohesion.section": "edge"},
      "a Voronoi rock at grain phi 0.98, sections the shared edges"),
 )
+
+# The study sweeps (configs/shapes/<study>.yml): the grid key varied and what is read.
+STUDIES = (
+    ("voronoi-phi", "packing.phi", "a Voronoi rock's grain fraction (the cells shrunk by "
+     "the gap that gives it)"),
+    ("elongation", "packing.elongation", "random convex octagons' elongation at grain phi "
+     "0.75"),
+)
+STUDY_COLUMNS = ("run_id", "status", "seed", "E_M", "E_M_r2", "nu_M", "peak_stress",
+                 "peak_strain", "final_broken_fraction", "phi_grain", "z_bulk", "steps",
+                 "stop_reason", "error")
 
 # Acceptance thresholds (issue 30).
 PACK_MINUTES = 15.0
@@ -257,6 +274,81 @@ def shrink(path: Path, width: int = 1400, colours: int = 64) -> None:
     im.quantize(colours).save(path, optimize=True)
 
 
+def collect(runs: Path) -> None:
+    """The study sweeps under ``runs/shapes/`` into ``docs/data/shapes/<study>.csv``."""
+    note = runs / "commit.txt"
+    runs_commit = note.read_text().strip() if note.is_file() else "unknown"
+    for study, key, _ in STUDIES:
+        res = runs / "shapes" / study / "results.csv"
+        if not res.is_file():
+            print(f"{study}: no {res}")
+            continue
+        t = pd.read_csv(res, dtype={"run_id": str})
+        cols = [c for c in (key, *STUDY_COLUMNS) if c in t]
+        out = t[cols].copy()
+        out["runs_commit"] = runs_commit
+        out.to_csv(DATA / f"{study}.csv", index=False)
+        print(f"{study}: {int((out.status == 'ok').sum())} ok of {len(out)}")
+
+
+def study_section() -> list[str]:
+    """Each study's mean and spread per value, its figure and its verdicts."""
+    from matplotlib.figure import Figure
+
+    lines = []
+    for study, key, what in STUDIES:
+        path = DATA / f"{study}.csv"
+        if not path.is_file():
+            lines += [f"### {study}", "", "No runs yet.", ""]
+            continue
+        t = pd.read_csv(path)
+        ok = t[t.status == "ok"]
+        failed = t[t.status != "ok"]
+        g = ok.groupby(key)
+        rows = []
+        for v, grp in g:
+            rows.append([f"{v:g}", len(grp), f"{grp.E_M.mean():.4f} +- {grp.E_M.std():.4f}",
+                         f"{grp.nu_M.mean():.3f} +- {grp.nu_M.std():.3f}",
+                         f"{grp.peak_stress.mean():.5f} +- {grp.peak_stress.std():.5f}",
+                         f"{grp.E_M_r2.min():.5f}", f"{grp.phi_grain.mean():.3f}"])
+        lines += [f"### {study}: {what}", "",
+                  f"`configs/shapes/{study}.yml`, runs at {t.runs_commit.iloc[0]} "
+                  f"({len(ok)} ok, {len(failed)} failed); mean +- sd over the packings "
+                  "(seeds 0-2):", "",
+                  *md_table([key, "runs", "E_M", "nu_M", "peak", "least R^2", "grain phi"],
+                            rows)]
+        for _, r in failed.iterrows():
+            lines += [f"- failed: {key} {r[key]:g}, seed {int(r.seed)}: {r.error}"]
+        if len(failed):
+            lines += [""]
+        means = g.E_M.mean()
+        spread = float(g.E_M.std().max())
+        if len(means) >= 2:
+            change = float(means.iloc[-1] / means.iloc[0] - 1)
+            lines += [f"E_M from {key} {means.index[0]:g} to {means.index[-1]:g}: "
+                      f"{change:+.1%} (the largest sd over packings of one value "
+                      f"{spread / float(means.mean()):.1%} of the mean): "
+                      + ("a change beyond the spread." if abs(change) * float(means.mean())
+                         > 2 * spread else "within twice the spread."), ""]
+        fig = Figure(figsize=(10.5, 3.2), layout="constrained")
+        axes = fig.subplots(1, 3)
+        for ax, col, label in zip(axes, ("E_M", "nu_M", "peak_stress"),
+                                  ("E_M (E_mu)", "nu_M (-)", "peak stress (E_mu)"),
+                                  strict=True):
+            ax.scatter(ok[key], ok[col], s=12, color="0.5", label="one packing")
+            ax.errorbar(g[col].mean().index, g[col].mean(), yerr=g[col].std(), color="k",
+                        marker="o", capsize=3, label="mean +- sd")
+            ax.set_xlabel(key)
+            ax.set_ylabel(label)
+        axes[0].legend(fontsize="x-small")
+        fig.suptitle(f"{study}: {what} (2000 grains, the benchmark's material)",
+                     fontsize="small")
+        FIGURES.mkdir(parents=True, exist_ok=True)
+        fig.savefig(FIGURES / f"{study}.png", dpi=110)
+        lines += [f"![{study}](figures/shapes/{study}.png)", ""]
+    return lines
+
+
 def md_table(head: list[str], rows: list[list]) -> list[str]:
     return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
             *("| " + " | ".join(str(c) for c in r) + " |" for r in rows), ""]
@@ -388,10 +480,10 @@ def report() -> None:
             name = r["shape"]
             lines += [f"![{name}: the grains](figures/shapes/{name}-sample.png) "
                       f"![{name}: breakages](figures/shapes/{name}-broken.png)", ""]
-    lines += ["## Not measured yet", "",
-              "The shape study of issue 30 (regular n-gons 3-12, random convex, elongation "
-              "1-3 at a fixed phi and z; Voronoi rocks at phi 0.85-0.98; 2000 grains, three "
-              "packings each) has no runs yet.", ""]
+    lines += ["## The shape studies (acceptance 3)", "", *study_section(),
+              "## Not measured yet", "",
+              "Regular n-gons 3-12 at a fixed phi and z (issue 30's shape study) have no runs "
+              "yet.", ""]
     REPORT.write_text("\n".join(lines), encoding="utf-8")
     print(f"wrote {REPORT}")
 
@@ -405,10 +497,13 @@ def main():
     ap.add_argument("--n-compress", type=int, default=2000)
     ap.add_argument("--only", nargs="+", help="these shapes only")
     ap.add_argument("--note", default="nothing else ran")
+    ap.add_argument("--collect", type=Path, help="the study sweeps under RUNS/shapes/")
     args = ap.parse_args()
     shapes = [s for s in SHAPES if not args.only or s[0] in args.only]
     args.work.mkdir(parents=True, exist_ok=True)
     DATA.mkdir(parents=True, exist_ok=True)
+    if args.collect:
+        collect(args.collect)
     meta_path = DATA / "meta.json"
     meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
     for step, n, fn, table in (("pack", args.n_pack, pack_one, "packs.csv"),
