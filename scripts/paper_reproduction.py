@@ -1828,7 +1828,10 @@ def _local_direction_reading(data: Data) -> list[str]:
     even = (hi - lo) / 90.0  # directions spread evenly over 0-90 degrees
     rows, shares, diag = [], {}, {}
     for study in DIRECTION_STUDIES:
-        for _, r in data.table(study).sort_values("seed").iterrows():
+        t = data.table(study)
+        if t.empty:
+            continue
+        for _, r in t.sort_values("seed").iterrows():
             brk = data.breakages.get(r.run_id)
             if brk is None or brk.empty:
                 continue
