@@ -1685,6 +1685,23 @@ def _damping_reading(data: Data, b: pd.DataFrame) -> list[str]:
            "what the paper's pattern needs."), ""]
 
 
+def _pattern_rows(m: pd.DataFrame, suffix: str) -> list[list]:
+    """The rows of a pattern experiment beside the benchmark (:func:`_beside` or a merge by
+    seed, the experiment's columns with ``suffix``): peak, E_M, nu_M and the diagonals as
+    ``benchmark / experiment``, the fifths and the crack axis as ``benchmark -> experiment``."""
+    def pair(r, key, fmt):
+        return _pair_cell(r, key, fmt, suffix)
+
+    return [[int(r.seed), pair(r, "peak_stress", ".5f"), pair(r, "E_M", ".4f"),
+             pair(r, "nu_M", ".3f"), pair(r, "diagonal_stop", ".2f"),
+             f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%} -> "
+             f"{r['top_fifth_stop' + suffix]:.1%} / {r['bottom_fifth_stop' + suffix]:.1%}",
+             f"{r.crack_angle_post:.0f} ({r.crack_elongation_post:.1f}) -> "
+             f"{r['crack_angle_post' + suffix]:.0f} "
+             f"({r['crack_elongation_post' + suffix]:.1f})"]
+            for _, r in m.iterrows()]
+
+
 def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
     """Do the platens' friction turn the crack? benchmark-platens: the benchmark's
     packings with frictionless platens (``contact.mu_pw`` 0), beside the same packings
@@ -1698,16 +1715,7 @@ def _platens_reading(data: Data, b: pd.DataFrame) -> list[str]:
     if m.empty:
         return []
 
-    def pair(r, key, fmt):
-        return _pair_cell(r, key, fmt, "_free")
-
-    rows = [[int(r.seed), pair(r, "peak_stress", ".5f"), pair(r, "E_M", ".4f"),
-             pair(r, "nu_M", ".3f"), pair(r, "diagonal_stop", ".2f"),
-             f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%} -> "
-             f"{r.top_fifth_stop_free:.1%} / {r.bottom_fifth_stop_free:.1%}",
-             f"{r.crack_angle_post:.0f} ({r.crack_elongation_post:.1f}) -> "
-             f"{r.crack_angle_post_free:.0f} ({r.crack_elongation_post_free:.1f})"]
-            for _, r in m.iterrows()]
+    rows = _pattern_rows(m, "_free")
     diag = m.diagonal_stop_free
     hits = int((diag >= DIAGONAL_MIN).sum())
     base_hits = int((m.diagonal_stop >= DIAGONAL_MIN).sum())
@@ -1884,16 +1892,7 @@ def _orientation_reading(data: Data, b: pd.DataFrame) -> list[str]:
     if m.empty:
         return []
 
-    def pair(r, key, fmt):
-        return _pair_cell(r, key, fmt, "_rnd")
-
-    rows = [[int(r.seed), pair(r, "peak_stress", ".5f"), pair(r, "E_M", ".4f"),
-             pair(r, "nu_M", ".3f"), pair(r, "diagonal_stop", ".2f"),
-             f"{r.top_fifth_stop:.1%} / {r.bottom_fifth_stop:.1%} -> "
-             f"{r.top_fifth_stop_rnd:.1%} / {r.bottom_fifth_stop_rnd:.1%}",
-             f"{r.crack_angle_post:.0f} ({r.crack_elongation_post:.1f}) -> "
-             f"{r.crack_angle_post_rnd:.0f} ({r.crack_elongation_post_rnd:.1f})"]
-            for _, r in m.iterrows()]
+    rows = _pattern_rows(m, "_rnd")
     diag = m.diagonal_stop_rnd
     hits = int((diag >= DIAGONAL_MIN).sum())
     fr = [fifths_ratio(t, bt) for t, bt in zip(m.top_fifth_stop_rnd, m.bottom_fifth_stop_rnd,
