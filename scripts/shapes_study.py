@@ -349,6 +349,15 @@ def study_section() -> list[str]:
     return lines
 
 
+def measured(title: str, step: str, meta: dict, what: str) -> list[str]:
+    """A measured section's heading and the line naming its command, commit, date and what
+    else ran (``meta.json``)."""
+    m = meta.get(step, {})
+    return [f"## {title}", "",
+            f"`python scripts/shapes_study.py --{step}` at commit {m.get('commit', '?')}, "
+            f"{m.get('when', '?')}; meanwhile: {m.get('note', '?')}. {what}", ""]
+
+
 def md_table(head: list[str], rows: list[list]) -> list[str]:
     return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
             *("| " + " | ".join(str(c) for c in r) + " |" for r in rows), ""]
@@ -374,11 +383,9 @@ def report() -> None:
     if packs is None:
         lines += ["## Packing", "", "Not measured yet (`--pack`).", ""]
     else:
-        m = meta.get("pack", {})
-        lines += ["## Packing (acceptance 1)", "",
-                  f"`python scripts/shapes_study.py --pack` at commit {m.get('commit', '?')}, "
-                  f"{m.get('when', '?')}; meanwhile: {m.get('note', '?')}. One `cdem pack` "
-                  "after the other, each its whole command's wall time.", ""]
+        lines += measured("Packing (acceptance 1)", "pack", meta,
+                          "One `cdem pack` after the other, each its whole command's wall "
+                          "time.")
         rows = []
         for _, r in packs.iterrows():
             ok = [r.wall_s <= 60 * PACK_MINUTES, abs(r.phi_on_basis - r.phi_target) <= PHI_TOL,
@@ -401,12 +408,9 @@ def report() -> None:
     if comp is None:
         lines += ["## Compression", "", "Not measured yet (`--compress`).", ""]
     else:
-        m = meta.get("compress", {})
-        lines += ["## Compression at 2000 grains (acceptance 2)", "",
-                  f"`python scripts/shapes_study.py --compress` at commit "
-                  f"{m.get('commit', '?')}, {m.get('when', '?')}; meanwhile: "
-                  f"{m.get('note', '?')}. The benchmark's material and loading "
-                  "(V_c 2e-5, dt 0.1, the post-peak stop).", ""]
+        lines += measured("Compression at 2000 grains (acceptance 2)", "compress", meta,
+                          "The benchmark's material and loading (V_c 2e-5, dt 0.1, the "
+                          "post-peak stop).")
         rows = []
         for _, r in comp.iterrows():
             ok = [r.E_M_r2 >= R2_MIN, r.drop_fast >= BRITTLE_DROP,
