@@ -32,9 +32,17 @@ class BondSet:
     out: np.ndarray
 
     @classmethod
-    def empty(cls) -> BondSet:
+    def empty(cls, dimension: int = 2) -> BondSet:
+        if dimension == 3:
+            return cls(np.zeros((0, 2), np.int64), np.zeros((0, L.N_BOND3_FIELDS)),
+                       np.zeros(0, np.int64), np.zeros((0, 4)), np.zeros((0, L.N_BOND3_OUT)))
         return cls(np.zeros((0, 2), np.int64), np.zeros((0, L.N_BOND_FIELDS)),
                    np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, L.N_BOND_OUT)))
+
+    @property
+    def dimension(self) -> int:
+        """3 for the rows of ``layout.BOND3_COLUMNS``, else 2."""
+        return 3 if self.bf.shape[1] == L.N_BOND3_FIELDS else 2
 
     @classmethod
     def of(cls, bonds: L.Bonds) -> BondSet:
@@ -67,12 +75,16 @@ class BondSet:
                              "interactions of the pairs given); replace=True rebonds them")
         keep = ~old
         ij = np.repeat(pairs, n_pts, axis=0)
-        out = np.zeros((len(ij), L.N_BOND_OUT))
-        out[:, L.NXC], out[:, L.NYC] = rows[:, L.N0X], rows[:, L.N0Y]
+        out = np.zeros((len(ij), self.out.shape[1]))
+        if self.dimension == 3:
+            out[:, L.NXC3:L.NXC3 + 3] = rows[:, L.N03:L.N03 + 3]
+        else:
+            out[:, L.NXC], out[:, L.NYC] = rows[:, L.N0X], rows[:, L.N0Y]
         return BondSet(bb=np.vstack((self.bb[keep], ij)).astype(np.int64),
                        bf=np.vstack((self.bf[keep], rows)),
                        state=np.concatenate((self.state[keep], np.zeros(len(ij), np.int64))),
-                       events=np.vstack((self.events[keep], np.full((len(ij), 3), np.nan))),
+                       events=np.vstack((self.events[keep],
+                                         np.full((len(ij), self.events.shape[1]), np.nan))),
                        out=np.vstack((self.out[keep], out)))
 
     def without_pairs(self, pairs, n_bodies: int) -> BondSet:
@@ -84,9 +96,9 @@ class BondSet:
 
     def table(self):
         """DataFrame, one row per interaction (its state at the last step): ``fn``
-        positive in tension; ``nx, ny`` the normal from ``body_i`` to ``body_j``; ``fx,
-        fy`` the force on ``body_j``; a broken interaction has ``alive = False`` and zero
-        force."""
+        positive in tension; ``nx, ny`` (3D: ``nz``) the normal from ``body_i`` to
+        ``body_j``; ``fx, fy`` (``fz``) the force on ``body_j``; a broken interaction has
+        ``alive = False`` and zero force. In 3D ``delta_t`` and ``ft`` are magnitudes."""
         import pandas as pd
 
         out, ij = self.out, self.bb
@@ -95,6 +107,15 @@ class BondSet:
             same = np.concatenate(([False], np.all(ij[1:] == ij[:-1], axis=1)))
             for k in range(1, len(ij)):
                 n_pts[k] = n_pts[k - 1] + 1 if same[k] else 0
+        if self.dimension == 3:
+            return pd.DataFrame({
+                "body_i": ij[:, 0], "body_j": ij[:, 1], "point": n_pts,
+                "alive": self.state == L.ALIVE,
+                "delta_n": out[:, L.DELTA_N], "delta_t": out[:, L.DELTA_T],
+                "fn": -out[:, L.FN], "ft": out[:, L.FT],
+                "nx": out[:, L.NXC3], "ny": out[:, L.NXC3 + 1], "nz": out[:, L.NXC3 + 2],
+                "fx": out[:, L.FX3], "fy": out[:, L.FX3 + 1], "fz": out[:, L.FX3 + 2],
+            })
         return pd.DataFrame({
             "body_i": ij[:, 0], "body_j": ij[:, 1], "point": n_pts,
             "alive": self.state == L.ALIVE,
@@ -113,12 +134,15 @@ class BondSet:
         ev = self.events[broken]
         order = np.lexsort((broken, ev[:, 0]))
         broken, ev = broken[order], ev[order]
-        return pd.DataFrame({
+        table = {
             "step": ev[:, 0].astype(np.int64), "time": ev[:, 0] * dt,
             "body_i": self.bb[broken, 0], "body_j": self.bb[broken, 1],
             "interaction": broken, "x": ev[:, 1], "y": ev[:, 2],
-            "mode": np.where(self.state[broken] == L.BROKEN_TENSION, "tension", "shear"),
-        })
+        }
+        if self.dimension == 3:
+            table["z"] = ev[:, 3]
+        table["mode"] = np.where(self.state[broken] == L.BROKEN_TENSION, "tension", "shear")
+        return pd.DataFrame(table)
 
 
 def _pair_keys(ij, n_bodies):

@@ -17,8 +17,9 @@ the frame the body's vertices were given in (a sphere's: its own); angular veloc
 ``omega`` are in the world frame. Internally a polyhedron is stored in its principal
 frame (:mod:`cdem.geometry3d`); ``orientations`` converts back. Units are the caller's.
 
-Cohesive bonds in 3D (``bond``, ``bond_delaunay``, ``critical_dt``) are issue 26's part 2:
-they raise ``NotImplementedError`` here.
+Cohesive bonds (``bond``, ``bond_pairs``, ``bonds``, ``breakages``, ``critical_dt``):
+three interactions a bonded pair, the law of ``laws.cohesion`` (docs/model.md section 11),
+explicit dashpots (implicit damping is 2D's only so far).
 """
 
 from __future__ import annotations
@@ -30,8 +31,10 @@ import numba
 import numpy as np
 
 from cdem.args import finite_scalar, finite_vector, nonnegative, positive
+from cdem.bondset import BondSet
 from cdem.engine import layout as L
-from cdem.engine.arrays import empty_contacts3, empty_pairs3
+from cdem.engine.arrays import bond_arrays3, empty_contacts3, empty_pairs3
+from cdem.engine.laws.cohesion import CohesionParams, bond_rows3, interaction_state3
 from cdem.engine.layout import (
     GAP3,
     KIND_PLANE,
@@ -72,8 +75,10 @@ LARGE_BODY_FACTOR = 4.0
 PAIRS_PER_BODY = 8
 # A given orientation must be a unit quaternion to this tolerance; it is then normalised.
 QUAT_NORM_TOL = 1e-6
-PART_2 = ("cohesive bonds in 3D are issue 26's part 2, not implemented yet "
-          "(Scene3D has contacts only)")
+BOND_MODES = ("objective", "paper")
+# The dashpots' treatments in 3D ("auto" and "explicit" are the same: implicit damping is
+# 2D's only so far).
+DAMPING_TREATMENTS3 = ("auto", "explicit")
 
 
 def _unit_quaternion(value) -> np.ndarray:
@@ -100,13 +105,15 @@ class Scene3D:
     """A 3D scene of rigid spheres, convex polyhedra and fixed planes under Moreau-Jean
     NSCD: the 2D :class:`cdem.Scene`'s parameters (``dt``, ``gravity`` (3 numbers),
     ``theta``, ``tol``, ``max_iter``, ``alert_distance``, ``skin``, ``recovery_speed``,
-    ``recovery_rate``, ``seed``, ``steps_per_chunk``), with the same meaning. Not in 3D:
-    bonds (part 2), ``watch_distance``, ``relaxation``, ``narrow_skip`` and
-    ``sleeping_pairs`` (every candidate pair is tested every step)."""
+    ``recovery_rate``, ``seed``, ``steps_per_chunk``, ``bond_displacement``), with the same
+    meaning; ``bond_damping`` is ``"auto"`` or ``"explicit"`` (the same: explicit
+    dashpots). Not in 3D: implicit damping, ``watch_distance``, ``relaxation``,
+    ``narrow_skip`` and ``sleeping_pairs`` (every candidate pair is tested every step)."""
 
     def __init__(self, dt=1e-3, gravity=(0.0, 0.0, 0.0), theta=0.5, tol=1e-6, max_iter=10_000,
                  *, alert_distance=None, skin=None, recovery_speed=0.0, recovery_rate=0.2,
-                 seed=0, steps_per_chunk=1000):
+                 seed=0, steps_per_chunk=1000, bond_displacement="objective",
+                 bond_damping="auto"):
         self.dt = positive("dt", dt)
         self.gravity = finite_vector("gravity", gravity, 3)
         theta = finite_scalar("theta", theta)
@@ -131,6 +138,16 @@ class Scene3D:
         if int(steps_per_chunk) != steps_per_chunk or steps_per_chunk < 1:
             raise ValueError(f"steps_per_chunk: must be an integer >= 1 (got {steps_per_chunk!r})")
         self.steps_per_chunk = int(steps_per_chunk)
+        if bond_displacement not in BOND_MODES:
+            raise ValueError(f"bond_displacement: must be one of {', '.join(BOND_MODES)} "
+                             f"(got {bond_displacement!r})")
+        self.bond_displacement = bond_displacement
+        if bond_damping not in DAMPING_TREATMENTS3:
+            raise ValueError(f"bond_damping: must be one of {', '.join(DAMPING_TREATMENTS3)} "
+                             f"in 3D (got {bond_damping!r}; implicit damping is 2D's only)")
+        self.bond_damping = bond_damping
+        self._bondset = BondSet.empty(3)
+        self._bonds_stepped = False  # the bonds' last pass input is the engine's
         self.time = 0.0
         self.n_steps = 0
         self._materials = MaterialTable()
@@ -285,14 +302,131 @@ class Scene3D:
         if self._engine is not None:
             self._refresh_external_force()
 
-    def bond(self, *args, **kwargs):
-        raise NotImplementedError(PART_2)
+    # ------------------------------------------------------------------ bonds
 
-    def bond_delaunay(self, *args, **kwargs):
-        raise NotImplementedError(PART_2)
+    def equivalent_radius(self, body) -> float:
+        """The radius of the sphere of the same volume (a sphere's own radius); planes have
+        none."""
+        b = self._check_body(body)
+        if self._kind[b] == KIND_PLANE:
+            raise ValueError(f"body: {b} is a plane (no radius)")
+        return (3.0 * self._volume(b) / (4.0 * math.pi)) ** (1.0 / 3.0)
 
-    def critical_dt(self, *args, **kwargs):
-        raise NotImplementedError(PART_2)
+    def bond(self, body_i, body_j, cohesion: CohesionParams | None = None, *, section=None,
+             replace=False, **constants) -> np.ndarray:
+        """Bond two bodies with three cohesive interactions (docs/model.md section 11) of
+        the constants ``cohesion`` (or given one by one, as in 2D's ``Scene.bond``).
+
+        The points: on the circle of radius ``R = R_over_r min(r_i, r_j)`` (``r`` the
+        equivalent radius) about the centre line, in the plane orthogonal to it, 120
+        degrees apart, the first along ``n0 x e`` (``e`` the world axis least aligned with
+        ``n0``), the same world offsets on both bodies. ``section``: ``S`` per interaction
+        (None: ``pi R^2 / 3``). ``cohesion.n_pts`` is 2D's: a 3D pair has three (``n_pts =
+        1`` is refused). Taken in the current configuration; returns the new
+        interactions' indices."""
+        from cdem.scene import _cohesion_of
+
+        i, j = self._check_body(body_i), self._check_body(body_j)
+        if i == j:
+            raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
+        if section is not None:
+            section = finite_scalar("section", section)
+            if section <= 0.0:
+                raise ValueError(f"section: must be > 0 (got {section!r})")
+        cohesion = _cohesion_of(cohesion, constants, "bond")
+        return self.bond_pairs([[i, j]], cohesion,
+                               section=None if section is None else [section], replace=replace)
+
+    def bond_pairs(self, pairs, cohesion: CohesionParams | None = None, *, section=None,
+                   replace=False, **constants) -> np.ndarray:
+        """:meth:`bond` for each row of ``pairs (p, 2)``; ``section`` None or ``(p,)``
+        values. Returns the new interactions' indices (three a pair, pair-major)."""
+        from cdem.scene import _cohesion_of
+
+        cohesion = _cohesion_of(cohesion, constants, "bond_pairs")
+        if cohesion.n_pts != CohesionParams().n_pts and cohesion.n_pts != L.N_PTS3:
+            raise ValueError(f"n_pts: a 3D bond has {L.N_PTS3} interactions (n_pts is 2D's; "
+                             f"got {cohesion.n_pts})")
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        n = self.n_bodies
+        if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):
+            raise ValueError(f"pairs: body indices must be in [0, {n}) "
+                             f"(got {pairs.min()} to {pairs.max()})")
+        if np.any(pairs[:, 0] == pairs[:, 1]):
+            raise ValueError("pairs: a body cannot be bonded to itself")
+        planes = [int(b) for b in np.unique(pairs) if self._kind[b] == KIND_PLANE]
+        if planes:
+            raise ValueError(f"pairs: body {planes[0]} is a plane (a plane cannot be bonded)")
+        if section is not None:
+            section = np.asarray(section, dtype=float).reshape(-1)
+            if section.shape != (len(pairs),) or not np.all(section > 0):
+                raise ValueError(f"section: expected {len(pairs)} values > 0 "
+                                 f"(got shape {section.shape})")
+        a = self._state()
+        i, j = pairs[:, 0], pairs[:, 1]
+        radii = np.zeros(n)
+        for b in np.unique(pairs):
+            radii[b] = self.equivalent_radius(int(b))
+        invm = a.bodies.invm
+        inv = invm[i] + invm[j]
+        m_eff = np.where(inv > 0.0, 1.0 / np.where(inv > 0.0, inv, 1.0), np.inf)
+        rows = bond_rows3(a.bodies.pos[i], a.bodies.pos[j], a.bodies.quat[i], a.bodies.quat[j],
+                          radii[i], radii[j], m_eff, section, cohesion)
+        self._bondset = self._current_bonds().with_pairs(pairs, L.N_PTS3, rows, n,
+                                                         replace=replace)
+        self._engine = a._replace(bonds=self._bond_arrays())
+        self._bonds_stepped = False
+        total = len(self._bondset)
+        return np.arange(total - L.N_PTS3 * len(pairs), total) if total else np.zeros(0, int)
+
+    def _bond_arrays(self):
+        s = self._bondset
+        return bond_arrays3(s.bb, s.bf, self.n_bodies, s.state, s.events, s.out)
+
+    def _current_bonds(self) -> BondSet:
+        """The bonds where the engine keeps them (a view), else the scene's own."""
+        if self._engine is not None:
+            return BondSet.of(self._engine.bonds)
+        return self._bondset
+
+    @property
+    def n_interactions(self) -> int:
+        return len(self._current_bonds())
+
+    def bonds(self):
+        """DataFrame, one row per cohesive interaction (the state of the last step's pass;
+        before any step, at the current configuration): ``body_i, body_j, point, alive,
+        delta_n, delta_t (|Delta_t|), fn (tension positive), ft (|F_t|), nx, ny, nz, fx, fy,
+        fz`` (the force on ``body_j``)."""
+        a = self._state()
+        bonds = a.bonds
+        objective = self.bond_displacement == "objective"
+        if len(bonds.bb):
+            if self._bonds_stepped:
+                interaction_state3(a.pos_m, a.quat_m, bonds.bvel, bonds.bb, bonds.bf,
+                                   bonds.b_state, bonds.bout, objective)
+            else:
+                interaction_state3(a.bodies.pos, a.bodies.quat, a.bodies.vel, bonds.bb,
+                                   bonds.bf, bonds.b_state, bonds.bout, objective)
+        return BondSet.of(bonds).table()
+
+    def breakages(self):
+        """DataFrame of every breakage: step, time, bodies, interaction, x, y, z (the
+        midpoint of the two points then), mode (tension or shear)."""
+        return self._current_bonds().breakages(self.dt)
+
+    def critical_dt(self, damping: str = "explicit") -> float:
+        """Predicted largest stable step of the cohesive forces (``math.inf`` without
+        alive bonds): ``damping`` ``"explicit"`` (the dashpots as the step treats them) or
+        ``"none"`` (the springs alone); :func:`cdem.stability.critical_dt3`."""
+        from cdem.stability import critical_dt3
+
+        if damping not in ("explicit", "none"):
+            raise ValueError(f"damping: must be explicit or none in 3D (got {damping!r})")
+        a = self._state()
+        b = a.bodies
+        return critical_dt3(b.pos, b.quat, b.invm, b.iinv, a.bonds.bb, a.bonds.bf,
+                            a.bonds.b_state == L.ALIVE, self.bond_displacement, damping)
 
     # ------------------------------------------------------------------ compiling
 
@@ -303,6 +437,7 @@ class Scene3D:
     def _sync_from_arrays(self):
         if self._engine is None:
             return
+        self._bondset = BondSet.of(self._engine.bonds)
         b = self._engine.bodies
         for k in range(b.pos.shape[0]):
             self._pos[k] = b.pos[k].copy()
@@ -405,8 +540,12 @@ class Scene3D:
         fparams[L.P_REC_SPEED] = self.recovery_speed
         fparams[L.P_RELAX] = 1.0
         mu, e = self._materials.tables()
+        self._bonds_stepped = False
+        iparams[L.I_BOND_MODE] = (L.MODE_OBJECTIVE if self.bond_displacement == "objective"
+                                  else L.MODE_PAPER)
         self._engine = Engine3D(bodies=bodies, shapes=shapes, pairs=empty_pairs3(cap, n),
-                                contacts=empty_contacts3(MAX_PATCH * cap), mu=mu, e=e,
+                                contacts=empty_contacts3(MAX_PATCH * cap),
+                                bonds=self._bond_arrays(), mu=mu, e=e,
                                 fparams=fparams, iparams=iparams, istate=istate,
                                 pos_m=np.zeros((n, 3)), quat_m=np.zeros((n, 4)))
         self._refresh_external_force()
@@ -464,6 +603,7 @@ class Scene3D:
             if status == L.STATUS_PAIR_OVERFLOW:
                 self.grow_pairs(int(self._engine.istate[L.S_NEEDED]))
                 continue
+            self._bonds_stepped = True
             self._check_finite()
             if callback is not None:
                 callback(self)

@@ -238,3 +238,66 @@ def auto_step(budget: float, springs_dt: float, damped_dt: float, platen_speed: 
             "error_budget": float(budget), "springs_dt": float(springs_dt),
             "damped_dt": float(damped_dt), "rate_dt": float(rate_dt),
             "accuracy_ratio": float(ratio)}
+
+
+# -- three dimensions --------------------------------------------------------------------------
+
+
+def _assemble3(elem, bb, n):
+    dofs = np.column_stack([6 * bb[:, 0] + c for c in range(6)]
+                           + [6 * bb[:, 1] + c for c in range(6)])
+    rows = np.repeat(dofs, 12, axis=1).ravel()
+    cols = np.tile(dofs, (1, 12)).ravel()
+    return sp.coo_matrix((elem.ravel(), (rows, cols)), shape=(6 * n, 6 * n)).tocsr()
+
+
+def critical_dt3(pos, quat, invm, iinv, bb, bf, alive, mode="objective", damping="explicit"):
+    """Predicted largest stable step of the explicit 3D cohesive forces; ``math.inf``
+    without alive interactions or free degrees of freedom.
+
+    As :func:`critical_dt` (the top mode of ``M^-1/2 K M^-1/2``, the explicit damped
+    one-mode limit and ``2 / lambda_max(M^-1 C)``), with ``K`` and ``C`` the law's own
+    linearisation (:func:`cdem.engine.laws.cohesion.interaction_tangents3`), its world
+    rotations turned into each body's principal axes, where the inertia is diagonal
+    (``iinv``, the principal inverse inertia; ``invm`` the inverse mass; 0 where
+    prescribed). ``damping``: ``"explicit"`` or ``"none"``."""
+    from cdem.engine.laws.cohesion import interaction_tangents3
+    from cdem.geometry3d import quat_to_matrix
+
+    keep = np.asarray(alive, bool)
+    bb, bf = bb[keep], bf[keep]
+    n = len(pos)
+    if len(bb) == 0:
+        return math.inf
+    inv_mass = np.column_stack((invm, invm, invm, iinv)).ravel()
+    idx = np.flatnonzero(inv_mass > 0.0)
+    if idx.size == 0:
+        return math.inf
+    objective = mode == "objective"
+    blocks = []
+    for b in range(n):
+        blocks.append(sp.identity(3))
+        blocks.append(sp.csr_matrix(quat_to_matrix(quat[b])))
+    t = sp.block_diag(blocks).tocsr()   # principal-frame rotations -> world ones
+    scale = sp.diags(np.sqrt(inv_mass[idx]))
+
+    def reduced(damp):
+        elem = interaction_tangents3(pos, quat, bb, bf, objective, damp)
+        mat = (t.T @ _assemble3(elem, bb, n) @ t).tocsr()[idx][:, idx]
+        mat = 0.5 * (mat + mat.T)     # central differences: symmetric to rounding
+        return (scale @ mat @ scale).tocsr()
+
+    k_tilde = reduced(False)
+    lam_k, mode_k = _largest(k_tilde)
+    if lam_k <= 0.0:
+        return math.inf
+    omega = math.sqrt(lam_k)
+    if damping == "none":
+        return 2.0 / omega
+    c_tilde = reduced(True)
+    modal_c = float(mode_k @ (c_tilde @ mode_k))
+    lam_c, _ = _largest(c_tilde)
+    limit = _damped_limit(omega, modal_c)
+    if lam_c > 0.0:
+        limit = min(limit, 2.0 / lam_c)
+    return limit

@@ -26,7 +26,7 @@ import cdem  # noqa: E402
 from validation import CaseResult  # noqa: E402
 
 MODULES = ("validation.cases_single", "validation.cases_multi",
-           "validation.cases_cohesion", "validation.cases_3d")
+           "validation.cases_cohesion", "validation.cases_3d", "validation.cases_cohesion3d")
 
 
 def _functions(prefix):

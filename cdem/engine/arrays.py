@@ -144,3 +144,24 @@ def empty_contacts3(capacity: int) -> Contacts:
                       c_pair=np.zeros(capacity, np.int64),
                       c_slot=np.zeros(capacity, np.int64), c_feat=np.zeros(capacity, np.int64),
                       c_order=np.zeros(capacity // GS_BLOCK + 4, np.int64))
+
+
+def bond_arrays3(bodies_ij, rows, n_bodies: int, state=None, events=None, bout=None):
+    """The :class:`~cdem.engine.layout.Bonds3D` of 3D interactions ``bodies_ij[nb, 2]`` with
+    constants ``rows`` and the given state (default: all alive, no event). Without
+    interactions the force array is ``(0, 6)``: the step adds nothing."""
+    from cdem.engine.layout import N_BOND3_FIELDS, N_BOND3_OUT, Bonds3D
+
+    nb = len(bodies_ij)
+    bb = np.ascontiguousarray(bodies_ij, dtype=np.int64).reshape(nb, 2)
+    bf = np.ascontiguousarray(rows, dtype=float).reshape(nb, N_BOND3_FIELDS)
+    rows_of = n_bodies if nb else 0
+    return Bonds3D(bb=bb, bf=bf,
+                   b_state=(np.zeros(nb, np.int64) if state is None
+                            else np.asarray(state, np.int64).copy()),
+                   b_event=(np.full((nb, 4), np.nan) if events is None
+                            else np.asarray(events, float).copy()),
+                   fcoh=np.zeros((rows_of, 6)),
+                   bout=(np.zeros((nb, N_BOND3_OUT)) if bout is None
+                         else np.asarray(bout, float).copy()),
+                   acc=np.zeros((COHESION_PARTS, rows_of, 6)), bvel=np.zeros((rows_of, 6)))

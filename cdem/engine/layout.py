@@ -211,6 +211,13 @@ COHESION_PARTS = 2
 #   configuration of the last rebuild (``ref_pos``, ``ref_quat``).
 # - :class:`Contacts3D`: the rows ``cf[C, N_CONTACT3_FIELDS]`` (:data:`CONTACT3_COLUMNS`),
 #   their bodies ``cb[C, 2]``, pair, slot and feature, and the block order ``c_order``.
+# - :class:`Bonds3D`: the cohesive interactions (three a bonded pair): bodies ``bb[nb, 2]``,
+#   constants ``bf[nb, N_BOND3_FIELDS]`` (:data:`BOND3_COLUMNS`), state ``b_state[nb]`` and
+#   breakage events ``b_event[nb, 4]`` (step, x, y, z), the gathered force and torque
+#   ``fcoh[n, 6]`` (``(0, 6)`` in a scene without bonds: nothing to add), the last state
+#   ``bout[nb, N_BOND3_OUT]``, the per-part accumulators ``acc[COHESION_PARTS, n, 6]`` and
+#   ``bvel[n, 6]``, the velocities v_n the step's pass read (its state is recomputed from
+#   them, ``pos_m`` and ``quat_m`` on demand).
 # - :class:`Engine3D`: the groups, the material tables, the parameters and counters, and
 #   the predicted configuration (``pos_m``, ``quat_m``).
 
@@ -222,13 +229,15 @@ SHAPE3_FIELDS = ("verts", "face_vstart", "face_vcount", "face_verts", "fnormals"
 PAIR3_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos",
                 "ref_quat")
 PER_PAIR3_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r")
-ENGINE3_FIELDS = ("bodies", "shapes", "pairs", "contacts", "mu", "e", "fparams", "iparams",
-                  "istate", "pos_m", "quat_m")
+BOND3_FIELDS = ("bb", "bf", "b_state", "b_event", "fcoh", "bout", "acc", "bvel")
+ENGINE3_FIELDS = ("bodies", "shapes", "pairs", "contacts", "bonds", "mu", "e", "fparams",
+                  "iparams", "istate", "pos_m", "quat_m")
 
 Bodies3D = namedtuple("Bodies3D", BODY3_FIELDS)
 Shapes3D = namedtuple("Shapes3D", SHAPE3_FIELDS)
 Pairs3D = namedtuple("Pairs3D", PAIR3_FIELDS)
 Contacts3D = namedtuple("Contacts3D", CONTACT_FIELDS)  # the same fields as in 2D
+Bonds3D = namedtuple("Bonds3D", BOND3_FIELDS)
 Engine3D = namedtuple("Engine3D", ENGINE3_FIELDS)
 
 KIND_SPHERE = 0
@@ -267,3 +276,25 @@ W3, WI3 = 45, 51
  IWNN3) = range(57, 57 + 10)
 N_CONTACT3_FIELDS = 72  # padded to nine cache lines
 assert len(CONTACT3_COLUMNS) == IWNN3 + 1 <= N_CONTACT3_FIELDS
+
+# Cohesive interactions in 3D (laws.cohesion, the 3D pass). The scalar constants sit in the
+# columns of the same names as in 2D (L0, KN, KT, CN, CT, DN_MAX, DT_MAX: 6 .. 12), so
+# interaction_constants, breaks and the thresholds read one layout. Vectors: the points'
+# offsets in the principal frames of body i (A3I ..+3) and of body j (A3J ..+3), the world
+# normal at bonding N03 (..+3), and the conjugates of the two bodies' principal-frame
+# quaternions at bonding, QI0 and QJ0 (w, x, y, z; ..+4): the objective form's mean
+# rotation since bonding (docs/model.md section 11). 24 columns: three cache lines a row.
+BOND3_COLUMNS = ("aix", "aiy", "aiz", "ajx", "ajy", "ajz", "l0", "kn", "kt", "cn", "ct",
+                 "dn_max", "dt_max", "n0x", "n0y", "n0z", "qi0w", "qi0x", "qi0y", "qi0z",
+                 "qj0w", "qj0x", "qj0y", "qj0z")
+A3I, A3J, N03, QI0, QJ0 = 0, 3, 13, 16, 20
+N_BOND3_FIELDS = len(BOND3_COLUMNS)
+assert (BOND3_COLUMNS[L0], BOND3_COLUMNS[KN], BOND3_COLUMNS[DT_MAX]) == ("l0", "kn", "dt_max")
+# bout columns in 3D: delta_n, |delta_t|, fn, |ft| (as 2D's first four), the current normal,
+# and the force on j (world).
+BOND3_OUT_COLUMNS = ("delta_n", "delta_t", "fn", "ft", "nx", "ny", "nz", "fx", "fy", "fz")
+(NXC3, FX3) = (4, 7)
+N_BOND3_OUT = len(BOND3_OUT_COLUMNS)
+EV_Z = 3
+# Interactions per bonded pair in 3D (docs/model.md section 11).
+N_PTS3 = 3

@@ -98,22 +98,29 @@ def _make_free_velocity3(parallel):
     from numba import prange
 
     @njit_twin(parallel)
-    def free_velocity3(vel, quat, invm, inertia, iw, fext, h):
+    def free_velocity3(vel, quat, invm, inertia, iw, fext, fcoh, h):
         """``v_free = v_n + h f / m``; ``omega_free = I(q_m)^-1 (I(q_n) omega_n + h
-        torque)`` (the module docstring), ``iw`` being ``I(q_m)^-1``. A body with no
-        inverse inertia (driven) keeps its angular velocity."""
+        torque)`` (the module docstring), ``iw`` being ``I(q_m)^-1``, ``f`` and the torque
+        the external ones ``fext`` plus the cohesive ones ``fcoh`` (``(0, 6)``: no bonds,
+        nothing added). A body with no inverse inertia (driven) keeps its angular
+        velocity."""
+        bonded = fcoh.shape[0] > 0
         for b in prange(vel.shape[0]):
             for d in range(3):
-                vel[b, d] += h * invm[b] * fext[b, d]
+                f = fext[b, d] + fcoh[b, d] if bonded else fext[b, d]
+                vel[b, d] += h * invm[b] * f
+            tx = fext[b, 3] + fcoh[b, 3] if bonded else fext[b, 3]
+            ty = fext[b, 4] + fcoh[b, 4] if bonded else fext[b, 4]
+            tz = fext[b, 5] + fcoh[b, 5] if bonded else fext[b, 5]
             if iw[b, 0] + iw[b, 1] + iw[b, 2] > 0.0:
                 ixx, iyy, izz, ixy, ixz, iyz = rotated_diagonal(quat, b, inertia[b, 0],
                                                                 inertia[b, 1], inertia[b, 2])
                 wx = vel[b, 3]
                 wy = vel[b, 4]
                 wz = vel[b, 5]
-                lx = ixx * wx + ixy * wy + ixz * wz + h * fext[b, 3]
-                ly = ixy * wx + iyy * wy + iyz * wz + h * fext[b, 4]
-                lz = ixz * wx + iyz * wy + izz * wz + h * fext[b, 5]
+                lx = ixx * wx + ixy * wy + ixz * wz + h * tx
+                ly = ixy * wx + iyy * wy + iyz * wz + h * ty
+                lz = ixz * wx + iyz * wy + izz * wz + h * tz
                 vel[b, 3], vel[b, 4], vel[b, 5] = sym_apply(iw, b, lx, ly, lz)
     return free_velocity3
 

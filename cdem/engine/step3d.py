@@ -6,22 +6,25 @@ loop (:mod:`.step`)::
     world vertices and face normals at q_m; Verlet list rebuilt past half the skin;
         narrow phase of every candidate pair -> contact rows (up to MAX_PATCH a pair),
         gap, frame, lever arms, feature, warm start, target             (detect3d)
+    cohesive forces and torques at q_m with v_n; breakage   (laws.cohesion, 3D pass)
     shuffle the row blocks (seeded) -> Gauss-Seidel order
     v_free = v_n + h f / m, w_free = I(q_m)^-1 (I(q_n) w_n + h torque)   (solve3d)
+        (f and the torque: external plus cohesive)
     v      = v_free + M^-1 H r_warm                   warm start
     Gauss-Seidel sweeps until the relative impulse change < tol
     Coulomb projection residual at the final velocities
     q_{n+1} = q_m + theta h v_{n+1}  (rotation exact)                   (update3)
-    store impulses per pair feature, reactions per body
+    store impulses per pair feature, reactions per body (contacts and bonds)
 
-Not in 3D (yet): cohesive bonds (part 2), the narrow-phase skip and its cache, sleeping
-pairs, the watch distance and relaxation (``docs/engine.md``).
+Not in 3D (yet): implicit damping of the bonds, the narrow-phase skip and its cache,
+sleeping pairs, the watch distance and relaxation (``docs/engine.md``).
 """
 
 import numpy as np
 from numba import njit
 
 from cdem.engine.detect.detect3d import DETECTS3, detect3
+from cdem.engine.laws.cohesion import COHESION_STEPS3
 from cdem.engine.layout import (
     CI3,
     CJ3,
@@ -44,9 +47,10 @@ from cdem.engine.step import RUNAWAY, record_step
 
 
 @njit(cache=True)
-def update3(bodies, pairs_state, contacts, fparams, istate, pos_m, quat_m):
+def update3(bodies, pairs_state, contacts, fcoh, fparams, istate, pos_m, quat_m):
     """New configuration, per-pair impulse memory (world vectors) and reactions (force,
-    and torque about the centroid). Returns the active contacts."""
+    and torque about the centroid, of the contacts and of the bonds ``fcoh``). Returns the
+    active contacts."""
     h = fparams[P_DT]
     advance3(bodies.pos, bodies.quat, bodies.vel, h, fparams[P_THETA], pos_m, quat_m)
     reaction = bodies.reaction
@@ -81,6 +85,9 @@ def update3(bodies, pairs_state, contacts, fparams, istate, pos_m, quat_m):
                                        + r2 * cf[k, CJ3 + 6 + c]) / h
                 reaction[i, 3 + c] -= (rn * cf[k, CI3 + c] + r1 * cf[k, CI3 + 3 + c]
                                        + r2 * cf[k, CI3 + 6 + c]) / h
+    for b in range(fcoh.shape[0]):
+        for d in range(6):
+            reaction[b, d] += fcoh[b, d]
     return active
 
 
@@ -103,6 +110,8 @@ _DETECT3_1 = DETECTS3[False]
 _DETECT3_2 = DETECTS3[True]
 _SOLVE3_1 = SOLVES3[False]
 _SOLVE3_2 = SOLVES3[True]
+_COHESION3_1 = COHESION_STEPS3[False]
+_COHESION3_2 = COHESION_STEPS3[True]
 
 
 def _make_run_chunk3(threaded):
@@ -147,18 +156,25 @@ def _make_run_chunk3(threaded):
                                  quat_m, iparams[I_THREADS])
             if status != STATUS_OK:
                 return s, status
-            if kt == 1:
-                _SOLVE3_1(bodies, contacts, fparams, iparams, istate, row)
-            elif kt == 2:
-                _SOLVE3_2(bodies, contacts, fparams, iparams, istate, row)
+            # after the detection: a step retried for a pair overflow breaks nothing twice
+            bonds = engine.bonds
+            if kt == 2 or (kt == 0 and iparams[I_THREADS] > 1):
+                broke = _COHESION3_2(bonds, iparams, istate, pos_m, quat_m, bodies.vel)
             else:
-                solve3(bodies, contacts, fparams, iparams, istate, row)
-            active = update3(bodies, pairs, contacts, fparams, istate, pos_m, quat_m)
+                broke = _COHESION3_1(bonds, iparams, istate, pos_m, quat_m, bodies.vel)
+            if kt == 1:
+                _SOLVE3_1(bodies, contacts, bonds.fcoh, fparams, iparams, istate, row)
+            elif kt == 2:
+                _SOLVE3_2(bodies, contacts, bonds.fcoh, fparams, iparams, istate, row)
+            else:
+                solve3(bodies, contacts, bonds.fcoh, fparams, iparams, istate, row)
+            active = update3(bodies, pairs, contacts, bonds.fcoh, fparams, istate, pos_m,
+                             quat_m)
             istate[S_STEP] += 1
             for k in range(tracked.shape[0]):
                 for d in range(6):
                     rsum[k, d] += bodies.reaction[tracked[k], d]
-            record_step(stats, s, row, istate, active, rebuilds, 0)  # no bonds in 3D yet
+            record_step(stats, s, row, istate, active, rebuilds, broke)
             if not _finite3(bodies.pos, bodies.quat, bodies.vel):
                 return s + 1, STATUS_NONFINITE
         return n_steps, STATUS_OK

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cdem import Scene3D
-from cdem.geometry3d import cube
+from cdem.geometry3d import cube, tetrahedron
 
 
 @pytest.mark.parametrize("call, message", [
@@ -48,12 +48,79 @@ def test_a_nearly_unit_quaternion_is_normalised():
     np.testing.assert_allclose(s.orientations[b], [1.0, 0.0, 0.0, 0.0], atol=1e-15)
 
 
-def test_bonds_are_part_two():
+def test_bad_bond_input_is_refused_with_one_line():
     s = Scene3D()
-    with pytest.raises(NotImplementedError, match="part 2"):
+    with pytest.raises(ValueError, match="no body with index 0"):
         s.bond(0, 1)
-    with pytest.raises(NotImplementedError, match="part 2"):
-        s.critical_dt()
+    a = s.add_sphere(0.5)
+    b = s.add_sphere(0.5, position=(2.0, 0.0, 0.0))
+    p = s.add_plane(point=(0.0, 0.0, -1.0))
+    assert s.critical_dt() == math.inf                 # no bonds: no limit
+    with pytest.raises(ValueError, match="bonded to itself"):
+        s.bond(a, a)
+    with pytest.raises(ValueError, match="is a plane"):
+        s.bond(a, p)
+    with pytest.raises(ValueError, match="n_pts: a 3D bond has 3"):
+        s.bond(a, b, n_pts=1)
+    with pytest.raises(ValueError, match="section: must be > 0"):
+        s.bond(a, b, section=-1.0)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'Young'"):
+        s.bond(a, b, Young=1.0)
+    with pytest.raises(ValueError, match="sigma_r"):
+        s.bond(a, b, sigma_r=-1.0)
+    s.bond(a, b)
+    with pytest.raises(ValueError, match="bonded already"):
+        s.bond(b, a)
+    assert len(s.bond(b, a, replace=True)) == 3 and s.n_interactions == 3
+    with pytest.raises(ValueError, match="bond_damping: must be one of auto, explicit in 3D"):
+        Scene3D(bond_damping="implicit")
+    with pytest.raises(ValueError, match="bond_displacement: must be one of"):
+        Scene3D(bond_displacement="corotational")
+    with pytest.raises(ValueError, match="damping: must be explicit or none"):
+        s.critical_dt("implicit")
+
+
+@pytest.mark.parametrize("mode", ["objective", "paper"])
+def test_a_free_bonded_pair_conserves_momentum_and_angular_momentum(mode):
+    """Two free polyhedra bonded and thrown with spins (no dashpots, no gravity): the bond
+    forces sum to zero, so the momentum is conserved to rounding over 2000 steps (the bond
+    works in stretch, shear, twist and bending meanwhile). In the objective form the torques
+    sum to zero about any point too (the ``-(1/2) d x F`` terms), so the angular momentum
+    about the origin (``sum m x v + I(q) w``) is conserved to rounding; the paper's form
+    has a couple ``d x F`` whenever ``F`` is not along ``d`` (its tangential part), as in
+    2D (docs/validation.md, the energy test): its angular momentum drifts, by > 1 %."""
+    from cdem.geometry3d import quat_to_matrix
+
+    s = Scene3D(dt=2e-3, bond_displacement=mode)
+    a = s.add_polyhedron(cube(1.0), position=(0.0, 0.0, 0.0), velocity=(0.01, 0.0, -0.02),
+                         omega=(0.05, -0.03, 0.02))
+    b = s.add_polyhedron(tetrahedron(1.4), position=(1.3, 0.9, 0.4),
+                         velocity=(-0.02, 0.01, 0.0), omega=(0.0, 0.04, -0.05))
+    s.bond(a, b, E=1.0, nu=0.25, sigma_r=10.0, damping_ratio=0.0)
+    assert s.dt < 0.5 * s.critical_dt("none")
+
+    def totals():
+        e = s.engine.bodies
+        p = np.zeros(3)
+        ang = np.zeros(3)
+        for k in (a, b):
+            m = s.masses[k]
+            p += m * e.vel[k, 0:3]
+            rot = quat_to_matrix(e.quat[k])
+            inertia = rot @ np.diag(e.inertia[k]) @ rot.T
+            ang += m * np.cross(e.pos[k], e.vel[k, 0:3]) + inertia @ e.vel[k, 3:6]
+        return p, ang
+
+    p0, l0 = totals()
+    s.step(2000)
+    p1, l1 = totals()
+    bonds = s.bonds()
+    assert bonds.alive.all() and (bonds.delta_t > 1e-4).all()   # sheared, not idle
+    np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-13)
+    if mode == "objective":
+        np.testing.assert_allclose(l1, l0, rtol=0, atol=1e-12)
+    else:
+        assert np.linalg.norm(l1 - l0) > 0.01 * np.linalg.norm(l0)
 
 
 def test_a_driven_platen_keeps_its_motion_and_records_the_reaction():

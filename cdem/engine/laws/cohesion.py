@@ -44,6 +44,8 @@ from numba import njit, prange
 
 from cdem.args import Bound, check_fields
 from cdem.engine.layout import (
+    A3I,
+    A3J,
     AIX,
     AIY,
     AJX,
@@ -61,6 +63,8 @@ from cdem.engine.layout import (
     EV_STEP,
     EV_X,
     EV_Y,
+    EV_Z,
+    FX3,
     FN,
     FT,
     I_BOND_MODE,
@@ -70,17 +74,24 @@ from cdem.engine.layout import (
     KT,
     L0,
     MODE_OBJECTIVE,
+    N03,
     N0X,
     N0Y,
+    N_BOND3_FIELDS,
     N_BOND_FIELDS,
+    N_PTS3,
+    NXC3,
     NXC,
     NYC,
     P_DT,
+    QI0,
+    QJ0,
     S_BROKEN,
     S_DAMP_DIRTY,
     S_STEP,
     SB0,
 )
+from cdem.engine.rigid3d import quat_matrix
 from cdem.engine.twins import njit_twin
 
 
@@ -431,9 +442,10 @@ interaction_state_units_parallel = _make_interaction_state_units(True)
 
 @njit(cache=True)
 def sum_parts(acc, force):
-    """``force[b] = sum over parts of acc[part, b]``, parts in order."""
+    """``force[b] = sum over parts of acc[part, b]``, parts in order (2D: 3 columns a
+    body, 3D: 6)."""
     for b in range(force.shape[0]):
-        for d in range(3):
+        for d in range(force.shape[1]):
             s = 0.0
             for part in range(acc.shape[0]):
                 s += acc[part, b, d]
@@ -771,3 +783,380 @@ def interaction_tangents(pos, ang, bb, bf, mode, columns=(KN, KT)):
     loc = (bf[:, columns[0], None, None] * nrm[:, :, None] * nrm[:, None, :]
            + bf[:, columns[1], None, None] * tan[:, :, None] * tan[:, None, :])
     return np.einsum("kai,kab,kbj->kij", jac, loc, jac)
+
+
+# --- three dimensions ----------------------------------------------------------------------
+#
+# The same law with three interactions a pair (docs/model.md section 11): the points'
+# offsets are fixed in the principal frames (layout.BOND3_COLUMNS), the scalar constants
+# are 2D's columns and formulas (interaction_constants, break_displacements, breaks), and
+# the two relative displacements are 2D's with vectors:
+#
+# - objective: the pair's mean rotation since bonding ``Q``, the midpoint (normalised
+#   sum, signs aligned) of the two bodies' rotations ``q q0^-1``; ``Delta = Q^T d - l0
+#   n0``, split along ``n0`` into ``Delta_n`` and the vector ``Delta_t``; the rate
+#   ``U = (v_q - v_p) - w x d`` with the mean spin ``w = (w_i + w_j) / 2``, in the same
+#   frame; the force ``Q f`` with ``f = -(kn Delta_n + cn U_n) n0 - (kt Delta_t + ct
+#   U_t)``; torques ``(R a_j) x F - (1/2) d x F`` on ``j`` and ``-(R a_i) x F - (1/2) d x
+#   F`` on ``i`` (the 2D torques, which make forces and torques sum to zero about any
+#   point: momentum and angular momentum are conserved);
+# - paper: ``Delta = d - l0 n0``, ``n = d / |d|``, ``U = v_q - v_p``, and the term
+#   ``-(kn - kt) Delta_n Delta_t / |d|`` that makes the force the energy's gradient (2D's,
+#   derived in docs/model.md section 5.5 for a vector ``Delta_t``).
+
+
+@njit(cache=True, inline="always")
+def _qmul(aw, ax, ay, az, bw, bx, by, bz):
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+
+
+@njit(cache=True, inline="always")
+def _cross(ax, ay, az, bx, by, bz):
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@njit(cache=True, inline="always")
+def _apply(m, x, y, z):
+    """The 3x3 matrix ``m`` (9 scalars, row by row) times (x, y, z)."""
+    return (m[0] * x + m[1] * y + m[2] * z, m[3] * x + m[4] * y + m[5] * z,
+            m[6] * x + m[7] * y + m[8] * z)
+
+
+@njit(cache=True, inline="always")
+def _apply_t(m, x, y, z):
+    """The transpose of ``m`` times (x, y, z)."""
+    return (m[0] * x + m[3] * y + m[6] * z, m[1] * x + m[4] * y + m[7] * z,
+            m[2] * x + m[5] * y + m[8] * z)
+
+
+@njit(cache=True, inline="always")
+def pair_mean_rotation(quat, bf, k, i, j):
+    """The rotation matrix (9 scalars) of the mean rotation since bonding of interaction
+    ``k``'s bodies: the normalised sum of ``q_i q_i0^-1`` and ``q_j q_j0^-1`` (the second
+    negated when their dot product is negative: the same rotation, the shorter arc)."""
+    aw, ax, ay, az = _qmul(quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3], bf[k, QI0],
+                           bf[k, QI0 + 1], bf[k, QI0 + 2], bf[k, QI0 + 3])
+    bw, bx, by, bz = _qmul(quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3], bf[k, QJ0],
+                           bf[k, QJ0 + 1], bf[k, QJ0 + 2], bf[k, QJ0 + 3])
+    if aw * bw + ax * bx + ay * by + az * bz < 0.0:
+        bw, bx, by, bz = -bw, -bx, -by, -bz
+    mw = aw + bw
+    mx = ax + bx
+    my = ay + by
+    mz = az + bz
+    norm = np.sqrt(mw * mw + mx * mx + my * my + mz * mz)
+    return quat_matrix(mw / norm, mx / norm, my / norm, mz / norm)
+
+
+@njit(cache=True, inline="always", fastmath={"contract"})
+def interaction3(pos, quat, vel, bf, k, i, j, objective, damping_scale):
+    """Interaction ``k`` between bodies ``i`` and ``j`` in 3D at ``(pos, quat)`` with the
+    velocities ``vel`` (the law above). Returns ``(Delta_n, |Delta_t|, n (3), F_n, |F_t|,
+    F (3), torque_i (3), torque_j (3), m (3))``: ``F`` on ``j`` (its opposite on ``i``),
+    ``F_n`` negative in tension (2D's sign), ``n`` the current normal, ``m`` the midpoint
+    of the two points relative to the centre of ``i``."""
+    ri = quat_matrix(quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3])
+    rj = quat_matrix(quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3])
+    aix, aiy, aiz = _apply(ri, bf[k, A3I], bf[k, A3I + 1], bf[k, A3I + 2])
+    ajx, ajy, ajz = _apply(rj, bf[k, A3J], bf[k, A3J + 1], bf[k, A3J + 2])
+    dx = pos[j, 0] + ajx - pos[i, 0] - aix
+    dy = pos[j, 1] + ajy - pos[i, 1] - aiy
+    dz = pos[j, 2] + ajz - pos[i, 2] - aiz
+    cix, ciy, ciz = _cross(vel[i, 3], vel[i, 4], vel[i, 5], aix, aiy, aiz)
+    cjx, cjy, cjz = _cross(vel[j, 3], vel[j, 4], vel[j, 5], ajx, ajy, ajz)
+    ux = vel[j, 0] + cjx - vel[i, 0] - cix
+    uy = vel[j, 1] + cjy - vel[i, 1] - ciy
+    uz = vel[j, 2] + cjz - vel[i, 2] - ciz
+    n0x = bf[k, N03]
+    n0y = bf[k, N03 + 1]
+    n0z = bf[k, N03 + 2]
+    l0 = bf[k, L0]
+    kn = bf[k, KN]
+    kt = bf[k, KT]
+    cn = damping_scale * bf[k, CN]
+    ct = damping_scale * bf[k, CT]
+    if objective:
+        rq = pair_mean_rotation(quat, bf, k, i, j)
+        sx, sy, sz = _cross(0.5 * (vel[i, 3] + vel[j, 3]), 0.5 * (vel[i, 4] + vel[j, 4]),
+                            0.5 * (vel[i, 5] + vel[j, 5]), dx, dy, dz)
+        lx, ly, lz = _apply_t(rq, dx, dy, dz)
+        vx, vy, vz = _apply_t(rq, ux - sx, uy - sy, uz - sz)
+        ex = lx - l0 * n0x
+        ey = ly - l0 * n0y
+        ez = lz - l0 * n0z
+        dn = ex * n0x + ey * n0y + ez * n0z
+        etx = ex - dn * n0x
+        ety = ey - dn * n0y
+        etz = ez - dn * n0z
+        un = vx * n0x + vy * n0y + vz * n0z
+        fn = -(kn * dn + cn * un)
+        ftx = -(kt * etx + ct * (vx - un * n0x))
+        fty = -(kt * ety + ct * (vy - un * n0y))
+        ftz = -(kt * etz + ct * (vz - un * n0z))
+        fx, fy, fz = _apply(rq, fn * n0x + ftx, fn * n0y + fty, fn * n0z + ftz)
+        nx, ny, nz = _apply(rq, n0x, n0y, n0z)
+        hx, hy, hz = _cross(dx, dy, dz, fx, fy, fz)
+        hx *= -0.5
+        hy *= -0.5
+        hz *= -0.5
+    else:
+        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
+        nx = dx / dist
+        ny = dy / dist
+        nz = dz / dist
+        ex = dx - l0 * n0x
+        ey = dy - l0 * n0y
+        ez = dz - l0 * n0z
+        dn = ex * nx + ey * ny + ez * nz
+        etx = ex - dn * nx
+        ety = ey - dn * ny
+        etz = ez - dn * nz
+        un = ux * nx + uy * ny + uz * nz
+        fn = -(kn * dn + cn * un)
+        # n turns with d: the energy's gradient has this extra tangential term (2D's).
+        geo = (kn - kt) * dn / dist
+        ftx = -(kt * etx + ct * (ux - un * nx)) - geo * etx
+        fty = -(kt * ety + ct * (uy - un * ny)) - geo * ety
+        ftz = -(kt * etz + ct * (uz - un * nz)) - geo * etz
+        fx = fn * nx + ftx
+        fy = fn * ny + fty
+        fz = fn * nz + ftz
+        hx = 0.0
+        hy = 0.0
+        hz = 0.0
+    tjx, tjy, tjz = _cross(ajx, ajy, ajz, fx, fy, fz)
+    tix, tiy, tiz = _cross(aix, aiy, aiz, fx, fy, fz)
+    return (dn, np.sqrt(etx * etx + ety * ety + etz * etz), nx, ny, nz, fn,
+            np.sqrt(ftx * ftx + fty * fty + ftz * ftz), fx, fy, fz,
+            hx - tix, hy - tiy, hz - tiz, hx + tjx, hy + tjy, hz + tjz,
+            aix + 0.5 * dx, aiy + 0.5 * dy, aiz + 0.5 * dz)
+
+
+@njit(cache=True, inline="always")
+def _store_state3(bout, k, r):
+    bout[k, DELTA_N] = r[0]
+    bout[k, DELTA_T] = r[1]
+    bout[k, FN] = r[5]
+    bout[k, FT] = r[6]
+    for c in range(3):
+        bout[k, NXC3 + c] = r[2 + c]
+        bout[k, FX3 + c] = r[7 + c]
+
+
+def _make_cohesive_forces3(parallel):
+    """The 3D pass, its fixed parts run in parallel or one after the other (the same
+    numbers, as 2D's :func:`cohesive_forces`)."""
+
+    @njit_twin(parallel, fastmath={"contract"})
+    def cohesive_forces3(pos, quat, vel, bb, bf, b_state, bout, acc, objective, step, b_event):
+        """Forces and torques of every alive 3D interaction into the per-part accumulators
+        ``acc[part, body, 6]``; the ones past a threshold break (``b_state``, ``b_event[k]
+        = (step, x, y, z)`` at the midpoint, ``bout[k]`` their state then with no force)
+        and exert nothing. Returns the number broken."""
+        nb = bb.shape[0]
+        n_parts = acc.shape[0]
+        broke = 0
+        for part in prange(n_parts):
+            a = acc[part]
+            a[:, :] = 0.0
+            for k in range(part * nb // n_parts, (part + 1) * nb // n_parts):
+                if b_state[k] != ALIVE:
+                    continue
+                i = bb[k, 0]
+                j = bb[k, 1]
+                r = interaction3(pos, quat, vel, bf, k, i, j, objective, 1.0)
+                if breaks(r[0], r[1], bf[k, DN_MAX], bf[k, DT_MAX]):
+                    b_state[k] = BROKEN_TENSION if r[0] > bf[k, DN_MAX] else BROKEN_SHEAR
+                    b_event[k, EV_STEP] = step
+                    b_event[k, EV_X] = pos[i, 0] + r[16]
+                    b_event[k, EV_Y] = pos[i, 1] + r[17]
+                    b_event[k, EV_Z] = pos[i, 2] + r[18]
+                    _store_state3(bout, k, r)
+                    bout[k, FN] = 0.0
+                    bout[k, FT] = 0.0
+                    for c in range(3):
+                        bout[k, FX3 + c] = 0.0
+                    broke += 1
+                    continue
+                for c in range(3):
+                    a[i, c] -= r[7 + c]
+                    a[j, c] += r[7 + c]
+                    a[i, 3 + c] += r[10 + c]
+                    a[j, 3 + c] += r[13 + c]
+        return broke
+    return cohesive_forces3
+
+
+cohesive_forces3 = _make_cohesive_forces3(False)
+cohesive_forces3_parallel = _make_cohesive_forces3(True)
+
+
+@njit(cache=True, fastmath={"contract"})
+def interaction_state3(pos, quat, vel, bb, bf, b_state, bout, objective):
+    """``bout`` of every alive 3D interaction at the pass's input (the same inlined
+    arithmetic under the same flags: the numbers the pass computed)."""
+    for k in range(bb.shape[0]):
+        if b_state[k] == ALIVE:
+            _store_state3(bout, k, interaction3(pos, quat, vel, bf, k, bb[k, 0], bb[k, 1],
+                                                objective, 1.0))
+
+
+def _make_cohesion_step3(threaded):
+    @njit(cache=True, inline="always")
+    def cohesion_step3(bonds, iparams, istate, pos_m, quat_m, vel):
+        """The cohesive forces and torques of one 3D step at q_m with the velocities v_n,
+        gathered per body in ``bonds.fcoh`` (explicit dashpots); breakage. A scene without
+        bonds returns at once. Returns the number broken in this step."""
+        bb = bonds.bb
+        if bb.shape[0] == 0:
+            return 0
+        bvel = bonds.bvel
+        bvel[:, :] = vel
+        objective = iparams[I_BOND_MODE] == MODE_OBJECTIVE
+        if threaded:
+            broke = cohesive_forces3_parallel(pos_m, quat_m, bvel, bb, bonds.bf, bonds.b_state,
+                                              bonds.bout, bonds.acc, objective, istate[S_STEP],
+                                              bonds.b_event)
+        else:
+            broke = cohesive_forces3(pos_m, quat_m, bvel, bb, bonds.bf, bonds.b_state,
+                                     bonds.bout, bonds.acc, objective, istate[S_STEP],
+                                     bonds.b_event)
+        sum_parts(bonds.acc, bonds.fcoh)
+        istate[S_BROKEN] += broke
+        return broke
+    return cohesion_step3
+
+
+COHESION_STEPS3 = {threaded: _make_cohesion_step3(threaded) for threaded in (False, True)}
+
+
+def pair_frame3(n0):
+    """The unit vectors ``(t1, t2)`` orthogonal to the unit normals ``n0 (p, 3)``: ``t1``
+    along ``n0 x e``, ``e`` the world axis least aligned with ``n0`` (the lowest index on a
+    tie), ``t2 = n0 x t1`` (docs/model.md section 11)."""
+    n0 = np.asarray(n0, float).reshape(-1, 3)
+    axis = np.zeros_like(n0)
+    axis[np.arange(len(n0)), np.argmin(np.abs(n0), axis=1)] = 1.0
+    t1 = np.cross(n0, axis)
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    return t1, np.cross(n0, t1)
+
+
+def bond_rows3(xi, xj, qi, qj, ri, rj, m_eff, section, params: CohesionParams):
+    """Interaction rows in 3D (three per pair, pair-major; columns ``layout.BOND3_COLUMNS``)
+    for pairs at centres ``xi, xj (p, 3)`` and principal-frame quaternions ``qi, qj (p,
+    4)``, equivalent radii ``ri, rj``, reduced masses ``m_eff``, sections ``section (p,)``
+    per interaction (None: ``pi R^2 / 3``), with the constants of ``params``.
+
+    The points: ``R = R_over_r min(r_i, r_j)`` from each centre at ``R (cos phi t1 + sin
+    phi t2)``, ``phi = 0, 120, 240`` degrees (:func:`pair_frame3`), the same world offset
+    on both bodies; ``l0`` the centre distance."""
+    d = np.asarray(xj, float) - np.asarray(xi, float)
+    l0 = np.linalg.norm(d, axis=1)
+    if np.any(l0 <= 0.0):
+        raise ValueError("body_j: bonded bodies must have distinct centres")
+    n0 = d / l0[:, None]
+    t1, t2 = pair_frame3(n0)
+    big_r = params.R_over_r * np.minimum(ri, rj)
+    s_int = np.pi * big_r ** 2 / N_PTS3 if section is None else np.asarray(section, float)
+    kn, kt, cn, ct, dn_max, dt_max = interaction_constants(params, l0, s_int, m_eff)
+    p = len(l0)
+    rot_i = np.array([np.array(quat_matrix(*q)).reshape(3, 3) for q in np.asarray(qi, float)])
+    rot_j = np.array([np.array(quat_matrix(*q)).reshape(3, 3) for q in np.asarray(qj, float)])
+    conj = np.array([1.0, -1.0, -1.0, -1.0])
+    rows = np.zeros((p * N_PTS3, N_BOND3_FIELDS))
+    for m in range(N_PTS3):
+        phi = 2.0 * np.pi * m / N_PTS3
+        world = big_r[:, None] * (np.cos(phi) * t1 + np.sin(phi) * t2)
+        r = rows[m::N_PTS3]
+        r[:, A3I:A3I + 3] = np.einsum("pba,pb->pa", rot_i, world)   # R_i^T world
+        r[:, A3J:A3J + 3] = np.einsum("pba,pb->pa", rot_j, world)
+        r[:, N03:N03 + 3] = n0
+        r[:, QI0:QI0 + 4] = np.asarray(qi, float) * conj
+        r[:, QJ0:QJ0 + 4] = np.asarray(qj, float) * conj
+        r[:, L0] = l0
+        r[:, KN], r[:, KT] = kn, kt
+        r[:, CN], r[:, CT] = cn, ct
+        r[:, DN_MAX], r[:, DT_MAX] = dn_max, dt_max
+    return rows
+
+
+@njit(cache=True)
+def _generalised3(pos2, quat2, vel2, bf, k, objective, damping_scale, out):
+    """``out[12]`` = the forces and torques of interaction ``k`` on its two bodies (rows 0
+    and 1 of the local copies): ``(-F, torque_i, F, torque_j)``."""
+    r = interaction3(pos2, quat2, vel2, bf, k, 0, 1, objective, damping_scale)
+    for c in range(3):
+        out[c] = -r[7 + c]
+        out[3 + c] = r[10 + c]
+        out[6 + c] = r[7 + c]
+        out[9 + c] = r[13 + c]
+
+
+@njit(cache=True)
+def interaction_tangents3(pos, quat, bb, bf, objective, damping):
+    """Each 3D interaction's law linearised by itself about ``(pos, quat)`` at rest: the
+    ``(nb, 12, 12)`` matrices ``-dG/dq`` (``damping`` False: the stiffness, central
+    differences of the law's forces and torques ``G`` over small translations and world
+    rotations of the two bodies, 1e-6 of ``l0`` and 1e-6 rad) or ``-dG/dv`` (``damping``
+    True: the dashpots, exact since ``G`` is linear in the velocities). Degrees of freedom
+    ``(x_i, rotation_i, x_j, rotation_j)``, rotations about world axes. What
+    :func:`cdem.stability.critical_dt3` assembles."""
+    nb = bb.shape[0]
+    out = np.zeros((nb, 12, 12))
+    gp = np.zeros(12)
+    gm = np.zeros(12)
+    for k in range(nb):
+        i = bb[k, 0]
+        j = bb[k, 1]
+        pos2 = np.zeros((2, 3))
+        quat2 = np.zeros((2, 4))
+        vel2 = np.zeros((2, 6))
+        for c in range(3):
+            pos2[1, c] = pos[j, c] - pos[i, c]   # the law reads differences only
+        for c in range(4):
+            quat2[0, c] = quat[i, c]
+            quat2[1, c] = quat[j, c]
+        h_len = 1e-6 * bf[k, L0]
+        h_ang = 1e-6
+        for dof in range(12):
+            body = dof // 6
+            d = dof % 6
+            if damping:
+                vel2[body, d] = 1.0
+                _generalised3(pos2, quat2, vel2, bf, k, objective, 1.0, gp)
+                vel2[body, d] = -1.0
+                _generalised3(pos2, quat2, vel2, bf, k, objective, 1.0, gm)
+                vel2[body, d] = 0.0
+                step = 1.0
+            elif d < 3:
+                x0 = pos2[body, d]
+                pos2[body, d] = x0 + h_len
+                _generalised3(pos2, quat2, vel2, bf, k, objective, 0.0, gp)
+                pos2[body, d] = x0 - h_len
+                _generalised3(pos2, quat2, vel2, bf, k, objective, 0.0, gm)
+                pos2[body, d] = x0
+                step = h_len
+            else:
+                q = quat2[body].copy()
+                for sign in (1.0, -1.0):
+                    w = np.zeros(3)
+                    w[d - 3] = sign
+                    (quat2[body, 0], quat2[body, 1], quat2[body, 2],
+                     quat2[body, 3]) = _turn(q, w, h_ang)
+                    _generalised3(pos2, quat2, vel2, bf, k, objective, 0.0,
+                                  gp if sign > 0 else gm)
+                quat2[body] = q
+                step = h_ang
+            for row in range(12):
+                out[k, row, dof] = -(gp[row] - gm[row]) / (2.0 * step)
+    return out
+
+
+@njit(cache=True)
+def _turn(q, w, angle):
+    """``q`` turned by ``angle`` about the world axis ``w`` (unit)."""
+    c = np.cos(0.5 * angle)
+    s = np.sin(0.5 * angle)
+    return _qmul(c, s * w[0], s * w[1], s * w[2], q[0], q[1], q[2], q[3])
