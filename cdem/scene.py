@@ -35,9 +35,9 @@ from cdem.bondset import BondSet
 from cdem.engine import layout as L
 from cdem.engine.arrays import empty_contacts, empty_pairs
 from cdem.engine.laws.cohesion import (
-    COHESION_PARAMETERS,
     CohesionParams,
     bond_rows,
+    cohesion_of,
     interaction_state_of,
 )
 from cdem.engine.laws.contact import CONTACT_PARAMETERS, RECOVERY_PARAMETERS, ContactParams
@@ -63,24 +63,6 @@ from cdem.staging import Staging, area_of, build_bonds, motion_arrays
 
 BOND_MODES = ("objective", "paper")
 DAMPING_TREATMENTS = ("auto", "explicit", "implicit")
-
-
-def _cohesion_of(cohesion, constants, method):
-    """The :class:`CohesionParams` of a bond call: ``cohesion`` (None: the defaults), or
-    made from the constants given one by one (``E=..., nu=...``: the keywords of
-    ``Scene.bond`` before issue 25), not both."""
-    unknown = sorted(set(constants) - set(COHESION_PARAMETERS))
-    if unknown:
-        raise TypeError(f"{method}() got an unexpected keyword argument {unknown[0]!r}")
-    if constants:
-        if cohesion is not None:
-            raise ValueError(f"cohesion: give a CohesionParams or its constants one by one "
-                             f"(got both: {sorted(constants)})")
-        return CohesionParams(**constants)
-    cohesion = CohesionParams() if cohesion is None else cohesion
-    if not isinstance(cohesion, CohesionParams):
-        raise ValueError(f"cohesion: expected a CohesionParams (got {cohesion!r})")
-    return cohesion
 
 
 class Scene:
@@ -713,7 +695,7 @@ class Scene:
             section = finite_scalar("section", section)
             if section <= 0.0:
                 raise ValueError(f"section: must be > 0 (got {section!r})")
-        cohesion = _cohesion_of(cohesion, constants, "bond")
+        cohesion = cohesion_of(cohesion, constants, "bond")
         return self.bond_pairs([[i, j]], cohesion,
                                section=None if section is None else [section],
                                replace=replace)
@@ -730,7 +712,7 @@ class Scene:
         once (:func:`cdem.staging.build_bonds`); the dashpots' treatment is chosen at
         the next step.
         """
-        cohesion = _cohesion_of(cohesion, constants, "bond_pairs")
+        cohesion = cohesion_of(cohesion, constants, "bond_pairs")
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         n = self.n_bodies
         if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):

@@ -34,7 +34,12 @@ from cdem.args import finite_scalar, finite_vector, nonnegative, positive
 from cdem.bondset import BondSet
 from cdem.engine import layout as L
 from cdem.engine.arrays import bond_arrays3, empty_contacts3, empty_pairs3
-from cdem.engine.laws.cohesion import CohesionParams, bond_rows3, interaction_state3
+from cdem.engine.laws.cohesion import (
+    CohesionParams,
+    bond_rows3,
+    cohesion_of,
+    interaction_state3,
+)
 from cdem.engine.layout import (
     GAP3,
     KIND_PLANE,
@@ -324,8 +329,6 @@ class Scene3D:
         (None: ``pi R^2 / 3``). ``cohesion.n_pts`` is 2D's: a 3D pair has three (``n_pts =
         1`` is refused). Taken in the current configuration; returns the new
         interactions' indices."""
-        from cdem.scene import _cohesion_of
-
         i, j = self._check_body(body_i), self._check_body(body_j)
         if i == j:
             raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
@@ -333,7 +336,7 @@ class Scene3D:
             section = finite_scalar("section", section)
             if section <= 0.0:
                 raise ValueError(f"section: must be > 0 (got {section!r})")
-        cohesion = _cohesion_of(cohesion, constants, "bond")
+        cohesion = cohesion_of(cohesion, constants, "bond")
         return self.bond_pairs([[i, j]], cohesion,
                                section=None if section is None else [section], replace=replace)
 
@@ -341,9 +344,7 @@ class Scene3D:
                    replace=False, **constants) -> np.ndarray:
         """:meth:`bond` for each row of ``pairs (p, 2)``; ``section`` None or ``(p,)``
         values. Returns the new interactions' indices (three a pair, pair-major)."""
-        from cdem.scene import _cohesion_of
-
-        cohesion = _cohesion_of(cohesion, constants, "bond_pairs")
+        cohesion = cohesion_of(cohesion, constants, "bond_pairs")
         if cohesion.n_pts != CohesionParams().n_pts and cohesion.n_pts != L.N_PTS3:
             raise ValueError(f"n_pts: a 3D bond has {L.N_PTS3} interactions (n_pts is 2D's; "
                              f"got {cohesion.n_pts})")
@@ -388,6 +389,26 @@ class Scene3D:
         if self._engine is not None:
             return BondSet.of(self._engine.bonds)
         return self._bondset
+
+    def bond_delaunay(self, cohesion: CohesionParams | None = None, *, bodies=None,
+                      section="voronoi", z=None, seed=0, box=None, rule="mirror",
+                      max_bond_length_factor=2.5, replace=False, **constants) -> dict:
+        """Bond the Delaunay neighbours (the tetrahedralisation of the centres) among
+        ``bodies`` (default: every free sphere and polyhedron), as 2D's
+        :func:`cdem.prep.network.bond_delaunay`: hull slivers dropped (``rule``), sections
+        ``voronoi`` (the clipped Voronoi facet's area / 3), ``diameter`` (``pi min(r_i,
+        r_j)^2 / 3``) or ``radius`` (``pi R^2 / 3``), reduced at random to mean
+        coordination ``z`` (seeded). Returns the network's statistics."""
+        from cdem.prep.network import bond_delaunay
+        cohesion = cohesion_of(cohesion, constants, "bond_delaunay")
+        return bond_delaunay(self, cohesion, bodies=bodies, section=section, z=z, seed=seed,
+                             box=box, rule=rule, max_bond_length_factor=max_bond_length_factor,
+                             replace=replace)
+
+    @property
+    def driven(self) -> np.ndarray:
+        """(n,) bool: the bodies whose motion is prescribed (driven bodies and planes)."""
+        return np.array(self._driven, dtype=bool)
 
     @property
     def n_interactions(self) -> int:

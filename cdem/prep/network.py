@@ -34,6 +34,7 @@ import numpy as np
 from scipy.spatial import Delaunay, QhullError, Voronoi
 
 from cdem.engine.laws.cohesion import COHESION_PARAMETERS, CohesionParams
+from cdem.engine.layout import N_PTS3
 
 __all__ = [
     "SECTION_RULES",
@@ -69,9 +70,10 @@ ZERO_SECTION = 1e-9
 
 
 def _as_centres(centres: Any) -> np.ndarray:
+    """Centres ``(n, 2)`` or, in 3D, ``(n, 3)``."""
     points = np.asarray(centres, dtype=float)
-    if points.ndim != 2 or points.shape[1] != 2:
-        raise ValueError(f"centres: must have shape (n, 2) (got shape {points.shape})")
+    if points.ndim != 2 or points.shape[1] not in (2, 3):
+        raise ValueError(f"centres: must have shape (n, 2) or (n, 3) (got shape {points.shape})")
     if not np.isfinite(points).all():
         raise ValueError("centres: must be finite")
     return points
@@ -103,13 +105,13 @@ def default_box(centres: Any, radii: Any) -> tuple[float, float, float, float]:
 
     Returns
     -------
-    ``(xmin, ymin, xmax, ymax)`` [d].
+    ``(xmin, ymin, xmax, ymax)`` [d] (3D: ``(xmin, ymin, zmin, xmax, ymax, zmax)``).
     """
     points = _as_centres(centres)
     margin = float(_as_radii(radii, len(points)).max())
     lo = points.min(axis=0) - margin
     hi = points.max(axis=0) + margin
-    return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    return tuple(float(v) for v in lo) + tuple(float(v) for v in hi)
 
 
 def _resolve_box(points: np.ndarray, radii: Any, box: Any) -> tuple[float, float, float, float]:
@@ -118,9 +120,11 @@ def _resolve_box(points: np.ndarray, radii: Any, box: Any) -> tuple[float, float
             raise ValueError("box: give the box or the radii (the default box needs them)")
         return default_box(points, radii)
     b = tuple(float(v) for v in np.asarray(box, dtype=float).ravel())
-    if len(b) != 4 or not (b[0] < b[2] and b[1] < b[3]):
-        raise ValueError(f"box: must be (xmin, ymin, xmax, ymax) with min < max (got {box})")
-    lo, hi = np.array(b[:2]), np.array(b[2:])
+    dim = points.shape[1]
+    if len(b) != 2 * dim or not all(b[a] < b[dim + a] for a in range(dim)):
+        corners = "xmin, ymin, xmax, ymax" if dim == 2 else "xmin, ymin, zmin, xmax, ymax, zmax"
+        raise ValueError(f"box: must be ({corners}) with min < max (got {box})")
+    lo, hi = np.array(b[:dim]), np.array(b[dim:])
     outside = int(np.count_nonzero(~((points > lo) & (points < hi)).all(axis=1)))
     if outside:
         # A centre on a side would coincide with its own mirror image.
@@ -130,29 +134,55 @@ def _resolve_box(points: np.ndarray, radii: Any, box: Any) -> tuple[float, float
     return b  # type: ignore[return-value]
 
 
-def _with_mirrors(points: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
-    """(5 n, 2): the points, then their mirror images across x = xmin, xmax, y = ymin, ymax.
+def _with_mirrors(points: np.ndarray, box: tuple[float, ...]) -> np.ndarray:
+    """(5 n, 2): the points, then their mirror images across x = xmin, xmax, y = ymin, ymax
+    (3D: (7 n, 3), then across z = zmin, zmax).
 
     Row ``k`` of the result is a real particle when ``k < n``.
     """
-    xmin, ymin, xmax, ymax = box
-    x, y = points[:, 0], points[:, 1]
-    return np.concatenate(
-        [
-            points,
-            np.column_stack([2 * xmin - x, y]),
-            np.column_stack([2 * xmax - x, y]),
-            np.column_stack([x, 2 * ymin - y]),
-            np.column_stack([x, 2 * ymax - y]),
-        ]
-    )
+    dim = points.shape[1]
+    parts = [points]
+    for axis in range(dim):
+        for side in (box[axis], box[dim + axis]):
+            image = points.copy()
+            image[:, axis] = 2 * side - points[:, axis]
+            parts.append(image)
+    return np.concatenate(parts)
+
+
+def _ridge_areas(vertices: np.ndarray, ridges: list, ridge_points: np.ndarray,
+                 points: np.ndarray) -> np.ndarray:
+    """The areas of 3D Voronoi ridges (convex planar polygons): the vertices ordered by
+    angle about their centroid in the plane normal to the two points' line, then a fan."""
+    areas = np.zeros(len(ridges))
+    for k, ridge in enumerate(ridges):
+        poly = vertices[np.asarray(ridge)]
+        if len(poly) < 3:
+            continue
+        normal = points[ridge_points[k, 1]] - points[ridge_points[k, 0]]
+        normal = normal / np.linalg.norm(normal)
+        centre = poly.mean(axis=0)
+        u = poly[0] - centre
+        u = u - (u @ normal) * normal
+        if not np.linalg.norm(u) > 0:
+            continue
+        u /= np.linalg.norm(u)
+        w = np.cross(normal, u)
+        rel = poly - centre
+        order = np.argsort(np.arctan2(rel @ w, rel @ u))
+        ring = rel[order]
+        # counter-clockwise about the normal (w = normal x u): every term is >= 0
+        areas[k] = 0.5 * float((np.cross(ring, np.roll(ring, -1, axis=0)) @ normal).sum())
+    return areas
 
 
 def _unique_edges(simplices: np.ndarray) -> np.ndarray:
-    """Sorted unique edges ``(i < j)`` of triangles ``(m, 3)``."""
+    """Sorted unique edges ``(i < j)`` of triangles ``(m, 3)`` or tetrahedra ``(m, 4)``."""
     if len(simplices) == 0:
         return np.empty((0, 2), dtype=np.int64)
-    edges = simplices[:, [[0, 1], [1, 2], [2, 0]]].reshape(-1, 2).astype(np.int64)
+    corners = simplices.shape[1]
+    which = [[a, b] for a in range(corners) for b in range(a + 1, corners)]
+    edges = simplices[:, which].reshape(-1, 2).astype(np.int64)
     edges.sort(axis=1)
     return np.unique(edges, axis=0)
 
@@ -290,7 +320,8 @@ def drop_hull_slivers(
 
 
 def voronoi_sections(centres: Any, pairs: Any, box: Any = None, radii: Any = None) -> np.ndarray:
-    """Length of each pair's dual Voronoi edge, clipped to the box [d].
+    """Length of each pair's dual Voronoi edge, clipped to the box [d] (3D: the area of its
+    dual Voronoi facet [d^2]).
 
     Computed as the ridges of ``scipy.spatial.Voronoi`` of the centres plus their
     mirror images across the four sides of the box: a point of the box is nearer
@@ -320,15 +351,23 @@ def voronoi_sections(centres: Any, pairs: Any, box: Any = None, radii: Any = Non
     sections = np.zeros(len(p))
     if len(p) == 0:
         return sections
-    diagram = Voronoi(_with_mirrors(points, b))
+    mirrored = _with_mirrors(points, b)
+    diagram = Voronoi(mirrored)
     ridge_points = np.sort(diagram.ridge_points.astype(np.int64), axis=1)
-    ridge_vertices = np.asarray(diagram.ridge_vertices, dtype=np.int64).reshape(-1, 2)
     real = (ridge_points < n).all(axis=1)
-    ridge_points, ridge_vertices = ridge_points[real], ridge_vertices[real]
-    if (ridge_vertices < 0).any():
-        raise RuntimeError("voronoi_sections: an unbounded ridge between two real particles")
-    a, c = diagram.vertices[ridge_vertices[:, 0]], diagram.vertices[ridge_vertices[:, 1]]
-    ridge_length = np.linalg.norm(c - a, axis=1)
+    ridge_points = ridge_points[real]
+    if points.shape[1] == 3:   # a ridge is a polygon: its area
+        ridges = [diagram.ridge_vertices[k] for k in np.flatnonzero(real)]
+        if any(min(r) < 0 for r in ridges):
+            raise RuntimeError("voronoi_sections: an unbounded ridge between two real particles")
+        ridge_length = _ridge_areas(diagram.vertices, ridges, ridge_points, mirrored)
+    else:
+        ridge_vertices = np.asarray(diagram.ridge_vertices, dtype=np.int64).reshape(-1, 2)
+        ridge_vertices = ridge_vertices[real]
+        if (ridge_vertices < 0).any():
+            raise RuntimeError("voronoi_sections: an unbounded ridge between two real particles")
+        a, c = diagram.vertices[ridge_vertices[:, 0]], diagram.vertices[ridge_vertices[:, 1]]
+        ridge_length = np.linalg.norm(c - a, axis=1)
     ridge_keys = _pair_keys(ridge_points, n)
     order = np.argsort(ridge_keys)
     ridge_keys, ridge_length = ridge_keys[order], ridge_length[order]
@@ -340,18 +379,20 @@ def voronoi_sections(centres: Any, pairs: Any, box: Any = None, radii: Any = Non
     return sections
 
 
-def radius_sections(R: Any, n_pts: int) -> np.ndarray:
-    """``section: radius`` (docs/model.md section 5.2): ``S = 2 R / n_pts`` per interaction [d].
+def radius_sections(R: Any, n_pts: int, dimension: int = 2) -> np.ndarray:
+    """``section: radius`` (docs/model.md section 5.2): ``S = 2 R / n_pts`` per interaction [d]
+    (3D, section 11: ``pi R^2 / n_pts`` [d^2]).
 
     Parameters
     ----------
     R : (n_pairs,) cohesion-point radius of each pair [d].
-    n_pts : cohesive interactions per pair (2 in 2D).
+    n_pts : cohesive interactions per pair (2 in 2D, 3 in 3D).
     """
-    return 2.0 * np.asarray(R, dtype=float) / n_pts
+    R = np.asarray(R, dtype=float)
+    return (math.pi * R ** 2 if dimension == 3 else 2.0 * R) / n_pts
 
 
-def diameter_sections(r_min: Any, n_pts: int) -> np.ndarray:
+def diameter_sections(r_min: Any, n_pts: int, dimension: int = 2) -> np.ndarray:
     """``section: diameter``: ``S = 2 r_min / n_pts`` per interaction [d], the smaller
     grain's equivalent diameter shared by its ``n_pts`` cohesion points.
 
@@ -362,9 +403,11 @@ def diameter_sections(r_min: Any, n_pts: int) -> np.ndarray:
     Parameters
     ----------
     r_min : (n_pairs,) the smaller equivalent radius of each pair [d].
-    n_pts : cohesive interactions per pair (2 in 2D).
+    n_pts : cohesive interactions per pair (2 in 2D, 3 in 3D).
+    dimension : 3: the area ``pi r_min^2 / n_pts`` [d^2] (docs/model.md section 11).
     """
-    return 2.0 * np.asarray(r_min, dtype=float) / n_pts
+    r_min = np.asarray(r_min, dtype=float)
+    return (math.pi * r_min ** 2 if dimension == 3 else 2.0 * r_min) / n_pts
 
 
 # --- 4. reduced coordination ----------------------------------------------------------------
@@ -419,9 +462,10 @@ def bulk_particles(
     (``2 mean(r)``) from every side of ``box`` (default :func:`default_box`)."""
     points = _as_centres(centres)
     r = _as_radii(radii, len(points))
-    xmin, ymin, xmax, ymax = _resolve_box(points, r, box)
+    b = _resolve_box(points, r, box)
+    dim = points.shape[1]
     to_side = np.minimum.reduce(
-        [points[:, 0] - xmin, xmax - points[:, 0], points[:, 1] - ymin, ymax - points[:, 1]]
+        [d for a in range(dim) for d in (points[:, a] - b[a], b[dim + a] - points[:, a])]
     )
     return to_side > margin * 2.0 * r.mean()
 
@@ -536,12 +580,17 @@ def build_network(
     radii : (N,) equivalent radii [d].
     box : ``(xmin, ymin, xmax, ymax)`` [d], the sample's bounding box, every centre
         strictly inside; default :func:`default_box`.
+    In 3D (centres ``(N, 3)``, box ``(xmin, ymin, zmin, xmax, ymax, zmax)``) the same
+    steps on the Delaunay tetrahedralisation, with the mirrors across the six faces, the
+    sections areas (the Voronoi facet's over 3, ``pi min(r_i, r_j)^2 / 3``, ``pi R^2 /
+    3``) and three interactions a pair (docs/model.md section 11).
+
     section : ``"diameter"`` (``S = 2 min(r_i, r_j) / n_pts``), ``"voronoi"`` (``S`` =
         clipped Voronoi edge length / ``n_pts``), ``"radius"`` (``S = 2 R / n_pts``) or
         ``"edge"`` (``S`` = the tessellation's shared edge / ``n_pts``, with ``adjacency``).
     z : target mean coordination ``2 n_pairs / N``, or ``None``.
     R_over_r : cohesion-point radius over the smaller particle radius [-], ``>= 0``.
-    n_pts : cohesive interactions per pair (1 or 2 in 2D).
+    n_pts : cohesive interactions per pair (1 or 2 in 2D; 3D pairs have 3, whatever given).
     (Both checked as :data:`cdem.engine.laws.cohesion.COHESION_PARAMETERS` declares.)
     seed : seed of the random reduction.
     rule, max_bond_length_factor : hull-sliver rule, see :func:`drop_hull_slivers`.
@@ -559,7 +608,13 @@ def build_network(
     if rule not in SLIVER_RULES:
         raise ValueError(f"rule: must be one of {', '.join(SLIVER_RULES)} (got {rule!r})")
     R_over_r = COHESION_PARAMETERS["R_over_r"].check("R_over_r", R_over_r)
-    n_pts = COHESION_PARAMETERS["n_pts"].check("n_pts", n_pts)
+    dim = points.shape[1]
+    if dim == 3:   # three interactions a pair (docs/model.md section 11)
+        if adjacency is not None or section == "edge":
+            raise ValueError("section: edge and adjacency are 2D's (voronoi rocks)")
+        n_pts = N_PTS3
+    else:
+        n_pts = COHESION_PARAMETERS["n_pts"].check("n_pts", n_pts)
     if section == "radius" and R_over_r == 0:
         raise ValueError("R_over_r: section radius needs R_over_r > 0, S = 2 R / n_pts (got 0)")
     b = _resolve_box(points, r, box)
@@ -586,7 +641,7 @@ def build_network(
                                            max_bond_length_factor)
     if section == "voronoi":
         length = voronoi_sections(points, pairs, b)
-        nonzero = length > ZERO_SECTION * 2.0 * r.mean()
+        nonzero = length > ZERO_SECTION * (2.0 * r.mean()) ** (dim - 1)
         n_zero = int((~nonzero).sum())
         pairs, length = pairs[nonzero], length[nonzero]
     n_full = len(pairs)
@@ -603,9 +658,9 @@ def build_network(
     if section in ("voronoi", "edge"):
         S = length / n_pts
     elif section == "diameter":
-        S = diameter_sections(r_min, n_pts)
+        S = diameter_sections(r_min, n_pts, dim)
     else:
-        S = radius_sections(R, n_pts)
+        S = radius_sections(R, n_pts, dim)
     if bulk_mask is None:
         bulk_mask = bulk_particles(points, r, b)
     z_all, z_bulk = coordination(pairs, n, bulk_mask)
@@ -649,7 +704,8 @@ def bond_delaunay(scene, cohesion=None, *, bodies=None, section="voronoi", z=Non
     """
     cohesion = CohesionParams() if cohesion is None else cohesion
     if bodies is None:
-        bodies = np.flatnonzero(~scene.driven.all(axis=1))
+        driven = np.asarray(scene.driven)
+        bodies = np.flatnonzero(~(driven.all(axis=1) if driven.ndim == 2 else driven))
     bodies = np.asarray(bodies, dtype=np.int64).reshape(-1)
     if len(bodies) and (bodies.min() < 0 or bodies.max() >= scene.n_bodies):
         raise ValueError(f"bodies: body indices must be in [0, {scene.n_bodies}) "

@@ -64,9 +64,9 @@ from cdem.engine.layout import (
     EV_X,
     EV_Y,
     EV_Z,
-    FX3,
     FN,
     FT,
+    FX3,
     I_BOND_MODE,
     I_IMPLICIT_DAMPING,
     I_THREADS,
@@ -74,14 +74,14 @@ from cdem.engine.layout import (
     KT,
     L0,
     MODE_OBJECTIVE,
-    N03,
     N0X,
     N0Y,
+    N03,
     N_BOND3_FIELDS,
     N_BOND_FIELDS,
     N_PTS3,
-    NXC3,
     NXC,
+    NXC3,
     NYC,
     P_DT,
     QI0,
@@ -637,6 +637,24 @@ COHESION_PARAMETERS = {
     "n_pts": Bound(2, "cohesive interactions per pair", ge=1, le=2, integer=True,
                    rule="1 or 2 in 2D"),
 }
+
+
+def cohesion_of(cohesion, constants, method):
+    """The :class:`CohesionParams` of a bond call: ``cohesion`` (None: the defaults), or
+    made from the constants given one by one (``E=..., nu=...``: the keywords of
+    ``Scene.bond`` before issue 25), not both."""
+    unknown = sorted(set(constants) - set(COHESION_PARAMETERS))
+    if unknown:
+        raise TypeError(f"{method}() got an unexpected keyword argument {unknown[0]!r}")
+    if constants:
+        if cohesion is not None:
+            raise ValueError(f"cohesion: give a CohesionParams or its constants one by one "
+                             f"(got both: {sorted(constants)})")
+        return CohesionParams(**constants)
+    cohesion = CohesionParams() if cohesion is None else cohesion
+    if not isinstance(cohesion, CohesionParams):
+        raise ValueError(f"cohesion: expected a CohesionParams (got {cohesion!r})")
+    return cohesion
 
 
 def paper_shear_strength(sigma_r: float, nu: float) -> float:
