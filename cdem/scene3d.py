@@ -81,9 +81,9 @@ PAIRS_PER_BODY = 8
 # A given orientation must be a unit quaternion to this tolerance; it is then normalised.
 QUAT_NORM_TOL = 1e-6
 BOND_MODES = ("objective", "paper")
-# The dashpots' treatments in 3D ("auto" and "explicit" are the same: implicit damping is
-# 2D's only so far).
-DAMPING_TREATMENTS3 = ("auto", "explicit")
+# The dashpots' treatments, as in 2D: "auto" takes explicit dashpots when the step is
+# within their predicted limit, implicit own-body damping otherwise.
+DAMPING_TREATMENTS3 = ("auto", "explicit", "implicit")
 
 
 def _unit_quaternion(value) -> np.ndarray:
@@ -110,10 +110,10 @@ class Scene3D:
     """A 3D scene of rigid spheres, convex polyhedra and fixed planes under Moreau-Jean
     NSCD: the 2D :class:`cdem.Scene`'s parameters (``dt``, ``gravity`` (3 numbers),
     ``theta``, ``tol``, ``max_iter``, ``alert_distance``, ``skin``, ``recovery_speed``,
-    ``recovery_rate``, ``seed``, ``steps_per_chunk``, ``bond_displacement``), with the same
-    meaning; ``bond_damping`` is ``"auto"`` or ``"explicit"`` (the same: explicit
-    dashpots). Not in 3D: implicit damping, ``watch_distance``, ``relaxation``,
-    ``narrow_skip`` and ``sleeping_pairs`` (every candidate pair is tested every step)."""
+    ``recovery_rate``, ``seed``, ``steps_per_chunk``, ``bond_displacement``,
+    ``bond_damping``), with the same meaning. Not in 3D: ``watch_distance``,
+    ``relaxation``, ``narrow_skip`` and ``sleeping_pairs`` (every candidate pair is tested
+    every step)."""
 
     def __init__(self, dt=1e-3, gravity=(0.0, 0.0, 0.0), theta=0.5, tol=1e-6, max_iter=10_000,
                  *, alert_distance=None, skin=None, recovery_speed=0.0, recovery_rate=0.2,
@@ -149,8 +149,9 @@ class Scene3D:
         self.bond_displacement = bond_displacement
         if bond_damping not in DAMPING_TREATMENTS3:
             raise ValueError(f"bond_damping: must be one of {', '.join(DAMPING_TREATMENTS3)} "
-                             f"in 3D (got {bond_damping!r}; implicit damping is 2D's only)")
+                             f"(got {bond_damping!r})")
         self.bond_damping = bond_damping
+        self._damping_used = None   # chosen at the first step after the bonds change
         self._bondset = BondSet.empty(3)
         self._bonds_stepped = False  # the bonds' last pass input is the engine's
         self.time = 0.0
@@ -375,14 +376,47 @@ class Scene3D:
                           radii[i], radii[j], m_eff, section, cohesion)
         self._bondset = self._current_bonds().with_pairs(pairs, L.N_PTS3, rows, n,
                                                          replace=replace)
+        self._damping_used = None
+        a.iparams[L.I_IMPLICIT_DAMPING] = 0
         self._engine = a._replace(bonds=self._bond_arrays())
         self._bonds_stepped = False
         total = len(self._bondset)
         return np.arange(total - L.N_PTS3 * len(pairs), total) if total else np.zeros(0, int)
 
-    def _bond_arrays(self):
+    def _bond_arrays(self, bodies=None):
         s = self._bondset
-        return bond_arrays3(s.bb, s.bf, self.n_bodies, s.state, s.events, s.out)
+        b = self._engine.bodies if bodies is None else bodies
+        return bond_arrays3(s.bb, s.bf, self.n_bodies, b.invm, b.iinv,
+                            self._damping_used == "implicit", s.state, s.events, s.out)
+
+    @property
+    def bond_damping_used(self) -> str | None:
+        """``"explicit"`` or ``"implicit"``: the dashpots' treatment chosen at the last
+        step; None with no bonds, or before the first step after bonds were added."""
+        return self._damping_used if self.n_interactions else None
+
+    def _choose_damping(self):
+        """The treatment of ``bond_damping`` for the bonds as they are (``auto``: explicit
+        if ``dt`` is within its predicted limit), the engine's bonds rebuilt for it; a
+        warning if ``dt`` exceeds the predicted limit of the treatment used."""
+        import warnings
+
+        a = self._engine
+        if self.bond_damping == "auto":
+            explicit_dt = self.critical_dt("explicit")
+            used = "explicit" if self.dt <= explicit_dt else "implicit"
+        else:
+            used = self.bond_damping
+        limit = self.critical_dt(used)
+        self._damping_used = used
+        a.iparams[L.I_IMPLICIT_DAMPING] = int(used == "implicit")
+        a.istate[L.S_DAMP_DIRTY] = 1
+        self._bondset = BondSet.of(a.bonds)
+        self._engine = a._replace(bonds=self._bond_arrays())
+        if self.dt > limit:
+            warnings.warn(f"dt = {self.dt:g} exceeds the predicted critical step {limit:.3g} "
+                          f"of the cohesive forces with {used} damping: the run is expected "
+                          "to blow up", RuntimeWarning, stacklevel=3)
 
     def _current_bonds(self) -> BondSet:
         """The bonds where the engine keeps them (a view), else the scene's own."""
@@ -436,14 +470,17 @@ class Scene3D:
         midpoint of the two points then), mode (tension or shear)."""
         return self._current_bonds().breakages(self.dt)
 
-    def critical_dt(self, damping: str = "explicit") -> float:
+    def critical_dt(self, damping: str | None = None) -> float:
         """Predicted largest stable step of the cohesive forces (``math.inf`` without
-        alive bonds): ``damping`` ``"explicit"`` (the dashpots as the step treats them) or
-        ``"none"`` (the springs alone); :func:`cdem.stability.critical_dt3`."""
+        alive bonds): ``damping`` ``"explicit"``, ``"implicit"`` or ``"none"`` (the
+        springs alone); default the treatment this scene uses
+        (:func:`cdem.stability.critical_dt3`)."""
         from cdem.stability import critical_dt3
 
-        if damping not in ("explicit", "none"):
-            raise ValueError(f"damping: must be explicit or none in 3D (got {damping!r})")
+        if damping is None:
+            damping = self.bond_damping_used or "explicit"
+        if damping not in ("explicit", "implicit", "none"):
+            raise ValueError(f"damping: must be explicit, implicit or none (got {damping!r})")
         a = self._state()
         b = a.bodies
         return critical_dt3(b.pos, b.quat, b.invm, b.iinv, a.bonds.bb, a.bonds.bf,
@@ -562,11 +599,13 @@ class Scene3D:
         fparams[L.P_RELAX] = 1.0
         mu, e = self._materials.tables()
         self._bonds_stepped = False
+        iparams[L.I_IMPLICIT_DAMPING] = int(self._damping_used == "implicit")
+        istate[L.S_DAMP_DIRTY] = 1
         iparams[L.I_BOND_MODE] = (L.MODE_OBJECTIVE if self.bond_displacement == "objective"
                                   else L.MODE_PAPER)
         self._engine = Engine3D(bodies=bodies, shapes=shapes, pairs=empty_pairs3(cap, n),
                                 contacts=empty_contacts3(MAX_PATCH * cap),
-                                bonds=self._bond_arrays(), mu=mu, e=e,
+                                bonds=self._bond_arrays(bodies), mu=mu, e=e,
                                 fparams=fparams, iparams=iparams, istate=istate,
                                 pos_m=np.zeros((n, 3)), quat_m=np.zeros((n, 4)))
         self._refresh_external_force()
@@ -608,6 +647,8 @@ class Scene3D:
         if int(n_steps) != n_steps or n_steps < 0:
             raise ValueError(f"n_steps: must be an integer >= 0 (got {n_steps!r})")
         self._state()
+        if self.n_interactions and self._damping_used is None:
+            self._choose_damping()
         stats = np.zeros((int(n_steps), len(STAT_NAMES)))
         threads = numba.get_num_threads()
         self._engine.iparams[L.I_THREADS] = threads

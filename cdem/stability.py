@@ -92,16 +92,16 @@ def own_damping_diagonal(bb, bf, n_bodies):
     return damp
 
 
-def _implicit_limit(k, c, m_free, idx, bb, bf, n_bodies, omega):
+def _implicit_limit(k, c, m_free, d, omega):
     """Largest stable ``h`` with each body's own dashpot in the mass ``A = M + h D``.
 
     The step is then ``v' = v + h A^-1 (-K x_m - C v)``: per mode the explicit
     damped scheme with ``w(h)^2 = lambda_max(A^-1/2 K A^-1/2)`` and the modal
     damping ``c(h)`` of ``A^-1/2 C A^-1/2`` on that mode, and
     ``h lambda_max(A^-1 C) <= 2``. Both are checked at each ``h`` of a
-    bisection in ``log h`` from the undamped limit ``2 / w``.
+    bisection in ``log h`` from the undamped limit ``2 / w``. ``d``: each free degree of
+    freedom's own dashpot (the diagonal of ``D``), ``m_free`` its mass.
     """
-    d = own_damping_diagonal(bb, bf, n_bodies).ravel()[idx]
 
     def stable(h):
         scale = sp.diags(1.0 / np.sqrt(m_free + h * d))
@@ -162,7 +162,8 @@ def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
         return 2.0 / omega
     c = assemble(pos, ang, bb, bf, mode, stiff=(lay.CN, lay.CT))[idx][:, idx]
     if damping == "implicit":
-        return _implicit_limit(k, c, m[idx], idx, bb, bf, len(pos), omega)
+        d = own_damping_diagonal(bb, bf, len(pos)).ravel()[idx]
+        return _implicit_limit(k, c, m[idx], d, omega)
     c_tilde = (scale @ c @ scale).tocsr()
     modal_c = float(mode_k @ (c_tilde @ mode_k))
     lam_c, _ = _largest(c_tilde)
@@ -260,8 +261,10 @@ def critical_dt3(pos, quat, invm, iinv, bb, bf, alive, mode="objective", damping
     linearisation (:func:`cdem.engine.laws.cohesion.interaction_tangents3`), its world
     rotations turned into each body's principal axes, where the inertia is diagonal
     (``iinv``, the principal inverse inertia; ``invm`` the inverse mass; 0 where
-    prescribed). ``damping``: ``"explicit"`` or ``"none"``."""
-    from cdem.engine.laws.cohesion import interaction_tangents3
+    prescribed). ``damping``: ``"explicit"``, ``"implicit"`` (each body's own dashpots
+    in its mass, :func:`cdem.engine.laws.cohesion.own_damping3`, as :func:`critical_dt`)
+    or ``"none"``."""
+    from cdem.engine.laws.cohesion import interaction_tangents3, own_damping3
     from cdem.geometry3d import quat_to_matrix
 
     keep = np.asarray(alive, bool)
@@ -281,12 +284,23 @@ def critical_dt3(pos, quat, invm, iinv, bb, bf, alive, mode="objective", damping
     t = sp.block_diag(blocks).tocsr()   # principal-frame rotations -> world ones
     scale = sp.diags(np.sqrt(inv_mass[idx]))
 
-    def reduced(damp):
+    def assembled(damp):
         elem = interaction_tangents3(pos, quat, bb, bf, objective, damp)
         mat = (t.T @ _assemble3(elem, bb, n) @ t).tocsr()[idx][:, idx]
-        mat = 0.5 * (mat + mat.T)     # central differences: symmetric to rounding
-        return (scale @ mat @ scale).tocsr()
+        return (0.5 * (mat + mat.T)).tocsr()     # central differences: symmetric to rounding
 
+    def reduced(damp):
+        return (scale @ assembled(damp) @ scale).tocsr()
+
+    if damping == "implicit":
+        own = np.zeros((n, 2))
+        own_damping3(bb, bf, np.zeros(len(bb), np.int64), own)
+        d = np.column_stack([own[:, 0]] * 3 + [own[:, 1]] * 3).ravel()[idx]
+        k = assembled(False)
+        lam, _ = _largest((scale @ k @ scale).tocsr())
+        if lam <= 0.0:
+            return math.inf
+        return _implicit_limit(k, assembled(True), 1.0 / inv_mass[idx], d, math.sqrt(lam))
     k_tilde = reduced(False)
     lam_k, mode_k = _largest(k_tilde)
     if lam_k <= 0.0:

@@ -364,3 +364,70 @@ def case_3d_12_fcc_lattice() -> list[CaseResult]:
         for loading in ("axial", "shear"):
             rows += fcc_lattice(mode, loading)
     return rows
+
+
+CASE_STAB = "3D-13 stability"
+
+
+def bonded_cluster(dt, damping, n=40, seed=0):
+    """``n`` free spheres (radii 0.2-0.45, centres at least 0.9 apart in a cube of side 4,
+    seeded), bonded to their Delaunay neighbours (``section: radius``, critical damping,
+    unbreakable), thrown with small random velocities and spins; no gravity, no walls."""
+    rng = np.random.default_rng(seed)
+    scene = Scene3D(dt=dt, bond_damping=damping)
+    pts = []
+    while len(pts) < n:
+        p = rng.uniform(0.0, 4.0, 3)
+        if all(np.linalg.norm(p - q) > 0.9 for q in pts):
+            pts.append(p)
+    radii = rng.uniform(0.2, 0.45, n)
+    for p, r in zip(pts, radii):
+        scene.add_sphere(r, position=p, velocity=rng.normal(0.0, 1e-3, 3),
+                         omega=rng.normal(0.0, 1e-3, 3))
+    scene.bond_delaunay(CohesionParams(E=E_PASTE, nu=NU, sigma_r=UNBREAKABLE,
+                                       damping_ratio=1.0), section="radius")
+    return scene
+
+
+def stability(damping="explicit", factors=(0.8, 1.25), n_steps=3000) -> list[CaseResult]:
+    """3D-13: the predicted critical step (``Scene3D.critical_dt``, docs/model.md sections
+    5.7 and 11.1) against the observed one, for explicit dashpots and implicit own-body
+    damping: :func:`bonded_cluster` at 0.8 of the prediction keeps its kinetic energy below
+    its start for ``n_steps`` steps (the dashpots take it); at 1.25 it grows beyond 1e6
+    times its start or blows up (an unstable mode grows geometrically, a factor > 1.01 a
+    step near the limit: 1e6 is reached well within the steps). The bracket is the
+    check; the predictions' spread between the treatments (explicit dashpots limit the
+    step 60 times below the springs' own limit on these light spheres) is why
+    ``bond_damping: auto`` exists."""
+    import warnings
+
+    limit = bonded_cluster(1.0, damping).critical_dt(damping)
+    rows = []
+    with single_thread():
+        for f in factors:
+            scene = bonded_cluster(f * limit, damping)
+            start = scene.kinetic_energy()
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                try:
+                    scene.step(n_steps)
+                    ratio = scene.kinetic_energy() / start
+                except RuntimeError:
+                    ratio = math.inf
+            wall = time.perf_counter() - t0
+            stable = ratio < 1.0
+            blew = ratio > 1e6
+            expected = f < 1.0
+            rows.append(CaseResult(
+                CASE_STAB, f"{damping}, dt = {f:g} x predicted {limit:.4g}: "
+                + ("stable" if expected else "unstable"), 1.0,
+                float(stable if expected else blew), 0.0, n_steps, wall, absolute=True,
+                params={"damping": damping, "dt": f * limit},
+                note=f"kinetic energy x {ratio:.3g}"))
+    return rows
+
+
+def case_3d_13_stability() -> list[CaseResult]:
+    """3D-13: predicted against observed stability, explicit and implicit (:func:`stability`)."""
+    return stability("explicit") + stability("implicit")

@@ -146,10 +146,13 @@ def empty_contacts3(capacity: int) -> Contacts:
                       c_order=np.zeros(capacity // GS_BLOCK + 4, np.int64))
 
 
-def bond_arrays3(bodies_ij, rows, n_bodies: int, state=None, events=None, bout=None):
+def bond_arrays3(bodies_ij, rows, n_bodies: int, invm, iinv, implicit_damping: bool,
+                 state=None, events=None, bout=None):
     """The :class:`~cdem.engine.layout.Bonds3D` of 3D interactions ``bodies_ij[nb, 2]`` with
-    constants ``rows`` and the given state (default: all alive, no event). Without
-    interactions the force array is ``(0, 6)``: the step adds nothing."""
+    constants ``rows`` and the given state (default: all alive, no event), for bodies of
+    inverse masses ``invm`` and principal inverse inertias ``iinv`` (their effective ones
+    start as copies with implicit damping, else are the same arrays). Without interactions
+    the force array is ``(0, 6)``: the step adds nothing."""
     from cdem.engine.layout import N_BOND3_FIELDS, N_BOND3_OUT, Bonds3D
 
     nb = len(bodies_ij)
@@ -164,4 +167,7 @@ def bond_arrays3(bodies_ij, rows, n_bodies: int, state=None, events=None, bout=N
                    fcoh=np.zeros((rows_of, 6)),
                    bout=(np.zeros((nb, N_BOND3_OUT)) if bout is None
                          else np.asarray(bout, float).copy()),
-                   acc=np.zeros((COHESION_PARTS, rows_of, 6)), bvel=np.zeros((rows_of, 6)))
+                   acc=np.zeros((COHESION_PARTS, rows_of, 6)), bvel=np.zeros((rows_of, 6)),
+                   damp=np.zeros((n_bodies if implicit_damping and nb else 0, 2)),
+                   invm_eff=invm.copy() if implicit_damping and nb else invm,
+                   iinv_eff=iinv.copy() if implicit_damping and nb else iinv)

@@ -217,7 +217,11 @@ COHESION_PARTS = 2
 #   ``fcoh[n, 6]`` (``(0, 6)`` in a scene without bonds: nothing to add), the last state
 #   ``bout[nb, N_BOND3_OUT]``, the per-part accumulators ``acc[COHESION_PARTS, n, 6]`` and
 #   ``bvel[n, 6]``, the velocities v_n the step's pass read (its state is recomputed from
-#   them, ``pos_m`` and ``quat_m`` on demand).
+#   them, ``pos_m`` and ``quat_m`` on demand); with implicit damping each body's own
+#   dashpot ``damp[n, 2]`` (translation, rotation: isotropic bounds) and the step's
+#   effective inverse mass ``invm_eff[n]`` and principal inverse inertia ``iinv_eff[n, 3]``
+#   (``1 / (m + h D)``, ``1 / (I_k + h D_rot)``); with explicit damping these two are the
+#   bodies' own ``invm`` and ``iinv`` (the same arrays) and ``damp`` is ``(0, 2)``.
 # - :class:`Engine3D`: the groups, the material tables, the parameters and counters, and
 #   the predicted configuration (``pos_m``, ``quat_m``).
 
@@ -229,7 +233,8 @@ SHAPE3_FIELDS = ("verts", "face_vstart", "face_vcount", "face_verts", "fnormals"
 PAIR3_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r", "ref_pos",
                 "ref_quat")
 PER_PAIR3_FIELDS = ("pairs", "pair_ref", "pair_npts", "pair_feat", "pair_r")
-BOND3_FIELDS = ("bb", "bf", "b_state", "b_event", "fcoh", "bout", "acc", "bvel")
+BOND3_FIELDS = ("bb", "bf", "b_state", "b_event", "fcoh", "bout", "acc", "bvel", "damp",
+                "invm_eff", "iinv_eff")
 ENGINE3_FIELDS = ("bodies", "shapes", "pairs", "contacts", "bonds", "mu", "e", "fparams",
                   "iparams", "istate", "pos_m", "quat_m")
 

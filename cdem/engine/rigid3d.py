@@ -98,13 +98,17 @@ def _make_free_velocity3(parallel):
     from numba import prange
 
     @njit_twin(parallel)
-    def free_velocity3(vel, quat, invm, inertia, iw, fext, fcoh, h):
+    def free_velocity3(vel, quat, invm, inertia, iw, fext, fcoh, damp, h):
         """``v_free = v_n + h f / m``; ``omega_free = I(q_m)^-1 (I(q_n) omega_n + h
         torque)`` (the module docstring), ``iw`` being ``I(q_m)^-1``, ``f`` and the torque
         the external ones ``fext`` plus the cohesive ones ``fcoh`` (``(0, 6)``: no bonds,
-        nothing added). A body with no inverse inertia (driven) keeps its angular
-        velocity."""
+        nothing added). With implicit own-body damping (``damp[n, 2]``, else ``(0, 2)``)
+        ``invm`` and ``iw`` are the effective ones, ``1 / (m + h D)`` and ``(I(q_m) + h
+        D_rot)^-1``, and the angular momentum gains ``h D_rot omega_n``: the backward-Euler
+        step of ``-D_rot omega`` (docs/model.md section 5.7). A body with no inverse inertia
+        (driven) keeps its angular velocity."""
         bonded = fcoh.shape[0] > 0
+        implicit = damp.shape[0] > 0
         for b in prange(vel.shape[0]):
             for d in range(3):
                 f = fext[b, d] + fcoh[b, d] if bonded else fext[b, d]
@@ -118,9 +122,10 @@ def _make_free_velocity3(parallel):
                 wx = vel[b, 3]
                 wy = vel[b, 4]
                 wz = vel[b, 5]
-                lx = ixx * wx + ixy * wy + ixz * wz + h * tx
-                ly = ixy * wx + iyy * wy + iyz * wz + h * ty
-                lz = ixz * wx + iyz * wy + izz * wz + h * tz
+                own = h * damp[b, 1] if implicit else 0.0
+                lx = ixx * wx + ixy * wy + ixz * wz + h * tx + own * wx
+                ly = ixy * wx + iyy * wy + iyz * wz + h * ty + own * wy
+                lz = ixz * wx + iyz * wy + izz * wz + h * tz + own * wz
                 vel[b, 3], vel[b, 4], vel[b, 5] = sym_apply(iw, b, lx, ly, lz)
     return free_velocity3
 

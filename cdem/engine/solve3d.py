@@ -179,12 +179,14 @@ def _make_solve3(threaded):
     kt = 0 if threaded is None else 1 + int(threaded)
 
     @njit(cache=True)
-    def solve3(bodies, contacts, fcoh, fparams, iparams, istate, stats_row):
-        """Free velocity (external forces and the cohesive ones ``fcoh``), Delassus blocks,
-        warm start, Gauss-Seidel and the residual of one 3D step (``bodies.iw`` holding the
-        world inverse inertia at q_m)."""
+    def solve3(bodies, contacts, bonds, fparams, iparams, istate, stats_row):
+        """Free velocity (external forces and the cohesive ones ``bonds.fcoh``), Delassus
+        blocks, warm start, Gauss-Seidel and the residual of one 3D step (``bodies.iw``
+        holding the world inverse inertia at q_m, the effective one with implicit damping;
+        the inverse masses are ``bonds.invm_eff``: the bodies' own without it)."""
         vel = bodies.vel
-        invm = bodies.invm
+        invm = bonds.invm_eff
+        fcoh = bonds.fcoh
         cf = contacts.cf
         cb = contacts.cb
         nc = istate[S_NCONTACTS]
@@ -193,7 +195,7 @@ def _make_solve3(threaded):
         max_iter = iparams[I_MAX_ITER]
         if kt == 2 or (kt == 0 and iparams[I_THREADS] > 1):  # the parallel twins: same numbers
             free_velocity3_parallel(vel, bodies.quat, invm, bodies.inertia, bodies.iw,
-                                    bodies.fext, fcoh, fparams[P_DT])
+                                    bodies.fext, fcoh, bonds.damp, fparams[P_DT])
             delassus3_parallel(cf, cb, nc, invm, bodies.iw)
             warm_start3(cf, cb, nc, vel, invm)
             iters, change = gauss_seidel3_parallel(cf, cb, nc, contacts.c_order, groups, vel,
@@ -201,7 +203,7 @@ def _make_solve3(threaded):
             res = coulomb_residual3_parallel(cf, cb, nc, vel)
         else:
             free_velocity3(vel, bodies.quat, invm, bodies.inertia, bodies.iw, bodies.fext,
-                           fcoh, fparams[P_DT])
+                           fcoh, bonds.damp, fparams[P_DT])
             delassus3(cf, cb, nc, invm, bodies.iw)
             warm_start3(cf, cb, nc, vel, invm)
             iters, change = gauss_seidel3(cf, cb, nc, contacts.c_order, groups, vel, invm, tol,

@@ -2,11 +2,11 @@
 loop (:mod:`.step`)::
 
     q_m    = q_n + (1 - theta) h v_n  (rotation exact)      predict    (rigid3d)
-    I(q_m)^-1 of every body                                           (rigid3d)
     world vertices and face normals at q_m; Verlet list rebuilt past half the skin;
         narrow phase of every candidate pair -> contact rows (up to MAX_PATCH a pair),
         gap, frame, lever arms, feature, warm start, target             (detect3d)
     cohesive forces and torques at q_m with v_n; breakage   (laws.cohesion, 3D pass)
+    I(q_m)^-1 of every body (effective, (I + h D)^-1, with implicit damping) (rigid3d)
     shuffle the row blocks (seeded) -> Gauss-Seidel order
     v_free = v_n + h f / m, w_free = I(q_m)^-1 (I(q_n) w_n + h torque)   (solve3d)
         (f and the torque: external plus cohesive)
@@ -16,7 +16,7 @@ loop (:mod:`.step`)::
     q_{n+1} = q_m + theta h v_{n+1}  (rotation exact)                   (update3)
     store impulses per pair feature, reactions per body (contacts and bonds)
 
-Not in 3D (yet): implicit damping of the bonds, the narrow-phase skip and its cache,
+Not in 3D (yet): the narrow-phase skip and its cache,
 sleeping pairs, the watch distance and relaxation (``docs/engine.md``).
 """
 
@@ -138,7 +138,6 @@ def _make_run_chunk3(threaded):
         row = np.empty(3)
         for s in range(n_steps):
             predict3(bodies.pos, bodies.quat, bodies.vel, h, theta, pos_m, quat_m)
-            world_inverse_inertia(quat_m, bodies.iinv, bodies.iw)
             rebuilds = istate[S_REBUILDS]
             shapes = engine.shapes
             pairs = engine.pairs
@@ -159,15 +158,19 @@ def _make_run_chunk3(threaded):
             # after the detection: a step retried for a pair overflow breaks nothing twice
             bonds = engine.bonds
             if kt == 2 or (kt == 0 and iparams[I_THREADS] > 1):
-                broke = _COHESION3_2(bonds, iparams, istate, pos_m, quat_m, bodies.vel)
+                broke = _COHESION3_2(bonds, bodies.invm, bodies.iinv, fparams, iparams, istate,
+                                     pos_m, quat_m, bodies.vel)
             else:
-                broke = _COHESION3_1(bonds, iparams, istate, pos_m, quat_m, bodies.vel)
+                broke = _COHESION3_1(bonds, bodies.invm, bodies.iinv, fparams, iparams, istate,
+                                     pos_m, quat_m, bodies.vel)
+            # the step's world inverse inertia (the effective one with implicit damping)
+            world_inverse_inertia(quat_m, bonds.iinv_eff, bodies.iw)
             if kt == 1:
-                _SOLVE3_1(bodies, contacts, bonds.fcoh, fparams, iparams, istate, row)
+                _SOLVE3_1(bodies, contacts, bonds, fparams, iparams, istate, row)
             elif kt == 2:
-                _SOLVE3_2(bodies, contacts, bonds.fcoh, fparams, iparams, istate, row)
+                _SOLVE3_2(bodies, contacts, bonds, fparams, iparams, istate, row)
             else:
-                solve3(bodies, contacts, bonds.fcoh, fparams, iparams, istate, row)
+                solve3(bodies, contacts, bonds, fparams, iparams, istate, row)
             active = update3(bodies, pairs, contacts, bonds.fcoh, fparams, istate, pos_m,
                              quat_m)
             istate[S_STEP] += 1

@@ -34,3 +34,9 @@ def test_breakage_at_the_predicted_step_for_good(mode, kind):
 def test_fcc_lattice_moduli(mode, loading):
     """C11, C12, E, nu along a cube axis, C44 to 1e-4 (acceptance 1 %)."""
     assert_rows(cc.fcc_lattice(mode, loading))
+
+
+@pytest.mark.parametrize("damping", ["explicit", "implicit"])
+def test_predicted_critical_step_brackets_the_observed_one(damping):
+    """Stable at 0.8 of Scene3D.critical_dt, unstable at 1.25 (explicit and implicit)."""
+    assert_rows(cc.stability(damping))

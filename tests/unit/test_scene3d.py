@@ -72,12 +72,12 @@ def test_bad_bond_input_is_refused_with_one_line():
     with pytest.raises(ValueError, match="bonded already"):
         s.bond(b, a)
     assert len(s.bond(b, a, replace=True)) == 3 and s.n_interactions == 3
-    with pytest.raises(ValueError, match="bond_damping: must be one of auto, explicit in 3D"):
-        Scene3D(bond_damping="implicit")
+    with pytest.raises(ValueError, match="bond_damping: must be one of auto, explicit, implicit"):
+        Scene3D(bond_damping="semi")
     with pytest.raises(ValueError, match="bond_displacement: must be one of"):
         Scene3D(bond_displacement="corotational")
-    with pytest.raises(ValueError, match="damping: must be explicit or none"):
-        s.critical_dt("implicit")
+    with pytest.raises(ValueError, match="damping: must be explicit, implicit or none"):
+        s.critical_dt("semi")
 
 
 @pytest.mark.parametrize("mode", ["objective", "paper"])
@@ -138,3 +138,17 @@ def test_a_driven_platen_keeps_its_motion_and_records_the_reaction():
     weight = s.masses[ball] * 1.0
     assert s.reaction(platen)[2] == pytest.approx(-weight, rel=1e-9)
     assert s.velocities[ball, 2] == pytest.approx(0.1, abs=1e-9)
+
+
+def test_auto_damping_takes_explicit_within_its_limit_and_implicit_beyond():
+    from validation.cases_cohesion3d import bonded_cluster
+
+    limit = bonded_cluster(1.0, "auto").critical_dt("explicit")
+    below = bonded_cluster(0.5 * limit, "auto")
+    assert below.bond_damping_used is None          # chosen at the first step
+    below.step(1)
+    assert below.bond_damping_used == "explicit"
+    above = bonded_cluster(4.0 * limit, "auto")
+    above.step(10)
+    assert above.bond_damping_used == "implicit"
+    assert above.critical_dt() == above.critical_dt("implicit") > 4.0 * limit

@@ -1020,12 +1020,42 @@ def interaction_state3(pos, quat, vel, bb, bf, b_state, bout, objective):
                                                 objective, 1.0))
 
 
+@njit(cache=True)
+def own_damping3(bb, bf, b_state, damp):
+    """Each body's own dashpot coefficients in 3D (docs/model.md sections 5.7 and 11.1):
+    translation ``sum max(cn, ct)``, rotation ``sum max(cn, ct) (|a|^2 + (l0 / 2)^2)`` over
+    its alive interactions (2D's bounds; isotropic, so the same about every axis)."""
+    damp[:, :] = 0.0
+    for k in range(bb.shape[0]):
+        if b_state[k] != ALIVE:
+            continue
+        c = max(bf[k, CN], bf[k, CT])
+        half = 0.25 * bf[k, L0] ** 2
+        for side in range(2):
+            col = A3I if side == 0 else A3J
+            arm2 = bf[k, col] ** 2 + bf[k, col + 1] ** 2 + bf[k, col + 2] ** 2
+            b = bb[k, side]
+            damp[b, 0] += c
+            damp[b, 1] += c * (arm2 + half)
+
+
+@njit(cache=True)
+def effective_inverses3(invm, iinv, damp, h, invm_eff, iinv_eff):
+    """``1 / (m + h D)`` and ``1 / (I_k + h D_rot)`` of every body (0 where prescribed)."""
+    for b in range(invm.shape[0]):
+        invm_eff[b] = effective_inverse_mass(invm[b], damp[b, 0], h)
+        for d in range(3):
+            iinv_eff[b, d] = effective_inverse_mass(iinv[b, d], damp[b, 1], h)
+
+
 def _make_cohesion_step3(threaded):
     @njit(cache=True, inline="always")
-    def cohesion_step3(bonds, iparams, istate, pos_m, quat_m, vel):
+    def cohesion_step3(bonds, invm, iinv, fparams, iparams, istate, pos_m, quat_m, vel):
         """The cohesive forces and torques of one 3D step at q_m with the velocities v_n,
-        gathered per body in ``bonds.fcoh`` (explicit dashpots); breakage. A scene without
-        bonds returns at once. Returns the number broken in this step."""
+        gathered per body in ``bonds.fcoh``; breakage; with implicit damping the step's
+        effective inverse masses and inertias (recomputed when the bonds change or one
+        breaks). A scene without bonds returns at once. Returns the number broken in this
+        step."""
         bb = bonds.bb
         if bb.shape[0] == 0:
             return 0
@@ -1041,6 +1071,11 @@ def _make_cohesion_step3(threaded):
                                      bonds.bout, bonds.acc, objective, istate[S_STEP],
                                      bonds.b_event)
         sum_parts(bonds.acc, bonds.fcoh)
+        if iparams[I_IMPLICIT_DAMPING] == 1 and (istate[S_DAMP_DIRTY] == 1 or broke > 0):
+            own_damping3(bb, bonds.bf, bonds.b_state, bonds.damp)
+            effective_inverses3(invm, iinv, bonds.damp, fparams[P_DT], bonds.invm_eff,
+                                bonds.iinv_eff)
+            istate[S_DAMP_DIRTY] = 0
         istate[S_BROKEN] += broke
         return broke
     return cohesion_step3
