@@ -381,7 +381,7 @@ def bonded_cluster(dt, damping, n=40, seed=0):
         if all(np.linalg.norm(p - q) > 0.9 for q in pts):
             pts.append(p)
     radii = rng.uniform(0.2, 0.45, n)
-    for p, r in zip(pts, radii):
+    for p, r in zip(pts, radii, strict=True):
         scene.add_sphere(r, position=p, velocity=rng.normal(0.0, 1e-3, 3),
                          omega=rng.normal(0.0, 1e-3, 3))
     scene.bond_delaunay(CohesionParams(E=E_PASTE, nu=NU, sigma_r=UNBREAKABLE,
