@@ -1,0 +1,116 @@
+"""Uniaxial compression of a bonded 3D sample, first version (docs/model.md section 11.2).
+
+:func:`compress3d`: the packed spheres between two square platens (driven boxes, the
+bottom fixed, the top descending at ``velocity``), the four lateral faces free, the
+Delaunay network bonded (``Scene3D.bond_delaunay``), stepped until ``eps_max`` or until
+the stress falls below ``stop_fraction`` of its peak after the peak. Every
+``record_every`` steps a row: ``step, strain`` (the platens' approach over the initial
+height), ``stress_top, stress_bottom`` (each platen's mean vertical reaction over the
+interval, over ``W^2``, compression positive), ``lateral_x, lateral_y`` (the central
+band's lateral strains, expansion positive: the least-squares slopes of the
+displacements of the grains in the middle third of the height against their initial
+positions), ``broken_fraction, broken_tension, broken_shear``. The summary's ``E_M``,
+``nu_M_x``, ``nu_M_y`` and the peak come from :func:`cdem.analysis.stress_strain.macroscopic`
+(2D's fit, on each lateral direction); ``nu_M`` is the mean of the two.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from cdem.analysis.stress_strain import macroscopic
+from cdem.engine.laws.cohesion import CohesionParams
+from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, platen_box
+from cdem.scene3d import Scene3D
+
+
+def _band_strains(ref, now):
+    """The slopes of the x and y displacements against the initial x and y."""
+    out = []
+    for a in (0, 1):
+        x = ref[:, a] - ref[:, a].mean()
+        u = now[:, a] - ref[:, a]
+        out.append(float((x * (u - u.mean())).sum() / (x * x).sum()))
+    return out
+
+
+def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0.5, dt=0.1,
+               velocity=2e-5, eps_max=0.01, stop_fraction=0.3, record_every=100,
+               section="diameter", z=None, seed=0, displacement="objective",
+               damping="auto", tol=1e-4, max_iter=200, progress=None):
+    """Compress ``packed`` (the module docstring). Returns ``(rows, summary)``: the rows as
+    a pandas DataFrame, the summary a dict (``E_M, E_M_r2, nu_M_x, nu_M_y, nu_M,
+    peak_stress, peak_strain, final broken fractions, network, steps, wall_s,
+    damping``)."""
+    import pandas as pd
+
+    width, height = packed.box[3], packed.box[5]
+    n = len(packed.radii)
+    scene = Scene3D(dt=dt, tol=tol, max_iter=max_iter, seed=seed,
+                    bond_displacement=displacement, bond_damping=damping)
+    scene.set_friction("grain", "grain", mu_pp)
+    scene.set_friction("grain", "platen", mu_pw)
+    for p, r in zip(packed.positions, packed.radii, strict=True):
+        scene.add_sphere(float(r), position=p, material="grain")
+    top_z = float((packed.positions[:, 2] + packed.radii).max())
+    bottom_z = float((packed.positions[:, 2] - packed.radii).min())
+    centre = (0.5 * width, 0.5 * width)
+    bottom = scene.add_polyhedron(platen_box(width), position=(*centre, bottom_z
+                                                               - 0.5 * WALL_THICKNESS),
+                                  material="platen", driven=True)
+    top = scene.add_polyhedron(platen_box(width), position=(*centre, top_z
+                                                            + 0.5 * WALL_THICKNESS),
+                               material="platen", driven=True)
+    grains = np.arange(n)
+    network = scene.bond_delaunay(cohesion, bodies=grains, section=section, z=z, seed=seed)
+    h0 = top_z - bottom_z
+    mid = packed.positions[:, 2]
+    band = (mid > bottom_z + h0 / 3.0) & (mid < bottom_z + 2.0 * h0 / 3.0)
+    ref = packed.positions[band].copy()
+    area = width * width
+    scene.set_velocity(top, (0.0, 0.0, -velocity))
+    scene.track_reactions([bottom, top])
+    rows = []
+    peak = 0.0
+    steps = 0
+    t0 = time.perf_counter()
+    max_steps = int(math.ceil(eps_max * h0 / (velocity * dt))) + record_every
+    while steps < max_steps:
+        scene.step(record_every)
+        steps += record_every
+        f_bottom = scene.mean_reaction(bottom)[2]
+        f_top = scene.mean_reaction(top)[2]
+        scene.track_reactions([bottom, top])
+        gap = scene.positions[top][2] - scene.positions[bottom][2] - WALL_THICKNESS
+        strain = (h0 - gap) / h0
+        lat = _band_strains(ref, scene.positions[grains][band])
+        states = scene.bonds().alive.to_numpy()
+        breaks = scene.breakages()
+        nb = max(len(states), 1)
+        row = {"step": steps, "strain": strain, "stress_top": f_top / area,
+               "stress_bottom": -f_bottom / area, "lateral_x": lat[0], "lateral_y": lat[1],
+               "broken_fraction": 1.0 - states.mean() if len(states) else 0.0,
+               "broken_tension": float((breaks["mode"] == "tension").sum()) / nb,
+               "broken_shear": float((breaks["mode"] == "shear").sum()) / nb}
+        rows.append(row)
+        peak = max(peak, row["stress_top"])
+        if progress is not None:
+            progress(row)
+        if peak > 0 and row["stress_top"] < stop_fraction * peak and strain > 0:
+            break
+    table = pd.DataFrame(rows)
+    fits = {}
+    for a in ("x", "y"):
+        t = table.rename(columns={f"lateral_{a}": "lateral_strain"})
+        fits[a] = macroscopic(t)
+    summary = {k: v for k, v in fits["x"].items() if not k.startswith("nu_M")}
+    summary.update(nu_M_x=fits["x"]["nu_M"], nu_M_y=fits["y"]["nu_M"],
+                   nu_M=0.5 * (fits["x"]["nu_M"] + fits["y"]["nu_M"]),
+                   n_particles=n, n_interactions=scene.n_interactions, network=network,
+                   steps=steps, wall_s=time.perf_counter() - t0,
+                   damping=scene.bond_damping_used, band_grains=int(band.sum()),
+                   height=h0, width=width)
+    return table, summary

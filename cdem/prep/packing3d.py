@@ -1,0 +1,213 @@
+"""Sample preparation in 3D, first protocol (docs/model.md section 11.2): spheres only.
+
+:func:`pack_spheres`, in this order:
+
+1. ``deposit``: spheres, diameters uniform in ``size_range`` (scaled so that their mean
+   is exactly 1), start on a loose jittered lattice above a square prism of the final
+   width ``W`` (four fixed side planes and a fixed bottom plane) and fall under gravity
+   with friction ``deposit_mu`` until at rest (the rms speed below :data:`REST_SPEED` of
+   the largest fall speed); gravity is set so that no sphere travels more than
+   :data:`DEPOSIT_TRAVEL_PER_STEP` a step (the alert distance is larger).
+2. ``press``: no gravity, no friction; a driven top platen descends at ``wall_speed``
+   from the deposit's top to the height ``H`` of the target solid fraction (``phi`` of
+   the box ``W x W x H``, ``H = aspect_ratio W``); every ``mix_every`` steps it stops for
+   :data:`MIX_STEPS` steps of frictionless mixing (random velocities of
+   :data:`MIX_TRAVEL` diameters a phase), then the velocities are zeroed. An overlap
+   beyond :data:`STALL_OVERLAP` while pressing is a jam: the target is refused.
+
+Both stages push overlaps out at up to 4 times the wall speed (2D's packing's
+``PACKING_RECOVERY_OVER_WALL_SPEED``).
+
+Not yet the issue's full protocol: only the top wall presses (the side walls stay at
+``W``), spheres are not replaced by polyhedra (the 3D polyhedron narrow phase is too
+slow at these sizes, docs/bench_3d.md), and the top and bottom are not cut flat (the
+platens rest on the top and bottom spheres). Units: lengths in mean diameters.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdem.errors import PackingError
+from cdem.geometry3d import cube
+from cdem.scene3d import Scene3D
+from cdem.spec import PACKING_RECOVERY_OVER_WALL_SPEED
+
+DEPOSIT_TRAVEL_PER_STEP = 0.25
+DEPOSIT_ALERT = 0.3
+REST_SPEED = 0.01
+DEPOSIT_MAX_FALL_TIMES = 4.0
+MIX_STEPS = 100
+MIX_TRAVEL = 0.3
+STALL_OVERLAP = 0.02
+CHECK_EVERY = 50
+# The densest random packing of spheres is about 0.64; a target above this is refused.
+SPHERE_JAMMING = 0.64
+WALL_THICKNESS = 2.0
+
+
+@dataclass
+class Packed3D:
+    """A packed 3D sample: sphere ``radii (n,)`` and ``positions (n, 3)`` in the box
+    ``(0, 0, 0, W, W, H)`` [d]; ``stats`` how it was made."""
+
+    radii: np.ndarray
+    positions: np.ndarray
+    box: tuple
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def phi(self) -> float:
+        w, h = self.box[3], self.box[5]
+        return float((4.0 / 3.0 * math.pi * self.radii ** 3).sum() / (w * w * h))
+
+
+def platen_box(width: float):
+    """The vertices of a square platen, ``3 width`` wide and :data:`WALL_THICKNESS` thick,
+    centred on the origin."""
+    return cube(1.0) * np.array([3.0 * width, 3.0 * width, WALL_THICKNESS])
+
+
+def _lattice(diameters, width, rng):
+    """Loose jittered lattice start: cells of the largest diameter plus 10 %."""
+    cell = 1.1 * float(diameters.max())
+    per_row = max(1, int(width // cell))
+    pitch = width / per_row
+    n = len(diameters)
+    idx = np.arange(n)
+    layer, rest = np.divmod(idx, per_row * per_row)
+    row, col = np.divmod(rest, per_row)
+    pos = np.column_stack(((col + 0.5) * pitch, (row + 0.5) * pitch,
+                           (layer + 0.5) * cell + 0.5 * cell))
+    pos[:, :2] += rng.uniform(-0.04, 0.04, (n, 2)) * pitch
+    return pos
+
+
+def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1,
+                 deposit_mu=0.5, wall_speed=0.02, mix_every=500, progress=None) -> Packed3D:
+    """Pack ``n`` spheres to solid fraction ``phi`` in a square prism of height over width
+    ``aspect_ratio`` (the module docstring). ``progress(phase, done, total)`` is called
+    now and then. Raises ``ValueError`` for a bad argument and ``PackingError`` when the
+    target is beyond the press's reach."""
+    if int(n) != n or n < 8:
+        raise ValueError(f"packing.n_particles: must be an integer >= 8 (got {n!r})")
+    if not 0.0 < phi <= SPHERE_JAMMING:
+        raise ValueError(f"packing.phi: {phi!r} is beyond the 3D jamming fraction of spheres "
+                         f"({SPHERE_JAMMING}); give phi in (0, {SPHERE_JAMMING}]")
+    lo, hi = (float(v) for v in size_range)
+    if not 0.0 < lo <= hi:
+        raise ValueError(f"packing.size_range: must be 0 < low <= high (got {size_range!r})")
+    if not aspect_ratio > 0:
+        raise ValueError(f"packing.aspect_ratio: must be > 0 (got {aspect_ratio!r})")
+    rng = np.random.default_rng(seed)
+    d = rng.uniform(lo, hi, int(n))
+    d /= d.mean()
+    volume = float((math.pi / 6.0 * d ** 3).sum())
+    width = (volume / (phi * aspect_ratio)) ** (1.0 / 3.0)
+    height = aspect_ratio * width
+    start = _lattice(d, width, rng)
+    top0 = float((start[:, 2] + 0.5 * d).max())
+    v_max = DEPOSIT_TRAVEL_PER_STEP / dt
+    g = v_max ** 2 / (2.0 * top0)
+
+    recovery = PACKING_RECOVERY_OVER_WALL_SPEED * wall_speed   # as 2D's packing
+    scene = Scene3D(dt=dt, gravity=(0.0, 0.0, -g), tol=1e-4, max_iter=200,
+                    alert_distance=DEPOSIT_ALERT, recovery_speed=recovery, seed=seed)
+    scene.set_friction("grain", "grain", deposit_mu)
+    scene.set_friction("grain", "wall", deposit_mu)
+    for p, di in zip(start, d, strict=True):
+        scene.add_sphere(0.5 * di, position=p, material="grain")
+    for point, normal in (((0, 0, 0), (0, 0, 1)), ((0, 0, 0), (1, 0, 0)),
+                          ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
+                          ((0, width, 0), (0, -1, 0))):
+        scene.add_plane(point=point, normal=normal, material="wall")
+    grains = np.arange(int(n))
+    fall_steps = int(DEPOSIT_MAX_FALL_TIMES * 2.0 * top0 / v_max / dt) + 1
+    done = 0
+    while done < fall_steps:
+        scene.step(CHECK_EVERY)
+        done += CHECK_EVERY
+        rms = float(np.sqrt((scene.velocities[grains] ** 2).sum(axis=1).mean()))
+        if progress is not None:
+            progress("deposit", done, fall_steps)
+        if done > 4 * CHECK_EVERY and rms < REST_SPEED * v_max:
+            break
+    deposit_steps = done
+    deposit_overlap = _max_overlap(scene)
+    pos = scene.positions[grains]
+    deposit_top = float((pos[:, 2] + 0.5 * d).max())
+    deposit_phi = volume / (width * width * deposit_top)
+
+    if deposit_phi > phi:
+        raise PackingError(f"packing.phi: {phi:g} is below the deposit's {deposit_phi:.4f} "
+                           f"(deposit_mu {deposit_mu:g}); raise deposit_mu or phi", deposit_phi)
+    # press: a frictionless scene of the deposited spheres, the side and bottom planes and
+    # a driven top platen
+    press = Scene3D(dt=dt, tol=1e-4, max_iter=1000, recovery_speed=recovery, seed=seed + 1)
+    press.set_restitution("grain", "grain", 0.0)
+    for p, di in zip(pos, d, strict=True):
+        press.add_sphere(0.5 * di, position=p, material="grain")
+    for point, normal in (((0, 0, 0), (0, 0, 1)), ((0, 0, 0), (1, 0, 0)),
+                          ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
+                          ((0, width, 0), (0, -1, 0))):
+        press.add_plane(point=point, normal=normal, material="wall")
+    lid_z = max(deposit_top, height) + 1e-6
+    lid = press.add_polyhedron(platen_box(width), position=(0.5 * width, 0.5 * width,
+                                                           lid_z + 0.5 * WALL_THICKNESS),
+                               material="wall", driven=True)
+    press_steps = 0
+    max_overlap = 0.0
+    travel = lid_z - height
+    n_press = int(math.ceil(travel / (wall_speed * dt))) if travel > 0 else 0
+    moved = 0
+    while moved < n_press:
+        chunk = min(mix_every, n_press - moved)
+        press.set_velocity(lid, (0.0, 0.0, -travel / (n_press * dt)))
+        for first in range(0, chunk, CHECK_EVERY):
+            m = min(CHECK_EVERY, chunk - first)
+            press.step(m)
+            press_steps += m
+            overlap = _max_overlap(press)
+            max_overlap = max(max_overlap, overlap)
+            if overlap > STALL_OVERLAP:
+                reached = volume / (width * width * (press.positions[lid][2]
+                                                     - 0.5 * WALL_THICKNESS))
+                raise PackingError(f"packing.phi: {phi:g} is beyond reach: the press jammed "
+                                   f"at phi {reached:.4f} (overlap {overlap:.3f} d)", reached)
+        moved += chunk
+        press.set_velocity(lid, (0.0, 0.0, 0.0))
+        _mix(press, grains, rng, dt)
+        if progress is not None:
+            progress("press", moved, n_press)
+    for b in grains:
+        press.set_velocity(int(b), (0.0, 0.0, 0.0))
+    press.step(CHECK_EVERY)
+    for b in grains:
+        press.set_velocity(int(b), (0.0, 0.0, 0.0))
+    final = press.positions[grains]
+    packed = Packed3D(radii=0.5 * d, positions=final, box=(0.0, 0.0, 0.0, width, width, height))
+    packed.stats = {"n_particles": int(n), "phi_target": float(phi), "phi": packed.phi,
+                    "width": width, "height": height, "aspect_ratio": height / width,
+                    "deposit_steps": deposit_steps, "deposit_phi": deposit_phi,
+                    "deposit_overlap": deposit_overlap, "press_steps": press_steps, "max_overlap": max_overlap,
+                    "final_overlap": _max_overlap(press), "seed": int(seed)}
+    return packed
+
+
+def _max_overlap(scene) -> float:
+    contacts = scene.contacts()
+    return float(max(0.0, -contacts["gap"].min())) if len(contacts) else 0.0
+
+
+def _mix(scene, grains, rng, dt):
+    """:data:`MIX_STEPS` steps of random velocities (``MIX_TRAVEL`` d a phase), then rest."""
+    speed = MIX_TRAVEL / (MIX_STEPS * dt)
+    for b in grains:
+        v = rng.normal(0.0, 1.0, 3)
+        scene.set_velocity(int(b), speed * v / np.linalg.norm(v))
+    scene.step(MIX_STEPS)
+    for b in grains:
+        scene.set_velocity(int(b), (0.0, 0.0, 0.0))
