@@ -47,7 +47,7 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     damping``)."""
     import pandas as pd
 
-    width, height = packed.box[3], packed.box[5]
+    width = packed.box[3]
     n = len(packed.radii)
     scene = Scene3D(dt=dt, tol=tol, max_iter=max_iter, seed=seed,
                     bond_displacement=displacement, bond_damping=damping)

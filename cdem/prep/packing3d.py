@@ -192,7 +192,8 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
     packed.stats = {"n_particles": int(n), "phi_target": float(phi), "phi": packed.phi,
                     "width": width, "height": height, "aspect_ratio": height / width,
                     "deposit_steps": deposit_steps, "deposit_phi": deposit_phi,
-                    "deposit_overlap": deposit_overlap, "press_steps": press_steps, "max_overlap": max_overlap,
+                    "deposit_overlap": deposit_overlap, "press_steps": press_steps,
+                    "max_overlap": max_overlap,
                     "final_overlap": _max_overlap(press), "seed": int(seed)}
     return packed
 
