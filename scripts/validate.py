@@ -22,8 +22,9 @@ from datetime import date
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # validation/, not installed
-import cdem  # noqa: E402
 from _git import commit  # noqa: E402
+
+import cdem  # noqa: E402
 from validation import CaseResult  # noqa: E402
 
 MODULES = ("validation.cases_single", "validation.cases_multi",
