@@ -89,6 +89,8 @@ STUDIES = (
      "the gap that gives it)"),
     ("elongation", "packing.elongation", "random convex octagons' elongation at grain phi "
      "0.75"),
+    ("ngons", "packing.n_vertices", "regular n-gons of 3 to 12 sides (random orientations) "
+     "at grain phi 0.75 and z = 6"),
 )
 STUDY_COLUMNS = ("run_id", "status", "seed", "E_M", "E_M_r2", "nu_M", "peak_stress",
                  "peak_strain", "final_broken_fraction", "phi_grain", "z_bulk", "steps",
@@ -484,10 +486,7 @@ def report() -> None:
             name = r["shape"]
             lines += [f"![{name}: the grains](figures/shapes/{name}-sample.png) "
                       f"![{name}: breakages](figures/shapes/{name}-broken.png)", ""]
-    lines += ["## The shape studies (acceptance 3)", "", *study_section(),
-              "## Not measured yet", "",
-              "Regular n-gons 3-12 at a fixed phi and z (issue 30's shape study) have no runs "
-              "yet.", ""]
+    lines += ["## The shape studies (acceptance 3)", "", *study_section()]
     REPORT.write_text("\n".join(lines), encoding="utf-8")
     print(f"wrote {REPORT}")
 
