@@ -323,6 +323,12 @@ def study_section() -> list[str]:
             lines += [f"- failed: {key} {r[key]:g}, seed {int(r.seed)}: {r.error}"]
         if len(failed):
             lines += [""]
+        if ok[key].nunique() >= 3:
+            rho = {c: ok[key].corr(ok[c], method="spearman")
+                   for c in ("E_M", "nu_M", "peak_stress")}
+            lines += [f"Rank correlation with {key} over the {len(ok)} runs (Spearman): "
+                      f"E_M {rho['E_M']:+.2f}, nu_M {rho['nu_M']:+.2f}, peak "
+                      f"{rho['peak_stress']:+.2f}.", ""]
         means = g.E_M.mean()
         spread = float(g.E_M.std().max())
         if len(means) >= 2:
