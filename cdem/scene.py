@@ -24,7 +24,6 @@ Every setter writes where the state is, so it takes effect in the next step.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
 
 import numba
@@ -435,22 +434,13 @@ class Scene:
         ``auto`` takes explicit dashpots when ``dt`` is within their predicted limit and
         implicit ones otherwise; a warning when ``dt`` exceeds the predicted limit of the
         treatment used."""
+        from cdem.stability import choose_damping
+
         a = self._state()
         if a.iparams[L.I_IMPLICIT_DAMPING] != L.DAMPING_TO_CHOOSE:
             return a
-        limit = None
-        if self.bond_damping == "auto":
-            limit = self._critical_dt_arrays("explicit")
-            implicit = self.dt > limit
-        else:
-            implicit = self.bond_damping == "implicit"
-        used = "implicit" if implicit else "explicit"
-        if implicit or limit is None:
-            limit = self._critical_dt_arrays(used)
-        if self.dt > limit:
-            warnings.warn(f"dt = {self.dt:g} exceeds the predicted critical step "
-                          f"{limit:.3g} of the cohesive forces with {used} damping: the run "
-                          "is expected to blow up", RuntimeWarning, stacklevel=3)
+        implicit = choose_damping(self.bond_damping, self.dt,
+                                  self._critical_dt_arrays) == "implicit"
         if implicit:  # each body's own dashpot joins its mass: an array of its own
             self._engine = a = a._replace(bonds=a.bonds._replace(invm_eff=a.bodies.invm.copy()))
         a.iparams[L.I_IMPLICIT_DAMPING] = int(implicit)

@@ -17,9 +17,9 @@ the frame the body's vertices were given in (a sphere's: its own); angular veloc
 ``omega`` are in the world frame. Internally a polyhedron is stored in its principal
 frame (:mod:`cdem.geometry3d`); ``orientations`` converts back. Units are the caller's.
 
-Cohesive bonds (``bond``, ``bond_pairs``, ``bonds``, ``breakages``, ``critical_dt``):
-three interactions a bonded pair, the law of ``laws.cohesion`` (docs/model.md section 11),
-explicit dashpots (implicit damping is 2D's only so far).
+Cohesive bonds (``bond``, ``bond_pairs``, ``bond_delaunay``, ``bonds``, ``breakages``,
+``critical_dt``): three interactions a bonded pair, the law of ``laws.cohesion``
+(docs/model.md section 11.1), explicit or implicit own-body dashpots as in 2D.
 """
 
 from __future__ import annotations
@@ -70,6 +70,7 @@ from cdem.geometry3d import (
     sphere_properties,
 )
 from cdem.materials import MaterialTable
+from cdem.scene import BOND_MODES, DAMPING_TREATMENTS
 
 # As in 2D (cdem.scene): alert distance and skin in mean equivalent diameters of the free
 # bodies (the diameter of the sphere of equal volume), the large-body factor, and the
@@ -80,10 +81,6 @@ LARGE_BODY_FACTOR = 4.0
 PAIRS_PER_BODY = 8
 # A given orientation must be a unit quaternion to this tolerance; it is then normalised.
 QUAT_NORM_TOL = 1e-6
-BOND_MODES = ("objective", "paper")
-# The dashpots' treatments, as in 2D: "auto" takes explicit dashpots when the step is
-# within their predicted limit, implicit own-body damping otherwise.
-DAMPING_TREATMENTS3 = ("auto", "explicit", "implicit")
 
 
 def _unit_quaternion(value) -> np.ndarray:
@@ -147,8 +144,8 @@ class Scene3D:
             raise ValueError(f"bond_displacement: must be one of {', '.join(BOND_MODES)} "
                              f"(got {bond_displacement!r})")
         self.bond_displacement = bond_displacement
-        if bond_damping not in DAMPING_TREATMENTS3:
-            raise ValueError(f"bond_damping: must be one of {', '.join(DAMPING_TREATMENTS3)} "
+        if bond_damping not in DAMPING_TREATMENTS:
+            raise ValueError(f"bond_damping: must be one of {', '.join(DAMPING_TREATMENTS)} "
                              f"(got {bond_damping!r})")
         self.bond_damping = bond_damping
         self._damping_used = None   # chosen at the first step after the bonds change
@@ -399,24 +396,15 @@ class Scene3D:
         """The treatment of ``bond_damping`` for the bonds as they are (``auto``: explicit
         if ``dt`` is within its predicted limit), the engine's bonds rebuilt for it; a
         warning if ``dt`` exceeds the predicted limit of the treatment used."""
-        import warnings
+        from cdem.stability import choose_damping
 
         a = self._engine
-        if self.bond_damping == "auto":
-            explicit_dt = self.critical_dt("explicit")
-            used = "explicit" if self.dt <= explicit_dt else "implicit"
-        else:
-            used = self.bond_damping
-        limit = self.critical_dt(used)
+        used = choose_damping(self.bond_damping, self.dt, self.critical_dt)
         self._damping_used = used
         a.iparams[L.I_IMPLICIT_DAMPING] = int(used == "implicit")
         a.istate[L.S_DAMP_DIRTY] = 1
         self._bondset = BondSet.of(a.bonds)
         self._engine = a._replace(bonds=self._bond_arrays())
-        if self.dt > limit:
-            warnings.warn(f"dt = {self.dt:g} exceeds the predicted critical step {limit:.3g} "
-                          f"of the cohesive forces with {used} damping: the run is expected "
-                          "to blow up", RuntimeWarning, stacklevel=3)
 
     def _current_bonds(self) -> BondSet:
         """The bonds where the engine keeps them (a view), else the scene's own."""
@@ -588,6 +576,7 @@ class Scene3D:
         istate = np.zeros(L.N_INT_STATE, np.int64)
         istate[L.S_NPAIRS] = -1  # forces a first build
         istate[L.S_RNG] = self.seed * 2654435761 + 12345
+        istate[L.S_STEP] = self.n_steps   # breakage events carry the scene's step count
         fparams = np.zeros(L.N_FLOAT_PARAMS)
         fparams[L.P_DT] = self.dt
         fparams[L.P_THETA] = self.theta
@@ -717,8 +706,8 @@ class Scene3D:
         return np.array(self._mass)
 
     def reaction(self, body) -> np.ndarray:
-        """(fx, fy, fz, tx, ty, tz) on ``body`` from its contacts in the last step (the
-        torque about its centroid, or a plane's point)."""
+        """(fx, fy, fz, tx, ty, tz) on ``body`` from its contacts and bonds in the last step
+        (the torque about its centroid, or a plane's point)."""
         b = self._check_body(body)
         return self._state().bodies.reaction[b].copy()
 

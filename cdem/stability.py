@@ -135,6 +135,42 @@ def _implicit_limit(k, c, m_free, d, omega):
     return lo
 
 
+def choose_damping(requested: str, dt: float, limit_of, stacklevel: int = 4) -> str:
+    """The dashpots' treatment for ``requested`` (``auto``, ``explicit``, ``implicit``) at
+    step ``dt``: ``auto`` takes explicit dashpots when ``dt`` is within their predicted
+    limit (``limit_of("explicit")``) and implicit ones otherwise; a ``RuntimeWarning``
+    when ``dt`` exceeds the predicted limit of the treatment used (2D's ``Scene`` and
+    ``Scene3D`` alike)."""
+    import warnings
+
+    limit = None
+    if requested == "auto":
+        limit = limit_of("explicit")
+        used = "implicit" if dt > limit else "explicit"
+    else:
+        used = requested
+    if used == "implicit" or limit is None:
+        limit = limit_of(used)
+    if dt > limit:
+        warnings.warn(f"dt = {dt:g} exceeds the predicted critical step {limit:.3g} of the "
+                      f"cohesive forces with {used} damping: the run is expected to blow up",
+                      RuntimeWarning, stacklevel=stacklevel)
+    return used
+
+
+def _explicit_limit(c_tilde, lam_k, mode_k):
+    """The explicit dashpots' limit: the damped one-mode limit of the top stiffness mode
+    (eigenvalue ``lam_k``, vector ``mode_k``) with its modal damping, capped by ``2 /
+    lambda_max(c_tilde)`` (``M^-1/2``-scaled matrices)."""
+    omega = math.sqrt(lam_k)
+    modal_c = float(mode_k @ (c_tilde @ mode_k))
+    lam_c, _ = _largest(c_tilde)
+    limit = _damped_limit(omega, modal_c)
+    if lam_c > 0.0:
+        limit = min(limit, 2.0 / lam_c)
+    return limit
+
+
 def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
                 damping="explicit"):
     """Predicted largest stable step; ``math.inf`` without alive interactions.
@@ -164,13 +200,7 @@ def critical_dt(pos, ang, mass, inertia, free, bb, bf, alive, mode="objective",
     if damping == "implicit":
         d = own_damping_diagonal(bb, bf, len(pos)).ravel()[idx]
         return _implicit_limit(k, c, m[idx], d, omega)
-    c_tilde = (scale @ c @ scale).tocsr()
-    modal_c = float(mode_k @ (c_tilde @ mode_k))
-    lam_c, _ = _largest(c_tilde)
-    limit = _damped_limit(omega, modal_c)
-    if lam_c > 0.0:
-        limit = min(limit, 2.0 / lam_c)
-    return limit
+    return _explicit_limit((scale @ c @ scale).tocsr(), lam_k, mode_k)
 
 
 # -- solver.dt: auto ------------------------------------------------------------------------
@@ -305,13 +335,6 @@ def critical_dt3(pos, quat, invm, iinv, bb, bf, alive, mode="objective", damping
     lam_k, mode_k = _largest(k_tilde)
     if lam_k <= 0.0:
         return math.inf
-    omega = math.sqrt(lam_k)
     if damping == "none":
-        return 2.0 / omega
-    c_tilde = reduced(True)
-    modal_c = float(mode_k @ (c_tilde @ mode_k))
-    lam_c, _ = _largest(c_tilde)
-    limit = _damped_limit(omega, modal_c)
-    if lam_c > 0.0:
-        limit = min(limit, 2.0 / lam_c)
-    return limit
+        return 2.0 / math.sqrt(lam_k)
+    return _explicit_limit(reduced(True), lam_k, mode_k)

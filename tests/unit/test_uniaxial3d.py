@@ -50,7 +50,8 @@ def test_a_compression_loads_both_platens_alike_and_peaks(packed):
                & (rows.step <= s["peak_step"])]
     assert len(pre) >= 3
     np.testing.assert_allclose(pre.stress_bottom, pre.stress_top, rtol=0.05)
-    assert rows.stress_top.iloc[-1] < 0.5 * s["peak_stress"] or rows.strain.iloc[-1] >= 0.02
+    assert s["peak_step"] < rows.step.iloc[-1]                          # a peak, then
+    assert rows.stress_top.iloc[-1] < 0.3 * s["peak_stress"]             # the stop's drop
     assert s["E_M"] > 0 and np.isfinite(s["nu_M_x"]) and np.isfinite(s["nu_M_y"])
     assert s["nu_M"] == pytest.approx(0.5 * (s["nu_M_x"] + s["nu_M_y"]))
     assert rows.broken_fraction.iloc[-1] > 0.0
