@@ -624,7 +624,9 @@ class Scene3D:
     @property
     def engine(self) -> Engine3D:
         """The compiled state (:class:`cdem.engine.layout.Engine3D`), compiled on first
-        access; its arrays are the scene's own."""
+        access; its arrays are the scene's own until the scene replaces a group (bodies
+        added, bonds added, the dashpots' treatment chosen at the first step after that):
+        read it again after those."""
         return self._state()
 
     # ------------------------------------------------------------------ running
