@@ -300,6 +300,13 @@ class Scene3D:
         if self._engine is not None:
             self._refresh_external_force()
 
+    def set_recovery(self, speed: float) -> None:
+        """Change the overlap recovery speed from the next step on (0: pure Moreau-Jean),
+        as 2D's ``Scene.set_recovery``."""
+        self.recovery_speed = nonnegative("recovery_speed", speed)
+        if self._engine is not None:
+            self._engine.fparams[L.P_REC_SPEED] = self.recovery_speed
+
     def set_gravity(self, gravity) -> None:
         self.gravity = finite_vector("gravity", gravity, 3)
         if self._engine is not None:

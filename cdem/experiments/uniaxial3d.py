@@ -6,7 +6,8 @@ Delaunay network bonded (``Scene3D.bond_delaunay``), stepped until ``eps_max`` o
 the stress falls below ``stop_fraction`` of its peak after the peak. Every
 ``record_every`` steps a row: ``step, strain`` (the platens' approach over the initial
 height), ``stress_top, stress_bottom`` (each platen's mean vertical reaction over the
-interval, over ``W^2``, compression positive), ``lateral_x, lateral_y`` (the central
+interval, over ``W^2``, compression positive; ``stress_mismatch_mean`` their
+difference), ``lateral_x, lateral_y`` (the central
 band's lateral strains, expansion positive: the least-squares slopes of the
 displacements of the grains in the middle third of the height against their initial
 positions), ``broken_fraction, broken_tension, broken_shear``. The summary's ``E_M``,
@@ -40,11 +41,12 @@ def _band_strains(ref, now):
 def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0.5, dt=0.1,
                velocity=2e-5, eps_max=0.01, stop_fraction=0.3, record_every=100,
                section="diameter", z=None, seed=0, displacement="objective",
-               damping="auto", tol=1e-4, max_iter=200, progress=None):
+               damping="auto", tol=1e-4, max_iter=200, progress=None, on_end=None):
     """Compress ``packed`` (the module docstring). Returns ``(rows, summary)``: the rows as
     a pandas DataFrame, the summary a dict (``E_M, E_M_r2, nu_M_x, nu_M_y, nu_M,
     peak_stress, peak_strain, final broken fractions, network, steps, wall_s,
-    damping``)."""
+    damping``). ``on_end(scene)`` is called with the scene at the end (its breakages,
+    bonds, positions)."""
     import pandas as pd
 
     width = packed.box[3]
@@ -91,7 +93,9 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
         breaks = scene.breakages()
         nb = max(len(states), 1)
         row = {"step": steps, "strain": strain, "stress_top": f_top / area,
-               "stress_bottom": -f_bottom / area, "lateral_x": lat[0], "lateral_y": lat[1],
+               "stress_bottom": -f_bottom / area,
+               "stress_mismatch_mean": (f_top + f_bottom) / area,
+               "lateral_x": lat[0], "lateral_y": lat[1],
                "broken_fraction": 1.0 - states.mean() if len(states) else 0.0,
                "broken_tension": float((breaks["mode"] == "tension").sum()) / nb,
                "broken_shear": float((breaks["mode"] == "shear").sum()) / nb}
@@ -102,6 +106,8 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
         if peak > 0 and row["stress_top"] < stop_fraction * peak and strain > 0:
             break
     table = pd.DataFrame(rows)
+    if on_end is not None:
+        on_end(scene)
     fits = {}
     for a in ("x", "y"):
         t = table.rename(columns={f"lateral_{a}": "lateral_strain"})

@@ -14,6 +14,11 @@
    :data:`MIX_STEPS` steps of frictionless mixing (random velocities of
    :data:`MIX_TRAVEL` diameters a phase), then the velocities are zeroed. An overlap
    beyond :data:`STALL_OVERLAP` while pressing is a jam: the target is refused.
+3. ``final mix``: at the final box, ``final_mix_travel`` diameters of frictionless, fully
+   elastic shaking (2D's final mix), then rest: a pressed sample has many grain pairs in
+   contact (19 % of its bonded pairs within 1e-4 d at 500 spheres, phi 0.56), and the
+   rigid contacts of such a skeleton, not the bonds, carry a compression; the paper's
+   samples have few (about 2 %, docs/model.md section 7.1).
 
 Both stages push overlaps out at up to 4 times the wall speed (2D's packing's
 ``PACKING_RECOVERY_OVER_WALL_SPEED``).
@@ -42,6 +47,7 @@ REST_SPEED = 0.01
 DEPOSIT_MAX_FALL_TIMES = 4.0
 MIX_STEPS = 100
 MIX_TRAVEL = 0.3
+MIX_KE_GROWTH = 2.0
 STALL_OVERLAP = 0.02
 CHECK_EVERY = 50
 # The densest random packing of spheres is about 0.64; a target above this is refused.
@@ -87,7 +93,8 @@ def _lattice(diameters, width, rng):
 
 
 def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1,
-                 deposit_mu=0.5, wall_speed=0.02, mix_every=500, progress=None) -> Packed3D:
+                 deposit_mu=0.5, wall_speed=0.02, mix_every=500, final_mix_travel=20.0,
+                 progress=None) -> Packed3D:
     """Pack ``n`` spheres to solid fraction ``phi`` in a square prism of height over width
     ``aspect_ratio`` (the module docstring). ``progress(phase, done, total)`` is called
     now and then. Raises ``ValueError`` for a bad argument and ``PackingError`` when the
@@ -182,6 +189,9 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
         _mix(press, grains, rng, dt)
         if progress is not None:
             progress("press", moved, n_press)
+    if final_mix_travel > 0:   # the grains shaken apart at the final box (2D's final mix)
+        _mix(press, grains, rng, dt, int(round(final_mix_travel / MIX_TRAVEL * MIX_STEPS)),
+             elastic=True)
     for b in grains:
         press.set_velocity(int(b), (0.0, 0.0, 0.0))
     press.step(CHECK_EVERY)
@@ -194,7 +204,8 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
                     "deposit_steps": deposit_steps, "deposit_phi": deposit_phi,
                     "deposit_overlap": deposit_overlap, "press_steps": press_steps,
                     "max_overlap": max_overlap,
-                    "final_overlap": _max_overlap(press), "seed": int(seed)}
+                    "final_overlap": _max_overlap(press), "final_mix_travel": final_mix_travel,
+                    "seed": int(seed)}
     return packed
 
 
@@ -203,12 +214,31 @@ def _max_overlap(scene) -> float:
     return float(max(0.0, -contacts["gap"].min())) if len(contacts) else 0.0
 
 
-def _mix(scene, grains, rng, dt):
-    """:data:`MIX_STEPS` steps of random velocities (``MIX_TRAVEL`` d a phase), then rest."""
+def _mix(scene, grains, rng, dt, n_steps=MIX_STEPS, elastic=False):
+    """``n_steps`` steps of random velocities (speed ``MIX_TRAVEL`` d per
+    :data:`MIX_STEPS` steps), then rest. ``elastic``: frictionless restitution 1 with
+    the overlap recovery off (its push-out would be kept as energy), stopped early if the
+    kinetic energy grows by :data:`MIX_KE_GROWTH` (2D's ``_mix``)."""
     speed = MIX_TRAVEL / (MIX_STEPS * dt)
+    recovery = scene.recovery_speed
+    if elastic:
+        scene.set_restitution("grain", "grain", 1.0)
+        scene.set_restitution("grain", "wall", 1.0)
+        scene.set_recovery(0.0)
     for b in grains:
         v = rng.normal(0.0, 1.0, 3)
         scene.set_velocity(int(b), speed * v / np.linalg.norm(v))
-    scene.step(MIX_STEPS)
+    ke0 = scene.kinetic_energy()
+    done = 0
+    while done < n_steps:
+        m = min(CHECK_EVERY, n_steps - done)
+        scene.step(m)
+        done += m
+        if elastic and scene.kinetic_energy() > MIX_KE_GROWTH * ke0:
+            break
     for b in grains:
         scene.set_velocity(int(b), (0.0, 0.0, 0.0))
+    if elastic:
+        scene.set_restitution("grain", "grain", 0.0)
+        scene.set_restitution("grain", "wall", 0.0)
+        scene.set_recovery(recovery)

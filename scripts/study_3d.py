@@ -1,0 +1,222 @@
+"""Bonded 3D sphere samples under uniaxial compression (issue 27, acceptance 2 for spheres).
+
+    python scripts/study_3d.py --run --work WORK [--n 5000] [--seeds 0 1 2]
+        [--velocity 2e-4] [--workers 2]        # the runs, then the data and the report
+    python scripts/study_3d.py                 # the report from docs/data/study3d/
+
+Each seed: ``cdem.prep.packing3d.pack_spheres`` (phi 0.56, H/W 2, the final elastic mix of
+20 d) and ``cdem.experiments.uniaxial3d.compress3d`` (the benchmark's paste: E 1, nu 0.25,
+sigma_r 5e-3, R/r 1, section diameter, the full network, mu 0.3 / 0.5, dt 0.1, the paper's
+displacement form as the 2D benchmark), one process and one thread a run. Written: a row
+per run in ``docs/data/study3d/runs.csv``, the curves (every 5th row) in ``curves.csv``,
+the breakages of the first seed in ``breakages.csv``; ``docs/study-3d.md`` and its figures.
+
+The acceptance's rows (issue 27): the linear part's R^2 >= 0.995; nu_M between 0.1 and 0.3;
+a brittle peak followed by a drop (here: the stress falls to half the peak within a strain
+of :data:`BRITTLE_STRAIN` of the peak strain past it); the platens' interval means within
+2 % up to 90 % of the peak (``cdem.analysis.behaviour.mismatch_up_to``); E_M and the peak
+over the packings with CV <= 5 % and <= 10 %. The loading rate is ten times the 2D
+benchmark's (2e-4 against 2e-5) so that a 5000-sphere run takes minutes: stated in the
+report, not hidden.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _git import commit  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "docs" / "data" / "study3d"
+FIGURES = ROOT / "docs" / "figures" / "study3d"
+REPORT = ROOT / "docs" / "study-3d.md"
+PHI = 0.56
+ASPECT = 2.0
+BRITTLE_STRAIN = 0.2
+R2_MIN = 0.995
+NU_RANGE = (0.1, 0.3)
+MISMATCH = 0.02
+CV_E, CV_PEAK = 0.05, 0.10
+
+
+def one_run(args):
+    n, seed, velocity, work = args
+    import numba
+
+    numba.set_num_threads(1)
+    from cdem.engine.laws.cohesion import CohesionParams
+    from cdem.experiments.uniaxial3d import compress3d
+    from cdem.prep.packing3d import pack_spheres
+
+    out = Path(work) / f"n{n}-seed{seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    packed = pack_spheres(n, PHI, aspect_ratio=ASPECT, seed=seed)
+    pack_s = time.perf_counter() - t0
+    keep = {}
+    rows, summary = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3,
+                                                      R_over_r=1.0),
+                               velocity=velocity, seed=seed, displacement="paper",
+                               on_end=lambda scene: keep.update(b=scene.breakages()))
+    rows.to_csv(out / "rows.csv", index=False)
+    keep["b"].to_csv(out / "breakages.csv", index=False)
+    summary = {k: v for k, v in summary.items() if k not in ("network", "fit_flags")}
+    summary.update(seed=seed, pack_s=pack_s, velocity=velocity, **{
+        f"pack_{k}": v for k, v in packed.stats.items() if k in ("phi", "deposit_phi",
+                                                                 "final_overlap")})
+    (out / "summary.json").write_text(json.dumps(summary, default=float, indent=1))
+    return str(out)
+
+
+def readings(rows: pd.DataFrame, summary: dict) -> dict:
+    from cdem.analysis.behaviour import mismatch_up_to
+
+    sig = rows.stress_top.to_numpy()
+    eps = rows.strain.to_numpy()
+    k = int(np.argmax(sig))
+    after = np.flatnonzero((np.arange(len(sig)) > k) & (sig <= 0.5 * sig[k]))
+    half = float(eps[after[0]] - eps[k]) / eps[k] if len(after) else np.inf
+    return {"post_peak_to_half": half, "mismatch_to_90": mismatch_up_to(rows, 0.9)["mismatch"]}
+
+
+def collect(work: Path, n: int, seeds) -> None:
+    DATA.mkdir(parents=True, exist_ok=True)
+    runs, curves = [], []
+    for seed in seeds:
+        d = work / f"n{n}-seed{seed}"
+        rows = pd.read_csv(d / "rows.csv")
+        s = json.loads((d / "summary.json").read_text())
+        s.update(readings(rows, s), n=n, runs_commit=(work / "commit.txt").read_text().strip())
+        runs.append(s)
+        c = rows.iloc[::5][["step", "strain", "stress_top", "stress_bottom", "lateral_x",
+                            "lateral_y", "broken_fraction"]].copy()
+        c.insert(0, "seed", seed)
+        curves.append(c)
+        if seed == seeds[0]:
+            b = pd.read_csv(d / "breakages.csv")
+            b.insert(0, "seed", seed)
+            b[["seed", "step", "x", "y", "z", "mode"]].to_csv(DATA / "breakages.csv",
+                                                              index=False)
+    pd.DataFrame(runs).to_csv(DATA / "runs.csv", index=False)
+    pd.concat(curves).to_csv(DATA / "curves.csv", index=False)
+
+
+def report() -> None:
+    from matplotlib.figure import Figure
+
+    runs = pd.read_csv(DATA / "runs.csv")
+    curves = pd.read_csv(DATA / "curves.csv")
+    brk = pd.read_csv(DATA / "breakages.csv")
+    FIGURES.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(9, 3.4), layout="constrained")
+    ax, bx = fig.subplots(1, 2)
+    for seed, c in curves.groupby("seed"):
+        ax.plot(c.strain, c.stress_top, label=f"seed {seed}: top")
+        ax.plot(c.strain, c.stress_bottom, ls=":", color="k", lw=0.8)
+        bx.plot(c.strain, c.lateral_x, label=f"seed {seed}: x")
+        bx.plot(c.strain, c.lateral_y, ls="--", label=f"seed {seed}: y")
+    ax.set_xlabel("axial strain")
+    ax.set_ylabel("stress (E_mu); dotted: bottom platen")
+    ax.legend(fontsize="x-small")
+    bx.set_xlabel("axial strain")
+    bx.set_ylabel("central band's lateral strain")
+    bx.legend(fontsize="x-small", ncol=2)
+    fig.savefig(FIGURES / "stress_strain.png", dpi=110)
+    n = int(runs.n.iloc[0])
+    fig = Figure(figsize=(9, 5.2), layout="constrained")
+    axes = fig.subplots(1, 2)
+    peak_step = int(runs.peak_step.iloc[0])
+    for a, name in zip(axes, ("x", "y"), strict=True):
+        for mode, color in (("tension", "tab:red"), ("shear", "tab:blue")):
+            m = brk[brk["mode"] == mode]
+            early = m.step <= peak_step
+            a.scatter(m[name][~early], m.z[~early], s=1.5, color=color, alpha=0.35,
+                      label=f"{mode}, after the peak")
+            a.scatter(m[name][early], m.z[early], s=3, color="k", alpha=0.8,
+                      label=f"{mode}, up to the peak" if mode == "tension" else None)
+        a.set_xlabel(f"{name} (d)")
+        a.set_ylabel("z (d)")
+        a.set_aspect("equal")
+        a.set_title(f"breakages projected on the {name}-z plane (seed {int(runs.seed.iloc[0])})",
+                    fontsize="small")
+    axes[0].legend(fontsize="x-small", markerscale=4)
+    fig.savefig(FIGURES / "breakages.png", dpi=110)
+
+    def cv(col):
+        return float(runs[col].std() / runs[col].mean())
+
+    lines = ["# Bonded 3D sphere samples under uniaxial compression", "",
+             f"Generated by `python scripts/study_3d.py` at commit {commit()} from "
+             f"`docs/data/study3d/` (the runs at {runs.runs_commit.iloc[0]}, "
+             f"`python scripts/study_3d.py --run --n {n}`). {len(runs)} packings of {n} "
+             f"spheres (phi {PHI}, H/W {ASPECT}, `cdem.prep.packing3d`), the 2D benchmark's "
+             "paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, "
+             "the paper's displacement form), dt 0.1 with implicit damping, platen speed "
+             f"{runs.velocity.iloc[0]:g} (ten times the 2D benchmark's). Spheres only: the "
+             "polyhedral samples of issue 27 (dodecahedra, random convex) are not made yet.",
+             "", "| seed | E_M | R^2 | nu_M_x | nu_M_y | peak | peak strain | to half the "
+             "peak (x peak strain) | platens to 90 % | broken | steps | pack + run (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for _, r in runs.iterrows():
+        lines.append(f"| {int(r.seed)} | {r.E_M:.4f} | {r.E_M_r2:.5f} | {r.nu_M_x:.3f} | "
+                     f"{r.nu_M_y:.3f} | {r.peak_stress:.5f} | {r.peak_strain:.5f} | "
+                     f"{r.post_peak_to_half:.3f} | {r.mismatch_to_90:.2%} | "
+                     f"{r.final_broken_fraction:.3f} | {int(r.steps)} | "
+                     f"{r.pack_s:.0f} + {r.wall_s:.0f} |")
+    nu = pd.concat([runs.nu_M_x, runs.nu_M_y])
+    checks = [
+        ("linear part R^2 >= 0.995", runs.E_M_r2.min() >= R2_MIN,
+         f"least {runs.E_M_r2.min():.5f}"),
+        ("nu_M between 0.1 and 0.3", bool(((nu >= NU_RANGE[0]) & (nu <= NU_RANGE[1])).all()),
+         f"{nu.min():.3f} to {nu.max():.3f}"),
+        (f"brittle: half the peak within {BRITTLE_STRAIN:g} x the peak strain past it",
+         bool((runs.post_peak_to_half <= BRITTLE_STRAIN).all()),
+         f"largest {runs.post_peak_to_half.max():.3f}"),
+        ("platens within 2 % up to 90 % of the peak", bool((runs.mismatch_to_90 <= MISMATCH)
+                                                           .all()),
+         f"largest {runs.mismatch_to_90.max():.2%}"),
+        ("E_M over the packings, CV <= 5 %", cv("E_M") <= CV_E, f"CV {cv('E_M'):.1%}"),
+        ("peak over the packings, CV <= 10 %", cv("peak_stress") <= CV_PEAK,
+         f"CV {cv('peak_stress'):.1%}"),
+    ]
+    lines += ["", "| acceptance row | holds | measured |", "|---|---|---|",
+              *(f"| {a} | {'yes' if ok else '**no**'} | {m} |" for a, ok, m in checks), "",
+              "The breakages (the first seed's, projected on two vertical planes; black: "
+              "up to the peak) are to be read for inclined bands or cones.", "",
+              "![stress-strain](figures/study3d/stress_strain.png)", "",
+              "![breakages](figures/study3d/breakages.png)", ""]
+    REPORT.write_text("\n".join(lines))
+    print(f"wrote {REPORT}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--run", action="store_true")
+    ap.add_argument("--work", type=Path, default=ROOT / "runs" / "study3d")
+    ap.add_argument("--n", type=int, default=5000)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--velocity", type=float, default=2e-4)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    if args.run:
+        args.work.mkdir(parents=True, exist_ok=True)
+        (args.work / "commit.txt").write_text(commit() + "\n")
+        jobs = [(args.n, s, args.velocity, str(args.work)) for s in args.seeds]
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            for done in pool.map(one_run, jobs):
+                print("done", done, flush=True)
+        collect(args.work, args.n, args.seeds)
+    report()
+
+
+if __name__ == "__main__":
+    main()
