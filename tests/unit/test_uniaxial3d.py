@@ -40,16 +40,18 @@ def test_bad_3d_packing_input_is_refused():
 
 
 def test_a_compression_loads_both_platens_alike_and_peaks(packed):
-    """Both platens carry the same mean stress from 30 % of the peak to the peak (5 %: the
-    grains' inertia at this fast loading, 10 times the benchmark's strain rate), the stress
-    peaks and falls, bonds break, and the summary holds E_M and both lateral Poisson
-    ratios."""
-    rows, s = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3), velocity=5e-4,
-                         record_every=25, eps_max=0.02)
+    """Both platens carry the same stress from 30 % of the peak to the peak: over those
+    rows the sums agree to 1 % (force balance of a quasi-static sample), each row to 20 %
+    (a 120-sphere sample breaks by events that load one platen before the other: 11 % seen);
+    the stress peaks and falls, bonds break, and the summary holds E_M and both lateral
+    Poisson ratios."""
+    rows, s = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3), velocity=2e-4,
+                         record_every=50, eps_max=0.02)
     pre = rows[(rows.stress_top > 0.3 * s["peak_stress"])
                & (rows.step <= s["peak_step"])]
-    assert len(pre) >= 3
-    np.testing.assert_allclose(pre.stress_bottom, pre.stress_top, rtol=0.05)
+    assert len(pre) >= 10
+    assert abs(pre.stress_bottom.sum() / pre.stress_top.sum() - 1.0) < 0.01
+    np.testing.assert_allclose(pre.stress_bottom, pre.stress_top, rtol=0.2)
     assert s["peak_step"] < rows.step.iloc[-1]                          # a peak, then
     assert rows.stress_top.iloc[-1] < 0.3 * s["peak_stress"]             # the stop's drop
     assert s["E_M"] > 0 and np.isfinite(s["nu_M_x"]) and np.isfinite(s["nu_M_y"])
