@@ -2,7 +2,10 @@
 
 :func:`compress3d`: the packed spheres between two square platens (driven boxes, the
 bottom fixed, the top descending at ``velocity``), the four lateral faces free, the
-Delaunay network bonded (``Scene3D.bond_delaunay``), stepped until ``eps_max`` or until
+Delaunay network bonded (``Scene3D.bond_delaunay``) after the top platen is seated on the
+sample (before bonding it descends until it carries ``seat_stress x E``: spheres are not
+cut flat, so without it a platen starts on the highest grain alone), stepped until
+``eps_max`` or until
 the stress falls below ``stop_fraction`` of its peak after the peak. Every
 ``record_every`` steps a row: ``step, strain`` (the platens' approach over the initial
 height), ``stress_top, stress_bottom`` (each platen's mean vertical reaction over the
@@ -28,6 +31,37 @@ from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, platen_box
 from cdem.scene3d import Scene3D
 
 
+# Seating, before bonding: the top platen descends (grains free, no bonds) until its mean
+# reaction over a record interval reaches this share of E times the section, so that the
+# platens rest on the sample's top and bottom grains (spheres are not cut flat).
+SEAT_STRESS = 1e-5
+SEAT_SPEED_FACTOR = 10.0
+SEAT_MAX_TRAVEL = 1.0   # [d]
+SEAT_EVERY = 20
+
+
+def _seat(scene, top, bottom, grains, force, velocity):
+    """Lower the top platen at ``SEAT_SPEED_FACTOR x velocity`` until its reaction reaches
+    ``force`` (or ``SEAT_MAX_TRAVEL``), then stop everything and let the grains settle."""
+    speed = SEAT_SPEED_FACTOR * velocity
+    steps = int(SEAT_MAX_TRAVEL / (speed * scene.dt))
+    scene.set_velocity(top, (0.0, 0.0, -speed))
+    scene.track_reactions([top])
+    done = 0
+    while done < steps:
+        scene.step(SEAT_EVERY)
+        done += SEAT_EVERY
+        if scene.mean_reaction(top)[2] >= force:
+            break
+        scene.track_reactions([top])
+    scene.set_velocity(top, (0.0, 0.0, 0.0))
+    for b in grains:
+        scene.set_velocity(int(b), (0.0, 0.0, 0.0))
+    scene.step(SEAT_EVERY)
+    for b in grains:
+        scene.set_velocity(int(b), (0.0, 0.0, 0.0))
+
+
 def _band_strains(ref, now):
     """The slopes of the x and y displacements against the initial x and y."""
     out = []
@@ -41,7 +75,8 @@ def _band_strains(ref, now):
 def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0.5, dt=0.1,
                velocity=2e-5, eps_max=0.01, stop_fraction=0.3, record_every=100,
                section="diameter", z=None, seed=0, displacement="objective",
-               damping="auto", tol=1e-4, max_iter=200, progress=None, on_end=None):
+               damping="auto", tol=1e-4, max_iter=200, progress=None, on_end=None,
+               seat_stress=SEAT_STRESS):
     """Compress ``packed`` (the module docstring). Returns ``(rows, summary)``: the rows as
     a pandas DataFrame, the summary a dict (``E_M, E_M_r2, nu_M_x, nu_M_y, nu_M,
     peak_stress, peak_strain, final broken fractions, network, steps, wall_s,
@@ -67,12 +102,16 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                                                             + 0.5 * WALL_THICKNESS),
                                material="platen", driven=True)
     grains = np.arange(n)
-    network = scene.bond_delaunay(cohesion, bodies=grains, section=section, z=z, seed=seed)
-    h0 = top_z - bottom_z
-    mid = packed.positions[:, 2]
-    band = (mid > bottom_z + h0 / 3.0) & (mid < bottom_z + 2.0 * h0 / 3.0)
-    ref = packed.positions[band].copy()
     area = width * width
+    if seat_stress > 0:
+        _seat(scene, top, bottom, grains, seat_stress * cohesion.E * area, velocity)
+    network = scene.bond_delaunay(cohesion, bodies=grains, section=section, z=z, seed=seed)
+    pos0 = scene.positions
+    h0 = pos0[top][2] - pos0[bottom][2] - WALL_THICKNESS
+    bottom_z = pos0[bottom][2] + 0.5 * WALL_THICKNESS
+    mid = pos0[grains, 2]
+    band = (mid > bottom_z + h0 / 3.0) & (mid < bottom_z + 2.0 * h0 / 3.0)
+    ref = pos0[grains][band].copy()
     scene.set_velocity(top, (0.0, 0.0, -velocity))
     scene.track_reactions([bottom, top])
     rows = []
