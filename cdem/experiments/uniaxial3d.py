@@ -30,7 +30,6 @@ from cdem.engine.laws.cohesion import CohesionParams
 from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, platen_box
 from cdem.scene3d import Scene3D
 
-
 # Seating, before bonding: the top platen descends (grains free, no bonds) until its mean
 # reaction over a record interval reaches this share of E times the section, so that the
 # platens rest on the sample's top and bottom grains (spheres are not cut flat).
