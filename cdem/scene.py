@@ -38,6 +38,7 @@ from cdem.engine.laws.cohesion import (
     bond_rows,
     cohesion_of,
     interaction_state_of,
+    one_bond,
 )
 from cdem.engine.laws.contact import CONTACT_PARAMETERS, RECOVERY_PARAMETERS, ContactParams
 from cdem.engine.layout import (
@@ -679,16 +680,8 @@ class Scene:
         interactions (intact or broken) first, which renumbers the later ones.
         """
         i, j = self._check_body(body_i), self._check_body(body_j)
-        if i == j:
-            raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
-        if section is not None:
-            section = finite_scalar("section", section)
-            if section <= 0.0:
-                raise ValueError(f"section: must be > 0 (got {section!r})")
-        cohesion = cohesion_of(cohesion, constants, "bond")
-        return self.bond_pairs([[i, j]], cohesion,
-                               section=None if section is None else [section],
-                               replace=replace)
+        cohesion, sections = one_bond(i, j, cohesion, constants, section)
+        return self.bond_pairs([[i, j]], cohesion, section=sections, replace=replace)
 
     def bond_pairs(self, pairs, cohesion: CohesionParams | None = None, *, section=None,
                    replace=False, **constants) -> np.ndarray:

@@ -39,6 +39,7 @@ from cdem.engine.laws.cohesion import (
     bond_rows3,
     cohesion_of,
     interaction_state3,
+    one_bond,
 )
 from cdem.engine.layout import (
     GAP3,
@@ -335,15 +336,8 @@ class Scene3D:
         1`` is refused). Taken in the current configuration; returns the new
         interactions' indices."""
         i, j = self._check_body(body_i), self._check_body(body_j)
-        if i == j:
-            raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
-        if section is not None:
-            section = finite_scalar("section", section)
-            if section <= 0.0:
-                raise ValueError(f"section: must be > 0 (got {section!r})")
-        cohesion = cohesion_of(cohesion, constants, "bond")
-        return self.bond_pairs([[i, j]], cohesion,
-                               section=None if section is None else [section], replace=replace)
+        cohesion, sections = one_bond(i, j, cohesion, constants, section)
+        return self.bond_pairs([[i, j]], cohesion, section=sections, replace=replace)
 
     def bond_pairs(self, pairs, cohesion: CohesionParams | None = None, *, section=None,
                    replace=False, **constants) -> np.ndarray:

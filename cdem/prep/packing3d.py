@@ -127,10 +127,7 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
     scene.set_friction("grain", "wall", deposit_mu)
     for p, di in zip(start, d, strict=True):
         scene.add_sphere(0.5 * di, position=p, material="grain")
-    for point, normal in (((0, 0, 0), (0, 0, 1)), ((0, 0, 0), (1, 0, 0)),
-                          ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
-                          ((0, width, 0), (0, -1, 0))):
-        scene.add_plane(point=point, normal=normal, material="wall")
+    _prism(scene, width)
     grains = np.arange(int(n))
     fall_steps = int(DEPOSIT_MAX_FALL_TIMES * 2.0 * top0 / v_max / dt) + 1
     done = 0
@@ -157,10 +154,7 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
     press.set_restitution("grain", "grain", 0.0)
     for p, di in zip(pos, d, strict=True):
         press.add_sphere(0.5 * di, position=p, material="grain")
-    for point, normal in (((0, 0, 0), (0, 0, 1)), ((0, 0, 0), (1, 0, 0)),
-                          ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
-                          ((0, width, 0), (0, -1, 0))):
-        press.add_plane(point=point, normal=normal, material="wall")
+    _prism(press, width)
     lid_z = max(deposit_top, height) + 1e-6
     lid = press.add_polyhedron(platen_box(width), position=(0.5 * width, 0.5 * width,
                                                            lid_z + 0.5 * WALL_THICKNESS),
@@ -207,6 +201,14 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
                     "final_overlap": _max_overlap(press), "final_mix_travel": final_mix_travel,
                     "seed": int(seed)}
     return packed
+
+
+def _prism(scene, width):
+    """The bottom plane and the four side planes of the square prism of width ``width``."""
+    for point, normal in (((0, 0, 0), (0, 0, 1)), ((0, 0, 0), (1, 0, 0)),
+                          ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
+                          ((0, width, 0), (0, -1, 0))):
+        scene.add_plane(point=point, normal=normal, material="wall")
 
 
 def _max_overlap(scene) -> float:

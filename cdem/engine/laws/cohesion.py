@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from cdem.args import Bound, check_fields
+from cdem.args import Bound, check_fields, finite_scalar
 from cdem.engine.layout import (
     A3I,
     A3J,
@@ -655,6 +655,19 @@ def cohesion_of(cohesion, constants, method):
     if not isinstance(cohesion, CohesionParams):
         raise ValueError(f"cohesion: expected a CohesionParams (got {cohesion!r})")
     return cohesion
+
+
+def one_bond(i: int, j: int, cohesion, constants: dict, section):
+    """The checked arguments of a ``bond(i, j, ...)`` call (2D's ``Scene.bond`` and
+    ``Scene3D.bond``; ``i``, ``j`` already checked as bodies): ``(cohesion, sections)``,
+    the :class:`CohesionParams` (:func:`cohesion_of`) and ``None`` or ``[section]``."""
+    if i == j:
+        raise ValueError(f"body_j: a body cannot be bonded to itself (got {i} and {j})")
+    if section is not None:
+        section = finite_scalar("section", section)
+        if section <= 0.0:
+            raise ValueError(f"section: must be > 0 (got {section!r})")
+    return cohesion_of(cohesion, constants, "bond"), None if section is None else [section]
 
 
 def paper_shear_strength(sigma_r: float, nu: float) -> float:
