@@ -39,6 +39,7 @@ from cdem.engine.laws.cohesion import (
     cohesion_of,
     interaction_state_of,
     one_bond,
+    pair_bond_args,
 )
 from cdem.engine.laws.contact import CONTACT_PARAMETERS, RECOVERY_PARAMETERS, ContactParams
 from cdem.engine.layout import (
@@ -696,18 +697,8 @@ class Scene:
         the next step.
         """
         cohesion = cohesion_of(cohesion, constants, "bond_pairs")
-        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         n = self.n_bodies
-        if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):
-            raise ValueError(f"pairs: body indices must be in [0, {n}) "
-                             f"(got {pairs.min()} to {pairs.max()})")
-        if np.any(pairs[:, 0] == pairs[:, 1]):
-            raise ValueError("pairs: a body cannot be bonded to itself")
-        if section is not None:
-            section = np.asarray(section, dtype=float).reshape(-1)
-            if section.shape != (len(pairs),) or not np.all(section > 0):
-                raise ValueError(f"section: expected {len(pairs)} values > 0 "
-                                 f"(got shape {section.shape})")
+        pairs, section = pair_bond_args(pairs, n, section)
         a = self._state()
         pos, ang = a.bodies.pos, a.bodies.ang
         i, j = pairs[:, 0], pairs[:, 1]

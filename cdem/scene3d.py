@@ -40,6 +40,7 @@ from cdem.engine.laws.cohesion import (
     cohesion_of,
     interaction_state3,
     one_bond,
+    pair_bond_args,
 )
 from cdem.engine.layout import (
     GAP3,
@@ -347,21 +348,11 @@ class Scene3D:
         if cohesion.n_pts != CohesionParams().n_pts and cohesion.n_pts != L.N_PTS3:
             raise ValueError(f"n_pts: a 3D bond has {L.N_PTS3} interactions (n_pts is 2D's; "
                              f"got {cohesion.n_pts})")
-        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         n = self.n_bodies
-        if len(pairs) and (pairs.min() < 0 or pairs.max() >= n):
-            raise ValueError(f"pairs: body indices must be in [0, {n}) "
-                             f"(got {pairs.min()} to {pairs.max()})")
-        if np.any(pairs[:, 0] == pairs[:, 1]):
-            raise ValueError("pairs: a body cannot be bonded to itself")
+        pairs, section = pair_bond_args(pairs, n, section)
         planes = [int(b) for b in np.unique(pairs) if self._kind[b] == KIND_PLANE]
         if planes:
             raise ValueError(f"pairs: body {planes[0]} is a plane (a plane cannot be bonded)")
-        if section is not None:
-            section = np.asarray(section, dtype=float).reshape(-1)
-            if section.shape != (len(pairs),) or not np.all(section > 0):
-                raise ValueError(f"section: expected {len(pairs)} values > 0 "
-                                 f"(got shape {section.shape})")
         a = self._state()
         i, j = pairs[:, 0], pairs[:, 1]
         radii = np.zeros(n)
@@ -453,6 +444,11 @@ class Scene3D:
                 interaction_state3(a.bodies.pos, a.bodies.quat, a.bodies.vel, bonds.bb,
                                    bonds.bf, bonds.b_state, bonds.bout, objective)
         return BondSet.of(bonds).table()
+
+    def bond_states(self) -> np.ndarray:
+        """Each interaction's state (``layout.ALIVE``, ``BROKEN_TENSION``, ``BROKEN_SHEAR``),
+        a copy; cheaper than :meth:`bonds` when only the counts are wanted."""
+        return self._current_bonds().state.copy()
 
     def breakages(self):
         """DataFrame of every breakage: step, time, bodies, interaction, x, y, z (the

@@ -26,6 +26,7 @@ import time
 import numpy as np
 
 from cdem.analysis.stress_strain import macroscopic
+from cdem.engine import layout as L
 from cdem.engine.laws.cohesion import CohesionParams
 from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, platen_box
 from cdem.scene3d import Scene3D
@@ -127,16 +128,16 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
         gap = scene.positions[top][2] - scene.positions[bottom][2] - WALL_THICKNESS
         strain = (h0 - gap) / h0
         lat = _band_strains(ref, scene.positions[grains][band])
-        states = scene.bonds().alive.to_numpy()
-        breaks = scene.breakages()
+        state = scene.bond_states()   # not the bonds() table: 1e5 rows every record
+        states = state == L.ALIVE
         nb = max(len(states), 1)
         row = {"step": steps, "strain": strain, "stress_top": f_top / area,
                "stress_bottom": -f_bottom / area,
                "stress_mismatch_mean": (f_top + f_bottom) / area,
                "lateral_x": lat[0], "lateral_y": lat[1],
                "broken_fraction": 1.0 - states.mean() if len(states) else 0.0,
-               "broken_tension": float((breaks["mode"] == "tension").sum()) / nb,
-               "broken_shear": float((breaks["mode"] == "shear").sum()) / nb}
+               "broken_tension": float((state == L.BROKEN_TENSION).sum()) / nb,
+               "broken_shear": float((state == L.BROKEN_SHEAR).sum()) / nb}
         rows.append(row)
         peak = max(peak, row["stress_top"])
         if progress is not None:

@@ -670,6 +670,24 @@ def one_bond(i: int, j: int, cohesion, constants: dict, section):
     return cohesion_of(cohesion, constants, "bond"), None if section is None else [section]
 
 
+def pair_bond_args(pairs, n_bodies: int, section):
+    """The checked arguments of a ``bond_pairs(pairs, ...)`` call (2D and 3D): the pairs
+    as ``(p, 2)`` int64 (indices in range, no body bonded to itself) and ``section``
+    (None, or ``(p,)`` values > 0)."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if len(pairs) and (pairs.min() < 0 or pairs.max() >= n_bodies):
+        raise ValueError(f"pairs: body indices must be in [0, {n_bodies}) "
+                         f"(got {pairs.min()} to {pairs.max()})")
+    if np.any(pairs[:, 0] == pairs[:, 1]):
+        raise ValueError("pairs: a body cannot be bonded to itself")
+    if section is not None:
+        section = np.asarray(section, dtype=float).reshape(-1)
+        if section.shape != (len(pairs),) or not np.all(section > 0):
+            raise ValueError(f"section: expected {len(pairs)} values > 0 "
+                             f"(got shape {section.shape})")
+    return pairs, section
+
+
 def paper_shear_strength(sigma_r: float, nu: float) -> float:
     """The paper's shear strength ``sigma_r / (2 (1 + nu))`` [E_mu]: the tension and
     shear thresholds are then both ``l0 sigma_r / E`` (docs/model.md section 5.6)."""
