@@ -40,16 +40,21 @@ def test_bad_3d_packing_input_is_refused():
 
 
 def test_a_compression_loads_both_platens_alike_and_peaks(packed):
-    """Both platens carry the same stress from 30 % of the peak to the peak: over those
-    rows the sums agree to 1 % (force balance of a quasi-static sample), each row to 20 %
-    (a 120-sphere sample breaks by events that load one platen before the other: 11 % seen);
-    the stress peaks and falls (by a fifth at least: the seated 120-sphere sample softens
-    slowly), bonds break, and the summary holds E_M and both lateral
-    Poisson ratios."""
+    """Both platens carry the same stress from 30 % of the peak while the loading is
+    quasi-static, i.e. up to the first failure (the stress 10 % below its maximum so far,
+    past 30 % of the peak; a 120-sphere sample can fail, collapse dynamically and reach a
+    higher peak later): over those rows the sums agree to 1 % (force balance of a
+    quasi-static sample), each row to 20 % (breakage events load one platen before the
+    other: at most 12 % on four packings before the first failure); the stress peaks and
+    falls (by a fifth at least: the seated 120-sphere sample softens slowly), bonds break,
+    and the summary holds E_M and both lateral Poisson ratios."""
     rows, s = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3), velocity=2e-4,
                          record_every=50, eps_max=0.02)
+    loaded = rows.stress_top.cummax() > 0.3 * s["peak_stress"]   # past the start-up
+    failed = loaded & (rows.stress_top < 0.9 * rows.stress_top.cummax())
+    first_failure = rows.step[failed].min() if failed.any() else rows.step.max()
     pre = rows[(rows.stress_top > 0.3 * s["peak_stress"])
-               & (rows.step <= s["peak_step"])]
+               & (rows.step <= min(s["peak_step"], first_failure))]
     assert len(pre) >= 10
     assert abs(pre.stress_bottom.sum() / pre.stress_top.sum() - 1.0) < 0.01
     np.testing.assert_allclose(pre.stress_bottom, pre.stress_top, rtol=0.2)
