@@ -16,6 +16,7 @@ from pathlib import Path
 from cdem import __version__
 from cdem.errors import RunError, SpecError
 from cdem.spec import ExperimentSpec, config_hash, load_spec, packing_key, resolved_yaml
+from cdem.summary import finite_or_null, platen_mismatch, summary_line
 
 __all__ = ["RunError", "SpecError", "check_writable", "compress", "default_out", "pack"]
 
@@ -78,6 +79,10 @@ def _pack_into(spec: ExperimentSpec, out: Path, quiet: bool) -> Path:
     from cdem.prep.sample import sample_contents
     from cdem.progress import Progress
 
+    if spec.dimension == 3:
+        from cdem.runs3d import pack3d
+
+        return pack3d(spec, out, quiet)
     progress = Progress(quiet)
     try:
         packed = pack_sample(spec, progress=progress)
@@ -152,6 +157,14 @@ def compress(
     out = check_writable(default_out(spec) if out is None else out)
     if resume and restart:
         raise SpecError(["--resume, --restart: continue the run or start it again, not both"])
+    if sample is not None:
+        from cdem.runs3d import check_sample_dimension
+
+        check_sample_dimension(Path(sample), spec)
+    if spec.dimension == 3:
+        from cdem.runs3d import compress3d_command
+
+        return compress3d_command(spec, out, sample, resume, quiet, restart)
     source = None
     if sample is not None:
         source = _read(sample, spec)
@@ -325,41 +338,6 @@ def _warn_other_packing(sample, spec, given) -> None:
               "are used", file=sys.stderr)
 
 
-def summary_line(out: Path, summary: dict) -> str:
-    """The one line a finished run prints; a missing or doubtful ``E_M`` or ``nu_M``
-    carries its reason (``fit_flags``)."""
-    flags = summary.get("fit_flags") or {}
-
-    def value(key, fmt):
-        v = summary.get(key)
-        text = "nan" if v is None or v != v else format(v, fmt)
-        return f"{text} [{flags[key]}]" if key in flags else text
-
-    r2 = summary.get("E_M_r2")
-    e_m = value("E_M", ".4g")
-    if r2 is not None and r2 == r2:
-        e_m = e_m.replace(" [", f" (R^2 {r2:.4f}) [", 1) if "E_M" in flags else (
-            f"{e_m} (R^2 {r2:.4f})")
-    return (f"run: {out}: {summary['steps']} steps ({summary['stop_reason']}), "
-            f"E_M {e_m}, nu_M {value('nu_M', '.3f')}, peak {summary['peak_stress']:.4g} at "
-            f"strain {summary['peak_strain']:.4g}, {summary['wall_time_s']:.1f} s")
-
-
-def _finite_or_null(value):
-    """JSON-safe copy: NaN and infinities become null (strict JSON has neither)."""
-    import math
-
-    if isinstance(value, dict):
-        return {k: _finite_or_null(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite_or_null(v) for v in value]
-    if hasattr(value, "item"):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _yaml(text: str) -> dict:
     import yaml
 
@@ -407,15 +385,10 @@ def _summary(out, spec, sample, run, result, wall_time, h, cpu_time) -> dict:
         "run_wall_time_s": run.wall_time, "timing_s": run.timing,
         "steps_per_second": (result["steps"] / run.timing["steps"]
                              if run.timing["steps"] > 0 else math.nan),
-        "max_stress_mismatch_pre_peak": float(
-            (table.stress_top - table.stress_bottom).abs()[table.step <= summary["peak_step"]]
-            .max() / summary["peak_stress"]) if summary["peak_stress"] > 0 else math.nan,
-        "max_stress_mismatch_mean_pre_peak": float(
-            table.stress_mismatch_mean.abs()[table.step <= summary["peak_step"]].max()
-            / summary["peak_stress"]) if summary["peak_stress"] > 0 else math.nan,
+        **platen_mismatch(table, summary),
         "seed": spec.seed, "cdem_version": __version__, "config_hash": h,
     })
     tmp = out / ".summary.json.tmp"
-    tmp.write_text(json.dumps(_finite_or_null(summary), indent=2) + "\n")
+    tmp.write_text(json.dumps(finite_or_null(summary), indent=2) + "\n")
     os.replace(tmp, out / "summary.json")
     return summary

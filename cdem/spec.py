@@ -62,6 +62,20 @@ DEFAULT_ERROR_BUDGET = 0.01
 _MODEL_CONFIG = ConfigDict(extra="forbid", strict=True)
 
 
+# Three dimensions (docs/model.md section 11): the 3D shapes a spec may name, the ones
+# `cdem pack` builds today, and the densest random packing a deposit of each reaches
+# (spheres: random close packing, cdem.prep.packing3d.SPHERE_JAMMING; a test keeps them
+# equal). ``random_convex`` is a polygon in 2D and a polyhedron in 3D.
+SHAPES_3D = ("sphere", "tetrahedron", "cube", "octahedron", "dodecahedron", "icosahedron",
+             "random_convex")
+BUILT_3D = ("sphere",)
+JAMMING_3D = {"sphere": 0.64}
+# packing.phi's default in 3D (the 3D study's, docs/study-3d.md).
+PHI_3D = 0.56
+# The 3D law has three cohesion points per pair (docs/model.md section 11.1).
+N_PTS_3D = 3
+
+
 class SolverSpec(BaseModel):
     """Time stepping and contact solver (docs/model.md sections 3 and 4)."""
 
@@ -204,7 +218,11 @@ class CohesionSpec(BaseModel):
         description="dashpots: explicit, implicit in each body's own coefficient, or auto "
         "(explicit within its predicted stable step, else implicit; docs/engine.md)",
     )
-    n_pts: int = _COHESION["n_pts"].field()
+    # 1 or 2 in 2D (the law's Bound), 3 in 3D (set by dimension 3): the per-dimension
+    # rule is ExperimentSpec's.
+    n_pts: int = Field(_COHESION["n_pts"].default, ge=1, le=N_PTS_3D,
+                       description="cohesive interactions per pair: 1 or 2 in 2D, 3 in 3D "
+                       "(its default there)")
     max_bond_length_factor: float = Field(
         2.5,
         gt=0,
@@ -231,7 +249,11 @@ class CohesionSpec(BaseModel):
         """The bonds' constants of this section, as the law takes them."""
         return CohesionParams(E=self.E, nu=self.nu, sigma_r=self.sigma_r,
                               sigma_r_t=self.sigma_r_t, R_over_r=self.R_over_r,
-                              damping_ratio=self.damping_ratio, n_pts=self.n_pts)
+                              damping_ratio=self.damping_ratio,
+                              # 3D: the law places its own three points (Scene3D takes the
+                              # 2D default as "unset")
+                              n_pts=self.n_pts if self.n_pts < N_PTS_3D
+                              else _COHESION["n_pts"].default)
 
     @property
     def shear_strength(self) -> float:
@@ -328,11 +350,14 @@ class PackingSpec(BaseModel):
 
     n_particles: int = Field(500, ge=2, description="number of grains")
     shape: Literal["disc", "triangle", "square", "pentagon", "hexagon", "polygon",
-                   "random_convex", "mixture", "voronoi"] = Field(
+                   "random_convex", "mixture", "voronoi", "sphere", "tetrahedron", "cube",
+                   "octahedron", "dodecahedron", "icosahedron"] = Field(
         "pentagon", description="grain shape; polygon: regular with n_vertices; "
         "random_convex: a seeded random convex polygon of n_vertices vertices and "
         "elongation; mixture: the shapes of mixture; voronoi: the cells of a Laguerre "
-        "tessellation of the box shrunk by a gap (docs/packing.md, Grain shapes)")
+        "tessellation of the box shrunk by a gap (docs/packing.md, Grain shapes); with "
+        "dimension 3: sphere (the Platonic solids and random_convex are named, not built "
+        "yet)")
     n_vertices: int | None = Field(
         None, ge=3, description="vertices when shape is polygon or random_convex")
     size_range: list[float] = Field(
@@ -479,6 +504,8 @@ class PackingSpec(BaseModel):
                 raise _refuse(name, ("phi",), f"a grain fraction of {grain:.4f} is beyond the "
                               f"reach of deposited grains ({PHI_REACH}; denser: shape "
                               "voronoi)", self.phi)
+        elif self.shape in SHAPES_3D and self.shape != "random_convex":
+            pass  # a 3D shape: its reach is checked with the dimension (ExperimentSpec)
         elif self.phi_basis == "grain" and self.phi > PHI_REACH:
             raise _refuse(name, ("phi",), f"beyond the reach of deposited grains "
                           f"({PHI_REACH}; denser: shape voronoi)", self.phi)
@@ -517,6 +544,9 @@ class ExperimentSpec(BaseModel):
     model_config = _MODEL_CONFIG
 
     name: str = Field("run", description="run name; the default output is runs/<name>")
+    dimension: Literal[2, 3] = Field(
+        2, description="2: polygons and discs in the plane; 3: spheres (and, to come, "
+        "polyhedra) in a square prism (docs/model.md section 11)")
     seed: int = Field(1, ge=0, description="seed of the sample preparation")
     solver: SolverSpec = Field(default_factory=SolverSpec)
     contact: ContactSpec = Field(default_factory=ContactSpec)
@@ -558,6 +588,64 @@ class ExperimentSpec(BaseModel):
                     and isinstance(cohesion, Mapping) and "section" not in cohesion):
                 data = {**data, "cohesion": {**cohesion, "section": "edge"}}
         return data
+
+    @model_validator(mode="before")
+    @classmethod
+    def _defaults_of_3d(cls, data: Any) -> Any:
+        # In 3D a bonded pair has three cohesion points (n_pts 3), and the packing's
+        # shape and phi default to spheres at PHI_3D (2D's pentagons at 0.84 do not exist
+        # there); the resolved spec shows them.
+        if isinstance(data, Mapping) and data.get("dimension") == 3:
+            cohesion = data.get("cohesion")
+            if isinstance(cohesion, Mapping) and "n_pts" not in cohesion:
+                data = {**data, "cohesion": {**cohesion, "n_pts": N_PTS_3D}}
+            packing = data.get("packing")
+            if isinstance(packing, Mapping):
+                packing = dict(packing)
+                packing.setdefault("shape", "sphere")
+                packing.setdefault("phi", PHI_3D)
+                data = {**data, "packing": packing}
+        return data
+
+    @model_validator(mode="after")
+    def _shape_of_the_dimension(self):
+        name = "ExperimentSpec"
+        p = self.packing
+        shapes3 = ", ".join(SHAPES_3D)
+        if self.dimension == 2:
+            if self.cohesion is not None and not _COHESION["n_pts"].allows(self.cohesion.n_pts):
+                raise _refuse(name, ("cohesion", "n_pts"), "1 or 2 in 2D (3 is the 3D law's: "
+                              "dimension 3)", self.cohesion.n_pts)
+            if p is not None and p.shape in SHAPES_3D and p.shape != "random_convex":
+                raise _refuse(name, ("packing", "shape"), f"{p.shape} is a 3D shape: set "
+                              "dimension: 3 (or a 2D shape with dimension 2)", p.shape)
+            return self
+        if p is not None:
+            if p.shape not in SHAPES_3D:
+                raise _refuse(name, ("packing", "shape"), f"{p.shape} is a 2D shape; with "
+                              f"dimension 3 use one of {shapes3}", p.shape)
+            if p.shape not in BUILT_3D:
+                raise _refuse(name, ("packing", "shape"), f"{p.shape} grains are not built "
+                              f"in 3D yet (built: {', '.join(BUILT_3D)}; polyhedra from the "
+                              "Python API, Scene3D.add_polyhedron)", p.shape)
+            reach = JAMMING_3D[p.shape]
+            if p.phi is not None and p.phi > reach:
+                raise _refuse(name, ("packing", "phi"), f"beyond the 3D jamming fraction of "
+                              f"{p.shape}s ({reach})", p.phi)
+            for key in ("orientation", "phi_basis"):
+                default = PackingSpec.model_fields[key].default
+                if getattr(p, key) != default and key in p.model_fields_set:
+                    raise _refuse(name, ("packing", key), f"has no meaning for "
+                                  f"{p.shape}s in 3D", getattr(p, key))
+        if self.cohesion is not None:
+            if self.cohesion.n_pts != N_PTS_3D:
+                raise _refuse(name, ("cohesion", "n_pts"), f"a 3D pair has {N_PTS_3D} "
+                              "cohesion points (docs/model.md section 11.1)",
+                              self.cohesion.n_pts)
+            if self.cohesion.section not in ("diameter", "voronoi", "radius"):
+                raise _refuse(name, ("cohesion", "section"), "3D sections: diameter, "
+                              "voronoi or radius", self.cohesion.section)
+        return self
 
     @model_validator(mode="after")
     def _section_of_the_shape(self):
@@ -805,7 +893,9 @@ def error_line(error: Mapping[str, Any]) -> str:
     elif kind in _MESSAGES:
         message = _MESSAGES[kind]
     elif kind == "literal_error":
-        choices = re.findall(r"'([^']*)'", error["ctx"]["expected"])
+        expected = error["ctx"]["expected"]
+        choices = (re.findall(r"'([^']*)'", expected)
+                   or re.findall(r"[^\s,]+", expected.replace(" or ", ", ")))
         message = f"must be one of {', '.join(choices)}"
     elif kind == "value_error":
         message = str(error["ctx"]["error"]) if "ctx" in error else error["msg"]
@@ -1027,6 +1117,8 @@ def _dump_for_ids(spec: ExperimentSpec) -> dict:
     the packing keys of :data:`NEW_PACKING_KEYS` are left out at their default (None),
     so every spec written before they existed keeps its ids."""
     d = spec.model_dump(mode="json")
+    if d.get("dimension") == 2:
+        d.pop("dimension")   # added with 3D: a 2D spec keeps its ids
     packing = d.get("packing")
     if packing is not None:
         for key in NEW_PACKING_KEYS:

@@ -82,10 +82,11 @@ def run_lmgc90(blocks, h, alert, mu, settle, steps):
     lm.get_initial_state()
     for _ in range(settle):
         lm.compute_one_step()
+    counts = []
     t0 = time.perf_counter()
     for _ in range(steps):
-        lm.compute_one_step()
-    return (time.perf_counter() - t0) / steps * 1e3
+        counts.append(len(lm.compute_one_step().interaction_gap))
+    return (time.perf_counter() - t0) / steps * 1e3, float(np.mean(counts))
 
 
 def main(argv=None):
@@ -95,19 +96,23 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
+    import numba
+
     from validation.cases_3d import pile_scene
 
     scene = pile_scene(n=args.n, seed=args.seed, g=G_LMGC90)
     scene.step(0)
     h, alert, mu = scene.dt, scene.alert_distance, 0.3
-    ms_lmgc90 = run_lmgc90(_blocks(scene), h, alert, mu, args.settle, args.steps)
+    ms_lmgc90, n_lmgc90 = run_lmgc90(_blocks(scene), h, alert, mu, args.settle, args.steps)
     scene.step(args.settle)
     t0 = time.perf_counter()
     scene.step(args.steps)
     ms_cdem = (time.perf_counter() - t0) / args.steps * 1e3
-    print(f"n = {args.n}, h = {h}, g = {G_LMGC90}: LMGC90 {ms_lmgc90:.2f} ms/step, "
+    print(f"n = {args.n}, h = {h}, g = {G_LMGC90}, steps {args.settle} + {args.steps} timed: "
+          f"LMGC90 {ms_lmgc90:.2f} ms/step ({n_lmgc90:.0f} interactions), "
           f"cdem {ms_cdem:.2f} ms/step ({scene.step_stats.rows.mean():.0f} rows, "
-          f"{scene.step_stats.iterations.mean():.1f} sweeps)")
+          f"{scene.step_stats.iterations.mean():.1f} sweeps, "
+          f"{numba.get_num_threads()} threads)")
     return 0
 
 

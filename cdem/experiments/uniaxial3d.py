@@ -76,12 +76,13 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                velocity=2e-5, eps_max=0.01, stop_fraction=0.3, record_every=100,
                section="diameter", z=None, seed=0, displacement="objective",
                damping="auto", tol=1e-4, max_iter=200, progress=None, on_end=None,
-               seat_stress=SEAT_STRESS):
+               seat_stress=SEAT_STRESS, max_steps=None):
     """Compress ``packed`` (the module docstring). Returns ``(rows, summary)``: the rows as
     a pandas DataFrame, the summary a dict (``E_M, E_M_r2, nu_M_x, nu_M_y, nu_M,
-    peak_stress, peak_strain, final broken fractions, network, steps, wall_s,
-    damping``). ``on_end(scene)`` is called with the scene at the end (its breakages,
-    bonds, positions)."""
+    peak_stress, peak_strain, final broken fractions, network, steps, stop_reason
+    (post_peak, eps_max or max_steps: at most ``max_steps`` steps of compression when
+    given), wall_s, damping``). ``on_end(scene)`` is called with the scene at the end
+    (its breakages, bonds, positions)."""
     import pandas as pd
 
     width = packed.box[3]
@@ -118,8 +119,10 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     peak = 0.0
     steps = 0
     t0 = time.perf_counter()
-    max_steps = int(math.ceil(eps_max * h0 / (velocity * dt))) + record_every
-    while steps < max_steps:
+    to_eps_max = int(math.ceil(eps_max * h0 / (velocity * dt))) + record_every
+    limit = to_eps_max if max_steps is None else min(to_eps_max, int(max_steps))
+    stop_reason = "eps_max" if limit == to_eps_max else "max_steps"
+    while steps < limit:
         scene.step(record_every)
         steps += record_every
         f_bottom = scene.mean_reaction(bottom)[2]
@@ -143,6 +146,7 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
         if progress is not None:
             progress(row)
         if peak > 0 and row["stress_top"] < stop_fraction * peak and strain > 0:
+            stop_reason = "post_peak"
             break
     table = pd.DataFrame(rows)
     if on_end is not None:
@@ -155,7 +159,7 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     summary.update(nu_M_x=fits["x"]["nu_M"], nu_M_y=fits["y"]["nu_M"],
                    nu_M=0.5 * (fits["x"]["nu_M"] + fits["y"]["nu_M"]),
                    n_particles=n, n_interactions=scene.n_interactions, network=network,
-                   steps=steps, wall_s=time.perf_counter() - t0,
+                   steps=steps, stop_reason=stop_reason, wall_s=time.perf_counter() - t0,
                    damping=scene.bond_damping_used, band_grains=int(band.sum()),
                    height=h0, width=width)
     return table, summary

@@ -339,7 +339,8 @@ def test_cohesion_shear_strength_defaults_to_the_papers_choice():
             "cohesion.displacement: must be one of objective, paper (got 'lagrangian')",
         ),
         ("n_pts", 0, "cohesion.n_pts: must be >= 1 (got 0)"),
-        ("n_pts", 3, "cohesion.n_pts: must be <= 2 (got 3)"),
+        ("n_pts", 3, "cohesion.n_pts: 1 or 2 in 2D (3 is the 3D law's: dimension 3) (got 3)"),
+        ("n_pts", 4, "cohesion.n_pts: must be <= 3 (got 4)"),
         ("max_bond_length_factor", 0, "cohesion.max_bond_length_factor: must be > 0 (got 0)"),
         (
             "sliver_rule",
@@ -412,7 +413,8 @@ def test_cohesion_resolves_into_the_yaml_and_the_hash():
      "packing.size_range: must be two increasing finite sizes > 0 (got [1.5, 0.5])"),
     ("packing.shape", "circle",
      "packing.shape: must be one of disc, triangle, square, pentagon, hexagon, polygon, "
-     "random_convex, mixture, voronoi (got 'circle')"),
+     "random_convex, mixture, voronoi, sphere, tetrahedron, cube, octahedron, "
+     "dodecahedron, icosahedron (got 'circle')"),
     ("compression.eps_max", "0", "compression.eps_max: must be > 0 (got 0)"),
     ("compression.record_every", "0", "compression.record_every: must be >= 1 (got 0)"),
 ])

@@ -1,0 +1,155 @@
+"""``sample.h5`` of a 3D sample (``dimension: 3``): packed spheres in a square prism.
+
+The same file name, format tag (``cdem-sample``) and schema version as 2D
+(:mod:`cdem.io.sample`), with the root attribute ``dimension = 3``; lengths in d (mean
+diameter), masses with density 1. Layout:
+
+- root attributes: ``format``, ``schema_version``, ``dimension`` (3), ``shape``
+  (``sphere``), ``phi`` (the grains' volume fraction in the box W x W x H),
+  ``aspect_ratio`` (H / W), ``n_particles``, ``seed``, ``cdem_version``,
+  ``config_hash``;
+- ``/parameters/spec_yaml``: the resolved spec (string);
+- ``/grains``: ``position (n, 3)``, ``radius (n,)``;
+- ``/box``: ``faces`` = ``[0, 0, 0, W, W, H]``;
+- ``/statistics``: how the packing went, as attributes (``cdem.prep.packing3d``'s
+  ``Packed3D.stats``: the deposit's phi, the press, the final mix, the overlaps).
+
+No network: a 3D compression bonds the Delaunay neighbours after seating its platen
+(docs/model.md section 11.2), from the compression spec's cohesion section.
+
+Written to a temporary file beside the target and renamed: a sample exists whole or not
+at all.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cdem.io.sample import FORMAT, SCHEMA_VERSION, SampleFileError
+
+
+@dataclass
+class Sample3D:
+    """A 3D sample read back."""
+
+    attrs: dict
+    spec_yaml: str
+    position: np.ndarray
+    radius: np.ndarray
+    box: np.ndarray
+    statistics: dict
+
+    @property
+    def n_particles(self) -> int:
+        return len(self.radius)
+
+    def packed(self):
+        """The :class:`cdem.prep.packing3d.Packed3D` that ``compress3d`` takes."""
+        from cdem.prep.packing3d import Packed3D
+
+        return Packed3D(radii=self.radius.copy(), positions=self.position.copy(),
+                        box=tuple(float(v) for v in self.box), stats=dict(self.statistics))
+
+
+def _attr(value):
+    if value is None:
+        return "none"
+    if isinstance(value, (dict, list, tuple)):
+        return json.dumps(value, default=float)
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    return value
+
+
+def sample_dimension(path) -> int | None:
+    """The ``dimension`` attribute of a cdem sample file (2 when absent: every 2D sample),
+    or None when ``path`` is not a readable cdem sample."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if f.attrs.get("format") != FORMAT:
+                return None
+            return int(f.attrs.get("dimension", 2))
+    except OSError:
+        return None
+
+
+def write_sample3d(path, *, packed, attrs: dict, spec_yaml: str) -> Path:
+    """Write ``packed`` (a :class:`~cdem.prep.packing3d.Packed3D`) atomically."""
+    import h5py
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["schema_version"] = SCHEMA_VERSION
+            f.attrs["dimension"] = 3
+            for key, value in attrs.items():
+                f.attrs[key] = _attr(value)
+            f.create_group("parameters").create_dataset("spec_yaml", data=spec_yaml,
+                                                        dtype=h5py.string_dtype())
+            g = f.create_group("grains")
+            g.create_dataset("position", data=np.asarray(packed.positions, float))
+            g.create_dataset("radius", data=np.asarray(packed.radii, float))
+            f.create_group("box").create_dataset("faces", data=np.asarray(packed.box, float))
+            s = f.create_group("statistics")
+            for key, value in packed.stats.items():
+                s.attrs[key] = _attr(value)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def sample3d_problem(sample: Sample3D) -> str | None:
+    """What is wrong with a 3D sample read back (None if nothing)."""
+    n = len(sample.radius)
+    if sample.position.shape != (n, 3):
+        return f"damaged: /grains/position has shape {sample.position.shape}, {n} grains " \
+               f"expect {(n, 3)}"
+    if n < 2 or int(sample.attrs.get("n_particles", n)) != n:
+        return f"damaged: {n} grains against n_particles {sample.attrs.get('n_particles')}"
+    for name in ("position", "radius", "box"):
+        if not np.all(np.isfinite(getattr(sample, name))):
+            return f"damaged: {name} holds NaN or infinite values"
+    if np.any(sample.radius <= 0):
+        return "damaged: a grain's radius is not positive"
+    if sample.box.shape != (6,) or not np.all(sample.box[3:] > sample.box[:3]):
+        return f"damaged: /box/faces {list(sample.box)} is not a box"
+    return None
+
+
+def read_sample3d(path) -> Sample3D:
+    """Read a 3D sample file; :class:`SampleFileError` if it is not one."""
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        raise SampleFileError(f"sample: no such file (got {str(path)!r})")
+    try:
+        f = h5py.File(path, "r")
+    except OSError:
+        raise SampleFileError(f"sample: not an HDF5 file (got {str(path)!r})") from None
+    with f:
+        if f.attrs.get("format") != FORMAT or int(f.attrs.get("dimension", 2)) != 3:
+            raise SampleFileError(f"sample: not a 3D cdem sample file (got {str(path)!r})")
+        version = int(f.attrs.get("schema_version", -1))
+        if version != SCHEMA_VERSION:
+            raise SampleFileError(f"sample: schema version {version} is not supported "
+                                  f"(this cdem reads {SCHEMA_VERSION}) (got {str(path)!r})")
+        try:
+            return Sample3D(attrs=dict(f.attrs),
+                            spec_yaml=f["parameters/spec_yaml"][()].decode(),
+                            position=f["grains/position"][()], radius=f["grains/radius"][()],
+                            box=f["box/faces"][()], statistics=dict(f["statistics"].attrs))
+        except KeyError as err:
+            raise SampleFileError(f"sample: damaged cdem sample, missing {err} "
+                                  f"(got {str(path)!r})") from None

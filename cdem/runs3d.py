@@ -1,0 +1,225 @@
+"""``cdem pack`` and ``cdem compress`` of a spec with ``dimension: 3`` (docs/model.md
+section 11.2): :func:`pack3d` packs spheres (:func:`cdem.prep.packing3d.pack_spheres`)
+into ``sample.h5`` (:mod:`cdem.io.sample3d`); :func:`compress3d_run` bonds and
+compresses one (:func:`cdem.experiments.uniaxial3d.compress3d`) into
+``stress_strain.csv`` (a row appended and flushed every ``compression.record_every``
+steps) and ``summary.json`` (written atomically at the end), and draws the
+stress-strain figure.
+
+What 3D runs do not have yet, and refuse in one line rather than ignore: ``--resume``
+(no checkpoints), ``solver.dt: auto`` and ``solver.error_budget`` (2D's step
+chooser), and ``run.h5`` / ``run.xdmf`` (no snapshots).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from pathlib import Path
+
+import yaml
+
+from cdem import __version__
+from cdem.errors import RunError, SpecError
+from cdem.spec import ExperimentSpec, config_hash, load_spec, packing_key, resolved_yaml
+from cdem.summary import finite_or_null, platen_mismatch, summary_line
+
+# The files a 3D compression writes into its directory (besides sample.h5).
+RUN_FILES_3D = ("stress_strain.csv", "summary.json", "stress-strain.png")
+
+
+def refusals3d(spec: ExperimentSpec, resume: bool = False) -> None:
+    """The 3D run's refusals of what it cannot do yet (before anything is written)."""
+    problems = []
+    if resume:
+        problems.append("--resume: 3D runs keep no checkpoint yet; run again (--restart)")
+    if spec.solver.dt == "auto":
+        problems.append("solver.dt: auto chooses 2D steps only; give a number in 3D "
+                        "(got 'auto')")
+    if spec.solver.error_budget is not None:
+        problems.append(f"solver.error_budget: 2D only (got {spec.solver.error_budget!r})")
+    if problems:
+        raise SpecError(problems)
+
+
+def pack3d(spec: ExperimentSpec, out: Path, quiet: bool = False) -> Path:
+    """Pack ``spec``'s spheres into ``out/sample.h5``; returns its path. A target the
+    press cannot reach is a :class:`RunError` (nothing written)."""
+    from cdem.errors import PackingError
+    from cdem.io.sample3d import write_sample3d
+    from cdem.prep.packing3d import pack_spheres
+    from cdem.progress import Progress
+
+    p = spec.packing
+    progress = Progress(quiet)
+    phase = {"name": None}
+
+    def report(name, done, total):
+        if name != phase["name"]:
+            if phase["name"] is not None:
+                progress.done()
+            progress.start(name, total)
+            phase["name"] = name
+        progress.update(done, name, total=total)
+
+    kwargs = {} if p.dt is None else {"dt": p.dt}
+    try:
+        packed = pack_spheres(p.n_particles, p.phi, aspect_ratio=p.aspect_ratio,
+                              size_range=tuple(p.size_range), seed=spec.seed,
+                              deposit_mu=p.deposit_mu_pp, wall_speed=p.wall_speed,
+                              mix_every=p.mix_every, final_mix_travel=p.final_mix_travel,
+                              progress=report, **kwargs)
+    except PackingError as err:
+        if phase["name"] is not None:
+            progress.done()
+        raise RunError(f"{err} (no sample written)") from None
+    except ValueError as err:
+        raise SpecError([str(err)]) from None
+    if phase["name"] is not None:
+        progress.done()
+    out.mkdir(parents=True, exist_ok=True)
+    attrs = {"shape": p.shape, "phi": packed.phi, "aspect_ratio": packed.stats["aspect_ratio"],
+             "n_particles": int(p.n_particles), "seed": spec.seed,
+             "cdem_version": __version__, "config_hash": config_hash(spec)}
+    path = write_sample3d(out / "sample.h5", packed=packed, attrs=attrs,
+                          spec_yaml=resolved_yaml(spec))
+    progress.message(f"sample: {path}: {p.n_particles} spheres, phi {packed.phi:.4f}, "
+                     f"H/W {packed.stats['aspect_ratio']:.4f}, W {packed.box[3]:.3f} d, "
+                     f"final overlap {packed.stats['final_overlap']:.2g} d")
+    return path
+
+
+def read3d(path: Path):
+    """A 3D sample checked whole; bad ones are :class:`SpecError`."""
+    from cdem.io.sample import SampleFileError
+    from cdem.io.sample3d import read_sample3d, sample3d_problem
+
+    try:
+        sample = read_sample3d(path)
+    except SampleFileError as err:
+        raise SpecError([str(err)]) from None
+    problem = sample3d_problem(sample)
+    if problem is not None:
+        raise SpecError([f"sample: {problem} (got {str(path)!r})"])
+    return sample
+
+
+def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
+                   quiet: bool = False) -> Path:
+    """Bond and compress the 3D sample at ``source_path`` (None: pack one into ``out``)
+    into ``out``. The caller holds ``out``'s lock and made the refusals."""
+    from cdem.experiments.uniaxial3d import compress3d
+    from cdem.progress import Progress
+
+    c, k = spec.cohesion, spec.compression
+    if c is None:
+        raise SpecError(["cohesion: a 3D compression bonds its sample: the section is "
+                         "required (got none)"])
+    t_start = time.perf_counter()
+    cpu_start = time.process_time()
+    if source_path is None:
+        source_path = pack3d(spec, out, quiet)
+    sample = read3d(source_path)
+    if Path(source_path).resolve() != (out / "sample.h5").resolve():
+        import shutil
+
+        tmp = out / ".sample.h5.tmp"
+        shutil.copyfile(source_path, tmp)
+        os.replace(tmp, out / "sample.h5")
+    for name in RUN_FILES_3D:
+        (out / name).unlink(missing_ok=True)
+    progress = Progress(quiet)
+    csv_path = out / "stress_strain.csv"
+    state = {"file": None, "writer": None, "rows": 0}
+
+    def record(row):
+        if state["writer"] is None:
+            state["file"] = open(csv_path, "w", newline="")
+            state["writer"] = csv.DictWriter(state["file"], fieldnames=list(row))
+            state["writer"].writeheader()
+            height = float(sample.box[5] - sample.box[2])   # rows to eps_max, about
+            progress.start("compress", int(k.eps_max * height / (k.velocity * spec.solver.dt
+                                                                  * k.record_every)) + 1)
+        state["writer"].writerow(row)
+        state["file"].flush()
+        state["rows"] += 1
+        progress.update(state["rows"], f"strain {row['strain']:.2e}, stress "
+                        f"{row['stress_top']:.3g}, broken {row['broken_fraction']:.3f}")
+
+    try:
+        rows, summary = compress3d(
+            sample.packed(), c.params, mu_pp=spec.contact.mu_pp, mu_pw=spec.contact.mu_pw,
+            dt=spec.solver.dt, velocity=k.velocity, eps_max=k.eps_max,
+            stop_fraction=k.stop_fraction, record_every=k.record_every, section=c.section,
+            z=c.z, seed=spec.solver.seed, displacement=c.displacement,
+            damping=c.damping_treatment, tol=spec.solver.tol, max_iter=spec.solver.max_iter,
+            progress=record, max_steps=k.max_steps)
+    finally:
+        if state["file"] is not None:
+            state["file"].close()
+            progress.done()
+    h = config_hash(spec)
+    summary.update({"dimension": 3, "phi": float(sample.attrs["phi"]),
+                    "dt": float(spec.solver.dt), "tol": float(spec.solver.tol),
+                    "wall_time_s": time.perf_counter() - t_start,
+                    "cpu_time_s": time.process_time() - cpu_start,
+                    "seed": spec.seed, "cdem_version": __version__, "config_hash": h,
+                    "spec_yaml": resolved_yaml(spec)})
+    summary.update(platen_mismatch(rows, summary))
+
+    tmp = out / ".summary.json.tmp"
+    tmp.write_text(json.dumps(finite_or_null(summary), indent=2, default=float) + "\n")
+    os.replace(tmp, out / "summary.json")
+    progress.message(summary_line(out, summary))
+    try:
+        from cdem.plot import make_figure
+
+        make_figure(out, kind="stress-strain")
+    except ImportError:
+        pass
+    return out
+
+
+def check_sample_dimension(path: Path, spec: ExperimentSpec) -> None:
+    """A sample given to a spec of the other dimension is refused in one line."""
+    from cdem.io.sample3d import sample_dimension
+
+    dim = sample_dimension(path)
+    if dim is not None and dim != spec.dimension:
+        raise SpecError([f"sample: a {dim}D sample, and the spec's dimension is "
+                         f"{spec.dimension} (got {str(path)!r})"])
+
+
+def compress3d_command(spec, out: Path, sample: Path | None, resume: bool, quiet: bool,
+                restart: bool) -> Path:
+    """``cdem compress`` of a ``dimension: 3`` spec (:func:`cdem.runs.compress` hands it
+    over): the refusals, the directory lock, the sample found, given or packed."""
+    from cdem.io.lock import DirectoryLock
+
+    refusals3d(spec, resume)
+    if sample is not None:
+        read3d(Path(sample))
+
+    def refuse_a_run():
+        if not restart and any((out / name).exists() for name in RUN_FILES_3D[:2]):
+            raise SpecError([f"out: {str(out)!r} holds a run already; start it again with "
+                             "--restart, or choose another -o"])
+
+    refuse_a_run()
+    with DirectoryLock(out, "cdem compress"):
+        refuse_a_run()  # again, now that it is ours
+        source = Path(sample) if sample is not None else None
+        if source is None and (out / "sample.h5").exists():
+            from cdem.io.sample3d import sample_dimension
+
+            existing = out / "sample.h5"
+            if sample_dimension(existing) == 3:  # packed here from the same packing spec
+                theirs = load_spec(None, data=yaml.safe_load(read3d(existing).spec_yaml))
+                if packing_key(theirs) == packing_key(spec):
+                    source = existing
+        if source is None and spec.packing is None:
+            raise SpecError(["packing: needed to pack a sample first, or give --sample "
+                             "(got none)"])
+        return compress3d_run(spec, out, source, quiet)

@@ -1,0 +1,135 @@
+"""`cdem pack` and `cdem compress` with `dimension: 3` (cdem.runs3d) end to end on a
+120-sphere sample, and the one-line refusals of bad 3D input (issue 27, acceptance 6):
+a 2D shape in 3D, a 3D shape in 2D, a shape not built yet, phi beyond the 3D jamming
+fraction, n_pts against the dimension, a sample of the other dimension, what 3D runs
+cannot do yet (--resume, dt auto); exit 2 and nothing written."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from cdem.cli import app
+from cdem.spec import JAMMING_3D
+
+runner = CliRunner()
+
+CONFIG = """name: tiny3d
+dimension: 3
+seed: 1
+solver: {dt: 0.1, tol: 1.0e-4, max_iter: 200}
+packing: {n_particles: 120, phi: 0.52, aspect_ratio: 1.5}
+cohesion: {E: 1.0, nu: 0.25, sigma_r: 5.0e-3}
+compression: {velocity: 2.0e-4, eps_max: 0.02, record_every: 50}
+"""
+COLUMNS = ("step", "strain", "stress_top", "stress_bottom", "lateral_x", "lateral_y",
+           "broken_fraction", "broken_tension", "broken_shear")
+
+
+@pytest.fixture(scope="module")
+def run3d(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli3d")
+    cfg = d / "s3.yaml"
+    cfg.write_text(CONFIG)
+    result = runner.invoke(app, ["compress", str(cfg), "-o", str(d / "run"), "-q"])
+    assert result.exit_code == 0, result.output
+    return d, cfg
+
+
+def test_a_3d_compression_writes_its_files(run3d):
+    d, _ = run3d
+    out = d / "run"
+    rows = pd.read_csv(out / "stress_strain.csv")
+    assert tuple(rows.columns[:4]) == COLUMNS[:4] and set(COLUMNS) <= set(rows.columns)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["dimension"] == 3 and s["n_particles"] == 120
+    assert s["stop_reason"] in ("post_peak", "eps_max")
+    assert s["steps"] == rows.step.iloc[-1]
+    assert s["nu_M"] == pytest.approx(0.5 * (s["nu_M_x"] + s["nu_M_y"]))
+    assert s["peak_stress"] == pytest.approx(rows.stress_top.max())
+    assert "dimension: 3" in s["spec_yaml"] and s["seed"] == 1 and s["cdem_version"]
+    with h5py.File(out / "sample.h5") as f:
+        assert f.attrs["dimension"] == 3 and f["grains/position"].shape == (120, 3)
+        assert abs(f.attrs["phi"] - 0.52) < 1e-9
+    assert (out / "stress-strain.png").stat().st_size > 0
+
+
+def test_a_finished_3d_run_is_not_overwritten_without_restart(run3d):
+    d, cfg = run3d
+    before = (d / "run" / "summary.json").read_text()
+    result = runner.invoke(app, ["compress", str(cfg), "-o", str(d / "run"), "-q"])
+    assert result.exit_code == 2 and "--restart" in result.output
+    assert (d / "run" / "summary.json").read_text() == before
+
+
+def test_the_same_spec_and_seed_give_the_same_numbers(run3d, tmp_path):
+    d, cfg = run3d
+    result = runner.invoke(app, ["compress", str(cfg), "-o", str(tmp_path / "again"), "-q",
+                                 "--sample", str(d / "run" / "sample.h5")])
+    assert result.exit_code == 0, result.output
+    assert ((tmp_path / "again" / "stress_strain.csv").read_bytes()
+            == (d / "run" / "stress_strain.csv").read_bytes())
+
+
+def _refused(tmp_path, args, config=CONFIG, *sets):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(config)
+    out = tmp_path / "out"
+    cmd = [args, str(cfg), "-o", str(out), "-q"]
+    for s in sets:
+        cmd += ["--set", s]
+    result = runner.invoke(app, cmd)
+    lines = [x for x in result.output.strip().splitlines() if x]
+    assert result.exit_code == 2, result.output
+    assert len(lines) == 1, result.output
+    assert not out.exists() or not any(out.iterdir()), list(out.iterdir())
+    return lines[0]
+
+
+@pytest.mark.parametrize("command", ["pack", "compress"])
+@pytest.mark.parametrize("setting, words", [
+    ("packing.shape=pentagon", "pentagon is a 2D shape"),
+    ("packing.shape=cube", "not built in 3D yet"),
+    (f"packing.phi={JAMMING_3D['sphere'] + 0.01}", "beyond the 3D jamming fraction"),
+    ("cohesion.n_pts=2", "a 3D pair has 3 cohesion points"),
+    ("cohesion.section=edge", "3D sections"),
+    ("dimension=4", "dimension: must be one of 2, 3"),
+])
+def test_bad_3d_input_is_one_line_and_writes_nothing(tmp_path, command, setting, words):
+    assert words in _refused(tmp_path, command, CONFIG, setting)
+
+
+def test_a_3d_shape_in_2d_is_refused(tmp_path):
+    line = _refused(tmp_path, "pack", CONFIG.replace("dimension: 3", "dimension: 2")
+                    .replace("aspect_ratio: 1.5}", "aspect_ratio: 1.5, shape: sphere}"))
+    assert "sphere is a 3D shape" in line
+
+
+@pytest.mark.parametrize("setting, words", [("solver.dt=auto", "solver.dt: auto"),
+                                            ("solver.error_budget=0.01", "error_budget")])
+def test_what_3d_runs_cannot_do_yet_is_refused(tmp_path, setting, words):
+    assert words in _refused(tmp_path, "compress", CONFIG, setting)
+
+
+def test_resume_is_refused_in_3d(tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(CONFIG)
+    result = runner.invoke(app, ["compress", str(cfg), "-o", str(tmp_path / "o"), "-q",
+                                 "--resume"])
+    assert result.exit_code == 2 and "--resume: 3D runs keep no checkpoint" in result.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_sample_of_the_other_dimension_is_refused(run3d, tmp_path):
+    d, _ = run3d
+    cfg2 = tmp_path / "c2.yaml"
+    cfg2.write_text("name: two\nsolver: {dt: 0.1}\ncompression: {}\ncohesion: {}\n")
+    result = runner.invoke(app, ["compress", str(cfg2), "-o", str(tmp_path / "o"), "-q",
+                                 "--sample", str(d / "run" / "sample.h5")])
+    assert result.exit_code == 2, result.output
+    assert "a 3D sample, and the spec's dimension is 2" in result.output
+    assert not (tmp_path / "o").exists()
