@@ -133,3 +133,11 @@ def test_a_sample_of_the_other_dimension_is_refused(run3d, tmp_path):
     assert result.exit_code == 2, result.output
     assert "a 3D sample, and the spec's dimension is 2" in result.output
     assert not (tmp_path / "o").exists()
+
+
+def test_the_spec_refuses_what_the_packing_refuses():
+    """The spec's 3D jamming fraction is the packing's (a spec refused early, not a
+    packing that fails late)."""
+    from cdem.prep.packing3d import SPHERE_JAMMING
+
+    assert JAMMING_3D["sphere"] == SPHERE_JAMMING

@@ -20,14 +20,19 @@ def test_there_are_configs():
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
 def test_config_runs_a_few_steps(path, tmp_path):
     spec = load_spec(path)  # as shipped: every key valid
-    # 60 grains jam below the paper's 0.84 (walls order the grains): phi 0.8 here.
-    small = load_spec(path, ["packing.n_particles=60", "packing.phi=0.8",
+    # 60 grains jam below the paper's 0.84 (walls order the grains): phi 0.8 here (60
+    # spheres at 0.5 in 3D, below their jamming fraction).
+    phi = 0.5 if spec.dimension == 3 else 0.8
+    small = load_spec(path, ["packing.n_particles=60", f"packing.phi={phi}",
                              "compression.max_steps=60",
                              "compression.record_every=20", "compression.snapshot_every=40",
                              "compression.checkpoint_every=40"])
     assert small.name == spec.name
     out = api.compress(small, out=tmp_path / "run", quiet=True)
-    for name in ("sample.h5", "run.h5", "run.xdmf", "stress_strain.csv", "summary.json"):
+    files = ("sample.h5", "stress_strain.csv", "summary.json")
+    if spec.dimension == 2:  # (3D runs write no snapshots yet: cdem.runs3d)
+        files += ("run.h5", "run.xdmf")
+    for name in files:
         assert (out / name).is_file(), name
 
 
