@@ -99,3 +99,79 @@ def test_the_reference_face_is_kept_while_a_face_wobbles():
     assert len(set(refs)) == 1
     for n in normals:
         np.testing.assert_array_equal(n, normals[0])
+
+
+def test_reduce_patch_keeps_both_ends_of_an_edge_in_contact():
+    """An edge resting on a face (both ends at gap -0.01) among four farther points of
+    positive gap: both ends are kept (the farthest-point rule alone dropped one)."""
+    from cdem.engine.detect.narrowphase3d import reduce_patch
+
+    pts = np.array([[0.0, 0.0, 0, -0.01, 1], [0.3, 0.0, 0, -0.01, 2],
+                    [-1.0, -1.0, 0, 0.01, 3], [1.0, -1.0, 0, 0.01, 4],
+                    [1.0, 1.0, 0, 0.01, 5], [-1.0, 1.0, 0, 0.01, 6]])
+    out = pts.copy()
+    kept = reduce_patch(out, len(pts))
+    assert kept == L.MAX_PATCH
+    assert {1.0, 2.0} <= set(out[:kept, 4])
+
+
+def _sat_axes(verts_a, hull_a, verts_b, hull_b):
+    """Every face normal of both hulls and every edge-pair cross product, (k, 3)."""
+    def edges(v, hull):
+        es = {tuple(sorted((f[k], f[(k + 1) % len(f)]))) for f in hull.faces
+              for k in range(len(f))}
+        return np.array([v[b] - v[a] for a, b in es])
+    axes = [np.cross(v[[f[1] for f in h.faces]] - v[[f[0] for f in h.faces]],
+                     v[[f[2] for f in h.faces]] - v[[f[0] for f in h.faces]])
+            for v, h in ((verts_a, hull_a), (verts_b, hull_b))]
+    ea, eb = edges(verts_a, hull_a), edges(verts_b, hull_b)
+    axes.append(np.cross(ea[:, None, :], eb[None, :, :]).reshape(-1, 3))
+    axes = np.concatenate(axes)
+    norm = np.linalg.norm(axes, axis=1)
+    return axes[norm > 1e-9] / norm[norm > 1e-9, None]
+
+
+def _sat_separation(axes, verts_a, verts_b):
+    """Brute force: the largest separation over ``axes`` (negative: the overlap along the
+    least-overlapping axis). Translation keeps the axes."""
+    pa, pb = verts_a @ axes.T, verts_b @ axes.T
+    return float(np.max(np.maximum(pb.min(0) - pa.max(0), pa.min(0) - pb.max(0))))
+
+
+def test_the_patch_is_as_deep_as_the_separating_axis_on_random_hulls():
+    """Random convex hulls (8-20 vertices) at random orientations, brought to a small
+    overlap or gap: the patch's deepest point has the separating-axis overlap (to 1e-9).
+    Before the incident face was taken among the faces of the deepest vertex, and that
+    vertex kept when clipped away, the patch of such pairs could stay at positive gaps
+    while the hulls overlapped by 0.02 d (a settling pile, 2026-12-24); on these 600
+    pairs that code failed (a patch at gap 0.00245 where the axis gives 0.00218)."""
+    from cdem.geometry3d import polyhedron_properties, quat_to_matrix, random_convex
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(600):
+        hulls = [polyhedron_properties(random_convex(int(rng.integers(8, 21)), rng, 0.5))
+                 for _ in range(2)]
+        quats = [q / np.linalg.norm(q) for q in rng.normal(size=(2, 4))]
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        world = [h.vertices @ quat_to_matrix(q).T for h, q in zip(hulls, quats, strict=True)]
+        # place b along direction at a separation drawn in [-0.03, 0.005] (bisection)
+        target = rng.uniform(-0.03, 0.005)
+        lo, hi = 0.0, 2.0
+        axes = _sat_axes(world[0], hulls[0], world[1], hulls[1])
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            sep = _sat_separation(axes, world[0], world[1] + mid * direction)
+            lo, hi = (mid, hi) if sep < target else (lo, mid)
+        offset = 0.5 * (lo + hi) * direction
+        sat = _sat_separation(axes, world[0], world[1] + offset)
+        s = Scene3D(dt=1e-9, tol=1e-10, alert_distance=0.01)
+        s.add_polyhedron(hulls[0].vertices, position=(0, 0, 0), orientation=quats[0])
+        s.add_polyhedron(hulls[1].vertices, position=tuple(offset), orientation=quats[1])
+        s.step(1)
+        _, gap, _ = _rows(s)
+        assert len(gap) > 0
+        assert gap.min() <= sat + 1e-9, (gap, sat)
+        checked += 1
+    assert checked == 600

@@ -107,11 +107,23 @@ def _swap(out, a, b):
         out[b, c] = t
 
 
+@njit(cache=True, inline="always")
+def _in_contact_from(out, first, count):
+    """Whether any of the points ``first .. count`` of ``out`` is in contact (gap <= 0)."""
+    for k in range(first, count):
+        if out[k, 3] <= 0.0:
+            return True
+    return False
+
+
 @njit(cache=True)
 def reduce_patch(out, count):
     """Keep ``MAX_PATCH`` of the ``count`` points of ``out`` in its first rows: the
     deepest (least gap), the farthest from it, the one making the largest triangle with
-    those two, and the one adding the most area to that triangle (ties: the first).
+    those two, and the one adding the most area to that triangle (ties: the first);
+    each of the last three among the points in contact (gap <= 0) while any is left
+    (an edge resting on a plane keeps both its ends, not a far point of positive gap:
+    with one end dropped the other sank 1e-5 d a step in a settling pile, 2026-12-24).
     Returns the count kept."""
     if count <= MAX_PATCH:
         return count
@@ -120,18 +132,24 @@ def reduce_patch(out, count):
         if out[k, 3] < out[best, 3]:
             best = k
     _swap(out, 0, best)
+    touching = _in_contact_from(out, 1, count)
     best = 1
     far = -1.0
     for k in range(1, count):
+        if touching and out[k, 3] > 0.0:
+            continue
         d = ((out[k, 0] - out[0, 0]) ** 2 + (out[k, 1] - out[0, 1]) ** 2
              + (out[k, 2] - out[0, 2]) ** 2)
         if d > far:
             far = d
             best = k
     _swap(out, 1, best)
+    touching = _in_contact_from(out, 2, count)
     best = 2
     area = -1.0
     for k in range(2, count):
+        if touching and out[k, 3] > 0.0:
+            continue
         a = _patch_area(out, 0, 1, k)
         if a > area:
             area = a
@@ -148,9 +166,12 @@ def reduce_patch(out, count):
     tnx = uy * vz - uz * vy
     tny = uz * vx - ux * vz
     tnz = ux * vy - uy * vx
+    touching = _in_contact_from(out, 3, count)
     best = 3
     gain = -np.inf
     for k in range(3, count):
+        if touching and out[k, 3] > 0.0:
+            continue
         top = -np.inf
         for e in range(3):
             a = e
@@ -669,33 +690,51 @@ def polyhedron_polyhedron(wverts, wfnormals, face_vstart, face_vcount, face_vert
     nx = wfnormals[ref_f, 0]
     ny = wfnormals[ref_f, 1]
     nz = wfnormals[ref_f, 2]
+    # The incident body's deepest vertex along the reference normal (its support point).
+    d = _face_offset(wverts, face_vstart, face_verts, wfnormals, ref_f)
+    kb = inc_v0
+    gb = np.inf
+    for k in range(inc_v0, inc_v0 + inc_vcount):
+        g = nx * wverts[k, 0] + ny * wverts[k, 1] + nz * wverts[k, 2] - d
+        if g < gb:
+            gb = g
+            kb = k
+    # The incident face: the most anti-parallel face among those holding the deepest
+    # vertex. (The most anti-parallel face of the whole body need not hold it: on random
+    # hulls its clipped points then missed the overlap, which grew to 0.02-0.1 d in a
+    # settling pile while the patch's gaps stayed positive; found 2026-12-24.)
     inc_f = inc0
     dmin = np.inf
     for f in range(inc0, inc0 + inc_count):
+        holds = False
+        for q in range(face_vstart[f], face_vstart[f] + face_vcount[f]):
+            if face_verts[q] == kb:
+                holds = True
+                break
+        if not holds:
+            continue
         dd = nx * wfnormals[f, 0] + ny * wfnormals[f, 1] + nz * wfnormals[f, 2]
         if dd < dmin:
             dmin = dd
             inc_f = f
     count = _clip_patch(wverts, wfnormals, face_vstart, face_vcount, face_verts, ref_f, inc_f,
                         code, scale, alert, scratch, poly, labels)
-    if count == 0:
-        # The incident face lies beside the reference face (corner against corner): the
-        # deepest vertex of the incident body.
-        d = _face_offset(wverts, face_vstart, face_verts, wfnormals, ref_f)
-        kb = inc_v0
-        gb = np.inf
-        for k in range(inc_v0, inc_v0 + inc_vcount):
-            g = nx * wverts[k, 0] + ny * wverts[k, 1] + nz * wverts[k, 2] - d
-            if g < gb:
-                gb = g
-                kb = k
+    shallowest = np.inf
+    for k in range(count):
+        shallowest = min(shallowest, scratch[k, 3])
+    if count == 0 or (shallowest > gb + CLIP_RTOL * scale and count < scratch.shape[0]):
+        # The incident face lies beside the reference face (corner against corner), or
+        # the deepest vertex was clipped away (it lies beyond a side plane of the
+        # reference face, its overlap along the normal the separating axis's): the
+        # deepest vertex of the incident body is a point too, or it sinks unconstrained
+        # about the clipped points (0.025 d seen in a settling pile, 2026-12-24).
         if gb <= alert:
-            scratch[0, 0] = wverts[kb, 0] - 0.5 * gb * nx
-            scratch[0, 1] = wverts[kb, 1] - 0.5 * gb * ny
-            scratch[0, 2] = wverts[kb, 2] - 0.5 * gb * nz
-            scratch[0, 3] = gb
-            scratch[0, 4] = -(code * LABEL_BASE + (kb - inc_v0)) - 1
-            count = 1
+            scratch[count, 0] = wverts[kb, 0] - 0.5 * gb * nx
+            scratch[count, 1] = wverts[kb, 1] - 0.5 * gb * ny
+            scratch[count, 2] = wverts[kb, 2] - 0.5 * gb * nz
+            scratch[count, 3] = gb
+            scratch[count, 4] = -(code * LABEL_BASE + (kb - inc_v0)) - 1
+            count += 1
     count = reduce_patch(scratch, count)
     for k in range(count):
         for c in range(5):
