@@ -272,8 +272,9 @@ def sample_problem(sample: Sample, with_cohesion: bool = True) -> str | None:
     return None
 
 
-def read_sample(path) -> Sample:
-    """Read a sample file; :class:`SampleFileError` if it is not one."""
+def open_sample(path):
+    """The open HDF5 file of a cdem sample (2D or 3D) of this schema version, to use in a
+    ``with``; :class:`SampleFileError` if ``path`` is not one."""
     import h5py
 
     path = Path(path)
@@ -283,14 +284,25 @@ def read_sample(path) -> Sample:
         f = h5py.File(path, "r")
     except OSError:
         raise SampleFileError(f"sample: not an HDF5 file (got {str(path)!r})") from None
-    with f:
-        if f.attrs.get("format") != FORMAT:
-            raise SampleFileError(f"sample: not a cdem sample file, no format={FORMAT!r} "
-                                  f"attribute (got {str(path)!r})")
-        version = int(f.attrs.get("schema_version", -1))
-        if version != SCHEMA_VERSION:
-            raise SampleFileError(f"sample: schema version {version} is not supported "
-                                  f"(this cdem reads {SCHEMA_VERSION}) (got {str(path)!r})")
+    if f.attrs.get("format") != FORMAT:
+        f.close()
+        raise SampleFileError(f"sample: not a cdem sample file, no format={FORMAT!r} "
+                              f"attribute (got {str(path)!r})")
+    version = int(f.attrs.get("schema_version", -1))
+    if version != SCHEMA_VERSION:
+        f.close()
+        raise SampleFileError(f"sample: schema version {version} is not supported "
+                              f"(this cdem reads {SCHEMA_VERSION}) (got {str(path)!r})")
+    return f
+
+
+def read_sample(path) -> Sample:
+    """Read a sample file; :class:`SampleFileError` if it is not one."""
+    path = Path(path)
+    with open_sample(path) as f:
+        if int(f.attrs.get("dimension", 2)) != 2:
+            raise SampleFileError(f"sample: a 3D sample, read by cdem.io.sample3d "
+                                  f"(got {str(path)!r})")
         try:
             g, net = f["grains"], f["network"]
             has_net = "pairs" in net

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdem.io.sample import FORMAT, SCHEMA_VERSION, SampleFileError
+from cdem.io.sample import FORMAT, SCHEMA_VERSION, SampleFileError, open_sample
 
 
 @dataclass
@@ -129,22 +129,10 @@ def sample3d_problem(sample: Sample3D) -> str | None:
 
 def read_sample3d(path) -> Sample3D:
     """Read a 3D sample file; :class:`SampleFileError` if it is not one."""
-    import h5py
-
     path = Path(path)
-    if not path.is_file():
-        raise SampleFileError(f"sample: no such file (got {str(path)!r})")
-    try:
-        f = h5py.File(path, "r")
-    except OSError:
-        raise SampleFileError(f"sample: not an HDF5 file (got {str(path)!r})") from None
-    with f:
-        if f.attrs.get("format") != FORMAT or int(f.attrs.get("dimension", 2)) != 3:
+    with open_sample(path) as f:
+        if int(f.attrs.get("dimension", 2)) != 3:
             raise SampleFileError(f"sample: not a 3D cdem sample file (got {str(path)!r})")
-        version = int(f.attrs.get("schema_version", -1))
-        if version != SCHEMA_VERSION:
-            raise SampleFileError(f"sample: schema version {version} is not supported "
-                                  f"(this cdem reads {SCHEMA_VERSION}) (got {str(path)!r})")
         try:
             return Sample3D(attrs=dict(f.attrs),
                             spec_yaml=f["parameters/spec_yaml"][()].decode(),
