@@ -67,7 +67,7 @@ def pack(spec: ExperimentSpec, out: Path | None = None, quiet: bool = False) -> 
 
 
 def _refuse_run_directory(out: Path) -> None:
-    if (out / "run.h5").exists():
+    if (out / "run.h5").exists() or (out / "summary.json").exists():  # (3D: no run.h5)
         raise SpecError([f"out: {str(out)!r} holds a compression run (run.h5): its sample "
                          "stays with it; pack into another directory"])
 

@@ -23,7 +23,14 @@ import yaml
 
 from cdem import __version__
 from cdem.errors import RunError, SpecError
-from cdem.spec import ExperimentSpec, config_hash, load_spec, packing_key, resolved_yaml
+from cdem.spec import (
+    ExperimentSpec,
+    config_hash,
+    load_spec,
+    packing_dt,
+    packing_key,
+    resolved_yaml,
+)
 from cdem.summary import finite_or_null, platen_mismatch, summary_line
 
 # The files a 3D compression writes into its directory (besides sample.h5).
@@ -64,7 +71,7 @@ def pack3d(spec: ExperimentSpec, out: Path, quiet: bool = False) -> Path:
             phase["name"] = name
         progress.update(done, name, total=total)
 
-    kwargs = {} if p.dt is None else {"dt": p.dt}
+    kwargs = {"dt": packing_dt(spec)}   # packing.dt, else solver.dt (as 2D)
     try:
         packed = pack_spheres(p.n_particles, p.phi, aspect_ratio=p.aspect_ratio,
                               size_range=tuple(p.size_range), seed=spec.seed,
@@ -216,9 +223,12 @@ def compress3d_command(spec, out: Path, sample: Path | None, resume: bool, quiet
 
             existing = out / "sample.h5"
             if sample_dimension(existing) == 3:  # packed here from the same packing spec
-                theirs = load_spec(None, data=yaml.safe_load(read3d(existing).spec_yaml))
-                if packing_key(theirs) == packing_key(spec):
-                    source = existing
+                try:
+                    theirs = load_spec(None, data=yaml.safe_load(read3d(existing).spec_yaml))
+                    if packing_key(theirs) == packing_key(spec):
+                        source = existing
+                except SpecError:
+                    pass  # damaged or of an older spec: packed again, as in 2D
         if source is None and spec.packing is None:
             raise SpecError(["packing: needed to pack a sample first, or give --sample "
                              "(got none)"])

@@ -67,6 +67,15 @@ def test_cube_on_an_edge_falls_to_the_side_of_its_offset():
 
 
 @pytest.mark.slow
+def test_pile_of_500_polyhedra_settles():
+    """500 random convex polyhedra settle, the deepest overlap within h sqrt(2 g z_max)
+    (about 5 min on one thread). Before three narrow-phase fixes (2026-12-24: the
+    incident face, the clipped deepest vertex, the patch reduction) it reached 0.039 d
+    against 0.0081."""
+    assert_rows(c3.settling_pile(n=500))
+
+
+@pytest.mark.slow
 def test_pile_of_2000_polyhedra_settles():
     """2000 random convex polyhedra (8-20 vertices) settle in a box, the deepest overlap
     within h sqrt(2 g z_max). About an hour on a 2-core machine (0.85 CPU-s a step once

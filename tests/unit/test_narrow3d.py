@@ -12,6 +12,7 @@ import pytest
 
 from cdem import Scene3D
 from cdem.engine import layout as L
+from cdem.engine.detect.narrowphase import REFERENCE_HYSTERESIS
 from cdem.engine.detect.narrowphase3d import CLIP_RTOL
 from cdem.geometry3d import axis_angle_quat, cube
 
@@ -140,15 +141,15 @@ def _sat_separation(axes, verts_a, verts_b):
 
 def test_the_patch_is_as_deep_as_the_separating_axis_on_random_hulls():
     """Random convex hulls (8-20 vertices) at random orientations, brought to a small
-    overlap or gap: the patch's deepest point has the separating-axis overlap (to 1e-9).
-    Before the incident face was taken among the faces of the deepest vertex, and that
-    vertex kept when clipped away, the patch of such pairs could stay at positive gaps
-    while the hulls overlapped by 0.02 d (a settling pile, 2026-12-24); on these 600
-    pairs that code failed (a patch at gap 0.00245 where the axis gives 0.00218)."""
+    overlap or gap: the patch's deepest point has the separating-axis overlap, exactly
+    (1e-9) when the patch's normal is the separating axis, else within the reference
+    hysteresis. (A property check of one placement: the defects it guards against showed
+    over time, in a settling pile, where a kept feature drifts; the 500-pile slow test
+    catches those.)"""
     from cdem.geometry3d import polyhedron_properties, quat_to_matrix, random_convex
 
     rng = np.random.default_rng(7)
-    checked = 0
+    checked = exact = 0
     for _ in range(600):
         hulls = [polyhedron_properties(random_convex(int(rng.integers(8, 21)), rng, 0.5))
                  for _ in range(2)]
@@ -170,8 +171,32 @@ def test_the_patch_is_as_deep_as_the_separating_axis_on_random_hulls():
         s.add_polyhedron(hulls[0].vertices, position=(0, 0, 0), orientation=quats[0])
         s.add_polyhedron(hulls[1].vertices, position=tuple(offset), orientation=quats[1])
         s.step(1)
-        _, gap, _ = _rows(s)
+        normal, gap, _ = _rows(s)
         assert len(gap) > 0
-        assert gap.min() <= sat + 1e-9, (gap, sat)
+        # the reference feature is preferred (faces of i, of j, then edges) within
+        # REFERENCE_HYSTERESIS of the smaller bounding radius (at most 0.5 here): the
+        # patch's depth is the separating axis's to within that, and exactly (1e-9) when
+        # the normal is the separating axis itself
+        hyst = REFERENCE_HYSTERESIS * 0.5 + 1e-9
+        along = _sat_separation(normal[:1], world[0], world[1] + offset)
+        assert sat - hyst <= gap.min() <= sat + hyst, (gap, sat)
+        if along >= sat - 1e-12:
+            assert gap.min() <= sat + 1e-9, (gap, sat)
+            exact += 1
         checked += 1
-    assert checked == 600
+    assert checked == 600 and exact > 400, exact
+
+
+def test_a_box_past_a_ledge_tips_off_it():
+    """A unit cube resting on a fixed one with its centre 0.1 beyond the lower cube's edge
+    tips over that edge under gravity: no contact point may prop its overhanging corner
+    in empty space. After 1.5 t0 it has turned by more than 0.3 rad, outwards (with the
+    deepest vertex added whatever the separating axis, it did not turn at all: 6e-7 rad)."""
+    s = Scene3D(dt=1e-3, gravity=(0.0, 0.0, -1.0), tol=1e-8, max_iter=1000)
+    s.add_polyhedron(cube(1.0), position=(0, 0, 0), driven=True)
+    top = s.add_polyhedron(cube(1.0), position=(0.6, 0, 1.0))
+    s.step(1500)
+    w = abs(s.orientations[top][0])
+    angle = 2.0 * math.acos(min(1.0, w))
+    assert angle > 0.3, angle
+    assert s.positions[top][0] > 0.6

@@ -54,7 +54,7 @@ def test_a_compression_loads_both_platens_alike_and_peaks(packed):
     failed = loaded & (rows.stress_top < 0.9 * rows.stress_top.cummax())
     first_failure = rows.step[failed].min() if failed.any() else rows.step.max()
     pre = rows[(rows.stress_top > 0.3 * s["peak_stress"])
-               & (rows.step <= min(s["peak_step"], first_failure))]
+               & (rows.step <= s["peak_step"]) & (rows.step < first_failure)]
     assert len(pre) >= 10
     assert abs(pre.stress_bottom.sum() / pre.stress_top.sum() - 1.0) < 0.01
     np.testing.assert_allclose(pre.stress_bottom, pre.stress_top, rtol=0.2)

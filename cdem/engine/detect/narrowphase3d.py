@@ -722,12 +722,15 @@ def polyhedron_polyhedron(wverts, wfnormals, face_vstart, face_vcount, face_vert
     shallowest = np.inf
     for k in range(count):
         shallowest = min(shallowest, scratch[k, 3])
-    if count == 0 or (shallowest > gb + CLIP_RTOL * scale and count < scratch.shape[0]):
+    if count == 0 or (shallowest > gb + CLIP_RTOL * scale and count < scratch.shape[0]
+                      and gb >= low - CLIP_RTOL * scale):
         # The incident face lies beside the reference face (corner against corner), or
         # the deepest vertex was clipped away (it lies beyond a side plane of the
-        # reference face, its overlap along the normal the separating axis's): the
-        # deepest vertex of the incident body is a point too, or it sinks unconstrained
-        # about the clipped points (0.025 d seen in a settling pile, 2026-12-24).
+        # reference face) while this face is the separating axis (its overlap is the
+        # bodies'): the deepest vertex of the incident body is a point too, or it sinks
+        # unconstrained about the clipped points (0.025 d seen in a settling pile,
+        # 2026-12-24). Not when the face is only kept by the hysteresis: a corner past a
+        # ledge would be propped in empty space (a cube would not tip off a cube).
         if gb <= alert:
             scratch[count, 0] = wverts[kb, 0] - 0.5 * gb * nx
             scratch[count, 1] = wverts[kb, 1] - 0.5 * gb * ny
