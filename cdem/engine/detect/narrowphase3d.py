@@ -598,6 +598,19 @@ def _clip_patch(wverts, wfnormals, face_vstart, face_vcount, face_verts, ref_f, 
     return count
 
 
+@njit(cache=True, inline="always")
+def _within(wverts, wfnormals, face_vstart, face_verts, f0, fcount, k, alert):
+    """Whether vertex ``k`` lies within ``alert`` of every face plane of the body of
+    faces ``f0 .. f0 + fcount`` (inside it, or touching it)."""
+    for f in range(f0, f0 + fcount):
+        g = (wfnormals[f, 0] * wverts[k, 0] + wfnormals[f, 1] * wverts[k, 1]
+             + wfnormals[f, 2] * wverts[k, 2]
+             - _face_offset(wverts, face_vstart, face_verts, wfnormals, f))
+        if g > alert:
+            return False
+    return True
+
+
 @njit(cache=True)
 def polyhedron_polyhedron(wverts, wfnormals, face_vstart, face_vcount, face_verts, edges,
                           edge_faces, vi0, vicount, fi0, ficount, ei0, eicount, vj0, vjcount,
@@ -675,6 +688,8 @@ def polyhedron_polyhedron(wverts, wfnormals, face_vstart, face_vcount, face_vert
         return 1, code, nx, ny, nz, low
     if code >= REF_BASE:
         ref_f = fj0 + code - REF_BASE
+        ref0 = fj0
+        ref_count = fjcount
         inc0 = fi0
         inc_count = ficount
         inc_v0 = vi0
@@ -682,6 +697,8 @@ def polyhedron_polyhedron(wverts, wfnormals, face_vstart, face_vcount, face_vert
         sign = -1.0
     else:
         ref_f = fi0 + code
+        ref0 = fi0
+        ref_count = ficount
         inc0 = fj0
         inc_count = fjcount
         inc_v0 = vj0
@@ -723,14 +740,16 @@ def polyhedron_polyhedron(wverts, wfnormals, face_vstart, face_vcount, face_vert
     for k in range(count):
         shallowest = min(shallowest, scratch[k, 3])
     if count == 0 or (shallowest > gb + CLIP_RTOL * scale and count < scratch.shape[0]
-                      and gb >= low - CLIP_RTOL * scale):
+                      and _within(wverts, wfnormals, face_vstart, face_verts, ref0,
+                                  ref_count, kb, alert)):
         # The incident face lies beside the reference face (corner against corner), or
         # the deepest vertex was clipped away (it lies beyond a side plane of the
-        # reference face) while this face is the separating axis (its overlap is the
-        # bodies'): the deepest vertex of the incident body is a point too, or it sinks
-        # unconstrained about the clipped points (0.025 d seen in a settling pile,
-        # 2026-12-24). Not when the face is only kept by the hysteresis: a corner past a
-        # ledge would be propped in empty space (a cube would not tip off a cube).
+        # reference face) and is within the alert distance of every face plane of the
+        # reference body (it touches or enters it): the deepest vertex of the incident
+        # body is a point too, or it sinks unconstrained about the clipped points (0.025
+        # d seen in a settling pile, 2026-12-24). Not a vertex beyond the reference
+        # body: a corner past a ledge would be propped in empty space (with it added
+        # whatever, a cube did not tip off a cube).
         if gb <= alert:
             scratch[count, 0] = wverts[kb, 0] - 0.5 * gb * nx
             scratch[count, 1] = wverts[kb, 1] - 0.5 * gb * ny
