@@ -79,6 +79,7 @@ def test_pile_of_500_polyhedra_settles():
 def test_pile_of_2000_polyhedra_settles():
     """2000 random convex polyhedra (8-20 vertices) settle in a box, the deepest overlap
     within h sqrt(2 g z_max). 22 min on two threads (2026-12-24, after the Newton
-    sliding solve and before that day's narrow-phase fixes; about an hour before): `.ci/run` leaves it out, run it by hand with
-    `python -m pytest -m slow -k pile_of_2000`."""
+    sliding solve and before that day's narrow-phase fixes; about an hour before):
+    `.ci/run` leaves it out, run it by hand with `python -m pytest -m slow -k
+    pile_of_2000`."""
     assert_rows(c3.settling_pile())
