@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import json
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -106,12 +107,12 @@ class Sample:
         return s @ np.array([[c, si], [-si, c]]) + self.position[k]
 
 
-def _attr(value):
+def attr_value(value):
     if value is None:
         return "none"
     if isinstance(value, (dict, list, tuple)):
         return json.dumps(value, default=float)
-    if isinstance(value, (np.floating, np.integer)):
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
         return value.item()
     return value
 
@@ -178,9 +179,12 @@ def phi_label(bases: dict, digits: int = 4) -> str:
     return f"{value:.{digits}f} ({basis}; {other} {beside:.{digits}f})"
 
 
-def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, network: dict | None,
-                 contacts: np.ndarray, statistics: dict, shape: dict | None = None) -> Path:
-    """Write ``sample.h5`` atomically (see the module docstring for the layout)."""
+@contextmanager
+def new_sample_file(path, attrs: dict, spec_yaml: str):
+    """The open HDF5 file of a new sample (2D or 3D), its root attributes (``format``,
+    ``schema_version``, then ``attrs``) and ``/parameters/spec_yaml`` written; on leaving
+    the ``with`` it is renamed onto ``path`` (written beside it: a sample exists whole or
+    not at all)."""
     import h5py
 
     path = Path(path)
@@ -190,45 +194,53 @@ def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, networ
             f.attrs["format"] = FORMAT
             f.attrs["schema_version"] = SCHEMA_VERSION
             for key, value in attrs.items():
-                f.attrs[key] = _attr(value)
+                f.attrs[key] = attr_value(value)
             f.create_group("parameters").create_dataset("spec_yaml", data=spec_yaml,
                                                         dtype=h5py.string_dtype())
-            g = f.create_group("grains")
-            density = grains.pop("density")
-            g.attrs["density"] = density
-            for key, value in grains.items():
-                g.create_dataset(key, data=value)
-            b = f.create_group("box")
-            b.create_dataset("faces", data=np.asarray(box, dtype=float))
-            net = f.create_group("network")
-            if network is not None:
-                for key in ("pairs", "section", "R", "interactions", "constants"):
-                    net.create_dataset(key, data=network[key])
-                if network.get("edge") is not None:
-                    net.create_dataset("edge", data=network["edge"])
-                net["constants"].attrs["columns"] = json.dumps(network["columns"])
-                for key, value in network["stats"].items():
-                    net.attrs[key] = _attr(value)
-            c = f.create_group("contacts")
-            for k, key in enumerate(("body_i", "body_j", "nx", "ny")):
-                col = contacts[:, k]
-                c.create_dataset(key, data=col.astype(np.int64) if k < 2 else col)
-            s = f.create_group("statistics")
-            for key, value in statistics.items():
-                if isinstance(value, np.ndarray):
-                    s.create_dataset(key, data=value)
-                else:
-                    s.attrs[key] = _attr(value)
-            if shape is not None:
-                g = f.create_group("shape")
-                for key, value in shape["datasets"].items():
-                    g.create_dataset(key, data=value)
-                for key, value in shape["attrs"].items():
-                    g.attrs[key] = _attr(value)
+            yield f
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def write_sample(path, *, attrs: dict, spec_yaml: str, grains: dict, box, network: dict | None,
+                 contacts: np.ndarray, statistics: dict, shape: dict | None = None) -> Path:
+    """Write ``sample.h5`` atomically (see the module docstring for the layout)."""
+    path = Path(path)
+    with new_sample_file(path, attrs, spec_yaml) as f:
+        g = f.create_group("grains")
+        density = grains.pop("density")
+        g.attrs["density"] = density
+        for key, value in grains.items():
+            g.create_dataset(key, data=value)
+        b = f.create_group("box")
+        b.create_dataset("faces", data=np.asarray(box, dtype=float))
+        net = f.create_group("network")
+        if network is not None:
+            for key in ("pairs", "section", "R", "interactions", "constants"):
+                net.create_dataset(key, data=network[key])
+            if network.get("edge") is not None:
+                net.create_dataset("edge", data=network["edge"])
+            net["constants"].attrs["columns"] = json.dumps(network["columns"])
+            for key, value in network["stats"].items():
+                net.attrs[key] = attr_value(value)
+        c = f.create_group("contacts")
+        for k, key in enumerate(("body_i", "body_j", "nx", "ny")):
+            col = contacts[:, k]
+            c.create_dataset(key, data=col.astype(np.int64) if k < 2 else col)
+        s = f.create_group("statistics")
+        for key, value in statistics.items():
+            if isinstance(value, np.ndarray):
+                s.create_dataset(key, data=value)
+            else:
+                s.attrs[key] = attr_value(value)
+        if shape is not None:
+            g = f.create_group("shape")
+            for key, value in shape["datasets"].items():
+                g.create_dataset(key, data=value)
+            for key, value in shape["attrs"].items():
+                g.attrs[key] = attr_value(value)
     return path
 
 

@@ -23,14 +23,12 @@ at all.
 
 from __future__ import annotations
 
-import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from cdem.io.sample import FORMAT, SCHEMA_VERSION, SampleFileError, open_sample
+from cdem.io.sample import FORMAT, SampleFileError, attr_value, new_sample_file, open_sample
 
 
 @dataclass
@@ -56,16 +54,6 @@ class Sample3D:
                         box=tuple(float(v) for v in self.box), stats=dict(self.statistics))
 
 
-def _attr(value):
-    if value is None:
-        return "none"
-    if isinstance(value, (dict, list, tuple)):
-        return json.dumps(value, default=float)
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    return value
-
-
 def sample_dimension(path) -> int | None:
     """The ``dimension`` attribute of a cdem sample file (2 when absent: every 2D sample),
     or None when ``path`` is not a readable cdem sample."""
@@ -82,31 +70,15 @@ def sample_dimension(path) -> int | None:
 
 def write_sample3d(path, *, packed, attrs: dict, spec_yaml: str) -> Path:
     """Write ``packed`` (a :class:`~cdem.prep.packing3d.Packed3D`) atomically."""
-    import h5py
-
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["schema_version"] = SCHEMA_VERSION
-            f.attrs["dimension"] = 3
-            for key, value in attrs.items():
-                f.attrs[key] = _attr(value)
-            f.create_group("parameters").create_dataset("spec_yaml", data=spec_yaml,
-                                                        dtype=h5py.string_dtype())
-            g = f.create_group("grains")
-            g.create_dataset("position", data=np.asarray(packed.positions, float))
-            g.create_dataset("radius", data=np.asarray(packed.radii, float))
-            f.create_group("box").create_dataset("faces", data=np.asarray(packed.box, float))
-            s = f.create_group("statistics")
-            for key, value in packed.stats.items():
-                s.attrs[key] = _attr(value)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    with new_sample_file(path, {"dimension": 3, **attrs}, spec_yaml) as f:
+        g = f.create_group("grains")
+        g.create_dataset("position", data=np.asarray(packed.positions, float))
+        g.create_dataset("radius", data=np.asarray(packed.radii, float))
+        f.create_group("box").create_dataset("faces", data=np.asarray(packed.box, float))
+        s = f.create_group("statistics")
+        for key, value in packed.stats.items():
+            s.attrs[key] = attr_value(value)
+    return Path(path)
 
 
 def sample3d_problem(sample: Sample3D) -> str | None:
