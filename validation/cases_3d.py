@@ -486,11 +486,16 @@ def case_3d_8_cube_on_edge() -> list[CaseResult]:
 # ------------------------------------------------------------------------- 3D-9
 
 
+SPHERE_JITTER = 0.9
+
+
 def pile_scene(n=2000, seed=0, h=2e-3, tol=1e-4, max_iter=500, mu=0.3, g=1.0, pitch=1.1,
                spheres=False):
     """``n`` random convex polyhedra (8-20 vertices, bounding radius 0.5) or spheres
     (radius 0.5) on a grid of ``pitch`` in a square box of five planes, released from rest
-    under ``g``. Returns the scene."""
+    under ``g``. Returns the scene. Spheres start off the grid's columns by up to
+    :data:`SPHERE_JITTER` of the gap across (seeded): on the grid itself they would land
+    in stacked columns, one contact a sphere, and no heap would form."""
     rng = np.random.default_rng(seed)
     side = max(int(math.ceil(math.sqrt(n / 10.0))), 2)
     width = side * pitch + 0.4
@@ -506,7 +511,9 @@ def pile_scene(n=2000, seed=0, h=2e-3, tol=1e-4, max_iter=500, mu=0.3, g=1.0, pi
         pos = (-width / 2 + 0.2 + pitch * (ix + 0.5), -width / 2 + 0.2 + pitch * (iy + 0.5),
                0.6 + pitch * iz)
         if spheres:
-            scene.add_sphere(0.5, position=pos, material="grain")
+            shift = SPHERE_JITTER * (pitch - 1.0) * rng.uniform(-0.5, 0.5, 2)
+            scene.add_sphere(0.5, position=(pos[0] + shift[0], pos[1] + shift[1], pos[2]),
+                             material="grain")
         else:
             scene.add_polyhedron(random_convex(int(rng.integers(8, 21)), rng, 0.5),
                                  position=pos, material="grain")
