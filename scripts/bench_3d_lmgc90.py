@@ -12,14 +12,20 @@ norm, iteration cap) are the binding's own and are not reported by it, so only t
 time per step is compared, not the accuracy reached. The binding is built without
 OpenMP (``ldd``: no libgomp), so LMGC90 runs on one thread.
 
-Each solver settles ``--settle`` steps, in the same process, LMGC90 first, then is timed
-in ``--rounds`` windows of ``--steps`` steps (cdem alternating one and two threads); the
-report gives the median per step of each and the interactions (LMGC90) or contact rows
-(cdem) per step, and is written to ``-o`` (default ``docs/bench_3d_lmgc90.md``) with the
-command and the commit.
+The binding finds contact candidates once, at its first step (a body released 0.1 above
+a fixed box falls through it; at 0.01 it rests on four points: checked by hand with this
+package), so LMGC90 cannot settle a falling pile. The pile is therefore settled by cdem
+(``--settle`` steps on two threads), and LMGC90 starts from that settled pile (the same
+bodies where cdem left them, at rest): both then step the same configuration. LMGC90
+steps ``--lmgc90-warmup`` steps, then both are timed in ``--rounds`` windows of
+``--steps`` steps (cdem alternating one and two threads). The report gives the median
+per step of each, the interactions (LMGC90) or contact rows (cdem) per step, and the
+largest displacement of a body over LMGC90's steps (a pile that held is near 0; one
+falling through would show it). Written to ``-o`` (default ``docs/bench_3d_lmgc90.md``)
+with the command and the commit.
 
-Usage: python scripts/bench_3d_lmgc90.py [--n 1000] [--settle 2500] [--steps 50]
-       [--rounds 3] [-o docs/bench_3d_lmgc90.md]
+Usage: python scripts/bench_3d_lmgc90.py [--n 1000] [--settle 2500] [--lmgc90-warmup 20]
+       [--steps 50] [--rounds 3] [-o docs/bench_3d_lmgc90.md]
 Timings mean something only on an otherwise idle machine.
 """
 
@@ -74,12 +80,11 @@ def _blocks(scene):
     return blocks
 
 
-def run_lmgc90(blocks, h, alert, mu, settle, steps, rounds):
+def run_lmgc90(blocks, h, alert, mu, warmup, steps, rounds):
     """LMGC90's pile: (median ms per step over the windows, the windows' ms, median
-    interactions per step, settling wall time in s)."""
+    interactions per step, the largest body displacement over its steps)."""
     from compas_lmgc90 import _lmgc90
 
-    t0 = time.perf_counter()
     lm = _lmgc90.LMGC90Solver()
     lm.initialize(h, 0.5, False)
     lm.add_one_tact_behav("iqsc0", "IQS_CLB", [mu])
@@ -93,28 +98,22 @@ def run_lmgc90(blocks, h, alert, mu, settle, steps, rounds):
             for dof in range(1, 7):
                 lm.set_drvdof(k + 1, dof, np.zeros(6), True, False)
     lm.close_before_computing()
-    lm.get_initial_state()
-    for k in range(settle):
+    start = np.array(lm.get_initial_state().init_bodies)
+    for _ in range(warmup):
         lm.compute_one_step()
-        if (k + 1) % 250 == 0:
-            print(f"LMGC90 settle {k + 1}/{settle}: {time.perf_counter() - t0:.0f} s",
-                  file=sys.stderr, flush=True)
-    settle_s = time.perf_counter() - t0
     windows, counts = [], []
     for _ in range(rounds):
         t0 = time.perf_counter()
         for _ in range(steps):
-            counts.append(len(lm.compute_one_step().interaction_gap))
+            result = lm.compute_one_step()
+            counts.append(len(result.interaction_gap))
         windows.append((time.perf_counter() - t0) / steps * 1e3)
-    return statistics.median(windows), windows, float(np.median(counts)), settle_s
+    moved = float(np.linalg.norm(np.array(result.bodies) - start, axis=1).max())
+    return statistics.median(windows), windows, float(np.median(counts)), moved
 
 
-def run_cdem(scene, settle, steps, rounds):
-    """cdem's pile: {threads: (median ms, windows' ms, median rows, median sweeps)} and the
-    settling wall time (s, on the most threads)."""
-    import numba
-
-    most = numba.config.NUMBA_NUM_THREADS
+def settle_cdem(scene, settle):
+    """Step the cdem pile ``settle`` steps on the most threads; its wall time (s)."""
     t0 = time.perf_counter()
     done = 0
     while done < settle:
@@ -123,7 +122,15 @@ def run_cdem(scene, settle, steps, rounds):
         done += k
         print(f"cdem settle {done}/{settle}: {time.perf_counter() - t0:.0f} s",
               file=sys.stderr, flush=True)
-    settle_s = time.perf_counter() - t0
+    return time.perf_counter() - t0
+
+
+def time_cdem(scene, steps, rounds):
+    """{threads: (median ms, windows' ms, median rows, median sweeps)}, one and two threads
+    alternating."""
+    import numba
+
+    most = numba.config.NUMBA_NUM_THREADS
     out = {}
     for _ in range(rounds):
         for threads in (1, 2):
@@ -139,14 +146,16 @@ def run_cdem(scene, settle, steps, rounds):
             w[0].append(ms)
             w[1].append(float(st.rows.mean()))
             w[2].append(float(st.iterations.mean()))
+    numba.set_num_threads(most)
     return {t: (statistics.median(w[0]), w[0], statistics.median(w[1]),
-                statistics.median(w[2])) for t, w in out.items()}, settle_s
+                statistics.median(w[2])) for t, w in out.items()}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--settle", type=int, default=2500)
+    ap.add_argument("--lmgc90-warmup", type=int, default=20)
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
@@ -159,36 +168,42 @@ def main(argv=None):
     from validation.cases_3d import pile_scene
 
     scene = pile_scene(n=args.n, seed=args.seed, g=G_LMGC90)
-    scene.step(0)
+    settle_cd = settle_cdem(scene, args.settle)
     h, alert, mu = scene.dt, scene.alert_distance, 0.3
-    ms_lm, win_lm, n_lm, settle_lm = run_lmgc90(_blocks(scene), h, alert, mu, args.settle,
-                                                args.steps, args.rounds)
-    cdem, settle_cd = run_cdem(scene, args.settle, args.steps, args.rounds)
+    ke = scene.kinetic_energy()
+    ms_lm, win_lm, n_lm, moved = run_lmgc90(_blocks(scene), h, alert, mu, args.lmgc90_warmup,
+                                            args.steps, args.rounds)
+    cdem = time_cdem(scene, args.steps, args.rounds)
     command = "python scripts/bench_3d_lmgc90.py " + " ".join(
         argv if argv is not None else sys.argv[1:])
     lines = ["# The 3D pile in LMGC90 and in cdem", "",
              f"Generated by `{command.strip()}` on {date.today()} at commit {commit()}, "
              f"compas-lmgc90 {version('compas_lmgc90')}: {args.n} random convex polyhedra "
-             f"(8-20 vertices; `validation.cases_3d.pile_scene`, seed {args.seed}) settling "
-             f"in a box, g = {G_LMGC90}, h = {h}, friction {mu}, the same bodies in both "
-             f"(the planes as fixed boxes in LMGC90). Each settles {args.settle} steps, then "
+             f"(8-20 vertices; `validation.cases_3d.pile_scene`, seed {args.seed}) in a box, "
+             f"g = {G_LMGC90}, h = {h}, friction {mu}, alert distance {alert:.4g}. cdem "
+             f"settled the pile ({args.settle} steps on two threads, {settle_cd:.0f} s; "
+             f"kinetic energy then {ke:.3g}); LMGC90 starts from it (the same bodies where "
+             "cdem left them, the planes as fixed boxes: its binding finds contact "
+             "candidates only at its first step, so it cannot settle a falling pile), "
+             f"steps {args.lmgc90_warmup} steps, then both step the same pile in "
              f"{args.rounds} windows of {args.steps} timed steps (cdem alternating one and "
              "two threads); medians over the windows. LMGC90's Gauss-Seidel settings are "
              "its binding's and are not reported, so this compares the time a step costs, "
-             "not the accuracy reached (cdem: tol 1e-4, LMGC90's Quad norm). LMGC90 here "
+             "not the accuracy reached (cdem: tol 1e-4, at most 500 sweeps). LMGC90 here "
              "runs on one thread (its binding has no OpenMP).", "",
-             "| code | threads | ms / step (windows) | interactions or rows / step | sweeps | "
-             "settling wall (s) |", "|---|---|---|---|---|---|",
+             "| code | threads | ms / step (windows) | interactions or rows / step | sweeps |",
+             "|---|---|---|---|---|",
              f"| LMGC90 | 1 | {ms_lm:.1f} ({', '.join(f'{x:.1f}' for x in win_lm)}) | "
-             f"{n_lm:.0f} interactions | - | {settle_lm:.0f} |"]
+             f"{n_lm:.0f} interactions | - |"]
     for t, (ms, win, rows, sweeps) in sorted(cdem.items()):
         lines.append(f"| cdem | {t} | {ms:.1f} ({', '.join(f'{x:.1f}' for x in win)}) | "
-                     f"{rows:.0f} rows | {sweeps:.1f} | "
-                     f"{f'{settle_cd:.0f} (2 threads)' if t == 1 else '-'} |")
-    ratio = ", ".join(f"{t} thread(s) {ms_lm / v[0]:.1f}" for t, v in sorted(cdem.items()))
-    lines += ["", f"LMGC90 / cdem, ms per step: {ratio}. An LMGC90 interaction is a contact "
-              "point between two triangulated hulls; a cdem row is a contact point of a "
-              "patch (at most four a pair), so the counts differ by construction."]
+                     f"{rows:.0f} rows | {sweeps:.1f} |")
+    ratio = ", ".join(f"{t} thread(s) {ms_lm / v[0]:.2f}" for t, v in sorted(cdem.items()))
+    lines += ["", f"LMGC90 / cdem, ms per step: {ratio}. The largest body displacement "
+              f"over LMGC90's {args.lmgc90_warmup + args.rounds * args.steps} steps: "
+              f"{moved:.3g} d (a pile that held). An LMGC90 interaction is a contact point "
+              "between two triangulated hulls; a cdem row is a contact point of a patch (at "
+              "most four a pair), so the counts differ by construction."]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines[-8:]), file=sys.stderr)
     print(f"wrote {args.out}", file=sys.stderr)
