@@ -240,6 +240,45 @@ def octahedron(circumradius: float = 1.0) -> np.ndarray:
     return circumradius * np.vstack((e, -e))
 
 
+GOLDEN = 0.5 * (1.0 + 5.0 ** 0.5)
+
+
+def icosahedron(circumradius: float = 1.0) -> np.ndarray:
+    """The 12 vertices of a regular icosahedron about the origin: the cyclic permutations
+    of (0, +-1, +-golden ratio), scaled to ``circumradius``."""
+    v = [(0.0, a, b * GOLDEN) for a in (-1, 1) for b in (-1, 1)]
+    v = np.array([p[k:] + p[:k] for p in v for k in range(3)], float)
+    return circumradius * v / np.linalg.norm(v[0])
+
+
+def dodecahedron(circumradius: float = 1.0) -> np.ndarray:
+    """The 20 vertices of a regular dodecahedron about the origin: (+-1, +-1, +-1) and the
+    cyclic permutations of (0, +-1/golden, +-golden), scaled to ``circumradius``."""
+    v = [(a, b, c) for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)]
+    ring = [(0.0, a / GOLDEN, b * GOLDEN) for a in (-1, 1) for b in (-1, 1)]
+    v += [p[k:] + p[:k] for p in ring for k in range(3)]
+    return circumradius * np.array(v, float) / 3.0 ** 0.5
+
+
+def platonic(name: str, circumradius: float = 1.0) -> np.ndarray:
+    """The vertices of the regular solid ``name`` (tetrahedron, cube, octahedron,
+    dodecahedron, icosahedron) inscribed in the sphere of ``circumradius``."""
+    if name == "cube":
+        return cube(2.0 * circumradius / 3.0 ** 0.5)
+    makers = {"tetrahedron": tetrahedron, "octahedron": octahedron,
+              "dodecahedron": dodecahedron, "icosahedron": icosahedron}
+    if name not in makers:
+        raise ValueError(f"shape: {name!r} is not a regular solid (one of cube, "
+                         f"{', '.join(makers)})")
+    return makers[name](circumradius)
+
+
+def random_rotation(rng) -> np.ndarray:
+    """A rotation matrix uniform over the rotations (a normalised Gaussian quaternion)."""
+    q = rng.normal(size=4)
+    return quat_to_matrix(q / np.linalg.norm(q))
+
+
 def random_convex(n_vertices: int, rng, radius: float = 0.5, squash: float = 0.3) -> np.ndarray:
     """``n_vertices`` random points on an ellipsoid of semi-axes ``radius (1 - squash u)``
     (``u`` uniform per axis): a convex polyhedron with every point a hull vertex."""

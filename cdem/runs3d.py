@@ -1,5 +1,5 @@
 """``cdem pack`` and ``cdem compress`` of a spec with ``dimension: 3`` (docs/model.md
-section 11.2): :func:`pack3d` packs spheres (:func:`cdem.prep.packing3d.pack_spheres`)
+section 11.2): :func:`pack3d` packs grains (:func:`cdem.prep.packing3d.pack_grains`)
 into ``sample.h5`` (:mod:`cdem.io.sample3d`); :func:`compress3d_run` bonds and
 compresses one (:func:`cdem.experiments.uniaxial3d.compress3d`) into
 ``stress_strain.csv`` (a row appended and flushed every ``compression.record_every``
@@ -52,11 +52,11 @@ def refusals3d(spec: ExperimentSpec, resume: bool = False) -> None:
 
 
 def pack3d(spec: ExperimentSpec, out: Path, quiet: bool = False) -> Path:
-    """Pack ``spec``'s spheres into ``out/sample.h5``; returns its path. A target the
+    """Pack ``spec``'s grains into ``out/sample.h5``; returns its path. A target the
     press cannot reach is a :class:`RunError` (nothing written)."""
     from cdem.errors import PackingError
     from cdem.io.sample3d import write_sample3d
-    from cdem.prep.packing3d import pack_spheres
+    from cdem.prep.packing3d import pack_grains
     from cdem.progress import Progress
 
     p = spec.packing
@@ -73,11 +73,12 @@ def pack3d(spec: ExperimentSpec, out: Path, quiet: bool = False) -> Path:
 
     kwargs = {"dt": packing_dt(spec)}   # packing.dt, else solver.dt (as 2D)
     try:
-        packed = pack_spheres(p.n_particles, p.phi, aspect_ratio=p.aspect_ratio,
-                              size_range=tuple(p.size_range), seed=spec.seed,
-                              deposit_mu=p.deposit_mu_pp, wall_speed=p.wall_speed,
-                              mix_every=p.mix_every, final_mix_travel=p.final_mix_travel,
-                              progress=report, **kwargs)
+        packed = pack_grains(p.n_particles, p.phi, p.shape, n_vertices=p.n_vertices,
+                             aspect_ratio=p.aspect_ratio,
+                             size_range=tuple(p.size_range), seed=spec.seed,
+                             deposit_mu=p.deposit_mu_pp, wall_speed=p.wall_speed,
+                             mix_every=p.mix_every, final_mix_travel=p.final_mix_travel,
+                             progress=report, **kwargs)
     except PackingError as err:
         if phase["name"] is not None:
             progress.done()
@@ -92,7 +93,7 @@ def pack3d(spec: ExperimentSpec, out: Path, quiet: bool = False) -> Path:
              "cdem_version": __version__, "config_hash": config_hash(spec)}
     path = write_sample3d(out / "sample.h5", packed=packed, attrs=attrs,
                           spec_yaml=resolved_yaml(spec))
-    progress.message(f"sample: {path}: {p.n_particles} spheres, phi {packed.phi:.4f}, "
+    progress.message(f"sample: {path}: {p.n_particles} {p.shape} grains, phi {packed.phi:.4f}, "
                      f"H/W {packed.stats['aspect_ratio']:.4f}, W {packed.box[3]:.3f} d, "
                      f"final overlap {packed.stats['final_overlap']:.2g} d")
     return path

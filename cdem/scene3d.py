@@ -285,6 +285,14 @@ class Scene3D:
         frame), a sphere's radius, or None for a plane."""
         return self._shape[self._check_body(body)]
 
+    def world_vertices(self, body) -> np.ndarray:
+        """A polyhedron's vertices ``(k, 3)`` where they are now, in the world frame."""
+        b = self._check_body(body)
+        if self._kind[b] != KIND_POLYHEDRON:
+            raise ValueError(f"body: {b} is not a polyhedron")
+        rot = quat_to_matrix(self.principal_orientations[b])
+        return self._shape[b].vertices @ rot.T + self.positions[b]
+
     def set_velocity(self, body, velocity, omega=(0.0, 0.0, 0.0)) -> None:
         """Set a body's velocity and world angular velocity (a driven body's motion)."""
         b = self._check_body(body)

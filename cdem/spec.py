@@ -62,14 +62,19 @@ DEFAULT_ERROR_BUDGET = 0.01
 _MODEL_CONFIG = ConfigDict(extra="forbid", strict=True)
 
 
-# Three dimensions (docs/model.md section 11): the 3D shapes a spec may name, the ones
-# `cdem pack` builds today, and the densest random packing a deposit of each reaches
-# (spheres: random close packing, cdem.prep.packing3d.SPHERE_JAMMING; a test keeps them
-# equal). ``random_convex`` is a polygon in 2D and a polyhedron in 3D.
+# Three dimensions (docs/model.md section 11): the 3D shapes `cdem pack` builds
+# (cdem.prep.packing3d.GRAIN_SHAPES_3D; a test keeps them equal), and the densest random
+# packing of each, beyond which a target is refused at once: spheres' random close
+# packing (cdem.prep.packing3d.SPHERE_JAMMING), the regular solids' maximally random
+# jammed fractions in frictionless simulations (Jiao and Torquato, Phys. Rev. E 84,
+# 041309, 2011: about 0.763, 0.770, 0.697, 0.716, 0.707), rounded down, and for random
+# convex polyhedra the lowest of those (no published value). The press refuses a target
+# it cannot reach below these, with the fraction it reached (docs/model.md 11.2).
+# ``random_convex`` is a polygon in 2D and a polyhedron in 3D.
 SHAPES_3D = ("sphere", "tetrahedron", "cube", "octahedron", "dodecahedron", "icosahedron",
              "random_convex")
-BUILT_3D = ("sphere",)
-JAMMING_3D = {"sphere": 0.64}
+JAMMING_3D = {"sphere": 0.64, "tetrahedron": 0.76, "cube": 0.77, "octahedron": 0.69,
+              "dodecahedron": 0.71, "icosahedron": 0.70, "random_convex": 0.69}
 # packing.phi's default in 3D (the 3D study's, docs/study-3d.md).
 PHI_3D = 0.56
 # The 3D law has three cohesion points per pair (docs/model.md section 11.1).
@@ -356,8 +361,10 @@ class PackingSpec(BaseModel):
         "random_convex: a seeded random convex polygon of n_vertices vertices and "
         "elongation; mixture: the shapes of mixture; voronoi: the cells of a Laguerre "
         "tessellation of the box shrunk by a gap (docs/packing.md, Grain shapes); with "
-        "dimension 3: sphere (the Platonic solids and random_convex are named, not built "
-        "yet)")
+        "dimension 3: sphere, a Platonic solid (tetrahedron, cube, octahedron, "
+        "dodecahedron, icosahedron) inscribed in the sphere of the grain's diameter in a "
+        "random orientation, or random_convex (the hull of n_vertices >= 4 random points "
+        "on that sphere)")
     n_vertices: int | None = Field(
         None, ge=3, description="vertices when shape is polygon or random_convex")
     size_range: list[float] = Field(
@@ -624,19 +631,18 @@ class ExperimentSpec(BaseModel):
             if p.shape not in SHAPES_3D:
                 raise _refuse(name, ("packing", "shape"), f"{p.shape} is a 2D shape; with "
                               f"dimension 3 use one of {shapes3}", p.shape)
-            if p.shape not in BUILT_3D:
-                raise _refuse(name, ("packing", "shape"), f"{p.shape} grains are not built "
-                              f"in 3D yet (built: {', '.join(BUILT_3D)}; polyhedra from the "
-                              "Python API, Scene3D.add_polyhedron)", p.shape)
             reach = JAMMING_3D[p.shape]
             if p.phi is not None and p.phi > reach:
                 raise _refuse(name, ("packing", "phi"), f"beyond the 3D jamming fraction of "
-                              f"{p.shape}s ({reach})", p.phi)
-            for key in ("orientation", "phi_basis"):
+                              f"{p.shape} grains ({reach})", p.phi)
+            if p.shape == "random_convex" and p.n_vertices is not None and p.n_vertices < 4:
+                raise _refuse(name, ("packing", "n_vertices"), "a polyhedron has at least 4 "
+                              "vertices", p.n_vertices)
+            for key in ("orientation", "phi_basis", "elongation"):
                 default = PackingSpec.model_fields[key].default
                 if getattr(p, key) != default and key in p.model_fields_set:
                     raise _refuse(name, ("packing", key), f"has no meaning for "
-                                  f"{p.shape}s in 3D", getattr(p, key))
+                                  f"{p.shape} grains in 3D", getattr(p, key))
         if self.cohesion is not None:
             if self.cohesion.n_pts != N_PTS_3D:
                 raise _refuse(name, ("cohesion", "n_pts"), f"a 3D pair has {N_PTS_3D} "

@@ -1,15 +1,19 @@
-"""Bonded 3D sphere samples under uniaxial compression (issue 27, acceptance 2 for spheres).
+"""Bonded 3D samples under uniaxial compression (issue 27, acceptance 2), one grain shape
+a study.
 
-    python scripts/study_3d.py --run --work WORK [--n 5000] [--seeds 0 1 2]
-        [--velocity 2e-4] [--workers 2]        # the runs, then the data and the report
-    python scripts/study_3d.py                 # the report from docs/data/study3d/
+    python scripts/study_3d.py --run --work WORK [--shape sphere] [--n-vertices 12]
+        [--n 5000] [--seeds 0 1 2] [--velocity 2e-4] [--workers 2]   # runs, data, report
+    python scripts/study_3d.py [--shape sphere]  # the report from its committed data
 
-Each seed: ``cdem.prep.packing3d.pack_spheres`` (phi 0.56, H/W 2, the final elastic mix of
-20 d) and ``cdem.experiments.uniaxial3d.compress3d`` (the benchmark's paste: E 1, nu 0.25,
-sigma_r 5e-3, R/r 1, section diameter, the full network, mu 0.3 / 0.5, dt 0.1, the paper's
-displacement form as the 2D benchmark), one process and one thread a run. Written: a row
-per run in ``docs/data/study3d/runs.csv``, the curves (every 5th row) in ``curves.csv``,
-the breakages of the first seed in ``breakages.csv``; ``docs/study-3d.md`` and its figures.
+Spheres: data in ``docs/data/study3d/``, report ``docs/study-3d.md``; another shape:
+``docs/data/study3d-<shape>/`` and ``docs/study-3d-<shape>.md`` (figures likewise).
+Each seed: ``cdem.prep.packing3d.pack_grains`` (the shape; phi 0.56, H/W 2, the final
+elastic mix of 20 d) and ``cdem.experiments.uniaxial3d.compress3d`` (the benchmark's
+paste: E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, mu 0.3 /
+0.5, dt 0.1, the paper's displacement form as the 2D benchmark), one process and one
+thread a run. Written: a row per run in the data directory's ``runs.csv``, the curves
+(every 5th row) in ``curves.csv``, the breakages of the first seed in ``breakages.csv``;
+the report and its figures.
 
 The acceptance's rows (issue 27): the linear part's R^2 >= 0.995; nu_M between 0.1 and 0.3;
 a brittle peak followed by a drop (here: the stress falls to half the peak within a strain
@@ -36,9 +40,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _git import commit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-DATA = ROOT / "docs" / "data" / "study3d"
-FIGURES = ROOT / "docs" / "figures" / "study3d"
-REPORT = ROOT / "docs" / "study-3d.md"
 PHI = 0.56
 ASPECT = 2.0
 BRITTLE_STRAIN = 0.2
@@ -50,19 +51,28 @@ CV_E, CV_PEAK = 0.05, 0.10
 END_ZONE = 3.0
 
 
+def places(shape: str):
+    """(data directory, figure directory, report, the figures' path from the report)."""
+    tag = "study3d" if shape == "sphere" else f"study3d-{shape}"
+    report = ROOT / "docs" / ("study-3d.md" if shape == "sphere" else f"study-3d-{shape}.md")
+    return (ROOT / "docs" / "data" / tag, ROOT / "docs" / "figures" / tag, report,
+            f"figures/{tag}")
+
+
 def one_run(args):
-    n, seed, velocity, work = args
+    n, seed, velocity, work, shape, n_vertices = args
     import numba
 
     numba.set_num_threads(1)
     from cdem.engine.laws.cohesion import CohesionParams
     from cdem.experiments.uniaxial3d import compress3d
-    from cdem.prep.packing3d import pack_spheres
+    from cdem.prep.packing3d import pack_grains
 
     out = Path(work) / f"n{n}-seed{seed}"
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    packed = pack_spheres(n, PHI, aspect_ratio=ASPECT, seed=seed)
+    packed = pack_grains(n, PHI, shape, n_vertices=n_vertices, aspect_ratio=ASPECT,
+                         seed=seed)
     pack_s = time.perf_counter() - t0
     keep = {}
     rows, summary = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3,
@@ -72,7 +82,8 @@ def one_run(args):
     rows.to_csv(out / "rows.csv", index=False)
     keep["b"].to_csv(out / "breakages.csv", index=False)
     summary = {k: v for k, v in summary.items() if k not in ("network", "fit_flags")}
-    summary.update(seed=seed, pack_s=pack_s, velocity=velocity, **{
+    summary.update(seed=seed, pack_s=pack_s, velocity=velocity, shape=shape,
+                   n_vertices=n_vertices or 0, **{
         f"pack_{k}": v for k, v in packed.stats.items() if k in ("phi", "deposit_phi",
                                                                  "final_overlap")})
     (out / "summary.json").write_text(json.dumps(summary, default=float, indent=1))
@@ -90,7 +101,8 @@ def readings(rows: pd.DataFrame, summary: dict) -> dict:
     return {"post_peak_to_half": half, "mismatch_to_90": mismatch_up_to(rows, 0.9)["mismatch"]}
 
 
-def collect(work: Path, n: int, seeds) -> None:
+def collect(work: Path, n: int, seeds, shape: str) -> None:
+    DATA = places(shape)[0]
     DATA.mkdir(parents=True, exist_ok=True)
     runs, curves = [], []
     for seed in seeds:
@@ -112,8 +124,11 @@ def collect(work: Path, n: int, seeds) -> None:
     pd.concat(curves).to_csv(DATA / "curves.csv", index=False)
 
 
-def report() -> None:
+def report(shape: str) -> None:
     from matplotlib.figure import Figure
+
+    DATA, FIGURES, REPORT, fig_path = places(shape)
+    grains = "spheres" if shape == "sphere" else f"{shape} grains"
 
     runs = pd.read_csv(DATA / "runs.csv")
     curves = pd.read_csv(DATA / "curves.csv")
@@ -156,15 +171,18 @@ def report() -> None:
     def cv(col):
         return float(runs[col].std() / runs[col].mean())
 
-    lines = ["# Bonded 3D sphere samples under uniaxial compression", "",
-             f"Generated by `python scripts/study_3d.py` at commit {commit()} from "
-             f"`docs/data/study3d/` (the runs at {runs.runs_commit.iloc[0]}, "
-             f"`python scripts/study_3d.py --run --n {n}`). {len(runs)} packings of {n} "
-             f"spheres (phi {PHI}, H/W {ASPECT}, `cdem.prep.packing3d`), the 2D benchmark's "
+    shape_arg = "" if shape == "sphere" else f" --shape {shape}"
+    if shape == "random_convex":
+        shape_arg += f" --n-vertices {int(runs.n_vertices.iloc[0])}"
+    lines = [f"# Bonded 3D samples of {grains} under uniaxial compression", "",
+             f"Generated by `python scripts/study_3d.py{shape_arg.split(' --n-v')[0]}` at "
+             f"commit {commit()} from `{DATA.relative_to(ROOT)}/` (the runs at "
+             f"{runs.runs_commit.iloc[0]}, `python scripts/study_3d.py --run{shape_arg} "
+             f"--n {n}`). {len(runs)} packings of {n} "
+             f"{grains} (phi {PHI}, H/W {ASPECT}, `cdem.prep.packing3d`), the 2D benchmark's "
              "paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, "
              "the paper's displacement form), dt 0.1 with implicit damping, platen speed "
-             f"{runs.velocity.iloc[0]:g} (ten times the 2D benchmark's). Spheres only: the "
-             "polyhedral samples of issue 27 (dodecahedra, random convex) are not made yet.",
+             f"{runs.velocity.iloc[0]:g} (ten times the 2D benchmark's).",
              "", "| seed | E_M | R^2 | nu_M_x | nu_M_y | peak | peak strain | to half the "
              "peak (x peak strain) | platens to 90 % | broken | steps | pack + run (s) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -192,13 +210,16 @@ def report() -> None:
     ]
     height = float(runs.height.iloc[0])
     near = ((brk.z < bot_z + END_ZONE) | (brk.z > bot_z + height - END_ZONE)).mean()
+    share = min(1.0, 2.0 * END_ZONE / height)
     lines += ["", "| acceptance row | holds | measured |", "|---|---|---|",
               *(f"| {a} | {'yes' if ok else '**no**'} | {m} |" for a, ok, m in checks), "",
               f"Of the first seed's {len(brk)} breakages, {near:.0%} lie within {END_ZONE:g} d "
-              "of a platen (the figure: black up to the peak): the sample fails at its ends, "
-              "not in bands or cones through it.", "",
-              "![stress-strain](figures/study3d/stress_strain.png)", "",
-              "![breakages](figures/study3d/breakages.png)", ""]
+              f"of a platen, where {share:.0%} of the height is (the figure: black up to the "
+              "peak): " + ("the sample fails at its ends, not in bands or cones through it."
+                           if near > 2.0 * share else "breakage is not concentrated at the "
+                           "ends (the figure shows whether it forms bands or cones)."), "",
+              f"![stress-strain]({fig_path}/stress_strain.png)", "",
+              f"![breakages]({fig_path}/breakages.png)", ""]
     REPORT.write_text("\n".join(lines))
     print(f"wrote {REPORT}")
 
@@ -211,16 +232,20 @@ def main():
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--velocity", type=float, default=2e-4)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--shape", default="sphere")
+    ap.add_argument("--n-vertices", type=int, default=None,
+                    help="random_convex: the points of each hull")
     args = ap.parse_args()
     if args.run:
         args.work.mkdir(parents=True, exist_ok=True)
         (args.work / "commit.txt").write_text(commit() + "\n")
-        jobs = [(args.n, s, args.velocity, str(args.work)) for s in args.seeds]
+        jobs = [(args.n, s, args.velocity, str(args.work), args.shape, args.n_vertices)
+                for s in args.seeds]
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
             for done in pool.map(one_run, jobs):
                 print("done", done, flush=True)
-        collect(args.work, args.n, args.seeds)
-    report()
+        collect(args.work, args.n, args.seeds, args.shape)
+    report(args.shape)
 
 
 if __name__ == "__main__":

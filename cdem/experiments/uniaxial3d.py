@@ -1,21 +1,20 @@
 """Uniaxial compression of a bonded 3D sample, first version (docs/model.md section 11.2).
 
-:func:`compress3d`: the packed spheres between two square platens (driven boxes, the
-bottom fixed, the top descending at ``velocity``), the four lateral faces free, the
-Delaunay network bonded (``Scene3D.bond_delaunay``) after the top platen is seated on the
-sample (before bonding it descends until it carries ``seat_stress x E``: spheres are not
-cut flat, so without it a platen starts on the highest grain alone), stepped until
-``eps_max`` or until
-the stress falls below ``stop_fraction`` of its peak after the peak. Every
-``record_every`` steps a row: ``step, strain`` (the platens' approach over the initial
-height), ``stress_top, stress_bottom`` (each platen's mean vertical reaction over the
-interval, over ``W^2``, compression positive; ``stress_mismatch_mean`` their
-difference), ``lateral_x, lateral_y`` (the central
-band's lateral strains, expansion positive: the least-squares slopes of the
-displacements of the grains in the middle third of the height against their initial
-positions), ``broken_fraction, broken_tension, broken_shear``. The summary's ``E_M``,
-``nu_M_x``, ``nu_M_y`` and the peak come from :func:`cdem.analysis.stress_strain.macroscopic`
-(2D's fit, on each lateral direction); ``nu_M`` is the mean of the two.
+:func:`compress3d`: the packed grains (spheres or polyhedra) between two square platens
+(driven boxes, the bottom fixed, the top descending at ``velocity``), the four lateral
+faces free, the Delaunay network bonded (``Scene3D.bond_delaunay``) after the top platen
+is seated on the sample (before bonding it descends until it carries ``seat_stress x
+E``: grains are not cut flat, so without it a platen starts on the highest grain alone),
+stepped until ``eps_max`` or until the stress falls below ``stop_fraction`` of its peak
+after the peak. Every ``record_every`` steps a row: ``step, strain`` (the platens'
+approach over the initial height), ``stress_top, stress_bottom`` (each platen's mean
+vertical reaction over the interval, over ``W^2``, compression positive;
+``stress_mismatch_mean`` their difference), ``lateral_x, lateral_y`` (the central band's
+lateral strains, expansion positive: the least-squares slopes of the displacements of
+the grains in the middle third of the height against their initial positions),
+``broken_fraction, broken_tension, broken_shear``. The summary's ``E_M``, ``nu_M_x``,
+``nu_M_y`` and the peak come from :func:`cdem.analysis.stress_strain.macroscopic` (2D's
+fit, on each lateral direction); ``nu_M`` is the mean of the two.
 """
 
 from __future__ import annotations
@@ -33,7 +32,7 @@ from cdem.scene3d import Scene3D
 
 # Seating, before bonding: the top platen descends (grains free, no bonds) until its mean
 # reaction over a record interval reaches this share of E times the section, so that the
-# platens rest on the sample's top and bottom grains (spheres are not cut flat).
+# platens rest on the sample's top and bottom grains (the sample is not cut flat).
 SEAT_STRESS = 1e-5
 SEAT_SPEED_FACTOR = 10.0
 SEAT_MAX_TRAVEL = 1.0   # [d]
@@ -91,10 +90,18 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                     bond_displacement=displacement, bond_damping=damping)
     scene.set_friction("grain", "grain", mu_pp)
     scene.set_friction("grain", "platen", mu_pw)
-    for p, r in zip(packed.positions, packed.radii, strict=True):
-        scene.add_sphere(float(r), position=p, material="grain")
-    top_z = float((packed.positions[:, 2] + packed.radii).max())
-    bottom_z = float((packed.positions[:, 2] - packed.radii).min())
+    if packed.vertices is None:
+        for p, r in zip(packed.positions, packed.radii, strict=True):
+            scene.add_sphere(float(r), position=p, material="grain")
+        top_z = float((packed.positions[:, 2] + packed.radii).max())
+        bottom_z = float((packed.positions[:, 2] - packed.radii).min())
+    else:
+        heights = []
+        for p, v in zip(packed.positions, packed.vertices, strict=True):
+            scene.add_polyhedron(v, position=p, material="grain")
+            heights.append((p[2] + v[:, 2].min(), p[2] + v[:, 2].max()))
+        top_z = max(h[1] for h in heights)
+        bottom_z = min(h[0] for h in heights)
     centre = (0.5 * width, 0.5 * width)
     bottom = scene.add_polyhedron(platen_box(width), position=(*centre, bottom_z
                                                                - 0.5 * WALL_THICKNESS),

@@ -1,15 +1,19 @@
-"""``sample.h5`` of a 3D sample (``dimension: 3``): packed spheres in a square prism.
+"""``sample.h5`` of a 3D sample (``dimension: 3``): packed grains in a square prism.
 
 The same file name, format tag (``cdem-sample``) and schema version as 2D
 (:mod:`cdem.io.sample`), with the root attribute ``dimension = 3``; lengths in d (mean
 diameter), masses with density 1. Layout:
 
 - root attributes: ``format``, ``schema_version``, ``dimension`` (3), ``shape``
-  (``sphere``), ``phi`` (the grains' volume fraction in the box W x W x H),
+  (``sphere``, a regular solid or ``random_convex``), ``phi`` (the grains' volume
+  fraction in the box W x W x H),
   ``aspect_ratio`` (H / W), ``n_particles``, ``seed``, ``cdem_version``,
   ``config_hash``;
 - ``/parameters/spec_yaml``: the resolved spec (string);
-- ``/grains``: ``position (n, 3)``, ``radius (n,)``;
+- ``/grains``: ``position (n, 3)`` (centroids), ``radius (n,)`` (a sphere's radius, a
+  polyhedron's bounding radius about its centroid); for polyhedra also ``vertex_count (n,)`` and
+  ``vertices (sum of the counts, 3)``: each grain's vertices about its centroid in the
+  world frame, grain after grain;
 - ``/box``: ``faces`` = ``[0, 0, 0, W, W, H]``;
 - ``/statistics``: how the packing went, as attributes (``cdem.prep.packing3d``'s
   ``Packed3D.stats``: the deposit's phi, the press, the final mix, the overlaps).
@@ -41,17 +45,28 @@ class Sample3D:
     radius: np.ndarray
     box: np.ndarray
     statistics: dict
+    vertex_count: np.ndarray | None = None
+    vertices: np.ndarray | None = None
 
     @property
     def n_particles(self) -> int:
         return len(self.radius)
+
+    def grain_vertices(self) -> list | None:
+        """Each polyhedron's vertices about its centroid (None for spheres)."""
+        if self.vertex_count is None:
+            return None
+        ends = np.cumsum(self.vertex_count)
+        return [self.vertices[e - k:e].copy() for k, e in zip(self.vertex_count, ends,
+                                                             strict=True)]
 
     def packed(self):
         """The :class:`cdem.prep.packing3d.Packed3D` that ``compress3d`` takes."""
         from cdem.prep.packing3d import Packed3D
 
         return Packed3D(radii=self.radius.copy(), positions=self.position.copy(),
-                        box=tuple(float(v) for v in self.box), stats=dict(self.statistics))
+                        box=tuple(float(v) for v in self.box), stats=dict(self.statistics),
+                        vertices=self.grain_vertices())
 
 
 def sample_dimension(path) -> int | None:
@@ -74,6 +89,9 @@ def write_sample3d(path, *, packed, attrs: dict, spec_yaml: str) -> Path:
         g = f.create_group("grains")
         g.create_dataset("position", data=np.asarray(packed.positions, float))
         g.create_dataset("radius", data=np.asarray(packed.radii, float))
+        if packed.vertices is not None:
+            g.create_dataset("vertex_count", data=np.array([len(v) for v in packed.vertices]))
+            g.create_dataset("vertices", data=np.concatenate(packed.vertices).astype(float))
         f.create_group("box").create_dataset("faces", data=np.asarray(packed.box, float))
         s = f.create_group("statistics")
         for key, value in packed.stats.items():
@@ -96,6 +114,18 @@ def sample3d_problem(sample: Sample3D) -> str | None:
         return "damaged: a grain's radius is not positive"
     if sample.box.shape != (6,) or not np.all(sample.box[3:] > sample.box[:3]):
         return f"damaged: /box/faces {list(sample.box)} is not a box"
+    if (sample.vertex_count is None) != (sample.vertices is None):
+        return "damaged: /grains/vertex_count and /grains/vertices go together"
+    if sample.vertex_count is not None:
+        count, v = sample.vertex_count, sample.vertices
+        if count.shape != (n,) or np.any(count < 4) or v.shape != (int(count.sum()), 3):
+            return (f"damaged: /grains/vertex_count {count.shape} and /grains/vertices "
+                    f"{v.shape} do not make {n} polyhedra of at least 4 vertices")
+        if not np.all(np.isfinite(v)):
+            return "damaged: vertices holds NaN or infinite values"
+        reach = np.linalg.norm(v, axis=1)
+        if np.any(reach > sample.radius.repeat(count) * (1.0 + 1e-9)):
+            return "damaged: a grain's vertex lies beyond its radius"
     return None
 
 
@@ -109,7 +139,11 @@ def read_sample3d(path) -> Sample3D:
             return Sample3D(attrs=dict(f.attrs),
                             spec_yaml=f["parameters/spec_yaml"][()].decode(),
                             position=f["grains/position"][()], radius=f["grains/radius"][()],
-                            box=f["box/faces"][()], statistics=dict(f["statistics"].attrs))
+                            box=f["box/faces"][()], statistics=dict(f["statistics"].attrs),
+                            vertex_count=(f["grains/vertex_count"][()]
+                                          if "grains/vertex_count" in f else None),
+                            vertices=(f["grains/vertices"][()]
+                                      if "grains/vertices" in f else None))
         except KeyError as err:
             raise SampleFileError(f"sample: damaged cdem sample, missing {err} "
                                   f"(got {str(path)!r})") from None

@@ -1,19 +1,30 @@
-"""Sample preparation in 3D, first protocol (docs/model.md section 11.2): spheres only.
+"""Sample preparation in 3D, first protocol (docs/model.md section 11.2): spheres, the
+regular solids and random convex polyhedra.
 
-:func:`pack_spheres`, in this order:
+:func:`pack_grains` (``shape`` one of :data:`GRAIN_SHAPES_3D`), in this order:
 
-1. ``deposit``: spheres, diameters uniform in ``size_range`` (scaled so that their mean
-   is exactly 1), start on a loose jittered lattice above a square prism of the final
-   width ``W`` (four fixed side planes and a fixed bottom plane) and fall under gravity
-   with friction ``deposit_mu`` until at rest (the rms speed below :data:`REST_SPEED` of
-   the largest fall speed); gravity is set so that no sphere travels more than
-   :data:`DEPOSIT_TRAVEL_PER_STEP` a step (the alert distance is larger).
+0. ``shapes``: each grain is a sphere of diameter ``d`` (uniform in ``size_range``) or
+   the polyhedron inscribed in it (every vertex on that sphere): a regular solid in a
+   uniformly random orientation, or the hull of ``n_vertices`` points uniform on the
+   sphere (:func:`inscribed_shapes`). The diameters are scaled so that the grains' mean
+   equivalent diameter (of the sphere of the same volume) is exactly 1, as in 2D.
+1. ``deposit``: the grains start on a loose jittered lattice (of their circumscribed
+   spheres) above a square prism of the final width ``W`` (four fixed side planes and a
+   fixed bottom plane) and fall under gravity with friction ``deposit_mu`` until at rest
+   (the rms speed below :data:`REST_SPEED` of the largest fall speed); gravity is set so
+   that no sphere travels more than :data:`DEPOSIT_TRAVEL_PER_STEP` a step (the alert
+   distance is larger).
+   Polyhedra are deposited as themselves, not as spheres replaced afterwards: inscribed
+   in the deposit of their spheres they would start at that deposit's fraction times
+   their volume share (tetrahedra: about 0.58 x 0.12 = 0.07), and the press would travel
+   several sample heights.
 2. ``press``: no gravity, no friction; a driven top platen descends at ``wall_speed``
-   from the deposit's top to the height ``H`` of the target solid fraction (``phi`` of
-   the box ``W x W x H``, ``H = aspect_ratio W``); every ``mix_every`` steps it stops for
-   :data:`MIX_STEPS` steps of frictionless mixing (random velocities of
-   :data:`MIX_TRAVEL` diameters a phase), then the velocities are zeroed. An overlap
-   beyond :data:`STALL_OVERLAP` while pressing is a jam: the target is refused.
+   from the deposit's top to the height ``H`` of the target solid fraction (``phi``: the
+   grains' volume over the box ``W x W x H``, ``H = aspect_ratio W``); every
+   ``mix_every`` steps it stops for :data:`MIX_STEPS` steps of frictionless mixing
+   (random velocities of :data:`MIX_TRAVEL` diameters a phase), then the velocities are
+   zeroed. An overlap beyond :data:`STALL_OVERLAP` while pressing is a jam: the target
+   is refused.
 3. ``final mix``: at the final box, ``final_mix_travel`` diameters of frictionless, fully
    elastic shaking (2D's final mix), then rest: a pressed sample has many grain pairs in
    contact (19 % of its bonded pairs within 1e-4 d at 500 spheres, phi 0.56), and the
@@ -23,10 +34,9 @@
 Both stages push overlaps out at up to 4 times the wall speed (2D's packing's
 ``PACKING_RECOVERY_OVER_WALL_SPEED``).
 
-Not yet the issue's full protocol: only the top wall presses (the side walls stay at
-``W``), spheres are not replaced by polyhedra (the 3D polyhedron narrow phase is too
-slow at these sizes, docs/bench_3d.md), and the top and bottom are not cut flat (the
-platens rest on the top and bottom spheres). Units: lengths in mean diameters.
+Not yet the full protocol of 2D: only the top wall presses (the side walls stay at
+``W``), and the top and bottom are not cut flat (the platens rest on the top and bottom
+grains). Units: lengths in the grains' mean equivalent diameter.
 """
 
 from __future__ import annotations
@@ -37,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdem.errors import PackingError
-from cdem.geometry3d import cube
+from cdem.geometry3d import cube, platonic, polyhedron_properties, random_convex, random_rotation
 from cdem.scene3d import Scene3D
 from cdem.spec import PACKING_RECOVERY_OVER_WALL_SPEED
 
@@ -52,23 +62,65 @@ STALL_OVERLAP = 0.02
 CHECK_EVERY = 50
 # The densest random packing of spheres is about 0.64; a target above this is refused.
 SPHERE_JAMMING = 0.64
+REGULAR_SOLIDS = ("tetrahedron", "cube", "octahedron", "dodecahedron", "icosahedron")
+GRAIN_SHAPES_3D = ("sphere", *REGULAR_SOLIDS, "random_convex")
+# A random hull of points on a sphere is redrawn while its volume is below this share of
+# the sphere's (four points nearly on a great circle make a sliver).
+MIN_HULL_SHARE = 0.05
 WALL_THICKNESS = 2.0
 
 
 @dataclass
 class Packed3D:
-    """A packed 3D sample: sphere ``radii (n,)`` and ``positions (n, 3)`` in the box
-    ``(0, 0, 0, W, W, H)`` [d]; ``stats`` how it was made."""
+    """A packed 3D sample in the box ``(0, 0, 0, W, W, H)`` [d]: ``positions (n, 3)`` the
+    grains' centroids, ``radii (n,)`` their bounding radii about the centroid (a sphere's
+    own radius); ``vertices`` None for spheres, else a list of ``(k_i, 3)`` arrays, each
+    grain's vertices about its centroid in the world frame; ``stats`` how it was made."""
 
     radii: np.ndarray
     positions: np.ndarray
     box: tuple
     stats: dict = field(default_factory=dict)
+    vertices: list | None = None
+
+    def volumes(self) -> np.ndarray:
+        """Each grain's volume (the hull's, exact, for a polyhedron)."""
+        if self.vertices is None:
+            return 4.0 / 3.0 * math.pi * self.radii ** 3
+        return np.array([polyhedron_properties(v).volume for v in self.vertices])
 
     @property
     def phi(self) -> float:
         w, h = self.box[3], self.box[5]
-        return float((4.0 / 3.0 * math.pi * self.radii ** 3).sum() / (w * w * h))
+        return float(self.volumes().sum() / (w * w * h))
+
+
+def inscribed_shapes(shape, n, rng, n_vertices=None):
+    """``n`` unit-circumradius grains of ``shape`` (vertex arrays about the sphere's
+    centre), or None for spheres: a regular solid in a uniformly random orientation, or
+    (``random_convex``) the hull of ``n_vertices`` points uniform on the unit sphere,
+    redrawn while its volume is below :data:`MIN_HULL_SHARE` of the sphere's."""
+    if shape == "sphere":
+        return None
+    if shape in REGULAR_SOLIDS:
+        base = platonic(shape, 1.0)
+        return [base @ random_rotation(rng).T for _ in range(n)]
+    if shape != "random_convex":
+        raise ValueError(f"packing.shape: {shape!r} is not a 3D shape (one of "
+                         f"{', '.join(GRAIN_SHAPES_3D)})")
+    if n_vertices is None or int(n_vertices) != n_vertices or n_vertices < 4:
+        raise ValueError("packing.n_vertices: a random convex polyhedron needs an integer "
+                         f">= 4 (got {n_vertices!r})")
+    out = []
+    sphere = 4.0 / 3.0 * math.pi
+    while len(out) < n:
+        v = random_convex(int(n_vertices), rng, radius=1.0, squash=0.0)
+        try:
+            if polyhedron_properties(v).volume >= MIN_HULL_SHARE * sphere:
+                out.append(v)
+        except ValueError:
+            pass   # a degenerate draw: drawn again
+    return out
 
 
 def platen_box(width: float):
@@ -92,18 +144,25 @@ def _lattice(diameters, width, rng):
     return pos
 
 
-def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1,
-                 deposit_mu=0.5, wall_speed=0.02, mix_every=500, final_mix_travel=20.0,
-                 progress=None) -> Packed3D:
-    """Pack ``n`` spheres to solid fraction ``phi`` in a square prism of height over width
-    ``aspect_ratio`` (the module docstring). ``progress(phase, done, total)`` is called
-    now and then. Raises ``ValueError`` for a bad argument and ``PackingError`` when the
-    target is beyond the press's reach."""
+def pack_spheres(n, phi, **kwargs) -> Packed3D:
+    """:func:`pack_grains` of spheres."""
+    return pack_grains(n, phi, "sphere", **kwargs)
+
+
+def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
+                size_range=(0.5, 1.5), seed=0, dt=0.1, deposit_mu=0.5, wall_speed=0.02,
+                mix_every=500, final_mix_travel=20.0, progress=None) -> Packed3D:
+    """Pack ``n`` grains of ``shape`` to solid fraction ``phi`` in a square prism of height
+    over width ``aspect_ratio`` (the module docstring). ``progress(phase, done, total)`` is
+    called now and then. Raises ``ValueError`` for a bad argument and ``PackingError`` when
+    the target is beyond the press's reach."""
     if int(n) != n or n < 8:
         raise ValueError(f"packing.n_particles: must be an integer >= 8 (got {n!r})")
-    if not 0.0 < phi <= SPHERE_JAMMING:
+    if shape == "sphere" and not 0.0 < phi <= SPHERE_JAMMING:
         raise ValueError(f"packing.phi: {phi!r} is beyond the 3D jamming fraction of spheres "
                          f"({SPHERE_JAMMING}); give phi in (0, {SPHERE_JAMMING}]")
+    if not 0.0 < phi < 1.0:
+        raise ValueError(f"packing.phi: must be in (0, 1) (got {phi!r})")
     lo, hi = (float(v) for v in size_range)
     if not 0.0 < lo <= hi:
         raise ValueError(f"packing.size_range: must be 0 < low <= high (got {size_range!r})")
@@ -111,8 +170,11 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
         raise ValueError(f"packing.aspect_ratio: must be > 0 (got {aspect_ratio!r})")
     rng = np.random.default_rng(seed)
     d = rng.uniform(lo, hi, int(n))
-    d /= d.mean()
-    volume = float((math.pi / 6.0 * d ** 3).sum())
+    units = inscribed_shapes(shape, int(n), rng, n_vertices)
+    share = (np.ones(int(n)) if units is None else      # grain over sphere volume
+             np.array([polyhedron_properties(u).volume for u in units]) / (4.0 / 3.0 * math.pi))
+    d /= (d * np.cbrt(share)).mean()   # the grains' mean equivalent diameter 1
+    volume = float((math.pi / 6.0 * d ** 3 * share).sum())
     width = (volume / (phi * aspect_ratio)) ** (1.0 / 3.0)
     height = aspect_ratio * width
     start = _lattice(d, width, rng)
@@ -125,8 +187,7 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
                     alert_distance=DEPOSIT_ALERT, recovery_speed=recovery, seed=seed)
     scene.set_friction("grain", "grain", deposit_mu)
     scene.set_friction("grain", "wall", deposit_mu)
-    for p, di in zip(start, d, strict=True):
-        scene.add_sphere(0.5 * di, position=p, material="grain")
+    _add_grains(scene, start, d, units)
     _prism(scene, width)
     grains = np.arange(int(n))
     fall_steps = int(DEPOSIT_MAX_FALL_TIMES * 2.0 * top0 / v_max / dt) + 1
@@ -142,18 +203,21 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
     deposit_steps = done
     deposit_overlap = _max_overlap(scene)
     pos = scene.positions[grains]
-    deposit_top = float((pos[:, 2] + 0.5 * d).max())
+    if units is None:
+        deposit_top = float((pos[:, 2] + 0.5 * d).max())
+    else:   # as deposited: each grain's vertices about its centroid
+        units = [(scene.world_vertices(int(b)) - pos[b]) / (0.5 * d[b]) for b in grains]
+        deposit_top = max(float(pos[b, 2] + 0.5 * d[b] * units[b][:, 2].max()) for b in grains)
     deposit_phi = volume / (width * width * deposit_top)
 
     if deposit_phi > phi:
         raise PackingError(f"packing.phi: {phi:g} is below the deposit's {deposit_phi:.4f} "
                            f"(deposit_mu {deposit_mu:g}); raise deposit_mu or phi", deposit_phi)
-    # press: a frictionless scene of the deposited spheres, the side and bottom planes and
+    # press: a frictionless scene of the deposited grains, the side and bottom planes and
     # a driven top platen
     press = Scene3D(dt=dt, tol=1e-4, max_iter=1000, recovery_speed=recovery, seed=seed + 1)
     press.set_restitution("grain", "grain", 0.0)
-    for p, di in zip(pos, d, strict=True):
-        press.add_sphere(0.5 * di, position=p, material="grain")
+    _add_grains(press, pos, d, units)
     _prism(press, width)
     lid_z = max(deposit_top, height) + 1e-6
     lid = press.add_polyhedron(platen_box(width), position=(0.5 * width, 0.5 * width,
@@ -192,8 +256,15 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
     for b in grains:
         press.set_velocity(int(b), (0.0, 0.0, 0.0))
     final = press.positions[grains]
-    packed = Packed3D(radii=0.5 * d, positions=final, box=(0.0, 0.0, 0.0, width, width, height))
-    packed.stats = {"n_particles": int(n), "phi_target": float(phi), "phi": packed.phi,
+    vertices = None if units is None else [press.world_vertices(int(b)) - final[b]
+                                           for b in grains]
+    radii = 0.5 * d if vertices is None else np.array([np.linalg.norm(v, axis=1).max()
+                                                        for v in vertices])
+    packed = Packed3D(radii=radii, positions=final, box=(0.0, 0.0, 0.0, width, width, height),
+                      vertices=vertices)
+    packed.stats = {"n_particles": int(n), "shape": shape,
+                    "n_vertices": int(n_vertices) if shape == "random_convex" else 0,
+                    "phi_target": float(phi), "phi": packed.phi,
                     "width": width, "height": height, "aspect_ratio": height / width,
                     "deposit_steps": deposit_steps, "deposit_phi": deposit_phi,
                     "deposit_overlap": deposit_overlap, "press_steps": press_steps,
@@ -201,6 +272,16 @@ def pack_spheres(n, phi, aspect_ratio=2.0, size_range=(0.5, 1.5), seed=0, dt=0.1
                     "final_overlap": _max_overlap(press), "final_mix_travel": final_mix_travel,
                     "seed": int(seed)}
     return packed
+
+
+def _add_grains(scene, positions, d, units):
+    """Spheres of diameters ``d`` at ``positions``, or (``units`` not None) the polyhedra
+    ``0.5 d units`` (vertices about the body-frame origin) with their origins there."""
+    for k, (p, dk) in enumerate(zip(positions, d, strict=True)):
+        if units is None:
+            scene.add_sphere(0.5 * dk, position=p, material="grain")
+        else:
+            scene.add_polyhedron(0.5 * dk * units[k], position=p, material="grain")
 
 
 def _prism(scene, width):

@@ -1,8 +1,9 @@
 """`cdem pack` and `cdem compress` with `dimension: 3` (cdem.runs3d) end to end on a
-120-sphere sample, and the one-line refusals of bad 3D input (issue 27, acceptance 6):
-a 2D shape in 3D, a 3D shape in 2D, a shape not built yet, phi beyond the 3D jamming
-fraction, n_pts against the dimension, a sample of the other dimension, what 3D runs
-cannot do yet (--resume, dt auto); exit 2 and nothing written."""
+120-sphere sample, and the one-line refusals of bad 3D input (issue 27, acceptance 6): a
+2D shape in 3D, a 3D shape in 2D, a polyhedron of fewer than 4 vertices, phi beyond the
+3D jamming fraction, a 2D-only key (elongation), n_pts against the dimension, a sample
+of the other dimension, what 3D runs cannot do yet (--resume, dt auto); exit 2 and
+nothing written."""
 
 from __future__ import annotations
 
@@ -93,14 +94,17 @@ def _refused(tmp_path, args, config=CONFIG, *sets):
 @pytest.mark.parametrize("command", ["pack", "compress"])
 @pytest.mark.parametrize("setting, words", [
     ("packing.shape=pentagon", "pentagon is a 2D shape"),
-    ("packing.shape=cube", "not built in 3D yet"),
+    ("packing.shape=random_convex packing.n_vertices=3", "at least 4 vertices"),
+    ("packing.shape=cube packing.phi=0.78", "beyond the 3D jamming fraction of cube grains"),
+    ("packing.shape=random_convex packing.n_vertices=8 packing.elongation=2",
+     "has no meaning"),
     (f"packing.phi={JAMMING_3D['sphere'] + 0.01}", "beyond the 3D jamming fraction"),
     ("cohesion.n_pts=2", "a 3D pair has 3 cohesion points"),
     ("cohesion.section=edge", "3D sections"),
     ("dimension=4", "dimension: must be one of 2, 3"),
 ])
 def test_bad_3d_input_is_one_line_and_writes_nothing(tmp_path, command, setting, words):
-    assert words in _refused(tmp_path, command, CONFIG, setting)
+    assert words in _refused(tmp_path, command, CONFIG, *setting.split())
 
 
 def test_a_3d_shape_in_2d_is_refused(tmp_path):
@@ -137,7 +141,9 @@ def test_a_sample_of_the_other_dimension_is_refused(run3d, tmp_path):
 
 def test_the_spec_refuses_what_the_packing_refuses():
     """The spec's 3D jamming fraction is the packing's (a spec refused early, not a
-    packing that fails late)."""
-    from cdem.prep.packing3d import SPHERE_JAMMING
+    packing that fails late), and the spec names the shapes the packing builds."""
+    from cdem.prep.packing3d import GRAIN_SHAPES_3D, SPHERE_JAMMING
+    from cdem.spec import SHAPES_3D
 
     assert JAMMING_3D["sphere"] == SPHERE_JAMMING
+    assert set(SHAPES_3D) == set(GRAIN_SHAPES_3D) == set(JAMMING_3D)

@@ -21,9 +21,15 @@ def test_there_are_configs():
 def test_config_runs_a_few_steps(path, tmp_path):
     spec = load_spec(path)  # as shipped: every key valid
     # 60 grains jam below the paper's 0.84 (walls order the grains): phi 0.8 here (60
-    # spheres at 0.5 in 3D, below their jamming fraction).
-    phi = 0.5 if spec.dimension == 3 else 0.8
-    small = load_spec(path, ["packing.n_particles=60", f"packing.phi={phi}",
+    # spheres at 0.5 in 3D, below their jamming fraction; 60 polyhedra at 0.45: in a box
+    # 3.4 d wide, dodecahedra jam at 0.50-0.51 on some seeds).
+    if spec.dimension == 3:
+        phi = 0.5 if spec.packing.shape == "sphere" else 0.45
+    else:
+        phi = 0.8
+    extra = ["packing.final_mix_travel=1"] if spec.dimension == 3 else []   # (6667 steps
+    # of shaking at its default 20 d: the time of this test, not what it checks)
+    small = load_spec(path, [*extra, "packing.n_particles=60", f"packing.phi={phi}",
                              "compression.max_steps=60",
                              "compression.record_every=20", "compression.snapshot_every=40",
                              "compression.checkpoint_every=40"])

@@ -1,6 +1,7 @@
 """3D geometry: the hull's mass properties against the analytic values of a box, a cube,
-a regular tetrahedron and a sphere; faces, edges and the principal frame; bad input; the
-quaternion kernels (exact integration of a rotation about a fixed axis)."""
+a regular tetrahedron, the five regular solids and a sphere; faces, edges and the
+principal frame; bad input; the quaternion kernels (exact integration of a rotation
+about a fixed axis)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from cdem.geometry3d import (
     cube,
     matrix_to_quat,
     octahedron,
+    platonic,
     polyhedron_properties,
     quat_multiply,
     quat_to_matrix,
@@ -73,6 +75,32 @@ def test_octahedron_and_sphere():
     np.testing.assert_allclose(p.inertia, 4.0 / 3.0 / 5.0, rtol=1e-10)
     v, i = sphere_properties(0.5)
     assert v == pytest.approx(math.pi / 6.0) and i == pytest.approx(0.4 * v * 0.25)
+
+
+@pytest.mark.parametrize("name, faces, edge, volume", [
+    # edge a of the solid inscribed in the unit sphere, and its volume in a^3
+    ("tetrahedron", 4, math.sqrt(8.0 / 3.0), math.sqrt(2.0) / 12.0),
+    ("cube", 6, 2.0 / math.sqrt(3.0), 1.0),
+    ("octahedron", 8, math.sqrt(2.0), math.sqrt(2.0) / 3.0),
+    ("dodecahedron", 12, 4.0 / (math.sqrt(3.0) * (1.0 + math.sqrt(5.0))),
+     (15.0 + 7.0 * math.sqrt(5.0)) / 4.0),
+    ("icosahedron", 20, 4.0 / math.sqrt(10.0 + 2.0 * math.sqrt(5.0)),
+     5.0 * (3.0 + math.sqrt(5.0)) / 12.0),
+])
+def test_regular_solids_are_inscribed_with_their_analytic_volume(name, faces, edge, volume):
+    """Every vertex on the circumscribed sphere, the face count, every edge of the
+    textbook length for circumradius 1, and the volume (V = c a^3) to round-off; a regular
+    solid's inertia is isotropic."""
+    v = platonic(name, 1.0)
+    h = polyhedron_properties(v)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, rtol=RTOL)
+    assert len(h.faces) == faces
+    lengths = np.linalg.norm(h.vertices[h.edges[:, 0]] - h.vertices[h.edges[:, 1]], axis=1)
+    np.testing.assert_allclose(lengths, edge, rtol=1e-10)
+    assert h.volume == pytest.approx(volume * edge ** 3, rel=RTOL)
+    np.testing.assert_allclose(h.inertia, h.inertia.mean(), rtol=1e-10)
+    with pytest.raises(ValueError, match="not a regular solid"):
+        platonic("sphere")
 
 
 def test_hull_drops_interior_points_and_faces_are_outward_ccw():

@@ -9,7 +9,7 @@ import pytest
 from cdem.engine.laws.cohesion import CohesionParams
 from cdem.errors import PackingError
 from cdem.experiments.uniaxial3d import compress3d
-from cdem.prep.packing3d import SPHERE_JAMMING, pack_spheres
+from cdem.prep.packing3d import SPHERE_JAMMING, pack_grains, pack_spheres
 
 
 @pytest.fixture(scope="module")
@@ -66,3 +66,72 @@ def test_a_compression_loads_both_platens_alike_and_peaks(packed):
     assert s["nu_M"] == pytest.approx(0.5 * (s["nu_M_x"] + s["nu_M_y"]))
     assert rows.broken_fraction.iloc[-1] > 0.0
     assert s["damping"] == "implicit"     # dt 0.1 is beyond the explicit limit
+
+
+@pytest.fixture(scope="module")
+def dodecahedra():
+    return pack_grains(60, 0.5, "dodecahedron", aspect_ratio=1.5, seed=2)
+
+
+def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahedra):
+    """phi is the grains' volume over the box, exactly (the platen lands on H); every
+    vertex within the box up to the overlap allowed; the mean equivalent diameter 1 (the
+    length unit, as 2D); each grain's vertices within its bounding radius and the grain a
+    regular dodecahedron still (the volume of one inscribed in its circumscribed sphere:
+    a rigid body keeps its shape); the sample file round-trips the vertices exactly."""
+    from cdem.geometry3d import platonic, polyhedron_properties
+    from cdem.io.sample3d import read_sample3d, sample3d_problem, write_sample3d
+
+    p = dodecahedra
+    assert p.phi == pytest.approx(0.5, rel=1e-12)
+    assert p.stats["deposit_phi"] < 0.5 and p.stats["final_overlap"] < 0.02
+    w, h = p.box[3], p.box[5]
+    allv = np.concatenate([x + c for x, c in zip(p.vertices, p.positions, strict=True)])
+    tol = 0.02
+    assert (allv > -tol).all() and (allv[:, :2] < w + tol).all() and (allv[:, 2] < h + tol).all()
+    eq = np.cbrt(6.0 / np.pi * p.volumes())
+    assert eq.mean() == pytest.approx(1.0, rel=1e-12)
+    unit = polyhedron_properties(platonic("dodecahedron", 1.0)).volume
+    np.testing.assert_allclose(p.volumes(), unit * p.radii ** 3, rtol=1e-9)
+    for v, r in zip(p.vertices, p.radii, strict=True):
+        np.testing.assert_allclose(np.linalg.norm(v, axis=1), r, rtol=1e-9)
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        path = write_sample3d(Path(d) / "sample.h5", packed=p, attrs={"n_particles": 60},
+                              spec_yaml="")
+        back = read_sample3d(path)
+    assert sample3d_problem(back) is None
+    for a, b in zip(back.packed().vertices, p.vertices, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_polyhedral_sample_compresses(dodecahedra):
+    """The bonded dodecahedra carry a load on both platens, peak and break (what a
+    compression must do whatever its grains: the spheres' test above holds the
+    quantitative checks)."""
+    rows, s = compress3d(dodecahedra, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3),
+                         velocity=2e-4, record_every=50, eps_max=0.02)
+    assert s["E_M"] > 0 and s["peak_stress"] > 0 and s["peak_step"] < rows.step.iloc[-1]
+    assert rows.broken_fraction.iloc[-1] > 0.0
+    assert (rows.stress_bottom > 0).sum() > len(rows) // 2
+    assert s["n_interactions"] == 3 * s["network"]["n_after_reduction"]
+
+
+def test_random_convex_grains_and_bad_shapes():
+    """Random hulls of n_vertices points on the sphere, each a hull of all of them; fewer
+    than 4 vertices, or a 2D shape, refused."""
+    from cdem.prep.packing3d import inscribed_shapes
+
+    rng = np.random.default_rng(0)
+    shapes = inscribed_shapes("random_convex", 20, rng, n_vertices=9)
+    assert len(shapes) == 20 and all(v.shape == (9, 3) for v in shapes)
+    np.testing.assert_allclose(np.linalg.norm(np.concatenate(shapes), axis=1), 1.0)
+    with pytest.raises(ValueError, match="n_vertices"):
+        inscribed_shapes("random_convex", 2, rng, n_vertices=3)
+    with pytest.raises(ValueError, match="not a 3D shape"):
+        inscribed_shapes("pentagon", 2, rng)
+    p = pack_grains(40, 0.45, "random_convex", n_vertices=10, aspect_ratio=1.5, seed=1)
+    assert p.phi == pytest.approx(0.45, rel=1e-12) and len(p.vertices) == 40
+    assert p.stats["final_overlap"] < 0.02
