@@ -47,6 +47,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 G_LMGC90 = 9.81
 DENSITY = 1.0
 WALL_THICKNESS = 1.0
+# A body displaced less than this over LMGC90's steps [d]: the pile held there.
+HELD = 0.01
 
 
 def _blocks(scene):
@@ -199,11 +201,17 @@ def main(argv=None):
         lines.append(f"| cdem | {t} | {ms:.1f} ({', '.join(f'{x:.1f}' for x in win)}) | "
                      f"{rows:.0f} rows | {sweeps:.1f} |")
     ratio = ", ".join(f"{t} thread(s) {ms_lm / v[0]:.2f}" for t, v in sorted(cdem.items()))
+    lm_steps = args.lmgc90_warmup + args.rounds * args.steps
+    fall = 0.5 * G_LMGC90 * (lm_steps * h) ** 2
+    held = (f"{moved:.3g} d: the pile held" if moved < HELD else
+            f"{moved:.3g} d, against {fall:.3g} d of free fall over those steps: the pile "
+            "did not hold in LMGC90 (bodies whose contacts its start-only detection missed "
+            "fall), so the two codes did not step the same state and the ratio is not a "
+            "comparison")
     lines += ["", f"LMGC90 / cdem, ms per step: {ratio}. The largest body displacement "
-              f"over LMGC90's {args.lmgc90_warmup + args.rounds * args.steps} steps: "
-              f"{moved:.3g} d (a pile that held). An LMGC90 interaction is a contact point "
-              "between two triangulated hulls; a cdem row is a contact point of a patch (at "
-              "most four a pair), so the counts differ by construction."]
+              f"over LMGC90's {lm_steps} steps: {held}. An LMGC90 interaction is a contact "
+              "point between two triangulated hulls; a cdem row is a contact point of a "
+              "patch (at most four a pair), so the counts differ by construction."]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines[-8:]), file=sys.stderr)
     print(f"wrote {args.out}", file=sys.stderr)
