@@ -29,3 +29,17 @@ def test_two_threads_give_the_trajectories_of_one():
     assert runs[0][4][-1, 3] > 50  # contact rows at the end
     for a, b in zip(runs[0], runs[1], strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_the_sphere_pile_starts_off_its_columns_without_overlap():
+    """The benchmark's sphere pile (validation.cases_3d.pile_scene, spheres=True) starts
+    off the grid's columns (on them the spheres landed in stacked columns, one contact a
+    sphere, and no heap formed), and no two spheres overlap at the start."""
+    from scipy.spatial.distance import pdist
+
+    scene = pile_scene(n=90, seed=1, spheres=True)
+    pos = scene.positions[5:]            # after the five planes
+    assert pdist(pos).min() > 1.0       # radius 0.5: no overlap
+    per_layer = 9                        # ceil(sqrt(90 / 10)) = 3 a row
+    below, above = pos[:per_layer], pos[per_layer:2 * per_layer]
+    assert np.abs(above[:, :2] - below[:, :2]).max() > 0.01   # not one column
