@@ -51,9 +51,11 @@ WALL_THICKNESS = 1.0
 HELD = 0.01
 
 
-def _blocks(scene):
+def _blocks(scene, tile=None):
     """(centroid, local vertices, triangles 1-based, fixed) of every body of the cdem pile,
-    planes replaced by fixed boxes reaching past the pile."""
+    planes replaced by fixed boxes reaching past the pile; ``tile`` [d]: each plane's box
+    cut into tiles of about that size across (LMGC90's detection between one box several
+    times a grain's size and the grains resting on it misses contacts)."""
     from cdem.geometry3d import box3, polyhedron_properties, quat_to_matrix
 
     pos = scene.positions
@@ -68,18 +70,34 @@ def _blocks(scene):
             centre = pos[b] - 0.5 * WALL_THICKNESS * n
             if abs(n[2]) < 0.5:
                 centre[2] = 0.5 * height
-            hull = polyhedron_properties(box3(*size))
-            out.append((centre, hull, True))
+            for c, sz in _tiles(centre, size, np.abs(n) > 0.5, tile):
+                out.append((c, polyhedron_properties(box3(*sz)), True, None))
         else:
-            out.append((pos[b], shape, False))
+            out.append((pos[b], shape, False, scene.principal_orientations[b]))
     blocks = []
-    for centre, hull, fixed in out:
-        rot = quat_to_matrix(scene.principal_orientations[len(blocks)]) if not fixed else np.eye(3)
+    for centre, hull, fixed, q in out:
+        rot = quat_to_matrix(q) if not fixed else np.eye(3)
         local = hull.vertices @ rot.T
         tris = [[face[0] + 1, face[k] + 1, face[k + 1] + 1] for face in hull.faces
                 for k in range(1, len(face) - 1)]
         blocks.append((np.asarray(centre, float), local, np.array(tris), fixed))
     return blocks
+
+
+def _tiles(centre, size, normal_axis, tile):
+    """The box ``size`` about ``centre`` cut across its two in-plane axes into tiles of
+    at most ``tile``: (centre, size) of each."""
+    if tile is None:
+        return [(centre, size)]
+    counts = [1 if normal_axis[a] else int(np.ceil(size[a] / tile)) for a in range(3)]
+    step = size / np.array(counts)
+    out = []
+    for i in range(counts[0]):
+        for j in range(counts[1]):
+            for k in range(counts[2]):
+                lo = centre - 0.5 * size
+                out.append((lo + step * (np.array([i, j, k]) + 0.5), step.copy()))
+    return out
 
 
 def run_lmgc90(blocks, h, alert, mu, warmup, steps, rounds):
@@ -158,6 +176,10 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--settle", type=int, default=2500)
     ap.add_argument("--lmgc90-warmup", type=int, default=20)
+    ap.add_argument("--tile", type=float, default=0.0,
+                    help="LMGC90's walls as tiles of this size [d]; 0: one box a wall (tiles "
+                    "of 1 or 2 d did not stop bodies falling freely on a 100-polyhedra pile, "
+                    "2026-12-25)")
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
@@ -173,7 +195,8 @@ def main(argv=None):
     settle_cd = settle_cdem(scene, args.settle)
     h, alert, mu = scene.dt, scene.alert_distance, 0.3
     ke = scene.kinetic_energy()
-    ms_lm, win_lm, n_lm, moved = run_lmgc90(_blocks(scene), h, alert, mu, args.lmgc90_warmup,
+    blocks = _blocks(scene, args.tile or None)
+    ms_lm, win_lm, n_lm, moved = run_lmgc90(blocks, h, alert, mu, args.lmgc90_warmup,
                                             args.steps, args.rounds)
     cdem = time_cdem(scene, args.steps, args.rounds)
     command = "python scripts/bench_3d_lmgc90.py " + " ".join(
@@ -185,7 +208,8 @@ def main(argv=None):
              f"g = {G_LMGC90}, h = {h}, friction {mu}, alert distance {alert:.4g}. cdem "
              f"settled the pile ({args.settle} steps on two threads, {settle_cd:.0f} s; "
              f"kinetic energy then {ke:.3g}); LMGC90 starts from it (the same bodies where "
-             "cdem left them, the planes as fixed boxes: its binding finds contact "
+             f"cdem left them, the planes as {len(blocks) - scene.n_bodies + 5} fixed boxes: "
+             "its binding finds contact "
              "candidates only at its first step, so it cannot settle a falling pile), "
              f"steps {args.lmgc90_warmup} steps, then both step the same pile in "
              f"{args.rounds} windows of {args.steps} timed steps (cdem alternating one and "
