@@ -67,14 +67,15 @@ _MODEL_CONFIG = ConfigDict(extra="forbid", strict=True)
 # packing of each, beyond which a target is refused at once: spheres' random close
 # packing (cdem.prep.packing3d.SPHERE_JAMMING), the regular solids' maximally random
 # jammed fractions in frictionless simulations (Jiao and Torquato, Phys. Rev. E 84,
-# 041309, 2011: about 0.763, 0.770, 0.697, 0.716, 0.707), rounded down, and for random
-# convex polyhedra the lowest of those (no published value). The press refuses a target
-# it cannot reach below these, with the fraction it reached (docs/model.md 11.2).
+# 041309, 2011, equal grains: about 0.763, 0.770, 0.697, 0.716, 0.707), rounded down, and
+# for random convex polyhedra the spheres' (a hull of many points on a sphere nears one).
+# The press refuses a target it cannot reach below these, with the fraction it reached
+# (docs/model.md 11.2).
 # ``random_convex`` is a polygon in 2D and a polyhedron in 3D.
 SHAPES_3D = ("sphere", "tetrahedron", "cube", "octahedron", "dodecahedron", "icosahedron",
              "random_convex")
 JAMMING_3D = {"sphere": 0.64, "tetrahedron": 0.76, "cube": 0.77, "octahedron": 0.69,
-              "dodecahedron": 0.71, "icosahedron": 0.70, "random_convex": 0.69}
+              "dodecahedron": 0.71, "icosahedron": 0.70, "random_convex": 0.64}
 # packing.phi's default in 3D (the 3D study's, docs/study-3d.md).
 PHI_3D = 0.56
 # The 3D law has three cohesion points per pair (docs/model.md section 11.1).

@@ -97,6 +97,8 @@ def worker(n, shape, settle, steps, rounds, seed):
 
 
 DATA = ROOT / "docs" / "data" / "bench3d"
+# pile_scene's solver settings (the JSON of a run may name its own)
+MAX_ITER, TOL = 500, 1e-4
 SHAPE_ORDER = ("polyhedra", "spheres")
 
 
@@ -199,16 +201,19 @@ def _readings(results) -> list[str]:
     for res in results:
         by = {r["threads"]: r for r in res["rows"]}
         one, two = by.get(1), by.get(2)
-        capped = max(r["sweeps"] for r in res["rows"]) >= 0.9 * 500
+        cap, tol = res.get("max_iter", MAX_ITER), res.get("tol", TOL)
+        sweeps = max(r["sweeps"] for r in res["rows"])
+        residual = max(r["residual"] for r in res["rows"])
         ke = res["end_ke"] / res["peak_ke"]
         text = (f"- {res['shape']}: {'still settling' if ke > 1e-3 else 'settled'} after "
                 f"{res['settle']} steps (kinetic energy {ke:.2g} of its peak)")
         if one and two:
-            text += (f"; two threads {one['ms_per_step'] / two['ms_per_step']:.2f} x one "
-                     "(medians)")
-        if capped:
-            text += ("; the Gauss-Seidel runs close to its cap of 500 sweeps and meets tol "
-                     "1e-4 only just: the step's cost is the sweeps a deep, moving pile needs")
+            text += (f"; two threads take 1 / {one['ms_per_step'] / two['ms_per_step']:.2f} "
+                     "of one thread's time (medians; one thread runs the serial kernels, "
+                     "two the parallel ones)")
+        text += (f"; up to {sweeps:.0f} Gauss-Seidel sweeps a step of the cap {cap}, the "
+                 f"median residual {residual:.2g} "
+                 f"{'within' if residual <= tol * (1 + 1e-9) else 'above'} tol {tol:g}")
         out.append(text + ".")
     return out
 

@@ -116,6 +116,11 @@ def sample3d_problem(sample: Sample3D) -> str | None:
         return f"damaged: /box/faces {list(sample.box)} is not a box"
     if (sample.vertex_count is None) != (sample.vertices is None):
         return "damaged: /grains/vertex_count and /grains/vertices go together"
+    shape = sample.attrs.get("shape", "sphere")
+    shape = shape.decode() if isinstance(shape, bytes) else str(shape)
+    if (shape == "sphere") != (sample.vertex_count is None):
+        return (f"damaged: shape {shape!r} with"
+                f"{'' if sample.vertex_count is not None else 'out'} /grains/vertices")
     if sample.vertex_count is not None:
         count, v = sample.vertex_count, sample.vertices
         if count.shape != (n,) or np.any(count < 4) or v.shape != (int(count.sum()), 3):
@@ -124,8 +129,11 @@ def sample3d_problem(sample: Sample3D) -> str | None:
         if not np.all(np.isfinite(v)):
             return "damaged: vertices holds NaN or infinite values"
         reach = np.linalg.norm(v, axis=1)
-        if np.any(reach > sample.radius.repeat(count) * (1.0 + 1e-9)):
-            return "damaged: a grain's vertex lies beyond its radius"
+        beyond = np.flatnonzero(reach > sample.radius.repeat(count) * (1.0 + 1e-9))
+        if len(beyond):
+            grain = int(np.searchsorted(np.cumsum(count), beyond[0], side="right"))
+            return (f"damaged: grain {grain}'s vertex lies {reach[beyond[0]]:.6g} d from "
+                    f"its centroid, beyond its radius {sample.radius[grain]:.6g} d")
     return None
 
 

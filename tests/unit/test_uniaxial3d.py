@@ -74,8 +74,9 @@ def dodecahedra():
 
 
 def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahedra):
-    """phi is the grains' volume over the box, exactly (the platen lands on H); every
-    vertex within the box up to the overlap allowed; the mean equivalent diameter 1 (the
+    """phi is the grains' hull volumes over the box (the box was sized from the volumes
+    of the unit shapes scaled: this checks that scaling); every vertex within the box, the
+    platen's H included, up to the overlap allowed; the mean equivalent diameter 1 (the
     length unit, as 2D); each grain's vertices within its bounding radius and the grain a
     regular dodecahedron still (the volume of one inscribed in its circumscribed sphere:
     a rigid body keeps its shape); the sample file round-trips the vertices exactly."""
@@ -99,10 +100,12 @@ def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahe
     from pathlib import Path
 
     with tempfile.TemporaryDirectory() as d:
-        path = write_sample3d(Path(d) / "sample.h5", packed=p, attrs={"n_particles": 60},
-                              spec_yaml="")
+        path = write_sample3d(Path(d) / "sample.h5", packed=p, spec_yaml="",
+                              attrs={"n_particles": 60, "shape": "dodecahedron"})
         back = read_sample3d(path)
     assert sample3d_problem(back) is None
+    back.attrs["shape"] = "sphere"          # a sphere sample holding vertices is damaged
+    assert "with /grains/vertices" in sample3d_problem(back)
     for a, b in zip(back.packed().vertices, p.vertices, strict=True):
         np.testing.assert_array_equal(a, b)
 
@@ -122,11 +125,13 @@ def test_a_polyhedral_sample_compresses(dodecahedra):
 def test_random_convex_grains_and_bad_shapes():
     """Random hulls of n_vertices points on the sphere, each a hull of all of them; fewer
     than 4 vertices, or a 2D shape, refused."""
+    from cdem.geometry3d import polyhedron_properties
     from cdem.prep.packing3d import inscribed_shapes
 
     rng = np.random.default_rng(0)
     shapes = inscribed_shapes("random_convex", 20, rng, n_vertices=9)
     assert len(shapes) == 20 and all(v.shape == (9, 3) for v in shapes)
+    assert all(len(polyhedron_properties(v).vertices) == 9 for v in shapes)   # all on the hull
     np.testing.assert_allclose(np.linalg.norm(np.concatenate(shapes), axis=1), 1.0)
     with pytest.raises(ValueError, match="n_vertices"):
         inscribed_shapes("random_convex", 2, rng, n_vertices=3)
