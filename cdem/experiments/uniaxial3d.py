@@ -27,7 +27,7 @@ import numpy as np
 from cdem.analysis.stress_strain import macroscopic
 from cdem.engine import layout as L
 from cdem.engine.laws.cohesion import CohesionParams
-from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, platen_box
+from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, add_grains, platen_box
 from cdem.scene3d import Scene3D
 
 # Seating, before bonding: the top platen descends (grains free, no bonds) until its mean
@@ -90,18 +90,15 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                     bond_displacement=displacement, bond_damping=damping)
     scene.set_friction("grain", "grain", mu_pp)
     scene.set_friction("grain", "platen", mu_pw)
+    add_grains(scene, packed.positions, packed.radii, packed.vertices)
+    height = packed.positions[:, 2]   # (``z`` is the coordination)
     if packed.vertices is None:
-        for p, r in zip(packed.positions, packed.radii, strict=True):
-            scene.add_sphere(float(r), position=p, material="grain")
-        top_z = float((packed.positions[:, 2] + packed.radii).max())
-        bottom_z = float((packed.positions[:, 2] - packed.radii).min())
+        top_z = float((height + packed.radii).max())
+        bottom_z = float((height - packed.radii).min())
     else:
-        heights = []
-        for p, v in zip(packed.positions, packed.vertices, strict=True):
-            scene.add_polyhedron(v, position=p, material="grain")
-            heights.append((p[2] + v[:, 2].min(), p[2] + v[:, 2].max()))
-        top_z = max(h[1] for h in heights)
-        bottom_z = min(h[0] for h in heights)
+        grains_z = list(zip(height, packed.vertices, strict=True))
+        top_z = max(float(h + v[:, 2].max()) for h, v in grains_z)
+        bottom_z = min(float(h + v[:, 2].min()) for h, v in grains_z)
     centre = (0.5 * width, 0.5 * width)
     bottom = scene.add_polyhedron(platen_box(width), position=(*centre, bottom_z
                                                                - 0.5 * WALL_THICKNESS),

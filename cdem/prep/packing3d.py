@@ -187,7 +187,7 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
                     alert_distance=DEPOSIT_ALERT, recovery_speed=recovery, seed=seed)
     scene.set_friction("grain", "grain", deposit_mu)
     scene.set_friction("grain", "wall", deposit_mu)
-    _add_grains(scene, start, d, units)
+    add_grains(scene, start, 0.5 * d, _scaled(d, units))
     _prism(scene, width)
     grains = np.arange(int(n))
     fall_steps = int(DEPOSIT_MAX_FALL_TIMES * 2.0 * top0 / v_max / dt) + 1
@@ -217,7 +217,7 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     # a driven top platen
     press = Scene3D(dt=dt, tol=1e-4, max_iter=1000, recovery_speed=recovery, seed=seed + 1)
     press.set_restitution("grain", "grain", 0.0)
-    _add_grains(press, pos, d, units)
+    add_grains(press, pos, 0.5 * d, _scaled(d, units))
     _prism(press, width)
     lid_z = max(deposit_top, height) + 1e-6
     lid = press.add_polyhedron(platen_box(width), position=(0.5 * width, 0.5 * width,
@@ -274,14 +274,20 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     return packed
 
 
-def _add_grains(scene, positions, d, units):
-    """Spheres of diameters ``d`` at ``positions``, or (``units`` not None) the polyhedra
-    ``0.5 d units`` (vertices about the body-frame origin) with their origins there."""
-    for k, (p, dk) in enumerate(zip(positions, d, strict=True)):
-        if units is None:
-            scene.add_sphere(0.5 * dk, position=p, material="grain")
+def add_grains(scene, positions, radii, vertices=None, material="grain"):
+    """Spheres of ``radii`` at ``positions``, or (``vertices`` not None: one ``(k, 3)``
+    array a grain, about its body-frame origin) the polyhedra with their origins there;
+    the packing's and the compression's one way to put grains in a scene."""
+    for k, p in enumerate(positions):
+        if vertices is None:
+            scene.add_sphere(float(radii[k]), position=p, material=material)
         else:
-            scene.add_polyhedron(0.5 * dk * units[k], position=p, material="grain")
+            scene.add_polyhedron(vertices[k], position=p, material=material)
+
+
+def _scaled(d, units):
+    """The polyhedra ``0.5 d units`` (None for spheres)."""
+    return None if units is None else [0.5 * dk * u for dk, u in zip(d, units, strict=True)]
 
 
 def _prism(scene, width):
