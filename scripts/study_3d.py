@@ -11,7 +11,8 @@ Each seed: ``cdem.prep.packing3d.pack_grains`` (the shape; phi 0.56, H/W 2, the 
 elastic mix of 20 d) and ``cdem.experiments.uniaxial3d.compress3d`` (the benchmark's
 paste: E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, mu 0.3 /
 0.5, dt 0.1, the paper's displacement form as the 2D benchmark), one process and one
-thread a run. Written: a row per run in the data directory's ``runs.csv``, the curves
+thread a run (a run whose ``summary.json`` exists is kept: a killed study, run again,
+does only what is left). Written: a row per run in the data directory's ``runs.csv``, the curves
 (every 5th row) in ``curves.csv``, the breakages of the first seed in ``breakages.csv``;
 the report and its figures.
 
@@ -69,6 +70,8 @@ def one_run(args):
     from cdem.prep.packing3d import pack_grains
 
     out = Path(work) / f"n{n}-seed{seed}"
+    if (out / "summary.json").exists():   # finished before: a killed study resumes
+        return str(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     packed = pack_grains(n, PHI, shape, n_vertices=n_vertices, aspect_ratio=ASPECT,
@@ -86,7 +89,9 @@ def one_run(args):
                    n_vertices=n_vertices or 0, **{
         f"pack_{k}": v for k, v in packed.stats.items() if k in ("phi", "deposit_phi",
                                                                  "final_overlap")})
-    (out / "summary.json").write_text(json.dumps(summary, default=float, indent=1))
+    part = out / "summary.json.part"   # written last and whole: the run's finished mark
+    part.write_text(json.dumps(summary, default=float, indent=1))
+    part.replace(out / "summary.json")
     return str(out)
 
 

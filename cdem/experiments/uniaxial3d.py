@@ -4,17 +4,19 @@
 (driven boxes, the bottom fixed, the top descending at ``velocity``), the four lateral
 faces free, the Delaunay network bonded (``Scene3D.bond_delaunay``) after the top platen
 is seated on the sample (before bonding it descends until it carries ``seat_stress x
-E``: grains are not cut flat, so without it a platen starts on the highest grain alone),
-stepped until ``eps_max`` or until the stress falls below ``stop_fraction`` of its peak
-after the peak. Every ``record_every`` steps a row: ``step, strain`` (the platens'
-approach over the initial height), ``stress_top, stress_bottom`` (each platen's mean
-vertical reaction over the interval, over ``W^2``, compression positive;
-``stress_mismatch_mean`` their difference), ``lateral_x, lateral_y`` (the central band's
-lateral strains, expansion positive: the least-squares slopes of the displacements of
-the grains in the middle third of the height against their initial positions),
-``broken_fraction, broken_tension, broken_shear``. The summary's ``E_M``, ``nu_M_x``,
-``nu_M_y`` and the peak come from :func:`cdem.analysis.stress_strain.macroscopic` (2D's
-fit, on each lateral direction); ``nu_M`` is the mean of the two.
+E``, resting on the grains the packing seated on its lid), stepped until ``eps_max`` or
+until the stress falls below ``stop_fraction`` of its peak after the peak (2D's rule:
+the peak of the rows where the bottom platen carries at least half the top's load, so
+that the start-up transient on the top platen is no peak). Every ``record_every`` steps
+a row: ``step, strain`` (the platens' approach over the initial height), ``stress_top,
+stress_bottom`` (each platen's mean vertical reaction over the interval, over ``W^2``,
+compression positive; ``stress_mismatch_mean`` their difference), ``lateral_x,
+lateral_y`` (the central band's lateral strains, expansion positive: the least-squares
+slopes of the displacements of the grains in the middle third of the height against
+their initial positions), ``broken_fraction, broken_tension, broken_shear``. The
+summary's ``E_M``, ``nu_M_x``, ``nu_M_y`` and the peak come from
+:func:`cdem.analysis.stress_strain.macroscopic` (2D's fit, on each lateral direction);
+``nu_M`` is the mean of the two.
 """
 
 from __future__ import annotations
@@ -27,12 +29,13 @@ import numpy as np
 from cdem.analysis.stress_strain import macroscopic
 from cdem.engine import layout as L
 from cdem.engine.laws.cohesion import CohesionParams
+from cdem.experiments.uniaxial import past_peak, quasi_static
 from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, add_grains, platen_box
 from cdem.scene3d import Scene3D
 
 # Seating, before bonding: the top platen descends (grains free, no bonds) until its mean
 # reaction over a record interval reaches this share of E times the section, so that the
-# platens rest on the sample's top and bottom grains (the sample is not cut flat).
+# platens rest on the sample's top and bottom grains.
 SEAT_STRESS = 1e-5
 SEAT_SPEED_FACTOR = 10.0
 SEAT_MAX_TRAVEL = 1.0   # [d]
@@ -120,7 +123,7 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     scene.set_velocity(top, (0.0, 0.0, -velocity))
     scene.track_reactions([bottom, top])
     rows = []
-    peak = 0.0
+    stop_peak = (-math.inf, 0)
     steps = 0
     t0 = time.perf_counter()
     to_eps_max = int(math.ceil(eps_max * h0 / (velocity * dt))) + record_every
@@ -146,10 +149,14 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                "broken_tension": float((state == L.BROKEN_TENSION).sum()) / nb,
                "broken_shear": float((state == L.BROKEN_SHEAR).sum()) / nb}
         rows.append(row)
-        peak = max(peak, row["stress_top"])
+        # 2D's post-peak stop: the peak of the rows where both platens carry the load
+        if quasi_static({"stress_top_mean": row["stress_top"],
+                         "stress_bottom_mean": row["stress_bottom"]}) and (
+                row["stress_top"] > stop_peak[0]):
+            stop_peak = (row["stress_top"], steps)
         if progress is not None:
             progress(row)
-        if peak > 0 and row["stress_top"] < stop_fraction * peak and strain > 0:
+        if past_peak(row, stop_peak, steps, stop_fraction):
             stop_reason = "post_peak"
             break
     table = pd.DataFrame(rows)

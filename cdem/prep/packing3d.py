@@ -30,13 +30,21 @@ regular solids and random convex polyhedra.
    contact (19 % of its bonded pairs within 1e-4 d at 500 spheres, phi 0.56), and the
    rigid contacts of such a skeleton, not the bonds, carry a compression; the paper's
    samples have few (about 2 %, docs/model.md section 7.1).
+4. ``ends``: every grain whose lowest point lies within ``end_depth`` of the floor, or
+   whose highest lies within it of the lid, is pulled onto that platen (frictionless, no
+   bounce, the others unpulled) until at rest (:func:`_seat_ends`). 2D cuts its end
+   grains flat so that the platens load a face of many grains; unseated, the platens of
+   a 1000-sphere sample touched 1 and 7 grains under load (its platen modulus 0.75
+   against 1.06 from the central third's strain) and the sample broke at its ends;
+   seated, 63 and 55 of them, and the platens' modulus matched the central third's
+   within 2 %.
 
 Both stages push overlaps out at up to 4 times the wall speed (2D's packing's
 ``PACKING_RECOVERY_OVER_WALL_SPEED``).
 
 Not yet the full protocol of 2D: only the top wall presses (the side walls stay at
-``W``), and the top and bottom are not cut flat (the platens rest on the top and bottom
-grains). Units: lengths in the grains' mean equivalent diameter.
+``W``), and the end grains are seated on the platens, not cut flat. Units: lengths in
+the grains' mean equivalent diameter.
 """
 
 from __future__ import annotations
@@ -68,6 +76,12 @@ GRAIN_SHAPES_3D = ("sphere", *REGULAR_SOLIDS, "random_convex")
 # the sphere's (four points nearly on a great circle make a sliver).
 MIN_HULL_SHARE = 0.05
 WALL_THICKNESS = 2.0
+# The ends (:func:`_seat_ends`): the grains within this distance [d] of the floor or the
+# lid are pulled onto it, falling that distance in END_SEAT_FALL_STEPS steps, for at most
+# END_SEAT_STEPS steps.
+END_DEPTH = 0.5
+END_SEAT_FALL_STEPS = 200
+END_SEAT_STEPS = 2000
 
 
 @dataclass
@@ -151,7 +165,8 @@ def pack_spheres(n, phi, **kwargs) -> Packed3D:
 
 def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
                 size_range=(0.5, 1.5), seed=0, dt=0.1, deposit_mu=0.5, wall_speed=0.02,
-                mix_every=500, final_mix_travel=20.0, progress=None) -> Packed3D:
+                mix_every=500, final_mix_travel=20.0, end_depth=END_DEPTH,
+                progress=None) -> Packed3D:
     """Pack ``n`` grains of ``shape`` to solid fraction ``phi`` in a square prism of height
     over width ``aspect_ratio`` (the module docstring). ``progress(phase, done, total)`` is
     called now and then. Raises ``ValueError`` for a bad argument and ``PackingError`` when
@@ -250,6 +265,7 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     if final_mix_travel > 0:   # the grains shaken apart at the final box (2D's final mix)
         _mix(press, grains, rng, dt, int(round(final_mix_travel / MIX_TRAVEL * MIX_STEPS)),
              elastic=True)
+    seated = _seat_ends(press, grains, height, end_depth, dt) if end_depth > 0 else 0
     for b in grains:
         press.set_velocity(int(b), (0.0, 0.0, 0.0))
     press.step(CHECK_EVERY)
@@ -270,6 +286,7 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
                     "deposit_overlap": deposit_overlap, "press_steps": press_steps,
                     "max_overlap": max_overlap,
                     "final_overlap": _max_overlap(press), "final_mix_travel": final_mix_travel,
+                    "end_depth": end_depth, "end_grains_seated": seated,
                     "seed": int(seed)}
     return packed
 
@@ -296,6 +313,49 @@ def _prism(scene, width):
                           ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
                           ((0, width, 0), (0, -1, 0))):
         scene.add_plane(point=point, normal=normal, material="wall")
+
+
+def _seat_ends(scene, grains, height, depth, dt):
+    """Bring the end grains onto the floor and the lid: each grain whose lowest (highest)
+    point is within ``depth`` of the floor (the lid at ``height``) is pulled towards it,
+    frictionless and without bounce, the other grains free and unpulled, until at rest
+    (at most :data:`END_SEAT_STEPS` steps); then all velocities zeroed. The grains rest
+    on the platens with a face, an edge or a point, as the cut grains of 2D rest on theirs,
+    and no layer is pressed. Returns the number of grains pulled."""
+    lo, hi = _extents(scene, grains)
+    down = grains[lo < depth]
+    up = grains[hi > height - depth]
+    g = 2.0 * depth / (END_SEAT_FALL_STEPS * dt) ** 2   # falls ``depth`` in that many steps
+    masses = scene.masses
+    for group, sign in ((down, -1.0), (up, 1.0)):
+        for b in group:
+            scene.apply_force(int(b), (0.0, 0.0, sign * g * masses[b]))
+    done = 0
+    while done < END_SEAT_STEPS:
+        scene.step(CHECK_EVERY)
+        done += CHECK_EVERY
+        rms = float(np.sqrt((scene.velocities[grains] ** 2).sum(axis=1).mean()))
+        if done >= END_SEAT_FALL_STEPS and rms < REST_SPEED * g * END_SEAT_FALL_STEPS * dt:
+            break
+    for b in (*down, *up):
+        scene.apply_force(int(b), (0.0, 0.0, 0.0))
+    for b in grains:
+        scene.set_velocity(int(b), (0.0, 0.0, 0.0))
+    return len(down) + len(up)
+
+
+def _extents(scene, grains):
+    """Each grain's lowest and highest z."""
+    pos = scene.positions
+    lo, hi = np.empty(len(grains)), np.empty(len(grains))
+    for k, b in enumerate(grains):
+        shape = scene.shape(int(b))
+        if np.isscalar(shape):   # a sphere's radius
+            lo[k], hi[k] = pos[b, 2] - shape, pos[b, 2] + shape
+        else:
+            z = scene.world_vertices(int(b))[:, 2]
+            lo[k], hi[k] = z.min(), z.max()
+    return lo, hi
 
 
 def _max_overlap(scene) -> float:

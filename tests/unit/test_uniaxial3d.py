@@ -9,7 +9,7 @@ import pytest
 from cdem.engine.laws.cohesion import CohesionParams
 from cdem.errors import PackingError
 from cdem.experiments.uniaxial3d import compress3d
-from cdem.prep.packing3d import SPHERE_JAMMING, pack_grains, pack_spheres
+from cdem.prep.packing3d import END_DEPTH, SPHERE_JAMMING, pack_grains, pack_spheres
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +28,25 @@ def test_the_sample_has_its_phi_and_stays_in_its_box(packed):
     tol = 0.02   # the overlap allowed with walls and platen
     assert (lo > -tol).all() and (hi[:, :2] < w + tol).all() and (hi[:, 2] < h + tol).all()
     assert abs(packed.radii.mean() * 2.0 - 1.0) < 1e-12         # mean diameter 1
+
+
+def _end_grains_on_platens(lo, hi, h):
+    """The shares of the grains within END_DEPTH of the floor and of the lid that touch
+    it (within 1e-3 d)."""
+    bottom, top = lo < END_DEPTH, hi > h - END_DEPTH
+    return (lo[bottom] < 1e-3).mean(), (hi[top] > h - 1e-3).mean()
+
+
+def test_the_end_grains_rest_on_the_platens(packed):
+    """Every grain within END_DEPTH of the floor or the lid is seated on it (the ends'
+    stage), as 2D's cut grains rest on their platens. Unseated, 3 % and 5 % of those of
+    a 1000-sphere sample touched (docs/model.md section 11.2), so the test fails without
+    the stage; a grain held off by its neighbours would be the exception, none was."""
+    h = packed.box[5]
+    z, r = packed.positions[:, 2], packed.radii
+    assert _end_grains_on_platens(z - r, z + r, h) == (1.0, 1.0)
+    near = (z - r < END_DEPTH) | (z + r > h - END_DEPTH)
+    assert packed.stats["end_grains_seated"] >= near.sum()
 
 
 def test_bad_3d_packing_input_is_refused():
@@ -87,6 +106,9 @@ def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahe
     assert p.phi == pytest.approx(0.5, rel=1e-12)
     assert p.stats["deposit_phi"] < 0.5 and p.stats["final_overlap"] < 0.02
     w, h = p.box[3], p.box[5]
+    lo = np.array([c[2] + v[:, 2].min() for v, c in zip(p.vertices, p.positions, strict=True)])
+    hi = np.array([c[2] + v[:, 2].max() for v, c in zip(p.vertices, p.positions, strict=True)])
+    assert _end_grains_on_platens(lo, hi, h) == (1.0, 1.0)   # the ends' stage, as spheres
     allv = np.concatenate([x + c for x, c in zip(p.vertices, p.positions, strict=True)])
     tol = 0.02
     assert (allv > -tol).all() and (allv[:, :2] < w + tol).all() and (allv[:, 2] < h + tol).all()
