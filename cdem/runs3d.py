@@ -3,12 +3,15 @@ section 11.2): :func:`pack3d` packs grains (:func:`cdem.prep.packing3d.pack_grai
 into ``sample.h5`` (:mod:`cdem.io.sample3d`); :func:`compress3d_run` bonds and
 compresses one (:func:`cdem.experiments.uniaxial3d.compress3d`) into
 ``stress_strain.csv`` (a row appended and flushed every ``compression.record_every``
-steps) and ``summary.json`` (written atomically at the end), and draws the
-stress-strain figure.
+steps), ``run.h5`` (2D's H5MD layout in 3D, :mod:`cdem.io.run_file`: the rows as
+observables, a snapshot once bonded, every ``compression.snapshot_every`` steps and at
+the end, the breakages), ``run.xdmf`` (:mod:`cdem.io.xdmf`: the grains' surfaces, their
+centroids, the bonds and the platens for ParaView) and ``summary.json`` (written
+atomically at the end), and draws the stress-strain figure.
 
 What 3D runs do not have yet, and refuse in one line rather than ignore: ``--resume``
 (no checkpoints), ``solver.dt: auto`` and ``solver.error_budget`` (2D's step
-chooser), and ``run.h5`` / ``run.xdmf`` (no snapshots).
+chooser).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from cdem import __version__
@@ -34,7 +38,8 @@ from cdem.spec import (
 from cdem.summary import finite_or_null, platen_mismatch, summary_line
 
 # The files a 3D compression writes into its directory (besides sample.h5).
-RUN_FILES_3D = ("stress_strain.csv", "summary.json", "stress-strain.png")
+RUN_FILES_3D = ("stress_strain.csv", "summary.json", "stress-strain.png", "run.h5",
+                "run.xdmf")
 
 
 def refusals3d(spec: ExperimentSpec, resume: bool = False) -> None:
@@ -140,7 +145,13 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
         (out / name).unlink(missing_ok=True)
     progress = Progress(quiet)
     csv_path = out / "stress_strain.csv"
-    state = {"file": None, "writer": None, "rows": 0}
+    state = {"file": None, "writer": None, "rows": 0, "run": None}
+    h = config_hash(spec)
+
+    def snapshot(scene, step):
+        if state["run"] is None:
+            state["run"] = _run_writer(out / "run.h5", scene, spec, h, sample)
+        _snapshot3(state["run"], scene, step, sample)
 
     def record(row):
         if state["writer"] is None:
@@ -152,6 +163,10 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
                                                                   * k.record_every)) + 1)
         state["writer"].writerow(row)
         state["file"].flush()
+        if state["run"] is not None:
+            state["run"].write_observables(row["step"], row["step"] * spec.solver.dt,
+                                           {k: float(v) for k, v in row.items()
+                                            if k != "step"})
         state["rows"] += 1
         progress.update(state["rows"], f"strain {row['strain']:.2e}, stress "
                         f"{row['stress_top']:.3g}, broken {row['broken_fraction']:.3f}")
@@ -163,12 +178,17 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
             stop_fraction=k.stop_fraction, record_every=k.record_every, section=c.section,
             z=c.z, seed=spec.solver.seed, displacement=c.displacement,
             damping=c.damping_treatment, tol=spec.solver.tol, max_iter=spec.solver.max_iter,
-            progress=record, max_steps=k.max_steps)
+            progress=record, max_steps=k.max_steps, snapshot_every=k.snapshot_every,
+            on_snapshot=snapshot)
     finally:
         if state["file"] is not None:
             state["file"].close()
             progress.done()
-    h = config_hash(spec)
+        if state["run"] is not None:
+            state["run"].close()
+    from cdem.io.xdmf import write_xdmf
+
+    write_xdmf(out / "run.h5", out / "run.xdmf")
     summary.update({"dimension": 3, "phi": float(sample.attrs["phi"]),
                     "dt": float(spec.solver.dt), "tol": float(spec.solver.tol),
                     "wall_time_s": time.perf_counter() - t_start,
@@ -188,6 +208,61 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
     except ImportError:
         pass
     return out
+
+
+def _run_writer(path: Path, scene, spec: ExperimentSpec, h: str, sample):
+    """The 3D :class:`~cdem.io.run_file.RunWriter` of ``scene``'s grains (bodies
+    ``0..n-1``; each polyhedron's principal-frame vertices and its faces as triangles, a
+    sphere's radius) and bonds."""
+    from cdem.experiments.uniaxial3d import ROW_UNITS
+    from cdem.io.run_file import RunWriter, fan_triangles
+
+    n = len(sample.packed().radii)
+    verts, vstart, vcount, radius, tris = [], [], [], [], []
+    row = 0
+    for b in range(n):
+        shape = scene.shape(b)
+        vstart.append(row)
+        if np.isscalar(shape):
+            vcount.append(0)
+            radius.append(float(shape))
+            continue
+        verts.append(shape.vertices)
+        tris.append(fan_triangles(shape.faces) + row)
+        vcount.append(len(shape.vertices))
+        radius.append(float(shape.radius))
+        row += len(shape.vertices)
+    bonds = scene.bonds()
+    box = np.asarray(sample.box, dtype=np.float64).reshape(2, 3)
+    return RunWriter(path, spec_yaml=resolved_yaml(spec), seed=spec.seed, version=__version__,
+                     config_hash=h, vertices=np.concatenate(verts) if verts else
+                     np.zeros((0, 3)), vstart=vstart, vcount=vcount, radius=radius,
+                     bond_ij=bonds[["body_i", "body_j"]].to_numpy(), box=box,
+                     observables=list(ROW_UNITS), units=ROW_UNITS,
+                     triangles=np.concatenate(tris) if tris else np.zeros((0, 3), np.int64))
+
+
+def _snapshot3(writer, scene, step: int, sample) -> None:
+    """One snapshot of ``scene``'s grains (bodies ``0..n-1``) at compression step
+    ``step``; the box: the sample's lateral sides and the platens' faces (bodies ``n``,
+    ``n + 1``)."""
+    from cdem.engine import layout as L
+    from cdem.prep.packing3d import WALL_THICKNESS
+
+    n = writer.n
+    pos = scene.positions
+    c = scene.contacts()
+    contacts = (np.column_stack((c.body_i, c.body_j, c.x, c.y, c.z, c.nx, c.ny, c.nz, c.rn,
+                                 c.rt)) if len(c) else np.zeros((0, 10)))
+    x0, y0, _, x1, y1, _ = (float(v) for v in sample.box)
+    box = np.array([[x0, y0, pos[n][2] + 0.5 * WALL_THICKNESS],
+                    [x1, y1, pos[n + 1][2] - 0.5 * WALL_THICKNESS]])
+    state = scene.bond_states()
+    writer.write_snapshot(step, step * scene.dt, pos[:n], scene.principal_orientations[:n],
+                          scene.velocities[:n], scene.omegas[:n], state == L.ALIVE, box,
+                          contacts)
+    if (state != L.ALIVE).any():
+        writer.write_breakages(scene.breakages())
 
 
 def check_sample_dimension(path: Path, spec: ExperimentSpec) -> None:

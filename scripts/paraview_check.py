@@ -18,6 +18,12 @@ the three blocks (the grains with their cell arrays, one cell per bonded pair, t
 platens), and for the legacy reader their names (the Xdmf3 readers drop them). It prints one
 line per reader and step and exits 1 if any check fails. The screenshot shows the last
 step: grains coloured by their broken interactions, the bonds still alive, the platens.
+
+A 3D run (its XDMF has a ``centres`` block) is checked alike: the grains' surfaces (one
+triangle a cell, arrays ``id`` and ``broken``), the centroids (one vertex a grain, point
+arrays ``id velocity speed omega broken``), the bonds and the two platens (hexahedra);
+its screenshot looks at the sample from an oblique angle, cut in half at ``y = W / 2``
+(the grains whose centroid lies beyond it hidden) so that the inside shows.
 """
 
 import argparse
@@ -31,10 +37,13 @@ from paraview import simple
 
 READERS = ("Xdmf3ReaderS", "Xdmf3ReaderT", "XDMFReader")
 GRAIN_ARRAYS = {"id", "velocity", "speed", "omega", "broken"}
+SURFACE_ARRAYS = {"id", "broken"}   # 3D: the grains' triangles
+CENTRE_ARRAYS = {"id", "velocity", "speed", "omega", "broken"}   # 3D: point arrays
 
 
 def leaves(source, time):
-    """[(block name or None, cells, cell arrays)] of the reader's output at ``time``."""
+    """[(block name or None, cells, cell arrays and ``point:``-named point arrays,
+    points)] of the reader's output at ``time``."""
     source.UpdatePipeline(time)
     data = sm.Fetch(source)
     out = []
@@ -44,16 +53,19 @@ def leaves(source, time):
         ds = it.GetCurrentDataObject()
         meta = it.GetCurrentMetaData()
         name = meta.Get(data.NAME()) if meta is not None and meta.Has(data.NAME()) else None
-        cd = ds.GetCellData()
+        cd, pd = ds.GetCellData(), ds.GetPointData()
         out.append((name, ds.GetNumberOfCells(),
-                    {cd.GetArrayName(k) for k in range(cd.GetNumberOfArrays())}))
+                    {cd.GetArrayName(k) for k in range(cd.GetNumberOfArrays())}
+                    | {f"point:{pd.GetArrayName(k)}" for k in range(pd.GetNumberOfArrays())},
+                    ds.GetNumberOfPoints()))
         it.GoToNextItem()
     return out
 
 
-def check(reader_name, xdmf, expected_steps, n_grains, n_pairs):
+def check(reader_name, xdmf, expected_steps, n_grains, n_pairs, n_centres=0):
     """The problems of one reader's view of the run (an empty list: none). The Xdmf3
-    readers do not carry the block names; the legacy one must."""
+    readers do not carry the block names; the legacy one must. ``n_centres`` > 0: a 3D
+    run (``n_grains`` its triangles)."""
     if reader_name == "XDMFReader":
         reader = simple.XDMFReader(FileNames=[str(xdmf)])
     else:
@@ -64,9 +76,17 @@ def check(reader_name, xdmf, expected_steps, n_grains, n_pairs):
         problems.append(f"{len(times)} time steps, expected {expected_steps}")
     for time in (times[0], times[-1]) if times else ():
         found = leaves(reader, time)
-        grains = [f for f in found if GRAIN_ARRAYS <= f[2]]
+        if n_centres:
+            centres = [f for f in found if {f"point:{a}" for a in CENTRE_ARRAYS} <= f[2]]
+            grains = [f for f in found if SURFACE_ARRAYS <= f[2] and f not in centres]
+            points = [f[3] for f in centres]   # (the Xdmf3 readers make no vertex cells)
+            if points != [n_centres]:
+                problems.append(f"t={time:g}: centres {points} points, expected {n_centres}")
+        else:
+            centres = []
+            grains = [f for f in found if GRAIN_ARRAYS <= f[2]]
         bonds = [f for f in found if "alive" in f[2]]
-        platens = [f for f in found if f not in grains + bonds]
+        platens = [f for f in found if f not in grains + bonds + centres]
         if [f[1] for f in grains] != [n_grains]:
             problems.append(f"t={time:g}: grains {[f[1] for f in grains]}, expected {n_grains}")
         if n_pairs and [f[1] for f in bonds] != [n_pairs]:
@@ -75,13 +95,61 @@ def check(reader_name, xdmf, expected_steps, n_grains, n_pairs):
             problems.append(f"t={time:g}: platens {[f[1] for f in platens]}, expected [2]")
         if reader_name == "XDMFReader":
             names = sorted(str(f[0]) for f in found)
-            if names != sorted(["grains", "platens"] + (["bonds"] if n_pairs else [])):
+            if names != sorted(["grains", "platens"] + (["bonds"] if n_pairs else [])
+                               + (["centres"] if n_centres else [])):
                 problems.append(f"t={time:g}: block names {names}")
         print(f"{reader_name} t={time:g}: " + "; ".join(
             f"{name or '(unnamed)'} {cells} cells [{' '.join(sorted(arrays))}]"
-            for name, cells, arrays in found))
+            for name, cells, arrays, _ in found))
     simple.Delete(reader)
     return problems
+
+
+def screenshot3(xdmf, path):
+    """The 3D picture: the last step, oblique, the grains with centroid y < W / 2 shown
+    (the half towards the camera hidden), coloured by their broken interactions."""
+    reader = simple.XDMFReader(FileNames=[str(xdmf)])
+    times = list(reader.TimestepValues)
+    view = simple.CreateRenderView()
+    view.ViewSize = [1200, 1200]
+    view.ViewTime = times[-1]
+    view.OrientationAxesVisibility = 0
+    view.Background = [1, 1, 1]
+    try:
+        view.UseColorPaletteForBackground = 0
+    except AttributeError:
+        pass
+    grains = simple.ExtractBlock(Input=reader, Selectors=["/Root/grains"])
+    grains.UpdatePipeline(times[-1])
+    bounds = grains.GetDataInformation().GetBounds()
+    mid_y = 0.5 * (bounds[2] + bounds[3])
+    half = simple.Clip(Input=grains, ClipType="Plane", Crinkleclip=1)
+    half.ClipType.Origin = [0.0, mid_y, 0.0]
+    half.ClipType.Normal = [0.0, 1.0, 0.0]
+    half.Invert = 0
+    shown = simple.Show(half, view)
+    simple.ColorBy(shown, ("CELLS", "broken"))
+    lut = simple.GetColorTransferFunction("broken")
+    top = max(1.0, float(grains.CellData["broken"].GetRange()[1]))
+    lut.RGBPoints = [0.0, 0.75, 0.75, 0.75, 1.0, 1.0, 0.75, 0.55, top, 0.55, 0.0, 0.0]
+    shown.SetScalarBarVisibility(view, True)
+    bar = simple.GetScalarBar(lut, view)
+    bar.Title = "broken interactions"
+    bar.ComponentTitle = ""
+    bar.TitleColor = bar.LabelColor = [0, 0, 0]
+    platens = simple.ExtractBlock(Input=reader, Selectors=["/Root/platens"])
+    p = simple.Show(platens, view)
+    p.ColorArrayName = [None, ""]
+    p.DiffuseColor = [0.3, 0.3, 0.3]
+    p.Opacity = 0.4
+    cx, cz = 0.5 * (bounds[0] + bounds[1]), 0.5 * (bounds[4] + bounds[5])
+    size = max(bounds[1] - bounds[0], bounds[5] - bounds[4])
+    view.CameraFocalPoint = [cx, mid_y, cz]
+    view.CameraPosition = [cx + 1.2 * size, mid_y - 2.2 * size, cz + 0.9 * size]
+    view.CameraViewUp = [0.0, 0.0, 1.0]
+    view.ResetCamera()
+    simple.Render(view)
+    simple.SaveScreenshot(str(path), view, ImageResolution=[1200, 1200])
 
 
 def screenshot(xdmf, path):
@@ -142,10 +210,12 @@ def main():
     n = int(uniform("grains")[0].find("Topology").get("NumberOfElements"))
     pairs = int(uniform("bonds")[0].find("Topology").get("NumberOfElements")) if uniform(
         "bonds") else 0
+    centres = int(uniform("centres")[0].find("Topology").get("NumberOfElements")) if uniform(
+        "centres") else 0
     if args.screenshot:  # (first: a render window opened after the readers' fetches
-        screenshot(xdmf, args.screenshot)  # fails under Xvfb's GLX)
+        (screenshot3 if centres else screenshot)(xdmf, args.screenshot)  # fails under GLX)
         print(f"screenshot: {args.screenshot}")
-    problems = {name: check(name, xdmf, steps, n, pairs) for name in READERS}
+    problems = {name: check(name, xdmf, steps, n, pairs, centres) for name in READERS}
     for name, found in problems.items():
         print(f"{name}: {'ok' if not found else '; '.join(found)}")
     print(json.dumps({k: not v for k, v in problems.items()}))

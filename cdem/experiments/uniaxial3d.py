@@ -40,6 +40,10 @@ SEAT_STRESS = 1e-5
 SEAT_SPEED_FACTOR = 10.0
 SEAT_MAX_TRAVEL = 1.0   # [d]
 SEAT_EVERY = 20
+# A row's columns after ``step`` and their units (run.h5's observables).
+ROW_UNITS = {"strain": "1", "stress_top": "E_mu", "stress_bottom": "E_mu",
+             "stress_mismatch_mean": "E_mu", "lateral_x": "1", "lateral_y": "1",
+             "broken_fraction": "1", "broken_tension": "1", "broken_shear": "1"}
 
 
 def _seat(scene, top, bottom, grains, force, velocity):
@@ -78,13 +82,16 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                velocity=2e-5, eps_max=0.01, stop_fraction=0.3, record_every=100,
                section="diameter", z=None, seed=0, displacement="objective",
                damping="auto", tol=1e-4, max_iter=200, progress=None, on_end=None,
-               seat_stress=SEAT_STRESS, max_steps=None):
+               seat_stress=SEAT_STRESS, max_steps=None, snapshot_every=None,
+               on_snapshot=None):
     """Compress ``packed`` (the module docstring). Returns ``(rows, summary)``: the rows as
     a pandas DataFrame, the summary a dict (``E_M, E_M_r2, nu_M_x, nu_M_y, nu_M,
     peak_stress, peak_strain, final broken fractions, network, steps, stop_reason
     (post_peak, eps_max or max_steps: at most ``max_steps`` steps of compression when
     given), wall_s, damping``). ``on_end(scene)`` is called with the scene at the end
-    (its breakages, bonds, positions)."""
+    (its breakages, bonds, positions). ``on_snapshot(scene, step)``, when given, is called
+    once bonded (step 0), at the first record at or after every ``snapshot_every`` steps
+    of compression, and at the end."""
     import pandas as pd
 
     width = packed.box[3]
@@ -122,6 +129,10 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     ref = pos0[grains][band].copy()
     scene.set_velocity(top, (0.0, 0.0, -velocity))
     scene.track_reactions([bottom, top])
+    snapped = -1   # the step of the last snapshot
+    if on_snapshot is not None:
+        on_snapshot(scene, 0)
+        snapped = 0
     rows = []
     stop_peak = (-math.inf, 0)
     steps = 0
@@ -156,9 +167,15 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
             stop_peak = (row["stress_top"], steps)
         if progress is not None:
             progress(row)
+        if on_snapshot is not None and snapshot_every and (
+                steps // snapshot_every > snapped // snapshot_every):
+            on_snapshot(scene, steps)
+            snapped = steps
         if past_peak(row, stop_peak, steps, stop_fraction):
             stop_reason = "post_peak"
             break
+    if on_snapshot is not None and snapped != steps:
+        on_snapshot(scene, steps)
     table = pd.DataFrame(rows)
     if on_end is not None:
         on_end(scene)

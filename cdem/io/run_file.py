@@ -26,6 +26,17 @@ breakages. Lengths in d, time in t0, angles in rad.
     /parameters/spec_yaml (scalar string), initial_box (2, 2)
         attrs seed, cdem_version, config_hash, schema_version
 
+In 3D (``box`` attribute ``dimension = 3``) the same groups with a third coordinate:
+``box/edges``, ``box/offset`` ``(T, 3)``; ``position``, ``velocity`` ``(T, n, 3)``;
+``orientation`` ``(T, n, 4)``, the unit quaternion ``(w, x, y, z)`` of each grain's
+principal axes (the frame of ``vertices``); ``omega`` ``(T, n, 3)`` (world frame);
+``vertices_world`` ``(T, M, 3)``, every grain's surface (a polyhedron's own vertices, a
+sphere as the hull of :data:`SPHERE_POINTS` points on it); static ``triangles (F, 3)``
+(rows of ``vertices``: the polyhedra's faces fanned into triangles),
+``world_triangles (F', 3)`` (rows of ``vertices_world``) and ``world_triangle_owner
+(F',)``; contact rows ``body_i, body_j, x, y, z, nx, ny, nz, fn, ft``; breakages with
+a ``z`` column; ``initial_box (2, 3)``.
+
 Every snapshot element shares one ``step`` and one ``time`` dataset (hard
 links, as H5MD allows), and so do the observables. A row is complete when its
 ``step`` is: each write fills the values first and ``step`` last, then flushes,
@@ -49,9 +60,14 @@ SNAPSHOT_ELEMENTS = ("box/edges", "box/offset", "position", "orientation", "velo
                      "vertices_world")
 CONTACT_COLUMNS = ("body_i", "body_j", "x", "y", "nx", "ny", "fn", "ft")
 N_CONTACT_COLUMNS = len(CONTACT_COLUMNS)
+CONTACT_COLUMNS_3D = ("body_i", "body_j", "x", "y", "z", "nx", "ny", "nz", "fn", "ft")
 BREAKAGE_COLUMNS = {"step": np.int64, "time": np.float64, "interaction": np.int64,
                     "body_i": np.int64, "body_j": np.int64, "x": np.float64, "y": np.float64,
                     "mode": np.int8}
+BREAKAGE_COLUMNS_3D = {**{k: v for k, v in BREAKAGE_COLUMNS.items() if k != "mode"},
+                       "z": np.float64, "mode": np.int8}
+# A sphere is drawn as the hull of this many points spread on it (a Fibonacci lattice).
+SPHERE_POINTS = 42
 MODE_CODES = {"tension": 0, "shear": 1}
 # Observable rows written to the file at once (RunWriter.write_observables).
 OBSERVABLE_BATCH = 50
@@ -87,6 +103,91 @@ def world_layout(vertices, vstart, vcount, radius):
     wstart = np.concatenate(([0], np.cumsum(wcount)[:-1])).astype(np.int64)
     template = np.concatenate(parts) if parts else np.zeros((0, 2))
     return template, np.repeat(np.arange(len(parts)), wcount), wstart, wcount
+
+
+def contact_columns(dim: int) -> tuple:
+    """The columns of a contact row in ``dim`` dimensions."""
+    return CONTACT_COLUMNS if dim == 2 else CONTACT_COLUMNS_3D
+
+
+def breakage_columns(dim: int) -> dict:
+    """The breakage columns (name: dtype) in ``dim`` dimensions."""
+    return BREAKAGE_COLUMNS if dim == 2 else BREAKAGE_COLUMNS_3D
+
+
+def sphere_surface():
+    """The unit sphere as drawn: ``(vertices (SPHERE_POINTS, 3), triangles (f, 3))``, the
+    hull of a Fibonacci lattice (deterministic), its triangles counter-clockwise seen from
+    outside."""
+    from cdem.geometry3d import polyhedron_properties
+
+    k = np.arange(SPHERE_POINTS) + 0.5
+    z = 1.0 - 2.0 * k / SPHERE_POINTS
+    a = np.pi * (1.0 + 5.0 ** 0.5) * k
+    pts = np.column_stack((np.sqrt(1.0 - z * z) * np.cos(a), np.sqrt(1.0 - z * z) * np.sin(a), z))
+    hull = polyhedron_properties(pts)
+    verts = hull.rotation @ hull.vertices.T
+    verts = (verts.T + hull.centroid)
+    return verts / np.linalg.norm(verts, axis=1)[:, None], fan_triangles(hull.faces)
+
+
+def fan_triangles(faces) -> np.ndarray:
+    """The polygons ``faces`` (vertex-index sequences) as triangles ``(f, 3)``, each fanned
+    from its first vertex (the faces are convex)."""
+    tris = [(f[0], f[j], f[j + 1]) for f in faces for j in range(1, len(f) - 1)]
+    return np.array(tris, dtype=np.int64).reshape(-1, 3)
+
+
+def world_layout3(vertices, vstart, vcount, radius, triangles):
+    """The 3D counterpart of :func:`world_layout`: each grain's surface in its body frame.
+    ``triangles (F, 3)`` index ``vertices`` (rows of one grain each); a sphere (count 0)
+    is drawn as :func:`sphere_surface` of its radius. Returns ``template (M, 3), owner
+    (M,), wstart, wcount (n,), world_triangles (F', 3)`` (rows of ``template``) and
+    ``triangle_owner (F',)``."""
+    unit, unit_tris = sphere_surface()
+    poly = np.flatnonzero(vcount > 0)
+    poly = poly[np.argsort(vstart[poly], kind="stable")]
+    tri_owner = (poly[np.searchsorted(vstart[poly], triangles[:, 0], side="right") - 1]
+                 if len(triangles) else np.zeros(0, np.int64))
+    by_owner = np.argsort(tri_owner, kind="stable")
+    first = np.searchsorted(tri_owner[by_owner], np.arange(len(vcount) + 1))
+    parts, tris, towner = [], [], []
+    row = 0
+    for k, (s, c, r) in enumerate(zip(vstart, vcount, radius, strict=True)):
+        if c > 0:
+            parts.append(vertices[s:s + c])
+            tris.append(triangles[by_owner[first[k]:first[k + 1]]] - s + row)
+        else:
+            parts.append(r * unit)
+            tris.append(unit_tris + row)
+        towner.append(np.full(len(tris[-1]), k, np.int64))
+        row += len(parts[-1])
+    wcount = np.array([len(p) for p in parts], dtype=np.int64)
+    wstart = np.concatenate(([0], np.cumsum(wcount)[:-1])).astype(np.int64)
+    template = np.concatenate(parts) if parts else np.zeros((0, 3))
+    world_tris = np.concatenate(tris).astype(np.int64) if tris else np.zeros((0, 3), np.int64)
+    owner_of_tri = np.concatenate(towner) if towner else np.zeros(0, np.int64)
+    return (template, np.repeat(np.arange(len(parts)), wcount), wstart, wcount, world_tris,
+            owner_of_tri)
+
+
+def quat_matrices(q) -> np.ndarray:
+    """The rotation matrices ``(n, 3, 3)`` of the unit quaternions ``q (n, 4)`` (w, x, y,
+    z)."""
+    w, x, y, z = (np.asarray(q, dtype=np.float64)[:, k] for k in range(4))
+    return np.stack((np.stack((1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
+                               2 * (x * z + w * y)), axis=-1),
+                     np.stack((2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
+                               2 * (y * z - w * x)), axis=-1),
+                     np.stack((2 * (x * z - w * y), 2 * (y * z + w * x),
+                               1 - 2 * (x * x + y * y)), axis=-1)), axis=1)
+
+
+def world_vertices3(template, owner, positions, quaternions):
+    """World coordinates (M, 3) (d) of ``template`` turned by ``quaternions[owner]`` and
+    moved to ``positions[owner]``."""
+    rot = quat_matrices(quaternions)
+    return positions[owner] + np.einsum("mij,mj->mi", rot[owner], template)
 
 
 def world_vertices(template, owner, positions, angles):
@@ -231,6 +332,10 @@ class RunWriter:
     units : dict, optional
         The ``unit`` attribute of each observable's value ("1", dimensionless, for a
         name it does not hold).
+    triangles : (F, 3) int, optional
+        3D: the polyhedra's surfaces as triangles (rows of ``vertices``, counter-clockwise
+        seen from outside); given, the file is 3D (``vertices (m, 3)``, spheres of
+        ``radius`` where ``vcount`` is 0). None: 2D.
     resume_step : int, optional
         None: create the file (overwriting). An int S: reopen the file, drop
         every record with step > S (and a ``/xdmf`` group, now stale), append.
@@ -245,9 +350,12 @@ class RunWriter:
 
     def __init__(self, path, *, spec_yaml: str, seed: int, version: str, config_hash: str,
                  vertices, vstart, vcount, radius, bond_ij, box, observables,
-                 units: dict | None = None, resume_step: int | None = None):
+                 units: dict | None = None, resume_step: int | None = None, triangles=None):
         self.path = Path(path)
-        vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 2)
+        self.dim = 2 if triangles is None else 3
+        self._contact_columns = contact_columns(self.dim)
+        self._brk_columns = breakage_columns(self.dim)
+        vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, self.dim)
         vstart, vcount = (np.asarray(a, dtype=np.int64).ravel() for a in (vstart, vcount))
         radius = np.asarray(radius, dtype=np.float64).ravel()
         bond_ij = np.asarray(bond_ij, dtype=np.int64).reshape(-1, 2)
@@ -260,8 +368,17 @@ class RunWriter:
             raise ValueError("vstart, vcount name rows outside vertices")
         if any("/" in name or not name for name in self.observables):
             raise ValueError(f"observable names must be non-empty without '/': {observables}")
-        self._template, self._owner, wstart, wcount = world_layout(vertices, vstart, vcount,
-                                                                   radius)
+        if self.dim == 2:
+            self._template, self._owner, wstart, wcount = world_layout(vertices, vstart,
+                                                                       vcount, radius)
+            surface = None
+        else:
+            triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+            if len(triangles) and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+                raise ValueError("triangles name rows outside vertices")
+            (self._template, self._owner, wstart, wcount, world_tris,
+             tri_owner) = world_layout3(vertices, vstart, vcount, radius, triangles)
+            surface = (triangles, world_tris, tri_owner)
         if resume_step is None:
             self._f = h5py.File(self.path, "w", libver=LIBVER)
         else:
@@ -269,7 +386,7 @@ class RunWriter:
         try:
             if resume_step is None:
                 self._create(spec_yaml, seed, version, config_hash, vertices, vstart, vcount,
-                             radius, bond_ij, box, wstart, wcount)
+                             radius, bond_ij, box, wstart, wcount, surface)
             else:
                 self._check_same(config_hash)
                 self._truncate(int(resume_step))
@@ -290,7 +407,7 @@ class RunWriter:
             first = f["observables"][self.observables[0]]
             self._obs_step, self._obs_time = first["step"], first["time"]
         self._offset, self._rows = f["contacts/offset"], f["contacts/rows"]
-        self._brk = {name: f["breakages"][name] for name in BREAKAGE_COLUMNS}
+        self._brk = {name: f["breakages"][name] for name in self._brk_columns}
         self._broken = set(self._brk["interaction"][:].tolist())
         self._last_snap = int(self._snap_step[-1]) if len(self._snap_step) else None
         self._last_obs = (int(self._obs_step[-1])
@@ -302,7 +419,7 @@ class RunWriter:
     # -- file creation and resume ------------------------------------------------------
 
     def _create(self, spec_yaml, seed, version, config_hash, vertices, vstart, vcount, radius,
-                bond_ij, box, wstart, wcount):
+                bond_ij, box, wstart, wcount, surface):
         f = self._f
         h5md = f.create_group("h5md")
         h5md.attrs["version"] = np.array([1, 1], dtype=np.int32)
@@ -316,12 +433,15 @@ class RunWriter:
         time = _series(g, "_time", (), np.float64)
         time.attrs["unit"] = np.bytes_("t0")
         box_g = g.create_group("box")
-        box_g.attrs["dimension"] = np.int32(2)
-        box_g.attrs["boundary"] = np.array([b"none", b"none"], dtype="S4")
-        shapes = {"box/edges": ((2,), "d"), "box/offset": ((2,), "d"),
-                  "position": ((self.n, 2), "d"), "orientation": ((self.n,), "rad"),
-                  "velocity": ((self.n, 2), "d/t0"), "omega": ((self.n,), "rad/t0"),
-                  "vertices_world": ((len(self._owner), 2), "d")}
+        d = self.dim
+        box_g.attrs["dimension"] = np.int32(d)
+        box_g.attrs["boundary"] = np.array([b"none"] * d, dtype="S4")
+        turn = ((self.n,), "rad") if d == 2 else ((self.n, 4), "1")   # angle, quaternion
+        shapes = {"box/edges": ((d,), "d"), "box/offset": ((d,), "d"),
+                  "position": ((self.n, d), "d"), "orientation": turn,
+                  "velocity": ((self.n, d), "d/t0"),
+                  "omega": ((self.n,) if d == 2 else (self.n, 3), "rad/t0"),
+                  "vertices_world": ((len(self._owner), d), "d")}
         for name in SNAPSHOT_ELEMENTS:
             shape, unit = shapes[name]
             _element(g, name, step, time, shape, unit=unit)
@@ -333,6 +453,10 @@ class RunWriter:
             g.create_dataset(name, data=data)
         for name in ("radius", "vertices"):
             g[name].attrs["unit"] = np.bytes_("d")
+        if surface is not None:   # 3D: the grains' surfaces as triangles
+            for name, data in zip(("triangles", "world_triangles", "world_triangle_owner"),
+                                  surface, strict=True):
+                g.create_dataset(name, data=data)
 
         obs = f.create_group("observables")
         ostep = _series(obs, "_step", (), np.int64, fill=-1)
@@ -352,18 +476,18 @@ class RunWriter:
         c["step"], c["time"] = step, time
         offset = _series(c, "offset", (), np.int64)
         offset.resize((1,))
-        rows = _series(c, "rows", (N_CONTACT_COLUMNS,), np.float64)
-        rows.attrs["columns"] = np.array([s.encode() for s in CONTACT_COLUMNS])
+        rows = _series(c, "rows", (len(self._contact_columns),), np.float64)
+        rows.attrs["columns"] = np.array([s.encode() for s in self._contact_columns])
         c.attrs["description"] = "rows offset[t]:offset[t+1] are the contacts of snapshot t"
 
         b = f.create_group("breakages")
-        for name, dtype in BREAKAGE_COLUMNS.items():
+        for name, dtype in self._brk_columns.items():
             _series(b, name, (), dtype, fill=-1 if name == "step" else 0)
         b.attrs["mode_codes"] = "0: tension, 1: shear"
 
         p = f.create_group("parameters")
         p.create_dataset("spec_yaml", data=spec_yaml, dtype=h5py.string_dtype())
-        p.create_dataset("initial_box", data=np.asarray(box, dtype=np.float64).reshape(2, 2))
+        p.create_dataset("initial_box", data=np.asarray(box, dtype=np.float64).reshape(2, d))
         p.attrs.update(seed=int(seed), cdem_version=str(version), config_hash=str(config_hash),
                        schema_version=SCHEMA_VERSION)
 
@@ -402,7 +526,7 @@ class RunWriter:
         b = f["breakages"]
         s = b["step"][:]
         rows = np.flatnonzero((s >= 0) & (s <= last))
-        for name in BREAKAGE_COLUMNS:
+        for name in self._brk_columns:
             data = b[name][:][rows]
             b[name].resize(len(rows), axis=0)
             if len(rows):
@@ -482,22 +606,27 @@ class RunWriter:
         contacts : (k, 8) float
             Contact rows ``body_i, body_j, x, y, nx, ny, fn, ft`` (d, unit normal from
             i to j, force units), any k.
+
+        In 3D (the writer made with ``triangles``): ``positions``, ``velocities`` ``(n,
+        3)``, ``angles`` the principal axes' quaternions ``(n, 4)``, ``omegas`` ``(n,
+        3)``, ``box (2, 3)``, ``contacts (k, 10)`` (:data:`CONTACT_COLUMNS_3D`).
         """
         step = self._next_step(step, self._last_snap, "snapshot")
-        n = self.n
-        pos = self._array(positions, (n, 2), "positions")
-        ang = self._array(angles, (n,), "angles")
-        box = self._array(box, (2, 2), "box")
+        n, d = self.n, self.dim
+        ncol = len(self._contact_columns)
+        pos = self._array(positions, (n, d), "positions")
+        ang = self._array(angles, (n,) if d == 2 else (n, 4), "angles")
+        box = self._array(box, (2, d), "box")
         contacts = np.asarray(contacts, dtype=np.float64)
         if contacts.size == 0:
-            contacts = contacts.reshape(0, N_CONTACT_COLUMNS)
-        if contacts.ndim != 2 or contacts.shape[1] != N_CONTACT_COLUMNS:
-            raise ValueError(f"contacts has shape {contacts.shape}, "
-                             f"expected (k, {N_CONTACT_COLUMNS})")
+            contacts = contacts.reshape(0, ncol)
+        if contacts.ndim != 2 or contacts.shape[1] != ncol:
+            raise ValueError(f"contacts has shape {contacts.shape}, expected (k, {ncol})")
+        draw = world_vertices if d == 2 else world_vertices3
         values = {"box/edges": box[1] - box[0], "box/offset": box[0], "position": pos,
-                  "orientation": ang, "velocity": self._array(velocities, (n, 2), "velocities"),
-                  "omega": self._array(omegas, (n,), "omegas"),
-                  "vertices_world": world_vertices(self._template, self._owner, pos, ang),
+                  "orientation": ang, "velocity": self._array(velocities, (n, d), "velocities"),
+                  "omega": self._array(omegas, (n,) if d == 2 else (n, 3), "omegas"),
+                  "vertices_world": draw(self._template, self._owner, pos, ang),
                   "bond_alive": self._array(bond_alive, (self.nb,), "bond_alive", bool)}
         # Everything checked: contacts, values, then time and step (the row is complete).
         _append(self._rows, contacts)
@@ -521,7 +650,7 @@ class RunWriter:
             of an interaction already recorded are skipped, so the whole
             breakage log so far (``Scene.breakages()``) may be passed each time.
         """
-        cols = {name: np.asarray(events[name]).ravel() for name in BREAKAGE_COLUMNS}
+        cols = {name: np.asarray(events[name]).ravel() for name in self._brk_columns}
         mode = cols["mode"]
         if mode.dtype.kind in "OUS":
             try:
@@ -536,7 +665,7 @@ class RunWriter:
         new = np.array(sorted(i for i in first if int(inter[i]) not in self._broken), dtype=int)
         if len(new) == 0:
             return
-        for name in [*(c for c in BREAKAGE_COLUMNS if c != "step"), "step"]:  # step last
+        for name in [*(c for c in self._brk_columns if c != "step"), "step"]:  # step last
             _append(self._brk[name], cols[name][new])
         self._broken.update(inter[new].tolist())
         self.flush()
@@ -598,6 +727,9 @@ def _check_cdem(f, problems):
         for key in ("seed", "cdem_version", "config_hash", "schema_version"):
             if key not in p.attrs:
                 problems.append(f"/parameters: attribute {key} missing")
+    dim = int(np.ravel(f[GRAINS]["box"].attrs.get("dimension", 2))[0]) if (
+        GRAINS in f and "box" in f[GRAINS]) else 2
+    ncol, brk_columns = len(contact_columns(dim)), breakage_columns(dim)
     c = f.get("contacts")
     if not isinstance(c, h5py.Group) or any(k not in c for k in ("step", "offset", "rows")):
         problems.append("/contacts: step, offset or rows missing")
@@ -605,13 +737,13 @@ def _check_cdem(f, problems):
         off = c["offset"][:]
         if len(off) != len(c["step"]) + 1 or off[0] != 0 or np.any(np.diff(off) < 0):
             problems.append("/contacts/offset: not an increasing (T + 1,) array from 0")
-        elif c["rows"].shape != (off[-1], N_CONTACT_COLUMNS):
+        elif c["rows"].shape != (off[-1], ncol):
             problems.append(f"/contacts/rows: shape {c['rows'].shape}, "
-                            f"expected ({off[-1]}, {N_CONTACT_COLUMNS})")
+                            f"expected ({off[-1]}, {ncol})")
     b = f.get("breakages")
-    if not isinstance(b, h5py.Group) or any(k not in b for k in BREAKAGE_COLUMNS):
-        problems.append(f"/breakages: a column of {list(BREAKAGE_COLUMNS)} missing")
-    elif len({b[k].shape for k in BREAKAGE_COLUMNS}) != 1:
+    if not isinstance(b, h5py.Group) or any(k not in b for k in brk_columns):
+        problems.append(f"/breakages: a column of {list(brk_columns)} missing")
+    elif len({b[k].shape for k in brk_columns}) != 1:
         problems.append("/breakages: columns of different lengths")
 
 

@@ -15,6 +15,14 @@ ones gets ``grains[8]`` at step 8 from VTK's legacy reader), one grid a snapshot
   broken interaction);
 - ``platens``: the two platens as rectangles (quads) at their positions.
 
+A 3D run (``box`` attribute ``dimension`` 3) has four blocks: ``grains``, every grain's
+surface as triangles (``Triangle`` topology over ``vertices_world``; cell attributes
+``id`` and ``broken``, a grain's on each of its triangles); ``centres``, one vertex a grain
+at its centroid (point attributes ``id``, ``velocity``, ``speed``, ``omega`` (a world
+vector), ``broken``: for glyphs, and cheaper than repeating them on every triangle);
+``bonds`` as in 2D with XYZ geometry; ``platens``, two thin hexahedra (drawn
+:data:`PLATEN_DRAWN_3D` thick) on the platens' faces.
+
 Every array a DataItem names is a plain HDF5 dataset (no HyperSlab: ParaView 5.11's
 Xdmf3 readers crash on hyperslab geometry, ``Skipping unrecognized array type``, then
 SIGSEGV in ``vtkXdmf3DataSet::CopyShape``). The per-snapshot arrays are written into
@@ -40,6 +48,9 @@ from cdem.io.run_file import GRAINS
 POLYGON = 3  # XDMF cell code of a polygon, followed by its vertex count in Mixed topologies
 # Platen thickness drawn [d] (the experiments' own, cdem.prep.sample.PLATEN_THICKNESS).
 PLATEN_DRAWN = 4.0
+# 3D: the platens drawn this thick [d] and this much wider than the sample on each side
+# (thin slabs, so that a view of the sample is not a view of its platens).
+PLATEN_DRAWN_3D = 0.5
 
 
 def _dims(shape):
@@ -121,78 +132,19 @@ def write_xdmf(h5_path, xdmf_path) -> None:
     root = ET.Element("Xdmf", Version="3.0")
     run = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name="run",
                         GridType="Collection", CollectionType="Spatial")
-    series = {name: ET.SubElement(run, "Grid", Name=name, GridType="Collection",
-                                  CollectionType="Temporal")
-              for name in ("grains", "bonds", "platens")}
     with h5py.File(h5_path, "r+") as f:
+        dim = int(np.ravel(f[GRAINS]["box"].attrs["dimension"])[0])
+        blocks = ("grains", "bonds", "platens") if dim == 2 else ("grains", "centres",
+                                                                  "bonds", "platens")
+        series = {name: ET.SubElement(run, "Grid", Name=name, GridType="Collection",
+                                      CollectionType="Temporal") for name in blocks}
         if "xdmf" in f:
             del f["xdmf"]
         x = f.create_group("xdmf")
-        g = f[GRAINS]
-        kind, topo = _grain_topology(f)
-        n = g["id"].shape[0]
-        ids = g["id"]
-        bonds = f["connectivity/bonds"][()]
-        pairs, which = bonded_pairs(bonds) if len(bonds) else (np.zeros((0, 2), np.int64),
-                                                               np.zeros(0, np.int64))
-        pair_ds = x.create_dataset("bond_pairs", data=pairs)
-        modes = np.zeros(len(bonds), np.uint8)
-        brk = f["breakages"]
-        if len(brk["interaction"]):
-            modes[brk["interaction"][()]] = brk["mode"][()] + 1  # 0 tension -> 1, shear -> 2
-        platen_cells = x.create_dataset("platen_cells", data=np.array([[0, 1, 2, 3],
-                                                                       [4, 5, 6, 7]]))
-        alive_all = f["connectivity/bond_alive/value"]
-        edges, offset = g["box/edges/value"], g["box/offset/value"]
-        for t, time in enumerate(g["position/time"][:]):
-            s = x.create_group(f"t{t:05d}")
-            verts = s.create_dataset("vertices", data=g["vertices_world/value"][t])
-            vel = g["velocity/value"][t]
-            vel3 = s.create_dataset("velocity", data=np.column_stack((vel, np.zeros(n))))
-            speed = s.create_dataset("speed", data=np.hypot(vel[:, 0], vel[:, 1]))
-            omega = s.create_dataset("omega", data=g["omega/value"][t])
-            alive = alive_all[t] if len(bonds) else np.zeros(0, np.uint8)
-            broken_grain = np.bincount(bonds[alive == 0].ravel(), minlength=n) if len(
-                bonds) else np.zeros(n)
-            broken = s.create_dataset("broken", data=broken_grain.astype(np.int32))
-            (x0, y0), (w, h) = offset[t], edges[t]
-            th = PLATEN_DRAWN
-            plat = s.create_dataset("platen_points", data=np.array([
-                [x0 - th, y0 - th], [x0 + w + th, y0 - th], [x0 + w + th, y0], [x0 - th, y0],
-                [x0 - th, y0 + h], [x0 + w + th, y0 + h], [x0 + w + th, y0 + h + th],
-                [x0 - th, y0 + h + th]]))
-            grains = ET.SubElement(series["grains"], "Grid", Name="grains", GridType="Uniform")
-            ET.SubElement(grains, "Time", Value=repr(float(time)))
-            top = ET.SubElement(grains, "Topology", TopologyType=kind, NumberOfElements=str(n))
-            if kind == "Polygon":
-                top.set("NodesPerElement", str(topo.shape[1]))
-            _hdf(top, ref, topo)
-            _hdf(ET.SubElement(grains, "Geometry", GeometryType="XY"), ref, verts)
-            _attribute(grains, "id", ref, ids)
-            _attribute(grains, "velocity", ref, vel3, kind="Vector")
-            _attribute(grains, "speed", ref, speed)
-            _attribute(grains, "omega", ref, omega)
-            _attribute(grains, "broken", ref, broken)
-            if len(bonds):
-                n_alive, mode = _pair_states(alive, which, len(pairs), modes)
-                a = s.create_dataset("bond_alive", data=n_alive)
-                m = s.create_dataset("bond_broken_mode", data=mode)
-                centres = s.create_dataset("centres", data=g["position/value"][t])
-                links = ET.SubElement(series["bonds"], "Grid", Name="bonds", GridType="Uniform")
-                ET.SubElement(links, "Time", Value=repr(float(time)))
-                top = ET.SubElement(links, "Topology", TopologyType="Polyline",
-                                    NodesPerElement="2", NumberOfElements=str(len(pairs)))
-                _hdf(top, ref, pair_ds)
-                _hdf(ET.SubElement(links, "Geometry", GeometryType="XY"), ref, centres)
-                _attribute(links, "alive", ref, a)
-                _attribute(links, "broken_mode", ref, m)
-            platens = ET.SubElement(series["platens"], "Grid", Name="platens",
-                                    GridType="Uniform")
-            ET.SubElement(platens, "Time", Value=repr(float(time)))
-            top = ET.SubElement(platens, "Topology", TopologyType="Quadrilateral",
-                                NumberOfElements="2")
-            _hdf(top, ref, platen_cells)
-            _hdf(ET.SubElement(platens, "Geometry", GeometryType="XY"), ref, plat)
+        if dim == 3:
+            _write3(f, x, ref, series)
+        else:
+            _write2(f, x, ref, series)
     if not len(series["bonds"]):
         run.remove(series["bonds"])
     ET.indent(root)
@@ -202,6 +154,159 @@ def write_xdmf(h5_path, xdmf_path) -> None:
         out.write(ET.tostring(root, encoding="unicode"))
         out.write("\n")
     os.replace(tmp, xdmf_path)
+
+
+def _bond_modes(f):
+    """The run's interactions ``(nb, 2)``, their pairs and pair index, and each
+    interaction's breakage mode code (0 none, 1 tension, 2 shear)."""
+    bonds = f["connectivity/bonds"][()]
+    pairs, which = bonded_pairs(bonds) if len(bonds) else (np.zeros((0, 2), np.int64),
+                                                           np.zeros(0, np.int64))
+    modes = np.zeros(len(bonds), np.uint8)
+    brk = f["breakages"]
+    if len(brk["interaction"]):
+        modes[brk["interaction"][()]] = brk["mode"][()] + 1  # 0 tension -> 1, shear -> 2
+    return bonds, pairs, which, modes
+
+
+def _uniform(series, name, time):
+    grid = ET.SubElement(series, "Grid", Name=name, GridType="Uniform")
+    ET.SubElement(grid, "Time", Value=repr(float(time)))
+    return grid
+
+
+def _write3(f, x, ref, series):
+    """The 3D blocks: ``grains`` (each grain's surface as triangles; cell attributes
+    ``id`` and ``broken``), ``centres`` (a vertex per grain; ``id``, ``velocity``,
+    ``speed``, ``omega``, ``broken``), ``bonds`` (a line per bonded pair between the
+    centroids; ``alive``, ``broken_mode``) and ``platens`` (two hexahedra)."""
+    g = f[GRAINS]
+    n = g["id"].shape[0]
+    tris = x.create_dataset("grain_triangles", data=g["world_triangles"][()])
+    owner = g["world_triangle_owner"][()]
+    tri_id = x.create_dataset("triangle_id", data=owner.astype(np.int64))
+    ids = g["id"]
+    bonds, pairs, which, modes = _bond_modes(f)
+    pair_ds = x.create_dataset("bond_pairs", data=pairs)
+    hexes = x.create_dataset("platen_cells", data=np.arange(16).reshape(2, 8))
+    alive_all = f["connectivity/bond_alive/value"]
+    edges, offset = g["box/edges/value"], g["box/offset/value"]
+    for t, time in enumerate(g["position/time"][:]):
+        s = x.create_group(f"t{t:05d}")
+        verts = s.create_dataset("vertices", data=g["vertices_world/value"][t])
+        centres = s.create_dataset("centres", data=g["position/value"][t])
+        vel = g["velocity/value"][t]
+        vel_ds = s.create_dataset("velocity", data=vel)
+        speed = s.create_dataset("speed", data=np.linalg.norm(vel, axis=1))
+        omega = s.create_dataset("omega", data=g["omega/value"][t])
+        alive = alive_all[t] if len(bonds) else np.zeros(0, np.uint8)
+        broken_grain = (np.bincount(bonds[alive == 0].ravel(), minlength=n) if len(bonds)
+                        else np.zeros(n)).astype(np.int32)
+        broken = s.create_dataset("broken", data=broken_grain)
+        broken_tri = s.create_dataset("broken_triangle", data=broken_grain[owner])
+        (x0, y0, z0), (w, d, h) = offset[t], edges[t]
+        th = PLATEN_DRAWN_3D
+        corners = []
+        for lo, hi in ((z0 - th, z0), (z0 + h, z0 + h + th)):
+            for z in (lo, hi):
+                corners += [[x0 - th, y0 - th, z], [x0 + w + th, y0 - th, z],
+                            [x0 + w + th, y0 + d + th, z], [x0 - th, y0 + d + th, z]]
+        plat = s.create_dataset("platen_points", data=np.array(corners))
+        grains = _uniform(series["grains"], "grains", time)
+        top = ET.SubElement(grains, "Topology", TopologyType="Triangle",
+                            NumberOfElements=str(len(owner)))
+        _hdf(top, ref, tris)
+        _hdf(ET.SubElement(grains, "Geometry", GeometryType="XYZ"), ref, verts)
+        _attribute(grains, "id", ref, tri_id)
+        _attribute(grains, "broken", ref, broken_tri)
+        dots = _uniform(series["centres"], "centres", time)
+        ET.SubElement(dots, "Topology", TopologyType="Polyvertex", NumberOfElements=str(n),
+                      NodesPerElement="1")
+        _hdf(ET.SubElement(dots, "Geometry", GeometryType="XYZ"), ref, centres)
+        _attribute(dots, "id", ref, ids, center="Node")
+        _attribute(dots, "velocity", ref, vel_ds, kind="Vector", center="Node")
+        _attribute(dots, "speed", ref, speed, center="Node")
+        _attribute(dots, "omega", ref, omega, kind="Vector", center="Node")
+        _attribute(dots, "broken", ref, broken, center="Node")
+        if len(bonds):
+            n_alive, mode = _pair_states(alive, which, len(pairs), modes)
+            a = s.create_dataset("bond_alive", data=n_alive)
+            m = s.create_dataset("bond_broken_mode", data=mode)
+            links = _uniform(series["bonds"], "bonds", time)
+            top = ET.SubElement(links, "Topology", TopologyType="Polyline",
+                                NodesPerElement="2", NumberOfElements=str(len(pairs)))
+            _hdf(top, ref, pair_ds)
+            _hdf(ET.SubElement(links, "Geometry", GeometryType="XYZ"), ref, centres)
+            _attribute(links, "alive", ref, a)
+            _attribute(links, "broken_mode", ref, m)
+        platens = _uniform(series["platens"], "platens", time)
+        top = ET.SubElement(platens, "Topology", TopologyType="Hexahedron",
+                            NumberOfElements="2")
+        _hdf(top, ref, hexes)
+        _hdf(ET.SubElement(platens, "Geometry", GeometryType="XYZ"), ref, plat)
+
+
+def _write2(f, x, ref, series):
+    """The 2D blocks (the module docstring)."""
+    g = f[GRAINS]
+    kind, topo = _grain_topology(f)
+    n = g["id"].shape[0]
+    ids = g["id"]
+    bonds, pairs, which, modes = _bond_modes(f)
+    pair_ds = x.create_dataset("bond_pairs", data=pairs)
+    platen_cells = x.create_dataset("platen_cells", data=np.array([[0, 1, 2, 3],
+                                                                   [4, 5, 6, 7]]))
+    alive_all = f["connectivity/bond_alive/value"]
+    edges, offset = g["box/edges/value"], g["box/offset/value"]
+    for t, time in enumerate(g["position/time"][:]):
+        s = x.create_group(f"t{t:05d}")
+        verts = s.create_dataset("vertices", data=g["vertices_world/value"][t])
+        vel = g["velocity/value"][t]
+        vel3 = s.create_dataset("velocity", data=np.column_stack((vel, np.zeros(n))))
+        speed = s.create_dataset("speed", data=np.hypot(vel[:, 0], vel[:, 1]))
+        omega = s.create_dataset("omega", data=g["omega/value"][t])
+        alive = alive_all[t] if len(bonds) else np.zeros(0, np.uint8)
+        broken_grain = np.bincount(bonds[alive == 0].ravel(), minlength=n) if len(
+            bonds) else np.zeros(n)
+        broken = s.create_dataset("broken", data=broken_grain.astype(np.int32))
+        (x0, y0), (w, h) = offset[t], edges[t]
+        th = PLATEN_DRAWN
+        plat = s.create_dataset("platen_points", data=np.array([
+            [x0 - th, y0 - th], [x0 + w + th, y0 - th], [x0 + w + th, y0], [x0 - th, y0],
+            [x0 - th, y0 + h], [x0 + w + th, y0 + h], [x0 + w + th, y0 + h + th],
+            [x0 - th, y0 + h + th]]))
+        grains = ET.SubElement(series["grains"], "Grid", Name="grains", GridType="Uniform")
+        ET.SubElement(grains, "Time", Value=repr(float(time)))
+        top = ET.SubElement(grains, "Topology", TopologyType=kind, NumberOfElements=str(n))
+        if kind == "Polygon":
+            top.set("NodesPerElement", str(topo.shape[1]))
+        _hdf(top, ref, topo)
+        _hdf(ET.SubElement(grains, "Geometry", GeometryType="XY"), ref, verts)
+        _attribute(grains, "id", ref, ids)
+        _attribute(grains, "velocity", ref, vel3, kind="Vector")
+        _attribute(grains, "speed", ref, speed)
+        _attribute(grains, "omega", ref, omega)
+        _attribute(grains, "broken", ref, broken)
+        if len(bonds):
+            n_alive, mode = _pair_states(alive, which, len(pairs), modes)
+            a = s.create_dataset("bond_alive", data=n_alive)
+            m = s.create_dataset("bond_broken_mode", data=mode)
+            centres = s.create_dataset("centres", data=g["position/value"][t])
+            links = ET.SubElement(series["bonds"], "Grid", Name="bonds", GridType="Uniform")
+            ET.SubElement(links, "Time", Value=repr(float(time)))
+            top = ET.SubElement(links, "Topology", TopologyType="Polyline",
+                                NodesPerElement="2", NumberOfElements=str(len(pairs)))
+            _hdf(top, ref, pair_ds)
+            _hdf(ET.SubElement(links, "Geometry", GeometryType="XY"), ref, centres)
+            _attribute(links, "alive", ref, a)
+            _attribute(links, "broken_mode", ref, m)
+        platens = ET.SubElement(series["platens"], "Grid", Name="platens",
+                                GridType="Uniform")
+        ET.SubElement(platens, "Time", Value=repr(float(time)))
+        top = ET.SubElement(platens, "Topology", TopologyType="Quadrilateral",
+                            NumberOfElements="2")
+        _hdf(top, ref, platen_cells)
+        _hdf(ET.SubElement(platens, "Geometry", GeometryType="XY"), ref, plat)
 
 
 def read_xdmf_paths(xdmf_path) -> list[tuple[str, tuple[int, ...]]]:

@@ -63,3 +63,64 @@ def test_the_legacy_xdmf_reader_opens_every_step(tmp_path):
         assert grains.GetCell(0).GetCellType() == vtk.VTK_POLYGON
         assert blocks["bonds"][0] == pairs and {"alive", "broken_mode"} <= blocks["bonds"][1]
         assert blocks["platens"][0] == 2
+
+
+CONFIG_3D = """name: x3
+dimension: 3
+seed: 1
+packing: {n_particles: 40, shape: dodecahedron, phi: 0.45, aspect_ratio: 1.5,
+          final_mix_travel: 1.0}
+cohesion: {E: 1.0, nu: 0.25, sigma_r: 5.0e-3, section: diameter}
+compression: {velocity: 2.0e-4, eps_max: 0.02, stop_fraction: 0.0, record_every: 50,
+              snapshot_every: 200, max_steps: 600}
+"""
+
+
+def test_a_3d_run_opens_with_its_surfaces_centres_bonds_and_platens(tmp_path):
+    """A 3D compression writes run.h5 (2D's H5MD layout with a third coordinate; valid
+    by ``check_h5md``) and run.xdmf: at every snapshot the legacy reader gives the grains'
+    surfaces (every face of every dodecahedron as triangles: 12 pentagons, 36 triangles
+    a grain), one point a grain with its velocity, each bonded pair once and the two
+    platens; the surfaces' vertices are the grains' own where they are (the first
+    grain's, against the sample's centroid and vertices at step 0)."""
+    import numpy as np
+
+    from cdem import api
+    from cdem.io.run_file import check_h5md
+    from cdem.io.sample3d import read_sample3d
+    from cdem.spec import load_spec
+
+    config = tmp_path / "c.yaml"
+    config.write_text(CONFIG_3D, encoding="utf-8")
+    out = api.compress(load_spec(config), out=tmp_path / "run", quiet=True)
+    assert check_h5md(out / "run.h5") == []
+    with h5py.File(out / "run.h5", "r") as f:
+        g = f["particles/grains"]
+        steps = len(g["position/time"])
+        n = g["id"].shape[0]
+        pairs = len({tuple(sorted(p)) for p in f["connectivity/bonds"][()]})
+        first = g["vertices_world/value"][0][:g["world_vertex_count"][0]]
+        units = {k: v["value"].attrs["unit"].decode() for k, v in f["observables"].items()}
+        assert f["contacts/rows"].shape[1] == 10 and "z" in f["breakages"]
+    assert units["stress_top"] == "E_mu" and units["strain"] == "1"
+    packed = read_sample3d(out / "sample.h5").packed()
+    seated = np.sort(np.round(packed.vertices[0] + packed.positions[0], 2), axis=0)
+    assert np.abs(np.sort(first, axis=0) - seated).max() < 0.05   # the seating moves it
+    reader = vtk.vtkXdmfReader()
+    reader.SetFileName(str(out / "run.xdmf"))
+    reader.UpdateInformation()
+    times = reader.GetOutputInformation(0).Get(
+        vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS())
+    assert len(times) == steps == 4   # 0, 200, 400, 600
+    for time in (times[0], times[-1]):
+        blocks = _blocks(reader, time)
+        assert set(blocks) == {"grains", "centres", "bonds", "platens"}
+        cells, arrays, grains = blocks["grains"]
+        assert cells == 36 * n and {"id", "broken"} <= arrays
+        assert grains.GetCell(0).GetCellType() == vtk.VTK_TRIANGLE
+        centres = blocks["centres"][2]
+        assert centres.GetNumberOfPoints() == n
+        assert centres.GetPointData().GetArray("velocity").GetNumberOfComponents() == 3
+        assert blocks["bonds"][0] == pairs and {"alive", "broken_mode"} <= blocks["bonds"][1]
+        assert blocks["platens"][0] == 2
+        assert blocks["platens"][2].GetCell(0).GetCellType() == vtk.VTK_HEXAHEDRON
