@@ -285,3 +285,21 @@ def random_convex(n_vertices: int, rng, radius: float = 0.5, squash: float = 0.3
     d = rng.normal(size=(n_vertices, 3))
     d /= np.linalg.norm(d, axis=1)[:, None]
     return radius * d * (1.0 - squash * rng.random(3))
+
+
+def clip_convex(vertices, point, normal) -> np.ndarray | None:
+    """The part of the convex hull of ``vertices (k, 3)`` on the side of the plane through
+    ``point`` that ``normal`` points to: the hull's vertices there and its edges' crossings
+    of the plane (the vertices of the clipped hull, in the given frame; duplicates within
+    1e-12 merged). None when less than a sliver is left (fewer than 4 points)."""
+    hull = polyhedron_properties(vertices)
+    v = hull.vertices @ hull.rotation.T + hull.centroid
+    n = np.asarray(normal, dtype=float)
+    s = (v - np.asarray(point, dtype=float)) @ n
+    a, b = hull.edges[:, 0], hull.edges[:, 1]
+    cross = (s[a] > 0) != (s[b] > 0)
+    t = s[a][cross] / (s[a][cross] - s[b][cross])
+    pts = v[a][cross] + t[:, None] * (v[b][cross] - v[a][cross])
+    out = np.concatenate((v[s >= 0], pts))
+    out = out[np.unique(np.round(out / 1e-12).astype(np.int64), axis=0, return_index=True)[1]]
+    return out if len(out) >= 4 else None

@@ -4,7 +4,7 @@
 (driven boxes, the bottom fixed, the top descending at ``velocity``), the four lateral
 faces free, the Delaunay network bonded (``Scene3D.bond_delaunay``) after the top platen
 is seated on the sample (before bonding it descends until it carries ``seat_stress x
-E``, resting on the grains the packing seated on its lid), stepped until ``eps_max`` or
+E``, resting on the grains the packing cut or seated at its lid), stepped until ``eps_max`` or
 until the stress falls below ``stop_fraction`` of its peak after the peak (2D's rule:
 the peak of the rows where the bottom platen carries at least half the top's load, so
 that the start-up transient on the top platen is no peak). Every ``record_every`` steps

@@ -30,21 +30,30 @@ regular solids and random convex polyhedra.
    contact (19 % of its bonded pairs within 1e-4 d at 500 spheres, phi 0.56), and the
    rigid contacts of such a skeleton, not the bonds, carry a compression; the paper's
    samples have few (about 2 %, docs/model.md section 7.1).
-4. ``ends``: every grain whose lowest point lies within ``end_depth`` of the floor, or
-   whose highest lies within it of the lid, is pulled onto that platen (frictionless, no
-   bounce, the others unpulled) until at rest (:func:`_seat_ends`). 2D cuts its end
-   grains flat so that the platens load a face of many grains; unseated, the platens of
-   a 1000-sphere sample touched 1 and 7 grains under load (its platen modulus 0.75
-   against 1.06 from the central third's strain) and the sample broke at its ends;
-   seated, 63 and 55 of them, and the platens' modulus matched the central third's
-   within 2 %.
+4. ``ends``, so that the platens load many grains, as 2D's smoothing makes them (without
+   it the platens of a 1000-sphere sample touched 1 and 7 grains under load, its platen
+   modulus was 0.75 against 1.06 from the central third's strain, and at 5000 spheres
+   86 % of the breakages lay within 3 d of a platen):
+
+   - polyhedra are cut flat, as 2D cuts its grains (:func:`_cut_ends`): every grain
+     crossing a plane about :data:`END_CUT` inside the floor or the lid loses its part
+     beyond it, and the sample moves onto the planes; the depth is the one that leaves
+     exactly ``phi`` (:func:`_cut_depth`; the box was sized for it, so ``H/W`` comes out
+     within a few per cent of ``aspect_ratio``, nearer for more grains);
+   - spheres, which a cut would make polyhedra, are seated (:func:`_seat_ends`): every
+     sphere within ``end_depth`` of the floor or the lid is pulled onto it
+     (frictionless, no bounce, the others held), and one that would rest on another
+     grain or touch a held one goes back where it was (it would make a chain of rigid
+     contacts into the sample: pulled and let push the others, a 300-sphere sample's
+     E_M went from 1.03 to 5.65); on a 1000-sphere sample 51 of the 63 spheres near the
+     floor and all 55 near the lid were seated.
 
 Both stages push overlaps out at up to 4 times the wall speed (2D's packing's
 ``PACKING_RECOVERY_OVER_WALL_SPEED``).
 
 Not yet the full protocol of 2D: only the top wall presses (the side walls stay at
-``W``), and the end grains are seated on the platens, not cut flat. Units: lengths in
-the grains' mean equivalent diameter.
+``W``), and spheres are seated, not cut. Units: lengths in the grains' mean equivalent
+diameter (before the cut, as 2D).
 """
 
 from __future__ import annotations
@@ -55,7 +64,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdem.errors import PackingError
-from cdem.geometry3d import cube, platonic, polyhedron_properties, random_convex, random_rotation
+from cdem.geometry3d import (
+    clip_convex,
+    cube,
+    platonic,
+    polyhedron_properties,
+    random_convex,
+    random_rotation,
+)
 from cdem.scene3d import Scene3D
 from cdem.spec import PACKING_RECOVERY_OVER_WALL_SPEED
 
@@ -76,12 +92,18 @@ GRAIN_SHAPES_3D = ("sphere", *REGULAR_SOLIDS, "random_convex")
 # the sphere's (four points nearly on a great circle make a sliver).
 MIN_HULL_SHARE = 0.05
 WALL_THICKNESS = 2.0
-# The ends (:func:`_seat_ends`): the grains within this distance [d] of the floor or the
-# lid are pulled onto it, falling that distance in END_SEAT_FALL_STEPS steps, for at most
-# END_SEAT_STEPS steps.
+# The spheres' ends (:func:`_seat_ends`): the spheres within this distance [d] of the
+# floor or the lid are pulled onto it, falling that distance in END_SEAT_FALL_STEPS steps,
+# for at most END_SEAT_STEPS steps a round and END_SEAT_ROUNDS rounds.
 END_DEPTH = 0.5
 END_SEAT_FALL_STEPS = 200
 END_SEAT_STEPS = 2000
+END_SEAT_ROUNDS = 5
+# Polyhedra are cut flat instead (:func:`_cut_ends`, 2D's ``smooth_depth``): the slabs of
+# this thickness [d] inside the floor and the lid are cut off; the box is sized for the
+# grains left, reckoning END_CUT_SHARE x phi for the solid fraction of a slab on a wall.
+END_CUT = 0.2
+END_CUT_SHARE = 0.5
 
 
 @dataclass
@@ -168,9 +190,10 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
                 mix_every=500, final_mix_travel=20.0, end_depth=END_DEPTH,
                 progress=None) -> Packed3D:
     """Pack ``n`` grains of ``shape`` to solid fraction ``phi`` in a square prism of height
-    over width ``aspect_ratio`` (the module docstring). ``progress(phase, done, total)`` is
-    called now and then. Raises ``ValueError`` for a bad argument and ``PackingError`` when
-    the target is beyond the press's reach."""
+    over width ``aspect_ratio`` (the module docstring). ``end_depth``: the spheres' seating
+    depth; 0 leaves the ends as the mix left them (no seating, no cut). ``progress(phase,
+    done, total)`` is called now and then. Raises ``ValueError`` for a bad argument and
+    ``PackingError`` when the target is beyond the press's reach."""
     if int(n) != n or n < 8:
         raise ValueError(f"packing.n_particles: must be an integer >= 8 (got {n!r})")
     if shape == "sphere" and not 0.0 < phi <= SPHERE_JAMMING:
@@ -191,7 +214,12 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     d /= (d * np.cbrt(share)).mean()   # the grains' mean equivalent diameter 1
     volume = float((math.pi / 6.0 * d ** 3 * share).sum())
     width = (volume / (phi * aspect_ratio)) ** (1.0 / 3.0)
+    cut = END_CUT if units is not None and end_depth > 0 else 0.0
+    for _ in range(50 if cut else 0):   # phi W^2 H = volume - the two slabs cut off
+        width = ((volume - 2.0 * cut * END_CUT_SHARE * phi * width ** 2)
+                 / (phi * aspect_ratio)) ** (1.0 / 3.0)
     height = aspect_ratio * width
+    box_h = height + 2.0 * cut   # the press's box, the cut slabs included
     start = _lattice(d, width, rng)
     top0 = float((start[:, 2] + 0.5 * d).max())
     v_max = DEPOSIT_TRAVEL_PER_STEP / dt
@@ -234,13 +262,13 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     press.set_restitution("grain", "grain", 0.0)
     add_grains(press, pos, 0.5 * d, _scaled(d, units))
     _prism(press, width)
-    lid_z = max(deposit_top, height) + 1e-6
+    lid_z = max(deposit_top, box_h) + 1e-6
     lid = press.add_polyhedron(platen_box(width), position=(0.5 * width, 0.5 * width,
                                                            lid_z + 0.5 * WALL_THICKNESS),
                                material="wall", driven=True)
     press_steps = 0
     max_overlap = 0.0
-    travel = lid_z - height
+    travel = lid_z - box_h
     n_press = int(math.ceil(travel / (wall_speed * dt))) if travel > 0 else 0
     moved = 0
     while moved < n_press:
@@ -265,7 +293,6 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     if final_mix_travel > 0:   # the grains shaken apart at the final box (2D's final mix)
         _mix(press, grains, rng, dt, int(round(final_mix_travel / MIX_TRAVEL * MIX_STEPS)),
              elastic=True)
-    seated = _seat_ends(press, grains, height, end_depth, dt) if end_depth > 0 else 0
     for b in grains:
         press.set_velocity(int(b), (0.0, 0.0, 0.0))
     press.step(CHECK_EVERY)
@@ -274,6 +301,14 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     final = press.positions[grains]
     vertices = None if units is None else [press.world_vertices(int(b)) - final[b]
                                            for b in grains]
+    seated = held = n_cut = 0
+    if cut:   # at the depth that leaves phi exactly
+        cut = _cut_depth(final, vertices, box_h, width, phi)
+        final, vertices, n_cut = _cut_ends(final, vertices, box_h, cut)
+        height = box_h - 2.0 * cut
+    elif end_depth > 0:
+        final, vertices, seated, held = _seat_ends(final, 0.5 * d, vertices, width, height,
+                                                   end_depth, dt, recovery, seed + 2)
     radii = 0.5 * d if vertices is None else np.array([np.linalg.norm(v, axis=1).max()
                                                         for v in vertices])
     packed = Packed3D(radii=radii, positions=final, box=(0.0, 0.0, 0.0, width, width, height),
@@ -287,19 +322,22 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
                     "max_overlap": max_overlap,
                     "final_overlap": _max_overlap(press), "final_mix_travel": final_mix_travel,
                     "end_depth": end_depth, "end_grains_seated": seated,
+                    "end_grains_held": held, "end_cut": cut, "end_grains_cut": n_cut,
                     "seed": int(seed)}
     return packed
 
 
-def add_grains(scene, positions, radii, vertices=None, material="grain"):
+def add_grains(scene, positions, radii, vertices=None, material="grain", driven=None):
     """Spheres of ``radii`` at ``positions``, or (``vertices`` not None: one ``(k, 3)``
     array a grain, about its body-frame origin) the polyhedra with their origins there;
-    the packing's and the compression's one way to put grains in a scene."""
+    ``driven`` (a boolean a grain) the grains held (driven at rest); the packing's and the
+    compression's one way to put grains in a scene."""
     for k, p in enumerate(positions):
+        held = bool(driven[k]) if driven is not None else False
         if vertices is None:
-            scene.add_sphere(float(radii[k]), position=p, material=material)
+            scene.add_sphere(float(radii[k]), position=p, material=material, driven=held)
         else:
-            scene.add_polyhedron(vertices[k], position=p, material=material)
+            scene.add_polyhedron(vertices[k], position=p, material=material, driven=held)
 
 
 def _scaled(d, units):
@@ -307,55 +345,148 @@ def _scaled(d, units):
     return None if units is None else [0.5 * dk * u for dk, u in zip(d, units, strict=True)]
 
 
-def _prism(scene, width):
-    """The bottom plane and the four side planes of the square prism of width ``width``."""
-    for point, normal in (((0, 0, 0), (0, 0, 1)), ((0, 0, 0), (1, 0, 0)),
-                          ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
-                          ((0, width, 0), (0, -1, 0))):
+def _prism(scene, width, bottom=True):
+    """The four side planes of the square prism of width ``width`` and (``bottom``) its
+    bottom plane."""
+    planes = (((0, 0, 0), (1, 0, 0)), ((width, 0, 0), (-1, 0, 0)), ((0, 0, 0), (0, 1, 0)),
+              ((0, width, 0), (0, -1, 0)))
+    if bottom:
+        planes = (((0, 0, 0), (0, 0, 1)), *planes)
+    for point, normal in planes:
         scene.add_plane(point=point, normal=normal, material="wall")
 
 
-def _seat_ends(scene, grains, height, depth, dt):
-    """Bring the end grains onto the floor and the lid: each grain whose lowest (highest)
-    point is within ``depth`` of the floor (the lid at ``height``) is pulled towards it,
-    frictionless and without bounce, the other grains free and unpulled, until at rest
-    (at most :data:`END_SEAT_STEPS` steps); then all velocities zeroed. The grains rest
-    on the platens with a face, an edge or a point, as the cut grains of 2D rest on theirs,
-    and no layer is pressed. Returns the number of grains pulled."""
-    lo, hi = _extents(scene, grains)
-    down = grains[lo < depth]
-    up = grains[hi > height - depth]
+def _cut_volume(pos, vertices, box_h, cut):
+    """The grains' volume beyond the planes ``cut`` inside the floor and the lid."""
+    total = 0.0
+    for p, v in zip(pos, vertices, strict=True):
+        z = v[:, 2] + p[2]
+        if z.min() >= cut and z.max() <= box_h - cut:
+            continue
+        w = v + p
+        whole = polyhedron_properties(w).volume
+        for plane, normal in (((0.0, 0.0, cut), (0.0, 0.0, 1.0)),
+                              ((0.0, 0.0, box_h - cut), (0.0, 0.0, -1.0))):
+            if w is not None and ((w - plane) @ np.asarray(normal)).min() < -1e-12:
+                w = clip_convex(w, plane, normal)
+        total += whole - (polyhedron_properties(w).volume if w is not None else 0.0)
+    return total
+
+
+def _cut_depth(pos, vertices, box_h, width, phi):
+    """The cut depth (within 1e-6 d) whose cut sample has solid fraction ``phi``: the
+    grains' volume left over ``W^2 (box_h - 2 depth)`` grows with the depth (a slab on a
+    wall holds less than the bulk's fraction); bisection from ``END_CUT / 4`` to
+    ``2 END_CUT``. A target out of that range keeps the end nearest it."""
+    volume = sum(polyhedron_properties(v).volume for v in vertices)
+
+    def fraction(c):
+        return (volume - _cut_volume(pos, vertices, box_h, c)) / (width ** 2 * (box_h - 2 * c))
+
+    lo, hi = 0.25 * END_CUT, 2.0 * END_CUT
+    if fraction(lo) >= phi:
+        return lo
+    if fraction(hi) <= phi:
+        return hi
+    while hi - lo > 1e-6:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fraction(mid) < phi else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _cut_ends(pos, vertices, box_h, cut):
+    """Cut the polyhedra flat: every grain crossing the plane ``cut`` above the floor or
+    below the lid (at ``box_h``) loses its part beyond it (:func:`clip_convex`), and the
+    sample is moved down by ``cut``, so that the platens rest on the cut faces at 0 and
+    ``box_h - 2 cut``. Returns the centroids, the vertices about them and the number of
+    grains cut."""
+    new_pos, new_vertices, n_cut = pos.copy(), list(vertices), 0
+    for b, (p, v) in enumerate(zip(pos, vertices, strict=True)):
+        w = v + p
+        changed = False
+        for plane, normal in (((0.0, 0.0, cut), (0.0, 0.0, 1.0)),
+                              ((0.0, 0.0, box_h - cut), (0.0, 0.0, -1.0))):
+            side = (w - plane) @ np.asarray(normal)
+            if side.min() < -1e-12:
+                w = clip_convex(w, plane, normal)
+                if w is None:
+                    raise PackingError(f"packing: grain {b} lies within the {cut:.3f} d "
+                                       "cut off an end; pack it again with another seed")
+                changed = True
+        if changed:
+            n_cut += 1
+            centroid = polyhedron_properties(w).centroid
+            new_pos[b], new_vertices[b] = centroid, w - centroid
+    new_pos[:, 2] -= cut
+    return new_pos, new_vertices, n_cut
+
+
+def _seat_ends(pos, radii, vertices, width, height, depth, dt, recovery, seed):
+    """Bring the end grains onto the floor and the lid, touching no other grain: each grain
+    whose lowest (highest) point is within ``depth`` of the floor (of the lid at
+    ``height``) is pulled towards it, frictionless and without bounce, every other grain
+    held where it is, until at rest (at most :data:`END_SEAT_STEPS` steps). A pulled grain
+    that then does not rest on its platen, or touches another grain, goes back where it
+    was and the rest are pulled again from the start, until every pulled grain rests on
+    its platen alone (at most :data:`END_SEAT_ROUNDS` rounds). Returns the positions, the
+    vertices (about the centroids, world frame; None for spheres), the number of grains
+    seated and the number held back."""
+    n = len(radii)
+    if vertices is None:
+        lo, hi = pos[:, 2] - radii, pos[:, 2] + radii
+    else:
+        lo = np.array([p[2] + v[:, 2].min() for p, v in zip(pos, vertices, strict=True)])
+        hi = np.array([p[2] + v[:, 2].max() for p, v in zip(pos, vertices, strict=True)])
+    side = np.zeros(n)
+    side[hi > height - depth] = 1.0
+    side[lo < depth] = -1.0   # (a grain near both ends, in a sample one grain tall: down)
+    pull = side != 0
+    candidates = int(pull.sum())
     g = 2.0 * depth / (END_SEAT_FALL_STEPS * dt) ** 2   # falls ``depth`` in that many steps
-    masses = scene.masses
-    for group, sign in ((down, -1.0), (up, 1.0)):
-        for b in group:
-            scene.apply_force(int(b), (0.0, 0.0, sign * g * masses[b]))
-    done = 0
-    while done < END_SEAT_STEPS:
-        scene.step(CHECK_EVERY)
-        done += CHECK_EVERY
-        rms = float(np.sqrt((scene.velocities[grains] ** 2).sum(axis=1).mean()))
-        if done >= END_SEAT_FALL_STEPS and rms < REST_SPEED * g * END_SEAT_FALL_STEPS * dt:
+    for _ in range(END_SEAT_ROUNDS):
+        scene = Scene3D(dt=dt, tol=1e-4, max_iter=1000, recovery_speed=recovery, seed=seed)
+        scene.set_restitution("grain", "grain", 0.0)
+        add_grains(scene, pos, radii, vertices, driven=~pull)
+        floor = scene.add_plane(point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0),
+                                material="wall")
+        _prism(scene, width, bottom=False)
+        lid = scene.add_plane(point=(0.0, 0.0, height), normal=(0.0, 0.0, -1.0),
+                              material="wall")
+        masses = scene.masses
+        moving = np.flatnonzero(pull)
+        for b in moving:
+            scene.apply_force(int(b), (0.0, 0.0, side[b] * g * masses[b]))
+        done = 0
+        while done < END_SEAT_STEPS and len(moving):
+            scene.step(CHECK_EVERY)
+            done += CHECK_EVERY
+            rms = float(np.sqrt((scene.velocities[moving] ** 2).sum(axis=1).mean()))
+            if done >= END_SEAT_FALL_STEPS and rms < REST_SPEED * g * END_SEAT_FALL_STEPS * dt:
+                break
+        ij = scene.contacts()[["body_i", "body_j"]].to_numpy()
+        on_platen = np.zeros(n, bool)
+        for plane, sign in ((floor, -1.0), (lid, 1.0)):
+            rows = ij[(ij == plane).any(axis=1)]
+            others = rows[rows != plane]
+            on_platen[others[side[others] == sign]] = True
+        # Grains in contact: side by side on a platen is fine; otherwise the pulled grain
+        # not on its platen is to blame (it rests on the other: a chain of rigid contacts
+        # into the sample), or a pulled grain against a held one
+        pairs = ij[(ij < n).all(axis=1)]
+        blame = pull[pairs] & ~(on_platen[pairs] & pull[pairs]).all(axis=1)[:, None]
+        either = blame & ~on_platen[pairs]          # the one off its platen, if any
+        blame = np.where(either.any(axis=1)[:, None], either, blame)
+        bad = np.zeros(n, bool)
+        bad[pairs[blame]] = True
+        held = pull & (bad | ~on_platen)
+        if not held.any():
             break
-    for b in (*down, *up):
-        scene.apply_force(int(b), (0.0, 0.0, 0.0))
-    for b in grains:
-        scene.set_velocity(int(b), (0.0, 0.0, 0.0))
-    return len(down) + len(up)
-
-
-def _extents(scene, grains):
-    """Each grain's lowest and highest z."""
-    pos = scene.positions
-    lo, hi = np.empty(len(grains)), np.empty(len(grains))
-    for k, b in enumerate(grains):
-        shape = scene.shape(int(b))
-        if np.isscalar(shape):   # a sphere's radius
-            lo[k], hi[k] = pos[b, 2] - shape, pos[b, 2] + shape
-        else:
-            z = scene.world_vertices(int(b))[:, 2]
-            lo[k], hi[k] = z.min(), z.max()
-    return lo, hi
+        pull &= ~held
+    new = scene.positions[:n].copy()
+    new[~pull] = pos[~pull]   # (held grains of a last round left unfinished: unmoved)
+    new_vertices = None if vertices is None else [
+        scene.world_vertices(int(b)) - new[b] if pull[b] else vertices[b] for b in range(n)]
+    return new, new_vertices, int(pull.sum()), candidates - int(pull.sum())
 
 
 def _max_overlap(scene) -> float:

@@ -9,7 +9,7 @@ import pytest
 from cdem.engine.laws.cohesion import CohesionParams
 from cdem.errors import PackingError
 from cdem.experiments.uniaxial3d import compress3d
-from cdem.prep.packing3d import END_DEPTH, SPHERE_JAMMING, pack_grains, pack_spheres
+from cdem.prep.packing3d import END_CUT, END_DEPTH, SPHERE_JAMMING, pack_grains, pack_spheres
 
 
 @pytest.fixture(scope="module")
@@ -30,23 +30,23 @@ def test_the_sample_has_its_phi_and_stays_in_its_box(packed):
     assert abs(packed.radii.mean() * 2.0 - 1.0) < 1e-12         # mean diameter 1
 
 
-def _end_grains_on_platens(lo, hi, h):
-    """The shares of the grains within END_DEPTH of the floor and of the lid that touch
-    it (within 1e-3 d)."""
-    bottom, top = lo < END_DEPTH, hi > h - END_DEPTH
-    return (lo[bottom] < 1e-3).mean(), (hi[top] > h - 1e-3).mean()
-
-
 def test_the_end_grains_rest_on_the_platens(packed):
-    """Every grain within END_DEPTH of the floor or the lid is seated on it (the ends'
-    stage), as 2D's cut grains rest on their platens. Unseated, 3 % and 5 % of those of
-    a 1000-sphere sample touched (docs/model.md section 11.2), so the test fails without
-    the stage; a grain held off by its neighbours would be the exception, none was."""
+    """The spheres within END_DEPTH of the floor or the lid are seated on it (the ends'
+    stage), as 2D's cut grains rest on their platens, save those that would rest on
+    another grain or touch one (held back where they were): the seated ones touch their
+    platen, and they are most of those near the ends (here 30 of 40; on a
+    1000-sphere sample 51 of 63 and 55 of 55). Unseated, 3 % and 5 % of those of that
+    sample touched (docs/model.md section 11.2): with the stage off, fewer than half here."""
     h = packed.box[5]
     z, r = packed.positions[:, 2], packed.radii
-    assert _end_grains_on_platens(z - r, z + r, h) == (1.0, 1.0)
     near = (z - r < END_DEPTH) | (z + r > h - END_DEPTH)
-    assert packed.stats["end_grains_seated"] >= near.sum()
+    touching = (z - r < 1e-3) | (z + r > h - 1e-3)
+    s = packed.stats
+    assert s["end_grains_seated"] + s["end_grains_held"] == near.sum()
+    assert touching.sum() >= s["end_grains_seated"] >= 0.6 * near.sum()
+    bare = pack_spheres(120, 0.52, aspect_ratio=1.5, seed=3, end_depth=0.0)
+    zb, rb = bare.positions[:, 2], bare.radii
+    assert ((zb - rb < 1e-3) | (zb + rb > h - 1e-3)).sum() < 0.5 * s["end_grains_seated"]
 
 
 def test_bad_3d_packing_input_is_refused():
@@ -95,28 +95,37 @@ def dodecahedra():
 def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahedra):
     """phi is the grains' hull volumes over the box (the box was sized from the volumes
     of the unit shapes scaled: this checks that scaling); every vertex within the box, the
-    platen's H included, up to the overlap allowed; the mean equivalent diameter 1 (the
-    length unit, as 2D); each grain's vertices within its bounding radius and the grain a
-    regular dodecahedron still (the volume of one inscribed in its circumscribed sphere:
-    a rigid body keeps its shape); the sample file round-trips the vertices exactly."""
+    platen's H included, up to the overlap allowed; the ends cut flat (2D's smoothing):
+    every grain the cut made rests on a platen with a face, and the solid fraction is the
+    target's after the cut (to the bisection's 1e-6 d in depth); the mean equivalent
+    diameter 1 before the cut (the length unit, as 2D) and a little below after it; each
+    uncut grain's vertices on its bounding sphere and the grain a regular dodecahedron
+    still (the volume of one inscribed in its circumscribed sphere: a rigid body keeps its
+    shape); the sample file round-trips the vertices exactly."""
     from cdem.geometry3d import platonic, polyhedron_properties
     from cdem.io.sample3d import read_sample3d, sample3d_problem, write_sample3d
 
     p = dodecahedra
-    assert p.phi == pytest.approx(0.5, rel=1e-12)
+    assert p.phi == pytest.approx(0.5, rel=1e-6)
     assert p.stats["deposit_phi"] < 0.5 and p.stats["final_overlap"] < 0.02
     w, h = p.box[3], p.box[5]
     lo = np.array([c[2] + v[:, 2].min() for v, c in zip(p.vertices, p.positions, strict=True)])
     hi = np.array([c[2] + v[:, 2].max() for v, c in zip(p.vertices, p.positions, strict=True)])
-    assert _end_grains_on_platens(lo, hi, h) == (1.0, 1.0)   # the ends' stage, as spheres
+    cut = (lo < 1e-9) | (hi > h - 1e-9)
+    assert cut.sum() == p.stats["end_grains_cut"] > 10 and (lo < 1e-9).any() and (
+        hi > h - 1e-9).any()
+    assert 0.25 * END_CUT <= p.stats["end_cut"] <= 2.0 * END_CUT
+    for v, c in zip(np.array(p.vertices, dtype=object)[cut], p.positions[cut], strict=True):
+        z = v[:, 2] + c[2]   # a face (three vertices at least) on the platen
+        assert (z < 1e-9).sum() >= 3 or (z > h - 1e-9).sum() >= 3
     allv = np.concatenate([x + c for x, c in zip(p.vertices, p.positions, strict=True)])
     tol = 0.02
     assert (allv > -tol).all() and (allv[:, :2] < w + tol).all() and (allv[:, 2] < h + tol).all()
     eq = np.cbrt(6.0 / np.pi * p.volumes())
-    assert eq.mean() == pytest.approx(1.0, rel=1e-12)
+    assert 0.95 < eq.mean() < 1.0
     unit = polyhedron_properties(platonic("dodecahedron", 1.0)).volume
-    np.testing.assert_allclose(p.volumes(), unit * p.radii ** 3, rtol=1e-9)
-    for v, r in zip(p.vertices, p.radii, strict=True):
+    np.testing.assert_allclose(p.volumes()[~cut], unit * p.radii[~cut] ** 3, rtol=1e-9)
+    for v, r in zip(np.array(p.vertices, dtype=object)[~cut], p.radii[~cut], strict=True):
         np.testing.assert_allclose(np.linalg.norm(v, axis=1), r, rtol=1e-9)
     import tempfile
     from pathlib import Path
@@ -160,5 +169,5 @@ def test_random_convex_grains_and_bad_shapes():
     with pytest.raises(ValueError, match="not a 3D shape"):
         inscribed_shapes("pentagon", 2, rng)
     p = pack_grains(40, 0.45, "random_convex", n_vertices=10, aspect_ratio=1.5, seed=1)
-    assert p.phi == pytest.approx(0.45, rel=1e-12) and len(p.vertices) == 40
+    assert p.phi == pytest.approx(0.45, rel=1e-6) and len(p.vertices) == 40
     assert p.stats["final_overlap"] < 0.02

@@ -79,8 +79,8 @@ compression: {velocity: 2.0e-4, eps_max: 0.02, stop_fraction: 0.0, record_every:
 def test_a_3d_run_opens_with_its_surfaces_centres_bonds_and_platens(tmp_path):
     """A 3D compression writes run.h5 (2D's H5MD layout with a third coordinate; valid
     by ``check_h5md``) and run.xdmf: at every snapshot the legacy reader gives the grains'
-    surfaces (every face of every dodecahedron as triangles: 12 pentagons, 36 triangles
-    a grain), one point a grain with its velocity, each bonded pair once and the two
+    surfaces (every face of every grain as triangles: 36 for an uncut dodecahedron, 12
+    pentagons), one point a grain with its velocity, each bonded pair once and the two
     platens; the surfaces' vertices are the grains' own where they are (the first
     grain's, against the sample's centroid and vertices at step 0)."""
     import numpy as np
@@ -100,9 +100,13 @@ def test_a_3d_run_opens_with_its_surfaces_centres_bonds_and_platens(tmp_path):
         n = g["id"].shape[0]
         pairs = len({tuple(sorted(p)) for p in f["connectivity/bonds"][()]})
         first = g["vertices_world/value"][0][:g["world_vertex_count"][0]]
+        triangles = len(g["world_triangles"])
+        per_grain = np.bincount(g["world_triangle_owner"][()], minlength=n)
+        uncut = g["vertex_count"][()] == 20
         units = {k: v["value"].attrs["unit"].decode() for k, v in f["observables"].items()}
         assert f["contacts/rows"].shape[1] == 10 and "z" in f["breakages"]
     assert units["stress_top"] == "E_mu" and units["strain"] == "1"
+    assert uncut.sum() > n // 2 and (per_grain[uncut] == 36).all() and (per_grain >= 4).all()
     packed = read_sample3d(out / "sample.h5").packed()
     seated = np.sort(np.round(packed.vertices[0] + packed.positions[0], 2), axis=0)
     assert np.abs(np.sort(first, axis=0) - seated).max() < 0.05   # the seating moves it
@@ -116,7 +120,7 @@ def test_a_3d_run_opens_with_its_surfaces_centres_bonds_and_platens(tmp_path):
         blocks = _blocks(reader, time)
         assert set(blocks) == {"grains", "centres", "bonds", "platens"}
         cells, arrays, grains = blocks["grains"]
-        assert cells == 36 * n and {"id", "broken"} <= arrays
+        assert cells == triangles and {"id", "broken"} <= arrays
         assert grains.GetCell(0).GetCellType() == vtk.VTK_TRIANGLE
         centres = blocks["centres"][2]
         assert centres.GetNumberOfPoints() == n

@@ -1,0 +1,208 @@
+"""cdem against YADE's concrete model (CpmMat) on the same uniaxial compression of the same
+bonded sphere packing (issue 27, acceptance 3): ms a step, steps to the peak, wall time
+to the peak, E_M and the peak of both.
+
+    python scripts/compare_yade.py [--n 5000] [--seed 0] [--threads 2] [--velocity 2e-4]
+        [-o docs/compare_yade.md]          # packs, runs both, writes data and report
+    python scripts/compare_yade.py --report   # the report from docs/data/yade/compare.json
+
+Installs nothing: YADE is Debian's package (``apt-get install yade``), run as ``yade -n
+-x -j THREADS scripts/yade_cpm.py`` with its input and output in JSON files. Time it on
+an idle machine: the two codes run one after the other, each on ``--threads`` threads.
+
+The experiment: ``cdem.prep.packing3d.pack_spheres`` (n spheres, phi 0.56, H/W 2, the
+seed), then
+- cdem: ``compress3d`` (the 2D benchmark's paste: E 1, nu 0.25, sigma_r 5e-3, R/r 1, the
+  diameter section, the full Delaunay network; friction 0.3 / 0.5, dt 0.1, the top
+  platen at ``--velocity``);
+- YADE: the same spheres (density 1, the unit of cdem's masses), CpmMat with young 1,
+  poisson 0.25, ``sigmaT`` 5e-3, ``epsCrackOnset`` 5e-3 (cdem's breaking strain sigma_r /
+  E), ``relDuctility`` 1, friction 0.3, its own bonding (spheres within 1.5 times their
+  radii sum at the first step), ``UniaxialStrainer`` on both end layers at the same strain
+  rate (``velocity / H``), its explicit step (0.8 x the P-wave step), damping 0.4.
+The laws differ (cdem: three spring-dashpots a pair that break in tension or shear,
+rigid contacts under NSCD; CpmMat: one damage law a link, explicit penalty contacts), so
+the moduli and strengths need not agree: the report says why they differ. ``E_M`` of
+both here: the secant slope between 10 % and 50 % of the peak (cdem's own fit, in its
+summary, is also given).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _git import commit  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "docs" / "data" / "yade" / "compare.json"
+PHI, ASPECT = 0.56, 2.0
+CPM = {"young": 1.0, "poisson": 0.25, "sigma_t": 5e-3, "eps_crack_onset": 5e-3,
+       "rel_ductility": 1.0, "friction": 0.3, "density": 1.0, "damping": 0.4,
+       "dt_safety": 0.8, "int_radius": 1.5, "stop_fraction": 0.3}
+
+
+def secant_modulus(strain, stress):
+    """The slope of the stress against the strain between 10 % and 50 % of the peak
+    (the rows up to the peak)."""
+    strain, stress = np.asarray(strain), np.asarray(stress)
+    k = int(np.argmax(stress))
+    s, e = stress[:k + 1], strain[:k + 1]
+    m = (s >= 0.1 * stress[k]) & (s <= 0.5 * stress[k])
+    if m.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(e[m], s[m], 1)[0])
+
+
+def run_cdem(packed, velocity, threads, record_every):
+    import numba
+
+    from cdem.engine.laws.cohesion import CohesionParams
+    from cdem.experiments.uniaxial3d import compress3d
+
+    numba.set_num_threads(threads)
+    stamps = []
+    start = {}
+
+    def snap(scene, step):   # the first call: bonded, the loading starts
+        start.setdefault("t", time.perf_counter())
+
+    rows, s = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3, R_over_r=1.0),
+                         velocity=velocity, seed=0, displacement="paper",
+                         record_every=record_every,
+                         progress=lambda row: stamps.append(time.perf_counter()),
+                         on_snapshot=snap, snapshot_every=10 ** 9)
+    k = int(np.argmax(rows.stress_top.to_numpy()))
+    wall = [t - start["t"] for t in stamps]
+    return {"threads": threads, "steps": int(rows.step.iloc[-1]),
+            "ms_per_step": 1e3 * wall[-1] / int(rows.step.iloc[-1]),
+            "steps_to_peak": int(rows.step.iloc[k]), "wall_to_peak_s": wall[k],
+            "peak": float(rows.stress_top.iloc[k]), "peak_strain": float(rows.strain.iloc[k]),
+            "E_M_secant": secant_modulus(rows.strain, rows.stress_top),
+            "E_M_fit": s["E_M"], "interactions": s["n_interactions"],
+            "dt": 0.1, "curve": rows[["step", "strain", "stress_top"]].to_numpy().tolist()}
+
+
+def run_yade(packed, velocity, threads, record_every, eps_max):
+    yade = shutil.which("yade")
+    if yade is None:
+        raise SystemExit("compare_yade: no `yade` on PATH (Debian: apt-get install yade)")
+    height = packed.box[5]
+    params = {**CPM, "centres": packed.positions.tolist(), "radii": packed.radii.tolist(),
+              "strain_rate": velocity / height, "record_every": record_every,
+              "eps_max": eps_max}
+    with tempfile.TemporaryDirectory() as d:
+        src, dst = Path(d) / "in.json", Path(d) / "out.json"
+        src.write_text(json.dumps(params))
+        env = {**os.environ, "CDEM_YADE_IN": str(src), "CDEM_YADE_OUT": str(dst),
+               "OMP_NUM_THREADS": str(threads)}
+        done = subprocess.run([yade, "-n", "-x", "-j", str(threads),
+                               str(ROOT / "scripts" / "yade_cpm.py")], env=env,
+                              capture_output=True, text=True)
+        if done.returncode != 0 or not dst.exists():
+            raise SystemExit(f"compare_yade: yade failed:\n{done.stdout[-2000:]}"
+                             f"\n{done.stderr[-2000:]}")
+        out = json.loads(dst.read_text())
+        version = subprocess.run([yade, "-v"], capture_output=True, text=True).stdout.strip()
+    rows = np.array(out["rows"])
+    k = int(np.argmax(rows[:, 2]))
+    wall = np.cumsum(out["chunk_s"])
+    steps = int(rows[-1, 0])
+    return {"threads": threads, "version": version.splitlines()[-1] if version else "",
+            "steps": steps, "ms_per_step": 1e3 * float(wall[-1]) / steps,
+            "steps_to_peak": int(rows[k, 0]), "wall_to_peak_s": float(wall[k]),
+            "peak": float(rows[k, 2]), "peak_strain": float(rows[k, 1]),
+            "E_M_secant": secant_modulus(rows[:, 1], rows[:, 2]), "bonds": out["bonds"],
+            "dt": out["dt"], "reached_eps_max": bool(k == len(rows) - 1),
+            "curve": rows.tolist()}
+
+
+def report(data: dict, path: Path) -> None:
+    c, y = data["cdem"], data["yade"]
+    lines = [
+        "# cdem against YADE (CpmMat) on a uniaxial compression of bonded spheres", "",
+        f"Generated by `python scripts/compare_yade.py --report` at commit {commit()} from "
+        f"`docs/data/yade/compare.json` (the runs: `{data['command']}` at commit "
+        f"{data['commit']}, {data['date']}; {data['machine']}). {data['n']} spheres "
+        f"(`pack_spheres`, phi {PHI}, H/W {ASPECT}, seed {data['seed']}), the same strain "
+        f"rate {data['strain_rate']:.3g} / t0 (cdem's top platen at {data['velocity']:g} "
+        f"d/t0), both on {c['threads']} thread(s), one after the other. {y['version']}.",
+        "",
+        "| code | links | dt (t0) | ms / step | steps to the peak | wall time to the peak (s) "
+        "| E_M (secant, 10-50 % of the peak) | peak | peak strain |",
+        "|---|---|---|---|---|---|---|---|---|",
+        f"| cdem | {c['interactions']} interactions ({c['interactions'] // 3} pairs) | "
+        f"{c['dt']:g} | {c['ms_per_step']:.2f} | {c['steps_to_peak']} | "
+        f"{c['wall_to_peak_s']:.1f} | {c['E_M_secant']:.3f} (its fit: {c['E_M_fit']:.3f}) | "
+        f"{c['peak']:.5f} | {c['peak_strain']:.5f} |",
+        f"| YADE CpmMat | {y['bonds']} links | {y['dt']:.3g} | {y['ms_per_step']:.2f} | "
+        f"{y['steps_to_peak']} | {y['wall_to_peak_s']:.1f} | {y['E_M_secant']:.3f} | "
+        f"{y['peak']:.5f} | {y['peak_strain']:.5f} |", "",
+        f"Wall time to the peak, cdem over YADE: {c['wall_to_peak_s'] / y['wall_to_peak_s']:.3f} "
+        f"(the acceptance: at most 0.2). Per link and step: cdem "
+        f"{1e3 * c['ms_per_step'] / c['interactions']:.3f} us an interaction, YADE "
+        f"{1e3 * y['ms_per_step'] / y['bonds']:.3f} us a link.", ""]
+    if y["reached_eps_max"]:
+        lines += [f"YADE's stress still rose at its strain limit ({y['peak_strain']:.4f}): "
+                  "its 'peak' is the last row, not a failure.", ""]
+    lines += [
+        "Why the numbers differ: cdem's pairs carry three springs at the cohesion points "
+        "with k_n = E S / l0 over the diameter section, break at the paper's tension and "
+        "shear thresholds and leave rigid frictional contacts solved by Gauss-Seidel; "
+        "CpmMat's links are one central-and-shear spring a pair (its stiffness from young "
+        "and the contact area), soften by a damage law in tension and keep a frictional "
+        "plasticity in compression, so that its compressive strength is many times its "
+        "tensile strength; YADE's step is explicit (its P-wave limit), cdem's is "
+        "implicit in the bonds and non-smooth in the contacts.", ""]
+    path.write_text("\n".join(lines))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--n", type=int, default=5000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--velocity", type=float, default=2e-4)
+    ap.add_argument("--record-every", type=int, default=100)
+    ap.add_argument("--yade-eps-max", type=float, default=0.1)
+    ap.add_argument("--report", action="store_true")
+    ap.add_argument("--data", default=str(DATA))
+    ap.add_argument("-o", "--out", default=str(ROOT / "docs" / "compare_yade.md"))
+    args = ap.parse_args(argv)
+    data_path = Path(args.data)
+    if not args.report:
+        from cdem.prep.packing3d import pack_spheres
+
+        packed = pack_spheres(args.n, PHI, aspect_ratio=ASPECT, seed=args.seed)
+        c = run_cdem(packed, args.velocity, args.threads, args.record_every)
+        print(f"cdem: {c['ms_per_step']:.2f} ms a step, peak at step {c['steps_to_peak']} "
+              f"after {c['wall_to_peak_s']:.1f} s", flush=True)
+        y = run_yade(packed, args.velocity, args.threads, args.record_every,
+                     args.yade_eps_max)
+        print(f"yade: {y['ms_per_step']:.2f} ms a step, peak at step {y['steps_to_peak']} "
+              f"after {y['wall_to_peak_s']:.1f} s", flush=True)
+        data = {"n": args.n, "seed": args.seed, "velocity": args.velocity,
+                "strain_rate": args.velocity / packed.box[5], "cdem": c, "yade": y,
+                "commit": commit(), "date": time.strftime("%Y-%m-%d"),
+                "machine": f"{os.cpu_count()} cores",
+                "command": "python scripts/compare_yade.py " + " ".join(argv or sys.argv[1:])}
+        data_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = data_path.with_suffix(".json.part")
+        tmp.write_text(json.dumps(data, indent=1))
+        tmp.replace(data_path)
+    report(json.loads(data_path.read_text()), Path(args.out))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
