@@ -1,4 +1,5 @@
-"""Figures of samples and runs; the only module of cdem that imports matplotlib.
+"""Figures of samples and runs; with :mod:`cdem.plot3d` (the 3D figures, drawn through
+:func:`make_figure` too) the only modules of cdem that import matplotlib.
 
 :func:`make_figure` draws one figure kind from a sample file (``sample.h5``), a run
 directory or a run file (``run.h5``, whose directory is the run directory):
@@ -185,12 +186,104 @@ def make_figure(path, kind: str | None = None, out=None, *, x: str | None = None
     if kind in RUN_KINDS and src.run_dir is None:
         raise PlotInputError(f"kind: {kind} needs a run directory or run.h5, not a sample "
                              f"file (got {str(path)!r})")
+    if _dimension(src) == 3 and kind != "stress-strain":
+        if kind == "movie":
+            raise PlotInputError(f"kind: movie draws 2D runs only; a 3D run opens in "
+                                 f"ParaView (run.xdmf) (got {str(path)!r})")
+        out = _out_path(src, kind, out)
+        fig = {"sample": _sample3d, "orientations": _orientations3d,
+               "broken-map": _broken_map3d}[kind](src)
+        return _write_atomic(out, lambda tmp: fig.savefig(tmp, dpi=DPI))
     out = _out_path(src, kind, out)
     if kind == "movie":
         return _write_atomic(out, lambda tmp: _movie(src, tmp))
     fig = {"sample": _sample_figure, "orientations": _orientations_figure,
            "stress-strain": _stress_strain_figure, "broken-map": _broken_map_figure}[kind](src)
     return _write_atomic(out, lambda tmp: fig.savefig(tmp, dpi=DPI))
+
+
+def _dimension(src: _Source) -> int:
+    """3 for a 3D sample or run (the sample's ``dimension`` attribute, else the run file's
+    box), else 2."""
+    from cdem.io.sample3d import sample_dimension
+
+    if src.sample is not None and src.sample.is_file():
+        return sample_dimension(src.sample) or 2
+    if _has_run_file(src):
+        with _run_file(src) as f:
+            return int(np.ravel(f["particles/grains/box"].attrs.get("dimension", 2))[0])
+    return 2
+
+
+def _read_sample3d(src: _Source):
+    from cdem.io.sample import SampleFileError
+    from cdem.io.sample3d import read_sample3d
+
+    if src.sample is None or not src.sample.is_file():
+        raise PlotInputError(f"sample.h5: no such file (got {str(src.sample)!r})")
+    try:
+        return read_sample3d(src.sample)
+    except SampleFileError as err:
+        raise PlotInputError(str(err)) from None
+
+
+def _sample3d(src: _Source) -> Figure:
+    from cdem.plot3d import sample_figure
+
+    s = _read_sample3d(src)
+    return sample_figure(s.packed(), s.attrs)
+
+
+def _broken_map3d(src: _Source) -> Figure:
+    from cdem.plot3d import broken_map_figure
+
+    with _run_file(src) as f:
+        b = f["breakages"]
+        k = len(b["step"])
+        brk = {name: b[name][:k] for name in ("step", "x", "y", "z", "mode")}
+    keep = brk["step"] >= 0
+    brk = {name: col[keep] for name, col in brk.items()}
+    box = _read_sample3d(src).packed().box
+    peak = _peak_step(src)
+    return broken_map_figure(brk, box, peak, f"breakages of {src.run_dir} (peak at step "
+                             f"{peak:.0f})")
+
+
+def _orientations3d(src: _Source) -> Figure:
+    from cdem.plot3d import orientations_figure
+
+    if not _has_run_file(src):
+        from scipy.spatial import cKDTree
+
+        p = _read_sample3d(src).packed()
+        pos, r = p.positions, p.radii
+        pairs = np.array(sorted(cKDTree(pos).query_pairs(3.0 * r.max())), dtype=np.int64)
+        pairs = pairs.reshape(-1, 2)
+        near = (np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+                <= 1.5 * (r[pairs[:, 0]] + r[pairs[:, 1]]))
+        pairs = pairs[near]
+        return orientations_figure([("sample", np.zeros((0, 3)),
+                                     pos[pairs[:, 1]] - pos[pairs[:, 0]])])
+    peak = _peak_step(src)
+    panels = []
+    with _run_file(src) as f:
+        step = _snapshot_steps(f, src)
+        offset = f["contacts/offset"][()]
+        bonds = f["connectivity/bonds"][()]
+        n = f["particles/grains/id"].shape[0]
+        picks = _rose_snapshots(step, offset, peak)
+        for phase, t in zip(PHASES, picks, strict=True):
+            if t in picks[:PHASES.index(phase)]:   # one snapshot for two stages: once
+                continue
+            rows = f["contacts/rows"][offset[t]:offset[t + 1]]
+            grain = (rows[:, 0] < n) & (rows[:, 1] < n)
+            pos = f["particles/grains/position/value"][t]
+            alive = f["connectivity/bond_alive/value"][t].astype(bool)
+            pairs = np.unique(np.sort(bonds[alive], axis=1), axis=0) if len(bonds) else \
+                np.zeros((0, 2), np.int64)
+            panels.append((f"{phase}, step {int(step[t])}", rows[grain][:, 5:8],
+                           pos[pairs[:, 1]] - pos[pairs[:, 0]]))
+    return orientations_figure(panels)
 
 
 def _write_atomic(out: Path, write) -> Path:

@@ -517,3 +517,48 @@ def test_sweep_curves_legend_follows_the_hue_in_numeric_order(tmp_path):
     (legend,) = fig.legends
     assert [t.get_text() for t in legend.get_texts()] == [
         "cohesion.sigma_r = 0.0002", "cohesion.sigma_r = 0.001", "cohesion.sigma_r = 0.005"]
+
+
+@pytest.fixture(scope="module")
+def run3d(tmp_path_factory):
+    """A small 3D run (60 spheres; snapshots at steps 0, 200, 400 and 600)."""
+    from cdem import api
+    from cdem.spec import load_spec
+
+    d = tmp_path_factory.mktemp("run3d")
+    (d / "c.yaml").write_text("""name: p3
+dimension: 3
+seed: 1
+packing: {n_particles: 60, shape: sphere, phi: 0.48, aspect_ratio: 1.5}
+cohesion: {E: 1.0, nu: 0.25, sigma_r: 5.0e-3, section: diameter}
+compression: {velocity: 1.0e-3, eps_max: 0.05, stop_fraction: 0.0, record_every: 50,
+              snapshot_every: 200, max_steps: 600}
+""", encoding="utf-8")
+    return api.compress(load_spec(d / "c.yaml"), out=d / "run", quiet=True)
+
+
+@pytest.mark.parametrize("kind", ["sample", "broken-map", "orientations", "stress-strain"])
+def test_each_3d_kind_writes_a_png(run3d, kind):
+    out = make_figure(run3d, kind=kind)
+    assert out == run3d / f"{kind}.png" and out.stat().st_size > 10_000
+
+
+def test_3d_movie_is_refused_in_one_line_and_the_projection_is_equal_area(run3d):
+    """A 3D movie: one line naming the kind, nothing written. The projection: the vertical
+    at the centre, horizontals on the unit circle, n and -n at one point, and equal areas:
+    directions uniform on the sphere fill the disc uniformly (the share within radius
+    sqrt(1/2), the cap up to 60 degrees from vertical, is 1/2 within 0.01 for 20 000)."""
+    from cdem.plot3d import lambert, vertical_share
+
+    with pytest.raises(PlotInputError, match="kind: movie draws 2D runs only"):
+        make_figure(run3d, kind="movie")
+    assert not (run3d / "movie.gif").exists()
+    p = lambert(np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 0, -1.0], [0.6, 0, -0.8]]))
+    np.testing.assert_allclose(p[0], 0.0)
+    np.testing.assert_allclose(np.linalg.norm(p[1]), 1.0)
+    np.testing.assert_allclose(p[2], 0.0)
+    np.testing.assert_allclose(p[3], lambert(np.array([[-0.6, 0, 0.8]]))[0])
+    u = np.random.default_rng(0).normal(size=(20_000, 3))
+    r = np.linalg.norm(lambert(u), axis=1)
+    assert abs((r <= np.sqrt(0.5)).mean() - 0.5) < 0.01
+    assert abs(vertical_share(u) - (1 - np.cos(np.radians(30)))) < 0.01
