@@ -9,9 +9,12 @@ the end, the breakages), ``run.xdmf`` (:mod:`cdem.io.xdmf`: the grains' surfaces
 centroids, the bonds and the platens for ParaView) and ``summary.json`` (written
 atomically at the end), and draws the stress-strain figure.
 
-What 3D runs do not have yet, and refuse in one line rather than ignore: ``--resume``
-(no checkpoints), ``solver.dt: auto`` and ``solver.error_budget`` (2D's step
-chooser).
+Every ``compression.checkpoint_every`` steps the run's whole state goes to
+``checkpoint.pkl`` (atomically); ``--resume`` continues from it, after keeping the rows and
+the snapshots up to it, and gives the files the run would have given uninterrupted.
+
+What 3D runs do not have yet, and refuse in one line rather than ignore: ``solver.dt:
+auto`` and ``solver.error_budget`` (2D's step chooser).
 """
 
 from __future__ import annotations
@@ -39,14 +42,13 @@ from cdem.summary import finite_or_null, platen_mismatch, summary_line
 
 # The files a 3D compression writes into its directory (besides sample.h5).
 RUN_FILES_3D = ("stress_strain.csv", "summary.json", "stress-strain.png", "run.h5",
-                "run.xdmf")
+                "run.xdmf", "checkpoint.pkl")
+CHECKPOINT = "checkpoint.pkl"
 
 
-def refusals3d(spec: ExperimentSpec, resume: bool = False) -> None:
+def refusals3d(spec: ExperimentSpec) -> None:
     """The 3D run's refusals of what it cannot do yet (before anything is written)."""
     problems = []
-    if resume:
-        problems.append("--resume: 3D runs keep no checkpoint yet; run again (--restart)")
     if spec.solver.dt == "auto":
         problems.append("solver.dt: auto chooses 2D steps only; give a number in 3D "
                         "(got 'auto')")
@@ -120,9 +122,12 @@ def read3d(path: Path):
 
 
 def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
-                   quiet: bool = False) -> Path:
+                   quiet: bool = False, resume: bool = False) -> Path:
     """Bond and compress the 3D sample at ``source_path`` (None: pack one into ``out``)
-    into ``out``. The caller holds ``out``'s lock and made the refusals."""
+    into ``out``, or (``resume``) continue the run in ``out`` from its checkpoint. The
+    caller holds ``out``'s lock and made the refusals."""
+    import pickle
+
     from cdem.experiments.uniaxial3d import compress3d
     from cdem.progress import Progress
 
@@ -141,23 +146,61 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
         tmp = out / ".sample.h5.tmp"
         shutil.copyfile(source_path, tmp)
         os.replace(tmp, out / "sample.h5")
-    for name in RUN_FILES_3D:
-        (out / name).unlink(missing_ok=True)
     progress = Progress(quiet)
     csv_path = out / "stress_strain.csv"
     state = {"file": None, "writer": None, "rows": 0, "run": None}
     h = config_hash(spec)
+    resumed = None
+    if resume:
+        with open(out / CHECKPOINT, "rb") as fh:
+            saved = pickle.load(fh)
+        if saved.get("config_hash") != h:
+            raise SpecError([f"--resume: the checkpoint in {str(out)!r} belongs to another "
+                             f"spec (config hash {saved.get('config_hash')}, this one {h})"])
+        resumed = saved["state"]
+        at = resumed["steps"]
+        with open(csv_path, newline="") as fh:   # the rows up to the checkpoint, kept
+            kept = [r for r in csv.DictReader(fh) if int(r["step"]) <= at]
+        tmp = out / ".stress_strain.csv.tmp"
+        with open(tmp, "w", newline="") as fh:
+            table = csv.DictWriter(fh, fieldnames=list(resumed["rows"][0]) if kept else [])
+            if kept:
+                table.writeheader()
+                table.writerows(kept)
+        os.replace(tmp, csv_path)
+        state["file"] = open(csv_path, "a", newline="")
+        if kept:
+            state["writer"] = csv.DictWriter(state["file"], fieldnames=list(kept[0]))
+        state["rows"] = len(kept)
+        state["run"] = _run_writer(out / "run.h5", resumed["scene"], spec, h, sample,
+                                   resume_step=at)
+        for name in ("summary.json", "stress-strain.png", "run.xdmf"):
+            (out / name).unlink(missing_ok=True)
+    else:
+        for name in RUN_FILES_3D:
+            (out / name).unlink(missing_ok=True)
 
     def snapshot(scene, step):
         if state["run"] is None:
             state["run"] = _run_writer(out / "run.h5", scene, spec, h, sample)
         _snapshot3(state["run"], scene, step, sample)
 
+    def checkpoint(st):
+        if state["run"] is not None:
+            state["run"].flush()
+        tmp = out / f".{CHECKPOINT}.tmp"
+        tmp.write_bytes(pickle.dumps({"state": st, "config_hash": h, "version": __version__},
+                                     protocol=pickle.HIGHEST_PROTOCOL))
+        os.replace(tmp, out / CHECKPOINT)
+
     def record(row):
         if state["writer"] is None:
-            state["file"] = open(csv_path, "w", newline="")
+            if state["file"] is None:
+                state["file"] = open(csv_path, "w", newline="")
             state["writer"] = csv.DictWriter(state["file"], fieldnames=list(row))
             state["writer"].writeheader()
+        if not state.get("started"):
+            state["started"] = True
             height = float(sample.box[5] - sample.box[2])   # rows to eps_max, about
             progress.start("compress", int(k.eps_max * height / (k.velocity * spec.solver.dt
                                                                   * k.record_every)) + 1)
@@ -179,7 +222,8 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
             z=c.z, seed=spec.solver.seed, displacement=c.displacement,
             damping=c.damping_treatment, tol=spec.solver.tol, max_iter=spec.solver.max_iter,
             progress=record, max_steps=k.max_steps, snapshot_every=k.snapshot_every,
-            on_snapshot=snapshot)
+            on_snapshot=snapshot, checkpoint_every=k.checkpoint_every,
+            on_checkpoint=checkpoint, resume=resumed)
     finally:
         if state["file"] is not None:
             state["file"].close()
@@ -210,7 +254,7 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
     return out
 
 
-def _run_writer(path: Path, scene, spec: ExperimentSpec, h: str, sample):
+def _run_writer(path: Path, scene, spec: ExperimentSpec, h: str, sample, resume_step=None):
     """The 3D :class:`~cdem.io.run_file.RunWriter` of ``scene``'s grains (bodies
     ``0..n-1``; each polyhedron's principal-frame vertices and its faces as triangles, a
     sphere's radius) and bonds."""
@@ -239,7 +283,8 @@ def _run_writer(path: Path, scene, spec: ExperimentSpec, h: str, sample):
                      np.zeros((0, 3)), vstart=vstart, vcount=vcount, radius=radius,
                      bond_ij=bonds[["body_i", "body_j"]].to_numpy(), box=box,
                      observables=list(ROW_UNITS), units=ROW_UNITS,
-                     triangles=np.concatenate(tris) if tris else np.zeros((0, 3), np.int64))
+                     triangles=np.concatenate(tris) if tris else np.zeros((0, 3), np.int64),
+                     resume_step=resume_step)
 
 
 def _snapshot3(writer, scene, step: int, sample) -> None:
@@ -276,23 +321,41 @@ def check_sample_dimension(path: Path, spec: ExperimentSpec) -> None:
 
 
 def compress3d_command(spec, out: Path, sample: Path | None, resume: bool, quiet: bool,
-                restart: bool) -> Path:
+                       restart: bool) -> Path:
     """``cdem compress`` of a ``dimension: 3`` spec (:func:`cdem.runs.compress` hands it
-    over): the refusals, the directory lock, the sample found, given or packed."""
+    over): the refusals, the directory lock, the sample found, given or packed; with
+    ``resume`` the run in ``out`` continued from its checkpoint (2D's refusals: no
+    checkpoint, another spec, another sample)."""
     from cdem.io.lock import DirectoryLock
+    from cdem.runs import _compress_state, _finished, _same_file_content
 
-    refusals3d(spec, resume)
+    refusals3d(spec)
     if sample is not None:
         read3d(Path(sample))
+    if resume and sample is not None and not _same_file_content(Path(sample),
+                                                                out / "sample.h5"):
+        raise SpecError([f"--resume, --sample: {str(sample)!r} is not the sample the run in "
+                         f"{str(out)!r} was started with; resume without --sample"])
 
     def refuse_a_run():
-        if not restart and any((out / name).exists() for name in RUN_FILES_3D[:2]):
-            raise SpecError([f"out: {str(out)!r} holds a run already; start it again with "
-                             "--restart, or choose another -o"])
+        if resume:
+            _compress_state(out, resume, restart, spec, CHECKPOINT)
+        elif not restart and any((out / name).exists() for name in RUN_FILES_3D[:2]):
+            raise SpecError([f"out: {str(out)!r} holds a run already; continue it with "
+                             "--resume, start it again with --restart, or choose another -o"])
 
     refuse_a_run()
     with DirectoryLock(out, "cdem compress"):
         refuse_a_run()  # again, now that it is ours
+        if resume and _finished(out, spec):
+            from cdem.progress import Progress
+
+            summary = json.loads((out / "summary.json").read_text())
+            Progress(quiet).message(f"run: {out}: finished already ({summary['steps']} "
+                                    f"steps, {summary['stop_reason']}); nothing to resume")
+            return out
+        if resume:
+            return compress3d_run(spec, out, out / "sample.h5", quiet, resume=True)
         source = Path(sample) if sample is not None else None
         if source is None and (out / "sample.h5").exists():
             from cdem.io.sample3d import sample_dimension

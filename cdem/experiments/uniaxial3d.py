@@ -83,7 +83,7 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                section="diameter", z=None, seed=0, displacement="objective",
                damping="auto", tol=1e-4, max_iter=200, progress=None, on_end=None,
                seat_stress=SEAT_STRESS, max_steps=None, snapshot_every=None,
-               on_snapshot=None):
+               on_snapshot=None, checkpoint_every=None, on_checkpoint=None, resume=None):
     """Compress ``packed`` (the module docstring). Returns ``(rows, summary)``: the rows as
     a pandas DataFrame, the summary a dict (``E_M, E_M_r2, nu_M_x, nu_M_y, nu_M,
     peak_stress, peak_strain, final broken fractions, network, steps, stop_reason
@@ -91,9 +91,90 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     given), wall_s, damping``). ``on_end(scene)`` is called with the scene at the end
     (its breakages, bonds, positions). ``on_snapshot(scene, step)``, when given, is called
     once bonded (step 0), at the first record at or after every ``snapshot_every`` steps
-    of compression, and at the end."""
+    of compression, and at the end. ``on_checkpoint(state)`` is called at the first
+    record at or after every ``checkpoint_every`` steps, after that record's
+    ``progress`` and snapshot, with the run's whole state (a dict holding the scene;
+    picklable): given back as ``resume`` (with the same arguments otherwise), the run
+    continues from it and gives the rows it would have given uninterrupted."""
     import pandas as pd
 
+    if resume is None:
+        st = _start(packed, cohesion, mu_pp, mu_pw, dt, velocity, eps_max, record_every,
+                    section, z, seed, displacement, damping, tol, max_iter, seat_stress,
+                    max_steps)
+        if on_snapshot is not None:
+            on_snapshot(st["scene"], 0)
+            st["snapped"] = 0
+    else:
+        st = resume
+    scene, top, bottom = st["scene"], st["top"], st["bottom"]
+    grains, band, ref, h0, area = st["grains"], st["band"], st["ref"], st["h0"], st["area"]
+    rows = st["rows"]
+    t0, wall0 = time.perf_counter(), st["wall_s"]
+    while st["steps"] < st["limit"]:
+        scene.step(record_every)
+        st["steps"] += record_every
+        steps = st["steps"]
+        f_bottom = scene.mean_reaction(bottom)[2]
+        f_top = scene.mean_reaction(top)[2]
+        scene.track_reactions([bottom, top])
+        gap = scene.positions[top][2] - scene.positions[bottom][2] - WALL_THICKNESS
+        strain = (h0 - gap) / h0
+        lat = _band_strains(ref, scene.positions[grains][band])
+        state = scene.bond_states()   # not the bonds() table: 1e5 rows every record
+        states = state == L.ALIVE
+        nb = max(len(states), 1)
+        row = {"step": steps, "strain": strain, "stress_top": f_top / area,
+               "stress_bottom": -f_bottom / area,
+               "stress_mismatch_mean": (f_top + f_bottom) / area,
+               "lateral_x": lat[0], "lateral_y": lat[1],
+               "broken_fraction": 1.0 - states.mean() if len(states) else 0.0,
+               "broken_tension": float((state == L.BROKEN_TENSION).sum()) / nb,
+               "broken_shear": float((state == L.BROKEN_SHEAR).sum()) / nb}
+        rows.append(row)
+        # 2D's post-peak stop: the peak of the rows where both platens carry the load
+        if quasi_static({"stress_top_mean": row["stress_top"],
+                         "stress_bottom_mean": row["stress_bottom"]}) and (
+                row["stress_top"] > st["stop_peak"][0]):
+            st["stop_peak"] = (row["stress_top"], steps)
+        if progress is not None:
+            progress(row)
+        if on_snapshot is not None and snapshot_every and (
+                steps // snapshot_every > st["snapped"] // snapshot_every):
+            on_snapshot(scene, steps)
+            st["snapped"] = steps
+        if past_peak(row, st["stop_peak"], steps, stop_fraction):
+            st["stop_reason"] = "post_peak"
+            break
+        if on_checkpoint is not None and checkpoint_every and (
+                steps // checkpoint_every > st["checkpointed"] // checkpoint_every):
+            st["checkpointed"] = steps
+            st["wall_s"] = wall0 + time.perf_counter() - t0
+            on_checkpoint(st)
+    steps = st["steps"]
+    if on_snapshot is not None and st["snapped"] != steps:
+        on_snapshot(scene, steps)
+    table = pd.DataFrame(rows)
+    if on_end is not None:
+        on_end(scene)
+    fits = {}
+    for a in ("x", "y"):
+        t = table.rename(columns={f"lateral_{a}": "lateral_strain"})
+        fits[a] = macroscopic(t)
+    summary = {k: v for k, v in fits["x"].items() if not k.startswith("nu_M")}
+    summary.update(nu_M_x=fits["x"]["nu_M"], nu_M_y=fits["y"]["nu_M"],
+                   nu_M=0.5 * (fits["x"]["nu_M"] + fits["y"]["nu_M"]),
+                   n_particles=len(grains), n_interactions=scene.n_interactions,
+                   network=st["network"], steps=steps, stop_reason=st["stop_reason"],
+                   wall_s=wall0 + time.perf_counter() - t0,
+                   damping=scene.bond_damping_used, band_grains=int(band.sum()),
+                   height=h0, width=st["width"])
+    return table, summary
+
+
+def _start(packed, cohesion, mu_pp, mu_pw, dt, velocity, eps_max, record_every, section, z,
+           seed, displacement, damping, tol, max_iter, seat_stress, max_steps) -> dict:
+    """The compression's scene, seated and bonded, and its loop's state at step 0."""
     width = packed.box[3]
     n = len(packed.radii)
     scene = Scene3D(dt=dt, tol=tol, max_iter=max_iter, seed=seed,
@@ -126,68 +207,12 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     bottom_z = pos0[bottom][2] + 0.5 * WALL_THICKNESS
     mid = pos0[grains, 2]
     band = (mid > bottom_z + h0 / 3.0) & (mid < bottom_z + 2.0 * h0 / 3.0)
-    ref = pos0[grains][band].copy()
     scene.set_velocity(top, (0.0, 0.0, -velocity))
     scene.track_reactions([bottom, top])
-    snapped = -1   # the step of the last snapshot
-    if on_snapshot is not None:
-        on_snapshot(scene, 0)
-        snapped = 0
-    rows = []
-    stop_peak = (-math.inf, 0)
-    steps = 0
-    t0 = time.perf_counter()
     to_eps_max = int(math.ceil(eps_max * h0 / (velocity * dt))) + record_every
     limit = to_eps_max if max_steps is None else min(to_eps_max, int(max_steps))
-    stop_reason = "eps_max" if limit == to_eps_max else "max_steps"
-    while steps < limit:
-        scene.step(record_every)
-        steps += record_every
-        f_bottom = scene.mean_reaction(bottom)[2]
-        f_top = scene.mean_reaction(top)[2]
-        scene.track_reactions([bottom, top])
-        gap = scene.positions[top][2] - scene.positions[bottom][2] - WALL_THICKNESS
-        strain = (h0 - gap) / h0
-        lat = _band_strains(ref, scene.positions[grains][band])
-        state = scene.bond_states()   # not the bonds() table: 1e5 rows every record
-        states = state == L.ALIVE
-        nb = max(len(states), 1)
-        row = {"step": steps, "strain": strain, "stress_top": f_top / area,
-               "stress_bottom": -f_bottom / area,
-               "stress_mismatch_mean": (f_top + f_bottom) / area,
-               "lateral_x": lat[0], "lateral_y": lat[1],
-               "broken_fraction": 1.0 - states.mean() if len(states) else 0.0,
-               "broken_tension": float((state == L.BROKEN_TENSION).sum()) / nb,
-               "broken_shear": float((state == L.BROKEN_SHEAR).sum()) / nb}
-        rows.append(row)
-        # 2D's post-peak stop: the peak of the rows where both platens carry the load
-        if quasi_static({"stress_top_mean": row["stress_top"],
-                         "stress_bottom_mean": row["stress_bottom"]}) and (
-                row["stress_top"] > stop_peak[0]):
-            stop_peak = (row["stress_top"], steps)
-        if progress is not None:
-            progress(row)
-        if on_snapshot is not None and snapshot_every and (
-                steps // snapshot_every > snapped // snapshot_every):
-            on_snapshot(scene, steps)
-            snapped = steps
-        if past_peak(row, stop_peak, steps, stop_fraction):
-            stop_reason = "post_peak"
-            break
-    if on_snapshot is not None and snapped != steps:
-        on_snapshot(scene, steps)
-    table = pd.DataFrame(rows)
-    if on_end is not None:
-        on_end(scene)
-    fits = {}
-    for a in ("x", "y"):
-        t = table.rename(columns={f"lateral_{a}": "lateral_strain"})
-        fits[a] = macroscopic(t)
-    summary = {k: v for k, v in fits["x"].items() if not k.startswith("nu_M")}
-    summary.update(nu_M_x=fits["x"]["nu_M"], nu_M_y=fits["y"]["nu_M"],
-                   nu_M=0.5 * (fits["x"]["nu_M"] + fits["y"]["nu_M"]),
-                   n_particles=n, n_interactions=scene.n_interactions, network=network,
-                   steps=steps, stop_reason=stop_reason, wall_s=time.perf_counter() - t0,
-                   damping=scene.bond_damping_used, band_grains=int(band.sum()),
-                   height=h0, width=width)
-    return table, summary
+    return {"scene": scene, "top": top, "bottom": bottom, "grains": grains, "band": band,
+            "ref": pos0[grains][band].copy(), "h0": h0, "area": area, "width": width,
+            "network": network, "rows": [], "stop_peak": (-math.inf, 0), "steps": 0,
+            "snapped": -1, "checkpointed": 0, "wall_s": 0.0, "limit": limit,
+            "stop_reason": "eps_max" if limit == to_eps_max else "max_steps"}

@@ -2,8 +2,8 @@
 120-sphere sample, and the one-line refusals of bad 3D input (issue 27, acceptance 6): a
 2D shape in 3D, a 3D shape in 2D, a polyhedron of fewer than 4 vertices, phi beyond the
 3D jamming fraction, a 2D-only key (elongation), n_pts against the dimension, a sample
-of the other dimension, what 3D runs cannot do yet (--resume, dt auto); exit 2 and
-nothing written."""
+of the other dimension, what 3D runs cannot do yet (dt auto), --resume without a
+checkpoint; exit 2 and nothing written; a killed run resumed to the same files."""
 
 from __future__ import annotations
 
@@ -119,13 +119,71 @@ def test_what_3d_runs_cannot_do_yet_is_refused(tmp_path, setting, words):
     assert words in _refused(tmp_path, "compress", CONFIG, setting)
 
 
-def test_resume_is_refused_in_3d(tmp_path):
+def test_resume_without_a_checkpoint_is_refused_in_3d(tmp_path):
     cfg = tmp_path / "c.yaml"
     cfg.write_text(CONFIG)
     result = runner.invoke(app, ["compress", str(cfg), "-o", str(tmp_path / "o"), "-q",
                                  "--resume"])
-    assert result.exit_code == 2 and "--resume: 3D runs keep no checkpoint" in result.output
-    assert not (tmp_path / "o").exists()
+    assert result.exit_code == 2 and "--resume: no checkpoint to resume from" in result.output
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+RESUME_CONFIG = CONFIG.replace(
+    "compression: {velocity: 2.0e-4, eps_max: 0.02, record_every: 50}",
+    "compression: {velocity: 2.0e-4, eps_max: 0.02, record_every: 50, stop_fraction: 0.0,\n"
+    "              snapshot_every: 100, checkpoint_every: 200, max_steps: 600}")
+
+
+def test_a_killed_3d_run_resumes_to_the_same_files(run3d, tmp_path, monkeypatch):
+    """Killed at step 350 (its checkpoint at 200; rows to 350 and snapshots to 300 on
+    disk), resumed with --resume, the run gives the uninterrupted run's stress_strain.csv
+    byte for byte and the same run.h5 datasets (positions, bonds' states, contacts,
+    breakages, observables); the kill is an exception raised from the row callback, in
+    process, after the row is written."""
+    import shutil
+
+    import numpy as np
+
+    import cdem.experiments.uniaxial3d as u3
+
+    d, _ = run3d
+    cfg = tmp_path / "r.yaml"
+    cfg.write_text(RESUME_CONFIG)
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    for out in (whole, killed):
+        out.mkdir()
+        shutil.copyfile(d / "run" / "sample.h5", out / "sample.h5")
+    assert runner.invoke(app, ["compress", str(cfg), "-o", str(whole), "-q"]).exit_code == 0
+    real = u3.compress3d
+
+    class Kill(Exception):
+        pass
+
+    def killing(*args, progress=None, **kw):
+        def row(r):
+            progress(r)
+            if r["step"] == 350:
+                raise Kill
+
+        return real(*args, progress=row, **kw)
+
+    monkeypatch.setattr(u3, "compress3d", killing)
+    result = runner.invoke(app, ["compress", str(cfg), "-o", str(killed), "-q"])
+    assert isinstance(result.exception, Kill)
+    assert not (killed / "summary.json").exists() and (killed / "checkpoint.pkl").exists()
+    assert pd.read_csv(killed / "stress_strain.csv").step.max() == 350
+    monkeypatch.setattr(u3, "compress3d", real)
+    result = runner.invoke(app, ["compress", str(cfg), "-o", str(killed), "-q", "--resume"])
+    assert result.exit_code == 0, result.output
+    assert (killed / "stress_strain.csv").read_bytes() == (whole / "stress_strain.csv").read_bytes()
+    with h5py.File(whole / "run.h5") as a, h5py.File(killed / "run.h5") as b:
+        for name in ("particles/grains/position/value", "particles/grains/position/step",
+                     "connectivity/bond_alive/value", "contacts/rows", "contacts/offset",
+                     "breakages/interaction", "breakages/z", "observables/stress_top/value"):
+            np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)
+    s1 = json.loads((whole / "summary.json").read_text())
+    s2 = json.loads((killed / "summary.json").read_text())
+    assert s1["E_M"] == s2["E_M"] and s1["steps"] == s2["steps"] == 600
 
 
 def test_a_sample_of_the_other_dimension_is_refused(run3d, tmp_path):
