@@ -287,11 +287,17 @@ def random_convex(n_vertices: int, rng, radius: float = 0.5, squash: float = 0.3
     return radius * d * (1.0 - squash * rng.random(3))
 
 
+# clip_convex: a piece below this share of the hull's volume counts as none (a grain
+# cut 1e-6 d below a face would be a flake of almost no mass).
+MIN_CLIP_SHARE = 1e-3
+
+
 def clip_convex(vertices, point, normal) -> np.ndarray | None:
     """The part of the convex hull of ``vertices (k, 3)`` on the side of the plane through
     ``point`` that ``normal`` points to: the hull's vertices there and its edges' crossings
     of the plane (the vertices of the clipped hull, in the given frame; duplicates within
-    1e-12 merged). None when less than a sliver is left (fewer than 4 points)."""
+    1e-12 merged). None when less than :data:`MIN_CLIP_SHARE` of its volume is left (or no
+    solid: fewer than 4 points, or all of them on a plane)."""
     hull = polyhedron_properties(vertices)
     v = hull.vertices @ hull.rotation.T + hull.centroid
     n = np.asarray(normal, dtype=float)
@@ -302,4 +308,10 @@ def clip_convex(vertices, point, normal) -> np.ndarray | None:
     pts = v[a][cross] + t[:, None] * (v[b][cross] - v[a][cross])
     out = np.concatenate((v[s >= 0], pts))
     out = out[np.unique(np.round(out / 1e-12).astype(np.int64), axis=0, return_index=True)[1]]
-    return out if len(out) >= 4 else None
+    if len(out) < 4:
+        return None
+    try:
+        left = polyhedron_properties(out).volume
+    except ValueError:   # flat: the plane through a face
+        return None
+    return out if left >= MIN_CLIP_SHARE * hull.volume else None

@@ -306,8 +306,12 @@ def _snapshot3(writer, scene, step: int, sample) -> None:
     writer.write_snapshot(step, step * scene.dt, pos[:n], scene.principal_orientations[:n],
                           scene.velocities[:n], scene.omegas[:n], state == L.ALIVE, box,
                           contacts)
-    if (state != L.ALIVE).any():
-        writer.write_breakages(scene.breakages())
+    if (state != L.ALIVE).any():   # on the compression's clock, as the snapshots
+        brk = scene.breakages()
+        offset = scene.n_steps - step   # the scene's steps before the loading (seating)
+        brk["step"] = brk["step"] - offset
+        brk["time"] = brk["step"] * scene.dt
+        writer.write_breakages(brk)
 
 
 def check_sample_dimension(path: Path, spec: ExperimentSpec) -> None:

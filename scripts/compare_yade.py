@@ -52,11 +52,21 @@ CPM = {"young": 1.0, "poisson": 0.25, "sigma_t": 5e-3, "eps_crack_onset": 5e-3,
        "dt_safety": 0.8, "int_radius": 1.5, "stop_fraction": 0.3}
 
 
-def secant_modulus(strain, stress):
-    """The slope of the stress against the strain between 10 % and 50 % of the peak
-    (the rows up to the peak)."""
+def peak_row(stress, bottom=None):
+    """The peak's row: the largest stress over the rows where the bottom platen carries at
+    least half the top's load (2D's quasi-static rows: the top platen's start-up load is
+    no peak), all rows when there is no bottom column (YADE's strainer: one mean)."""
+    stress = np.asarray(stress)
+    if bottom is None:
+        return int(np.argmax(stress))
+    ok = np.asarray(bottom) >= 0.5 * stress
+    return int(np.flatnonzero(ok)[np.argmax(stress[ok])]) if ok.any() else int(np.argmax(stress))
+
+
+def secant_modulus(strain, stress, k):
+    """The slope of the stress against the strain between 10 % and 50 % of the peak at
+    row ``k`` (the rows up to it)."""
     strain, stress = np.asarray(strain), np.asarray(stress)
-    k = int(np.argmax(stress))
     s, e = stress[:k + 1], strain[:k + 1]
     m = (s >= 0.1 * stress[k]) & (s <= 0.5 * stress[k])
     if m.sum() < 2:
@@ -82,13 +92,13 @@ def run_cdem(packed, velocity, threads, record_every):
                          record_every=record_every,
                          progress=lambda row: stamps.append(time.perf_counter()),
                          on_snapshot=snap, snapshot_every=10 ** 9)
-    k = int(np.argmax(rows.stress_top.to_numpy()))
+    k = peak_row(rows.stress_top, rows.stress_bottom)
     wall = [t - start["t"] for t in stamps]
     return {"threads": threads, "steps": int(rows.step.iloc[-1]),
             "ms_per_step": 1e3 * wall[-1] / int(rows.step.iloc[-1]),
             "steps_to_peak": int(rows.step.iloc[k]), "wall_to_peak_s": wall[k],
             "peak": float(rows.stress_top.iloc[k]), "peak_strain": float(rows.strain.iloc[k]),
-            "E_M_secant": secant_modulus(rows.strain, rows.stress_top),
+            "E_M_secant": secant_modulus(rows.strain, rows.stress_top, k),
             "E_M_fit": s["E_M"], "interactions": s["n_interactions"],
             "dt": 0.1, "curve": rows[["step", "strain", "stress_top"]].to_numpy().tolist()}
 
@@ -115,14 +125,14 @@ def run_yade(packed, velocity, threads, record_every, eps_max):
         out = json.loads(dst.read_text())
         version = subprocess.run([yade, "-v"], capture_output=True, text=True).stdout.strip()
     rows = np.array(out["rows"])
-    k = int(np.argmax(rows[:, 2]))
+    k = peak_row(rows[:, 2])
     wall = np.cumsum(out["chunk_s"])
     steps = int(rows[-1, 0])
     return {"threads": threads, "version": version.splitlines()[-1] if version else "",
             "steps": steps, "ms_per_step": 1e3 * float(wall[-1]) / steps,
             "steps_to_peak": int(rows[k, 0]), "wall_to_peak_s": float(wall[k]),
             "peak": float(rows[k, 2]), "peak_strain": float(rows[k, 1]),
-            "E_M_secant": secant_modulus(rows[:, 1], rows[:, 2]), "bonds": out["bonds"],
+            "E_M_secant": secant_modulus(rows[:, 1], rows[:, 2], k), "bonds": out["bonds"],
             "dt": out["dt"], "reached_eps_max": bool(k == len(rows) - 1),
             "curve": rows.tolist()}
 

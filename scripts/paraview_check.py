@@ -22,8 +22,9 @@ step: grains coloured by their broken interactions, the bonds still alive, the p
 A 3D run (its XDMF has a ``centres`` block) is checked alike: the grains' surfaces (one
 triangle a cell, arrays ``id`` and ``broken``), the centroids (one vertex a grain, point
 arrays ``id velocity speed omega broken``), the bonds and the two platens (hexahedra);
-its screenshot looks at the sample from an oblique angle, cut in half at ``y = W / 2``
-(the grains whose centroid lies beyond it hidden) so that the inside shows.
+its screenshot looks at the sample from an oblique angle, cut in half at the middle of
+its y extent (ParaView's crinkle clip: the triangles with a vertex at larger y kept,
+whole) so that the inside shows.
 """
 
 import argparse
@@ -106,8 +107,9 @@ def check(reader_name, xdmf, expected_steps, n_grains, n_pairs, n_centres=0):
 
 
 def screenshot3(xdmf, path):
-    """The 3D picture: the last step, oblique, the grains with centroid y < W / 2 shown
-    (the half towards the camera hidden), coloured by their broken interactions."""
+    """The 3D picture: the last step, oblique, the triangles beyond the middle of the y
+    extent kept (the half towards the camera hidden), coloured by their grains' broken
+    interactions."""
     reader = simple.XDMFReader(FileNames=[str(xdmf)])
     times = list(reader.TimestepValues)
     view = simple.CreateRenderView()

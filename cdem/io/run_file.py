@@ -148,7 +148,12 @@ def world_layout3(vertices, vstart, vcount, radius, triangles):
     poly = np.flatnonzero(vcount > 0)
     poly = poly[np.argsort(vstart[poly], kind="stable")]
     tri_owner = (poly[np.searchsorted(vstart[poly], triangles[:, 0], side="right") - 1]
-                 if len(triangles) else np.zeros(0, np.int64))
+                 if len(triangles) and len(poly) else np.zeros(len(triangles), np.int64))
+    if len(triangles):
+        lo, hi = vstart[tri_owner], vstart[tri_owner] + vcount[tri_owner]
+        if not len(poly) or ((triangles < lo[:, None]) | (triangles >= hi[:, None])).any():
+            raise ValueError("triangles: a triangle's vertices are not all in one "
+                             "polyhedron's rows of vertices")
     by_owner = np.argsort(tri_owner, kind="stable")
     first = np.searchsorted(tri_owner[by_owner], np.arange(len(vcount) + 1))
     parts, tris, towner = [], [], []
@@ -379,6 +384,7 @@ class RunWriter:
             (self._template, self._owner, wstart, wcount, world_tris,
              tri_owner) = world_layout3(vertices, vstart, vcount, radius, triangles)
             surface = (triangles, world_tris, tri_owner)
+            self._world_tris = world_tris
         if resume_step is None:
             self._f = h5py.File(self.path, "w", libver=LIBVER)
         else:
@@ -497,6 +503,11 @@ class RunWriter:
         if old != config_hash:
             problems.append(f"config_hash {old!r} != {config_hash!r}")
         g = f[GRAINS]
+        dim = int(np.ravel(g["box"].attrs.get("dimension", 2))[0])
+        if dim != self.dim:
+            problems.append(f"a {dim}D file, and the writer is {self.dim}D")
+        elif dim == 3 and not np.array_equal(g["world_triangles"][()], self._world_tris):
+            problems.append("the grains' surfaces differ")
         if (g["position/value"].shape[1] != self.n
                 or g["vertices_world/value"].shape[1] != len(self._owner)):
             problems.append("the grains differ")

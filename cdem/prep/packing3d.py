@@ -98,12 +98,13 @@ WALL_THICKNESS = 2.0
 END_DEPTH = 0.5
 END_SEAT_FALL_STEPS = 200
 END_SEAT_STEPS = 2000
-END_SEAT_ROUNDS = 5
+END_SEAT_ROUNDS = 8
 # Polyhedra are cut flat instead (:func:`_cut_ends`, 2D's ``smooth_depth``): the slabs of
 # this thickness [d] inside the floor and the lid are cut off; the box is sized for the
 # grains left, reckoning END_CUT_SHARE x phi for the solid fraction of a slab on a wall.
 END_CUT = 0.2
 END_CUT_SHARE = 0.5
+END_CUT_GRID = 8
 
 
 @dataclass
@@ -302,13 +303,14 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     vertices = None if units is None else [press.world_vertices(int(b)) - final[b]
                                            for b in grains]
     seated = held = n_cut = 0
+    settled, end_overlap = True, 0.0
     if cut:   # at the depth that leaves phi exactly
         cut = _cut_depth(final, vertices, box_h, width, phi)
         final, vertices, n_cut = _cut_ends(final, vertices, box_h, cut)
         height = box_h - 2.0 * cut
     elif end_depth > 0:
-        final, vertices, seated, held = _seat_ends(final, 0.5 * d, vertices, width, height,
-                                                   end_depth, dt, recovery, seed + 2)
+        final, vertices, seated, held, settled, end_overlap = _seat_ends(
+            final, 0.5 * d, vertices, width, height, end_depth, dt, recovery, seed + 2)
     radii = 0.5 * d if vertices is None else np.array([np.linalg.norm(v, axis=1).max()
                                                         for v in vertices])
     packed = Packed3D(radii=radii, positions=final, box=(0.0, 0.0, 0.0, width, width, height),
@@ -322,7 +324,8 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
                     "max_overlap": max_overlap,
                     "final_overlap": _max_overlap(press), "final_mix_travel": final_mix_travel,
                     "end_depth": end_depth, "end_grains_seated": seated,
-                    "end_grains_held": held, "end_cut": cut, "end_grains_cut": n_cut,
+                    "end_grains_held": held, "end_seat_settled": settled,
+                    "end_overlap": end_overlap, "end_cut": cut, "end_grains_cut": n_cut,
                     "seed": int(seed)}
     return packed
 
@@ -375,22 +378,31 @@ def _cut_volume(pos, vertices, box_h, cut):
 
 def _cut_depth(pos, vertices, box_h, width, phi):
     """The cut depth (within 1e-6 d) whose cut sample has solid fraction ``phi``: the
-    grains' volume left over ``W^2 (box_h - 2 depth)`` grows with the depth (a slab on a
-    wall holds less than the bulk's fraction); bisection from ``END_CUT / 4`` to
-    ``2 END_CUT``. A target out of that range keeps the end nearest it."""
+    grains' volume left over ``W^2 (box_h - 2 depth)``, on a grid of
+    :data:`END_CUT_GRID` depths from ``END_CUT / 4`` to ``2 END_CUT`` (it need not grow
+    with the depth: a slab on a wall can hold more than the bulk's fraction), then
+    bisection in the first interval that crosses ``phi``. A target no depth reaches is a
+    :class:`PackingError` naming the fractions reached."""
     volume = sum(polyhedron_properties(v).volume for v in vertices)
 
     def fraction(c):
         return (volume - _cut_volume(pos, vertices, box_h, c)) / (width ** 2 * (box_h - 2 * c))
 
-    lo, hi = 0.25 * END_CUT, 2.0 * END_CUT
-    if fraction(lo) >= phi:
-        return lo
-    if fraction(hi) <= phi:
-        return hi
+    grid = np.linspace(0.25 * END_CUT, 2.0 * END_CUT, END_CUT_GRID)
+    values = np.array([fraction(c) for c in grid]) - phi
+    crossing = np.flatnonzero(np.sign(values[:-1]) != np.sign(values[1:]))
+    if values[0] == 0.0:
+        return float(grid[0])
+    if not len(crossing):
+        raise PackingError(f"packing.phi: no cut of the ends leaves {phi:g} (the cut sample's "
+                           f"fraction from {values.min() + phi:.4f} to {values.max() + phi:.4f}"
+                           "); pack it again with another seed", float(values[0] + phi))
+    lo, hi = grid[crossing[0]], grid[crossing[0] + 1]
+    rising = values[crossing[0]] < 0
     while hi - lo > 1e-6:
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if fraction(mid) < phi else (lo, mid)
+        below = fraction(mid) < phi
+        lo, hi = (mid, hi) if below == rising else (lo, mid)
     return 0.5 * (lo + hi)
 
 
@@ -428,9 +440,10 @@ def _seat_ends(pos, radii, vertices, width, height, depth, dt, recovery, seed):
     held where it is, until at rest (at most :data:`END_SEAT_STEPS` steps). A pulled grain
     that then does not rest on its platen, or touches another grain, goes back where it
     was and the rest are pulled again from the start, until every pulled grain rests on
-    its platen alone (at most :data:`END_SEAT_ROUNDS` rounds). Returns the positions, the
-    vertices (about the centroids, world frame; None for spheres), the number of grains
-    seated and the number held back."""
+    its platen alone (at most :data:`END_SEAT_ROUNDS` rounds; if they do not settle by
+    then, every grain stays where it was). Returns the positions, the vertices (about the
+    centroids, world frame; None for spheres), the number of grains seated, the number
+    held back, whether the rounds settled and the largest overlap of the last round."""
     n = len(radii)
     if vertices is None:
         lo, hi = pos[:, 2] - radii, pos[:, 2] + radii
@@ -482,11 +495,14 @@ def _seat_ends(pos, radii, vertices, width, height, depth, dt, recovery, seed):
         if not held.any():
             break
         pull &= ~held
+    else:   # not settled: the last round's grains moved beside ones now put back; none kept
+        return pos, vertices, 0, candidates, False, 0.0
     new = scene.positions[:n].copy()
-    new[~pull] = pos[~pull]   # (held grains of a last round left unfinished: unmoved)
+    new[~pull] = pos[~pull]
     new_vertices = None if vertices is None else [
         scene.world_vertices(int(b)) - new[b] if pull[b] else vertices[b] for b in range(n)]
-    return new, new_vertices, int(pull.sum()), candidates - int(pull.sum())
+    return (new, new_vertices, int(pull.sum()), candidates - int(pull.sum()), True,
+            _max_overlap(scene))
 
 
 def _max_overlap(scene) -> float:

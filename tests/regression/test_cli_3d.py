@@ -119,6 +119,24 @@ def test_what_3d_runs_cannot_do_yet_is_refused(tmp_path, setting, words):
     assert words in _refused(tmp_path, "compress", CONFIG, setting)
 
 
+def test_the_run_file_keeps_one_clock(run3d):
+    """run.h5's breakages are on the snapshots' and the rows' clock, the compression's
+    steps (the scene's count also holds the platen's seating before them): every
+    breakage falls between the first and the last snapshot, its time is its step x dt,
+    and the broken count of the last snapshot is the breakages' count."""
+    import numpy as np
+
+    d, _ = run3d
+    with h5py.File(d / "run" / "run.h5") as f:
+        snaps = f["particles/grains/position/step"][()]
+        brk = f["breakages/step"][()]
+        alive = f["connectivity/bond_alive/value"][-1]
+        assert len(brk) > 0 and snaps[0] == 0
+        assert 0 < brk.min() and brk.max() <= snaps[-1]
+        np.testing.assert_allclose(f["breakages/time"][()], brk * 0.1)
+        assert len(brk) == int((alive == 0).sum())
+
+
 def test_resume_without_a_checkpoint_is_refused_in_3d(tmp_path):
     cfg = tmp_path / "c.yaml"
     cfg.write_text(CONFIG)

@@ -155,3 +155,16 @@ def test_rotation_about_a_fixed_axis_is_integrated_exactly(rate):
     expected = quat_multiply(axis_angle_quat(axis, rate * h * n), q)
     assert abs(abs(cur @ expected) - 1.0) < 1e-13
     assert abs(np.linalg.norm(cur) - 1.0) < 1e-15
+
+
+def test_clip_convex_keeps_the_part_on_the_normal_side_and_no_flake():
+    """A unit cube cut at z = 0.2 keeps its 8 corners' part above (volume 0.3); a plane
+    through its top face, or 1e-13 or 1e-6 below it, leaves no solid worth a grain (None:
+    flat, or under MIN_CLIP_SHARE of the volume)."""
+    from cdem.geometry3d import clip_convex, cube, polyhedron_properties
+
+    c = cube(1.0)
+    part = clip_convex(c, (0, 0, 0.2), (0, 0, 1))
+    assert len(part) == 8 and polyhedron_properties(part).volume == pytest.approx(0.3)
+    for below in (0.0, 1e-13, 1e-6):
+        assert clip_convex(c, (0, 0, 0.5 - below), (0, 0, 1)) is None

@@ -323,3 +323,30 @@ def test_bad_input_is_refused_without_a_partial_row(tmp_path):
     assert check_h5md(path) == []
     with h5py.File(path, "r") as f:
         assert list(f["contacts/offset"]) == [0, 2] and f["contacts/rows"].shape == (2, 8)
+
+
+def test_a_3d_writer_refuses_triangles_across_grains_and_a_2d_resume(tmp_path):
+    """3D: a triangle whose vertices are not all one polyhedron's rows is refused; a 3D
+    file reopened by a 2D writer (no triangles) is refused before anything is truncated
+    (it would cut the breakages' columns to different lengths)."""
+    import numpy as np
+
+    from cdem.geometry3d import cube, polyhedron_properties
+    from cdem.io.run_file import RunWriter, check_h5md, fan_triangles
+
+    h = polyhedron_properties(cube(1.0))
+    tris = fan_triangles(h.faces)
+    verts = np.concatenate((h.vertices, h.vertices + 2.0))
+    kw = dict(spec_yaml="", seed=0, version="t", config_hash="c", vstart=[0, 8],
+              vcount=[8, 8], radius=[0.9, 0.9], bond_ij=np.zeros((0, 2)),
+              box=np.zeros((2, 3)), observables=["a"])
+    bad = np.concatenate((tris, [[0, 1, 9]]))
+    with pytest.raises(ValueError, match="not all in one polyhedron"):
+        RunWriter(tmp_path / "bad.h5", vertices=verts, triangles=bad, **kw)
+    path = tmp_path / "run.h5"
+    with RunWriter(path, vertices=verts, triangles=np.concatenate((tris, tris + 8)), **kw):
+        pass
+    with pytest.raises(ValueError, match="a 3D file, and the writer is 2D"):
+        RunWriter(path, vertices=np.zeros((0, 2)), resume_step=0,
+                  **{**kw, "vcount": [0, 0], "box": np.zeros((2, 2))})
+    assert check_h5md(path) == []

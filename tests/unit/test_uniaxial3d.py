@@ -9,7 +9,7 @@ import pytest
 from cdem.engine.laws.cohesion import CohesionParams
 from cdem.errors import PackingError
 from cdem.experiments.uniaxial3d import compress3d
-from cdem.prep.packing3d import END_CUT, END_DEPTH, SPHERE_JAMMING, pack_grains, pack_spheres
+from cdem.prep.packing3d import END_DEPTH, SPHERE_JAMMING, pack_grains, pack_spheres
 
 
 @pytest.fixture(scope="module")
@@ -40,11 +40,15 @@ def test_the_end_grains_rest_on_the_platens(packed):
     h = packed.box[5]
     z, r = packed.positions[:, 2], packed.radii
     near = (z - r < END_DEPTH) | (z + r > h - END_DEPTH)
-    touching = (z - r < 1e-3) | (z + r > h - 1e-3)
+    touching = (z - r < 1e-9) | (z + r > h - 1e-9)
     s = packed.stats
-    assert s["end_grains_seated"] + s["end_grains_held"] == near.sum()
-    assert touching.sum() >= s["end_grains_seated"] >= 0.6 * near.sum()
+    assert s["end_grains_seated"] + s["end_grains_held"] == near.sum() and s["end_seat_settled"]
+    assert s["end_grains_seated"] >= 0.6 * near.sum() and s["end_overlap"] < 0.02
+    # the same packing without the stage is the same up to it: the grains it moved are
+    # the seated ones, and each of them touches its platen
     bare = pack_spheres(120, 0.52, aspect_ratio=1.5, seed=3, end_depth=0.0)
+    moved = np.flatnonzero((bare.positions != packed.positions).any(axis=1))
+    assert len(moved) == s["end_grains_seated"] and touching[moved].all()
     zb, rb = bare.positions[:, 2], bare.radii
     assert ((zb - rb < 1e-3) | (zb + rb > h - 1e-3)).sum() < 0.5 * s["end_grains_seated"]
 
@@ -114,7 +118,6 @@ def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahe
     cut = (lo < 1e-9) | (hi > h - 1e-9)
     assert cut.sum() == p.stats["end_grains_cut"] > 10 and (lo < 1e-9).any() and (
         hi > h - 1e-9).any()
-    assert 0.25 * END_CUT <= p.stats["end_cut"] <= 2.0 * END_CUT
     for v, c in zip(np.array(p.vertices, dtype=object)[cut], p.positions[cut], strict=True):
         z = v[:, 2] + c[2]   # a face (three vertices at least) on the platen
         assert (z < 1e-9).sum() >= 3 or (z > h - 1e-9).sum() >= 3

@@ -105,6 +105,7 @@ def test_a_3d_run_opens_with_its_surfaces_centres_bonds_and_platens(tmp_path):
         uncut = g["vertex_count"][()] == 20
         units = {k: v["value"].attrs["unit"].decode() for k, v in f["observables"].items()}
         assert f["contacts/rows"].shape[1] == 10 and "z" in f["breakages"]
+
     assert units["stress_top"] == "E_mu" and units["strain"] == "1"
     assert uncut.sum() > n // 2 and (per_grain[uncut] == 36).all() and (per_grain >= 4).all()
     packed = read_sample3d(out / "sample.h5").packed()
