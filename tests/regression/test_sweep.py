@@ -322,3 +322,36 @@ def test_linked_keys_are_one_axis_of_the_grid(tmp_path):
     assert got == [(2e-4, 8e-7, 0.0), (2e-4, 8e-7, 0.3), (5e-3, 2e-5, 0.0), (5e-3, 2e-5, 0.3)]
     assert [r.params for r in plan.runs][1] == {
         "cohesion.sigma_r": 2e-4, "compression.velocity": 8e-7, "contact.mu_pp": 0.3}
+
+
+SWEEP_3D = """name: sw3
+base:
+  name: sw3
+  dimension: 3
+  seed: 1
+  packing: {n_particles: 60, shape: sphere, phi: 0.48, aspect_ratio: 1.5}
+  cohesion: {E: 1.0, nu: 0.25, sigma_r: 5.0e-3, section: diameter}
+  compression: {velocity: 1.0e-3, eps_max: 0.03, stop_fraction: 0.3, record_every: 20,
+                snapshot_every: 1000, max_steps: 3000}
+grid:
+  cohesion.sigma_r: [5.0e-3, 1.0e-2]
+replicates: 1
+"""
+
+
+def test_a_3d_sweep_runs_and_plots(tmp_path):
+    """A sweep of a ``dimension: 3`` base: both runs ok, one results row each with the 3D
+    summary's metrics (nu_M_x and nu_M_y beside nu_M), the peak about doubling with
+    sigma_r (the bonds break at sigma_r / E: 0.0072 and 0.0139 on this sample), and the
+    sweep figure drawn."""
+    cfg = tmp_path / "sw3.yml"
+    cfg.write_text(SWEEP_3D)
+    result = runner.invoke(app, ["sweep", str(cfg), "-o", str(tmp_path / "sw3"), "--workers",
+                                 "1", "-q"])
+    assert result.exit_code == 0, result.output
+    df = pd.read_csv(tmp_path / "sw3" / "results.csv").sort_values("cohesion.sigma_r")
+    assert list(df.status) == ["ok", "ok"] and {"nu_M_x", "nu_M_y", "nu_M"} <= set(df.columns)
+    ratio = df.peak_stress.iloc[1] / df.peak_stress.iloc[0]
+    assert 1.6 < ratio < 2.4
+    out = make_figure(tmp_path / "sw3", x="cohesion.sigma_r", y="peak_stress")
+    assert out.is_file()
