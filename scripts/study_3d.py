@@ -129,6 +129,21 @@ def collect(work: Path, n: int, seeds, shape: str) -> None:
     pd.concat(curves).to_csv(DATA / "curves.csv", index=False)
 
 
+def crack_plane(xyz: np.ndarray) -> dict:
+    """The best-fit plane of the breakages at ``xyz (k, 3)`` (principal axes of their
+    spread): ``dip`` its angle from the horizontal in degrees (0 a horizontal zone, 90 a
+    vertical one; an inclined band of the paper's kind about 45-70), ``thickness`` two
+    standard deviations across it [d], ``flatness`` 1 - (its spread across) / (the
+    smaller spread along it) (near 1 a thin sheet; 0 a cloud with no plane)."""
+    c = xyz - xyz.mean(axis=0)
+    w, v = np.linalg.eigh(c.T @ c / len(c))
+    normal = v[:, 0]
+    return {"dip": float(np.degrees(np.arccos(min(1.0, abs(normal[2]))))),
+            "thickness": float(2.0 * np.sqrt(max(w[0], 0.0))),
+            "flatness": float(1.0 - np.sqrt(max(w[0], 0.0) / w[1])) if w[1] > 0 else 0.0,
+            "count": len(xyz)}
+
+
 def report(shape: str) -> None:
     from matplotlib.figure import Figure
 
@@ -222,7 +237,16 @@ def report(shape: str) -> None:
               f"of a platen, where {share:.0%} of the height is (the figure: black up to the "
               "peak): " + ("the sample fails at its ends, not in bands or cones through it."
                            if near > 2.0 * share else "breakage is not concentrated at the "
-                           "ends (the figure shows whether it forms bands or cones)."), "",
+                           "ends."), ""]
+    post = brk[brk.step > peak_step][["x", "y", "z"]].to_numpy()
+    if len(post) >= 10:
+        plane = crack_plane(post)
+        lines += [f"The first seed's {plane['count']} breakages after the peak, fitted with a "
+                  f"plane (`crack_plane`: the principal axes of their spread): dip "
+                  f"{plane['dip']:.0f} degrees from the horizontal (0 a horizontal zone, 90 a "
+                  f"vertical one), {plane['thickness']:.1f} d thick (two standard deviations "
+                  f"across), flatness {plane['flatness']:.2f} (1 a thin sheet, 0 a cloud).", ""]
+    lines += [
               f"![stress-strain]({fig_path}/stress_strain.png)", "",
               f"![breakages]({fig_path}/breakages.png)", ""]
     REPORT.write_text("\n".join(lines))
