@@ -17,6 +17,11 @@ largest range of a case's runs) is *within the spread*, neither holding nor miss
 - z: E_M linear in the measured z (R^2 >= :data:`Z_LINEAR_R2`), the peak lower at lower z;
 - R/r (the paper's displacement form): E_M(R/r 2) / E_M(R/r 0) within
   :data:`RR_GAIN` and at least :data:`RR_BELOW_ONE` of that gain below R/r 1.
+
+Each run's post-peak breakages are fitted with a plane (``study_3d.crack_plane``: its dip
+from the horizontal, its thickness), from its ``run.h5``, when the table is copied in:
+at 5000 spheres and phi 0.56 the zone is sub-horizontal (dip 18 degrees), and whether a
+denser sample breaks along an inclined band is the question the phi column answers.
 """
 
 from __future__ import annotations
@@ -34,10 +39,14 @@ from _git import commit  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "study3d-directions" / "results.csv"
 REPORT = ROOT / "docs" / "study-3d-directions.md"
+# The post-peak breakages' plane (study_3d.crack_plane), from each run's run.h5 when the
+# table is copied in.
+CRACK = ("crack_dip", "crack_thickness", "crack_flatness")
 KEEP = ("run_id", "status", "packing.phi", "cohesion.z", "cohesion.R_over_r", "seed",
         "E_M", "E_M_r2", "nu_M", "nu_M_x", "nu_M_y", "peak_stress", "peak_strain",
         "network.z", "network.z_bulk", "n_interactions", "steps", "stop_reason", "wall_s",
-        "max_stress_mismatch_mean_pre_peak", "config_hash", "cdem_version")
+        "max_stress_mismatch_mean_pre_peak", "peak_step", "config_hash", "cdem_version",
+        *CRACK)
 Z_LINEAR_R2 = 0.95
 RR_GAIN = (1.10, 1.30)
 RR_BELOW_ONE = 0.67
@@ -51,7 +60,9 @@ def cases(df: pd.DataFrame, key: str, fixed: dict) -> pd.DataFrame:
     for k, v in fixed.items():
         m &= df[k].isna().to_numpy() if v is None else np.isclose(df[k], v)
     g = df[m].groupby(key, dropna=False)
-    out = g[["E_M", "nu_M", "peak_stress", "network.z", "E_M_r2"]].mean()
+    cols = ["E_M", "nu_M", "peak_stress", "network.z", "E_M_r2"] + [
+        c for c in CRACK if c in df.columns]
+    out = g[cols].mean()
     out["E_M_range"] = g["E_M"].max() - g["E_M"].min()
     out["peak_range"] = g["peak_stress"].max() - g["peak_stress"].min()
     out["runs"] = g.size()
@@ -88,12 +99,15 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
 
     def table(t, key, label):
         lines.extend([f"| {label} | runs | z (measured) | E_M | E_M range | nu_M | peak "
-                      "| least R^2 |", "|---|---|---|---|---|---|---|---|"])
+                      "| least R^2 | crack dip (deg) | crack thickness (d) |",
+                      "|---|---|---|---|---|---|---|---|---|---|"])
         for _, r in t.iterrows():
             v = "full" if pd.isna(r[key]) else f"{r[key]:g}"
+            dip = f"{r['crack_dip']:.0f}" if "crack_dip" in r else "-"
+            thick = f"{r['crack_thickness']:.1f}" if "crack_thickness" in r else "-"
             lines.append(f"| {v} | {int(r['runs'])} | {r['network.z']:.2f} | {r['E_M']:.4f} "
                          f"| {r['E_M_range']:.4f} | {r['nu_M']:.3f} | {r['peak_stress']:.5f} "
-                         f"| {r['least_r2']:.5f} |")
+                         f"| {r['least_r2']:.5f} | {dip} | {thick} |")
         lines.append("")
 
     lines += ["## Solid fraction phi (full network, R/r 1)", ""]
@@ -147,6 +161,20 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
     return "\n".join(lines)
 
 
+def post_peak_plane(run_h5: Path, peak_step) -> dict | None:
+    """:func:`study_3d.crack_plane` of a run's breakages after its peak (None: fewer than
+    ten)."""
+    import h5py
+    from study_3d import crack_plane
+
+    with h5py.File(run_h5, "r") as f:
+        b = f["breakages"]
+        step = b["step"][()]
+        xyz = np.column_stack([b[c][()] for c in ("x", "y", "z")])
+    post = xyz[step > peak_step]
+    return crack_plane(post) if len(post) >= 10 else None
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--results", type=Path, help="a sweep's results.csv to copy in first")
@@ -155,6 +183,15 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.results is not None:
         df = pd.read_csv(args.results)
+        for c in CRACK:
+            df[c] = np.nan
+        for k, r in df[df.status == "ok"].iterrows():
+            run_h5 = args.results.parent / "runs" / str(r.run_id) / "run.h5"
+            if run_h5.is_file():
+                plane = post_peak_plane(run_h5, r.peak_step)
+                if plane is not None:
+                    df.loc[k, list(CRACK)] = (plane["dip"], plane["thickness"],
+                                              plane["flatness"])
         DATA.parent.mkdir(parents=True, exist_ok=True)
         df[[c for c in KEEP if c in df.columns]].to_csv(DATA, index=False)
     df = pd.read_csv(DATA)
