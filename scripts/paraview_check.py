@@ -106,30 +106,23 @@ def check(reader_name, xdmf, expected_steps, n_grains, n_pairs, n_centres=0):
     return problems
 
 
-def screenshot3(xdmf, path):
-    """The 3D picture: the last step, oblique, the triangles beyond the middle of the y
-    extent kept (the half towards the camera hidden), coloured by their grains' broken
-    interactions."""
-    reader = simple.XDMFReader(FileNames=[str(xdmf)])
-    times = list(reader.TimestepValues)
+def _view(reader):
+    """A white 1200 x 1200 render view at the reader's last time step."""
     view = simple.CreateRenderView()
     view.ViewSize = [1200, 1200]
-    view.ViewTime = times[-1]
+    view.ViewTime = list(reader.TimestepValues)[-1]
     view.OrientationAxesVisibility = 0
     view.Background = [1, 1, 1]
     try:
         view.UseColorPaletteForBackground = 0
     except AttributeError:
         pass
-    grains = simple.ExtractBlock(Input=reader, Selectors=["/Root/grains"])
-    grains.UpdatePipeline(times[-1])
-    bounds = grains.GetDataInformation().GetBounds()
-    mid_y = 0.5 * (bounds[2] + bounds[3])
-    half = simple.Clip(Input=grains, ClipType="Plane", Crinkleclip=1)
-    half.ClipType.Origin = [0.0, mid_y, 0.0]
-    half.ClipType.Normal = [0.0, 1.0, 0.0]
-    half.Invert = 0
-    shown = simple.Show(half, view)
+    return view
+
+
+def _colour_broken(shown, grains, view):
+    """Colour ``shown`` by the cells' ``broken`` (grey none, then pale to dark red), with
+    its scalar bar."""
     simple.ColorBy(shown, ("CELLS", "broken"))
     lut = simple.GetColorTransferFunction("broken")
     top = max(1.0, float(grains.CellData["broken"].GetRange()[1]))
@@ -139,6 +132,23 @@ def screenshot3(xdmf, path):
     bar.Title = "broken interactions"
     bar.ComponentTitle = ""
     bar.TitleColor = bar.LabelColor = [0, 0, 0]
+
+
+def screenshot3(xdmf, path):
+    """The 3D picture: the last step, oblique, the triangles beyond the middle of the y
+    extent kept (the half towards the camera hidden), coloured by their grains' broken
+    interactions."""
+    reader = simple.XDMFReader(FileNames=[str(xdmf)])
+    view = _view(reader)
+    grains = simple.ExtractBlock(Input=reader, Selectors=["/Root/grains"])
+    grains.UpdatePipeline(view.ViewTime)
+    bounds = grains.GetDataInformation().GetBounds()
+    mid_y = 0.5 * (bounds[2] + bounds[3])
+    half = simple.Clip(Input=grains, ClipType="Plane", Crinkleclip=1)
+    half.ClipType.Origin = [0.0, mid_y, 0.0]
+    half.ClipType.Normal = [0.0, 1.0, 0.0]
+    half.Invert = 0
+    _colour_broken(simple.Show(half, view), grains, view)
     platens = simple.ExtractBlock(Input=reader, Selectors=["/Root/platens"])
     p = simple.Show(platens, view)
     p.ColorArrayName = [None, ""]
@@ -156,27 +166,9 @@ def screenshot3(xdmf, path):
 
 def screenshot(xdmf, path):
     reader = simple.XDMFReader(FileNames=[str(xdmf)])
-    times = list(reader.TimestepValues)
-    view = simple.CreateRenderView()
-    view.ViewSize = [1200, 1200]
-    view.ViewTime = times[-1]
-    view.OrientationAxesVisibility = 0
-    view.Background = [1, 1, 1]
-    try:
-        view.UseColorPaletteForBackground = 0
-    except AttributeError:
-        pass
+    view = _view(reader)
     grains = simple.ExtractBlock(Input=reader, Selectors=["/Root/grains"])
-    shown = simple.Show(grains, view)
-    simple.ColorBy(shown, ("CELLS", "broken"))
-    lut = simple.GetColorTransferFunction("broken")
-    top = max(1.0, float(grains.CellData["broken"].GetRange()[1]))
-    lut.RGBPoints = [0.0, 0.75, 0.75, 0.75, 1.0, 1.0, 0.75, 0.55, top, 0.55, 0.0, 0.0]
-    shown.SetScalarBarVisibility(view, True)
-    bar = simple.GetScalarBar(lut, view)
-    bar.Title = "broken interactions"
-    bar.ComponentTitle = ""
-    bar.TitleColor = bar.LabelColor = [0, 0, 0]
+    _colour_broken(simple.Show(grains, view), grains, view)
     bonds = simple.Threshold(Input=simple.ExtractBlock(Input=reader,
                                                        Selectors=["/Root/bonds"]),
                              Scalars=["CELLS", "alive"], LowerThreshold=1, UpperThreshold=2)

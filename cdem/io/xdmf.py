@@ -175,6 +175,24 @@ def _uniform(series, name, time):
     return grid
 
 
+def _bonds_grid(s, series, ref, time, states, pair_ds, centres, geometry):
+    """One snapshot's ``bonds`` grid: a line per bonded pair between the centroids
+    (``centres``: their dataset, or their array, written as ``centres`` after the pairs'
+    states), with ``alive`` and ``broken_mode`` (:func:`_pair_states` of ``states``)."""
+    n_alive, mode = _pair_states(*states)
+    a = s.create_dataset("bond_alive", data=n_alive)
+    m = s.create_dataset("bond_broken_mode", data=mode)
+    where = centres if isinstance(centres, h5py.Dataset) else s.create_dataset(
+        "centres", data=centres)
+    links = _uniform(series, "bonds", time)
+    top = ET.SubElement(links, "Topology", TopologyType="Polyline", NodesPerElement="2",
+                        NumberOfElements=str(len(pair_ds)))
+    _hdf(top, ref, pair_ds)
+    _hdf(ET.SubElement(links, "Geometry", GeometryType=geometry), ref, where)
+    _attribute(links, "alive", ref, a)
+    _attribute(links, "broken_mode", ref, m)
+
+
 def _write3(f, x, ref, series):
     """The 3D blocks: ``grains`` (each grain's surface as triangles; cell attributes
     ``id`` and ``broken``), ``centres`` (a vertex per grain; ``id``, ``velocity``,
@@ -229,16 +247,8 @@ def _write3(f, x, ref, series):
         _attribute(dots, "omega", ref, omega, kind="Vector", center="Node")
         _attribute(dots, "broken", ref, broken, center="Node")
         if len(bonds):
-            n_alive, mode = _pair_states(alive, which, len(pairs), modes)
-            a = s.create_dataset("bond_alive", data=n_alive)
-            m = s.create_dataset("bond_broken_mode", data=mode)
-            links = _uniform(series["bonds"], "bonds", time)
-            top = ET.SubElement(links, "Topology", TopologyType="Polyline",
-                                NodesPerElement="2", NumberOfElements=str(len(pairs)))
-            _hdf(top, ref, pair_ds)
-            _hdf(ET.SubElement(links, "Geometry", GeometryType="XYZ"), ref, centres)
-            _attribute(links, "alive", ref, a)
-            _attribute(links, "broken_mode", ref, m)
+            _bonds_grid(s, series["bonds"], ref, time, (alive, which, len(pairs), modes),
+                        pair_ds, centres, "XYZ")
         platens = _uniform(series["platens"], "platens", time)
         top = ET.SubElement(platens, "Topology", TopologyType="Hexahedron",
                             NumberOfElements="2")
@@ -288,18 +298,8 @@ def _write2(f, x, ref, series):
         _attribute(grains, "omega", ref, omega)
         _attribute(grains, "broken", ref, broken)
         if len(bonds):
-            n_alive, mode = _pair_states(alive, which, len(pairs), modes)
-            a = s.create_dataset("bond_alive", data=n_alive)
-            m = s.create_dataset("bond_broken_mode", data=mode)
-            centres = s.create_dataset("centres", data=g["position/value"][t])
-            links = ET.SubElement(series["bonds"], "Grid", Name="bonds", GridType="Uniform")
-            ET.SubElement(links, "Time", Value=repr(float(time)))
-            top = ET.SubElement(links, "Topology", TopologyType="Polyline",
-                                NodesPerElement="2", NumberOfElements=str(len(pairs)))
-            _hdf(top, ref, pair_ds)
-            _hdf(ET.SubElement(links, "Geometry", GeometryType="XY"), ref, centres)
-            _attribute(links, "alive", ref, a)
-            _attribute(links, "broken_mode", ref, m)
+            _bonds_grid(s, series["bonds"], ref, time, (alive, which, len(pairs), modes),
+                        pair_ds, g["position/value"][t], "XY")
         platens = ET.SubElement(series["platens"], "Grid", Name="platens",
                                 GridType="Uniform")
         ET.SubElement(platens, "Time", Value=repr(float(time)))
