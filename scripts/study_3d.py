@@ -11,8 +11,9 @@ Each seed: ``cdem.prep.packing3d.pack_grains`` (the shape; phi 0.56, H/W 2, the 
 elastic mix of 20 d) and ``cdem.experiments.uniaxial3d.compress3d`` (the benchmark's
 paste: E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, mu 0.3 /
 0.5, dt 0.1, the paper's displacement form as the 2D benchmark), one process and one
-thread a run (a run whose ``summary.json`` exists is kept: a killed study, run again,
-does only what is left). Written: a row per run in the data directory's ``runs.csv``, the curves
+thread a run (a run whose ``summary.json`` exists is kept, and a packing done is kept in
+the run's ``sample.h5`` and ``packed.json``: a killed study, run again, does only what is
+left). Written: a row per run in the data directory's ``runs.csv``, the curves
 (every 5th row) in ``curves.csv``, the breakages of the first seed in ``breakages.csv``;
 the report and its figures.
 
@@ -73,10 +74,22 @@ def one_run(args):
     if (out / "summary.json").exists():   # finished before: a killed study resumes
         return str(out)
     out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    packed = pack_grains(n, PHI, shape, n_vertices=n_vertices, aspect_ratio=ASPECT,
-                         seed=seed)
-    pack_s = time.perf_counter() - t0
+    from cdem.io.sample3d import read_sample3d, write_sample3d
+
+    if (out / "packed.json").exists():   # packed before a kill: not packed again
+        packed = read_sample3d(out / "sample.h5").packed()
+        packed.stats = json.loads((out / "packed.json").read_text())
+        pack_s = packed.stats["pack_s"]
+    else:
+        t0 = time.perf_counter()
+        packed = pack_grains(n, PHI, shape, n_vertices=n_vertices, aspect_ratio=ASPECT,
+                             seed=seed)
+        pack_s = time.perf_counter() - t0
+        write_sample3d(out / "sample.h5", packed=packed, spec_yaml="",
+                       attrs={"n_particles": n, "shape": shape, "phi": packed.phi})
+        part = out / "packed.json.part"
+        part.write_text(json.dumps({**packed.stats, "pack_s": pack_s}, default=float))
+        part.replace(out / "packed.json")
     keep = {}
     rows, summary = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3,
                                                       R_over_r=1.0),
