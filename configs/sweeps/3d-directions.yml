@@ -19,11 +19,11 @@ base:
                 snapshot_every: 100000, checkpoint_every: 100000}
 grid:
   packing.phi, cohesion.z, cohesion.R_over_r:
-    - [0.50, null, 1.0]
-    - [0.53, null, 1.0]
+    - [0.545, null, 1.0]
     - [0.56, null, 1.0]
     - [0.58, null, 1.0]
     - [0.60, null, 1.0]
+    - [0.62, null, 1.0]
     - [0.56, 6.0, 1.0]
     - [0.56, 8.0, 1.0]
     - [0.56, 10.0, 1.0]
