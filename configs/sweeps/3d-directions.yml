@@ -1,6 +1,7 @@
 # Issue 27, acceptance 4: the phi, z and R/r directions of the 2D studies in 3D, on
 # 2000 bonded spheres (two packings each). One axis of linked cases, so that the cases at
-# phi 0.56 share their packings: phi 0.50-0.60 at the full network and R/r 1; z 6, 8, 10
+# phi 0.56 share their packings: phi 0.545-0.62 at the full network and R/r 1 (the deposit at
+# deposit_mu 0.3 is at 0.537: looser targets are refused); z 6, 8, 10
 # at phi 0.56 (the full network is the phi-0.56 case); R/r 0, 0.5, 2 at phi 0.56.
 #   cdem sweep configs/sweeps/3d-directions.yml -o runs/3d-directions --workers 2
 #   python scripts/study_3d_directions.py --results runs/3d-directions/results.csv
