@@ -15,6 +15,7 @@ from pathlib import Path
 
 from cdem import __version__
 from cdem.errors import RunError, SpecError
+from cdem.run_state import compress_state, finished, same_file_content
 from cdem.spec import ExperimentSpec, config_hash, load_spec, packing_key, resolved_yaml
 from cdem.summary import finite_or_null, platen_mismatch, summary_line
 
@@ -120,12 +121,6 @@ def _read(path: Path, spec: ExperimentSpec):
     return sample
 
 
-def _same_file_content(a: Path, b: Path) -> bool:
-    import filecmp
-
-    return a.exists() and b.exists() and filecmp.cmp(a, b, shallow=False)
-
-
 def compress(
     spec: ExperimentSpec,
     out: Path | None = None,
@@ -169,16 +164,16 @@ def compress(
     if sample is not None:
         source = _read(sample, spec)
         _check_voronoi_sections(source, spec)
-    if resume and sample is not None and not _same_file_content(Path(sample),
+    if resume and sample is not None and not same_file_content(Path(sample),
                                                                out / "sample.h5"):
         raise SpecError([f"--resume, --sample: {str(sample)!r} is not the sample the run in "
                          f"{str(out)!r} was started with; resume without --sample"])
-    _compress_state(out, resume, restart, spec, CHECKPOINT)  # refusals before any write
+    compress_state(out, resume, restart, spec, CHECKPOINT)  # refusals before any write
     lock = DirectoryLock(out, "cdem compress").acquire()
     try:
-        _compress_state(out, resume, restart, spec, CHECKPOINT)  # now that it is ours
+        compress_state(out, resume, restart, spec, CHECKPOINT)  # now that it is ours
         _remove_stale_temporaries(out)
-        if resume and _finished(out, spec):  # nothing to run: complete what a kill left
+        if resume and finished(out, spec):  # nothing to run: complete what a kill left
             if not (out / "run.xdmf").exists():
                 _finish_files(out)
             if not (out / "stress-strain.png").exists():
@@ -236,49 +231,6 @@ def compress(
     finally:
         lock.release()
     return out
-
-
-def _compress_state(out: Path, resume: bool, restart: bool, spec, checkpoint: str) -> None:
-    """The refusals that depend on what ``out`` holds: nothing to resume, a run
-    already there, a checkpoint of another spec."""
-    has_run = (out / "run.h5").exists()
-    if resume and not (out / checkpoint).exists():
-        why = ("it stopped before its first checkpoint" if has_run
-               else "it holds no run")
-        raise SpecError([f"--resume: no checkpoint to resume from in {str(out)!r} ({why}); "
-                         "start it again with --restart"])
-    if not resume and not restart and has_run:
-        raise SpecError([f"out: {str(out)!r} holds a run already; continue it with --resume, "
-                         "start it again with --restart, or choose another -o"])
-    if resume:
-        theirs = _run_config_hash(out / "run.h5")
-        ours = config_hash(spec)
-        if theirs is not None and theirs != ours:
-            raise SpecError([f"--resume: the run in {str(out)!r} was started with another spec "
-                             f"(config hash {theirs}, this one {ours}): resume it with the same "
-                             "config and --set options, or start it again with --restart"])
-
-
-def _finished(out: Path, spec) -> bool:
-    """``out`` holds a finished run of ``spec``: its summary.json (written last) with
-    this spec's config hash."""
-    try:
-        summary = json.loads((out / "summary.json").read_text())
-    except (OSError, ValueError):
-        return False
-    return summary.get("config_hash") == config_hash(spec)
-
-
-def _run_config_hash(path: Path) -> str | None:
-    """The config hash ``run.h5`` was written with (None if it cannot be read)."""
-    import h5py
-
-    try:
-        with h5py.File(path, "r", libver="latest", swmr=True) as f:
-            value = f["parameters"].attrs["config_hash"]
-    except (OSError, KeyError):
-        return None
-    return value.decode() if isinstance(value, bytes) else str(value)
 
 
 def _remove_stale_temporaries(out: Path) -> None:

@@ -331,19 +331,19 @@ def compress3d_command(spec, out: Path, sample: Path | None, resume: bool, quiet
     ``resume`` the run in ``out`` continued from its checkpoint (2D's refusals: no
     checkpoint, another spec, another sample)."""
     from cdem.io.lock import DirectoryLock
-    from cdem.runs import _compress_state, _finished, _same_file_content
+    from cdem.run_state import compress_state, finished, same_file_content
 
     refusals3d(spec)
     if sample is not None:
         read3d(Path(sample))
-    if resume and sample is not None and not _same_file_content(Path(sample),
+    if resume and sample is not None and not same_file_content(Path(sample),
                                                                 out / "sample.h5"):
         raise SpecError([f"--resume, --sample: {str(sample)!r} is not the sample the run in "
                          f"{str(out)!r} was started with; resume without --sample"])
 
     def refuse_a_run():
         if resume:
-            _compress_state(out, resume, restart, spec, CHECKPOINT)
+            compress_state(out, resume, restart, spec, CHECKPOINT)
         elif not restart and any((out / name).exists() for name in RUN_FILES_3D[:2]):
             raise SpecError([f"out: {str(out)!r} holds a run already; continue it with "
                              "--resume, start it again with --restart, or choose another -o"])
@@ -351,7 +351,7 @@ def compress3d_command(spec, out: Path, sample: Path | None, resume: bool, quiet
     refuse_a_run()
     with DirectoryLock(out, "cdem compress"):
         refuse_a_run()  # again, now that it is ours
-        if resume and _finished(out, spec):
+        if resume and finished(out, spec):
             from cdem.progress import Progress
 
             summary = json.loads((out / "summary.json").read_text())

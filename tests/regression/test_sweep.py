@@ -339,6 +339,7 @@ replicates: 1
 """
 
 
+@pytest.mark.slow  # a Dask cluster and two 3D runs: 13 s
 def test_a_3d_sweep_runs_and_plots(tmp_path):
     """A sweep of a ``dimension: 3`` base: both runs ok, one results row each with the 3D
     summary's metrics (nu_M_x and nu_M_y beside nu_M), the peak about doubling with

@@ -96,6 +96,7 @@ def dodecahedra():
     return pack_grains(60, 0.5, "dodecahedron", aspect_ratio=1.5, seed=2)
 
 
+@pytest.mark.slow  # polyhedral packings: 35 s with the cut; the default suite's 240 s
 def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahedra):
     """phi is the grains' hull volumes over the box (the box was sized from the volumes
     of the unit shapes scaled: this checks that scaling); every vertex within the box, the
@@ -144,6 +145,7 @@ def test_a_polyhedral_sample_has_its_phi_and_its_grains_stay_in_the_box(dodecahe
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow  # polyhedral packings: 35 s with the cut; the default suite's 240 s
 def test_a_polyhedral_sample_compresses(dodecahedra):
     """The bonded dodecahedra carry a load on both platens, peak and break (what a
     compression must do whatever its grains: the spheres' test above holds the
@@ -156,6 +158,7 @@ def test_a_polyhedral_sample_compresses(dodecahedra):
     assert s["n_interactions"] == 3 * s["network"]["n_after_reduction"]
 
 
+@pytest.mark.slow  # polyhedral packings: 35 s with the cut; the default suite's 240 s
 def test_random_convex_grains_and_bad_shapes():
     """Random hulls of n_vertices points on the sphere, each a hull of all of them; fewer
     than 4 vertices, or a 2D shape, refused."""

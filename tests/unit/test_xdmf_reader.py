@@ -76,6 +76,7 @@ compression: {velocity: 2.0e-4, eps_max: 0.02, stop_fraction: 0.0, record_every:
 """
 
 
+@pytest.mark.slow  # a 3D dodecahedra run: 7 s
 def test_a_3d_run_opens_with_its_surfaces_centres_bonds_and_platens(tmp_path):
     """A 3D compression writes run.h5 (2D's H5MD layout with a third coordinate; valid
     by ``check_h5md``) and run.xdmf: at every snapshot the legacy reader gives the grains'
