@@ -11,13 +11,17 @@ from cdem import api
 from cdem.spec import load_spec
 
 CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").rglob("*.yaml"))
+# the polyhedral configs' few steps take 13 s (packing 60 polyhedra): the slow suite's
+SLOW_CONFIGS = {"dodecahedra.yaml"}
 
 
 def test_there_are_configs():
     assert len(CONFIGS) >= 2
 
 
-@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path", [pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_CONFIGS else p
+             for p in CONFIGS], ids=lambda p: p.name)
 def test_config_runs_a_few_steps(path, tmp_path):
     spec = load_spec(path)  # as shipped: every key valid
     # 60 grains jam below the paper's 0.84 (walls order the grains): phi 0.8 here (60

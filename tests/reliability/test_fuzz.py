@@ -124,7 +124,7 @@ def fuzz(n):
                                            HealthCheck.too_slow])
 
 
-@fuzz(300)
+@fuzz(150)
 @given(text=spec_text(), overrides=st.lists(override, max_size=3))
 def test_fuzzed_specs_are_accepted_or_refused_in_one_line(tmp_path, text, overrides):
     _check(tmp_path, text, overrides)

@@ -20,12 +20,6 @@ def _world(poly, pos, ang):
     return poly @ rot.T + pos, edge_normals(poly) @ rot.T
 
 
-def _segment_point_distance(a, b, p):
-    ab = b - a
-    u = np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0)
-    return np.linalg.norm(p - (a + u * ab))
-
-
 def _disjoint(va, vb):
     """Convex polygons are disjoint iff one of their edge normals separates them."""
     for v, w in ((va, vb), (vb, va)):
@@ -38,12 +32,14 @@ def _disjoint(va, vb):
 
 
 def _brute_distance(va, vb):
-    """Distance between disjoint convex polygons: min over vertex-edge distances."""
+    """Distance between disjoint convex polygons: min over vertex-edge distances (every
+    vertex of each against every edge of the other, at once)."""
     best = np.inf
     for v, w in ((va, vb), (vb, va)):
-        for p in v:
-            for k in range(len(w)):
-                best = min(best, _segment_point_distance(w[k], w[(k + 1) % len(w)], p))
+        a, ab = w, np.roll(w, -1, axis=0) - w
+        ap = v[:, None, :] - a[None, :, :]
+        u = np.clip((ap * ab).sum(axis=2) / (ab * ab).sum(axis=1), 0.0, 1.0)
+        best = min(best, np.linalg.norm(ap - u[..., None] * ab, axis=2).min())
     return best
 
 

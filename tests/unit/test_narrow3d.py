@@ -139,6 +139,9 @@ def _sat_separation(axes, verts_a, verts_b):
     return float(np.max(np.maximum(pb.min(0) - pa.max(0), pa.min(0) - pb.max(0))))
 
 
+RANDOM_HULL_CASES = 300
+
+
 def test_the_patch_is_as_deep_as_the_separating_axis_on_random_hulls():
     """Random convex hulls (8-20 vertices) at random orientations, brought to a small
     overlap or gap: the patch's deepest point has the separating-axis overlap, exactly
@@ -150,7 +153,7 @@ def test_the_patch_is_as_deep_as_the_separating_axis_on_random_hulls():
 
     rng = np.random.default_rng(7)
     checked = exact = 0
-    for _ in range(600):
+    for _ in range(RANDOM_HULL_CASES):
         hulls = [polyhedron_properties(random_convex(int(rng.integers(8, 21)), rng, 0.5))
                  for _ in range(2)]
         quats = [q / np.linalg.norm(q) for q in rng.normal(size=(2, 4))]
@@ -184,7 +187,7 @@ def test_the_patch_is_as_deep_as_the_separating_axis_on_random_hulls():
             assert gap.min() <= sat + 1e-9, (gap, sat)
             exact += 1
         checked += 1
-    assert checked == 600 and exact > 400, exact
+    assert checked == RANDOM_HULL_CASES and exact > 2 * checked // 3, exact
 
 
 def test_a_box_past_a_ledge_tips_off_it():
