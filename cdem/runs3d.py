@@ -202,8 +202,9 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
         if not state.get("started"):
             state["started"] = True
             height = float(sample.box[5] - sample.box[2])   # rows to eps_max, about
-            progress.start("compress", int(k.eps_max * height / (k.velocity * spec.solver.dt
-                                                                  * k.record_every)) + 1)
+            progress.start("compress", int((k.eps_max * height / (k.velocity * spec.solver.dt)
+                                            + 0.5 * k.ramp_time / spec.solver.dt)
+                                           / k.record_every) + 1)
         state["writer"].writerow(row)
         state["file"].flush()
         if state["run"] is not None:
@@ -223,7 +224,7 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
             damping=c.damping_treatment, tol=spec.solver.tol, max_iter=spec.solver.max_iter,
             progress=record, max_steps=k.max_steps, snapshot_every=k.snapshot_every,
             on_snapshot=snapshot, checkpoint_every=k.checkpoint_every,
-            on_checkpoint=checkpoint, resume=resumed)
+            on_checkpoint=checkpoint, resume=resumed, ramp_time=k.ramp_time)
     finally:
         if state["file"] is not None:
             state["file"].close()

@@ -527,6 +527,10 @@ class CompressionSpec(BaseModel):
 
     velocity: float = Field(2e-5, gt=0, allow_inf_nan=False,
                             description="speed V_c of the top platen, driven down [d/t0]")
+    ramp_time: float = Field(
+        0.0, ge=0, allow_inf_nan=False, description="time over which the top platen's speed "
+        "rises linearly from 0 to velocity; 0: full speed from the first step, as the paper "
+        "[t0]")
     eps_max: float = Field(0.01, gt=0, lt=1, description="axial strain to stop at [-]")
     stop_fraction: float = Field(
         0.3, ge=0, lt=1, description="after the peak, stop once the stress falls below this "
@@ -1122,7 +1126,8 @@ def packing_key(spec: ExperimentSpec) -> dict:
 def _dump_for_ids(spec: ExperimentSpec) -> dict:
     """The spec as JSON data for its ids (:func:`config_hash`, :func:`packing_key`):
     the packing keys of :data:`NEW_PACKING_KEYS` are left out at their default (None),
-    so every spec written before they existed keeps its ids."""
+    and ``compression.ramp_time`` at 0, so every spec written before they existed keeps
+    its ids."""
     d = spec.model_dump(mode="json")
     if d.get("dimension") == 2:
         d.pop("dimension")   # added with 3D: a 2D spec keeps its ids
@@ -1131,6 +1136,9 @@ def _dump_for_ids(spec: ExperimentSpec) -> dict:
         for key in NEW_PACKING_KEYS:
             if packing.get(key) is None:
                 packing.pop(key, None)
+    compression = d.get("compression")
+    if compression is not None and compression.get("ramp_time") == 0.0:
+        compression.pop("ramp_time")   # added later: a spec without a ramp keeps its ids
     return d
 
 

@@ -2,7 +2,8 @@
 a study.
 
     python scripts/study_3d.py --run --work WORK [--shape sphere] [--n-vertices 12]
-        [--n 5000] [--seeds 0 1 2] [--velocity 2e-4] [--workers 2]   # runs, data, report
+        [--n 5000] [--seeds 0 1 2] [--velocity 2e-4] [--ramp-time 0] [--workers 2]
+                                                                # runs, data, report
     python scripts/study_3d.py [--shape sphere]  # the report from its committed data
 
 Spheres: data in ``docs/data/study3d/``, report ``docs/study-3d.md``; another shape:
@@ -62,7 +63,7 @@ def places(shape: str):
 
 
 def one_run(args):
-    n, seed, velocity, work, shape, n_vertices, code = args
+    n, seed, velocity, work, shape, n_vertices, code, ramp_time = args
     import numba
 
     numba.set_num_threads(1)
@@ -94,11 +95,13 @@ def one_run(args):
     rows, summary = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3,
                                                       R_over_r=1.0),
                                velocity=velocity, seed=seed, displacement="paper",
+                               ramp_time=ramp_time,
                                on_end=lambda scene: keep.update(b=scene.breakages()))
     rows.to_csv(out / "rows.csv", index=False)
     keep["b"].to_csv(out / "breakages.csv", index=False)
     summary = {k: v for k, v in summary.items() if k not in ("network", "fit_flags")}
-    summary.update(seed=seed, pack_s=pack_s, runs_commit=code, velocity=velocity, shape=shape,
+    summary.update(seed=seed, pack_s=pack_s, runs_commit=code, velocity=velocity,
+                   ramp_time=ramp_time, shape=shape,
                    n_vertices=n_vertices or 0, **{
         f"pack_{k}": v for k, v in packed.stats.items() if k in ("phi", "deposit_phi",
                                                                  "final_overlap")})
@@ -117,6 +120,16 @@ def readings(rows: pd.DataFrame, summary: dict) -> dict:
     after = np.flatnonzero((np.arange(len(sig)) > k) & (sig <= 0.5 * sig[k]))
     half = float(eps[after[0]] - eps[k]) / eps[k] if len(after) else np.inf
     return {"post_peak_to_half": half, "mismatch_to_90": mismatch_up_to(rows, 0.9)["mismatch"]}
+
+
+def ramp_note(runs: pd.DataFrame) -> str:
+    """The platen's start as the report states it: the runs' ``ramp_time`` (0 or absent:
+    full speed from the first step)."""
+    ramps = sorted(set(runs.get("ramp_time", pd.Series([0.0])).fillna(0.0)))
+    if ramps == [0.0]:
+        return ", at full speed from the first step"
+    return (", its speed rising linearly from 0 over the first "
+            + " / ".join(f"{r:g}" for r in ramps) + " t0 (`--ramp-time`)")
 
 
 def collect(work: Path, n: int, seeds, shape: str) -> None:
@@ -217,7 +230,8 @@ def report(shape: str) -> None:
              f"{grains} (phi {PHI}, H/W {ASPECT}, `cdem.prep.packing3d`), the 2D benchmark's "
              "paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, "
              "the paper's displacement form), dt 0.1 with implicit damping, platen speed "
-             f"{runs.velocity.iloc[0]:g} (ten times the 2D benchmark's).",
+             f"{runs.velocity.iloc[0]:g} (ten times the 2D benchmark's)" + ramp_note(runs)
+             + ".",
              "", "| seed | E_M | R^2 | nu_M_x | nu_M_y | peak | peak strain | to half the "
              "peak (x peak strain) | platens to 90 % | broken | steps | pack + run (s) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -278,6 +292,8 @@ def main():
     ap.add_argument("--n", type=int, default=5000)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--velocity", type=float, default=2e-4)
+    ap.add_argument("--ramp-time", type=float, default=0.0,
+                    help="the platen's speed rises linearly over this time [t0]")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--shape", default="sphere")
     ap.add_argument("--n-vertices", type=int, default=None,
@@ -287,7 +303,7 @@ def main():
         args.work.mkdir(parents=True, exist_ok=True)
         (args.work / "commit.txt").write_text(commit() + "\n")
         jobs = [(args.n, s, args.velocity, str(args.work), args.shape, args.n_vertices,
-                 commit())
+                 commit(), args.ramp_time)
                 for s in args.seeds]
         with ProcessPoolExecutor(max_workers=args.workers) as pool:
             for done in pool.map(one_run, jobs):

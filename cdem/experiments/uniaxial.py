@@ -138,6 +138,27 @@ def past_peak(row: dict, stop_peak: tuple, step: int, fraction: float) -> bool:
     return stress > 0 and step > at and row["stress_top"] < fraction * stress
 
 
+# compression.ramp_time: within the ramp a run steps in chunks of at most this many steps,
+# the top platen's speed set for each chunk at the ramp's value at the chunk's middle (a
+# rise in steps whose travel is the linear ramp's).
+RAMP_CHUNK = 10
+
+
+def ramp_steps(ramp_time: float, dt: float) -> int:
+    """The steps of a ramp of ``ramp_time`` [t0] at step ``dt`` (0: no ramp)."""
+    return int(math.ceil(ramp_time / dt - 1e-9)) if ramp_time > 0 else 0
+
+
+def ramp_chunk(step: int, m: int, ramp: int) -> tuple[int, float]:
+    """The next chunk from ``step`` of at most ``m`` steps, cut to :data:`RAMP_CHUNK` and to
+    the ramp's end while within a ramp of ``ramp`` steps, and the platen speed's share
+    over it: 1 from the ramp's end on."""
+    if step >= ramp:
+        return m, 1.0
+    m = min(m, RAMP_CHUNK, ramp - step)
+    return m, (step + 0.5 * m) / ramp
+
+
 class Compression:
     """One uniaxial compression run into directory ``out`` (see the module docstring)."""
 
@@ -150,7 +171,8 @@ class Compression:
         self.auto_step = auto_settings(sample, spec) if spec.solver.dt == "auto" else None
         chosen = {} if self.auto_step is None else {k: self.auto_step[k] for k in ("dt", "tol")}
         self.scene, self.bottom, self.top = scene_from_sample(sample, spec, **chosen)
-        self.scene.set_velocity(self.top, (0.0, -c.velocity))
+        self.ramp = ramp_steps(c.ramp_time, self.scene.dt)
+        self.scene.set_velocity(self.top, (0.0, 0.0 if self.ramp else -c.velocity))
         # The platens' reactions summed over each recording interval (the _mean columns).
         self.scene.track_reactions([self.top, self.bottom])
         self.n = sample.n_particles
@@ -285,6 +307,9 @@ class Compression:
                     m = min(every - step % every for every in
                             (c.record_every, c.snapshot_every, c.checkpoint_every))
                     m = min(m, c.max_steps - step)
+                    if self.ramp and step <= self.ramp:   # the ramp's chunks, then full speed
+                        m, share = ramp_chunk(step, m, self.ramp)
+                        self.scene.set_velocity(self.top, (0.0, -share * c.velocity))
                     t0 = self.clock()
                     try:
                         self.scene.step(m)

@@ -29,7 +29,7 @@ import numpy as np
 from cdem.analysis.stress_strain import macroscopic
 from cdem.engine import layout as L
 from cdem.engine.laws.cohesion import CohesionParams
-from cdem.experiments.uniaxial import past_peak, quasi_static
+from cdem.experiments.uniaxial import past_peak, quasi_static, ramp_chunk, ramp_steps
 from cdem.prep.packing3d import WALL_THICKNESS, Packed3D, add_grains, platen_box
 from cdem.scene3d import Scene3D
 
@@ -83,7 +83,8 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
                section="diameter", z=None, seed=0, displacement="objective",
                damping="auto", tol=1e-4, max_iter=200, progress=None, on_end=None,
                seat_stress=SEAT_STRESS, max_steps=None, snapshot_every=None,
-               on_snapshot=None, checkpoint_every=None, on_checkpoint=None, resume=None):
+               on_snapshot=None, checkpoint_every=None, on_checkpoint=None, resume=None,
+               ramp_time=0.0):
     """Compress ``packed`` (the module docstring). Returns ``(rows, summary)``: the rows as
     a pandas DataFrame, the summary a dict (``E_M, E_M_r2, nu_M_x, nu_M_y, nu_M,
     peak_stress, peak_strain, final broken fractions, network, steps, stop_reason
@@ -95,13 +96,15 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     record at or after every ``checkpoint_every`` steps, after that record's
     ``progress`` and snapshot, with the run's whole state (a dict holding the scene;
     picklable): given back as ``resume`` (with the same arguments otherwise), the run
-    continues from it and gives the rows it would have given uninterrupted."""
+    continues from it and gives the rows it would have given uninterrupted. ``ramp_time``
+    [t0]: the top platen's speed rises linearly from 0 to ``velocity`` over that time
+    (2D's ``compression.ramp_time``), else it moves at ``velocity`` from the first step."""
     import pandas as pd
 
     if resume is None:
         st = _start(packed, cohesion, mu_pp, mu_pw, dt, velocity, eps_max, record_every,
                     section, z, seed, displacement, damping, tol, max_iter, seat_stress,
-                    max_steps)
+                    max_steps, ramp_steps(ramp_time, dt))
         if on_snapshot is not None:
             on_snapshot(st["scene"], 0)
             st["snapped"] = 0
@@ -111,8 +114,17 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     grains, band, ref, h0, area = st["grains"], st["band"], st["ref"], st["h0"], st["area"]
     rows = st["rows"]
     t0, wall0 = time.perf_counter(), st["wall_s"]
+    ramp = ramp_steps(ramp_time, dt)
     while st["steps"] < st["limit"]:
-        scene.step(record_every)
+        if ramp and st["steps"] <= ramp:   # the ramp's chunks, then full speed
+            done = 0
+            while done < record_every:
+                m, share = ramp_chunk(st["steps"] + done, record_every - done, ramp)
+                scene.set_velocity(top, (0.0, 0.0, -share * velocity))
+                scene.step(m)
+                done += m
+        else:
+            scene.step(record_every)
         st["steps"] += record_every
         steps = st["steps"]
         f_bottom = scene.mean_reaction(bottom)[2]
@@ -173,7 +185,8 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
 
 
 def _start(packed, cohesion, mu_pp, mu_pw, dt, velocity, eps_max, record_every, section, z,
-           seed, displacement, damping, tol, max_iter, seat_stress, max_steps) -> dict:
+           seed, displacement, damping, tol, max_iter, seat_stress, max_steps,
+           ramp=0) -> dict:
     """The compression's scene, seated and bonded, and its loop's state at step 0."""
     width = packed.box[3]
     n = len(packed.radii)
@@ -207,9 +220,10 @@ def _start(packed, cohesion, mu_pp, mu_pw, dt, velocity, eps_max, record_every, 
     bottom_z = pos0[bottom][2] + 0.5 * WALL_THICKNESS
     mid = pos0[grains, 2]
     band = (mid > bottom_z + h0 / 3.0) & (mid < bottom_z + 2.0 * h0 / 3.0)
-    scene.set_velocity(top, (0.0, 0.0, -velocity))
+    scene.set_velocity(top, (0.0, 0.0, 0.0 if ramp else -velocity))
     scene.track_reactions([bottom, top])
-    to_eps_max = int(math.ceil(eps_max * h0 / (velocity * dt))) + record_every
+    # (a ramp of ``ramp`` steps travels half the distance of as many steps at full speed)
+    to_eps_max = int(math.ceil(eps_max * h0 / (velocity * dt) + 0.5 * ramp)) + record_every
     limit = to_eps_max if max_steps is None else min(to_eps_max, int(max_steps))
     return {"scene": scene, "top": top, "bottom": bottom, "grains": grains, "band": band,
             "ref": pos0[grains][band].copy(), "h0": h0, "area": area, "width": width,

@@ -352,3 +352,26 @@ def test_the_post_peak_stop_never_fires_on_the_start_up_transient(transient_samp
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stop_reason"] == "max_steps", summary["stop_reason"]
+
+
+def test_a_ramp_starts_the_platen_at_rest_and_loses_half_its_travel(workdir, tmp_path):
+    """compression.ramp_time T: the top platen's speed rises linearly from 0 to V_c over
+    T, so its travel after s steps of dt is V_c dt s^2 / (2 R) within the ramp (R = T / dt
+    steps) and V_c dt (s - R / 2) after it: the ramped run's strain over the unramped
+    one's is s / (2 R), then 1 - R / (2 s). Reference: those closed forms (the chunks'
+    midpoint speeds integrate the linear rise exactly); tolerance 1e-9, the rounding of
+    platen positions of about 10 d moved by 1e-4 d."""
+    base = ["--set", "compression.max_steps=400"]
+    assert _compress(workdir, tmp_path / "flat", *base).exit_code == 0
+    result = _compress(workdir, tmp_path / "ramp", *base, "--set", "compression.ramp_time=20")
+    assert result.exit_code == 0, result.output
+    flat = pd.read_csv(tmp_path / "flat" / "stress_strain.csv")
+    ramp = pd.read_csv(tmp_path / "ramp" / "stress_strain.csv")
+    assert list(flat.step) == list(ramp.step)
+    ratio = ((ramp.strain - ramp.strain[0]) / (flat.strain - flat.strain[0]))[1:]
+    s, r = flat.step[1:].to_numpy(float), 200.0
+    expected = [k / (2 * r) if k <= r else 1 - r / (2 * k) for k in s]
+    assert ratio.to_numpy() == pytest.approx(expected, rel=1e-9)
+    summary = json.loads((tmp_path / "ramp" / "summary.json").read_text())
+    assert summary["config_hash"] != json.loads(
+        (tmp_path / "flat" / "summary.json").read_text())["config_hash"]

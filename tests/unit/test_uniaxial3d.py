@@ -91,6 +91,21 @@ def test_a_compression_loads_both_platens_alike_and_peaks(packed):
     assert s["damping"] == "implicit"     # dt 0.1 is beyond the explicit limit
 
 
+def test_a_ramp_starts_the_top_platen_at_rest(packed):
+    """``ramp_time`` T in 3D, as 2D's compression.ramp_time: the platen's travel after s
+    steps is V_c dt s^2 / (2 R) within the ramp of R = T / dt steps and V_c dt (s - R / 2)
+    after it. Reference: those closed forms against the unramped run's travel V_c dt s
+    (tolerance 1e-9: platen positions of about 10 d moved by 1e-4 d)."""
+    law = CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3)
+    flat, _ = compress3d(packed, law, velocity=2e-4, record_every=50, max_steps=300)
+    ramp, s = compress3d(packed, law, velocity=2e-4, record_every=50, max_steps=300,
+                         ramp_time=15.0)
+    assert list(flat.step) == list(ramp.step) and s["stop_reason"] == "max_steps"
+    k, r = flat.step.to_numpy(float), 150.0
+    expected = np.where(k <= r, k / (2 * r), 1 - r / (2 * k))
+    np.testing.assert_allclose(ramp.strain / flat.strain, expected, rtol=1e-9)
+
+
 @pytest.fixture(scope="module")
 def dodecahedra():
     return pack_grains(60, 0.5, "dodecahedron", aspect_ratio=1.5, seed=2)
