@@ -1,5 +1,7 @@
 # The time step's error in 3D: 2000 bonded spheres (the 3d-directions base case: phi 0.56,
-# H/W 2, the benchmark's paste, the paper's displacement form, the platen at 2e-4 d/t0)
+# H/W 2, the benchmark's paste, the paper's displacement form, the platen at 2e-4 d/t0,
+# its speed rising over 60 t0: the ringing period 4 H / c of these samples, 560 steps at
+# dt 0.1)
 # compressed at dt 0.025 to 0.4 on the same two packings (packing.dt fixed at 0.1, so that
 # every dt of a seed shares its packing). E_M, the peak and its strain against dt 0.025,
 # per packing: the error a coarser step costs, and the step the YADE comparison may take.
@@ -14,8 +16,8 @@ base:
   contact: {mu_pp: 0.3, mu_pw: 0.5}
   packing: {n_particles: 2000, shape: sphere, phi: 0.56, aspect_ratio: 2.0, dt: 0.1}
   cohesion: {E: 1.0, nu: 0.25, sigma_r: 5.0e-3, section: diameter, displacement: paper}
-  compression: {velocity: 2.0e-4, eps_max: 0.02, stop_fraction: 0.3, record_every: 100,
-                snapshot_every: 1000000, checkpoint_every: 1000000}
+  compression: {velocity: 2.0e-4, ramp_time: 60.0, eps_max: 0.02, stop_fraction: 0.3,
+                record_every: 100, snapshot_every: 1000000, checkpoint_every: 1000000}
 grid:
   solver.dt: [0.025, 0.05, 0.1, 0.2, 0.4]
 replicates: 2
