@@ -3,6 +3,7 @@ issue 28, measured through the commands themselves.
 
     python scripts/calibration_study.py                 # acceptance 1-3: 1000 grains
     python scripts/calibration_study.py --benchmark     # and 4: the granite, 5000 grains
+                                                        # (pentagons, then convex grains)
     python scripts/calibration_study.py --quick         # 200 grains, a few runs: a check
 
 Expected cost on the idle two-core machine (two single-threaded workers): 1-3 are about
@@ -31,6 +32,9 @@ four packings of 40 s: 15-30 minutes. 4 adds 12-30 benchmark compressions.
    one thread here), so 12-30 of them on two workers take 25-60 minutes, plus three
    packings (about 5 minutes each, two at a time); ``--samples DIR`` links packed
    benchmark samples (a sweep directory of configs/paper/ holding seeds 1-3) instead.
+   The pentagons reach nu_M 0.14-0.17 only, so the same targets are then calibrated on
+   ``configs/calibration/granite-convex.yaml`` (random convex octagons of elongation 2,
+   whose nu_M is about 0.26 at the reference paste: docs/shapes.md).
 
 ``--quick`` runs 1-3 at 200 grains (two replicates, small budgets) and the granite at
 200 grains: it shows that the script and the commands work, not the acceptance. Work
@@ -66,6 +70,7 @@ CONFIGS = ROOT / "configs" / "calibration"
 FIGURES = ROOT / "docs" / "figures" / "calibration"
 BLIND = CONFIGS / "blind-1000.yaml"
 GRANITE = CONFIGS / "granite.yaml"
+GRANITE_CONVEX = CONFIGS / "granite-convex.yaml"
 METRICS = ("E_M", "nu_M", "peak_stress")
 TOLS = {"E_M": 0.02, "nu_M": 0.01, "peak_stress": 0.03}
 HIDDEN = (
@@ -439,7 +444,7 @@ In physical units the model runs in the paste's own units, so points that differ
 """
 
 
-def write(args, lin, blind_results, reach_result, granite, out_md: Path):
+def write(args, lin, blind_results, reach_result, granites, out_md: Path):
     c = commit()
     quick = " (QUICK MODE: 200 grains, two replicates: a check of the script, not the " \
             "acceptance)" if args.quick else ""
@@ -562,28 +567,34 @@ def write(args, lin, blind_results, reach_result, granite, out_md: Path):
               "\"A bonded-particle model for rock\", Int. J. Rock Mech. Min. Sci. 41 (2004) "
               "1329-1364: the laboratory macroproperties of the granite they calibrate to, "
               "69 +- 5.8 GPa, 0.26 +- 0.04, 200 +- 22 MPa), from the benchmark material "
-              "(`configs/calibration/granite.yaml`, 5000 grains, in MPa).", ""]
-    if granite is None:
+              "(`configs/calibration/granite.yaml`, 5000 grains, in MPa); the benchmark's "
+              "pentagons cannot reach nu 0.26 (below), so the same paste on 5000 random "
+              "convex octagons of elongation 2 at grain phi 0.75 "
+              "(`configs/calibration/granite-convex.yaml`) follows.", ""]
+    if not granites:
         lines += ["Not run here (each compression is a 5000-grain benchmark run): "
                   "`python scripts/calibration_study.py --benchmark` runs it (25-60 "
                   "minutes on two workers, idle), or alone:", "", "```",
                   "cdem calibrate configs/calibration/granite.yaml --target E_M=69GPa "
                   "--target nu_M=0.26 --target peak_stress=200MPa --replicates 3 "
                   "--max-runs 30 --workers 2", "```", ""]
-    else:
-        label = "granite" + (" at 200 grains (--quick)" if args.quick else "")
+    for title, config, granite in granites:
+        label = config.stem + (" at 200 grains (--quick)" if args.quick else "")
         gout = granite["out"]
         minutes = sum(x["wall_time_s"] for x in granite["state"].get("sessions", [])) / 60
-        lines += [f"{label}: exit {granite['rc']}, "
+        lines += [f"### {title}", "",
+                  f"`cdem calibrate configs/calibration/{config.name} "
+                  + " ".join(f"--target {t}" for t in GRANITE_TARGETS) + "`", "",
+                  f"{label}: exit {granite['rc']}, "
                   f"{granite['table'].run_id.nunique()} compressions, {minutes:.1f} minutes.",
                   ""]
         if granite["stderr"]:
             lines += ["```", granite["stderr"], "```", ""]
         report = (gout / "report.md").read_text().split("\n## The search")[0]
         body = report.split("![calibration](calibration.png)")[-1].strip()
-        lines += [body.replace("## ", "### "), ""]
-        shutil.copy(gout / "calibration.png", FIGURES / "granite.png")
-        lines += ["![granite](figures/calibration/granite.png)", ""]
+        lines += [body.replace("## ", "#### "), ""]
+        shutil.copy(gout / "calibration.png", FIGURES / f"{config.stem}.png")
+        lines += [f"![{config.stem}](figures/calibration/{config.stem}.png)", ""]
     out_md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {out_md}")
 
@@ -613,15 +624,18 @@ def main():
     reach_result = reach(work, overrides, args.replicates, 8 if args.quick else MAX_RUNS,
                          args.workers, shared + [work / f"{sets[0][0]}-hidden"], log,
                          results[0]["targets"])
-    granite = None
+    granites = []
     if args.benchmark or args.quick:
         g_over = ["packing.n_particles=200", "compression.velocity=1.0e-4",
                   "compression.record_every=20"] if args.quick else []
-        granite = calibrate(GRANITE, work / ("granite-quick" if args.quick else "granite"),
-                            list(GRANITE_TARGETS), DEFAULT_FREE, {}, args.replicates,
-                            12 if args.quick else MAX_RUNS, g_over, args.workers,
-                            args.samples, log)
-    write(args, lin, results, reach_result, granite, args.out)
+        for title, config in (("The benchmark's pentagons", GRANITE),
+                              ("Random convex octagons of elongation 2", GRANITE_CONVEX)):
+            name = config.stem + ("-quick" if args.quick else "")
+            granites.append((title, config, calibrate(
+                config, work / name, list(GRANITE_TARGETS), DEFAULT_FREE, {},
+                args.replicates, 12 if args.quick else MAX_RUNS, g_over, args.workers,
+                args.samples, log)))
+    write(args, lin, results, reach_result, granites, args.out)
 
 
 if __name__ == "__main__":
