@@ -244,7 +244,8 @@ class FreeKey:
 
 # Loading keys scaled with the material, and the power of (E ratio, strength ratio).
 LOADING = {"solver.dt": (-0.5, 0.0), "compression.velocity": (-0.5, 1.0),
-           "compression.eps_max": (-1.0, 1.0), "solver.recovery_speed": (0.5, 0.0)}
+           "compression.eps_max": (-1.0, 1.0), "solver.recovery_speed": (0.5, 0.0),
+           "compression.ramp_time": (-0.5, 0.0)}
 # eps_max is a strain below 1 (CompressionSpec): a scaled one is capped here.
 MAX_EPS = 0.5
 
@@ -597,6 +598,8 @@ def _loading(spec: ExperimentSpec) -> dict[str, float]:
     out["compression.eps_max"] = spec.compression.eps_max
     if spec.solver.recovery_speed > 0:
         out["solver.recovery_speed"] = spec.solver.recovery_speed
+    if spec.compression.ramp_time > 0:   # a time: as many wave transits at every point
+        out["compression.ramp_time"] = spec.compression.ramp_time
     return out
 
 

@@ -948,6 +948,7 @@ SWEEP_KINDS = ("sweep", "curves", "work-precision")
 COLUMN_UNITS = {"E_M": "E_mu", "peak_stress": "E_mu", "cohesion.sigma_r": "E_mu",
                 "cohesion.sigma_r_t": "E_mu", "cohesion.E": "E_mu", "solver.dt": "t0",
                 "compression.velocity": "d/t0", "packing.wall_speed": "d/t0",
+                "compression.ramp_time": "t0",
                 "wall_time_s": "s", "cpu_time_s": "s", "run_wall_time_s": "s",
                 "steps_per_second": "1/s"}
 

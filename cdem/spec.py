@@ -529,8 +529,8 @@ class CompressionSpec(BaseModel):
                             description="speed V_c of the top platen, driven down [d/t0]")
     ramp_time: float = Field(
         0.0, ge=0, allow_inf_nan=False, description="time over which the top platen's speed "
-        "rises linearly from 0 to velocity; 0: full speed from the first step, as the paper "
-        "[t0]")
+        "rises linearly from 0 to velocity (rounded up to whole steps); 0: full speed from "
+        "the first step, as the paper [t0]")
     eps_max: float = Field(0.01, gt=0, lt=1, description="axial strain to stop at [-]")
     stop_fraction: float = Field(
         0.3, ge=0, lt=1, description="after the peak, stop once the stress falls below this "

@@ -8,7 +8,8 @@ issue 28, measured through the commands themselves.
 
 Expected cost on the idle two-core machine (two single-threaded workers): 1-3 are about
 70 compressions of 1000 grains (130 at most, the budgets spent), some 10 s each, and
-four packings of 40 s: 15-30 minutes. 4 adds 12-30 benchmark compressions.
+four packings of 40 s: 15-30 minutes. 4 adds two calibrations of 12-30 compressions of
+5000 grains each (the pentagons', then the octagons', with their packings).
 
 1. **Linearity.** One packing of ``configs/calibration/blind-1000.yaml`` compressed at
    the start point, at E and sigma_r doubled with the loading scaled (dt / sqrt 2,
@@ -573,7 +574,7 @@ def write(args, lin, blind_results, reach_result, granites, out_md: Path):
               "(`configs/calibration/granite-convex.yaml`) follows.", ""]
     if not granites:
         lines += ["Not run here (each compression is a 5000-grain benchmark run): "
-                  "`python scripts/calibration_study.py --benchmark` runs it (25-60 "
+                  "`python scripts/calibration_study.py --benchmark` runs them (25-60 "
                   "minutes on two workers, idle), or alone:", "", "```",
                   "cdem calibrate configs/calibration/granite.yaml --target E_M=69GPa "
                   "--target nu_M=0.26 --target peak_stress=200MPa --replicates 3 "

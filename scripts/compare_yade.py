@@ -155,7 +155,8 @@ def report(data: dict, path: Path) -> None:
         f"{data['commit']}, {data['date']}; {data['machine']}). {data['n']} spheres "
         f"(`pack_spheres`, phi {PHI}, H/W {ASPECT}, seed {data['seed']}), the same strain "
         f"rate {data['strain_rate']:.3g} / t0 (cdem's top platen at {data['velocity']:g} "
-        f"d/t0, {ramp}; YADE's strainer accelerates over its first 200 steps), all on "
+        f"d/t0, {ramp}; YADE's strainer gives the grains the strain's linear velocity profile "
+        f"at its start, `setSpeeds`), all on "
         f"{c['threads']} thread(s), one after the other. {y['version']}.",
         "",
         "| code | links | dt (t0) | ms / step | steps to the peak | wall time to the peak (s) "

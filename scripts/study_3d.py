@@ -73,6 +73,12 @@ def one_run(args):
 
     out = Path(work) / f"n{n}-seed{seed}"
     if (out / "summary.json").exists():   # finished before: a killed study resumes
+        done = json.loads((out / "summary.json").read_text())
+        for key, value in (("velocity", velocity), ("ramp_time", ramp_time),
+                           ("shape", shape)):
+            if done.get(key, 0.0 if key == "ramp_time" else value) != value:
+                raise SystemExit(f"{out}: run with {key} {done.get(key)!r}, not {value!r}; "
+                                 "give another --work")
         return str(out)
     out.mkdir(parents=True, exist_ok=True)
     from cdem.io.sample3d import read_sample3d, write_sample3d

@@ -7,14 +7,15 @@ each packing shared by every dt).
     python scripts/study_3d_dt.py            # the report from the committed table
 
 ``--results`` copies the sweep's table (its columns in :data:`KEEP`) to
-``docs/data/study3d-dt/results.csv`` first. The reference is the smallest dt of each
-packing: a dt's error is its E_M, peak stress and peak strain against that packing's
-reference (paired, so that the packing spread does not enter), the largest over the
-packings. A dt *meets* the stated error when every packing's E_M is within
-:data:`E_ERROR` and its peak within :data:`PEAK_ERROR` of its reference; the report puts
-the packing spread (the range between the packings at the reference dt) beside it. Times
-per step are the sweep's own (``wall_s / steps``), taken on a loaded machine: they show how
-the step count scales, not what a step costs (that is ``docs/bench_bonded3d.md``).
+``docs/data/study3d-dt/results.csv`` first (the report without it reads that table).
+The reference is the smallest dt that ran of each packing: a dt's error is its E_M, peak
+stress and peak strain against that packing's reference (paired, so that the packing
+spread does not enter), the largest over the packings. A dt *meets* the stated error
+when every packing's E_M is within :data:`E_ERROR` and its peak within
+:data:`PEAK_ERROR` of its reference; the report puts the packing spread (the range
+between the packings at the reference dt) beside it. Times per step are the sweep's own
+(``wall_s / steps``), taken on a loaded machine: they show how the step count scales,
+not what a step costs (that is ``docs/bench_bonded3d.md``).
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 The loading programme, between compiled chunks of ``record_every`` steps:
 
-1. bottom platen fixed, top platen driven down at ``velocity`` (``V_c``); no
-   gravity, no lateral walls, platen friction ``mu_pw``;
+1. bottom platen fixed, top platen driven down at ``velocity`` (``V_c``; from rest over
+   ``ramp_time`` when given); no gravity, no lateral walls, platen friction ``mu_pw``;
 2. every chunk: one row of ``stress_strain.csv`` (strain ``(H0 - H) / H0``, the
    platens' stresses ``F / W0`` at the row's step and averaged over the steps since
    the last row (``_mean``: the impulse over the interval's duration), broken

@@ -1,7 +1,8 @@
 """Uniaxial compression of a bonded 3D sample, first version (docs/model.md section 11.2).
 
 :func:`compress3d`: the packed grains (spheres or polyhedra) between two square platens
-(driven boxes, the bottom fixed, the top descending at ``velocity``), the four lateral
+(driven boxes, the bottom fixed, the top descending at ``velocity``, from rest over
+``ramp_time`` when given), the four lateral
 faces free, the Delaunay network bonded (``Scene3D.bond_delaunay``) after the top platen
 is seated on the sample (before bonding it descends until it carries ``seat_stress x
 E``, resting on the grains the packing cut or seated at its lid), stepped until ``eps_max`` or
@@ -114,7 +115,7 @@ def compress3d(packed: Packed3D, cohesion: CohesionParams, *, mu_pp=0.3, mu_pw=0
     grains, band, ref, h0, area = st["grains"], st["band"], st["ref"], st["h0"], st["area"]
     rows = st["rows"]
     t0, wall0 = time.perf_counter(), st["wall_s"]
-    ramp = ramp_steps(ramp_time, dt)
+    ramp = st.setdefault("ramp", ramp_steps(ramp_time, dt))   # (a resumed run: its own)
     while st["steps"] < st["limit"]:
         if ramp and st["steps"] <= ramp:   # the ramp's chunks, then full speed
             done = 0

@@ -1,7 +1,7 @@
 # The time step's error in 3D: 2000 bonded spheres (the 3d-directions base case: phi 0.56,
 # H/W 2, the benchmark's paste, the paper's displacement form, the platen at 2e-4 d/t0,
-# its speed rising over 60 t0: the ringing period 4 H / c of these samples, 560 steps at
-# dt 0.1)
+# its speed rising over 60 t0: about the platen ringing's period on these samples, 51 t0
+# measured, docs/model.md)
 # compressed at dt 0.025 to 0.4 on the same two packings (packing.dt fixed at 0.1, so that
 # every dt of a seed shares its packing). E_M, the peak and its strain against dt 0.025,
 # per packing: the error a coarser step costs, and the step the YADE comparison may take.

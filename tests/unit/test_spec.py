@@ -297,6 +297,21 @@ def test_config_hash_is_stable_and_sensitive():
     )
 
 
+def test_config_hash_of_a_run_written_before_later_keys_is_unchanged():
+    """A run's id and its --resume check are its config hash: a key added since it ran
+    (``compression.ramp_time`` at 0, the packing keys of NEW_PACKING_KEYS at None) must
+    leave the hash of its spec as it was. Reference: the hash the committed 3D run
+    docs/data/first3d/dodecahedra500 recorded when it ran, from its own resolved spec."""
+    import json
+    from pathlib import Path
+
+    summary = json.loads((Path(__file__).resolve().parents[2] / "docs" / "data" / "first3d"
+                          / "dodecahedra500" / "summary.json").read_text())
+    assert "ramp_time" not in summary["spec_yaml"]
+    spec = load_spec(data=yaml.safe_load(summary["spec_yaml"]))
+    assert config_hash(spec) == summary["config_hash"] == "070cd1fcf57cde94"
+
+
 # --- cohesion (docs/model.md sections 5 and 6) --------------------------------------------
 
 
