@@ -46,7 +46,7 @@ KEEP = ("run_id", "status", "packing.phi", "cohesion.z", "cohesion.R_over_r", "s
         "E_M", "E_M_r2", "nu_M", "nu_M_x", "nu_M_y", "peak_stress", "peak_strain",
         "network.z", "network.z_bulk", "n_interactions", "steps", "stop_reason", "wall_s",
         "max_stress_mismatch_mean_pre_peak", "peak_step", "config_hash", "cdem_version",
-        *CRACK)
+        "error", *CRACK)
 Z_LINEAR_R2 = 0.95
 RR_GAIN = (1.10, 1.30)
 RR_BELOW_ONE = 0.67
@@ -81,8 +81,57 @@ def direction(values, spread):
     return "within the spread"
 
 
+# A zone whose plane dips at least this much [degrees] counts as an inclined band.
+BAND_DIP = 45.0
+
+
+def dense_note(by_phi: pd.DataFrame) -> str:
+    """Whether the densest packings' zones are inclined bands (their mean dip at least
+    :data:`BAND_DIP`) where the loosest' are not."""
+    mean = by_phi.groupby("packing.phi").crack_dip.mean()
+    lo, hi = mean.iloc[0], mean.iloc[-1]
+    turn = "turns" if hi >= BAND_DIP > lo else "does not turn"
+    return (f"The densest packings' mean dip {hi:.0f} (phi {mean.index[-1]:g}) against "
+            f"{lo:.0f} (phi {mean.index[0]:g}): a denser packing {turn} the zone into an "
+            f"inclined band (a dip of {BAND_DIP:.0f} or more) here.")
+
+
+FIGURE = ROOT / "docs" / "figures" / "study3d-directions" / "directions.png"
+
+
+def figure(ok: pd.DataFrame, path: Path) -> None:
+    """E_M (each run, and the means) against phi, the measured z and R/r."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.6), sharey=False)
+    full = ok["cohesion.z"].isna()
+    rr1 = np.isclose(ok["cohesion.R_over_r"], 1.0)
+    phi56 = np.isclose(ok["packing.phi"], 0.56)
+    for ax, rows, x, label in ((axes[0], ok[full & rr1], "packing.phi", "phi"),
+                               (axes[1], ok[phi56 & rr1], "network.z", "z (measured)"),
+                               (axes[2], ok[phi56 & full], "cohesion.R_over_r", "R/r")):
+        ax.plot(rows[x], rows.E_M, "o", color="0.6", label="a packing")
+        mean = rows.groupby(x).E_M.mean() if x != "network.z" else rows.groupby(
+            "cohesion.z", dropna=False).agg({"network.z": "mean", "E_M": "mean"}).set_index(
+            "network.z").E_M.sort_index()
+        ax.plot(mean.index, mean.to_numpy(), "-", color="C0", label="mean")
+        ax.set_xlabel(label)
+        ax.set_ylabel("E_M (E_mu)")
+        ax.grid(alpha=0.3)
+    axes[0].legend()
+    fig.suptitle("2000 bonded spheres: E_M along the 2D studies' directions", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def report(df: pd.DataFrame, runs_note: str) -> str:
     ok = df[df.status == "ok"]
+    figure(ok, FIGURE)
     phi = cases(ok, "packing.phi", {"cohesion.z": None, "cohesion.R_over_r": 1.0})
     zc = cases(ok, "cohesion.z", {"packing.phi": 0.56, "cohesion.R_over_r": 1.0})
     rr = cases(ok, "cohesion.R_over_r", {"packing.phi": 0.56, "cohesion.z": None})
@@ -150,13 +199,29 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
         verdicts.append((f"at least {RR_BELOW_ONE:.0%} of that gain below R/r 1 (2D: holds, "
                          "87 %)", f"{100 * below:.0f} %",
                          "holds" if below >= RR_BELOW_ONE else "misses"))
+    if "crack_dip" in ok and ok.crack_dip.notna().any():
+        dips = ok.dropna(subset=["crack_dip"])
+        by_phi = dips[dips["cohesion.z"].isna() & np.isclose(dips["cohesion.R_over_r"], 1.0)]
+        lines += ["## The post-peak breakage zone", "",
+                  "The best-fit plane of each run's post-peak breakages dips "
+                  f"{dips.crack_dip.min():.0f}-{dips.crack_dip.max():.0f} degrees from the "
+                  "horizontal over the "
+                  f"{len(dips)} runs (median {dips.crack_dip.median():.0f}; 0 a horizontal "
+                  "zone, 45-70 an inclined band of the paper's kind), "
+                  f"{dips.crack_thickness.min():.1f}-{dips.crack_thickness.max():.1f} d thick. "
+                  "Against phi (full network, R/r 1), run by run: " + ", ".join(
+                      f"{r['packing.phi']:g} seed {int(r.seed)}: {r.crack_dip:.0f}"
+                      for _, r in by_phi.sort_values(["packing.phi", "seed"]).iterrows())
+                  + ". " + dense_note(by_phi), ""]
+    lines += ["![E_M along phi, z and R/r](figures/study3d-directions/directions.png)", ""]
     lines += ["## Verdicts: what carries over from 2D", "",
               "| the 2D statement | measured in 3D | verdict |", "|---|---|---|"]
     lines += [f"| {a} | {b} | **{c}** |" for a, b, c in verdicts]
     failed = df[df.status != "ok"]
     if len(failed):
-        lines += ["", f"Runs not ok: {len(failed)} ("
-                  + ", ".join(f"{r.run_id} {r.status}" for r in failed.itertuples()) + ")."]
+        lines += ["", f"Runs not ok: {len(failed)} (" + "; ".join(
+            f"{r['run_id']}, phi {r['packing.phi']:g} seed {int(r['seed'])}: "
+            f"{str(r.get('error', r['status'])).strip()}" for _, r in failed.iterrows()) + ")."]
     lines.append("")
     return "\n".join(lines)
 
