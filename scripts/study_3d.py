@@ -84,9 +84,14 @@ def one_run(args):
     from cdem.io.sample3d import read_sample3d, write_sample3d
 
     if (out / "packed.json").exists():   # packed before a kill: not packed again
-        packed = read_sample3d(out / "sample.h5").packed()
+        sample = read_sample3d(out / "sample.h5")
+        packed = sample.packed()
         packed.stats = json.loads((out / "packed.json").read_text())
         pack_s = packed.stats["pack_s"]
+        kept = (sample.attrs.get("shape"), packed.stats.get("n_vertices") or 0)
+        if kept != (shape, n_vertices or 0):
+            raise SystemExit(f"{out}: its packing is of {kept[0]} grains ({kept[1]} vertices), "
+                             f"not {shape} ({n_vertices or 0}); give another --work")
     else:
         t0 = time.perf_counter()
         packed = pack_grains(n, PHI, shape, n_vertices=n_vertices, aspect_ratio=ASPECT,
@@ -102,9 +107,13 @@ def one_run(args):
                                                       R_over_r=1.0),
                                velocity=velocity, seed=seed, displacement="paper",
                                ramp_time=ramp_time,
-                               on_end=lambda scene: keep.update(b=scene.breakages()))
+                               on_end=lambda scene: keep.update(b=scene.breakages(),
+                                                                n=scene.n_steps))
     rows.to_csv(out / "rows.csv", index=False)
-    keep["b"].to_csv(out / "breakages.csv", index=False)
+    # the breakages on the compression's clock (the scene's counts the seating's steps too)
+    offset = keep["n"] - int(summary["steps"])
+    keep["b"].assign(step=keep["b"].step - offset).to_csv(out / "breakages.csv", index=False)
+    summary["clock_offset"] = offset
     summary = {k: v for k, v in summary.items() if k not in ("network", "fit_flags")}
     summary.update(seed=seed, pack_s=pack_s, runs_commit=code, velocity=velocity,
                    ramp_time=ramp_time, shape=shape,
@@ -138,6 +147,21 @@ def ramp_note(runs: pd.DataFrame) -> str:
             + " / ".join(f"{r:g}" for r in ramps) + " t0 (`--ramp-time`)")
 
 
+def clock_offset(rows: pd.DataFrame, brk: pd.DataFrame, n_interactions: int) -> int:
+    """The steps by which a run's breakages.csv, written before it was put on the
+    compression's clock, runs ahead of its rows (the seating's steps): the offset at
+    which the breakages counted up to each row's step equal the row's broken fraction
+    times the interactions, at every row (at 8a52c64: 39 steps on each run). Raises
+    ``ValueError`` when no offset, or more than one, fits."""
+    target = np.rint(rows.broken_fraction.to_numpy() * n_interactions).astype(int)
+    steps = np.sort(brk.step.to_numpy())
+    fits = [o for o in range(0, 20_000) if (np.searchsorted(
+        steps, rows.step.to_numpy() + o, side="right") == target).all()]
+    if len(fits) != 1:
+        raise ValueError(f"clock_offset: {len(fits)} offsets fit the breakages to the rows")
+    return fits[0]
+
+
 def collect(work: Path, n: int, seeds, shape: str) -> None:
     DATA = places(shape)[0]
     DATA.mkdir(parents=True, exist_ok=True)
@@ -155,6 +179,8 @@ def collect(work: Path, n: int, seeds, shape: str) -> None:
         curves.append(c)
         if seed == seeds[0]:
             b = pd.read_csv(d / "breakages.csv")
+            if "clock_offset" not in s:   # a run written on the scene's clock
+                b["step"] -= clock_offset(rows, b, int(s["n_interactions"]))
             b.insert(0, "seed", seed)
             b[["seed", "step", "x", "y", "z", "mode"]].to_csv(DATA / "breakages.csv",
                                                               index=False)
@@ -202,7 +228,7 @@ def report(shape: str) -> None:
     bx.legend(fontsize="x-small", ncol=2)
     fig.savefig(FIGURES / "stress_strain.png", dpi=110)
     n = int(runs.n.iloc[0])
-    bot_z = float(brk.z.min())
+    bot_z = 0.0   # the bottom platen's face: the packing's floor (its top at the height)
     fig = Figure(figsize=(9, 5.2), layout="constrained")
     axes = fig.subplots(1, 2)
     peak_step = int(runs.peak_step.iloc[0])

@@ -65,6 +65,7 @@ import numpy as np
 
 from cdem.errors import PackingError
 from cdem.geometry3d import (
+    MIN_CLIP_SHARE,
     clip_convex,
     cube,
     platonic,
@@ -306,7 +307,7 @@ def pack_grains(n, phi, shape="sphere", n_vertices=None, aspect_ratio=2.0,
     settled, end_overlap = True, 0.0
     if cut:   # at the depth that leaves phi exactly
         cut = _cut_depth(final, vertices, box_h, width, phi)
-        final, vertices, n_cut = _cut_ends(final, vertices, box_h, cut)
+        final, vertices, n_cut = _cut_ends(final, vertices, box_h, cut, phi, seed)
         height = box_h - 2.0 * cut
     elif end_depth > 0:
         final, vertices, seated, held, settled, end_overlap = _seat_ends(
@@ -406,12 +407,14 @@ def _cut_depth(pos, vertices, box_h, width, phi):
     return 0.5 * (lo + hi)
 
 
-def _cut_ends(pos, vertices, box_h, cut):
+def _cut_ends(pos, vertices, box_h, cut, phi=float("nan"), seed=0):
     """Cut the polyhedra flat: every grain crossing the plane ``cut`` above the floor or
     below the lid (at ``box_h``) loses its part beyond it (:func:`clip_convex`), and the
     sample is moved down by ``cut``, so that the platens rest on the cut faces at 0 and
     ``box_h - 2 cut``. Returns the centroids, the vertices about them and the number of
-    grains cut."""
+    grains cut. A grain that would keep less than :data:`MIN_CLIP_SHARE` of its volume
+    (it lies within a cut slab) is a :class:`PackingError` (``phi``, ``seed``: the
+    target's, for the message)."""
     new_pos, new_vertices, n_cut = pos.copy(), list(vertices), 0
     for b, (p, v) in enumerate(zip(pos, vertices, strict=True)):
         w = v + p
@@ -422,8 +425,10 @@ def _cut_ends(pos, vertices, box_h, cut):
             if side.min() < -1e-12:
                 w = clip_convex(w, plane, normal)
                 if w is None:
-                    raise PackingError(f"packing: grain {b} lies within the {cut:.3f} d "
-                                       "cut off an end; pack it again with another seed")
+                    raise PackingError(
+                        f"packing.seed: grain {b} lies within the {cut:.3f} d cut off an end "
+                        f"of the sample (less than {MIN_CLIP_SHARE:.1%} of it would be left); "
+                        f"pack it again with another seed (got {seed})", phi)
                 changed = True
         if changed:
             n_cut += 1

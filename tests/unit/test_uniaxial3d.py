@@ -53,6 +53,24 @@ def test_the_end_grains_rest_on_the_platens(packed):
     assert ((zb - rb < 1e-3) | (zb + rb > h - 1e-3)).sum() < 0.5 * s["end_grains_seated"]
 
 
+def test_a_grain_within_a_cut_slab_is_a_packing_error_naming_the_seed():
+    """The polyhedra's ends are cut flat at ``cut`` above the floor and below the lid; a
+    grain lying wholly in such a slab (here a cube of side 0.1 resting on the floor under
+    a cut of 0.2) would be cut to nothing: a PackingError naming packing.seed and its
+    value, carrying the target phi, not a bare exception."""
+    from cdem.geometry3d import cube
+    from cdem.prep.packing3d import _cut_ends
+
+    small = 0.1 * cube()
+    big = cube()
+    pos = np.array([[0.5, 0.5, 0.05], [2.0, 0.5, 1.5]])
+    with pytest.raises(PackingError, match=r"packing\.seed: grain 0 .*\(got 7\)") as err:
+        _cut_ends(pos, [small, big], 3.0, 0.2, phi=0.56, seed=7)
+    assert err.value.phi == 0.56
+    new, _, n_cut = _cut_ends(pos[1:], [big], 3.0, 0.2)   # the big one crosses no plane
+    assert n_cut == 0 and new[0, 2] == pytest.approx(1.3)
+
+
 def test_bad_3d_packing_input_is_refused():
     with pytest.raises(ValueError, match="beyond the 3D jamming fraction of spheres"):
         pack_spheres(100, SPHERE_JAMMING + 0.01)
