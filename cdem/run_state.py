@@ -5,6 +5,7 @@ the config hash a run file was written with."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from cdem.errors import SpecError
@@ -58,3 +59,15 @@ def run_config_hash(path: Path) -> str | None:
     except (OSError, KeyError):
         return None
     return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def atomic_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` whole or not at all (a temporary file beside it,
+    flushed to disk, then renamed over it): a checkpoint a kill cannot leave half
+    written."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)

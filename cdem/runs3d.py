@@ -30,6 +30,7 @@ import yaml
 
 from cdem import __version__
 from cdem.errors import RunError, SpecError
+from cdem.run_state import atomic_bytes
 from cdem.spec import (
     ExperimentSpec,
     config_hash,
@@ -158,7 +159,15 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
             raise SpecError([f"--resume: the checkpoint in {str(out)!r} belongs to another "
                              f"spec (config hash {saved.get('config_hash')}, this one {h})"])
         resumed = saved["state"]
+        problem = resumed["scene"].layout_problem()
+        if problem is not None:
+            raise SpecError([f"--resume: the checkpoint in {str(out)!r} was written by "
+                             f"another cdem engine ({problem}); rerun without --resume"])
         at = resumed["steps"]
+        # run.h5 first (a missing or damaged one refuses the resume before the table is
+        # touched), then the table's rows up to the checkpoint
+        state["run"] = _run_writer(out / "run.h5", resumed["scene"], spec, h, sample,
+                                   resume_step=at)
         with open(csv_path, newline="") as fh:   # the rows up to the checkpoint, kept
             kept = [r for r in csv.DictReader(fh) if int(r["step"]) <= at]
         tmp = out / ".stress_strain.csv.tmp"
@@ -172,8 +181,6 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
         if kept:
             state["writer"] = csv.DictWriter(state["file"], fieldnames=list(kept[0]))
         state["rows"] = len(kept)
-        state["run"] = _run_writer(out / "run.h5", resumed["scene"], spec, h, sample,
-                                   resume_step=at)
         for name in ("summary.json", "stress-strain.png", "run.xdmf"):
             (out / name).unlink(missing_ok=True)
     else:
@@ -188,10 +195,9 @@ def compress3d_run(spec: ExperimentSpec, out: Path, source_path: Path | None,
     def checkpoint(st):
         if state["run"] is not None:
             state["run"].flush()
-        tmp = out / f".{CHECKPOINT}.tmp"
-        tmp.write_bytes(pickle.dumps({"state": st, "config_hash": h, "version": __version__},
-                                     protocol=pickle.HIGHEST_PROTOCOL))
-        os.replace(tmp, out / CHECKPOINT)
+        atomic_bytes(out / CHECKPOINT, pickle.dumps(
+            {"state": st, "config_hash": h, "version": __version__},
+            protocol=pickle.HIGHEST_PROTOCOL))
 
     def record(row):
         if state["writer"] is None:

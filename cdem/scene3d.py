@@ -733,6 +733,34 @@ class Scene3D:
             return self.reaction(b)
         return self._reaction_sum[where[0]] / self._reaction_steps
 
+    def layout_problem(self, engine=None) -> str | None:
+        """Why this scene's compiled state (say, unpickled from a checkpoint of another
+        cdem), or the given ``engine`` state, does not fit this engine's layout, whose
+        kernels index it without bounds checks; None if it fits (2D's
+        ``Scene.layout_problem``)."""
+        if not all(hasattr(self, k) for k in ("_engine", "_tracked", "_vel")):
+            return "a scene of an earlier cdem"
+        a = self._engine if engine is None else engine
+        if a is None:
+            return None   # built from the scene's own staging at the next step
+        groups = {"engine": (a, L.ENGINE3_FIELDS), "bodies": (a.bodies, L.BODY3_FIELDS),
+                  "shapes": (a.shapes, L.SHAPE3_FIELDS), "pairs": (a.pairs, L.PAIR3_FIELDS)}
+        if a.bonds is not None:
+            groups["bonds"] = (a.bonds, L.BOND3_FIELDS)
+        for name, (group, fields) in groups.items():
+            if tuple(getattr(group, "_fields", ())) != fields:
+                return f"its {name} of another layout"
+        expected = {"fparams": (L.N_FLOAT_PARAMS,), "iparams": (L.N_INT_PARAMS,),
+                    "istate": (L.N_INT_STATE,), "contacts": L.N_CONTACT3_FIELDS}
+        got = {k: getattr(a, k).shape for k in ("fparams", "iparams", "istate")}
+        got["contacts"] = a.contacts.cf.shape[1]
+        if a.bonds is not None:
+            expected["bonds"] = (L.N_BOND3_FIELDS, L.N_BOND3_OUT)
+            got["bonds"] = (a.bonds.bf.shape[1], a.bonds.bout.shape[1])
+        if got != expected:
+            return f"state arrays {got}; this version expects {expected}"
+        return None
+
     def kinetic_energy(self) -> float:
         """Kinetic energy of the free bodies, ``m v^2 / 2 + w . I(q) w / 2``."""
         a = self._state().bodies

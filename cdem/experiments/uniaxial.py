@@ -40,6 +40,7 @@ from cdem.engine import layout as coh
 from cdem.engine.laws.cohesion import break_displacements
 from cdem.errors import InstabilityError
 from cdem.prep.sample import PLATEN_THICKNESS
+from cdem.run_state import atomic_bytes
 
 COLUMNS = ("step", "time", "strain", "stress_top", "stress_bottom", "stress_mismatch",
            "broken_fraction", "broken_tension", "broken_shear", "n_broken", "n_contacts",
@@ -58,15 +59,6 @@ RUNAWAY_SPEED = 1.0
 # the run as an instability).
 LOST_FACTOR = 1.0
 CHECKPOINT = "checkpoint.pkl"
-
-
-def _atomic_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def auto_limits(sample, spec) -> tuple[float, float, float]:
@@ -251,7 +243,7 @@ class Compression:
                              "band": self.band, "config_hash": self.config_hash,
                              "debris": self.debris},
                             protocol=pickle.HIGHEST_PROTOCOL)
-        _atomic_bytes(self.out / CHECKPOINT, blob)
+        atomic_bytes(self.out / CHECKPOINT, blob)
 
     def load_checkpoint(self):
         with open(self.out / CHECKPOINT, "rb") as f:

@@ -223,3 +223,31 @@ def test_the_spec_refuses_what_the_packing_refuses():
 
     assert JAMMING_3D["sphere"] == SPHERE_JAMMING
     assert set(SHAPES_3D) == set(GRAIN_SHAPES_3D) == set(JAMMING_3D)
+
+
+def test_a_3d_checkpoint_of_another_engine_layout_is_refused():
+    """The 3D kernels index the state without bounds checks, as 2D's: a scene whose
+    state another version laid out (here an int-state array one counter short, or bond
+    rows of another width) is named by ``Scene3D.layout_problem``, which ``--resume``
+    refuses in one line (the run's files untouched: the check comes first)."""
+    import numpy as np
+
+    from cdem.scene3d import Scene3D
+
+    s = Scene3D(dt=1e-3)
+    a = s.add_sphere(0.5, position=(0.0, 0.0, 0.0))
+    b = s.add_sphere(0.5, position=(1.0, 0.0, 0.0))
+    from cdem.engine.laws.cohesion import CohesionParams
+
+    s.bond_delaunay(CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3), bodies=[a, b])
+    s.step(1)
+    assert s.layout_problem() is None
+    good = s.engine
+    assert "istate" in s.layout_problem(good._replace(istate=good.istate[:-1].copy()))
+    bonds = good.bonds._replace(bf=np.zeros((3, 4)))
+    assert "bonds" in s.layout_problem(good._replace(bonds=bonds))
+
+    class EarlierScene:   # what a checkpoint of a cdem before the layout unpickles to
+        pass
+
+    assert Scene3D.layout_problem(EarlierScene()) == "a scene of an earlier cdem"
