@@ -101,7 +101,8 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
              "paste (E 1, nu 0.25, sigma_r 5e-3, the diameter section, the paper's "
              "displacement form), the platen at 2e-4 d/t0 (the same strain rate at every dt; its "
              "speed rising linearly over the first 60 t0), "
-             "friction 0.3 / 0.5, Gauss-Seidel tolerance 1e-4; two packings (seeds 0 and 1), "
+             "friction 0.3 / 0.5, Gauss-Seidel tolerance 1e-4, a row every 10 t0 at every dt; "
+             "two packings (seeds 0 and 1), "
              "each compressed at every dt. Errors are against the same packing at the "
              f"smallest dt. The packings differ by {spread_e:.2%} in E_M and "
              f"{spread_p:.2%} in the peak at the smallest dt (their range over the mean).", "",
@@ -119,9 +120,10 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
               "| dt | largest E_M error | largest peak error | largest peak-strain error "
               "| steps to the peak (mean) | meets |", "|---|---|---|---|---|---|"]
     meets = []
+    packings = err.seed.nunique()
     for dt, g in err[err.dt > err.ref_dt].groupby("dt"):
         ok_dt = bool((g.err_E.abs() <= E_ERROR).all() and (g.err_peak.abs() <= PEAK_ERROR)
-                     .all())
+                     .all()) and g.seed.nunique() == packings   # every packing ran
         if ok_dt:
             meets.append(dt)
         lines.append(f"| {dt:g} | {g.err_E.abs().max():.2%} | {g.err_peak.abs().max():.2%} "

@@ -18,6 +18,13 @@ base:
   cohesion: {E: 1.0, nu: 0.25, sigma_r: 5.0e-3, section: diameter, displacement: paper}
   compression: {velocity: 2.0e-4, ramp_time: 60.0, eps_max: 0.02, stop_fraction: 0.3,
                 record_every: 100, snapshot_every: 1000000, checkpoint_every: 1000000}
+# A row every 10 t0 at every dt (record_every linked to dt), so that the peak is sampled
+# alike and the differences are the step's.
 grid:
-  solver.dt: [0.025, 0.05, 0.1, 0.2, 0.4]
+  solver.dt, compression.record_every:
+    - [0.025, 400]
+    - [0.05, 200]
+    - [0.1, 100]
+    - [0.2, 50]
+    - [0.4, 25]
 replicates: 2
