@@ -59,10 +59,12 @@ def peak_row(stress, bottom=None):
     """The peak's row: the largest stress over the rows where the bottom platen carries at
     least half the top's load (2D's quasi-static rows: the top platen's start-up load is
     no peak), all rows when there is no bottom column (YADE's strainer: one mean)."""
+    from cdem.experiments.uniaxial import QUASI_STATIC_SHARE
+
     stress = np.asarray(stress)
     if bottom is None:
         return int(np.argmax(stress))
-    ok = np.asarray(bottom) >= 0.5 * stress
+    ok = np.asarray(bottom) >= QUASI_STATIC_SHARE * stress
     return int(np.flatnonzero(ok)[np.argmax(stress[ok])]) if ok.any() else int(np.argmax(stress))
 
 
