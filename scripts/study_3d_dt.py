@@ -111,10 +111,11 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
              "ms / step (loaded machine) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in err.sort_values(["dt", "seed"]).iterrows():
-        lines.append(f"| {r.dt:g} | {r.seed} | {r.E_M:.4f} | {r.peak:.5f} | "
+        lines.append(f"| {r['dt']:g} | {int(r.seed)} | {r.E_M:.4f} | {r.peak:.5f} | "
                      f"{r.peak_strain:.5f} | {r.nu_M:.4f} | {r.err_E:+.2%} | "
                      f"{r.err_peak:+.2%} | {r.err_strain:+.2%} | {r.d_nu:+.4f} | "
-                     f"{r.steps_to_peak} | {r.steps} | {1e3 * r.wall_s / r.steps:.1f} |")
+                     f"{int(r.steps_to_peak)} | {int(r.steps)} | "
+                     f"{1e3 * r.wall_s / r.steps:.1f} |")
     lines += ["", f"A dt meets the stated error when, on every packing, E_M is within "
               f"{E_ERROR:.0%} and the peak within {PEAK_ERROR:.0%} of the smallest dt's:", "",
               "| dt | largest E_M error | largest peak error | largest peak-strain error "
