@@ -34,10 +34,10 @@ ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "study3d-dt" / "results.csv"
 REPORT = ROOT / "docs" / "study-3d-dt.md"
 FIGURE = ROOT / "docs" / "figures" / "study3d-dt" / "errors.png"
-KEEP = ("run_id", "status", "solver.dt", "seed", "E_M", "E_M_r2", "nu_M", "peak_stress",
-        "peak_strain", "peak_step", "final_broken_fraction", "steps", "stop_reason",
-        "wall_s", "max_stress_mismatch_mean_pre_peak", "config_hash", "cdem_version",
-        "error")
+KEEP = ("run_id", "status", "solver.dt", "compression.record_every", "seed", "E_M", "E_M_r2",
+        "nu_M", "peak_stress", "peak_strain", "peak_step", "final_broken_fraction", "steps",
+        "stop_reason", "wall_s", "max_stress_mismatch_mean_pre_peak", "config_hash",
+        "cdem_version", "error")
 # The stated error a dt must meet on every packing, against that packing's smallest dt.
 E_ERROR = 0.01
 PEAK_ERROR = 0.02
@@ -130,6 +130,10 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
         lines.append(f"| {dt:g} | {g.err_E.abs().max():.2%} | {g.err_peak.abs().max():.2%} "
                      f"| {g.err_strain.abs().max():.2%} | {g.steps_to_peak.mean():.0f} | "
                      f"{'yes' if ok_dt else 'no'} |")
+    row_share = float((ok["compression.record_every"] / ok.peak_step).median())
+    lines += ["", f"The peak and its strain are read at the rows, 10 t0 apart: a row is "
+              f"{row_share:.1%} of the time to the peak, so a peak-strain error of a few per "
+              "cent is the peak falling a row or two earlier or later."]
     largest = max(meets) if meets else None
     lines += ["", "The largest dt that meets it: " + (
         f"**{largest:g}**" if largest is not None else "**none** of those tried"), "",
