@@ -22,6 +22,8 @@ def compress_state(out: Path, resume: bool, restart: bool, spec, checkpoint: str
     """The refusals that depend on what ``out`` holds: nothing to resume, a run
     already there, a checkpoint of another spec."""
     has_run = (out / "run.h5").exists()
+    if resume and finished(out, spec):
+        return   # nothing to resume: the caller says so (and draws what a kill left)
     if resume and not (out / checkpoint).exists():
         why = ("it stopped before its first checkpoint" if has_run
                else "it holds no run")

@@ -358,9 +358,13 @@ def compress3d_command(spec, out: Path, sample: Path | None, resume: bool, quiet
     refuse_a_run()
     with DirectoryLock(out, "cdem compress"):
         refuse_a_run()  # again, now that it is ours
-        if resume and finished(out, spec):
+        if resume and finished(out, spec):  # nothing to run: complete what a kill left
             from cdem.progress import Progress
 
+            if not (out / "stress-strain.png").exists():   # (drawn after summary.json)
+                from cdem.plot import make_figure
+
+                make_figure(out, kind="stress-strain")
             summary = json.loads((out / "summary.json").read_text())
             Progress(quiet).message(f"run: {out}: finished already ({summary['steps']} "
                                     f"steps, {summary['stop_reason']}); nothing to resume")

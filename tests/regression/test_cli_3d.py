@@ -251,3 +251,21 @@ def test_a_3d_checkpoint_of_another_engine_layout_is_refused():
         pass
 
     assert Scene3D.layout_problem(EarlierScene()) == "a scene of an earlier cdem"
+
+
+def test_resume_of_a_finished_3d_run_draws_its_missing_figure(run3d, tmp_path):
+    """A run killed between its summary.json (its finished mark) and its figure: --resume
+    runs nothing, says so, and draws the figure, as 2D's (the table and summary
+    untouched)."""
+    import shutil
+
+    d, cfg = run3d
+    out = tmp_path / "copy"
+    shutil.copytree(d / "run", out)
+    (out / "stress-strain.png").unlink()
+    before = {n: (out / n).read_bytes() for n in ("summary.json", "stress_strain.csv")}
+    result = runner.invoke(app, ["compress", str(cfg), "-o", str(out), "--resume"])
+    assert result.exit_code == 0, result.output
+    assert "finished already" in result.output
+    assert (out / "stress-strain.png").stat().st_size > 0
+    assert before == {n: (out / n).read_bytes() for n in before}
