@@ -20,7 +20,6 @@ not what a step costs (that is ``docs/bench_bonded3d.md``).
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -28,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _sweep_report  # noqa: E402
 from _git import commit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -147,19 +147,10 @@ def report(df: pd.DataFrame, runs_note: str) -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--results", type=Path, help="a sweep's results.csv to copy in first")
-    ap.add_argument("--note", default=None, help="the runs' commit and date, for the report")
-    ap.add_argument("-o", "--out", type=Path, default=REPORT)
-    args = ap.parse_args(argv)
+    args = _sweep_report.parser(__doc__, REPORT).parse_args(argv)
     if args.results is not None:
-        df = pd.read_csv(args.results)
-        DATA.parent.mkdir(parents=True, exist_ok=True)
-        df[[c for c in KEEP if c in df.columns]].to_csv(DATA, index=False)
-    df = pd.read_csv(DATA)
-    note = args.note or f"the runs by cdem {df.cdem_version.dropna().iloc[0]}"
-    args.out.write_text(report(df, note))
-    print(f"wrote {args.out}")
+        _sweep_report.keep(pd.read_csv(args.results), KEEP, DATA)
+    _sweep_report.write(DATA, args.note, args.out, report)
 
 
 if __name__ == "__main__":
