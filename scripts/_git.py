@@ -1,4 +1,5 @@
-"""The commit a report names: ``git rev-parse --short HEAD`` of a tree, or "unknown"."""
+"""The commit a report names: ``git rev-parse --short HEAD`` of a tree, or "unknown"; and
+the committed tables read back with their commit columns as text."""
 
 import subprocess
 from pathlib import Path
@@ -12,3 +13,12 @@ def commit(tree: Path = ROOT) -> str:
                               capture_output=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def commit_columns(path: Path) -> dict:
+    """``dtype`` for ``pandas.read_csv`` keeping the columns of the table at ``path`` whose
+    names contain "commit" as text: a short hash of digits and one ``e`` (``93e9191``) is
+    otherwise read as a number (``inf``)."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    return {c: str for c in header if "commit" in c}

@@ -50,6 +50,7 @@ from _git import commit  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "yade" / "compare.json"
 PHI, ASPECT = 0.56, 2.0
+RATIO_MAX = 0.2   # issue 27: cdem's wall time to the peak at most 1/5 of YADE's
 CPM = {"young": 1.0, "poisson": 0.25, "sigma_t": 5e-3, "eps_crack_onset": 5e-3,
        "rel_ductility": 1.0, "friction": 0.3, "density": 1.0, "damping": 0.4,
        "dt_safety": 0.8, "int_radius": 1.5, "stop_fraction": 0.3}
@@ -143,6 +144,48 @@ def run_yade(packed, velocity, threads, record_every, eps_max):
             "curve": rows.tolist()}
 
 
+def repeats_section(folder: Path) -> list[str]:
+    """The report's lines on every committed run in ``folder`` (``compare.json`` and its
+    repeats ``compare-*.json``, each a whole run of both codes on the idle machine): a row
+    per run, and the median over them of cdem's wall time to the peak over YADE's at each
+    dt (the runs' spread is the machine's: the same packing and steps in each)."""
+    runs = [(f.name, json.loads(f.read_text())) for f in sorted(
+        folder.glob("compare*.json"), key=lambda f: (f.name != "compare.json", f.name))]
+    if len(runs) < 2:
+        return []
+    dts = sorted({r["dt"] for _, d in runs for r in d["cdem"]})
+    lines = [f"Every run of both codes (`docs/data/yade/compare*.json`, {len(runs)} runs, each "
+             "alone on the idle machine):", "",
+             "| run | commit | date | YADE wall to the peak (s) | " + " | ".join(
+                 f"cdem at dt {dt:g} (s) | over YADE's" for dt in dts) + " |",
+             "|---|---|---|---|" + "---|---|" * len(dts)]
+    ratios = {dt: [] for dt in dts}
+    yw = [d["yade"]["wall_to_peak_s"] for _, d in runs]
+    for name, d in runs:
+        y = d["yade"]["wall_to_peak_s"]
+        cells = []
+        for dt in dts:
+            r = [c for c in d["cdem"] if c["dt"] == dt]
+            if r:
+                ratios[dt].append(r[0]["wall_to_peak_s"] / y)
+                cells.append(f"{r[0]['wall_to_peak_s']:.1f} | {ratios[dt][-1]:.3f}")
+            else:
+                cells.append("- | -")
+        lines.append(f"| {name} | {d['commit']} | {d['date']} | {y:.1f} | "
+                     + " | ".join(cells) + " |")
+    lines += ["", "The median over the runs of cdem's wall time to the peak over YADE's: "
+              + ", ".join(f"{np.median(v):.3f} at dt {dt:g} ({len(v)} runs, "
+                          f"{min(v):.3f}-{max(v):.3f})" for dt, v in ratios.items() if v)
+              + f"; the acceptance's {RATIO_MAX:g} " + ", ".join(
+                  f"{'holds' if np.median(v) <= RATIO_MAX else 'misses'} at dt {dt:g} "
+                  f"({sum(x > RATIO_MAX for x in v)} run(s) above it)"
+                  for dt, v in ratios.items() if v)
+              + ". The host's speed varies between runs (YADE's wall time "
+              + f"{min(yw):.0f}-{max(yw):.0f} s on the same steps); the ratio, both codes "
+              "timed in the same run, varies less.", ""]
+    return lines
+
+
 def report(data: dict, path: Path) -> None:
     runs = data["cdem"] if isinstance(data["cdem"], list) else [data["cdem"]]
     c, y = runs[0], data["yade"]
@@ -191,6 +234,7 @@ def report(data: dict, path: Path) -> None:
             f"{1e3 * r['ms_per_step'] / r['interactions']:.3f} us an interaction at dt "
             f"{r['dt']:g}" for r in runs) + f"; YADE "
         f"{1e3 * y['ms_per_step'] / y['bonds']:.3f} us a link.", ""]
+    lines += repeats_section(DATA.parent)
     if y["reached_eps_max"]:
         lines += [f"YADE's stress still rose at its strain limit ({y['peak_strain']:.4f}): "
                   "its 'peak' is the last row, not a failure.", ""]

@@ -96,7 +96,7 @@ import pandas as pd
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _git import commit  # noqa: E402
+from _git import commit, commit_columns  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "paper"
@@ -225,7 +225,7 @@ def write_csv(df: pd.DataFrame, path: Path, float_format: str | None = None) -> 
 
 
 def read_csv(path: Path) -> pd.DataFrame:
-    return pd.read_csv(path, dtype={"run_id": str, "packing_id": str})
+    return pd.read_csv(path, dtype={"run_id": str, "packing_id": str, **commit_columns(path)})
 
 
 def study_dir(root: Path, study: str) -> Path | None:

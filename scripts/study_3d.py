@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _git import commit  # noqa: E402
+from _git import commit, commit_columns  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 PHI = 0.56
@@ -209,7 +209,7 @@ def report(shape: str) -> None:
     DATA, FIGURES, REPORT, fig_path = places(shape)
     grains = "spheres" if shape == "sphere" else f"{shape} grains"
 
-    runs = pd.read_csv(DATA / "runs.csv")
+    runs = pd.read_csv(DATA / "runs.csv", dtype=commit_columns(DATA / "runs.csv"))
     curves = pd.read_csv(DATA / "curves.csv")
     brk = pd.read_csv(DATA / "breakages.csv")
     FIGURES.mkdir(parents=True, exist_ok=True)
