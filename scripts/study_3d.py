@@ -172,15 +172,18 @@ def collect(work: Path, n: int, seeds, shape: str) -> None:
         s = json.loads((d / "summary.json").read_text())
         s.update(readings(rows, s), n=n)
         s.setdefault("runs_commit", (work / "commit.txt").read_text().strip())   # older runs
+        b = pd.read_csv(d / "breakages.csv")
+        if "clock_offset" not in s:   # a run written on the scene's clock
+            b["step"] -= clock_offset(rows, b, int(s["n_interactions"]))
+        post = b[b.step > int(s["peak_step"])][["x", "y", "z"]].to_numpy()
+        if len(post) >= 10:
+            s.update({f"crack_{k}": v for k, v in crack_plane(post).items() if k != "count"})
         runs.append(s)
         c = rows.iloc[::5][["step", "strain", "stress_top", "stress_bottom", "lateral_x",
                             "lateral_y", "broken_fraction"]].copy()
         c.insert(0, "seed", seed)
         curves.append(c)
         if seed == seeds[0]:
-            b = pd.read_csv(d / "breakages.csv")
-            if "clock_offset" not in s:   # a run written on the scene's clock
-                b["step"] -= clock_offset(rows, b, int(s["n_interactions"]))
             b.insert(0, "seed", seed)
             b[["seed", "step", "x", "y", "z", "mode"]].to_csv(DATA / "breakages.csv",
                                                               index=False)
@@ -310,6 +313,10 @@ def report(shape: str) -> None:
                   f"{plane['dip']:.0f} degrees from the horizontal (0 a horizontal zone, 90 a "
                   f"vertical one), {plane['thickness']:.1f} d thick (two standard deviations "
                   f"across), flatness {plane['flatness']:.2f} (1 a thin sheet, 0 a cloud).", ""]
+    if "crack_dip" in runs:
+        lines += ["Each seed's breakages after the peak, fitted the same way: " + "; ".join(
+            f"seed {int(r.seed)}: dip {r.crack_dip:.0f}, {r.crack_thickness:.1f} d thick, "
+            f"flatness {r.crack_flatness:.2f}" for _, r in runs.iterrows()) + ".", ""]
     lines += [
               f"![stress-strain]({fig_path}/stress_strain.png)", "",
               f"![breakages]({fig_path}/breakages.png)", ""]
