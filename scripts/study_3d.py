@@ -340,7 +340,9 @@ def main():
     args = ap.parse_args()
     if args.run:
         args.work.mkdir(parents=True, exist_ok=True)
-        (args.work / "commit.txt").write_text(commit() + "\n")
+        note = args.work / "commit.txt"   # the study's first runs' commit (older runs
+        if not note.exists():              # have no runs_commit of their own)
+            note.write_text(commit() + "\n")
         jobs = [(args.n, s, args.velocity, str(args.work), args.shape, args.n_vertices,
                  commit(), args.ramp_time)
                 for s in args.seeds]
