@@ -52,6 +52,12 @@ MISMATCH = 0.02
 CV_E, CV_PEAK = 0.05, 0.10
 # The report counts the breakages within this distance [d] of either platen.
 END_ZONE = 3.0
+# An inclined band: the post-peak breakages' plane (crack_plane) dips between these
+# angles [deg] from the horizontal and is at least this flat (a 2D band of the paper's
+# kind dips about 45-70; below 30 the zone is a sub-horizontal layer; a cone or a cloud
+# fits no plane: flatness near 0).
+BAND_DIP = (30.0, 80.0)
+BAND_FLATNESS = 0.3
 
 
 def places(shape: str):
@@ -294,6 +300,14 @@ def report(shape: str) -> None:
          None if len(runs) < 2 else cv("peak_stress") <= CV_PEAK,
          f"CV {cv('peak_stress'):.1%}" if len(runs) > 1 else f"{len(runs)} packing so far"),
     ]
+    if "crack_dip" in runs:
+        band = runs.crack_dip.between(*BAND_DIP) & (runs.crack_flatness >= BAND_FLATNESS)
+        checks.append((f"breakage in an inclined band: the post-peak plane dips "
+                       f"{BAND_DIP[0]:g}-{BAND_DIP[1]:g} degrees, flatness >= "
+                       f"{BAND_FLATNESS:g} (every seed)", bool(band.all()),
+                       f"dips {runs.crack_dip.min():.0f}-{runs.crack_dip.max():.0f}, "
+                       f"flatness {runs.crack_flatness.min():.2f}-"
+                       f"{runs.crack_flatness.max():.2f}"))
     height = float(runs.height.iloc[0])
     near = ((brk.z < bot_z + END_ZONE) | (brk.z > bot_z + height - END_ZONE)).mean()
     share = min(1.0, 2.0 * END_ZONE / height)
