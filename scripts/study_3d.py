@@ -330,7 +330,21 @@ def report(shape: str) -> None:
     if "crack_dip" in runs:
         lines += ["Each seed's breakages after the peak, fitted the same way: " + "; ".join(
             f"seed {int(r.seed)}: dip {r.crack_dip:.0f}, {r.crack_thickness:.1f} d thick, "
-            f"flatness {r.crack_flatness:.2f}" for _, r in runs.iterrows()) + ".", ""]
+            f"flatness {r.crack_flatness:.2f}" for _, r in runs.iterrows()) + "."]
+        others = []
+        for other in sorted((ROOT / "docs" / "data").glob("study3d*/runs.csv")):
+            t = pd.read_csv(other, dtype=commit_columns(other))
+            if ("crack_dip" not in t or "shape" not in t or t["shape"].iloc[0] == shape
+                    or t.n.iloc[0] != n):
+                continue
+            others.append(f"{t['shape'].iloc[0]} {t.crack_dip.min():.0f}-"
+                          f"{t.crack_dip.max():.0f} ({len(t)} seeds, "
+                          f"`{other.parent.relative_to(ROOT)}`)")
+        if others:
+            lines += ["The other shapes' studies at the same size, law and cohesion triangle "
+                      "(docs/model.md section 11), their post-peak dips: " + "; ".join(others)
+                      + "."]
+        lines += [""]
     lines += [
               f"![stress-strain]({fig_path}/stress_strain.png)", "",
               f"![breakages]({fig_path}/breakages.png)", ""]
