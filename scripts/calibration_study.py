@@ -596,8 +596,64 @@ def write(args, lin, blind_results, reach_result, granites, out_md: Path):
         lines += [body.replace("## ", "#### "), ""]
         shutil.copy(gout / "calibration.png", FIGURES / f"{config.stem}.png")
         lines += [f"![{config.stem}](figures/calibration/{config.stem}.png)", ""]
+        lines += packing_spread_lines(config.stem)
     out_md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {out_md}")
+
+
+def packing_spread_lines(name: str) -> list[str]:
+    """The lines on what the packings of calibration ``name`` left, from the committed
+    ``docs/data/calibration/<name>-packings.csv`` (``scripts/packing_spread.py``), if any."""
+    path = ROOT / "docs" / "data" / "calibration" / f"{name}-packings.csv"
+    if not path.exists():
+        return []
+    t = pd.read_csv(path)
+    first = t[t.point == t.point.min()]
+    lines = [f"#### What the packings left (`{path.relative_to(ROOT)}`, "
+             "`scripts/packing_spread.py`)", "",
+             "Each replicate at the first point: its E_M / E, nu_M and peak / sigma_r; the "
+             "press's jams and the largest overlap while packing; the grain pairs within "
+             "1e-3 d in the sample; the contacts at 50 % of the peak; the strain of the "
+             "sample's middle three fifths over the platens' at half the peak step.", "",
+             "| seed | E_M / E | nu_M | peak / sigma_r | jams | largest overlap (d) | pairs "
+             "within 1e-3 d | contacts at half the peak | middle strain / platens |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for _, r in first.iterrows():
+        lines.append(f"| {r.seed} | {r.E_M_over_E:.3f} | {r.nu_M:.3f} | "
+                     f"{r.peak_over_sigma_r:.3f} | {r.n_jams} | {r.max_overlap:.4f} | "
+                     f"{r['pairs_within_1e-03']} | {r.contacts_half_peak} | "
+                     f"{r.middle_strain_over_platens:.3f} |")
+    by = t.groupby("point")
+    corr = float(np.corrcoef(t.contacts_half_peak, t.E_M_over_E)[0, 1])
+    corr_nu = float(np.corrcoef(t.contacts_half_peak, t.nu_M)[0, 1])
+    lines += ["", f"Over all {len(t)} compressions ({by.ngroups} points x "
+              f"{t.seed.nunique()} packings), the contacts at half the peak against E_M / E: "
+              f"correlation {corr:.3f}; against nu_M: {corr_nu:.3f}."]
+    if min(corr, corr_nu) > 0.9:
+        lines += ["The replicates differ by the grain pairs the packing leaves within a hair "
+                  "of touching: they close under the load into rigid frictional contacts in "
+                  "parallel with the bonds, so that E_M and nu_M both rise with them; the "
+                  "bonds alone (the packing with the fewest) give the lowest nu_M."]
+    extra = path.with_name(f"{name}-samples.csv")
+    if extra.exists():
+        packs = pd.concat([first[["seed", "n_jams", "pairs_within_1e-03"]],
+                           pd.read_csv(extra)[["seed", "n_jams", "pairs_within_1e-03"]]]
+                          ).drop_duplicates("seed").sort_values("seed")
+        jam = packs[packs.n_jams > 0]
+        clean = packs[packs.n_jams == 0]
+
+        def span(x):
+            return f"{x.min()}-{x.max()}" if len(x) else "none"
+
+        lines += ["", f"{len(packs)} packings of the config (seeds "
+                  f"{', '.join(str(v) for v in packs.seed)}; the calibration's and "
+                  f"`{extra.relative_to(ROOT)}`): {len(jam)} jammed in the press (seeds "
+                  f"{', '.join(str(v) for v in jam.seed) or 'none'}) and left "
+                  f"{span(jam['pairs_within_1e-03'])} pairs within 1e-3 d; the "
+                  f"{len(clean)} others {span(clean['pairs_within_1e-03'])} "
+                  f"(of about {int(round(t.contacts_half_peak.max(), -3))} contacts at half "
+                  "the peak in the stiffest)."]
+    return lines + [""]
 
 
 def main():
