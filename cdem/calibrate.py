@@ -1093,20 +1093,32 @@ def calibrate(plan: Plan, out: Path, evaluator: Evaluator | None = None,
         state = {"plan": plan.identity(), "description": plan.as_dict(), "outcome": None,
                  "sessions": sessions}
         started = time.time()
+        ran = [0]
 
         def record_session() -> None:
-            """Each call's wall time, rewritten after every round (a resumed calibration
-            adds a session; one killed keeps its time to its last round)."""
+            """Each call's wall time and the compressions it ran (0: a resumed call that
+            read every run back), rewritten after every round and at the end (a resumed
+            calibration adds a session; one killed keeps its time to the kill)."""
             state["sessions"] = sessions + [{"started": time.strftime(
                 "%Y-%m-%d %H:%M:%S", time.localtime(started)),
-                "wall_time_s": time.time() - started}]
+                "wall_time_s": time.time() - started, "compressions": ran[0]}]
             _write_atomic(out / STATE, json.dumps(state, indent=2, default=str) + "\n")
 
         record_session()
         with contextlib.ExitStack() as stack:
             if evaluator is None:
                 evaluator = stack.enter_context(DaskEvaluator(scheduler, workers, say)).run
-            points, outcome = _search(plan, out, evaluator, say, record_session)
+            run_all = evaluator
+
+            def counted(pending, where):
+                for item in run_all(pending, where):
+                    ran[0] += 1
+                    yield item
+
+            try:
+                points, outcome = _search(plan, out, counted, say, record_session)
+            finally:   # killed too: the session's time and compressions to the kill
+                record_session()
         state["outcome"] = {"status": outcome.status, "best": outcome.best,
                             "message": outcome.message, "runs": _count_runs(plan, points)}
         record_session()

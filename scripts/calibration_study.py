@@ -478,7 +478,7 @@ def write(args, lin, blind_results, reach_result, granites, out_md: Path):
         cal = r["cal"]
         best = r["best"]
         outcome = cal["state"]["outcome"]
-        minutes = sum(x["wall_time_s"] for x in cal["state"].get("sessions", [])) / 60
+        minutes = working_minutes(cal["state"])
         means = {}
         if best is not None:
             pts = cal["table"][cal["table"].point == outcome["best"]]
@@ -582,7 +582,7 @@ def write(args, lin, blind_results, reach_result, granites, out_md: Path):
     for title, config, granite in granites:
         label = config.stem + (" at 200 grains (--quick)" if args.quick else "")
         gout = granite["out"]
-        minutes = sum(x["wall_time_s"] for x in granite["state"].get("sessions", [])) / 60
+        minutes = working_minutes(granite["state"])
         lines += [f"### {title}", "",
                   f"`cdem calibrate configs/calibration/{config.name} "
                   + " ".join(f"--target {t}" for t in GRANITE_TARGETS) + "`", "",
@@ -599,6 +599,14 @@ def write(args, lin, blind_results, reach_result, granites, out_md: Path):
         lines += packing_spread_lines(config.stem)
     out_md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {out_md}")
+
+
+def working_minutes(state: dict) -> float:
+    """A calibration's wall time [min]: its sessions that ran compressions (a session
+    that read every run back, as a rebuild of this report does, counts nothing; sessions
+    recorded before the count existed all count)."""
+    return sum(x["wall_time_s"] for x in state.get("sessions", [])
+               if x.get("compressions", 1) > 0) / 60
 
 
 def packing_spread_lines(name: str) -> list[str]:

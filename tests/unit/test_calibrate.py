@@ -181,6 +181,11 @@ def test_a_killed_calibration_resumes_to_the_same_rows(tmp_path):
     assert (resumed.status, resumed.best) == (whole.status, whole.best)
     assert ((tmp_path / "killed" / CSV).read_bytes()
             == (tmp_path / "whole" / CSV).read_bytes())
+    # each session records the compressions it ran: 7, the rest, then none when read back
+    calibrate(make_plan(config_file, targets), tmp_path / "killed", evaluator=Fake(),
+              quiet=True, resume=True, figure=False)
+    sessions = json.loads((tmp_path / "killed" / "calibration.json").read_text())["sessions"]
+    assert [x["compressions"] for x in sessions] == [7, again.runs, 0]
 
 
 def test_resume_refusals(tmp_path):
