@@ -651,16 +651,19 @@ def packing_spread_lines(name: str) -> list[str]:
         clean = packs[packs.n_jams == 0]
 
         def span(x):
-            return f"{x.min()}-{x.max()}" if len(x) else "none"
+            if not len(x):
+                return "none"
+            return f"{x.min()}" if x.min() == x.max() else f"{x.min()}-{x.max()}"
 
         lines += ["", f"{len(packs)} packings of the config (seeds "
                   f"{', '.join(str(v) for v in packs.seed)}; the calibration's and "
-                  f"`{extra.relative_to(ROOT)}`): {len(jam)} jammed in the press (seeds "
-                  f"{', '.join(str(v) for v in jam.seed) or 'none'}) and left "
-                  f"{span(jam['pairs_within_1e-03'])} pairs within 1e-3 d; the "
-                  f"{len(clean)} others {span(clean['pairs_within_1e-03'])} "
-                  f"(of about {int(round(t.contacts_half_peak.max(), -3))} contacts at half "
-                  "the peak in the stiffest)."]
+                  f"`{extra.relative_to(ROOT)}`): {len(jam)} jammed while packing (seeds "
+                  f"{', '.join(str(v) for v in jam.seed) or 'none'}: the walls backed off "
+                  f"and compressed again) and left {span(jam['pairs_within_1e-03'])} pairs "
+                  f"within 1e-3 d; the {len(clean)} others "
+                  f"{span(clean['pairs_within_1e-03'])}. The soft replicate is the packing "
+                  "that took the jam's path, not a draw from the same population: the "
+                  "spread above overstates the material's."]
     return lines + [""]
 
 
