@@ -661,9 +661,12 @@ def packing_spread_lines(name: str) -> list[str]:
                   f"{', '.join(str(v) for v in jam.seed) or 'none'}: the walls backed off "
                   f"and compressed again) and left {span(jam['pairs_within_1e-03'])} pairs "
                   f"within 1e-3 d; the {len(clean)} others "
-                  f"{span(clean['pairs_within_1e-03'])}. The soft replicate is the packing "
-                  "that took the jam's path, not a draw from the same population: the "
-                  "spread above overstates the material's."]
+                  f"{span(clean['pairs_within_1e-03'])}."]
+        if len(jam) and len(clean) and (jam["pairs_within_1e-03"].max()
+                                        < clean["pairs_within_1e-03"].min()):
+            lines[-1] += (" The jammed packings stand apart from all the others: a "
+                          "replicate that took the jam's path is not a draw from the same "
+                          "population, and the spread above overstates the material's.")
     return lines + [""]
 
 
