@@ -259,6 +259,8 @@ def report(shape: str) -> None:
     def cv(col):
         return float(runs[col].std() / runs[col].mean())
 
+    ramps = sorted(set(runs.get("ramp_time", pd.Series([0.0])).fillna(0.0)))
+    ramp_arg = "".join(f" --ramp-time {r:g}" for r in ramps if r > 0)
     shape_arg = "" if shape == "sphere" else f" --shape {shape}"
     if shape == "random_convex":
         shape_arg += f" --n-vertices {int(runs.n_vertices.iloc[0])}"
@@ -267,14 +269,15 @@ def report(shape: str) -> None:
              f"commit {commit()} from `{DATA.relative_to(ROOT)}/` (the runs at "
              f"{', '.join(dict.fromkeys(runs.runs_commit.astype(str)))}, "
              f"`python scripts/study_3d.py --run{shape_arg} "
-             f"--n {n}`). {len(runs)} packing{'s' if len(runs) > 1 else ''} of {n} "
+             f"--n {n}{ramp_arg}`). {len(runs)} packing{'s' if len(runs) > 1 else ''} of {n} "
              f"{grains} (phi {PHI}, H/W {ASPECT}, `cdem.prep.packing3d`), the 2D benchmark's "
              "paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, "
              "the paper's displacement form), dt 0.1 with implicit damping, platen speed "
              f"{runs.velocity.iloc[0]:g} (ten times the 2D benchmark's)" + ramp_note(runs)
              + ".",
              "", "| seed | E_M | R^2 | nu_M_x | nu_M_y | peak | peak strain | to half the "
-             "peak (x peak strain) | platens to 90 % | broken | steps | pack + run (s) |",
+             "peak (x peak strain) | platens to 90 % | broken | steps | pack + run (s; as "
+             "measured, the machine shared with other runs: not a benchmark) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in runs.iterrows():
         lines.append(f"| {int(r.seed)} | {r.E_M:.4f} | {r.E_M_r2:.5f} | {r.nu_M_x:.3f} | "
