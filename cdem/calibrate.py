@@ -1093,15 +1093,17 @@ def calibrate(plan: Plan, out: Path, evaluator: Evaluator | None = None,
         state = {"plan": plan.identity(), "description": plan.as_dict(), "outcome": None,
                  "sessions": sessions}
         started = time.time()
-        ran = [0]
+        ran, started_runs = [0], [0]
 
         def record_session() -> None:
-            """Each call's wall time and the compressions it ran (0: a resumed call that
-            read every run back), rewritten after every round and at the end (a resumed
-            calibration adds a session; one killed keeps its time to the kill)."""
+            """Each call's wall time, the compressions it started and those it finished
+            (0 and 0: a resumed call that read every run back), rewritten after every
+            round and at the end (a resumed calibration adds a session; one killed keeps
+            its time to the kill)."""
             state["sessions"] = sessions + [{"started": time.strftime(
                 "%Y-%m-%d %H:%M:%S", time.localtime(started)),
-                "wall_time_s": time.time() - started, "compressions": ran[0]}]
+                "wall_time_s": time.time() - started, "compressions": ran[0],
+                "compressions_started": started_runs[0]}]
             _write_atomic(out / STATE, json.dumps(state, indent=2, default=str) + "\n")
 
         record_session()
@@ -1111,6 +1113,7 @@ def calibrate(plan: Plan, out: Path, evaluator: Evaluator | None = None,
             run_all = evaluator
 
             def counted(pending, where):
+                started_runs[0] += len(pending)
                 for item in run_all(pending, where):
                     ran[0] += 1
                     yield item
@@ -1118,7 +1121,10 @@ def calibrate(plan: Plan, out: Path, evaluator: Evaluator | None = None,
             try:
                 points, outcome = _search(plan, out, counted, say, record_session)
             finally:   # killed too: the session's time and compressions to the kill
-                record_session()
+                try:
+                    record_session()
+                except OSError:   # (a full disk): the error in flight is the one to show
+                    pass
         state["outcome"] = {"status": outcome.status, "best": outcome.best,
                             "message": outcome.message, "runs": _count_runs(plan, points)}
         record_session()

@@ -60,7 +60,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import yaml
-from _git import commit
+from _git import commit, commit_columns
 
 from cdem import __version__
 from cdem.calibrate import DEFAULT_FREE, make_plan
@@ -596,30 +596,48 @@ def write(args, lin, blind_results, reach_result, granites, out_md: Path):
         lines += [body.replace("## ", "#### "), ""]
         shutil.copy(gout / "calibration.png", FIGURES / f"{config.stem}.png")
         lines += [f"![{config.stem}](figures/calibration/{config.stem}.png)", ""]
-        lines += packing_spread_lines(config.stem)
+        lines += packing_spread_lines(config.stem, gout)
     out_md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {out_md}")
 
 
+# A session recorded before sessions counted their compressions: a read-back of every
+# run takes seconds, a session that ran compressions longer than this [s].
+READ_BACK_S = 60.0
+
+
 def working_minutes(state: dict) -> float:
-    """A calibration's wall time [min]: its sessions that ran compressions (a session
-    that read every run back, as a rebuild of this report does, counts nothing; sessions
-    recorded before the count existed all count)."""
-    return sum(x["wall_time_s"] for x in state.get("sessions", [])
-               if x.get("compressions", 1) > 0) / 60
+    """A calibration's wall time [min]: its sessions that started compressions (a session
+    that read every run back, as a rebuild of this report does, counts nothing). Sessions
+    recorded before the count: the first, and any later one longer than
+    :data:`READ_BACK_S`."""
+    total = 0.0
+    for k, x in enumerate(state.get("sessions", [])):
+        if "compressions_started" in x:
+            ran = x["compressions_started"] > 0
+        elif "compressions" in x:
+            ran = x["compressions"] > 0
+        else:
+            ran = k == 0 or x["wall_time_s"] > READ_BACK_S
+        total += x["wall_time_s"] if ran else 0.0
+    return total / 60
 
 
-def packing_spread_lines(name: str) -> list[str]:
+def packing_spread_lines(name: str, cal_dir: Path) -> list[str]:
     """The lines on what the packings of calibration ``name`` left, from the committed
-    ``docs/data/calibration/<name>-packings.csv`` (``scripts/packing_spread.py``), if any."""
+    ``docs/data/calibration/<name>-packings.csv`` (``scripts/packing_spread.py``), if any
+    and if its runs are those of the calibration in ``cal_dir`` (not under ``--quick``)."""
     path = ROOT / "docs" / "data" / "calibration" / f"{name}-packings.csv"
-    if not path.exists():
+    if not path.exists() or not (cal_dir / "calibration.csv").exists():
         return []
-    t = pd.read_csv(path)
+    t = pd.read_csv(path, dtype={"run_id": str, **commit_columns(path)})
+    ours = set(pd.read_csv(cal_dir / "calibration.csv", dtype={"run_id": str}).run_id)
+    if t.empty or not set(t.run_id) <= ours:
+        return []
     first = t[t.point == t.point.min()]
-    lines = [f"#### What the packings left (`{path.relative_to(ROOT)}`, "
-             "`scripts/packing_spread.py`)", "",
-             "Each replicate at the first point: its E_M / E, nu_M and peak / sigma_r; the "
+    lines = [f"#### What the packings left (`{path.relative_to(ROOT)}`)", "",
+             f"Written by `{t.command.iloc[0]}` at commit {t.collected_at.iloc[0]}. Each "
+             "replicate at the first point: its E_M / E, nu_M and peak / sigma_r; the "
              "press's jams and the largest overlap while packing; the grain pairs within "
              "1e-3 d in the sample; the contacts at 50 % of the peak; the strain of the "
              "sample's middle three fifths over the platens' at half the peak step.", "",
@@ -631,17 +649,28 @@ def packing_spread_lines(name: str) -> list[str]:
                      f"{r.peak_over_sigma_r:.3f} | {r.n_jams} | {r.max_overlap:.4f} | "
                      f"{r['pairs_within_1e-03']} | {r.contacts_half_peak} | "
                      f"{r.middle_strain_over_platens:.3f} |")
-    by = t.groupby("point")
-    corr = float(np.corrcoef(t.contacts_half_peak, t.E_M_over_E)[0, 1])
-    corr_nu = float(np.corrcoef(t.contacts_half_peak, t.nu_M)[0, 1])
-    lines += ["", f"Over all {len(t)} compressions ({by.ngroups} points x "
-              f"{t.seed.nunique()} packings), the contacts at half the peak against E_M / E: "
-              f"correlation {corr:.3f}; against nu_M: {corr_nu:.3f}."]
-    if min(corr, corr_nu) > 0.9:
-        lines += ["The replicates differ by the grain pairs the packing leaves within a hair "
-                  "of touching: they close under the load into rigid frictional contacts in "
-                  "parallel with the bonds, so that E_M and nu_M both rise with them; the "
-                  "bonds alone (the packing with the fewest) give the lowest nu_M."]
+    # within each point (the same paste, the packings apart): the near pairs against E_M
+    # and nu_M, and whether the packing with the fewest has the lowest nu_M at every point
+    corr_e, corr_nu, fewest_lowest = [], [], True
+    for _, g in t.groupby("point"):
+        if len(g) < 3:
+            continue
+        corr_e.append(float(np.corrcoef(g["pairs_within_1e-03"], g.E_M_over_E)[0, 1]))
+        corr_nu.append(float(np.corrcoef(g["pairs_within_1e-03"], g.nu_M)[0, 1]))
+        fewest_lowest &= bool(g.loc[g["pairs_within_1e-03"].idxmin(), "seed"]
+                              == g.loc[g.nu_M.idxmin(), "seed"])
+    if corr_e:
+        lines += ["", f"Within each of the {len(corr_e)} points (the same paste on the "
+                  f"{t.seed.nunique()} packings), the pairs within 1e-3 d against E_M / E: "
+                  f"correlation {min(corr_e):.3f} to {max(corr_e):.3f}; against nu_M: "
+                  f"{min(corr_nu):.3f} to {max(corr_nu):.3f}."]
+        if (np.all(np.isfinite(corr_e + corr_nu)) and min(corr_e + corr_nu) > 0.9
+                and fewest_lowest):
+            lines[-1] += (" The replicates differ by the grain pairs the packing leaves "
+                          "within a hair of touching: they close under the load into rigid "
+                          "frictional contacts in parallel with the bonds (the contacts at "
+                          "half the peak above), so that E_M and nu_M both rise with them; "
+                          "at every point the packing with the fewest gives the lowest nu_M.")
     extra = path.with_name(f"{name}-samples.csv")
     if extra.exists():
         packs = pd.concat([first[["seed", "n_jams", "pairs_within_1e-03"]],

@@ -21,10 +21,14 @@ middle). ``docs/calibration.md`` (``scripts/calibration_study.py``) tables it.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _git import commit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "calibration"
@@ -75,7 +79,7 @@ def rows(cal: Path) -> pd.DataFrame:
             "contacts_start": int(ss.n_contacts.iloc[1]),
             "contacts_half_peak": int(ss.n_contacts.iloc[half]),
             "middle_strain_over_platens": middle_strain_ratio(run)})
-    return pd.DataFrame(out).sort_values(["point", "seed"])
+    return pd.DataFrame(out).sort_values(["point", "seed"]) if out else pd.DataFrame()
 
 
 def sample_row(sample: Path) -> dict:
@@ -98,8 +102,18 @@ def main(argv=None):
     args = ap.parse_args(argv)
     path = DATA / f"{args.name}-packings.csv"
     more = DATA / f"{args.name}-samples.csv"
+    missing = [d for d in args.samples if not (d / "sample.h5").is_file()]
+    if args.cal is not None and not (args.cal / "calibration.csv").is_file():
+        missing.insert(0, args.cal)
+    if missing:
+        what = "calibration.csv" if missing[0] == args.cal else "sample.h5"
+        print(f"packing_spread: {missing[0]}: no {what} there", file=sys.stderr)
+        raise SystemExit(2)
+    stamp = {"collected_at": commit(), "command": "python scripts/packing_spread.py "
+             + " ".join(sys.argv[1:] if argv is None else argv)}
     if args.samples:
         t = pd.DataFrame([sample_row(d / "sample.h5") for d in args.samples]).sort_values("seed")
+        t = t.assign(**stamp)
         DATA.mkdir(parents=True, exist_ok=True)
         part = more.with_suffix(".csv.part")
         t.to_csv(part, index=False)
@@ -107,11 +121,19 @@ def main(argv=None):
         print(t.to_string(index=False))
     if args.cal is not None:
         t = rows(args.cal)
+        if t.empty:
+            print(f"packing_spread: {args.cal}: no finished compression", file=sys.stderr)
+            raise SystemExit(2)
         t.insert(0, "calibration", args.name)
+        t = t.assign(**stamp)
         DATA.mkdir(parents=True, exist_ok=True)
         part = path.with_suffix(".csv.part")
         t.to_csv(part, index=False)
         part.replace(path)
+    if not path.exists() and not more.exists():
+        print(f"packing_spread: no table {path.relative_to(ROOT)} yet: give --cal",
+              file=sys.stderr)
+        raise SystemExit(2)
     if path.exists():
         print(pd.read_csv(path).to_string(index=False))
 

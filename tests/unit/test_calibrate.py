@@ -186,6 +186,7 @@ def test_a_killed_calibration_resumes_to_the_same_rows(tmp_path):
               quiet=True, resume=True, figure=False)
     sessions = json.loads((tmp_path / "killed" / "calibration.json").read_text())["sessions"]
     assert [x["compressions"] for x in sessions] == [7, again.runs, 0]
+    assert [x["compressions_started"] > 0 for x in sessions] == [True, True, False]
 
 
 def test_resume_refusals(tmp_path):
