@@ -149,13 +149,21 @@ def repeats_section(folder: Path) -> list[str]:
     repeats ``compare-*.json``, each a whole run of both codes on the idle machine): a row
     per run, and the median over them of cdem's wall time to the peak over YADE's at each
     dt (the runs' spread is the machine's: the same packing and steps in each)."""
-    runs = [(f.name, json.loads(f.read_text())) for f in sorted(
-        folder.glob("compare*.json"), key=lambda f: (f.name != "compare.json", f.name))]
+    def order(f):
+        tail = f.stem.removeprefix("compare").lstrip("-")
+        return int(tail) if tail.isdigit() else (0 if not tail else 10 ** 9)
+
+    runs = [(f.name, json.loads(f.read_text())) for f in sorted(folder.glob("compare*.json"),
+                                                               key=order)]
+    for _, d in runs:
+        d["cdem"] = d["cdem"] if isinstance(d["cdem"], list) else [d["cdem"]]
     if len(runs) < 2:
         return []
     dts = sorted({r["dt"] for _, d in runs for r in d["cdem"]})
-    lines = [f"Every run of both codes (`docs/data/yade/compare*.json`, {len(runs)} runs, each "
-             "alone on the idle machine):", "",
+    where = folder.resolve()
+    where = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where
+    lines = [f"Every run of both codes (`{where}/compare*.json`, {len(runs)} runs, the "
+             "two codes one after the other in each):", "",
              "| run | commit | date | YADE wall to the peak (s) | " + " | ".join(
                  f"cdem at dt {dt:g} (s) | over YADE's" for dt in dts) + " |",
              "|---|---|---|---|" + "---|---|" * len(dts)]
@@ -180,13 +188,15 @@ def repeats_section(folder: Path) -> list[str]:
                   f"{'holds' if np.median(v) <= RATIO_MAX else 'misses'} at dt {dt:g} "
                   f"({sum(x > RATIO_MAX for x in v)} run(s) above it)"
                   for dt, v in ratios.items() if v)
-              + ". The host's speed varies between runs (YADE's wall time "
-              + f"{min(yw):.0f}-{max(yw):.0f} s on the same steps); the ratio, both codes "
-              "timed in the same run, varies less.", ""]
+              + f". YADE's wall time on the same steps varies by {max(yw) / min(yw):.2f}x "
+              f"between runs ({min(yw):.0f}-{max(yw):.0f} s: the host's speed); the ratio "
+              + ", ".join(f"by {max(v) / min(v):.2f}x at dt {dt:g}" for dt, v in ratios.items()
+                          if v) + ".", "", "The runs' commands:", ""]
+    lines += [f"- {name}: `{d.get('command', '?')}`" for name, d in runs] + [""]
     return lines
 
 
-def report(data: dict, path: Path) -> None:
+def report(data: dict, path: Path, folder: Path = DATA.parent) -> None:
     runs = data["cdem"] if isinstance(data["cdem"], list) else [data["cdem"]]
     c, y = runs[0], data["yade"]
     ramps = sorted({r.get("ramp_time", 0.0) for r in runs})
@@ -234,7 +244,7 @@ def report(data: dict, path: Path) -> None:
             f"{1e3 * r['ms_per_step'] / r['interactions']:.3f} us an interaction at dt "
             f"{r['dt']:g}" for r in runs) + f"; YADE "
         f"{1e3 * y['ms_per_step'] / y['bonds']:.3f} us a link.", ""]
-    lines += repeats_section(DATA.parent)
+    lines += repeats_section(folder)
     if y["reached_eps_max"]:
         lines += [f"YADE's stress still rose at its strain limit ({y['peak_strain']:.4f}): "
                   "its 'peak' is the last row, not a failure.", ""]
@@ -291,7 +301,7 @@ def main(argv=None):
         tmp = data_path.with_suffix(".json.part")
         tmp.write_text(json.dumps(data, indent=1))
         tmp.replace(data_path)
-    report(json.loads(data_path.read_text()), Path(args.out))
+    report(json.loads(data_path.read_text()), Path(args.out), data_path.parent)
     print(f"wrote {args.out}")
 
 

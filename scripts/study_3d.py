@@ -260,7 +260,8 @@ def report(shape: str) -> None:
         return float(runs[col].std() / runs[col].mean())
 
     ramps = sorted(set(runs.get("ramp_time", pd.Series([0.0])).fillna(0.0)))
-    ramp_arg = "".join(f" --ramp-time {r:g}" for r in ramps if r > 0)
+    ramp_arg = (f" --ramp-time {ramps[0]:g}" if len(ramps) == 1 and ramps[0] > 0 else
+                " (the seeds' --ramp-time differ)" if len(ramps) > 1 else "")
     shape_arg = "" if shape == "sphere" else f" --shape {shape}"
     if shape == "random_convex":
         shape_arg += f" --n-vertices {int(runs.n_vertices.iloc[0])}"
@@ -337,11 +338,14 @@ def report(shape: str) -> None:
         others = []
         for other in sorted((ROOT / "docs" / "data").glob("study3d*/runs.csv")):
             t = pd.read_csv(other, dtype=commit_columns(other))
-            if ("crack_dip" not in t or "shape" not in t or t["shape"].iloc[0] == shape
-                    or t.n.iloc[0] != n):
+            if (t.empty or "crack_dip" not in t or "shape" not in t
+                    or t["shape"].iloc[0] == shape or t.n.iloc[0] != n):
                 continue
+            ramp = sorted(set(t.get("ramp_time", pd.Series([0.0])).fillna(0.0)))
             others.append(f"{t['shape'].iloc[0]} {t.crack_dip.min():.0f}-"
-                          f"{t.crack_dip.max():.0f} ({len(t)} seeds, "
+                          f"{t.crack_dip.max():.0f} ({len(t)} seeds, platen speed "
+                          f"{t.velocity.iloc[0]:g}, ramp {'/'.join(f'{r:g}' for r in ramp)} "
+                          f"t0, runs at {', '.join(dict.fromkeys(t.runs_commit.astype(str)))}; "
                           f"`{other.parent.relative_to(ROOT)}`)")
         if others:
             lines += ["The other shapes' studies at the same size, law and cohesion triangle "
