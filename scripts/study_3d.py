@@ -143,6 +143,13 @@ def readings(rows: pd.DataFrame, summary: dict) -> dict:
     return {"post_peak_to_half": half, "mismatch_to_90": mismatch_up_to(rows, 0.9)["mismatch"]}
 
 
+def benchmark_speed() -> float:
+    """The 2D benchmark's platen speed [d/t0] (``configs/paper/benchmark.yaml``)."""
+    from cdem.spec import load_spec
+
+    return float(load_spec(ROOT / "configs" / "paper" / "benchmark.yaml").compression.velocity)
+
+
 def ramp_note(runs: pd.DataFrame) -> str:
     """The platen's start as the report states it: the runs' ``ramp_time`` (0 or absent:
     full speed from the first step)."""
@@ -274,7 +281,8 @@ def report(shape: str) -> None:
              f"{grains} (phi {PHI}, H/W {ASPECT}, `cdem.prep.packing3d`), the 2D benchmark's "
              "paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network, "
              "the paper's displacement form), dt 0.1 with implicit damping, platen speed "
-             f"{runs.velocity.iloc[0]:g} (ten times the 2D benchmark's)" + ramp_note(runs)
+             f"{runs.velocity.iloc[0]:g} ({runs.velocity.iloc[0] / benchmark_speed():g} times "
+             "the 2D benchmark's, `configs/paper/benchmark.yaml`)" + ramp_note(runs)
              + ".",
              "", "| seed | E_M | R^2 | nu_M_x | nu_M_y | peak | peak strain | to half the "
              "peak (x peak strain) | platens to 90 % | broken | steps | pack + run (s; as "
