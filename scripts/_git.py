@@ -19,6 +19,7 @@ def commit_columns(path: Path) -> dict:
     """``dtype`` for ``pandas.read_csv`` keeping the columns of the table at ``path`` whose
     names contain "commit" as text: a short hash of digits and one ``e`` (``93e9191``) is
     otherwise read as a number (``inf``)."""
-    with open(path) as f:
-        header = f.readline().strip().split(",")
+    import pandas as pd
+
+    header = pd.read_csv(path, nrows=0).columns   # (a .csv.gz too)
     return {c: str for c in header if "commit" in c}
