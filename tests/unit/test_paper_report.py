@@ -321,3 +321,16 @@ def test_the_report_builds_from_the_tables(collected, tmp_path, monkeypatch):
     assert "benchmark-fig3.png" in figures and "old.png" not in figures
     for name in figures:
         assert f"figures/paper/{name}" in text
+
+
+@pytest.mark.parametrize("name", ["runs.csv", "runs.csv.gz"])
+def test_commit_columns_keep_a_hash_of_digits_and_an_e_as_text(tmp_path, name):
+    """``93e9191`` reads as the float inf unless its column is kept as text (the reports
+    name the runs' commit from these tables); the header is read plain or gzipped."""
+    path = tmp_path / name
+    pd.DataFrame({"seed": [0], "runs_commit": ["93e9191"],
+                  "collected_at_commit": ["1234567"]}).to_csv(path, index=False)
+    assert pd.read_csv(path).runs_commit.iloc[0] == float("inf")   # the trap
+    back = pr.read_csv(path)
+    assert back.runs_commit.iloc[0] == "93e9191"
+    assert back.collected_at_commit.iloc[0] == "1234567"
