@@ -219,6 +219,25 @@ def crack_plane(xyz: np.ndarray) -> dict:
             "count": len(xyz)}
 
 
+def study_dips(n: int, exclude: str | None = None) -> list[str]:
+    """Each committed shape study at ``n`` grains (``docs/data/study3d*/runs.csv``, but
+    ``exclude``'s) as a phrase: its post-peak dips, seeds, platen speed, ramp, runs'
+    commit and data directory."""
+    out = []
+    for other in sorted((ROOT / "docs" / "data").glob("study3d*/runs.csv")):
+        t = pd.read_csv(other, dtype=commit_columns(other))
+        if (t.empty or "crack_dip" not in t or "shape" not in t or "n" not in t
+                or t["shape"].iloc[0] == exclude or t.n.iloc[0] != n):
+            continue
+        ramp = sorted(set(t.get("ramp_time", pd.Series([0.0])).fillna(0.0)))
+        out.append(f"{t['shape'].iloc[0]} {t.crack_dip.min():.0f}-"
+                   f"{t.crack_dip.max():.0f} ({len(t)} seeds, platen speed "
+                   f"{t.velocity.iloc[0]:g}, ramp {'/'.join(f'{r:g}' for r in ramp)} "
+                   f"t0, runs at {', '.join(dict.fromkeys(t.runs_commit.astype(str)))}; "
+                   f"`{other.parent.relative_to(ROOT)}`)")
+    return out
+
+
 def report(shape: str) -> None:
     from matplotlib.figure import Figure
 
@@ -343,18 +362,7 @@ def report(shape: str) -> None:
         lines += ["Each seed's breakages after the peak, fitted the same way: " + "; ".join(
             f"seed {int(r.seed)}: dip {r.crack_dip:.0f}, {r.crack_thickness:.1f} d thick, "
             f"flatness {r.crack_flatness:.2f}" for _, r in runs.iterrows()) + "."]
-        others = []
-        for other in sorted((ROOT / "docs" / "data").glob("study3d*/runs.csv")):
-            t = pd.read_csv(other, dtype=commit_columns(other))
-            if (t.empty or "crack_dip" not in t or "shape" not in t
-                    or t["shape"].iloc[0] == shape or t.n.iloc[0] != n):
-                continue
-            ramp = sorted(set(t.get("ramp_time", pd.Series([0.0])).fillna(0.0)))
-            others.append(f"{t['shape'].iloc[0]} {t.crack_dip.min():.0f}-"
-                          f"{t.crack_dip.max():.0f} ({len(t)} seeds, platen speed "
-                          f"{t.velocity.iloc[0]:g}, ramp {'/'.join(f'{r:g}' for r in ramp)} "
-                          f"t0, runs at {', '.join(dict.fromkeys(t.runs_commit.astype(str)))}; "
-                          f"`{other.parent.relative_to(ROOT)}`)")
+        others = study_dips(n, exclude=shape)
         if others:
             lines += ["The other shapes' studies at the same size, law and cohesion triangle "
                       "(docs/model.md section 11), their post-peak dips: " + "; ".join(others)

@@ -33,7 +33,7 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _git import commit, commit_columns  # noqa: E402
-from study_3d import ASPECT, BAND_DIP, BAND_FLATNESS, PHI, crack_plane  # noqa: E402
+from study_3d import ASPECT, BAND_DIP, BAND_FLATNESS, PHI, crack_plane, study_dips  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "data" / "study3d-zone"
@@ -123,14 +123,7 @@ def report() -> None:
                      f"{v.crack_flatness.median():.2f} | {int(band.sum())} of {len(v)} | "
                      f"{de.min():+.1%} to {de.max():+.1%} | {dp.min():+.1%} to {dp.max():+.1%} |")
     lines += [""]
-    shapes = []
-    for tag in ("study3d", "study3d-dodecahedron"):
-        path = ROOT / "docs" / "data" / tag / "runs.csv"
-        if path.exists():
-            t = pd.read_csv(path, dtype=commit_columns(path))
-            if "crack_dip" in t:
-                shapes.append(f"{t['shape'].iloc[0]} {t.crack_dip.min():.0f}-"
-                              f"{t.crack_dip.max():.0f} (`{path.relative_to(ROOT)}`)")
+    shapes = study_dips(5000)
     if shapes:
         lines += ["At 5000 grains, the same law and the same cohesion triangle (docs/model.md "
                   "section 11), the post-peak dips: " + "; ".join(shapes) + ".", ""]
