@@ -1,6 +1,7 @@
 """Why bonded spheres fail in a sub-horizontal zone (issue 27, acceptance 2's localisation
-row): the spheres' post-peak zone under the two displacement forms and two loading
-rates, at 2000 spheres.
+row): the spheres' post-peak zone under the two displacement forms, two loading rates,
+frictionless platens, a higher grain friction and a larger cohesion triangle, at 2000
+spheres.
 
     python scripts/study_3d_zone.py --run --work WORK [--seeds 0 1 2]   # runs, data, report
     python scripts/study_3d_zone.py                    # the report from its committed data
@@ -9,8 +10,9 @@ Each seed: ``cdem.prep.packing3d.pack_grains`` (2000 spheres, phi 0.56, H/W 2, a
 ``scripts/study_3d.py``), then ``cdem.experiments.uniaxial3d.compress3d`` with the
 study's paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full network,
 mu 0.3 / 0.5, dt 0.1) in each of :data:`VARIANTS`: the paper's displacement form at the
-study's platen speed (2e-4 d/t0), the objective form at that speed, and the paper's form
-at a quarter of it; full speed from the first step in each. One process, one thread; a
+study's platen speed (2e-4 d/t0), the objective form at that speed, the paper's form
+at a quarter of it, and the paper's form with frictionless platens, with grain friction
+0.8, and with R/r 2; full speed from the first step in each. One process, one thread; a
 run's row is kept in ``WORK/seed<s>-<variant>.json`` (a killed study does only what is
 left). Data: ``docs/data/study3d-zone/runs.csv`` (a row per run); report
 ``docs/study-3d-zone.md``.
@@ -40,9 +42,15 @@ DATA = ROOT / "docs" / "data" / "study3d-zone"
 REPORT = ROOT / "docs" / "study-3d-zone.md"
 N = 2000
 SPEED = 2e-4   # scripts/study_3d.py's platen speed [d/t0]
+MU_PP, MU_PW, R_OVER_R = 0.3, 0.5, 1.0   # the study's grain and platen friction, R/r
+# Each variant: compress3d's keyword arguments, and R_over_r for the paste.
 VARIANTS = {"paper": {"displacement": "paper", "velocity": SPEED},
             "objective": {"displacement": "objective", "velocity": SPEED},
-            "paper-slow": {"displacement": "paper", "velocity": SPEED / 4}}
+            "paper-slow": {"displacement": "paper", "velocity": SPEED / 4},
+            "platens-frictionless": {"displacement": "paper", "velocity": SPEED,
+                                     "mu_pw": 0.0},
+            "grain-friction-0.8": {"displacement": "paper", "velocity": SPEED, "mu_pp": 0.8},
+            "R/r-2": {"displacement": "paper", "velocity": SPEED, "R_over_r": 2.0}}
 
 
 def one_seed(seed: int, work: Path, code: str) -> list[dict]:
@@ -56,9 +64,10 @@ def one_seed(seed: int, work: Path, code: str) -> list[dict]:
     work.mkdir(parents=True, exist_ok=True)
     packed, rows = None, []
     for name, kw in VARIANTS.items():
-        done = work / f"seed{seed}-{name}.json"
-        if done.exists():
-            rows.append(json.loads(done.read_text()))
+        done = work / f"seed{seed}-{name.replace('/', '')}.json"
+        if done.exists():   # (rows from before the friction columns: the defaults)
+            rows.append({"mu_pp": MU_PP, "mu_pw": MU_PW, "R_over_r": R_OVER_R,
+                         **json.loads(done.read_text())})
             continue
         if packed is None:
             packed = pack_grains(N, PHI, "sphere", aspect_ratio=ASPECT, seed=seed)
@@ -67,13 +76,17 @@ def one_seed(seed: int, work: Path, code: str) -> list[dict]:
         def at_end(scene, keep=keep):
             keep.update(b=scene.breakages(), n=scene.n_steps)
 
-        _, s = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3, R_over_r=1.0),
-                          seed=seed, on_end=at_end, **kw)
+        run = {"mu_pp": MU_PP, "mu_pw": MU_PW, **kw}
+        r_over_r = run.pop("R_over_r", R_OVER_R)
+        _, s = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3,
+                                                 R_over_r=r_over_r),
+                          seed=seed, on_end=at_end, **run)
         b = keep["b"]
         b = b.assign(step=b.step - (keep["n"] - int(s["steps"])))   # the compression's clock
         post = b[b.step > int(s["peak_step"])][["x", "y", "z"]].to_numpy()
         plane = crack_plane(post) if len(post) >= 10 else {}
-        row = {"seed": seed, "variant": name, **kw, "n": N, "E_M": s["E_M"],
+        row = {"seed": seed, "variant": name, **run, "R_over_r": r_over_r, "n": N,
+               "E_M": s["E_M"],
                "E_M_r2": s["E_M_r2"], "nu_M": s["nu_M"], "peak_stress": s["peak_stress"],
                "peak_step": int(s["peak_step"]), "steps": int(s["steps"]),
                "breakages": len(b), "post_peak_breakages": len(post),
@@ -90,24 +103,31 @@ def one_seed(seed: int, work: Path, code: str) -> list[dict]:
 
 def report() -> None:
     runs = pd.read_csv(DATA / "runs.csv", dtype=commit_columns(DATA / "runs.csv"))
-    lines = ["# The bonded spheres' sub-horizontal zone: displacement form and loading rate",
+    lines = ["# The bonded spheres' sub-horizontal zone: displacement form, loading rate, "
+             "friction and cohesion triangle",
              "",
              f"Generated by `python scripts/study_3d_zone.py` at commit {commit()} from "
              f"`{DATA.relative_to(ROOT)}/` (the runs at "
              f"{', '.join(dict.fromkeys(runs.runs_commit.astype(str)))}, `python "
              f"scripts/study_3d_zone.py --run`). {runs.seed.nunique()} packings of {N} "
-             f"spheres (phi {PHI}, H/W {ASPECT}, as docs/study-3d.md), the study's paste, "
-             "each compressed in three variants: the paper's displacement form at the "
-             f"study's platen speed ({SPEED:g} d/t0), the objective form at that speed, the "
-             f"paper's form at a quarter of it ({SPEED / 4:g}); full speed from the first "
-             "step. The zone: the plane fitted to the breakages after the peak "
-             "(`study_3d.crack_plane`; dip from the horizontal, 0 a horizontal zone).", "",
+             f"spheres (phi {PHI}, H/W {ASPECT}, as docs/study-3d.md), the study's paste "
+             f"(R/r {R_OVER_R:g}), grain friction {MU_PP:g}, platen friction {MU_PW:g}, "
+             f"each compressed in {len(VARIANTS)} variants: the paper's displacement form "
+             f"at the study's platen speed ({SPEED:g} d/t0; `paper`), the objective form at "
+             f"that speed, the paper's form at a quarter of it ({SPEED / 4:g}), and the "
+             "paper's form at the study's speed with one change each: frictionless "
+             "platens, grain friction 0.8, R/r 2 (the bending stiffness four times, "
+             "docs/model.md section 11); full speed from the first step. The zone: the "
+             "plane fitted to the breakages after the peak (`study_3d.crack_plane`; dip "
+             "from the horizontal, 0 a horizontal zone).", "",
              "| seed | variant | E_M | nu_M | peak | post-peak dip (deg) | thickness (d) | "
-             "flatness | breakages after the peak |", "|---|---|---|---|---|---|---|---|---|"]
+             "flatness | breakages after the peak | shear share |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for _, r in runs.sort_values(["seed", "variant"]).iterrows():
         lines.append(f"| {int(r.seed)} | {r.variant} | {r.E_M:.4f} | {r.nu_M:.3f} | "
                      f"{r.peak_stress:.5f} | {r.crack_dip:.0f} | {r.crack_thickness:.1f} | "
-                     f"{r.crack_flatness:.2f} | {int(r.post_peak_breakages)} |")
+                     f"{r.crack_flatness:.2f} | {int(r.post_peak_breakages)} | "
+                     f"{r.shear_share:.2f} |")
     lines += ["", "| variant | median dip | dips | median flatness | inclined bands (dip "
               f"{BAND_DIP[0]:g}-{BAND_DIP[1]:g}, flatness >= {BAND_FLATNESS:g}) | E_M against "
               "the paper's form at the study's speed | peak against it |",
