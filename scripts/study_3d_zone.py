@@ -1,7 +1,7 @@
 """Why bonded spheres fail in a sub-horizontal zone (issue 27, acceptance 2's localisation
 row): the spheres' post-peak zone under the two displacement forms, two loading rates,
-frictionless platens, a higher grain friction and a larger cohesion triangle, at 2000
-spheres.
+frictionless platens, a higher grain friction, a larger cohesion triangle and a denser
+packing, at 2000 spheres.
 
     python scripts/study_3d_zone.py --run --work WORK [--seeds 0 1 2]   # runs, data, report
     python scripts/study_3d_zone.py                    # the report from its committed data
@@ -12,7 +12,9 @@ study's paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full net
 mu 0.3 / 0.5, dt 0.1) in each of :data:`VARIANTS`: the paper's displacement form at the
 study's platen speed (2e-4 d/t0), the objective form at that speed, the paper's form
 at a quarter of it, and the paper's form with frictionless platens, with grain friction
-0.8, and with R/r 2; full speed from the first step in each. One process, one thread; a
+0.8, with R/r 2, at phi 0.60 (its own packing, near where the spheres' press jams), and
+dodecahedra in place of the spheres (the control: the 5000-grain dodecahedra form
+inclined bands); full speed from the first step in each. One process, one thread; a
 run's row is kept in ``WORK/seed<s>-<variant>.json`` (a killed study does only what is
 left). Data: ``docs/data/study3d-zone/runs.csv`` (a row per run); report
 ``docs/study-3d-zone.md``.
@@ -43,17 +45,23 @@ REPORT = ROOT / "docs" / "study-3d-zone.md"
 N = 2000
 SPEED = 2e-4   # scripts/study_3d.py's platen speed [d/t0]
 MU_PP, MU_PW, R_OVER_R = 0.3, 0.5, 1.0   # the study's grain and platen friction, R/r
-# Each variant: compress3d's keyword arguments, and R_over_r for the paste.
+# Each variant: compress3d's keyword arguments, R_over_r for the paste, and phi and shape
+# for the packing (its own packing of the seed). (The spheres' press jams at phi 0.607 on
+# seed 0: 0.62 is out of reach.)
 VARIANTS = {"paper": {"displacement": "paper", "velocity": SPEED},
             "objective": {"displacement": "objective", "velocity": SPEED},
             "paper-slow": {"displacement": "paper", "velocity": SPEED / 4},
             "platens-frictionless": {"displacement": "paper", "velocity": SPEED,
                                      "mu_pw": 0.0},
             "grain-friction-0.8": {"displacement": "paper", "velocity": SPEED, "mu_pp": 0.8},
-            "R/r-2": {"displacement": "paper", "velocity": SPEED, "R_over_r": 2.0}}
+            "R/r-2": {"displacement": "paper", "velocity": SPEED, "R_over_r": 2.0},
+            "phi-0.60": {"displacement": "paper", "velocity": SPEED, "phi": 0.60},
+            "dodecahedra": {"displacement": "paper", "velocity": SPEED,
+                            "shape": "dodecahedron"}}
 
 
-def one_seed(seed: int, work: Path, code: str) -> list[dict]:
+def one_seed(seed: int, work: Path, code: str, variants=tuple(VARIANTS)) -> None:
+    """Run ``seed``'s ``variants`` not yet in ``work``, each row to its JSON file."""
     import numba
 
     numba.set_num_threads(1)
@@ -62,30 +70,32 @@ def one_seed(seed: int, work: Path, code: str) -> list[dict]:
     from cdem.prep.packing3d import pack_grains
 
     work.mkdir(parents=True, exist_ok=True)
-    packed, rows = None, []
+    packed = {}
     for name, kw in VARIANTS.items():
-        done = work / f"seed{seed}-{name.replace('/', '')}.json"
-        if done.exists():   # (rows from before the friction columns: the defaults)
-            rows.append({"mu_pp": MU_PP, "mu_pw": MU_PW, "R_over_r": R_OVER_R,
-                         **json.loads(done.read_text())})
+        if name not in variants:
             continue
-        if packed is None:
-            packed = pack_grains(N, PHI, "sphere", aspect_ratio=ASPECT, seed=seed)
+        done = work / f"seed{seed}-{name.replace('/', '')}.json"
+        if done.exists():
+            continue
+        run = {"mu_pp": MU_PP, "mu_pw": MU_PW, **kw}
+        r_over_r, phi = run.pop("R_over_r", R_OVER_R), run.pop("phi", PHI)
+        shape = run.pop("shape", "sphere")
+        if (phi, shape) not in packed:
+            packed[phi, shape] = pack_grains(N, phi, shape, aspect_ratio=ASPECT, seed=seed)
         keep = {}
 
         def at_end(scene, keep=keep):
             keep.update(b=scene.breakages(), n=scene.n_steps)
 
-        run = {"mu_pp": MU_PP, "mu_pw": MU_PW, **kw}
-        r_over_r = run.pop("R_over_r", R_OVER_R)
-        _, s = compress3d(packed, CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3,
+        _, s = compress3d(packed[phi, shape], CohesionParams(E=1.0, nu=0.25, sigma_r=5e-3,
                                                  R_over_r=r_over_r),
                           seed=seed, on_end=at_end, **run)
         b = keep["b"]
         b = b.assign(step=b.step - (keep["n"] - int(s["steps"])))   # the compression's clock
         post = b[b.step > int(s["peak_step"])][["x", "y", "z"]].to_numpy()
         plane = crack_plane(post) if len(post) >= 10 else {}
-        row = {"seed": seed, "variant": name, **run, "R_over_r": r_over_r, "n": N,
+        row = {"seed": seed, "variant": name, **run, "R_over_r": r_over_r, "phi": phi,
+               "shape": shape, "n": N,
                "E_M": s["E_M"],
                "E_M_r2": s["E_M_r2"], "nu_M": s["nu_M"], "peak_stress": s["peak_stress"],
                "peak_step": int(s["peak_step"]), "steps": int(s["steps"]),
@@ -96,9 +106,15 @@ def one_seed(seed: int, work: Path, code: str) -> list[dict]:
         part = done.with_suffix(".json.part")
         part.write_text(json.dumps(row, default=float))
         part.replace(done)
-        rows.append(row)
         print(f"seed {seed} {name}: dip {row.get('crack_dip', np.nan):.0f}", flush=True)
-    return rows
+
+
+def collect(work: Path) -> list[dict]:
+    """Every run's row in ``work``, in the seeds' and :data:`VARIANTS`' order."""
+    order = {name.replace("/", ""): i for i, name in enumerate(VARIANTS)}
+    rows = [{"mu_pp": MU_PP, "mu_pw": MU_PW, "R_over_r": R_OVER_R, "phi": PHI,
+             "shape": "sphere", **json.loads(f.read_text())} for f in work.glob("seed*.json")]
+    return sorted(rows, key=lambda r: (r["seed"], order.get(r["variant"].replace("/", ""), 99)))
 
 
 def report() -> None:
@@ -117,7 +133,9 @@ def report() -> None:
              f"that speed, the paper's form at a quarter of it ({SPEED / 4:g}), and the "
              "paper's form at the study's speed with one change each: frictionless "
              "platens, grain friction 0.8, R/r 2 (the bending stiffness four times, "
-             "docs/model.md section 11); full speed from the first step. The zone: the "
+             "docs/model.md section 11), a denser packing (phi 0.60, the seed's own "
+             "packing), and dodecahedra at the study's phi (the control: at 5000 grains "
+             "they form inclined bands); full speed from the first step. The zone: the "
              "plane fitted to the breakages after the peak (`study_3d.crack_plane`; dip "
              "from the horizontal, 0 a horizontal zone).", "",
              "| seed | variant | E_M | nu_M | peak | post-peak dip (deg) | thickness (d) | "
@@ -156,11 +174,15 @@ def main():
     ap.add_argument("--run", action="store_true")
     ap.add_argument("--work", type=Path, default=ROOT / "runs" / "study3d-zone")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS),
+                    help="run these only (the data and report take every row in WORK)")
     args = ap.parse_args()
     if args.run:
         args.work.mkdir(parents=True, exist_ok=True)
         code = commit()
-        rows = [r for s in args.seeds for r in one_seed(s, args.work, code)]
+        for s in args.seeds:
+            one_seed(s, args.work, code, args.variants)
+        rows = collect(args.work)
         DATA.mkdir(parents=True, exist_ok=True)
         part = DATA / "runs.csv.part"
         pd.DataFrame(rows).to_csv(part, index=False)
