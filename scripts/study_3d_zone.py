@@ -187,7 +187,7 @@ def report() -> None:
         dp = (v.peak_stress / ref.peak_stress - 1).dropna()
         summary[name] = {"dip": v.crack_dip.median(), "flat": v.crack_flatness.median(),
                          "bands": int(band.sum()), "n": len(v), "de": de, "dp": dp,
-                         "band_dips": list(v.crack_dip[band])}
+                         "band_dips": list(v.crack_dip[band]), "dips": list(v.crack_dip)}
         lines.append(f"| {name} | {v.crack_dip.median():.0f} | "
                      f"{', '.join(f'{x:.0f}' for x in v.crack_dip)} | "
                      f"{v.crack_flatness.median():.2f} | {int(band.sum())} of {len(v)} | "
@@ -232,18 +232,27 @@ def reading(summary: dict, jammed: pd.DataFrame) -> list[str]:
         out.append("- Phi 0.62 is beyond this packer: its press jams at phi "
                    + ", ".join(f"{x:.4f}" for x in jammed.packing_reached)
                    + " (the spheres' random close packing is about 0.64).")
-    if "dodecahedra" in summary:
-        d = summary["dodecahedra"]
+    control = summary.get("dodecahedra")
+    if control is not None:
         out.append(f"- The control, dodecahedra at phi {PHI} and {N} grains: median dip "
-                   f"{d['dip']:.0f}, inclined bands in {d['bands']} of {d['n']}.")
-    out += ["- The reading this suggests: a loose bonded packing whose grains, once their bonds "
-            "break, compact rather than dilate fails in a compaction band normal to the "
-            "load (a failure mode of porous rocks); a denser one spreads the damage first "
-            "(as at phi 0.60), and only a packing dense enough to dilate forms inclined "
-            "shear bands; interlocking dodecahedra at the same phi would dilate where "
-            "free-rolling spheres do not. A hypothesis: neither the zone's compaction nor "
-            "the dodecahedra's dilation is measured here, and the spheres denser than this "
-            "packer reaches are not tested.", ""]
+                   f"{control['dip']:.0f} (dips "
+                   f"{', '.join(f'{x:.0f}' for x in control['dips'])}), inclined bands in "
+                   f"{control['bands']} of {control['n']}.")
+    if control is not None and 2 * control["bands"] <= control["n"]:
+        out += ["- So at this size the zone is sub-horizontal whatever the grain's shape: "
+                f"the {N}-grain tests above cannot tell a cause that the 5000-grain samples "
+                "separate (there, dodecahedra incline and spheres do not). The tests left "
+                "for the spheres' zone (the denser packings, the friction, the bending "
+                "stiffness) are for 5000 grains, or for a wider sample at this height.", ""]
+    else:
+        out += ["- The reading this suggests: a loose bonded packing whose grains, once their "
+                "bonds break, compact rather than dilate fails in a compaction band normal to "
+                "the load (a failure mode of porous rocks); a denser one spreads the damage "
+                "first (as at phi 0.60), and only a packing dense enough to dilate forms "
+                "inclined shear bands; interlocking dodecahedra at the same phi would dilate "
+                "where free-rolling spheres do not. A hypothesis: neither the zone's "
+                "compaction nor the dodecahedra's dilation is measured here, and the spheres "
+                "denser than this packer reaches are not tested.", ""]
     return out
 
 
