@@ -1,9 +1,9 @@
 """Why bonded spheres fail in a sub-horizontal zone (issue 27, acceptance 2's localisation
 row): the spheres' post-peak zone under the two displacement forms, two loading rates,
-frictionless platens, a higher grain friction, a larger cohesion triangle and a denser
-packing, at 2000 spheres.
+frictionless platens, a higher grain friction, a larger cohesion triangle and denser
+packings, with dodecahedra as the control, at 2000 grains.
 
-    python scripts/study_3d_zone.py --run --work WORK [--seeds 0 1 2]   # runs, data, report
+    python scripts/study_3d_zone.py --run --work WORK [--seeds 0 1 2] [--variants ...]
     python scripts/study_3d_zone.py                    # the report from its committed data
 
 Each seed: ``cdem.prep.packing3d.pack_grains`` (2000 spheres, phi 0.56, H/W 2, as
@@ -12,11 +12,12 @@ study's paste (E 1, nu 0.25, sigma_r 5e-3, R/r 1, section diameter, the full net
 mu 0.3 / 0.5, dt 0.1) in each of :data:`VARIANTS`: the paper's displacement form at the
 study's platen speed (2e-4 d/t0), the objective form at that speed, the paper's form
 at a quarter of it, and the paper's form with frictionless platens, with grain friction
-0.8, with R/r 2, at phi 0.60 (its own packing, near where the spheres' press jams), and
-dodecahedra in place of the spheres (the control: the 5000-grain dodecahedra form
-inclined bands); full speed from the first step in each. One process, one thread; a
-run's row is kept in ``WORK/seed<s>-<variant>.json`` (a killed study does only what is
-left). Data: ``docs/data/study3d-zone/runs.csv`` (a row per run); report
+0.8, with R/r 2, at phi 0.60 and 0.62 (their own packings; the press jams near 0.607, so
+0.62 is a row of the phi reached), and dodecahedra in place of the spheres (the control:
+the 5000-grain dodecahedra form inclined bands); full speed from the first step in each.
+One process, one thread; a run's row is kept in ``WORK/seed<s>-<variant>.json`` (a
+killed study does only what is left; ``--variants`` runs some, and the data take every
+row in WORK). Data: ``docs/data/study3d-zone/runs.csv`` (a row per run); report
 ``docs/study-3d-zone.md``.
 
 The zone's measure is ``study_3d.crack_plane`` of the breakages after the peak (on the
